@@ -1,5 +1,6 @@
 //! The descent runtime: cone programs, the Clarabel glue, guidance solve drivers (tf search,
-//! lexicographic stages, SCvx), trajectories, propagation and plots.
+//! lexicographic stages, SCvx), trajectories, propagation and plots, and (feature
+//! `closed-loop`, on by default) the closed-loop simulator [`sim`].
 //!
 //! Architecture invariant: this crate never depends on `dsl` or `compiler`; emitted solver
 //! crates link it (and clarabel) alone.
@@ -12,6 +13,8 @@ pub mod plot_successive;
 pub mod propagate;
 pub mod scvx;
 pub mod search;
+#[cfg(feature = "closed-loop")]
+pub mod sim;
 pub mod solver;
 pub mod sparse;
 pub mod tape;

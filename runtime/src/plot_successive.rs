@@ -132,7 +132,7 @@ struct View {
 }
 
 /// The two horizontal axes (in index order) for the altitude axis `up`.
-fn horizontal_axes(up: usize) -> [usize; 2] {
+pub(crate) fn horizontal_axes(up: usize) -> [usize; 2] {
     match up {
         0 => [1, 2],
         1 => [0, 2],
@@ -142,7 +142,7 @@ fn horizontal_axes(up: usize) -> [usize; 2] {
 
 /// The unit horizontal direction of the side view: from the landing point (last node) to the
 /// start (first node); the first horizontal axis when the start is right above the target.
-fn downrange_direction(pos: &[[f64; 3]], up: usize) -> [f64; 3] {
+pub(crate) fn downrange_direction(pos: &[[f64; 3]], up: usize) -> [f64; 3] {
     let [h1, h2] = horizontal_axes(up);
     let mut d = [0.0; 3];
     if let (Some(a), Some(b)) = (pos.first(), pos.last()) {

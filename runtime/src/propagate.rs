@@ -187,8 +187,9 @@ fn hold(mode: Hold, t0: f64, t1: f64, u0: &[f64], u1: &[f64], t: f64, out: &mut 
     }
 }
 
-/// Classical fourth-order Runge–Kutta with preallocated stages.
-struct Rk4 {
+/// Classical fourth-order Runge–Kutta with preallocated stages (also the closed-loop
+/// simulator's truth integrator, `crate::sim`).
+pub(crate) struct Rk4 {
     k1: Vec<f64>,
     k2: Vec<f64>,
     k3: Vec<f64>,
@@ -198,7 +199,7 @@ struct Rk4 {
 }
 
 impl Rk4 {
-    fn new(nx: usize, nu: usize) -> Rk4 {
+    pub(crate) fn new(nx: usize, nu: usize) -> Rk4 {
         Rk4 {
             k1: vec![0.0; nx],
             k2: vec![0.0; nx],
@@ -209,7 +210,9 @@ impl Rk4 {
         }
     }
 
-    fn step<F, U>(&mut self, f: &mut F, t: f64, h: f64, y: &mut [f64], mut control: U)
+    /// One step of length `h` from `(t, y)`, in place; `control(t, u)` gives the control at the
+    /// stage times `t`, `t + h/2`, `t + h`.
+    pub(crate) fn step<F, U>(&mut self, f: &mut F, t: f64, h: f64, y: &mut [f64], mut control: U)
     where
         F: FnMut(f64, &[f64], &[f64], &mut [f64]),
         U: FnMut(f64, &mut [f64]),
