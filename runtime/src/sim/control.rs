@@ -526,7 +526,7 @@ mod tests {
         // The hold's delay makes the sampled loop a little worse than the continuous one
         // (0.261 /s against 0.25 /s).
         let growth = worst.ln() / t;
-        assert!(worst > 1.0 && growth >= 0.25 && growth < 0.27, "{growth}");
+        assert!(worst > 1.0 && (0.25..0.27).contains(&growth), "{growth}");
         // The PD part alone: stable, ζ = K_D / (2√K_P) ≈ 0.07.
         let zeta = kd / (2.0 * kp.sqrt());
         assert!((zeta - 0.0668).abs() < 1e-3);

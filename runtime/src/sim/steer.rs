@@ -179,8 +179,6 @@ impl Steering {
             (any - b * any.dot(&b)).normalize() * std::f64::consts::PI
         };
         let phi_body = q.inverse() * phi;
-        let (wa, za) = (attitude_loop.bandwidth, attitude_loop.damping);
-        let alpha = phi_body * (wa * wa) - w * (2.0 * za * wa);
 
         // Axial thrust, then what moves ω̇ about it.
         let n_u = u.len();
@@ -201,6 +199,20 @@ impl Steering {
         self.columns.clear();
         self.columns
             .extend((0..n_u).filter(|&j| j != axial && col(j).norm_squared() > 0.0));
+        let lateral_cap = magnitude * attitude_loop.max_gimbal.map_or(1.0, f64::sin);
+        let is_thrust = |j: usize| (layout.thrust..layout.thrust + 3).contains(&j);
+        let alpha_max = if self.columns.iter().all(|&j| is_thrust(j)) {
+            // At most the two lateral thrust components.
+            let mut lateral = [Vector3::zeros(); 2];
+            for (l, &j) in lateral.iter_mut().zip(&self.columns) {
+                *l = col(j);
+            }
+            0.5 * lateral_cap * smallest_gain(&lateral[..self.columns.len().min(2)])
+        } else {
+            f64::INFINITY
+        };
+        let alpha = angular_acceleration(&attitude_loop, phi_body, w, alpha_max);
+
         u.copy_from_slice(&self.u0);
         let mut ggt = Matrix3::zeros();
         for &j in &self.columns {
@@ -224,7 +236,7 @@ impl Steering {
             lateral += u[layout.thrust + i].powi(2);
         }
         let lateral = lateral.sqrt();
-        let cap = magnitude * attitude_loop.max_gimbal.map_or(1.0, f64::sin);
+        let cap = lateral_cap;
         if lateral > cap {
             let k = cap / lateral;
             for i in (0..3).filter(|&i| i != axis) {
@@ -233,6 +245,51 @@ impl Steering {
         }
         let lateral = lateral.min(cap);
         u[axial] = (magnitude * magnitude - lateral * lateral).max(0.0).sqrt();
+    }
+}
+
+/// The body angular acceleration the loop asks for: a rate command toward the rotation φ,
+/// w_des = φ̂ · min(ω_a/(2ζ_a) |φ|, √(2 α_max |φ|)), tracked as α = 2ζ_a ω_a (w_des − w).
+/// Unsaturated this is the PD α = ω_a² φ − 2ζ_a ω_a w; the square-root branch (the
+/// time-optimal switching curve of a rotation with angular acceleration α_max) keeps the body
+/// from building more rate than it can stop when the controls saturate, so a noisy command
+/// does not tumble a vehicle with a small gimbal.
+fn angular_acceleration(
+    l: &AttitudeLoop,
+    phi: Vector3<f64>,
+    w: Vector3<f64>,
+    alpha_max: f64,
+) -> Vector3<f64> {
+    let angle = phi.norm();
+    let (wa, za) = (l.bandwidth, l.damping);
+    let w_des = if angle > 0.0 {
+        let speed = (wa / (2.0 * za) * angle).min((2.0 * alpha_max * angle).sqrt());
+        phi * (speed / angle)
+    } else {
+        Vector3::zeros()
+    };
+    (w_des - w) * (2.0 * za * wa)
+}
+
+/// The smallest gain ‖G v‖/‖v‖ over directions v in the span of the columns (the smallest
+/// non-zero singular value of G = [g₁ g₂ …], from its Gram matrix): the angular acceleration
+/// per newton of lateral thrust in the least favourable direction. 0 without columns.
+fn smallest_gain(cols: &[Vector3<f64>]) -> f64 {
+    match cols {
+        [] => 0.0,
+        [a] => a.norm(),
+        [a, b] => {
+            let (p, q, r) = (a.norm_squared(), a.dot(b), b.norm_squared());
+            let mean = 0.5 * (p + r);
+            let lo = mean - (0.25 * (p - r).powi(2) + q * q).sqrt();
+            if lo > 1e-12 * mean {
+                lo.sqrt()
+            } else {
+                // Parallel columns: one direction, its gain.
+                (p + r).sqrt()
+            }
+        }
+        more => more.iter().map(|c| c.norm()).fold(f64::INFINITY, f64::min),
     }
 }
 
