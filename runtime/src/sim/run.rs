@@ -450,6 +450,9 @@ pub fn simulate<R: Rng + ?Sized>(sim: Simulation<'_>, rng: &mut R) -> Result<Sim
         if t >= t_end - eps {
             break;
         }
+        if updated {
+            steering.refresh();
+        }
         steering.controls(truth, t, &x, delivered, &mut u);
         eval_margins(&mut margins, t, &x, &u, &mut margin_values);
         let record = match settings.recording {

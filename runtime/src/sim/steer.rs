@@ -22,7 +22,9 @@
 //!   attitude controls (torques) are not limited here.
 //!
 //! The attitude loop updates at every truth step (an inner loop faster than the guidance
-//! controller), holding its controls over the step.
+//! controller), holding its controls over the step. ∂ω̇/∂u is evaluated at each controller
+//! update and kept until the next (for the prelude's `rigid_body` it is the constant
+//! J⁻¹[r_T]×); ω̇ at the axial thrust is evaluated at every step.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
@@ -113,6 +115,8 @@ pub(crate) struct Steering {
     jac: Vec<f64>,
     /// Control components that move the body rates (excluding the axial thrust).
     columns: Vec<usize>,
+    /// The Jacobian is to be evaluated at the next steering (see [`Steering::refresh`]).
+    stale: bool,
 }
 
 impl Steering {
@@ -129,7 +133,15 @@ impl Steering {
             dx: vec![0.0; n_x],
             jac: vec![0.0; n_x * n_u],
             columns: Vec::with_capacity(n_u),
+            stale: true,
         }
+    }
+
+    /// Asks for ∂ω̇/∂u to be evaluated again at the next steering (the loop calls it at every
+    /// controller update; in between the Jacobian of the last update is used, while ω̇ at the
+    /// axial thrust is evaluated at every step).
+    pub(crate) fn refresh(&mut self) {
+        self.stale = true;
     }
 
     /// The truth's controls `u` for the delivered inertial thrust `thrust` at `(t, x)`.
@@ -185,7 +197,10 @@ impl Steering {
         self.u0.fill(0.0);
         self.u0[layout.thrust + axis] = magnitude;
         truth.derivative(t, x, &self.u0, &mut self.dx);
-        truth.control_jacobian(t, x, &self.u0, &mut self.jac);
+        if self.stale {
+            truth.control_jacobian(t, x, &self.u0, &mut self.jac);
+            self.stale = false;
+        }
         let wdot0 = Vector3::new(self.dx[rates], self.dx[rates + 1], self.dx[rates + 2]);
         let axial = layout.thrust + axis;
         let jac = &self.jac;
