@@ -933,3 +933,107 @@ fn margins_are_tracked_along_the_flown_path() {
         Err(SimError::Layout(_))
     ));
 }
+
+#[test]
+fn a_torque_controlled_body_turns_to_the_commanded_direction() {
+    // Body-frame thrust through the centre of mass and a separate torque control (ω̇ = τ/J):
+    // the attitude loop finds τ by structure (the thrust does not turn this body) through the
+    // default finite-difference Jacobian of a hand-written model, and turns the body from a
+    // 30° tilt to the commanded direction as the PD of ω_a = 2 rad/s, ζ_a = 0.8.
+    let j = 50.0;
+    let mut truth = FnTruth::new(
+        &[("r", 3), ("v", 3), ("q", 4), ("w", 3)],
+        &[("T", 3), ("tau", 3)],
+        move |_t, x, u, dx| {
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                x[6], x[7], x[8], x[9],
+            ));
+            let f = q * Vector3::new(u[0], u[1], u[2]);
+            for i in 0..3 {
+                dx[i] = x[3 + i];
+                dx[3 + i] = f[i] / 100.0 + G_MOON[i];
+            }
+            let (w0, w1, w2) = (x[10], x[11], x[12]);
+            let (qw, qx, qy, qz) = (x[6], x[7], x[8], x[9]);
+            dx[6] = 0.5 * (-w0 * qx - w1 * qy - w2 * qz);
+            dx[7] = 0.5 * (w0 * qw + w2 * qy - w1 * qz);
+            dx[8] = 0.5 * (w1 * qw - w2 * qx + w0 * qz);
+            dx[9] = 0.5 * (w2 * qw + w1 * qx - w0 * qy);
+            for i in 0..3 {
+                dx[10 + i] = u[3 + i] / j;
+            }
+        },
+    );
+    let layout = TruthLayout {
+        position: 0,
+        velocity: 3,
+        mass: None,
+        thrust: 0,
+        thrust_frame: ThrustFrame::Body,
+        attitude: Some(sim::Attitude {
+            quaternion: 6,
+            rates: Some(10),
+            thrust_axis: 2,
+        }),
+        up: 2,
+    };
+    // Hover at 1000 m for 10 s with a 100 kg vehicle.
+    let hover = [0.0, 0.0, 1.62 * 100.0];
+    let reference = Reference::new(
+        vec![0.0, 10.0],
+        &[[0.0, 0.0, 1000.0]; 2],
+        &[[0.0; 3]; 2],
+        &[100.0, 100.0],
+        &[hover; 2],
+        G_MOON,
+        Hold::Foh,
+    )
+    .unwrap();
+    let mut x0 = vec![0.0, 0.0, 1000.0, 0.0, 0.0, 0.0];
+    let tilted = Vector3::new((30.0 * DEG).sin(), 0.0, (30.0 * DEG).cos());
+    x0.extend(aligned_attitude(tilted, 2));
+    x0.extend([0.0; 3]);
+    let mut s = Simulation::new(&mut truth, layout, x0, reference);
+    s.settings.recording = Recording::Truth;
+    // The target is the hover point itself: no touchdown there. No translational feedback:
+    // the command stays the hover thrust, straight up.
+    s.settings.stop_at_ground = false;
+    s.settings.control.gains = PidGains::uniform(0.0, 0.0, 0.0);
+    let r = sim::simulate(s, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let tr = &r.trajectory;
+    // The angle between the body thrust axis and the commanded thrust (up).
+    let error_at = |k: usize| {
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            col(tr, "q.w")[k],
+            col(tr, "q.x")[k],
+            col(tr, "q.y")[k],
+            col(tr, "q.z")[k],
+        ));
+        (q * Vector3::z()).angle(&Vector3::z())
+    };
+    // A turn about one fixed axis: φ̈ = −ω_a² φ − 2ζ_a ω_a φ̇ exactly, from φ0 at rest:
+    // φ(t) = φ0 e^{−ζωt} (cos ω_d t + ζ/√(1−ζ²) sin ω_d t), its 1.5 % overshoot seen as the
+    // unsigned angle. The loop holds its torque for each 10 ms step: 0.3° of tolerance.
+    let (w, z) = (2.0, 0.8);
+    let wd = w * (1.0f64 - z * z).sqrt();
+    for (k, &t) in tr.t.iter().enumerate().filter(|(_, &t)| t <= 2.5) {
+        let phi = 30.0
+            * DEG
+            * (-z * w * t).exp()
+            * ((wd * t).cos() + z / (1.0f64 - z * z).sqrt() * (wd * t).sin());
+        assert!(
+            (error_at(k) - phi.abs()).abs() < 0.3 * DEG,
+            "t {t}: {} vs {}",
+            error_at(k) / DEG,
+            phi / DEG
+        );
+    }
+    assert!(
+        r.tilt.source == TiltSource::Body && r.tilt.angle < 0.1 * DEG,
+        "{:?}",
+        r.tilt
+    );
+    // The torque did the turning: the thrust stayed on the body axis (no lateral part).
+    assert!(col(tr, "T.x").iter().all(|t| t.abs() < 1e-9));
+    assert!(col(tr, "tau.y").iter().any(|t| t.abs() > 1.0));
+}

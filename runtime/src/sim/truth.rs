@@ -396,3 +396,96 @@ impl TruthLayout {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tape::TapeBuilder;
+
+    /// ẋ0 = x1·u0², ẋ1 = sin(u1)·x0 + t·u0: the tape's symbolic ∂f/∂u against the default
+    /// central differences of the same function.
+    #[test]
+    fn tape_jacobian_matches_central_differences() {
+        let mut b = TapeBuilder::new(2, 2, 0);
+        let (x0, x1, u0, u1, t) = (b.state(0), b.state(1), b.control(0), b.control(1), b.time());
+        let u0sq = b.mul(u0, u0);
+        let f0 = b.mul(x1, u0sq);
+        let s = b.sin(u1);
+        let a = b.mul(s, x0);
+        let c = b.mul(t, u0);
+        let f1 = b.add(a, c);
+        let tape = b.dynamics(&[f0, f1]).unwrap();
+        let mut truth = TapeTruth::new(&tape, Vec::new()).unwrap();
+        let mut by_fd = FnTruth::new(&[("x", 2)], &[("u", 2)], |t, x, u, dx| {
+            dx[0] = x[1] * u[0] * u[0];
+            dx[1] = u[1].sin() * x[0] + t * u[0];
+        });
+        let (x, u) = ([1.5, -2.0], [0.7, 0.3]);
+        let mut exact = [0.0; 4];
+        let mut approx = [0.0; 4];
+        truth.control_jacobian(0.4, &x, &u, &mut exact);
+        by_fd.control_jacobian(0.4, &x, &u, &mut approx);
+        let want = [2.0 * x[1] * u[0], 0.0, 0.4, u[1].cos() * x[0]];
+        for i in 0..4 {
+            assert!((exact[i] - want[i]).abs() < 1e-12, "{i}");
+            assert!((approx[i] - want[i]).abs() < 1e-8, "{i}");
+        }
+        assert!(TapeTruth::new(&tape, vec![1.0]).is_err());
+    }
+
+    #[test]
+    fn layouts_are_checked() {
+        let blocks = |v: &[(&str, usize)]| {
+            let mut o = 0;
+            v.iter()
+                .map(|&(n, len)| {
+                    let b = VarLayout {
+                        name: n.into(),
+                        offset: o,
+                        len,
+                    };
+                    o += len;
+                    b
+                })
+                .collect::<Vec<_>>()
+        };
+        let states = blocks(&[("m", 1), ("r", 3), ("v", 3), ("q", 4), ("w", 3)]);
+        let controls = blocks(&[("T", 3)]);
+        let roles = TruthRoles {
+            position: 1,
+            velocity: 2,
+            mass: Some(0),
+            thrust: 0,
+            attitude: Some(3),
+            rate: Some(4),
+            body_thrust: true,
+        };
+        let l = TruthLayout::from_roles(&states, &controls, &roles, 0).unwrap();
+        assert_eq!(
+            (l.position, l.velocity, l.mass, l.thrust),
+            (1, 4, Some(0), 0)
+        );
+        assert_eq!(
+            l.attitude,
+            Some(Attitude {
+                quaternion: 7,
+                rates: Some(11),
+                thrust_axis: 0
+            })
+        );
+        assert!(l.validate(14, 3).is_ok());
+        assert!(l.validate(13, 3).is_err());
+        // A quaternion role on a 3-vector, and a body thrust without rates.
+        let bad = TruthRoles {
+            attitude: Some(4),
+            ..roles
+        };
+        assert!(TruthLayout::from_roles(&states, &controls, &bad, 0).is_err());
+        let no_rates = TruthRoles {
+            rate: None,
+            ..roles
+        };
+        let l = TruthLayout::from_roles(&states, &controls, &no_rates, 0).unwrap();
+        assert!(matches!(l.validate(14, 3), Err(SimError::Layout(_))));
+    }
+}
