@@ -346,6 +346,8 @@ fn ballistic_flight_is_the_closed_form_and_stops_at_touchdown() {
         r.touchdown_speed
     );
     assert_eq!(r.fuel, Some(0.0));
+    // Never thrusted and no attitude: no tilt to report.
+    assert_eq!(r.tilt, None);
     // The crossing is found to 1e-9 s: positions to ≈ 20 m/s × 1e-9 s.
     let radial = ((10.0 + t_touch).powi(2) + (-5.0 + 2.0 * t_touch).powi(2)).sqrt();
     assert!((r.landing.radial - radial).abs() < 1e-7);
@@ -414,8 +416,8 @@ fn constant_thrust_follows_the_rocket_equation() {
     }
     assert!((r.fuel.unwrap() - a * f * tf).abs() < 1e-8);
     // The thrust-direction tilt of a truth without attitude: the angle of d from up.
-    assert_eq!(r.tilt.source, TiltSource::ThrustDirection);
-    assert!((r.tilt.angle - d.z.acos()).abs() < 1e-12);
+    assert_eq!(r.tilt.unwrap().source, TiltSource::ThrustDirection);
+    assert!((r.tilt.unwrap().angle - d.z.acos()).abs() < 1e-12);
 }
 
 #[test]
@@ -650,7 +652,7 @@ fn rigid_body_truth_follows_the_point_mass_reference() {
     // the 0.5 rad/s guidance loop turns into ≈ 0.13/ω_n² ≈ 0.5 m of position error. Bound: 1 m
     // (a factor 2 for the transients at the arc switches).
     let r = fly_fig7_rigid_body(ErrorModel::default(), false, 0);
-    assert_eq!(r.tilt.source, TiltSource::Body);
+    assert_eq!(r.tilt.unwrap().source, TiltSource::Body);
     assert!(r.tracking.max_position_error < 1.0, "{:?}", r.tracking);
     assert!(
         r.landing.radial < 0.3 && r.touchdown_speed < 0.3,
@@ -677,9 +679,9 @@ fn rigid_body_truth_follows_the_point_mass_reference() {
     let last = fig7_reference().sample(78.0).thrust;
     let want = (last.x / last.norm()).acos();
     assert!(
-        (r.tilt.angle - want).abs() < 2.0 * DEG,
+        (r.tilt.unwrap().angle - want).abs() < 2.0 * DEG,
         "{} vs {}",
-        r.tilt.angle / DEG,
+        r.tilt.unwrap().angle / DEG,
         want / DEG
     );
 
@@ -1029,7 +1031,7 @@ fn a_torque_controlled_body_turns_to_the_commanded_direction() {
         );
     }
     assert!(
-        r.tilt.source == TiltSource::Body && r.tilt.angle < 0.1 * DEG,
+        r.tilt.unwrap().source == TiltSource::Body && r.tilt.unwrap().angle < 0.1 * DEG,
         "{:?}",
         r.tilt
     );

@@ -152,7 +152,7 @@ mission Lander6 {
     s.settings.limits = ThrustLimits::default();
     let r = sim::simulate(s, &mut ChaCha8Rng::seed_from_u64(0)).expect("flies");
     // The attitude-lag bound of runtime's closed_loop.rs (1 m), on the compiler's tape.
-    assert_eq!(r.tilt.source, TiltSource::Body);
+    assert_eq!(r.tilt.unwrap().source, TiltSource::Body);
     assert!(r.tracking.max_position_error < 1.0, "{:?}", r.tracking);
     assert!(
         r.landing.radial < 0.3 && r.touchdown_speed < 0.3,

@@ -250,8 +250,10 @@ impl Sampler {
     }
 }
 
-/// A checked list of error specs, ready to draw from. The default is no error at all.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// A checked list of error specs, ready to draw from. The default is no error at all. Serialized
+/// as its list of specs (and checked again when read).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(try_from = "Vec<ErrorSpec>", into = "Vec<ErrorSpec>")]
 pub struct ErrorModel {
     specs: Vec<ErrorSpec>,
     /// Per spec, one sampler per component of the target.
@@ -305,6 +307,19 @@ impl Perturbation {
         }
         let dir = UnitQuaternion::from_scaled_axis(self.thrust_pointing) * (command / n);
         dir * (n + self.thrust_noise).max(0.0)
+    }
+}
+
+impl TryFrom<Vec<ErrorSpec>> for ErrorModel {
+    type Error = ErrorModelError;
+    fn try_from(specs: Vec<ErrorSpec>) -> Result<ErrorModel, ErrorModelError> {
+        ErrorModel::new(specs)
+    }
+}
+
+impl From<ErrorModel> for Vec<ErrorSpec> {
+    fn from(m: ErrorModel) -> Vec<ErrorSpec> {
+        m.specs
     }
 }
 
@@ -453,6 +468,22 @@ mod tests {
         )])
         .unwrap_err();
         assert_eq!(e.kind, ErrorModelErrorKind::NonFinite);
+    }
+
+    #[test]
+    fn the_model_round_trips_through_json_and_is_checked_when_read() {
+        let m = ErrorModel::new(vec![ErrorSpec::new(
+            ErrorTarget::NavPosition,
+            vec![normal(0.0, 1.0), normal(0.0, 2.0), normal(1.0, 0.5)],
+            Occurrence::PerStep,
+        )])
+        .unwrap();
+        let json = serde_json::to_string(&m).unwrap();
+        assert!(json.contains("\"nav_position\"") && json.contains("\"per_step\""));
+        let back: ErrorModel = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, m);
+        let bad = json.replace("2.0", "-2.0");
+        assert!(serde_json::from_str::<ErrorModel>(&bad).is_err());
     }
 
     #[test]

@@ -139,7 +139,9 @@ pub struct SimResult {
     pub touchdown_velocity: [f64; 3],
     /// ‖velocity‖ at the end, m/s.
     pub touchdown_speed: f64,
-    pub tilt: Tilt,
+    /// Tilt at the end: of the body (a truth with attitude), else of the last non-zero
+    /// delivered thrust; none for a flight that never thrusted without attitude.
+    pub tilt: Option<Tilt>,
     pub margins: Vec<MarginSummary>,
     pub replans: ReplanStats,
     pub tracking: Tracking,

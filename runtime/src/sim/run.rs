@@ -366,6 +366,7 @@ pub fn simulate<R: Rng + ?Sized>(sim: Simulation<'_>, rng: &mut R) -> Result<Sim
 
     let mut command = Vector3::zeros();
     let mut delivered = Vector3::zeros();
+    let mut last_thrust: Option<Vector3<f64>> = None;
     let (mut j, mut k) = (0usize, 0usize);
     let mut t = t0;
     let mut end = EndReason::FinalTime;
@@ -439,6 +440,9 @@ pub fn simulate<R: Rng + ?Sized>(sim: Simulation<'_>, rng: &mut R) -> Result<Sim
             let c = pid.update(&sample, &nav, &limits, up_axis);
             command = c.thrust;
             delivered = p.actuate(command);
+            if delivered.norm() > 0.0 {
+                last_thrust = Some(delivered);
+            }
             let e_r = (sample.position - r_true).norm();
             let e_v = (sample.velocity - v_true).norm();
             tracking.control_updates += 1;
@@ -577,15 +581,15 @@ pub fn simulate<R: Rng + ?Sized>(sim: Simulation<'_>, rng: &mut R) -> Result<Sim
     let tilt = match layout.attitude {
         Some(a) => {
             let b = attitude_of(&x, a.quaternion) * Vector3::ith(a.thrust_axis, 1.0);
-            Tilt {
+            Some(Tilt {
                 angle: b[up].clamp(-1.0, 1.0).acos(),
                 source: TiltSource::Body,
-            }
+            })
         }
-        None => Tilt {
-            angle: crate::plot_successive::angle_from_axis(delivered.into(), up),
+        None => last_thrust.map(|t| Tilt {
+            angle: crate::plot_successive::angle_from_axis(t.into(), up),
             source: TiltSource::ThrustDirection,
-        },
+        }),
     };
     let margins_summary = margin_names
         .iter()
