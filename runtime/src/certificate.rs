@@ -182,9 +182,13 @@ pub fn rank_certificate(
 /// conflict; this one keeps only a cheapest conflicting set, in the spirit of an irreducible
 /// infeasible subsystem (Chinneck 2008, ch. 6). Rows with `bᵢ = +∞` get `zᵢ = 0`.
 ///
+/// The exponential cone's dual (SCS/Clarabel convention, `K_exp = {(x, y, w): y e^{x/y} ≤ w}`)
+/// is `K_exp* = {(u, v, w): u < 0, −u e^{v/u} ≤ e·w} ∪ {(0, v, w): v, w ≥ 0}`, i.e.
+/// `(u, v, w) ∈ K_exp* ⇔ (−v, −u, e·w) ∈ K_exp`; its `|u| = −u` and `|w| = w` are linear and
+/// `|v|` gets an epigraph variable.
+///
 /// Returns `Ok(None)` when the program is feasible (the certificate program is then infeasible
-/// or unbounded), when it holds exponential cones (their dual cone is not modelled here), or when
-/// the solve does not converge.
+/// or unbounded), or when the solve does not converge.
 pub fn minimal_certificate(
     program: &ConeProgram,
     settings: &Settings,
@@ -196,9 +200,6 @@ pub fn minimal_certificate(
             "A is {}×{}, b has {m} entries",
             a.m, a.n
         )));
-    }
-    if program.cones.iter().any(|c| matches!(c, Cone::Exponential)) {
-        return Ok(None);
     }
     let norms = row_norms(a, b);
     // Row ranges and cone of every block of the original program.
@@ -219,8 +220,15 @@ pub fn minimal_certificate(
         .flat_map(|&(_, lo, hi)| lo..hi)
         .filter(|&i| b[i].is_finite())
         .collect();
-    let nvar = m + free_rows.len();
     let infinite = |lo: usize, hi: usize| b[lo..hi].iter().any(|v| !v.is_finite());
+    // Exponential blocks with finite data, and the column of each one's |v| epigraph.
+    let exp_blocks: Vec<usize> = blocks
+        .iter()
+        .filter(|(c, lo, hi)| matches!(c, Cone::Exponential) && !infinite(*lo, *hi))
+        .map(|&(_, lo, _)| lo)
+        .collect();
+    let exp_aux = m + free_rows.len();
+    let nvar = exp_aux + exp_blocks.len();
 
     let mut t = TripletBuilder::new(0, nvar);
     let mut rhs = Vec::new();
@@ -245,7 +253,7 @@ pub fn minimal_certificate(
     row += 1;
     for &(c, lo, hi) in &blocks {
         let forced = match c {
-            Cone::SecondOrder(_) => infinite(lo, hi),
+            Cone::SecondOrder(_) | Cone::Exponential => infinite(lo, hi),
             _ => false,
         };
         for (i, bi) in b.iter().enumerate().take(hi).skip(lo) {
@@ -277,6 +285,17 @@ pub fn minimal_certificate(
         q[m + j] = norms[i];
         row += 2;
     }
+    // The exponential blocks' |v| ≤ t.
+    for (j, &lo) in exp_blocks.iter().enumerate() {
+        let v = lo + 1;
+        t.push(row, v, 1.0);
+        t.push(row, exp_aux + j, -1.0);
+        t.push(row + 1, v, -1.0);
+        t.push(row + 1, exp_aux + j, -1.0);
+        rhs.extend([0.0, 0.0]);
+        q[exp_aux + j] = norms[v];
+        row += 2;
+    }
     let nonneg_rows = row - zero_rows;
     // Second-order cones are self-dual: z block ∈ SOC.
     let mut cones = vec![Cone::Zero(zero_rows), Cone::Nonnegative(nonneg_rows)];
@@ -293,6 +312,18 @@ pub fn minimal_certificate(
             cones.push(Cone::SecondOrder(d));
             row += d;
         }
+    }
+    // Exponential cones: (−v, −u, e·w) ∈ K_exp, weighted by −u and w.
+    for &lo in &exp_blocks {
+        let (u, v, w) = (lo, lo + 1, lo + 2);
+        t.push(row, v, 1.0);
+        t.push(row + 1, u, 1.0);
+        t.push(row + 2, w, -std::f64::consts::E);
+        rhs.extend([0.0, 0.0, 0.0]);
+        q[u] = -norms[u];
+        q[w] = norms[w];
+        cones.push(Cone::Exponential);
+        row += 3;
     }
     t.resize(row, nvar);
     let (ta, _) = t
@@ -315,6 +346,115 @@ pub fn minimal_certificate(
     };
     let sol = Solver::new(&dual, settings)?.solve();
     Ok(sol.status.has_solution().then(|| sol.x[..m].to_vec()))
+}
+
+/// What a Farkas certificate proves, after [`check_farkas`] moved it into the dual cone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarkasCheck {
+    /// `bᵀz` (negative for a certificate).
+    pub btz: f64,
+    /// `‖Aᵀz‖₂`.
+    pub residual: f64,
+    /// `−bᵀz / ‖Aᵀz‖₂`: no `x` with `‖x‖₂ < radius` has `b − Ax ∈ K` (+∞ for an exact
+    /// certificate, 0 when `bᵀz ≥ 0`).
+    pub radius: f64,
+}
+
+/// Checks a certificate of primal infeasibility without trusting the solver: `z` is first moved
+/// into the dual cone `K*` (nonnegative parts clipped, second-order blocks projected,
+/// exponential blocks raised in `w` until they are dual-feasible, rows with `b = +∞` zeroed),
+/// then for every `x` with `s = b − Ax ∈ K`, `0 ≤ zᵀs = bᵀz − (Aᵀz)ᵀx ≤ bᵀz + ‖Aᵀz‖‖x‖`,
+/// so no such `x` lies within [`FarkasCheck::radius`] (Boyd & Vandenberghe 2004, §5.8.1).
+/// `None` when the lengths do not match the program.
+pub fn check_farkas(program: &ConeProgram, z: &[f64]) -> Option<FarkasCheck> {
+    let (a, b) = (&program.a, &program.b);
+    let m = b.len();
+    if z.len() != m || a.m != m || a.colptr.len() != a.n + 1 {
+        return None;
+    }
+    let mut y: Vec<f64> = z
+        .iter()
+        .zip(b)
+        .map(|(&v, &bi)| {
+            if bi.is_finite() && v.is_finite() {
+                v
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut lo = 0;
+    for &c in &program.cones {
+        let hi = lo + c.dim();
+        if hi > m {
+            return None;
+        }
+        let block = &mut y[lo..hi];
+        match c {
+            Cone::Zero(_) => {}
+            Cone::Nonnegative(_) => block.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Cone::SecondOrder(_) => project_soc(block),
+            Cone::Exponential => {
+                let (u, v, w) = (block[0].min(0.0), block[1], block[2]);
+                if u < 0.0 {
+                    // −u e^{v/u} ≤ e·w
+                    block[0] = u;
+                    block[2] = w.max(-u * (v / u - 1.0).exp());
+                } else {
+                    block[0] = 0.0;
+                    block[1] = v.max(0.0);
+                    block[2] = w.max(0.0);
+                }
+            }
+        }
+        lo = hi;
+    }
+    if lo != m {
+        return None;
+    }
+    let btz: f64 = b.iter().zip(&y).map(|(bi, yi)| bi * yi).sum();
+    let mut norm2 = 0.0;
+    for w in a.colptr.windows(2) {
+        let mut r = 0.0;
+        for k in w[0]..w[1] {
+            if let (Some(&i), Some(&v)) = (a.rowval.get(k), a.nzval.get(k)) {
+                r += v * y.get(i).copied().unwrap_or(0.0);
+            }
+        }
+        norm2 += r * r;
+    }
+    let residual = norm2.sqrt();
+    let radius = if btz.is_nan() || btz >= 0.0 || !residual.is_finite() {
+        0.0
+    } else if residual == 0.0 {
+        f64::INFINITY
+    } else {
+        -btz / residual
+    };
+    Some(FarkasCheck {
+        btz,
+        residual,
+        radius,
+    })
+}
+
+/// Euclidean projection onto the second-order cone `{(t, x): ‖x‖ ≤ t}`.
+fn project_soc(block: &mut [f64]) {
+    let Some((t, x)) = block.split_first_mut() else {
+        return;
+    };
+    let nx = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if nx <= *t {
+        return;
+    }
+    if nx <= -*t {
+        *t = 0.0;
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return;
+    }
+    let a = 0.5 * (*t + nx);
+    *t = a;
+    x.iter_mut().for_each(|v| *v *= a / nx);
 }
 
 /// `‖a_i‖₂` per row of A, or `|b_i|` for a row of A that is empty (`0 ≤ b_i`), or 1 if both
@@ -529,6 +669,96 @@ mod tests {
             ranked.iter().find(|t| t.tag == 2).unwrap().nodes,
             vec![NodeRange { first: 3, last: 3 }]
         );
+    }
+
+    /// `σ ≥ e^{−z}` (tag 2, exponential cone), `σ ≤ 0.1` (tag 1), `z ≤ 1` (tag 3) and a loose
+    /// `z ≥ −50` (tag 4): e^{−1} > 0.1, so the first three conflict. Variables (z, σ); rows
+    /// s = b − Ax: (−z, 1, σ) ∈ K_exp, 0.1 − σ ≥ 0, 1 − z ≥ 0, 50 + z ≥ 0.
+    fn exponential_program(cap: f64) -> ConeProgram {
+        let mut a = TripletBuilder::new(6, 2);
+        a.push(0, 1, 1.0);
+        a.push(1, 0, 1.0);
+        a.push(2, 0, -1.0);
+        a.push(3, 0, 1.0);
+        a.push(5, 1, -1.0);
+        let (a, _) = a.build().unwrap();
+        ConeProgram {
+            n: 2,
+            p: CscMatrix::zeros(2, 2),
+            q: vec![0.0, 1.0],
+            a,
+            // rows 0..3: nonnegative (σ ≤ cap, z ≤ 1, z ≥ −50); rows 3..6: (−z, 1, σ) ∈ K_exp
+            b: vec![cap, 1.0, 50.0, 0.0, 1.0, 0.0],
+            cones: vec![Cone::Nonnegative(3), Cone::Exponential],
+            row_origin: [(1, 0), (3, 0), (4, 0), (2, 0), (2, 0), (2, 0)]
+                .iter()
+                .map(|&(tag, node)| RowOrigin { tag, node })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn exponential_cone_certificates_are_checked_and_minimized() {
+        let prog = exponential_program(0.1);
+        let sol = solve_once(&prog, &Settings::default()).unwrap();
+        assert!(sol.status.is_infeasible(), "{:?}", sol.status);
+        let check = check_farkas(&prog, &sol.z).unwrap();
+        assert!(check.btz < 0.0 && check.radius > 1e6, "{check:?}");
+        let z = minimal_certificate(&prog, &Settings::default())
+            .unwrap()
+            .expect("infeasible");
+        let check = check_farkas(&prog, &z).unwrap();
+        assert!(check.radius > 1e6, "{check:?}");
+        let options = CertificateOptions {
+            rel_threshold: 1e-5,
+            min_share: 1e-4,
+        };
+        let ranked = rank_certificate(&z, &prog.row_origin, None, &options).unwrap();
+        let tags: Vec<u32> = ranked.iter().map(|t| t.tag).collect();
+        assert!(
+            tags.contains(&1) && tags.contains(&2) && tags.contains(&3),
+            "{ranked:?}"
+        );
+        assert!(!tags.contains(&4), "{ranked:?}");
+        // Feasible with σ ≤ 0.5 (e^{−1} = 0.37): no certificate, and the optimal dual point
+        // (Aᵀz = −q) rules out only a ball smaller than the feasible point (1, e^{−1}).
+        let feasible = exponential_program(0.5);
+        let sol = solve_once(&feasible, &Settings::default()).unwrap();
+        assert_eq!(sol.status, Status::Optimal);
+        assert!((sol.x[1] - (-1f64).exp()).abs() < 1e-6, "{:?}", sol.x);
+        assert_eq!(
+            minimal_certificate(&feasible, &Settings::default()),
+            Ok(None)
+        );
+        let check = check_farkas(&feasible, &sol.z).unwrap();
+        assert!(check.radius < 1.0, "{check:?}");
+    }
+
+    #[test]
+    fn a_weak_certificate_proves_infeasibility_only_nearby() {
+        // x ≤ −1 and x ≥ 1: z = (1, 1) is exact; z = (1, 1.1) leaves Aᵀz = 0.1 and
+        // bᵀz = −2.1, so it rules out only |x| < 21.
+        let mut a = TripletBuilder::new(2, 1);
+        a.push(0, 0, 1.0);
+        a.push(1, 0, -1.0);
+        let prog = ConeProgram {
+            n: 1,
+            p: CscMatrix::zeros(1, 1),
+            q: vec![0.0],
+            a: a.build().unwrap().0,
+            b: vec![-1.0, -1.0],
+            cones: vec![Cone::Nonnegative(2)],
+            row_origin: vec![RowOrigin { tag: 0, node: 0 }; 2],
+        };
+        assert_eq!(
+            check_farkas(&prog, &[1.0, 1.0]).unwrap().radius,
+            f64::INFINITY
+        );
+        let weak = check_farkas(&prog, &[1.0, 1.1]).unwrap();
+        assert!((weak.radius - 21.0).abs() < 1e-9, "{weak:?}");
+        // A negative entry on a ℝ₊ row is clipped before anything is claimed.
+        assert_eq!(check_farkas(&prog, &[-1.0, -1.0]).unwrap().radius, 0.0);
+        assert!(check_farkas(&prog, &[1.0]).is_none());
     }
 
     #[test]

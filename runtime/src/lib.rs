@@ -18,8 +18,8 @@ pub mod tape;
 pub mod trajectory;
 
 pub use certificate::{
-    minimal_certificate, node_ranges, rank_certificate, row_norms, CertificateError,
-    CertificateOptions, NodeRange, RowScale, TagBlame,
+    check_farkas, minimal_certificate, node_ranges, rank_certificate, row_norms, CertificateError,
+    CertificateOptions, FarkasCheck, NodeRange, RowScale, TagBlame,
 };
 pub use cone::{Cone, ConeProgram, CscMatrix, RowOrigin};
 pub use plot::{
