@@ -781,8 +781,11 @@ mission M {
         code: "E0601",
         title: "infeasible",
         explanation: "\
-The solver proved that no trajectory satisfies all constraints at once. The diagnostic names the \
-constraints involved (by span and node range) from the solver's infeasibility certificate. \
+The solver proved that no trajectory satisfies all constraints at once. Under lossless \
+convexification the proof is made on an outer approximation of the thrust bounds (a problem that \
+contains the mission's), at every tf tried, and its certificate is checked without trusting the \
+solver; when that is not possible the error is E0605 instead. The diagnostic names the \
+constraints involved (by span and node range) from the infeasibility certificate. \
 Typical causes in powered descent: the initial state is too far or too fast for the thrust and \
 fuel available (the divert is beyond the vehicle's reach), tf is too short, a glide slope that \
 the initial position already violates, or a terrain constraint that cuts off the landing site.
@@ -854,6 +857,56 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "E0605",
+        title: "lossless convexification found no solution and cannot prove there is none",
+        explanation: "\
+Lossless convexification (Açıkmeşe & Ploen 2007) solves a convex *restriction* of the thrust \
+bounds ρ1 ≤ ‖T‖ ≤ ρ2 in the variables z = ln m: the upper bound ρ2 e^(−z) is replaced by a tangent \
+below it (and, where the exact exponential cone is not used, the lower bound by a quadratic above \
+it). When that restriction has no solution, `descent` solves an *outer* approximation (the secant \
+of ρ2 e^(−z) over the mass band, a problem that contains the mission's) and moves the tangent onto \
+its mass profile. If the outer problem has a solution but the restriction still has none, nothing \
+is proven: the mission may or may not be flyable at this tf, and `infeasible` would be a guess. \
+Status `failed`, exit 3; the relaxed solution, if any, is in the report.
+
+Fix: under `convexify auto` this falls back to successive convexification, which works on the \
+nonconvex bounds directly (W0603); or write `convexify successive`; or change tf.",
+        example: "\
+mission M {
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    …
+    subject to { norm(T) in 4000 N .. 50000 N }   // error when even the re-centred restriction is empty
+    convexify lossless
+}
+",
+    },
+    CodeDoc {
+        code: "E0606",
+        title: "the lossless solution violates the mission's constraints at some nodes",
+        explanation: "\
+Lossless convexification replaces ρ1 ≤ ‖T‖ by ‖T/m‖ ≤ σ with the bounds on σ; the theory says \
+‖T/m‖ = σ at the optimum, but not always (an objective that does not reward less fuel, such as \
+`minimize 0` or `maximize fuel`; a vertical descent from rest, above all with a pointing \
+constraint, Açıkmeşe, Carson & Blackmore 2013). Where the relaxation is loose the thrust can fall \
+below its minimum and the fuel burnt is σ's, not ‖T‖'s. `descent` evaluates every constraint of \
+the mission at every node on the physical trajectory (thrust T = u·m, mass e^z) and propagates \
+the model's own `der` equations: a violation beyond 1e-6 of the constraint's magnitude, or a \
+dynamics residual above 1e-3, makes the solution `inaccurate` (exit 3). The diagnostic names each \
+violated constraint with its nodes and the size of the violation, and the loose nodes (what \
+W0601 reports when nothing is violated).
+
+Fix: `convexify auto` recovers by successive convexification started from this solution (W0603); \
+or write `convexify successive`; or give the objective a reason to be tight (minimum fuel).",
+        example: "\
+mission M {
+    …
+    minimize 0                                   // any trajectory is optimal: ‖T‖ may fall below ρ1
+    subject to { norm(T) in 4000 N .. 50000 N }  // error: violated at nodes 0–40
+    convexify lossless
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // Warnings
     CodeDoc {
@@ -895,19 +948,21 @@ mission M {
     },
     CodeDoc {
         code: "W0601",
-        title: "lossless relaxation not tight at some nodes",
+        title: "lossless relaxation not tight at some nodes (now part of E0606)",
         explanation: "\
 Lossless convexification replaces the nonconvex thrust bound ρ1 ≤ ‖T‖ by σ ≥ ‖u‖ with the bounds \
 on σ (Açıkmeşe & Ploen 2007, Eq. 19); the theory says the optimum has ‖u‖ = σ at every node. \
-Numerically, or when the theory's conditions do not hold (e.g. an active state constraint over \
-an interval, a fixed tf far from optimal), ‖u‖ < σ can occur: the thrust then is below the \
-physical minimum at the listed nodes, and the trajectory is not flyable there.
+Where ‖u‖ < σ the thrust may be below its minimum and the mass follows −α σ m instead of the \
+model's −α ‖T‖, so the solution is not a trajectory of the mission. This used to be a warning \
+beside status `optimal`; it is now reported as part of error E0606 (status `inaccurate`, exit \
+3), which names the loose nodes, the constraints violated there and by how much. The code is \
+kept so that older reports and scripts still resolve it.
 
-Fix: check the listed nodes; use `time = search(…)` or let tf vary, refine the grid, or use \
-`convexify successive`, which enforces the lower bound directly.",
+Fix: see E0606.",
         example: "\
-// descent solve fig7.descent
-// warning[W0601]: lossless relaxation not tight at nodes 41..44 (max gap 3.2 %)
+// descent solve fig10.descent --mission Fig10
+// error[E0606]: the lossless solution of mission `Fig10` violates 1 constraint(s) and the
+//   model's dynamics at 1 node(s): not optimal (status inaccurate)
 ",
     },
     CodeDoc {
@@ -927,6 +982,29 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "W0603",
+        title: "`convexify auto` fell back to successive convexification",
+        explanation: "\
+Under `convexify auto` a point-mass mission is first solved by lossless convexification. When \
+that gives no answer — a solution that violates the mission's constraints at the nodes (E0606), \
+no solution without a proof that none exists (E0605), or a solver failure (E0603) — the mission \
+is solved by successive convexification instead: from the lossless solution as its initial \
+reference when there is one (at that solution's tf), else from the default reference (a \
+`search(a .. b)` tf becomes free time in [a, b]). The warning gives the lossless reason; the \
+status and numbers are successive convexification's. A proven infeasibility (E0601) is never \
+retried.
+
+Fix: nothing, if the successive result is what you want; write `convexify successive` to skip \
+the lossless attempt.",
+        example: "\
+mission M {
+    …
+    maximize fuel          // lossless is loose here: recovered by successive convexification
+    convexify auto
+}
+",
+    },
 ];
 
 #[cfg(test)]
@@ -942,7 +1020,7 @@ mod tests {
         "E0213", "E0214", "E0215", "E0216", "E0301", "E0302", "E0303", "E0304", "E0305", "E0306",
         "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315", "E0401",
         "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601", "E0602",
-        "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
+        "E0603", "E0604", "E0605", "E0606", "W0101", "W0201", "W0601", "W0602", "W0603",
     ];
 
     #[test]

@@ -2,10 +2,10 @@
 //! and independent numbers of refs/cases.md.
 
 use compiler::ir::{Mission, Tensor};
-use compiler::solve::{solve, SolveOptions, Solved};
+use compiler::solve::{SolveOptions, Solved};
 
 mod common;
-use common::{inputs, load, missions_dir};
+use common::{assert_honest_lossless, inputs, load, missions_dir, solve_lossless as solve};
 
 fn run(file: &str, name: &str) -> Solved {
     let m = load(file, name);
@@ -46,8 +46,16 @@ const FUEL_TOL: f64 = 5e-3;
 /// ~0.1 %), so tf moves by a few seconds with the grid; 5 %.
 const TF_TOL: f64 = 0.05;
 
-/// Invariants every lossless solution must satisfy.
-fn invariants(s: &Solved, expect_tight: bool) {
+/// Invariants every optimal lossless solution of a published case satisfies: optimal, and
+/// honestly so (`common::assert_honest_lossless`), with tighter bounds than the status needs.
+fn invariants(s: &Solved) {
+    assert!(
+        assert_honest_lossless(s),
+        "{}: {:?} {:?}",
+        s.mission,
+        s.report_status(),
+        s.diagnostics
+    );
     let c = &s.checks;
     assert!(
         c.max_violation_relative < 1e-6,
@@ -56,15 +64,12 @@ fn invariants(s: &Solved, expect_tight: bool) {
         c.max_violation_relative,
         c.worst_constraint
     );
-    if expect_tight {
-        assert!(
-            c.loose_nodes.is_empty(),
-            "{}: relaxation not tight at {:?}",
-            s.mission,
-            c.loose_nodes
-        );
-        assert!(s.warnings.is_empty());
-    }
+    assert!(
+        c.loose_nodes.is_empty(),
+        "{}: {:?}",
+        s.mission,
+        c.loose_nodes
+    );
     // RK4 of the model's own der equations under the piecewise-linear thrust, per interval.
     assert!(
         c.dynamics_relative < 1e-3,
@@ -104,12 +109,50 @@ fn acikmese_ploen_fig5_fig6_fig7_with_and_without_vertical_thrust() {
         let s = run(file, name);
         eprintln!("{}", s.summary());
         close(&s, fuel_ref, tf_ref);
-        invariants(&s, true);
+        invariants(&s);
         assert_eq!(
             s.nodes,
             s.tf as usize + 1,
             "step = 1 s gives N = tf intervals"
         );
+    }
+}
+
+/// The published numbers moved (missions/README.md): the tangent of ρ2 e^(−z) is now about the
+/// bottom of the mass band (the dry mass when it is above A&P's ln(m_wet − α ρ2 t)) and then
+/// re-centred on the solution, so less of the upper thrust bound is given up than with A&P's
+/// fixed expansion. Checked against an independent bound: the outer approximation (the secant
+/// of ρ2 e^(−z) over the band, a relaxation of the mission) at the same tf is below the
+/// mission's optimum there, and the solution is a trajectory of the mission, so the optimum lies
+/// between the two; the gap is at most 2.5e-4 of the fuel. The fuel is also no more than the
+/// independent solution's with A&P's expansion (+0.05 % for its Δt²/12 sign).
+#[test]
+fn published_fuel_lies_between_the_outer_bound_and_the_independent_solution() {
+    for (file, name, independent) in [
+        ("acikmese2007_fig5.descent", "Fig5", 388.03),
+        ("acikmese2007_fig6.descent", "Fig6", 390.54),
+        ("acikmese2007_fig7.descent", "Fig7", 398.22),
+        ("blackmore2010.descent", "MinimumLandingError", 398.90),
+        ("carson2011.descent", "Unconstrained", 199.04),
+        ("carson2011.descent", "Pointing90", 201.00),
+    ] {
+        let m = load(file, name);
+        let o = SolveOptions::default();
+        let s = solve(&m, &inputs(&m), &o).unwrap_or_else(|f| panic!("{:?}", f.diagnostics()));
+        invariants(&s);
+        let f = fuel(&s);
+        let lower = s.outer_objective.expect("the outer approximation solves");
+        eprintln!(
+            "{name}: outer {lower:.5} ≤ fuel {f:.5}, gap {:.2e}",
+            (f - lower) / f
+        );
+        assert!(lower <= f * (1.0 + 1e-7), "{name}: outer {lower} above {f}");
+        assert!((f - lower) / f < 2.5e-4, "{name}: gap {lower} .. {f}");
+        assert!(
+            f <= independent * (1.0 + 5e-4),
+            "{name}: {f} vs {independent}"
+        );
+        assert!(s.recentring.solves >= 1, "{name}: {:?}", s.recentring);
     }
 }
 
@@ -124,43 +167,46 @@ fn fig7_vertical_thrust_is_vertical_at_touchdown() {
 }
 
 #[test]
-fn fig10_vertical_descent_from_rest_reports_a_loose_relaxation() {
-    // Fig. 10: r0 = 5 km altitude, v0 = 0, no pointing (independent: 70 s / 293.40 kg).
+fn fig10_vertical_descent_from_rest_is_inaccurate_at_its_loose_node() {
+    // Fig. 10: r0 = 5 km altitude, v0 = 0, no pointing (independent: 70 s / 293.40 kg). A
+    // one-dimensional descent: where the thrust flips from down to up the optimum wants less
+    // than ρ1 at one node, which the relaxation allows (‖u‖ < σ). Not optimal: E0606, naming
+    // the node and the violation; the trajectory is still reported.
     let s = run("acikmese2007_fig10.descent", "Fig10");
     close(&s, 293.40, 70.0);
-    // A one-dimensional descent: at the switch from minimum to maximum thrust the optimum wants
-    // less than ρ1, which the relaxation allows (‖u‖ < σ). Reported, not hidden.
-    assert!(!s.checks.loose_nodes.is_empty());
-    assert_eq!(s.warnings[0].code, "W0601");
+    assert!(!assert_honest_lossless(&s));
+    assert_eq!(s.report_status(), runtime::ReportStatus::Inaccurate);
+    let loose = s.checks.loose_nodes.clone();
+    assert_eq!(loose.len(), 1, "{loose:?}");
+    let d = &s.diagnostics[0];
+    assert_eq!(d.code, "E0606");
     let report = s.report();
-    assert_eq!(
-        report.warnings[0].nodes,
-        s.checks
-            .loose_nodes
-            .iter()
-            .map(|&k| k as u32)
-            .collect::<Vec<_>>()
-    );
-    // Everywhere else the thrust bounds hold.
+    assert_eq!(report.warnings[0].code, "E0606");
+    assert_eq!(report.warnings[0].nodes, vec![loose[0] as u32]);
+    // Independently: at that node ‖T‖ is far below ρ1, everywhere else the bounds hold.
     for k in 0..s.nodes {
-        if s.checks.loose_nodes.contains(&k) {
-            continue;
-        }
         let t = s.data.thrust[k];
         let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-        assert!(
-            (4971.8 * (1.0 - 1e-6)..=13258.2 * (1.0 + 1e-6)).contains(&n),
-            "node {k}: {n}"
-        );
+        let slack = compiler::solve::CONSTRAINT_TOLERANCE * 13258.2;
+        let inside = (4971.8 - slack..=13258.2 + slack).contains(&n);
+        assert_eq!(inside, k != loose[0], "node {k}: {n}");
     }
+    let node = format!("({})", loose[0]);
+    assert!(d.primary.message.contains(&node), "{d:?}");
 }
 
 #[test]
 fn fig10_with_pointing_is_the_known_loose_case() {
-    // refs/cases.md: a vertical descent from rest with a pointing constraint is not tight.
+    // refs/cases.md: a vertical descent from rest with a pointing constraint is not tight. The
+    // relaxed optimum falls freely (u = 0) while σ burns fuel at ρ1: E0606 at those nodes.
     let s = run("acikmese2007_fig10.descent", "Fig10Pointing");
+    assert!(!assert_honest_lossless(&s));
     assert!(s.checks.loose_nodes.len() > 5, "{:?}", s.checks.loose_nodes);
-    assert_eq!(s.report().warnings[0].code, "W0601");
+    let report = s.report();
+    assert_eq!(report.status, runtime::ReportStatus::Inaccurate);
+    assert_eq!(report.warnings[0].code, "E0606");
+    let loose: Vec<u32> = s.checks.loose_nodes.iter().map(|&k| k as u32).collect();
+    assert!(loose.iter().all(|k| report.warnings[0].nodes.contains(k)));
     // Pointing within 90°: the thrust never points down.
     assert!(s.data.thrust.iter().all(|t| t[0] >= -1e-6));
 }
@@ -179,7 +225,7 @@ fn blackmore_minimum_landing_error_then_minimum_fuel() {
     close(&s, 398.90, 78.0);
     // Stage 2 never gives up stage 1's optimum beyond its tolerance (1e-3 relative, 1e-3 m floor).
     assert!(s.objective[0] <= s.stages[0].value + 1e-3 * s.stages[0].value.abs().max(1.0) + 1e-9);
-    invariants(&s, true);
+    invariants(&s);
 }
 
 #[test]
@@ -191,7 +237,7 @@ fn carson_pointing_free_and_within_90_degrees() {
         let s = run("carson2011.descent", name);
         eprintln!("{}", s.summary());
         close(&s, fuel_ref, tf_ref);
-        invariants(&s, true);
+        invariants(&s);
         let vmax = s
             .data
             .v
@@ -278,7 +324,7 @@ fn nodes_grid_searches_tf_continuously() {
     let s = solve(&m, &inputs(&m), &SolveOptions::default()).expect("solves");
     assert_eq!(s.nodes, 60);
     close(&s, 398.22, 78.0);
-    invariants(&s, true);
+    invariants(&s);
     // Continuous tf: not on an integer grid in general, and one solver reused (no rebuilds).
     assert!(s.stages[0].history.len() > 5);
 }
@@ -612,8 +658,14 @@ fn cli_writes_plot_and_json_trajectory() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Independent: 399.55 kg (refs/cases.md); the summary prints the fuel to 4 decimals.
     let summary = String::from_utf8_lossy(&out.stdout);
-    assert!(summary.contains("fuel = 399.5"), "{summary}");
+    let fuel: f64 = summary
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("fuel = "))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!((fuel - 399.55).abs() / 399.55 < FUEL_TOL, "{summary}");
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     let tr: runtime::Trajectory =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -632,7 +684,7 @@ fn during_windows_in_seconds_hold_on_their_nodes_only() {
     );
     let (m, _) = from_text(&src);
     let s = solve(&m, &inputs(&m), &SolveOptions::default()).expect("solves");
-    invariants(&s, true);
+    invariants(&s);
     let speed = |k: usize| s.data.v[k].iter().map(|x| x * x).sum::<f64>().sqrt();
     let inside: Vec<usize> = (0..s.nodes)
         .filter(|&k| s.data.t[k] >= 30.0 - 1e-9)
@@ -656,7 +708,7 @@ fn inputs_are_values_not_structure() {
     );
     let s = solve(&m, &x, &SolveOptions::default()).expect("solves");
     assert!((s.data.r[0][1] - 150.0).abs() < 1e-6 && (s.data.v[0][2] - 95.0).abs() < 1e-6);
-    invariants(&s, true);
+    invariants(&s);
 }
 
 #[test]
@@ -664,8 +716,8 @@ fn obstacle_windows_bind_and_hold() {
     // Two hill cones in `during` windows (fractions of tf) against the same mission without them.
     let hills = run("hill_avoidance.descent", "TwoHills");
     let flat = run("hill_avoidance.descent", "NoHills");
-    invariants(&hills, true);
-    invariants(&flat, true);
+    invariants(&hills);
+    invariants(&flat);
     assert!(
         fuel(&hills) >= fuel(&flat) - 1e-6,
         "{} vs {}",
@@ -674,7 +726,7 @@ fn obstacle_windows_bind_and_hold() {
     );
     // A terrain line over the first half, then a glide slope.
     let rim = run("mountain_rim.descent", "RimLanding");
-    invariants(&rim, true);
+    invariants(&rim);
 }
 
 /// The side view draws the floor each altitude constraint puts beneath the trajectory: for the

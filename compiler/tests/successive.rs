@@ -3,11 +3,11 @@
 //! Ploen 2007 Fig. 7).
 
 use compiler::ir::Mission;
-use compiler::successive::{solve, Options, SuccessiveSolved};
+use compiler::successive::{Options, SuccessiveSolved};
 use runtime::ScvxStatus;
 
 mod common;
-use common::{inputs, load, missions_dir};
+use common::{inputs, load, missions_dir, solve_successive as solve};
 
 fn run(m: &Mission, opts: &Options) -> SuccessiveSolved {
     match solve(m, &inputs(m), opts) {

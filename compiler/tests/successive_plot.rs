@@ -3,11 +3,11 @@
 //! 2-D case; Szmuk et al. 2016 drag mission).
 
 use compiler::successive::plot::{limits, roles};
-use compiler::successive::{solve, Options};
+use compiler::successive::Options;
 use runtime::{TimePanel, TrajectoryFigure};
 
 mod common;
-use common::{inputs, load, missions_dir};
+use common::{inputs, load, missions_dir, solve_successive as solve};
 
 /// The drag lander with bounds on ‖T‖ and `pointing` (relative to missions/).
 const DRAG_FIXTURE: &str = "../compiler/tests/fixtures/drag_thrust_bounds.descent";

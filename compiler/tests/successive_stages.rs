@@ -2,11 +2,11 @@
 //! and of `integral(…)` in constraints, end to end.
 
 use compiler::ir::Mission;
-use compiler::successive::{solve, Options, StageStart, SuccessiveSolved};
+use compiler::successive::{Options, StageStart, SuccessiveSolved};
 use runtime::ScvxStatus;
 
 mod common;
-use common::inputs;
+use common::{inputs, solve_successive as solve};
 
 fn load_source(text: &str, name: &str) -> Mission {
     let r = compiler::check::check_source("inline.descent", text);
@@ -268,7 +268,7 @@ mission Budget {{
     };
     let load = |text: &str| common::load_inline("budget-inline.descent", text, "Budget");
     let lossless_m = load(&mission("final(m) >= MSL.wet_mass - 395 kg", "lossless"));
-    let lossless = compiler::solve::solve(
+    let lossless = common::solve_lossless(
         &lossless_m,
         &inputs(&lossless_m),
         &compiler::solve::SolveOptions::default(),
@@ -362,7 +362,7 @@ fn cli_reports_every_stage() {
 fn fig7_free_time_integral_objective_matches_lossless() {
     let m = common::load("acikmese2007_fig7.descent", "Fig7");
     let lossless =
-        compiler::solve::solve(&m, &inputs(&m), &compiler::solve::SolveOptions::default())
+        common::solve_lossless(&m, &inputs(&m), &compiler::solve::SolveOptions::default())
             .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let fuel_lossless = lossless.objective[0];
     let text = std::fs::read_to_string(common::missions_dir().join("acikmese2007_fig7.descent"))
@@ -436,7 +436,7 @@ mission MaxMass {{
     let load = |text: String| common::load_inline("maxmass-inline.descent", &text, "MaxMass");
     let lm = load(text("lossless"));
     let lossless =
-        compiler::solve::solve(&lm, &inputs(&lm), &compiler::solve::SolveOptions::default())
+        common::solve_lossless(&lm, &inputs(&lm), &compiler::solve::SolveOptions::default())
             .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let m = load(text("successive { iterations = 100 }"));
     let s = run(&m, &Options::default());

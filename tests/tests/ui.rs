@@ -13,6 +13,10 @@
 //! Files whose name starts with `_` are only imported by other tests; they are not checked on
 //! their own (their markers still count whenever a test loads them).
 //!
+//! Files under `tests/ui/solve/` are also solved, the one mission of each as `descent solve`
+//! does it (lossless or successive, with `convexify auto`'s fallback), and the solve's
+//! diagnostics join the checker's: the snapshots of the solve-time codes (E06xx, W06xx).
+//!
 //! A test whose input has a line starting with `// known-bug:` documents a bug elsewhere (the
 //! markers say what should happen, the snapshot what happens now): its marker mismatches are
 //! expected, and once they disappear the test fails until the `known-bug` line is removed.
@@ -161,6 +165,37 @@ fn diff(expected: &str, actual: &str) -> String {
     out
 }
 
+/// What `descent solve` reports for the first mission of a checked file: the lossless or
+/// successive solve's diagnostics, after `convexify auto`'s fallback.
+fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
+    let Some(mission) = result.program.as_ref().and_then(|p| p.missions.first()) else {
+        return Vec::new();
+    };
+    let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let successive = |r: Result<compiler::successive::SuccessiveSolved, Vec<Diagnostic>>| {
+        r.map_or_else(|d| d, |s| s.warnings)
+    };
+    if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
+        return successive(compiler::successive::solve(
+            mission,
+            &inputs,
+            &Default::default(),
+        ));
+    }
+    let outcome = compiler::solve::solve(mission, &inputs, &Default::default());
+    if let Some(fb) = compiler::successive::fallback(mission, &outcome) {
+        return successive(compiler::successive::solve_fallback(
+            &fb,
+            &inputs,
+            &Default::default(),
+        ));
+    }
+    match outcome {
+        Ok(s) => s.diagnostics,
+        Err(f) => f.diagnostics(),
+    }
+}
+
 #[test]
 fn ui() {
     let root = ui_dir();
@@ -175,7 +210,11 @@ fn ui() {
     for input in inputs.iter().filter(|p| !is_helper(p)) {
         checked += 1;
         let name = relative(input, &root).unwrap_or_else(|| input.display().to_string());
-        let result = compiler::check::check(input, &DiskLoader);
+        let mut result = compiler::check::check(input, &DiskLoader);
+        if name.starts_with("solve/") {
+            let solved = solve_diagnostics(&result);
+            result.diagnostics.extend(solved);
+        }
         let sources = relativize(&result.sources, &root);
         // Messages may quote absolute paths (`looked for /…/imports/x.descent`): make them
         // relative too, so snapshots are the same on every machine.
@@ -311,7 +350,7 @@ fn complete_examples_of_the_manual_check_clean() {
 
 /// Every code the checker and the parser can report has at least one UI test marking it
 /// (E0214 comes from `--set` and is tested through the CLI; E04xx, E0504–E0505, E06xx and
-/// W06xx need convexification or a solve).
+/// W06xx need convexification or a solve: those of issue 8 are in `tests/ui/solve/`).
 #[test]
 fn every_check_time_code_has_a_ui_test() {
     let mut inputs = Vec::new();

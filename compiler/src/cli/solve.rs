@@ -1,7 +1,10 @@
 //! `descent solve FILE [--mission NAME] [--set NAME=VALUE]… [--json] [--trajectory PATH]
 //! [--plot PATH]`: check, apply the `--set` overrides (E0214 for a name that is no input), solve
-//! with `compiler::solve`, print the summary (or the `--json` report) and write the files.
-//! Exit 0 solved, 1 input error, 2 infeasible (E0601), 3 solver failure (E0603).
+//! with `compiler::solve` (or `compiler::successive`), print the summary (or the `--json`
+//! report) and write the files. Exit 0 optimal, 1 input error, 2 infeasible (E0601), 3 anything
+//! else (E0603 solver failure, E0605 no solution and no proof of infeasibility, E0606 a
+//! lossless solution that violates the mission's constraints: `inaccurate`). Under
+//! `convexify auto` the last three fall back to successive convexification (W0603).
 
 use std::path::PathBuf;
 
@@ -73,11 +76,20 @@ pub fn run(args: Args) -> u8 {
         mission.inputs.iter().map(|i| i.value.clone()).collect();
     // `convexify successive`, or `auto` on a model that is not a point mass.
     if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
-        return run_successive(&args, &result.sources, mission, &inputs);
+        let solved = compiler::successive::solve(mission, &inputs, &Default::default());
+        return run_successive(&args, &result.sources, solved, &inputs);
     }
-    match compiler::solve::solve(mission, &inputs, &compiler::solve::SolveOptions::default()) {
+    let outcome =
+        compiler::solve::solve(mission, &inputs, &compiler::solve::SolveOptions::default());
+    // `auto`: a lossless result that is no answer (not optimal, or no solution and no proof of
+    // infeasibility) is recovered by successive convexification.
+    if let Some(fb) = compiler::successive::fallback(mission, &outcome) {
+        let solved = compiler::successive::solve_fallback(&fb, &inputs, &Default::default());
+        return run_successive(&args, &result.sources, solved, &inputs);
+    }
+    match outcome {
         Ok(solved) => {
-            print_diagnostics(&result.sources, &solved.warnings);
+            print_diagnostics(&result.sources, &solved.diagnostics);
             if let Err(code) = write_outputs(
                 &args,
                 &solved.report(),
@@ -93,7 +105,13 @@ pub fn run(args: Args) -> u8 {
                     return EXIT_INPUT;
                 }
             }
-            EXIT_OK
+            // DESIGN.md: anything but `optimal` (here `inaccurate`: E0606, or the solver's
+            // reduced accuracy) is exit 3.
+            if solved.is_optimal() {
+                EXIT_OK
+            } else {
+                EXIT_SOLVER
+            }
         }
         Err(failure) => {
             print_diagnostics(&result.sources, &failure.diagnostics());
@@ -105,7 +123,8 @@ pub fn run(args: Args) -> u8 {
             match failure {
                 compiler::solve::Failure::Input(_) => EXIT_INPUT,
                 compiler::solve::Failure::Infeasible { .. } => EXIT_INFEASIBLE,
-                compiler::solve::Failure::Solver { .. } => EXIT_SOLVER,
+                compiler::solve::Failure::Solver { .. }
+                | compiler::solve::Failure::Inconclusive { .. } => EXIT_SOLVER,
             }
         }
     }
@@ -144,10 +163,10 @@ fn write_outputs(
 fn run_successive(
     args: &Args,
     sources: &compiler::SourceMap,
-    mission: &compiler::ir::Mission,
+    solved: Result<compiler::successive::SuccessiveSolved, Vec<dsl::Diagnostic>>,
     inputs: &[compiler::ir::Tensor],
 ) -> u8 {
-    let solved = match compiler::successive::solve(mission, inputs, &Default::default()) {
+    let solved = match solved {
         Ok(s) => s,
         Err(diagnostics) => {
             print_diagnostics(sources, &diagnostics);
@@ -175,7 +194,7 @@ fn run_successive(
             return EXIT_INPUT;
         }
     }
-    if solved.status == runtime::ScvxStatus::Converged {
+    if solved.report().status == runtime::ReportStatus::Optimal {
         EXIT_OK
     } else {
         EXIT_SOLVER

@@ -7,6 +7,10 @@
 //! Both run the same emission code ([`Emitter`]); the build records the pattern, a fill
 //! replays the triplets in the same order and scatters them through `runtime::Pattern`.
 //!
+//! The thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` are written as an inner (restriction) or outer
+//! (relaxation) approximation ([`Approximation`], values only), the lower bound as a
+//! second-order cone or an exponential cone ([`LowerBound`], part of the structure).
+//!
 //! Variables, node-major: `[r(3), v(3), z, u(3), σ]` at every node, then auxiliary epigraph
 //! variables. Variables are scaled (`x_phys = offset + scale · x`): positions by ‖r0‖,
 //! velocities by ‖v0‖, `u` and `σ` by ρ2/m_wet, `z` shifted by ln m_wet; each cone block is
@@ -18,7 +22,9 @@ use runtime::{Cone, ConeProgram, CscMatrix, Pattern, RowOrigin, TripletBuilder};
 use crate::convexify::deps::Deps;
 use crate::convexify::endpoint::{eval_at, Nodes};
 use crate::convexify::linear::{Form, Lin, NodeSel, Slot, VarRef};
-use crate::convexify::lossless::{Goal, Item, ItemKind, LosslessProblem, Params};
+use crate::convexify::lossless::{
+    mass_band, outer_quadratic_weight, Goal, Item, ItemKind, LosslessProblem, MassBand, Params,
+};
 use crate::discretize::{in_window, node_time, Scheme, Step};
 use crate::ir::{At, Node, Relation, Sense, Tensor};
 
@@ -44,7 +50,8 @@ pub enum TagKind {
     Dynamics(usize),
     /// `‖u‖ ≤ σ` (the lossless relaxation).
     Relaxation,
-    /// `ln(m_wet − α ρ2 t) ≤ z ≤ ln(m_wet − α ρ1 t)`.
+    /// The mass band ([`MassBand`]: A&P 2007 Eq. 34 for the discrete rows, and `z ≥ ln m_dry`
+    /// under a final mass bound).
     MassBounds,
     /// The epigraph of lexicographic stage `j`'s objective.
     Objective(usize),
@@ -88,6 +95,39 @@ pub struct Options {
     pub scheme: Scheme,
     /// Scale variables from the units and boundary values (see the module docs).
     pub scaling: bool,
+    /// How the lower thrust bound `σ ≥ ρ1 e^{−z}` is written (part of the structure).
+    pub lower_bound: LowerBound,
+}
+
+/// The form of the lower thrust bound `σ ≥ ρ1 e^{−z}` (a convex set: σ above a convex function).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LowerBound {
+    /// A second-order cone: the quadratic `ρ1 e^{−z_c}[1 − δ + c δ²/2]`, δ = z − z_c, about the
+    /// bottom `z_c` of the mass band (A&P 2007 Eq. 36 with c = 1: above the exponential on the
+    /// band, a restriction; the outer approximation takes the c ≤ 1 that puts it below).
+    Taylor,
+    /// Exact: `(ρ1/m_wet)(ln m_wet − z), ρ1/m_wet, σ` in Clarabel's exponential cone
+    /// `{(x, y, w): y e^{x/y} ≤ w}`, i.e. `ρ1 e^{−z} ≤ σ`.
+    Exponential,
+}
+
+/// Which approximation of the nonconvex thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` a fill
+/// writes (values only: both have the structure of [`Options::lower_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Approximation<'a> {
+    /// A restriction of the user's problem, so that a solution is a trajectory of it: the
+    /// upper bound is the tangent of `ρ2 e^{−z}` at `centre[k]` (below the function: A&P 2007
+    /// Eq. 36), by default at the bottom of the mass band; the lower bound exact or the
+    /// second-order Taylor form. Mass band rows: A&P 2007 Eq. 34, discrete
+    /// ([`crate::convexify::lossless::MassBand`]), with `z ≥ ln m_dry` when a final mass bound is
+    /// kept.
+    Inner { centre: Option<&'a [f64]> },
+    /// A relaxation of the user's problem, so that its infeasibility certificate proves the
+    /// user's problem infeasible: the upper bound is the secant of `ρ2 e^{−z}` over the mass
+    /// band (above the convex function on it), the lower bound exact or a quadratic below the
+    /// exponential on the band, and only band rows that every trajectory of the user's problem
+    /// meets.
+    Outer,
 }
 
 /// The fixed part of a lowered problem for one node count.
@@ -128,6 +168,8 @@ pub struct FillArgs<'a> {
     /// searches tf: they only bound the objective, so the search may ignore them and the
     /// driver checks them at the optimum (values only: the rows stay, deactivated).
     pub relax_final_mass: bool,
+    /// Inner (restriction) or outer (relaxation) approximation of the thrust bounds.
+    pub approximation: Approximation<'a>,
 }
 
 fn tag_index(lp: &LosslessProblem, kind: TagKind) -> u32 {
@@ -204,7 +246,7 @@ fn tag_table(lp: &LosslessProblem) -> Vec<RowTag> {
     tags.push(RowTag {
         kind: TagKind::MassBounds,
         span: thrust_span,
-        name: "mass bounds implied by the thrust bounds (m_wet − α ρ2 t ≤ m ≤ m_wet − α ρ1 t)"
+        name: "the mass band implied by the thrust bounds (m between its values at ρ2 and at ρ1 throughout, and m ≥ m_dry)"
             .into(),
     });
     for (j, o) in ms.objectives.iter().enumerate() {
@@ -236,6 +278,8 @@ enum Kind {
     Zero,
     Nonneg,
     Soc,
+    /// Three rows in Clarabel's exponential cone.
+    Exp,
 }
 
 /// A row `Σ coef · x_phys + constant` that must lie in the block's cone.
@@ -244,7 +288,8 @@ struct Row {
     constant: f64,
 }
 
-/// Rows of one cone class (zero, nonnegative, second-order), numbered within the class.
+/// Rows of one cone class (zero, nonnegative, second-order, exponential), numbered within the
+/// class.
 #[derive(Default)]
 struct Class {
     rows: usize,
@@ -259,9 +304,10 @@ struct Emitter<'a> {
     deps: &'a [Deps],
     nodes: usize,
     /// Blocks are collected per cone class and laid out as one zero cone, one nonnegative
-    /// cone, then the second-order cones: Clarabel's per-iteration work grows with the number
-    /// of cones, and hundreds of 1–3-row cones cost more than the rows themselves.
-    classes: [Class; 3],
+    /// cone, then the second-order cones, then the exponential cones: Clarabel's per-iteration
+    /// work grows with the number of cones, and hundreds of 1–3-row cones cost more than the
+    /// rows themselves.
+    classes: [Class; 4],
     trip: TripletBuilder,
     b: Vec<f64>,
     cones: Vec<Cone>,
@@ -334,6 +380,7 @@ impl Emitter<'_> {
             Kind::Zero => 0,
             Kind::Nonneg => 1,
             Kind::Soc => 2,
+            Kind::Exp => 3,
         };
         let class = &mut self.classes[ci];
         for (i, r) in rows.iter().enumerate() {
@@ -352,6 +399,8 @@ impl Emitter<'_> {
                             0.0
                         }
                     }
+                    // (0, 1, 2): 1·e^0 < 2, inside the exponential cone.
+                    Kind::Exp => i as f64,
                 }
             } else {
                 bs[i] * f
@@ -366,7 +415,8 @@ impl Emitter<'_> {
         class.rows += n;
     }
 
-    /// Lays the classes out in A: zero rows, nonnegative rows, second-order blocks.
+    /// Lays the classes out in A: zero rows, nonnegative rows, second-order blocks, exponential
+    /// blocks.
     fn finish(&mut self) {
         let mut offset = 0;
         let n = self.scale.len();
@@ -384,6 +434,9 @@ impl Emitter<'_> {
                 2 => self
                     .cones
                     .extend(class.socs.iter().map(|&d| Cone::SecondOrder(d))),
+                3 => self
+                    .cones
+                    .extend(std::iter::repeat_n(Cone::Exponential, class.rows / 3)),
                 _ => {}
             }
             offset += class.rows;
@@ -593,9 +646,9 @@ impl Emitter<'_> {
         t
     }
 
-    /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36) and the
-    /// relaxation `‖u‖ ≤ σ`.
-    fn thrust_rows(&mut self, k: usize, t: f64, p: &Params) {
+    /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36, as approximated by
+    /// `nb`) and the relaxation `‖u‖ ≤ σ`.
+    fn thrust_rows(&mut self, k: usize, p: &Params, nb: &NodeBounds) {
         let relax = tag_index(self.lp, TagKind::Relaxation);
         let bounds = tag_index(self.lp, TagKind::Constraint(self.lp.thrust_constraint));
         let mass = tag_index(self.lp, TagKind::MassBounds);
@@ -613,48 +666,74 @@ impl Emitter<'_> {
             });
         }
         self.block(Kind::Soc, &rows, RowOrigin { tag: relax, node }, true);
-        // z0(t) = ln(m_wet − α ρ2 t), kept above a tiny mass so that ln is defined.
-        let m_lo = (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet);
-        let m_hi = (p.m_wet - p.alpha * p.rho1 * t).max(1e-6 * p.m_wet);
-        let z0 = m_lo.ln();
-        let mu1 = p.rho1 * (-z0).exp();
-        let mu2 = p.rho2 * (-z0).exp();
-        // Lower bound, second-order cone: μ1 δ²/2 ≤ y with δ = z − z0, y = σ − μ1(1 − δ).
-        // With w = y/S, κ = μ1/S: (√κ δ)² ≤ 2w ⇔ ‖(2√κ δ, 2w − 1)‖ ≤ 2w + 1.
-        let s = (p.rho2 / p.m_wet).max(1e-12);
-        let kappa = (mu1 / s).max(0.0);
-        let w = |a: f64, b: f64| Row {
-            // a·(2w) + b with 2w = 2(σ + μ1 z − μ1(1 + z0))/S
-            terms: vec![(sigma, 2.0 * a / s), (z, 2.0 * a * mu1 / s)],
-            constant: -2.0 * a * mu1 * (1.0 + z0) / s + b,
+        let origin = RowOrigin { tag: bounds, node };
+        match nb.lower {
+            LowerRows::Taylor { centre, weight } => {
+                // σ ≥ μ1(1 − δ + c δ²/2), δ = z − z_c: with y = σ − μ1(1 − δ), w = y/S and
+                // κ = c μ1/S, (√κ δ)² ≤ 2w ⇔ ‖(2√κ δ, 2w − 1)‖ ≤ 2w + 1.
+                let mu1 = p.rho1 * (-centre).exp();
+                let s = (p.rho2 / p.m_wet).max(1e-12);
+                let kappa = (weight * mu1 / s).max(0.0);
+                let w = |b: f64| Row {
+                    // 2w + b with 2w = 2(σ + μ1 z − μ1(1 + z_c))/S
+                    terms: vec![(sigma, 2.0 / s), (z, 2.0 * mu1 / s)],
+                    constant: -2.0 * mu1 * (1.0 + centre) / s + b,
+                };
+                let delta = Row {
+                    terms: vec![(z, 2.0 * kappa.sqrt())],
+                    constant: -2.0 * kappa.sqrt() * centre,
+                };
+                self.block(Kind::Soc, &[w(1.0), delta, w(-1.0)], origin, true);
+            }
+            LowerRows::Exponential => {
+                // (y0 (ln m_wet − z), y0, σ) ∈ K_exp with y0 = ρ1/m_wet: y0 e^{ln m_wet − z} ≤ σ.
+                let y0 = p.rho1 / p.m_wet;
+                let rows = [
+                    Row {
+                        terms: vec![(z, -y0)],
+                        constant: y0 * p.m_wet.ln(),
+                    },
+                    Row {
+                        terms: Vec::new(),
+                        constant: y0,
+                    },
+                    Row {
+                        terms: vec![(sigma, 1.0)],
+                        constant: 0.0,
+                    },
+                ];
+                self.block(Kind::Exp, &rows, origin, true);
+            }
+        }
+        // Upper bound, linear: σ ≤ v + slope (z − z_c) (a tangent or a secant of ρ2 e^{−z}).
+        let (upper, on) = match nb.upper {
+            Some(l) => (l, true),
+            None => (
+                UpperLine {
+                    centre: 0.0,
+                    value: 1.0,
+                    slope: 0.0,
+                },
+                false,
+            ),
         };
-        let delta = Row {
-            terms: vec![(z, 2.0 * kappa.sqrt())],
-            constant: -2.0 * kappa.sqrt() * z0,
+        let row = Row {
+            terms: vec![(sigma, -1.0), (z, upper.slope)],
+            constant: upper.value - upper.slope * upper.centre,
         };
-        let lower = [w(1.0, 1.0), delta, w(1.0, -1.0)];
-        self.block(Kind::Soc, &lower, RowOrigin { tag: bounds, node }, true);
-        // Upper bound, linear: σ ≤ μ2 (1 − δ).
-        let upper = Row {
-            terms: vec![(sigma, -1.0), (z, -mu2)],
-            constant: mu2 * (1.0 + z0),
-        };
-        self.block(
-            Kind::Nonneg,
-            &[upper],
-            RowOrigin { tag: bounds, node },
-            true,
-        );
+        self.block(Kind::Nonneg, &[row], origin, on);
         if k > 0 {
+            let origin = RowOrigin { tag: mass, node };
             let lo = Row {
                 terms: vec![(z, 1.0)],
-                constant: -z0,
+                constant: -nb.band_lo.unwrap_or(0.0),
             };
+            self.block(Kind::Nonneg, &[lo], origin, nb.band_lo.is_some());
             let hi = Row {
                 terms: vec![(z, -1.0)],
-                constant: m_hi.ln(),
+                constant: nb.band_hi,
             };
-            self.block(Kind::Nonneg, &[lo, hi], RowOrigin { tag: mass, node }, true);
+            self.block(Kind::Nonneg, &[hi], origin, true);
         }
     }
 
@@ -873,6 +952,125 @@ impl Emitter<'_> {
     }
 }
 
+/// The lower thrust bound's rows at one node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LowerRows {
+    /// `σ ≥ ρ1 e^{−z_c}(1 − δ + c δ²/2)`, δ = z − z_c.
+    Taylor {
+        centre: f64,
+        weight: f64,
+    },
+    Exponential,
+}
+
+/// `σ ≤ value + slope · (z − centre)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct UpperLine {
+    centre: f64,
+    value: f64,
+    slope: f64,
+}
+
+/// What the thrust and mass-band rows of one node say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct NodeBounds {
+    lower: LowerRows,
+    /// `None`: no upper bound (row written inactive).
+    upper: Option<UpperLine>,
+    /// `z ≥ band_lo` (`None`: row inactive) and `z ≤ band_hi`.
+    band_lo: Option<f64>,
+    band_hi: f64,
+}
+
+/// The tangent of `ρ2 e^{−z}` at `c`: below the convex function everywhere.
+fn tangent(rho2: f64, c: f64) -> UpperLine {
+    let v = rho2 * (-c).exp();
+    UpperLine {
+        centre: c,
+        value: v,
+        slope: -v,
+    }
+}
+
+/// The secant of `ρ2 e^{−z}` over `[a, b]`: above the convex function on the interval.
+fn secant(rho2: f64, a: f64, b: f64) -> UpperLine {
+    let v = rho2 * (-a).exp();
+    let w = (b - a).max(0.0);
+    let slope = if w > 0.0 { v * (-w).exp_m1() / w } else { -v };
+    UpperLine {
+        centre: a,
+        value: v,
+        slope,
+    }
+}
+
+/// The rows of node `k` for the fill's [`Approximation`] (see there and [`MassBand`]).
+fn node_bounds(
+    p: &Params,
+    band: &MassBand,
+    floor: Option<f64>,
+    k: usize,
+    t: f64,
+    args: &FillArgs,
+    form: LowerBound,
+) -> NodeBounds {
+    let hi = band.hi[k];
+    let lower = |centre: f64, weight: f64| match form {
+        LowerBound::Taylor => LowerRows::Taylor { centre, weight },
+        LowerBound::Exponential => LowerRows::Exponential,
+    };
+    // The final mass bound keeps every z_k ≥ ln m_dry (z never increases), unless the search
+    // has left that bound out.
+    let kept_floor = floor.filter(|_| !args.relax_final_mass);
+    match args.approximation {
+        Approximation::Inner { centre } => {
+            // Without a band (the mass could be used up) the inner problem keeps A&P's
+            // continuous bound, kept above a tiny mass so that ln is defined.
+            let base = band.lo[k]
+                .unwrap_or_else(|| (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet).ln())
+                .min(hi);
+            // The quadratic and the default tangent about the lowest mass the solution can
+            // have; under a relaxed final mass bound any solution kept meets it at every node.
+            let bottom = floor.map_or(base, |f| base.max(f)).min(hi);
+            let row_lo = kept_floor.map_or(base, |f| base.max(f)).min(hi);
+            let c = centre
+                .and_then(|c| c.get(k).copied())
+                .filter(|c| c.is_finite())
+                .unwrap_or(bottom);
+            NodeBounds {
+                lower: lower(bottom, 1.0),
+                upper: Some(tangent(p.rho2, c)),
+                band_lo: Some(row_lo),
+                band_hi: hi,
+            }
+        }
+        Approximation::Outer => {
+            let lo = match (band.lo[k], kept_floor) {
+                (Some(b), Some(f)) => Some(b.max(f)),
+                (None, Some(f)) => Some(f),
+                (b, None) => b,
+            }
+            .map(|l| l.min(hi));
+            match lo {
+                Some(lo) => NodeBounds {
+                    lower: lower(lo, outer_quadratic_weight(hi - lo)),
+                    upper: Some(secant(p.rho2, lo, hi)),
+                    band_lo: Some(lo),
+                    band_hi: hi,
+                },
+                // No lower mass bound: the tangent of ρ1 e^{−z} at the top of the band is
+                // below it everywhere, and nothing bounds σ from above.
+                None => NodeBounds {
+                    lower: lower(hi, 0.0),
+                    upper: None,
+                    band_lo: None,
+                    band_hi: hi,
+                },
+            }
+        }
+    }
+}
+
 /// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
 /// tf searches): 1 → 941, 3 → 933, 10 → 876, 30 → 943; see docs/performance.md.
 const Z_SCALE: f64 = 10.0;
@@ -988,8 +1186,19 @@ fn emit<'a>(
     for it in &lp.items {
         e.item(it, args, &p)?;
     }
+    let band = mass_band(&p, step.ws, step.ws1, nodes);
+    let floor = lp.final_mass_floor(args.inputs);
     for k in 0..nodes {
-        e.thrust_rows(k, node_time(k, nodes, args.tf), &p);
+        let nb = node_bounds(
+            &p,
+            &band,
+            floor,
+            k,
+            node_time(k, nodes, args.tf),
+            args,
+            options.lower_bound,
+        );
+        e.thrust_rows(k, &p, &nb);
     }
     e.goals(args, &p)?;
     // Normalize the objective.

@@ -16,11 +16,37 @@ use crate::ir::{At, ConstraintExpr, ExprId, Relation, Tensor};
 /// A node is tight when `σ − ‖u‖ ≤ TIGHTNESS_TOLERANCE · σ`.
 pub const TIGHTNESS_TOLERANCE: f64 = 1e-4;
 
+/// A user constraint holds at a node when it is violated by at most this, relative to the
+/// magnitude of its sides on the trajectory (floored by the trajectory's own magnitude in the
+/// constraint's dimension). The solver's tolerances are 1e-8 on the scaled program; mapped back
+/// (m = e^z, T = u·m) the published cases stay below 2e-7 of it, solutions with the exponential
+/// cone below 2e-6 (a loose relaxation violates the thrust bounds by percent).
+pub const CONSTRAINT_TOLERANCE: f64 = 1e-5;
+
+/// The dynamics hold when RK4 (5 substeps, thrust linear between nodes) of the model's own
+/// `der` equations from every node ends within this of the next node, relative to each state's
+/// magnitude. The trapezoid's own error at `step = 1 s` is ≈ 1e-5 on the published cases; a
+/// loose relaxation burns σ·m of thrust's worth of fuel instead of ‖T‖ and shows here.
+pub const DYNAMICS_TOLERANCE: f64 = 1e-2;
+
+/// A user constraint that does not hold at some nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violated {
+    /// Index into `Mission::constraints`.
+    pub constraint: usize,
+    /// The nodes where it is violated beyond [`CONSTRAINT_TOLERANCE`], increasing.
+    pub nodes: Vec<usize>,
+    /// The largest violation, SI, at `worst_node`, and relative (see [`CONSTRAINT_TOLERANCE`]).
+    pub worst: f64,
+    pub worst_relative: f64,
+    pub worst_node: usize,
+}
+
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Checks {
     /// `(σ_k − ‖u_k‖) / σ_k` at every node.
     pub relaxation_gap: Vec<f64>,
-    /// Nodes where the relaxation is not tight (W0601).
+    /// Nodes where the relaxation is not tight (part of E0606).
     pub loose_nodes: Vec<usize>,
     /// Largest violation of a user constraint at its nodes, SI, and relative to the
     /// constraint's magnitude over the trajectory.
@@ -28,13 +54,49 @@ pub struct Checks {
     pub max_violation_relative: f64,
     /// The constraint with the largest relative violation.
     pub worst_constraint: Option<usize>,
+    /// Every constraint violated beyond [`CONSTRAINT_TOLERANCE`] at some node.
+    pub violated: Vec<Violated>,
     /// Largest per-interval defect of an RK4 propagation (multiple shooting, thrust linear
     /// between nodes), SI, and relative to each state's magnitude.
     pub dynamics_residual: f64,
     pub dynamics_relative: f64,
+    /// The state (index into `Model::states`) and the interval's end node of the largest
+    /// relative defect.
+    pub dynamics_worst: Option<(usize, usize)>,
     /// Time spent in the constraint checks and in the propagation, ms.
     pub constraints_ms: f64,
     pub propagation_ms: f64,
+}
+
+impl Checks {
+    /// The user's constraints hold at the nodes, the relaxation is tight (so that the mass
+    /// follows the model's `der m = −α‖T‖` at every node) and the dynamics residual is small.
+    pub fn holds(&self) -> bool {
+        self.violated.is_empty() && self.loose_nodes.is_empty() && self.dynamics_hold()
+    }
+
+    /// The RK4 residual is within [`DYNAMICS_TOLERANCE`] (not NaN: a propagation that failed
+    /// does not hold).
+    pub fn dynamics_hold(&self) -> bool {
+        self.dynamics_relative <= DYNAMICS_TOLERANCE
+    }
+
+    /// Every node where some constraint is violated or the relaxation is loose, increasing;
+    /// the dynamics' worst node when only the propagation fails.
+    pub fn violated_nodes(&self) -> Vec<usize> {
+        let mut ks: Vec<usize> = self
+            .violated
+            .iter()
+            .flat_map(|v| v.nodes.iter().copied())
+            .chain(self.loose_nodes.iter().copied())
+            .collect();
+        if ks.is_empty() && !self.dynamics_hold() {
+            ks.extend(self.dynamics_worst.map(|w| w.1));
+        }
+        ks.sort_unstable();
+        ks.dedup();
+        ks
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -80,6 +142,13 @@ pub fn run(
             At::Final => vec![n - 1],
             At::Path(w) => (0..n).filter(|&k| in_window(w, k, n, tf)).collect(),
         };
+        let mut found = Violated {
+            constraint: ci,
+            nodes: Vec::new(),
+            worst: 0.0,
+            worst_relative: 0.0,
+            worst_node: 0,
+        };
         for (l, rel, r) in sides {
             // Magnitude of both sides over the whole trajectory.
             let mut scale = 0.0f64;
@@ -108,13 +177,29 @@ pub fn run(
                         Relation::Le => (x - y).max(0.0),
                         Relation::Ge => (y - x).max(0.0),
                     };
+                    let v = if v.is_nan() { f64::INFINITY } else { v };
                     c.max_violation = c.max_violation.max(v);
                     if v / scale > c.max_violation_relative {
                         c.max_violation_relative = v / scale;
                         c.worst_constraint = Some(ci);
                     }
+                    if v / scale > CONSTRAINT_TOLERANCE {
+                        if found.nodes.last() != Some(&k) {
+                            found.nodes.push(k);
+                        }
+                        if v / scale > found.worst_relative {
+                            found.worst = v;
+                            found.worst_relative = v / scale;
+                            found.worst_node = k;
+                        }
+                    }
                 }
             }
+        }
+        if !found.nodes.is_empty() {
+            found.nodes.sort_unstable();
+            found.nodes.dedup();
+            c.violated.push(found);
         }
     }
     c.constraints_ms = t_constraints.elapsed().as_secs_f64() * 1e3;
@@ -174,20 +259,22 @@ pub fn run(
         c.dynamics_residual = p.max_residual;
         // Relative: each state's defect over that state's largest magnitude on the trajectory.
         let mut offs = 0;
-        for &len in &sizes {
+        for (state, &len) in sizes.iter().enumerate() {
             let mut mag = 0.0f64;
-            let mut worst = 0.0f64;
+            let mut worst = (0.0f64, 0);
             for k in 0..n {
                 for i in 0..len {
                     let j = k * nx + offs + i;
                     mag = mag.max(x[j].abs());
-                    if k > 0 {
-                        worst = worst.max((p.states[j] - x[j]).abs());
+                    let e = (p.states[j] - x[j]).abs();
+                    if k > 0 && (e > worst.0 || e.is_nan()) {
+                        worst = (if e.is_nan() { f64::INFINITY } else { e }, k);
                     }
                 }
             }
-            if mag > 0.0 {
-                c.dynamics_relative = c.dynamics_relative.max(worst / mag);
+            if mag > 0.0 && worst.0 / mag > c.dynamics_relative {
+                c.dynamics_relative = worst.0 / mag;
+                c.dynamics_worst = Some((state, worst.1));
             }
             offs += len;
         }
@@ -216,22 +303,114 @@ fn characteristic(dim: crate::ir::Dim, d: &NodeData) -> f64 {
     }
 }
 
-/// W0601: the lossless relaxation is not tight at some nodes.
-pub fn w0601(lp: &LosslessProblem, loose: &[usize]) -> Diagnostic {
-    let span = lp
-        .mission
-        .constraints
-        .get(lp.thrust_constraint)
-        .map_or(lp.mission.span, |c| c.span);
-    let list = ranges(loose);
-    let tname = &lp.mission.model.controls[lp.pm.thrust].name;
-    Diagnostic::warning(
-        "W0601",
-        format!("lossless relaxation not tight at {} node(s): {list}", loose.len()),
+/// E0606: the lossless solution is not a trajectory of the mission: it violates the user's
+/// constraints at some nodes, or its relaxation `‖u‖ ≤ σ` is loose (there the mass follows
+/// `−α σ m`, not the model's `−α ‖T‖`: what W0601 used to report), or the model's dynamics
+/// propagated from the nodes do not reach the next ones. Status `inaccurate`. Names each
+/// violated constraint by its span with the nodes and the size of the violation.
+pub fn e0606(lp: &LosslessProblem, c: &Checks, d: &NodeData) -> Diagnostic {
+    let ms = &lp.mission;
+    let span_of = |ci: usize| ms.constraints.get(ci).map_or(ms.span, |c| c.span);
+    let mut worst: Vec<&Violated> = c.violated.iter().collect();
+    worst.sort_by(|a, b| b.worst_relative.total_cmp(&a.worst_relative));
+    let nodes = c.violated_nodes();
+    let tname = &ms.model.controls[lp.pm.thrust].name;
+    let mname = &ms.model.states[lp.pm.m].name;
+    let time = |k: usize| d.t.get(k).copied().unwrap_or(f64::NAN);
+    let describe = |v: &Violated| {
+        let unit = ms
+            .constraints
+            .get(v.constraint)
+            .map(|con| match &con.expr {
+                crate::ir::ConstraintExpr::Compare { lhs, .. } => ms.exprs.get(*lhs).dim,
+                crate::ir::ConstraintExpr::Between { value, .. } => ms.exprs.get(*value).dim,
+            })
+            .map_or(String::new(), super::unit_text);
+        format!(
+            "violated at {} node(s) ({}) by up to {} {unit} at node {} (t = {:.1} s), {:.1e} of its magnitude",
+            v.nodes.len(),
+            ranges(&v.nodes),
+            significant(v.worst),
+            v.worst_node,
+            time(v.worst_node),
+            v.worst_relative
+        )
+    };
+    let loose = (!c.loose_nodes.is_empty()).then(|| {
+        let (k, gap) = c
+            .loose_nodes
+            .iter()
+            .map(|&k| (k, c.relaxation_gap.get(k).copied().unwrap_or(f64::NAN)))
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        format!(
+            "the relaxation ‖{tname}/{mname}‖ ≤ σ is loose at {} node(s) ({}): there the mass follows −α·σ·{mname}, not `der {mname} = −α‖{tname}‖`, by up to {:.1} % (node {k}, t = {:.1} s)",
+            c.loose_nodes.len(),
+            ranges(&c.loose_nodes),
+            100.0 * gap,
+            time(k)
+        )
+    });
+    let thrust_span = span_of(lp.thrust_constraint);
+    let (span, label) = match (worst.first(), &loose) {
+        (Some(v), _) => (span_of(v.constraint), describe(v)),
+        (None, Some(l)) => (thrust_span, l.clone()),
+        (None, None) => (
+            thrust_span,
+            format!(
+                "the thrust bounds hold at the nodes, but the dynamics do not (residual {:.1e})",
+                c.dynamics_relative
+            ),
+        ),
+    };
+    let mut what = Vec::new();
+    if !c.violated.is_empty() {
+        what.push(format!("{} constraint(s)", c.violated.len()));
+    }
+    if loose.is_some() || !c.dynamics_hold() {
+        what.push("the model's dynamics".to_string());
+    }
+    let mut diag = Diagnostic::error(
+        "E0606",
+        format!(
+            "the lossless solution of mission `{}` violates {} at {} node(s): not optimal (status inaccurate)",
+            ms.name,
+            what.join(" and "),
+            nodes.len()
+        ),
         span,
     )
-    .with_label(format!("at these nodes ‖{tname}‖ is below the slack σ·m, so the thrust bounds may not hold"))
-    .with_note("known cases: a purely vertical descent (e.g. from rest), above all with a pointing constraint (Açıkmeşe, Carson & Blackmore 2013); the thrust bounds are not guaranteed at these nodes")
+    .with_label(label);
+    for v in worst.iter().skip(1) {
+        diag = diag.with_secondary(span_of(v.constraint), describe(v));
+    }
+    if let (Some(l), false) = (&loose, worst.is_empty()) {
+        diag = diag.with_secondary(thrust_span, l.clone());
+    }
+    if !c.dynamics_hold() {
+        let state = c
+            .dynamics_worst
+            .and_then(|(i, _)| ms.model.states.get(i))
+            .map_or("a state", |s| s.name.as_str());
+        let node = c.dynamics_worst.map_or(0, |w| w.1);
+        diag = diag.with_note(format!(
+            "the model's own `der` equations, propagated from each node, miss the next one by up to {:.1e} of `{state}`'s magnitude (at node {node}; tolerance {DYNAMICS_TOLERANCE:.0e})",
+            c.dynamics_relative
+        ));
+    }
+    if loose.is_some() {
+        diag = diag.with_note("lossless convexification is exact only where ‖T/m‖ = σ (Açıkmeşe & Ploen 2007); known loose cases: an objective that does not reward less fuel (`minimize 0`, `maximize fuel`), a vertical descent from rest, above all with a pointing constraint (Açıkmeşe, Carson & Blackmore 2013)");
+    }
+    diag.with_help("under `convexify auto` this solution is the initial reference of successive convexification, which enforces the thrust bounds and the mass flow directly; or write `convexify successive`")
+}
+
+/// `x` to 4 significant digits (`864.2`, `0.08810`, `4971`): what a message needs, and no more
+/// digits than the solver's tolerances make stable.
+fn significant(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.digits$}")
 }
 
 /// `0–3, 7, 9–12`.

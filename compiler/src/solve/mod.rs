@@ -1,12 +1,17 @@
 //! The mission solve driver under lossless convexification.
 //!
-//! `solve` = [`lossless`](crate::convexify::lossless()) → tf search (golden section, runtime) →
-//! for each tf: [`fill`](crate::lower::fill) + `Solver::update` + solve, rebuilding the
-//! [`Structure`] and the solver only when the node count changes → lexicographic stages →
-//! back to physical variables (`m = e^z`, `T = u·m`) → post-solve checks: relaxation tightness,
-//! the largest violation of the user's constraints at the nodes (evaluated on the physical
-//! trajectory), and an RK4 propagation of the model's own `der` equations under the
-//! piecewise-linear thrust.
+//! `solve` = [`lossless`](crate::convexify::lossless()) → the lower thrust bound's form
+//! ([`choose_lower_bound`]) → tf search (golden section, runtime) → for each tf: the inner
+//! approximation (a restriction of the thrust bounds), and when it has no solution the outer
+//! one (a relaxation: a checked certificate proves the tf infeasible, a solution moves the
+//! inner tangent onto its mass profile) — each solve a [`fill`](crate::lower::fill) +
+//! `Solver::update`, rebuilding the [`Structure`] and the solver only when the node count
+//! changes → at the chosen tf, the outer bound and the tangent re-centred on the solution
+//! until it settles ([`Recentring`]) → lexicographic stages → back to physical variables
+//! (`m = e^z`, `T = u·m`) → post-solve checks, which decide the status: relaxation tightness,
+//! the user's constraints at the nodes (on the physical trajectory), and an RK4 propagation of
+//! the model's own `der` equations under the piecewise-linear thrust (E0606 when one fails).
+//! docs/language.md §9.2 states what each status means.
 
 mod checks;
 #[cfg(test)]
@@ -25,17 +30,20 @@ use runtime::{
 
 use crate::convexify::deps;
 use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::convexify::lossless::{lossless, Goal, ItemKind, LosslessProblem};
+use crate::convexify::lossless::{
+    lossless, mass_band, taylor_excess, Goal, ItemKind, LosslessProblem,
+};
 use crate::discretize::{node_count, node_time, Scheme};
 use crate::ir::{
     At, ConstraintExpr, Dim, Grid, Mission, Node, OutputKind, Relation, Sense, Shape, Tensor,
     TimeOfFlight,
 };
 use crate::lower::{
-    fill_into, FillArgs, Filled, LowerError, Options, Structure, TagKind, PER_NODE,
+    fill_into, Approximation, FillArgs, Filled, LowerBound, LowerError, Options, Structure,
+    TagKind, PER_NODE,
 };
 
-pub use checks::{Checks, TIGHTNESS_TOLERANCE};
+pub use checks::{Checks, Violated, CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE, TIGHTNESS_TOLERANCE};
 
 /// Options of a solve that are not in the mission file.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,8 +54,14 @@ pub struct SolveOptions {
     pub scaling: bool,
     /// Relative tolerance by which a later lexicographic stage may give up an earlier optimum.
     pub stage_tolerance: f64,
-    /// Skip the post-solve checks (benchmarks of the search alone).
+    /// Skip the post-solve checks (benchmarks of the search alone). Without them a solution's
+    /// status is the solver's alone: nothing verifies the user's constraints at the nodes.
     pub checks: bool,
+    /// The form of the lower thrust bound; `None` chooses per mission ([`choose_lower_bound`]).
+    pub lower_bound: Option<LowerBound>,
+    /// Re-centre the upper thrust bound's tangent on the solved mass profile at the optimal tf
+    /// until it settles (off: the fixed expansion point of A&P 2007, for comparisons).
+    pub recentre: bool,
 }
 
 impl Default for SolveOptions {
@@ -57,6 +71,8 @@ impl Default for SolveOptions {
             scaling: true,
             stage_tolerance: 1e-3,
             checks: true,
+            lower_bound: None,
+            recentre: true,
         }
     }
 }
@@ -100,8 +116,21 @@ pub struct Solved {
     /// Scalar outputs (`fuel`), SI.
     pub outputs: Vec<(String, f64)>,
     pub checks: Checks,
-    /// Warnings (W0601) as diagnostics, for rendering.
-    pub warnings: Vec<Diagnostic>,
+    /// What the checks found, for rendering: E0606 (an error: the user's constraints or the
+    /// dynamics do not hold at the nodes — a loose relaxation among them —, status
+    /// `inaccurate`).
+    pub diagnostics: Vec<Diagnostic>,
+    /// The form of the lower thrust bound, and the worst restriction the Taylor form would
+    /// have made ([`lower_bound_excess`]).
+    pub lower_bound: LowerBound,
+    pub taylor_excess: f64,
+    /// The re-centring of the upper bound's tangent at the last stage's tf.
+    pub recentring: Recentring,
+    /// The last stage's objective on the outer approximation at this tf (with
+    /// [`SolveOptions::recentre`]): a bound on the mission's optimum at this tf from the other
+    /// side (below it for a minimized objective), so that the optimum lies between it and
+    /// the solution's objective.
+    pub outer_objective: Option<f64>,
     pub solver_iterations: u32,
     pub solves: u32,
     pub timing: TimingMs,
@@ -130,6 +159,14 @@ pub enum Failure {
         report: Box<SolveReport>,
         best: Option<Box<NodeData>>,
     },
+    /// No solution, and no proof that there is none (E0605): exit 3. `relaxed` is the outer
+    /// approximation's solution at `tf` when it has one (it may violate the thrust bounds).
+    Inconclusive {
+        diagnostic: Box<Diagnostic>,
+        report: Box<SolveReport>,
+        relaxed: Option<Box<NodeData>>,
+        tf: f64,
+    },
 }
 
 impl Failure {
@@ -137,36 +174,99 @@ impl Failure {
         match self {
             Failure::Input(_) => 1,
             Failure::Infeasible { .. } => 2,
-            Failure::Solver { .. } => 3,
+            Failure::Solver { .. } | Failure::Inconclusive { .. } => 3,
         }
     }
 
     pub fn diagnostics(&self) -> Vec<Diagnostic> {
         match self {
             Failure::Input(d) => d.clone(),
-            Failure::Infeasible { diagnostic, .. } | Failure::Solver { diagnostic, .. } => {
-                vec![(**diagnostic).clone()]
-            }
+            Failure::Infeasible { diagnostic, .. }
+            | Failure::Solver { diagnostic, .. }
+            | Failure::Inconclusive { diagnostic, .. } => vec![(**diagnostic).clone()],
         }
     }
 
     pub fn report(&self) -> Option<&SolveReport> {
         match self {
             Failure::Input(_) => None,
-            Failure::Infeasible { report, .. } | Failure::Solver { report, .. } => Some(report),
+            Failure::Infeasible { report, .. }
+            | Failure::Solver { report, .. }
+            | Failure::Inconclusive { report, .. } => Some(report),
         }
     }
+}
+
+/// What the solves at one tf established.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    /// A solution of the inner approximation (a restriction): a trajectory of the user's
+    /// problem.
+    Solved,
+    /// The outer approximation (a relaxation) is infeasible, its certificate checked
+    /// ([`runtime::check_farkas`]): so is the user's problem at this tf.
+    Infeasible,
+    /// The inner approximation has no solution and the outer one does (or its certificate does
+    /// not hold up): the user's problem may or may not be feasible at this tf.
+    Inconclusive,
+    /// The solver failed.
+    Failed,
 }
 
 /// One solve at one tf.
 struct Run {
     status: Status,
+    verdict: Verdict,
     x: Vec<f64>,
     z: Vec<f64>,
     iterations: u32,
     params: crate::convexify::lossless::Params,
     /// The program as solved, kept for certificates when there is no solution.
     program: Option<runtime::ConeProgram>,
+}
+
+impl Run {
+    fn with(mut self, verdict: Verdict) -> Run {
+        self.verdict = verdict;
+        self
+    }
+}
+
+/// The settings of the one retry after a numerical failure (see `Engine::run`): measured on
+/// Fig. 7 with a 300 kg fuel budget, where tf 53–66 s failed numerically with the defaults
+/// (static regularization 1e-8, step fraction 0.99) and are decided with these.
+pub const RETRY_REGULARIZATION: f64 = 1e-7;
+pub const RETRY_STEP_FRACTION: f64 = 0.9;
+
+/// A certificate proves infeasibility for every scaled trajectory with all variables within
+/// ±`PROOF_BOX` (‖x‖₂ ≤ PROOF_BOX·√n): the lowering scales positions by ‖r0‖, velocities by ‖v0‖,
+/// σ and u by ρ2/m_wet and z − ln m_wet by 10, so this box holds every trajectory with a
+/// physical meaning.
+pub const PROOF_BOX: f64 = 1e3;
+
+/// Re-centring stops when no node's `z = ln m` moves by more than this (the tangent's error at
+/// the solution is then below `RECENTRE_SHIFT²/2` = 5e-9 of ρ2 e^{−z}, under the solver's
+/// feasibility tolerance), when the objective stops improving (by more than 1e-7 of itself:
+/// the solver's accuracy), or after [`RECENTRE_LIMIT`] solves.
+pub const RECENTRE_SHIFT: f64 = 1e-4;
+pub const RECENTRE_LIMIT: u32 = 30;
+
+/// How the re-centring of the upper thrust bound's tangent went at the solution's tf.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Recentring {
+    /// Solves spent re-centring.
+    pub solves: u32,
+    /// The largest move of `z = ln m` at any node in the last re-centring solve.
+    pub shift: f64,
+    /// The shift fell below [`RECENTRE_SHIFT`].
+    pub settled: bool,
+}
+
+/// `z_k = ln m_k` of every node of an unscaled solver iterate.
+fn mass_profile(x: &[f64], nodes: usize) -> Vec<f64> {
+    (0..nodes)
+        .map(|k| x.get(k * PER_NODE + 6).copied().unwrap_or(f64::NAN))
+        .collect()
 }
 
 /// Holds the structure and the Clarabel solver for the current node count.
@@ -181,15 +281,19 @@ struct Engine<'a> {
     iterations: u32,
     solves: u32,
     rebuilds: u32,
+    /// Solves repeated after a numerical failure.
+    retries: u32,
 }
 
 impl Engine<'_> {
+    /// One solve at `tf` with the given approximation of the thrust bounds.
     fn run(
         &mut self,
         tf: f64,
         stage: usize,
         bounds: &[f64],
         relax_final_mass: bool,
+        approximation: Approximation,
     ) -> Result<Run, Failure> {
         let grid = self.lp.mission.horizon.grid;
         let nodes = node_count(grid, tf);
@@ -199,6 +303,7 @@ impl Engine<'_> {
             stage,
             bounds,
             relax_final_mass,
+            approximation,
         };
         let t0 = Instant::now();
         let lp = self.lp;
@@ -224,19 +329,189 @@ impl Engine<'_> {
             return Err(solver_diag(lp, "no solver"));
         };
         let t0 = Instant::now();
-        let sol = solver.solve();
-        self.solve += t0.elapsed().as_secs_f64();
+        let mut sol = solver.solve();
         self.iterations += sol.iterations;
         self.solves += 1;
+        // Near the edge of feasibility Clarabel can lose its way (numerical error, insufficient
+        // progress) on a program whose status it decides with a stronger static regularization
+        // and shorter steps; retried once, then the settings are restored.
+        if matches!(
+            sol.status,
+            Status::NumericalError | Status::InsufficientProgress
+        ) {
+            let robust = Settings {
+                static_regularization_constant: self
+                    .settings
+                    .static_regularization_constant
+                    .max(RETRY_REGULARIZATION),
+                max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
+                ..self.settings.clone()
+            };
+            if solver.update_settings(&robust).is_ok() {
+                sol = solver.solve();
+                self.iterations += sol.iterations;
+                self.solves += 1;
+                self.retries += 1;
+                let _ = solver.update_settings(&self.settings);
+            }
+        }
+        self.solve += t0.elapsed().as_secs_f64();
         let program = (!sol.status.has_solution()).then(|| filled.program.clone());
+        let verdict = if sol.status.has_solution() {
+            Verdict::Solved
+        } else {
+            Verdict::Failed
+        };
         Ok(Run {
             status: sol.status,
+            verdict,
             x: filled.unscale(&sol.x),
             z: sol.z,
             iterations: sol.iterations,
             params: filled.params,
             program,
         })
+    }
+
+    /// Everything one tf can establish: the inner approximation (the thrust bounds' tangent at
+    /// the bottom of the mass band); if it is infeasible, the outer approximation, whose
+    /// checked certificate proves the user's problem infeasible, or whose solution's mass
+    /// profile is a better place for the tangent, solved once more.
+    fn evaluate(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        relax_final_mass: bool,
+    ) -> Result<Run, Failure> {
+        let inner = Approximation::Inner { centre: None };
+        let first = self.run(tf, stage, bounds, relax_final_mass, inner)?;
+        if first.status.has_solution() {
+            return Ok(first);
+        }
+        // A solver limit (the user's `max_iter`, `time_limit`) or an unbounded program is the
+        // answer at this tf; an infeasible restriction, or one the solver lost its way on near
+        // the edge of feasibility, is worth the outer approximation.
+        if matches!(
+            first.status,
+            Status::MaxIterations | Status::MaxTime | Status::DualInfeasible
+        ) || first.status.is_unbounded()
+        {
+            return Ok(first.with(Verdict::Failed));
+        }
+        let outer = self.run(tf, stage, bounds, relax_final_mass, Approximation::Outer)?;
+        if outer.status.is_infeasible() {
+            let proven = outer.program.as_ref().is_some_and(|p| {
+                runtime::check_farkas(p, &outer.z)
+                    .is_some_and(|c| c.radius >= PROOF_BOX * (p.n as f64).sqrt())
+            });
+            let verdict = if proven {
+                Verdict::Infeasible
+            } else {
+                Verdict::Inconclusive
+            };
+            return Ok(outer.with(verdict));
+        }
+        if !outer.status.has_solution() {
+            let verdict = if first.status.is_infeasible() {
+                Verdict::Inconclusive
+            } else {
+                Verdict::Failed
+            };
+            return Ok(first.with(verdict));
+        }
+        let nodes = node_count(self.lp.mission.horizon.grid, tf);
+        let centre = mass_profile(&outer.x, nodes);
+        let again = self.run(
+            tf,
+            stage,
+            bounds,
+            relax_final_mass,
+            Approximation::Inner {
+                centre: Some(&centre),
+            },
+        )?;
+        if again.status.has_solution() {
+            Ok(again)
+        } else {
+            // Keep the relaxed solution: what is known (and a start for other methods).
+            Ok(outer.with(Verdict::Inconclusive))
+        }
+    }
+
+    /// At the solution's tf: the outer approximation (the bound from the other side), then
+    /// [`Engine::recentre`]. (Starting the re-centring from the outer solution's mass profile
+    /// instead was measured on Fig. 7, the false-infeasible lander and `LongCoast`: the same
+    /// fuel to 1e-4 kg for one more solve.) Returns the outer run too.
+    fn refine(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run,
+        value: impl Fn(&Run) -> Option<f64>,
+    ) -> Result<(Run, Recentring, Option<Run>), Failure> {
+        let outer = self.run(tf, stage, bounds, false, Approximation::Outer)?;
+        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
+        Ok((run, info, Some(outer)))
+    }
+
+    /// Re-centres the upper bound's tangent on the solved mass profile until it settles: each
+    /// inner problem contains the previous solution (the tangent at `z*` is exact there), so
+    /// the objective never gets worse, and at a settled profile the tangent is the bound itself
+    /// wherever it is active (a convex-concave procedure; Lipp & Boyd 2016). Values only: the
+    /// same structure, refilled.
+    fn recentre(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run,
+        value: impl Fn(&Run) -> Option<f64>,
+    ) -> Result<(Run, Recentring), Failure> {
+        let nodes = node_count(self.lp.mission.horizon.grid, tf);
+        let mut best = start;
+        let mut best_value = value(&best);
+        let mut info = Recentring::default();
+        while info.solves < RECENTRE_LIMIT {
+            let centre = mass_profile(&best.x, nodes);
+            let next = self.run(
+                tf,
+                stage,
+                bounds,
+                false,
+                Approximation::Inner {
+                    centre: Some(&centre),
+                },
+            )?;
+            info.solves += 1;
+            if !next.status.has_solution() {
+                break;
+            }
+            let v = value(&next);
+
+            // Monotone up to the solver's tolerance; a worse value ends the procedure.
+            let worse = match (v, best_value) {
+                (Some(v), Some(b)) => v > b + 1e-7 * b.abs().max(1.0),
+                (None, _) => true,
+                _ => false,
+            };
+            if worse {
+                break;
+            }
+            info.shift = mass_profile(&next.x, nodes)
+                .iter()
+                .zip(&centre)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            best = next;
+            best_value = v;
+            if info.shift <= RECENTRE_SHIFT {
+                info.settled = true;
+                break;
+            }
+        }
+        Ok((best, info))
     }
 }
 
@@ -355,24 +630,8 @@ fn goal_sense(g: &Goal) -> Sense {
     }
 }
 
-/// Constant lower bounds on the final mass (`final { m >= m_dry }`).
 fn final_mass_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Vec<f64> {
-    let pt = crate::eval::Point {
-        inputs,
-        ..crate::eval::Point::EMPTY
-    };
-    lp.items
-        .iter()
-        .filter(|it| it.kind == ItemKind::MassBound && it.rel == Relation::Ge)
-        .filter(|it| it.at == At::Final || matches!(lp.mission.exprs.node(it.lhs), Node::Final(_)))
-        .filter_map(|it| {
-            crate::eval::eval(&lp.mission.exprs, it.rhs, &pt)
-                .ok()?
-                .data
-                .first()
-                .copied()
-        })
-        .collect()
+    lp.final_mass_bounds(inputs)
 }
 
 /// Stage `j` improves with a larger final mass (minimum fuel).
@@ -484,6 +743,65 @@ pub fn physical_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Option<(f64, 
     Some((t_min, t_max))
 }
 
+/// The second-order Taylor lower bound is used when it raises the minimum thrust by at most
+/// this fraction anywhere in the mass band ([`lower_bound_excess`]); otherwise the lower bound
+/// is the exact exponential cone. See docs/performance.md for the measured costs.
+pub const TAYLOR_TOLERANCE: f64 = 1e-3;
+
+/// How much the second-order Taylor lower bound `ρ1 e^{−z_c}(1 − δ + δ²/2)` (A&P 2007 Eq. 36)
+/// raises the minimum thrust at worst: the largest [`taylor_excess`] over the nodes at `tf` of
+/// the mass band above its bottom (`ln m_dry` when a final mass bound is kept). 0 when ρ1 = 0.
+pub fn lower_bound_excess(
+    lp: &LosslessProblem,
+    inputs: &[Tensor],
+    tf: f64,
+    grid: Grid,
+    scheme: Scheme,
+) -> f64 {
+    let Some(p) = lp.params(inputs) else {
+        return f64::INFINITY;
+    };
+    if p.rho1 <= 0.0 {
+        return 0.0;
+    }
+    if !(tf.is_finite() && tf > 0.0 && p.m_wet > 0.0) {
+        return f64::INFINITY;
+    }
+    let nodes = node_count(grid, tf).max(2);
+    let step = crate::discretize::Step::new(scheme, tf / (nodes - 1) as f64);
+    let band = mass_band(&p, step.ws, step.ws1, nodes);
+    let floor = lp.final_mass_floor(inputs);
+    (0..nodes)
+        .map(|k| {
+            let t = node_time(k, nodes, tf);
+            let hi = band.hi[k];
+            let base = band.lo[k]
+                .unwrap_or_else(|| (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet).ln());
+            let bottom = floor.map_or(base, |f| base.max(f)).min(hi);
+            taylor_excess(hi - bottom)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The lower thrust bound's form for a mission: the second-order cone while its restriction
+/// stays within [`TAYLOR_TOLERANCE`] at the longest tf the solve may try, else the exponential
+/// cone; and that worst-case restriction.
+pub fn choose_lower_bound(
+    lp: &LosslessProblem,
+    inputs: &[Tensor],
+    tf_max: f64,
+    grid: Grid,
+    scheme: Scheme,
+) -> (LowerBound, f64) {
+    let excess = lower_bound_excess(lp, inputs, tf_max, grid, scheme);
+    let form = if excess <= TAYLOR_TOLERANCE {
+        LowerBound::Taylor
+    } else {
+        LowerBound::Exponential
+    };
+    (form, excess)
+}
+
 /// Solves a checked mission with lossless convexification.
 pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Result<Solved, Failure> {
     let start = Instant::now();
@@ -507,12 +825,27 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
     let scheme = opts
         .scheme
         .unwrap_or_else(|| Scheme::from_ir(mission.horizon.method));
+    let tf_max = match mission.horizon.time {
+        TimeOfFlight::Fixed(tf) => tf,
+        TimeOfFlight::Search { lo, hi } => physical_bounds(&lp, inputs)
+            .filter(|&(a, b)| a.max(lo) <= b.min(hi))
+            .map_or(hi, |(_, b)| b.min(hi)),
+        TimeOfFlight::Free { guess, .. } => guess,
+    };
+    let (lower_bound, taylor_excess) = match opts.lower_bound {
+        Some(form) => (
+            form,
+            lower_bound_excess(&lp, inputs, tf_max, mission.horizon.grid, scheme),
+        ),
+        None => choose_lower_bound(&lp, inputs, tf_max, mission.horizon.grid, scheme),
+    };
     let mut engine = Engine {
         lp: &lp,
         inputs,
         options: Options {
             scheme,
             scaling: opts.scaling,
+            lower_bound,
         },
         settings,
         cache: None,
@@ -521,15 +854,19 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
         iterations: 0,
         solves: 0,
         rebuilds: 0,
+        retries: 0,
     };
     let dps = deps::all(&lp.mission.exprs);
     let stages = lp.goals.len().max(1);
     let mut bounds: Vec<f64> = Vec::new();
     let mut results: Vec<StageResult> = Vec::new();
     let mut best_run: Option<(f64, Run)> = None;
+    let mut recentring = Recentring::default();
+    let mut outer_objective = None;
     for stage in 0..stages {
         let mut best: Option<(f64, f64, Run)> = None; // (value, tf, run)
         let mut first_infeasible: Option<(f64, Run)> = None;
+        let mut first_inconclusive: Option<(f64, Run)> = None;
         let mut last_failed: Option<(f64, Run)> = None;
         let mut fatal: Option<Failure> = None;
         // The top of the tf bracket when the fuel budget narrowed it (for E0601).
@@ -542,30 +879,39 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
             if fatal.is_some() {
                 return None;
             }
-            let run = match engine.run(tf, stage, &bounds, relax) {
+            let run = match engine.evaluate(tf, stage, &bounds, relax) {
                 Ok(r) => r,
                 Err(f) => {
                     fatal = Some(f);
                     return None;
                 }
             };
-            if run.status.has_solution() {
-                let nodes = node_count(lp.mission.horizon.grid, tf);
-                let d = node_data(&run.x, nodes, tf);
-                let v = goal_value(&lp, &dps, stage, &d, tf, inputs)?;
-                if best.as_ref().is_none_or(|b| sign * v < sign * b.0) {
-                    best = Some((v, tf, run));
+            match run.verdict {
+                Verdict::Solved => {
+                    let nodes = node_count(lp.mission.horizon.grid, tf);
+                    let d = node_data(&run.x, nodes, tf);
+                    let v = goal_value(&lp, &dps, stage, &d, tf, inputs)?;
+                    if best.as_ref().is_none_or(|b| sign * v < sign * b.0) {
+                        best = Some((v, tf, run));
+                    }
+                    Some(sign * v)
                 }
-                Some(sign * v)
-            } else {
-                if run.status.is_infeasible() {
+                Verdict::Infeasible => {
                     if first_infeasible.is_none() {
                         first_infeasible = Some((tf, run));
                     }
-                } else {
-                    last_failed = Some((tf, run));
+                    None
                 }
-                None
+                Verdict::Inconclusive => {
+                    if first_inconclusive.is_none() {
+                        first_inconclusive = Some((tf, run));
+                    }
+                    None
+                }
+                Verdict::Failed => {
+                    last_failed = Some((tf, run));
+                    None
+                }
             }
         };
         let history: Vec<(f64, Option<f64>)> = match mission.horizon.time {
@@ -646,8 +992,9 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
                 if m_n.is_nan() || dry.iter().any(|&c| m_n < c * (1.0 - 1e-7)) {
                     let tf = *tf;
                     best = None;
-                    match engine.run(tf, stage, &bounds, false) {
-                        Ok(r) if r.status.has_solution() => {
+                    let r = engine.evaluate(tf, stage, &bounds, false)?;
+                    match r.verdict {
+                        Verdict::Solved => {
                             let v = goal_value(
                                 &lp,
                                 &dps,
@@ -659,12 +1006,36 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
                             .unwrap_or(f64::NAN);
                             best = Some((v, tf, r));
                         }
-                        Ok(r) if r.status.is_infeasible() => first_infeasible = Some((tf, r)),
-                        Ok(r) => last_failed = Some((tf, r)),
-                        Err(f) => return Err(f),
+                        Verdict::Infeasible => {
+                            // The other tf tried were judged with the bound left out: only
+                            // this one's proof stands.
+                            first_infeasible = Some((tf, r));
+                            first_inconclusive = None;
+                            last_failed = None;
+                        }
+                        Verdict::Inconclusive => first_inconclusive = Some((tf, r)),
+                        Verdict::Failed => last_failed = Some((tf, r)),
                     }
                 }
             }
+        }
+        // At the chosen tf: the outer approximation (a bound from the other side, and a mass
+        // profile to put the tangent on), then the tangent moved onto the solution until it
+        // settles.
+        if let Some((v, tf, run)) = best.take_if(|_| opts.recentre) {
+            let nodes = node_count(lp.mission.horizon.grid, tf);
+            let value = |r: &Run| {
+                goal_value(&lp, &dps, stage, &node_data(&r.x, nodes, tf), tf, inputs)
+                    .map(|v| sign * v)
+            };
+            let (run, info, outer) = engine.refine(tf, stage, &bounds, run, value)?;
+            let v = goal_value(&lp, &dps, stage, &node_data(&run.x, nodes, tf), tf, inputs)
+                .unwrap_or(v);
+            recentring = info;
+            outer_objective = outer.filter(|o| o.status.has_solution()).and_then(|o| {
+                goal_value(&lp, &dps, stage, &node_data(&o.x, nodes, tf), tf, inputs)
+            });
+            best = Some((v, tf, run));
         }
         match best {
             Some((v, tf, run)) => {
@@ -689,8 +1060,11 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
                     &lp,
                     stage,
                     history,
-                    first_infeasible,
-                    last_failed,
+                    Unsolved {
+                        infeasible: first_infeasible,
+                        inconclusive: first_inconclusive,
+                        failed: last_failed,
+                    },
                     &engine,
                     timing,
                     cut,
@@ -734,9 +1108,10 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
     } else {
         Checks::default()
     };
-    let mut warnings = Vec::new();
-    if !checks.loose_nodes.is_empty() {
-        warnings.push(checks::w0601(&lp, &checks.loose_nodes));
+    // The user's constraints and the model's own dynamics at the nodes decide the status.
+    let mut diagnostics = Vec::new();
+    if opts.checks && !checks.holds() {
+        diagnostics.push(checks::e0606(&lp, &checks, &data));
     }
     let timing = TimingMs {
         compile: engine.compile * 1e3,
@@ -753,7 +1128,11 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
         data,
         outputs,
         checks,
-        warnings,
+        diagnostics,
+        lower_bound,
+        taylor_excess,
+        recentring,
+        outer_objective,
         solver_iterations: engine.iterations,
         solves: engine.solves,
         timing,
@@ -770,8 +1149,7 @@ fn no_solution(
     lp: &LosslessProblem,
     stage: usize,
     history: Vec<(f64, Option<f64>)>,
-    infeasible: Option<(f64, Run)>,
-    failed: Option<(f64, Run)>,
+    unsolved: Unsolved,
     engine: &Engine,
     timing: TimingMs,
     cut: Option<f64>,
@@ -799,6 +1177,16 @@ fn no_solution(
         warnings: Vec::new(),
         stages: Vec::new(),
     };
+    // Infeasible only when every tf tried was proven so.
+    let Unsolved {
+        infeasible,
+        inconclusive,
+        failed,
+    } = unsolved;
+    let infeasible = infeasible.filter(|_| inconclusive.is_none() && failed.is_none());
+    if let (None, Some((tf, run))) = (&infeasible, inconclusive) {
+        return inconclusive_failure(lp, tf, run, &tried, report);
+    }
     match (infeasible, failed) {
         (Some((tf, run)), _) => {
             let mut d = Diagnostic::error(
@@ -808,7 +1196,8 @@ fn no_solution(
             )
             .with_label(format!(
                 "no trajectory satisfies every constraint (tf tried: {tried})"
-            ));
+            ))
+            .with_note("proven on an outer approximation of the thrust bounds (the secant of ρ2 e^(−z) over the mass band, the lower bound exact or below it), a problem that contains the mission's: its infeasibility certificate was checked independently of the solver");
             let nodes = node_count(ms.horizon.grid, tf);
             let structure_tags = crate::lower::Structure::build(
                 lp,
@@ -820,6 +1209,7 @@ fn no_solution(
                     stage,
                     bounds: &[],
                     relax_final_mass: false,
+                    approximation: Approximation::Outer,
                 },
             )
             .map(|s| s.tags)
@@ -960,6 +1350,65 @@ fn no_solution(
     }
 }
 
+/// The tf that could not be solved, by what the solves there established.
+struct Unsolved {
+    infeasible: Option<(f64, Run)>,
+    inconclusive: Option<(f64, Run)>,
+    failed: Option<(f64, Run)>,
+}
+
+/// E0605: the inner approximation found no solution at `tf` and the outer one did not prove
+/// that none exists.
+fn inconclusive_failure(
+    lp: &LosslessProblem,
+    tf: f64,
+    run: Run,
+    tried: &str,
+    mut report: SolveReport,
+) -> Failure {
+    let ms = &lp.mission;
+    let nodes = node_count(ms.horizon.grid, tf);
+    let relaxed = run
+        .status
+        .has_solution()
+        .then(|| Box::new(node_data(&run.x, nodes, tf)));
+    report.status = ReportStatus::Failed;
+    report.tf = tf;
+    if let Some(b) = &relaxed {
+        report.nodes = b.t.len();
+        push_final(&mut report, lp, b);
+    }
+    let span = ms
+        .constraints
+        .get(lp.thrust_constraint)
+        .map_or(ms.span, |c| c.span);
+    let d = Diagnostic::error(
+        "E0605",
+        format!(
+            "lossless convexification found no trajectory for mission `{}` at tf = {tf:.2} s, but cannot prove that none exists",
+            ms.name
+        ),
+        ms.span,
+    )
+    .with_label(format!("tf tried: {tried}"))
+    .with_secondary(
+        span,
+        if relaxed.is_some() {
+            "a relaxation of these thrust bounds has a solution, their convex restriction has none"
+        } else {
+            "neither the restriction nor the relaxation of these thrust bounds could be solved"
+        },
+    )
+    .with_note("lossless convexification solves a convex restriction of the thrust bounds ρ1 ≤ ‖T‖ ≤ ρ2 in z = ln m (Açıkmeşe & Ploen 2007); when it is empty, only a relaxation whose certificate proves infeasibility may say `infeasible`")
+    .with_help("use `convexify successive` (or `convexify auto`, which falls back to it), or change tf");
+    Failure::Inconclusive {
+        diagnostic: Box::new(d),
+        report: Box::new(report),
+        relaxed,
+        tf,
+    }
+}
+
 /// `85 s` or `131 values in 20–150 s`.
 fn tried_text(history: &[(f64, Option<f64>)]) -> String {
     match history {
@@ -1044,7 +1493,7 @@ impl Solved {
         }
         let mut report = SolveReport {
             mission: self.mission.clone(),
-            status: ReportStatus::from(self.status),
+            status: self.report_status(),
             method: Method::Lossless,
             tf: self.tf,
             nodes: self.nodes,
@@ -1077,14 +1526,30 @@ impl Solved {
             };
             report.final_state.push(s.name.clone(), v);
         }
-        for w in &self.warnings {
+        for w in &self.diagnostics {
+            let nodes = self.checks.violated_nodes();
             report.warnings.push(ReportWarning {
                 code: w.code.to_string(),
                 message: w.message.clone(),
-                nodes: self.checks.loose_nodes.iter().map(|&k| k as u32).collect(),
+                nodes: nodes.iter().map(|&k| k as u32).collect(),
             });
         }
         report
+    }
+
+    /// `optimal` only when the solver says so and the user's constraints and the dynamics hold
+    /// at the nodes (DESIGN.md: statuses mean what they say); `inaccurate` when they do not.
+    pub fn report_status(&self) -> ReportStatus {
+        if self.diagnostics.iter().any(|d| d.code == "E0606") {
+            ReportStatus::Inaccurate
+        } else {
+            ReportStatus::from(self.status)
+        }
+    }
+
+    /// The solution can be flown as reported: status `optimal`.
+    pub fn is_optimal(&self) -> bool {
+        self.report_status() == ReportStatus::Optimal
     }
 
     /// One row per node: t, states, controls (physical: thrust in N, mass in kg), node-wise
@@ -1260,12 +1725,16 @@ impl Solved {
 
     /// A short human summary (what `descent solve` prints without `--json`).
     pub fn summary(&self) -> String {
+        let word = match self.report_status() {
+            ReportStatus::Optimal => "optimal",
+            ReportStatus::Infeasible => "infeasible",
+            ReportStatus::Inaccurate => "inaccurate",
+            ReportStatus::MaxIterations => "max_iterations",
+            ReportStatus::Failed => "failed",
+        };
         let mut s = format!(
-            "mission {}: {} (lossless), tf = {:.2} s, {} nodes\n",
-            self.mission,
-            self.status.contract_word(),
-            self.tf,
-            self.nodes
+            "mission {}: {word} (lossless), tf = {:.2} s, {} nodes\n",
+            self.mission, self.tf, self.nodes
         );
         for (j, v) in self.objective.iter().enumerate() {
             s += &format!("  objective {}: {v:.6}\n", j + 1);
@@ -1281,6 +1750,22 @@ impl Solved {
             self.checks.max_violation_relative,
             self.checks.dynamics_relative,
             if self.checks.loose_nodes.is_empty() { "tight".to_string() } else { format!("not tight at {} nodes", self.checks.loose_nodes.len()) }
+        );
+        s += &format!(
+            "  thrust bounds: lower {}, upper tangent re-centred {} times ({})\n",
+            match self.lower_bound {
+                LowerBound::Taylor => format!(
+                    "second-order Taylor (restriction ≤ {:.1e})",
+                    self.taylor_excess
+                ),
+                LowerBound::Exponential => "exact (exponential cone)".to_string(),
+            },
+            self.recentring.solves,
+            if self.recentring.settled {
+                "settled".to_string()
+            } else {
+                format!("last shift {:.1e} in ln m", self.recentring.shift)
+            }
         );
         s += &format!(
             "  {} solves, {} interior-point iterations; compile {:.1} ms, solve {:.1} ms, total {:.1} ms\n",

@@ -20,13 +20,14 @@ fn fig7_fixed_78s_reaches_the_independent_fuel() {
 #[test]
 fn refill_changes_values_only_and_matches_a_fresh_build() {
     use crate::convexify::lossless;
-    use crate::lower::{fill, fill_into, FillArgs, Options, Structure};
+    use crate::lower::{fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure};
     let m = mission(&fig7());
     let lp = lossless(&m).expect("lossless applies");
     let x = inputs(&m);
     let opts = Options {
         scheme: Scheme::Trapezoid,
         scaling: true,
+        lower_bound: LowerBound::Taylor,
     };
     let args = |tf: f64, stage: usize| FillArgs {
         tf,
@@ -34,6 +35,7 @@ fn refill_changes_values_only_and_matches_a_fresh_build() {
         stage,
         bounds: &[],
         relax_final_mass: false,
+        approximation: Approximation::Inner { centre: None },
     };
     let s = Structure::build(&lp, 60, opts, &args(70.0, 0)).unwrap();
     let mut a = fill(&s, &lp, &args(70.0, 0)).unwrap();
@@ -62,7 +64,7 @@ fn refill_changes_values_only_and_matches_a_fresh_build() {
 #[test]
 fn every_row_has_a_tag_in_the_table() {
     use crate::convexify::lossless;
-    use crate::lower::{fill, FillArgs, Options, Structure};
+    use crate::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure};
     let m = mission(&fig7());
     let lp = lossless(&m).unwrap();
     let x = inputs(&m);
@@ -72,6 +74,7 @@ fn every_row_has_a_tag_in_the_table() {
         stage: 0,
         bounds: &[],
         relax_final_mass: false,
+        approximation: Approximation::Inner { centre: None },
     };
     let s = Structure::build(
         &lp,
@@ -79,6 +82,7 @@ fn every_row_has_a_tag_in_the_table() {
         Options {
             scheme: Scheme::Trapezoid,
             scaling: true,
+            lower_bound: LowerBound::Taylor,
         },
         &args,
     )
@@ -95,18 +99,44 @@ fn scaling_is_kept_only_if_it_does_not_cost_iterations() {
     let mut c = fig7();
     c.time = TimeOfFlight::Fixed(78.0);
     let m = mission(&c);
-    let on = solve(&m, &inputs(&m), &SolveOptions::default()).unwrap();
+    // One solve each (no re-centring): the scaling's effect on one interior-point solve.
+    let once = SolveOptions {
+        recentre: false,
+        ..Default::default()
+    };
+    let on = solve(&m, &inputs(&m), &once).unwrap();
     let off = solve(
         &m,
         &inputs(&m),
         &SolveOptions {
             scaling: false,
-            ..Default::default()
+            ..once
         },
     )
     .unwrap();
-    // Same optimum either way.
-    assert!((on.objective[0] - off.objective[0]).abs() < 1e-5 * on.objective[0]);
+    // Same optimum either way: without scaling, Clarabel's default tolerances (1e-8 in the
+    // program's own units) stop 2.5e-5 of the fuel short, so the unscaled program is solved to
+    // 1e-12 for the comparison.
+    let mut tight = m.clone();
+    tight.solver.entries = ["tol_gap_rel", "tol_gap_abs", "tol_feas"]
+        .iter()
+        .map(|k| (k.to_string(), 1e-12))
+        .collect();
+    let exact = solve(
+        &tight,
+        &inputs(&m),
+        &SolveOptions {
+            scaling: false,
+            ..once
+        },
+    )
+    .unwrap();
+    assert!(
+        (on.objective[0] - exact.objective[0]).abs() < 1e-6 * on.objective[0],
+        "{} vs {}",
+        on.objective[0],
+        exact.objective[0]
+    );
     assert!(
         on.solver_iterations <= off.solver_iterations,
         "{} vs {}",

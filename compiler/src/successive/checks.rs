@@ -19,6 +19,10 @@ pub struct Checks {
     pub max_state_error: f64,
     /// Largest violation of any constraint at the nodes (`max(h, 0)`, `|h|` for equalities).
     pub node_violation: f64,
+    /// The same relative to each constraint row's magnitude over the nodes (the largest sum of
+    /// the absolute values of its terms at any node): comparable across units. Violations below
+    /// [`ABSOLUTE_FLOOR`] count as none.
+    pub node_violation_relative: f64,
     /// Largest violation on the propagated trajectory strictly between nodes (path
     /// constraints that hold at both ends of the interval).
     pub between_violation: f64,
@@ -31,6 +35,10 @@ impl Checks {
         self.node_violation.max(self.between_violation)
     }
 }
+
+/// A violation at most this, in the constraint's own units (N, m, kg, s, or the units of a
+/// nondimensional mission), is no violation for [`Checks::node_violation_relative`].
+pub const ABSOLUTE_FLOOR: f64 = 1e-9;
 
 fn violation(eq: bool, h: f64) -> f64 {
     if !h.is_finite() {
@@ -157,13 +165,29 @@ pub fn run(dynamics: &DynamicsTape, sp: &Subproblem, substeps: usize) -> Checks 
                 .fold(0.0f64, |a, ((p, q), s)| a.max((p - q).abs() / s));
         }
     }
-    // At the nodes.
-    for_each_node_row(sp, &mut tape, &piece_params, |constraint, _, v| {
+    // At the nodes, and per row relative to its magnitude over the nodes.
+    let mut rows: std::collections::HashMap<(usize, usize), (f64, f64)> =
+        std::collections::HashMap::new();
+    for_each_node_row(sp, &mut tape, &piece_params, |at, _, v, magnitude| {
         checks.node_violation = checks.node_violation.max(v);
         if v > worst.0 {
-            worst = (v, Some(constraint));
+            worst = (v, Some(at.0));
         }
+        let e = rows.entry(at).or_insert((0.0, 0.0));
+        *e = (e.0.max(v), e.1.max(magnitude));
     });
+    // Violations below ABSOLUTE_FLOOR count as none: a row whose terms all vanish (a final
+    // condition met to 1e-19) has no magnitude to compare with.
+    checks.node_violation_relative = rows
+        .values()
+        .map(|&(v, mag)| {
+            if v > ABSOLUTE_FLOOR {
+                v / mag.max(ABSOLUTE_FLOOR)
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max);
     checks.worst_constraint = worst.1;
     checks
 }
@@ -189,13 +213,36 @@ fn spec_value_with(
         .sum()
 }
 
-/// Calls `f(constraint, node, violation)` for every row of every constraint at its nodes on
-/// the subproblem's reference.
+/// `Σ |coef · term|` of row `r` of `spec` on the tape's current values.
+fn spec_magnitude(
+    tape: &super::pieces::PieceTape,
+    spec: &super::problem::RowSpec,
+    r: usize,
+) -> f64 {
+    spec.terms
+        .iter()
+        .map(|t| {
+            let v = if t.norm {
+                (0..tape.len(t.piece))
+                    .map(|c| tape.value(t.piece, c).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            } else {
+                tape.value(t.piece, r)
+            };
+            (t.coef * v).abs()
+        })
+        .sum()
+}
+
+/// Calls `f((constraint, row), node, violation, magnitude)` for every row of every constraint
+/// at its nodes on the subproblem's reference; `row` numbers the rows of all specs, the
+/// magnitude is the sum of the absolute values of the row's terms there.
 fn for_each_node_row(
     sp: &Subproblem,
     tape: &mut super::pieces::PieceTape,
     piece_params: &[f64],
-    mut f: impl FnMut(usize, usize, f64),
+    mut f: impl FnMut((usize, usize), usize, f64, f64),
 ) {
     let (n, m, kn) = (sp.n, sp.m, sp.nodes);
     let last = kn - 1;
@@ -204,14 +251,17 @@ fn for_each_node_row(
         let xs: [&[f64]; CONTEXTS] = nodes_of.map(|j| &sp.x[j * n..(j + 1) * n]);
         let us: [&[f64]; CONTEXTS] = nodes_of.map(|j| &sp.u[j * m..(j + 1) * m]);
         tape.eval(xs, us, piece_params, sp.sigma * k as f64 / last as f64);
-        for spec in sp.form.rows.iter().filter(|spec| spec.nodes.contains(&k)) {
-            for r in 0..spec.rows {
-                let v = violation(
-                    spec.eq,
-                    spec_value_with(tape, spec, r) + sp.integral_value(&spec.integral, r),
-                );
-                f(spec.constraint, k, v);
+        let mut row = 0;
+        for spec in &sp.form.rows {
+            if spec.nodes.contains(&k) {
+                for r in 0..spec.rows {
+                    let integral = sp.integral_value(&spec.integral, r);
+                    let v = violation(spec.eq, spec_value_with(tape, spec, r) + integral);
+                    let magnitude = spec_magnitude(tape, spec, r) + integral.abs();
+                    f((spec.constraint, row + r), k, v, magnitude);
+                }
             }
+            row += spec.rows;
         }
     }
 }
@@ -224,7 +274,7 @@ pub fn node_violations(sp: &Subproblem, tol: f64) -> Vec<(usize, usize, f64)> {
     let mut piece_params = sp.params.clone();
     piece_params.extend([sp.sigma, sp.sigma / last as f64]);
     let mut out = Vec::new();
-    for_each_node_row(sp, &mut tape, &piece_params, |c, k, v| {
+    for_each_node_row(sp, &mut tape, &piece_params, |(c, _), k, v, _| {
         if v > tol {
             out.push((c, k, v));
         }

@@ -78,3 +78,129 @@ pub fn choose_method(mission: &Mission) -> MethodChoice {
         },
     }
 }
+
+/// Why `convexify auto` does not keep a lossless result, and where successive convexification
+/// starts instead.
+#[derive(Debug, Clone)]
+pub struct Fallback {
+    /// In words, for W0603.
+    pub reason: String,
+    /// The mission as successive convexification solves it (`convexify successive` with the
+    /// default settings; a `search` tf becomes the lossless tf, or free time in the bracket
+    /// when no tf was solved).
+    pub mission: Mission,
+    /// The lossless (relaxed) solution as the initial reference, when there is one.
+    pub reference: Option<super::Reference>,
+}
+
+/// States and controls of a lossless node trajectory in the model's order, node-major.
+fn reference_of(
+    mission: &Mission,
+    d: &crate::solve::NodeData,
+    tf: f64,
+) -> Option<super::Reference> {
+    let lp = crate::convexify::lossless(mission).ok()?;
+    let pm = lp.pm;
+    let mut x = Vec::new();
+    let mut u = Vec::new();
+    for k in 0..d.t.len() {
+        for i in 0..mission.model.states.len() {
+            if i == pm.r {
+                x.extend_from_slice(&d.r[k]);
+            } else if i == pm.v {
+                x.extend_from_slice(&d.v[k]);
+            } else {
+                x.push(d.m[k]);
+            }
+        }
+        u.extend_from_slice(&d.thrust[k]);
+    }
+    Some(super::Reference { tf, x, u })
+}
+
+/// Under `convexify auto`, a lossless outcome that is not an answer: a solution that violates
+/// the mission's constraints or dynamics at the nodes (E0606, a loose relaxation), or no
+/// solution without a proof of infeasibility (E0605) or after a solver failure (E0603). `None`
+/// for an explicit `convexify lossless`, an optimal solution, proven infeasibility (E0601) and
+/// input errors.
+pub fn fallback(
+    mission: &Mission,
+    outcome: &Result<crate::solve::Solved, crate::solve::Failure>,
+) -> Option<Fallback> {
+    use crate::solve::Failure;
+    if !matches!(mission.convexify, Convexify::Auto) {
+        return None;
+    }
+    let first = |d: &[dsl::Diagnostic]| {
+        d.first()
+            .map_or(String::new(), |d| format!("{}: {}", d.code, d.message))
+    };
+    let mut successive = mission.clone();
+    successive.convexify = Convexify::Successive(Default::default());
+    let (reason, tf, reference) = match outcome {
+        Ok(s) if s.is_optimal() => return None,
+        Ok(s) => (
+            format!(
+                "the lossless solution is not optimal ({})",
+                if s.diagnostics.is_empty() {
+                    format!("solver status {}", s.status)
+                } else {
+                    first(&s.diagnostics)
+                }
+            ),
+            Some(s.tf),
+            reference_of(mission, &s.data, s.tf),
+        ),
+        Err(f @ Failure::Inconclusive { relaxed, tf, .. }) => (
+            first(&f.diagnostics()),
+            Some(*tf),
+            relaxed.as_ref().and_then(|d| reference_of(mission, d, *tf)),
+        ),
+        Err(f @ Failure::Solver { .. }) => (first(&f.diagnostics()), None, None),
+        Err(Failure::Infeasible { .. } | Failure::Input(_)) => return None,
+    };
+    successive.horizon.time = match (mission.horizon.time, tf) {
+        (TimeOfFlight::Fixed(t), _) => TimeOfFlight::Fixed(t),
+        (TimeOfFlight::Search { .. }, Some(t)) if reference.is_some() => TimeOfFlight::Fixed(t),
+        (TimeOfFlight::Search { lo, hi }, t) => TimeOfFlight::Free {
+            guess: t.unwrap_or(0.5 * (lo + hi)),
+            bounds: Some((lo, hi)),
+        },
+        (free @ TimeOfFlight::Free { .. }, _) => free,
+    };
+    Some(Fallback {
+        reason,
+        mission: successive,
+        reference,
+    })
+}
+
+/// Solves `fb.mission` by successive convexification from `fb.reference` and adds W0603 (the
+/// reason `convexify auto` fell back) to the result's warnings.
+pub fn solve_fallback(
+    fb: &Fallback,
+    inputs: &[crate::ir::Tensor],
+    opts: &super::Options,
+) -> Result<super::SuccessiveSolved, Vec<dsl::Diagnostic>> {
+    let opts = super::Options {
+        reference: fb.reference.clone(),
+        ..opts.clone()
+    };
+    let mut solved = super::solve(&fb.mission, inputs, &opts)?;
+    let start = if fb.reference.is_some() {
+        "from the lossless solution as its initial reference"
+    } else {
+        "from its default initial reference"
+    };
+    solved.warnings.insert(
+        0,
+        dsl::Diagnostic::warning(
+            "W0603",
+            format!("`convexify auto` fell back to successive convexification: {}", fb.reason),
+            fb.mission.span,
+        )
+        .with_label(format!("solved by successive convexification {start}"))
+        .with_note("lossless convexification gave no usable answer: its result violated the mission's constraints at the nodes, or it found no solution without proving that none exists"),
+    );
+    Ok(solved)
+}

@@ -57,7 +57,7 @@ use crate::convexify::endpoint::{eval_at, Nodes};
 use crate::ir::{Convexify, Discretization, Mission, OutputKind, Tensor};
 use crate::tape_build::build_dynamics_tape;
 
-pub use method::{choose_method, MethodChoice};
+pub use method::{choose_method, fallback, solve_fallback, Fallback, MethodChoice};
 pub use subproblem::{TrustRegion, Weights};
 
 /// w_Δ at `trust_region = 1` (scaled units). Calibrated on Szmuk & Açıkmeşe 2018's 2-D case:
@@ -80,8 +80,20 @@ pub enum StageStart {
     Previous,
 }
 
+/// An initial reference given by the caller, in place of the straight line and hover (e.g.
+/// the relaxed lossless solution `convexify auto` recovers from).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// The reference's tf (the nodes are uniform on [0, tf]); replaces the horizon's guess.
+    pub tf: f64,
+    /// States at every node, node-major, each node in model order, physical units.
+    pub x: Vec<f64>,
+    /// Controls at every node, likewise.
+    pub u: Vec<f64>,
+}
+
 /// Knobs beyond the mission file (tests, benches, the CLI's future flags).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// `None`: the mission's `horizon.method` (FOH unless `zoh`).
     pub hold: Option<Hold>,
@@ -101,6 +113,9 @@ pub struct Options {
     pub stage_tolerance: f64,
     /// Where stages 2, 3, … start (see the module docs).
     pub stage_start: StageStart,
+    /// The initial reference (`None`: straight line, hover and `guess { … }`). Its node count
+    /// must be the mission's at its tf.
+    pub reference: Option<Reference>,
 }
 
 impl Default for Options {
@@ -115,6 +130,7 @@ impl Default for Options {
             check_substeps: 40,
             stage_tolerance: crate::solve::SolveOptions::default().stage_tolerance,
             stage_start: StageStart::Initial,
+            reference: None,
         }
     }
 }
@@ -189,6 +205,9 @@ pub fn prepare(
     if let Some(g) = opts.tf_guess {
         tf = g;
     }
+    if let Some(r) = &opts.reference {
+        tf = r.tf;
+    }
     let settings_ir = match &mission.convexify {
         Convexify::Successive(s) => s.clone(),
         _ => Default::default(),
@@ -202,8 +221,31 @@ pub fn prepare(
     })?;
     let params: Vec<f64> = inputs.iter().flat_map(|t| t.data.iter().copied()).collect();
     let form = problem::formulate(mission, inputs, nodes, tf)?;
-    let (x0, u0) = problem::initial_reference(mission, inputs, &dynamics, &params, nodes, tf)
-        .map_err(|d| vec![d])?;
+    let (x0, u0) = match &opts.reference {
+        Some(r) => {
+            let (nx, nu) = (dynamics.n_x(), dynamics.n_u());
+            let usable = r.x.len() == nodes * nx
+                && r.u.len() == nodes * nu
+                && r.tf.is_finite()
+                && r.tf > 0.0
+                && r.x.iter().chain(&r.u).all(|v| v.is_finite());
+            if !usable {
+                return Err(fail(
+                    "E0603",
+                    format!(
+                        "the initial reference does not fit the mission: {} state and {} control values at tf = {} s, expected {nodes} nodes of {nx} and {nu}",
+                        r.x.len(),
+                        r.u.len(),
+                        r.tf
+                    ),
+                    mission,
+                ));
+            }
+            (r.x.clone(), r.u.clone())
+        }
+        None => problem::initial_reference(mission, inputs, &dynamics, &params, nodes, tf)
+            .map_err(|d| vec![d])?,
+    };
     let hold = opts.hold.unwrap_or(match mission.horizon.method {
         Some(Discretization::Zoh) => Hold::ZeroOrder,
         _ => Hold::FirstOrder,
@@ -514,7 +556,9 @@ impl SuccessiveSolved {
             ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
             ScvxStatus::Failed(_) => ReportStatus::Failed,
         };
-        let status = word(&self.status, self.inaccurate);
+        // Converged, but a constraint does not hold at the nodes: not optimal (DESIGN.md).
+        let loose = self.checks.node_violation_relative > crate::solve::CONSTRAINT_TOLERANCE;
+        let status = word(&self.status, self.inaccurate || loose);
         // Every stage that ran, whenever the objective is lexicographic (a failed stage ends
         // the run: the later ones are absent).
         let stages = if self.stages.len() > 1 || self.objectives.len() > 1 {
