@@ -1,6 +1,7 @@
 //! Lossless guidance benchmarks (docs/performance.md): compile (text → ConeProgram) vs one
 //! solve; the whole Fig. 7 tf search with `step = 1 s` and with `nodes = 60`; Clarabel
-//! iterations with and without variable scaling (printed once, not timed).
+//! iterations with and without variable scaling (printed once, not timed); the two forms of the
+//! lower thrust bound (group `lower bound form`).
 //!
 //! Run: `cargo bench -p descent --bench solve`.
 
@@ -9,7 +10,7 @@ use std::path::Path;
 use compiler::convexify::lossless;
 use compiler::discretize::Scheme;
 use compiler::ir::{Grid, Mission, Tensor, TimeOfFlight};
-use compiler::lower::{fill, fill_into, FillArgs, Options, Structure};
+use compiler::lower::{fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure};
 use compiler::solve::{solve, SolveOptions};
 use criterion::{criterion_group, criterion_main, Criterion};
 use runtime::{Settings, Solver};
@@ -38,6 +39,7 @@ fn args(tf: f64, x: &[Tensor]) -> FillArgs<'_> {
         stage: 0,
         bounds: &[],
         relax_final_mass: false,
+        approximation: Approximation::Inner { centre: None },
     }
 }
 
@@ -47,6 +49,7 @@ fn benches(c: &mut Criterion) {
     let opts = Options {
         scheme: Scheme::Trapezoid,
         scaling: true,
+        lower_bound: LowerBound::Taylor,
     };
 
     // Iterations with and without scaling (fixed tf = 78 s, and the whole search).
@@ -60,8 +63,8 @@ fn benches(c: &mut Criterion) {
         let one = solve(&fixed, &x, &so).expect("solves");
         let all = solve(&m, &x, &so).expect("solves");
         eprintln!(
-            "scaling {scaling}: one solve {} iterations; whole search {} solves, {} iterations, fuel {:.3} kg",
-            one.solver_iterations, all.solves, all.solver_iterations, all.outputs[0].1
+            "scaling {scaling}: tf = 78 s {} solves, {} iterations; whole search {} solves, {} iterations, fuel {:.3} kg",
+            one.solves, one.solver_iterations, all.solves, all.solver_iterations, all.outputs[0].1
         );
     }
 
@@ -154,5 +157,100 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(solve_benches, benches);
+fn data_mission(file: &str, name: &str) -> Mission {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/lossless")
+        .join(file);
+    let r = compiler::check::check(&path, &compiler::DiskLoader);
+    r.program
+        .expect("checks")
+        .missions
+        .into_iter()
+        .find(|m| m.name == name)
+        .expect("mission")
+}
+
+/// The lower thrust bound's two forms (docs/performance.md, "Lower thrust bound"): one
+/// Clarabel solve of the Fig. 7 program at tf = 78 s, the whole Fig. 7 search, and the whole
+/// solve of the false-infeasible lander of issue 8 (tf = 60 s) and of a long coast at the
+/// minimum thrust (`LongCoast`, tf search), each with the second-order Taylor form and with the
+/// exponential cone. Iterations and fuel are printed once (not timed).
+fn lower_bound_forms(c: &mut Criterion) {
+    let fig7 = fig7();
+    let x = inputs(&fig7);
+    let cases = [
+        ("Fig. 7 search", fig7.clone()),
+        (
+            "false-infeasible lander, tf = 60 s",
+            data_mission("false_infeasible.descent", "FalseInfeasible"),
+        ),
+        (
+            "LongCoast search",
+            data_mission("false_infeasible.descent", "LongCoast"),
+        ),
+    ];
+    let forms = [
+        ("Taylor", LowerBound::Taylor),
+        ("exponential", LowerBound::Exponential),
+    ];
+    for (label, m) in &cases {
+        for (form_name, form) in forms {
+            let o = SolveOptions {
+                lower_bound: Some(form),
+                ..Default::default()
+            };
+            let s = solve(m, &inputs(m), &o).expect("solves");
+            eprintln!(
+                "{label}, {form_name}: tf {} s, fuel {:.4} kg, {} solves, {} iterations ({:.1} per solve), {:?}",
+                s.tf,
+                s.outputs[0].1,
+                s.solves,
+                s.solver_iterations,
+                s.solver_iterations as f64 / s.solves as f64,
+                s.report_status()
+            );
+        }
+    }
+    let lp = lossless(&fig7).expect("lossless");
+    let mut g = c.benchmark_group("lower bound form");
+    g.sample_size(20);
+    g.measurement_time(std::time::Duration::from_secs(6));
+    let driver = Settings {
+        iterative_refinement_enable: false,
+        ..Settings::default()
+    };
+    for (form_name, form) in forms {
+        let opts = Options {
+            scheme: Scheme::Trapezoid,
+            scaling: true,
+            lower_bound: form,
+        };
+        let (_, filled) =
+            Structure::build_filled(&lp, 79, opts, &args(78.0, &x)).expect("structure");
+        let mut solver = Solver::new(&filled.program, &driver).expect("solver");
+        eprintln!(
+            "Fig. 7 at 78 s, {form_name}: {} iterations, {} cones",
+            solver.solve().iterations,
+            filled.program.cones.len()
+        );
+        g.bench_function(format!("one solve, Fig. 7 at 78 s, {form_name}"), |b| {
+            b.iter(|| solver.solve().iterations)
+        });
+    }
+    for (label, m) in &cases {
+        for (form_name, form) in forms {
+            let o = SolveOptions {
+                lower_bound: Some(form),
+                checks: false,
+                ..Default::default()
+            };
+            g.bench_function(format!("whole solve, {label}, {form_name}"), |b| {
+                b.iter(|| solve(m, &inputs(m), &o).expect("solves").tf)
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(solve_benches, benches, lower_bound_forms);
 criterion_main!(solve_benches);
