@@ -133,6 +133,8 @@ pub struct Solved {
     pub outer_objective: Option<f64>,
     pub solver_iterations: u32,
     pub solves: u32,
+    /// Solves repeated after a numerical failure (counted in `solves` too).
+    pub retries: u32,
     pub timing: TimingMs,
     /// Clarabel iterations of the final solve.
     pub last_iterations: u32,
@@ -1135,6 +1137,7 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
         outer_objective,
         solver_iterations: engine.iterations,
         solves: engine.solves,
+        retries: engine.retries,
         timing,
         last_iterations: run.iterations,
         params: run.params,
@@ -1768,8 +1771,10 @@ impl Solved {
             }
         );
         s += &format!(
-            "  {} solves, {} interior-point iterations; compile {:.1} ms, solve {:.1} ms, total {:.1} ms\n",
-            self.solves, self.solver_iterations, self.timing.compile, self.timing.solve, self.timing.total
+            "  {} solves{}, {} interior-point iterations; compile {:.1} ms, solve {:.1} ms, total {:.1} ms\n",
+            self.solves,
+            if self.retries > 0 { format!(" ({} retried after a numerical failure)", self.retries) } else { String::new() },
+            self.solver_iterations, self.timing.compile, self.timing.solve, self.timing.total
         );
         s
     }
