@@ -218,12 +218,18 @@ fn a_budget_between_the_bounds_is_inconclusive_not_infeasible() {
 }
 
 /// Issue 8, item 2: objectives that do not make the relaxation tight. Before: W0601 and exit 0
-/// `optimal` while ‖T‖ fell below its minimum or the mass did not follow ‖T‖. Now: E0606, exit
-/// 3, `inaccurate`, with the nodes and the size of the violation — and the violation is there
-/// when measured here from the trajectory.
+/// `optimal` while ‖T‖ fell below its minimum or the mass did not follow ‖T‖ (NoFinalMassBound,
+/// MaximizeFuelMsl; the first two were the false E0601 of item 1). Now: E0606, exit 3,
+/// `inaccurate`, with the nodes and the size of the violation — and the violation is there when
+/// measured here from the trajectory.
 #[test]
 fn loose_objectives_are_inaccurate_with_the_nodes_and_the_violation() {
-    for name in ["MinimizeZero", "MaximizeFuel", "NoFinalMassBound"] {
+    for name in [
+        "MinimizeZero",
+        "MaximizeFuel",
+        "NoFinalMassBound",
+        "MaximizeFuelMsl",
+    ] {
         let m = mission("loose.descent", name);
         let s = lossless(&m, &SolveOptions::default())
             .unwrap_or_else(|f| panic!("{name}: {:#?}", f.diagnostics()));
