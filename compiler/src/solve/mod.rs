@@ -394,10 +394,8 @@ impl Engine<'_> {
         // A solver limit (the user's `max_iter`, `time_limit`) or an unbounded program is the
         // answer at this tf; an infeasible restriction, or one the solver lost its way on near
         // the edge of feasibility, is worth the outer approximation.
-        if matches!(
-            first.status,
-            Status::MaxIterations | Status::MaxTime | Status::DualInfeasible
-        ) || first.status.is_unbounded()
+        if matches!(first.status, Status::MaxIterations | Status::MaxTime)
+            || first.status.is_unbounded()
         {
             return Ok(first.with(Verdict::Failed));
         }
@@ -452,10 +450,10 @@ impl Engine<'_> {
         bounds: &[f64],
         start: Run,
         value: impl Fn(&Run) -> Option<f64>,
-    ) -> Result<(Run, Recentring, Option<Run>), Failure> {
+    ) -> Result<(Run, Recentring, Run), Failure> {
         let outer = self.run(tf, stage, bounds, false, Approximation::Outer)?;
         let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
-        Ok((run, info, Some(outer)))
+        Ok((run, info, outer))
     }
 
     /// Re-centres the upper bound's tangent on the solved mass profile until it settles: each
@@ -1034,9 +1032,12 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
             let v = goal_value(&lp, &dps, stage, &node_data(&run.x, nodes, tf), tf, inputs)
                 .unwrap_or(v);
             recentring = info;
-            outer_objective = outer.filter(|o| o.status.has_solution()).and_then(|o| {
-                goal_value(&lp, &dps, stage, &node_data(&o.x, nodes, tf), tf, inputs)
-            });
+            let relaxed = node_data(&outer.x, nodes, tf);
+            outer_objective = outer
+                .status
+                .has_solution()
+                .then(|| goal_value(&lp, &dps, stage, &relaxed, tf, inputs))
+                .flatten();
             best = Some((v, tf, run));
         }
         match best {
