@@ -62,6 +62,146 @@ pub enum ItemKind {
         name: Ident,
         stmts: Vec<MissionStmt>,
     },
+    /// `table TitanWind(h: m) -> vec3[m/s] { 0 m => [0.3, 1.0, 0]  200 m => … }` (version 2):
+    /// a function of one scalar, piecewise linear between rows. The parser requires two rows
+    /// or more (E0111); increasing keys and the rows' units and shapes are the checker's.
+    Table {
+        name: Ident,
+        arg: TableArg,
+        /// `hold = zero`, …: every `name = value` after the argument, as written.
+        options: Vec<TableOption>,
+        /// The type of a value (`vec3[m/s]`).
+        ty: TypeExpr,
+        rows: Vec<TableRow>,
+    },
+    /// `simulation Fig7Loop { mission Fig7  truth …  control pid { … } … }` (version 2).
+    Simulation {
+        name: Ident,
+        stmts: Vec<SimulationStmt>,
+    },
+    /// `campaign Fig7Dispersed { simulation Fig7Loop  runs = 500 … }` (version 2).
+    Campaign {
+        name: Ident,
+        stmts: Vec<CampaignStmt>,
+    },
+    /// `sweep Fig7Sensitivity { mission Fig7  vary r0 by [-20 %, …] … }` (version 2).
+    Sweep { name: Ident, stmts: Vec<SweepStmt> },
+    /// An item with a syntax error. Only [`crate::parse_recovering`] makes these (never
+    /// [`crate::parse`]); the error itself is in the diagnostics returned beside the file.
+    Error(BrokenItem),
+}
+
+impl ItemKind {
+    /// The keyword the item starts with.
+    pub fn keyword(&self) -> ItemKeyword {
+        match self {
+            ItemKind::Import { .. } => ItemKeyword::Import,
+            ItemKind::Units { .. } => ItemKeyword::Units,
+            ItemKind::Const { .. } => ItemKeyword::Const,
+            ItemKind::Record {
+                kind: RecordKind::Body,
+                ..
+            } => ItemKeyword::Body,
+            ItemKind::Record { .. } => ItemKeyword::Vehicle,
+            ItemKind::Model { .. } => ItemKeyword::Model,
+            ItemKind::Def { .. } => ItemKeyword::Def,
+            ItemKind::Mission { .. } => ItemKeyword::Mission,
+            ItemKind::Table { .. } => ItemKeyword::Table,
+            ItemKind::Simulation { .. } => ItemKeyword::Simulation,
+            ItemKind::Campaign { .. } => ItemKeyword::Campaign,
+            ItemKind::Sweep { .. } => ItemKeyword::Sweep,
+            ItemKind::Error(b) => b.keyword,
+        }
+    }
+
+    /// The item's name (`None` for `import` and `units`, and for a broken item whose header
+    /// did not parse as far as its name).
+    pub fn name(&self) -> Option<&Ident> {
+        match self {
+            ItemKind::Import { .. } | ItemKind::Units { .. } => None,
+            ItemKind::Const { name, .. }
+            | ItemKind::Record { name, .. }
+            | ItemKind::Model { name, .. }
+            | ItemKind::Def { name, .. }
+            | ItemKind::Mission { name, .. }
+            | ItemKind::Table { name, .. }
+            | ItemKind::Simulation { name, .. }
+            | ItemKind::Campaign { name, .. }
+            | ItemKind::Sweep { name, .. } => Some(name),
+            ItemKind::Error(b) => b.name.as_ref(),
+        }
+    }
+}
+
+/// The keyword an item starts with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ItemKeyword {
+    Import,
+    Units,
+    Const,
+    Body,
+    Vehicle,
+    Model,
+    Def,
+    Mission,
+    Table,
+    Simulation,
+    Campaign,
+    Sweep,
+}
+
+impl ItemKeyword {
+    /// The keyword as written.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ItemKeyword::Import => "import",
+            ItemKeyword::Units => "units",
+            ItemKeyword::Const => "const",
+            ItemKeyword::Body => "body",
+            ItemKeyword::Vehicle => "vehicle",
+            ItemKeyword::Model => "model",
+            ItemKeyword::Def => "def",
+            ItemKeyword::Mission => "mission",
+            ItemKeyword::Table => "table",
+            ItemKeyword::Simulation => "simulation",
+            ItemKeyword::Campaign => "campaign",
+            ItemKeyword::Sweep => "sweep",
+        }
+    }
+
+    /// The keyword of an item written `word …`.
+    pub fn from_word(word: &str) -> Option<ItemKeyword> {
+        Some(match word {
+            "import" => ItemKeyword::Import,
+            "units" => ItemKeyword::Units,
+            "const" => ItemKeyword::Const,
+            "body" => ItemKeyword::Body,
+            "vehicle" => ItemKeyword::Vehicle,
+            "model" => ItemKeyword::Model,
+            "def" => ItemKeyword::Def,
+            "mission" => ItemKeyword::Mission,
+            "table" => ItemKeyword::Table,
+            "simulation" => ItemKeyword::Simulation,
+            "campaign" => ItemKeyword::Campaign,
+            "sweep" => ItemKeyword::Sweep,
+            _ => return None,
+        })
+    }
+}
+
+/// What is known of an item with a syntax error: its keyword, its name if the header parsed
+/// that far (so that the checker knows the name and does not report its uses as unknown), and
+/// the item as far as it parsed (so that an editor can still outline and hover it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BrokenItem {
+    pub keyword: ItemKeyword,
+    pub keyword_span: Span,
+    pub name: Option<Ident>,
+    /// For a block item (`vehicle`, `model`, `mission`, `table`, `simulation`, …) whose header
+    /// parsed: the same item with the statements (fields, rows) that parsed — those before the
+    /// error, and those after each place where the parser found its footing again. `None`
+    /// for `import`, `units`, `const`, `def` and a broken header.
+    pub partial: Option<Box<ItemKind>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -208,6 +348,138 @@ pub enum ConstraintKind {
         end: Expr,
         body: Vec<ConstraintStmt>,
     },
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tables (version 2)
+
+/// The argument of a table: `h: m`; `x: 1` for a dimensionless one (`unit == None`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableArg {
+    pub name: Ident,
+    pub unit: Option<UnitExpr>,
+    pub span: Span,
+}
+
+/// An option in a table's header after its argument: `hold = zero`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableOption {
+    pub name: Ident,
+    pub value: Expr,
+    pub span: Span,
+}
+
+/// A row `200 m => [0.3, 1.0, 0]`: a key (a number literal with its unit, maybe negated) and
+/// the value there (any expression).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableRow {
+    /// [`ExprKind::Number`], or [`ExprKind::Neg`] of one.
+    pub key: Expr,
+    pub value: Expr,
+    pub span: Span,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Simulations, campaigns and sweeps (version 2)
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationStmt {
+    pub doc: Option<String>,
+    pub kind: SimulationStmtKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimulationStmtKind {
+    /// `mission Fig7`: the mission whose guidance is flown.
+    Mission { name: Ident },
+    /// `truth point_mass(g = Mars.gravity, alpha = Lander.alpha)`: the truth model and its
+    /// params (`args` empty without parentheses).
+    Truth { model: Ident, args: Vec<Arg> },
+    /// `control pid { rate = 20 Hz  kp = 0.875 … }`: a tracking law by kind, and its settings.
+    Control { law: Ident, fields: Vec<Field> },
+    /// `replan { every = 5 s }`
+    Replan { fields: Vec<Field> },
+    /// `errors { thrust_scale ~ normal(1.05, 0.01) … }`
+    Errors { draws: Vec<Draw> },
+    /// `record { fuel  landing_error = norm(horizontal(final(r))) … }`
+    Record { entries: Vec<RecordEntry> },
+    /// `step = 10 ms`, and any other `name = value`.
+    Setting { name: Ident, value: Expr },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignStmt {
+    pub doc: Option<String>,
+    pub kind: CampaignStmtKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CampaignStmtKind {
+    /// `simulation Fig7Loop`: the simulation repeated.
+    Simulation { name: Ident },
+    /// `disperse { r0 ~ normal(r0, [20, 20, 20] m) … }`
+    Disperse { draws: Vec<Draw> },
+    /// `runs = 500`, `seed = 1`, and any other `name = value`.
+    Setting { name: Ident, value: Expr },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepStmt {
+    pub doc: Option<String>,
+    pub kind: SweepStmtKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SweepStmtKind {
+    /// `mission Fig7`: an open-loop sweep.
+    Mission { name: Ident },
+    /// `simulation Fig7Loop`: a closed-loop sweep.
+    Simulation { name: Ident },
+    /// `vary r0 by [-20 %, -10 %, 10 %, 20 %]`: the values, one case each (an expression,
+    /// usually a vector literal).
+    Vary { target: DottedName, values: Expr },
+    /// `name = value`.
+    Setting { name: Ident, value: Expr },
+}
+
+/// `nav.r ~ normal(0 m, 1 m) per step`: a random draw of the quantity at `target`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draw {
+    pub doc: Option<String>,
+    pub target: DottedName,
+    pub dist: Distribution,
+    /// The word after `per` (`step`); without it a draw is made once per run.
+    pub per: Option<Ident>,
+    pub span: Span,
+}
+
+/// `normal(100 N, 25 N)`, `uniform(-5 %, 5 %)`: a distribution by name, its arguments
+/// ordinary expressions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Distribution {
+    pub name: Ident,
+    pub args: Vec<Arg>,
+    pub span: Span,
+}
+
+/// A dotted name: `r0`, `nav.r`, `Lander.thrust_min` (no spaces around the dots).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DottedName {
+    pub segments: Vec<Ident>,
+    pub span: Span,
+}
+
+/// An entry of `record { … }`: `fuel` (a value recorded under its name) or
+/// `landing_error = norm(horizontal(final(r)))`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordEntry {
+    pub doc: Option<String>,
+    pub name: Ident,
+    pub value: Option<Expr>,
+    pub span: Span,
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -91,6 +91,15 @@ pass of the compiler can run out of stack; name parts of the expression with `le
 `const`.",
         example: "const x = ((((((((((((((((((((((((((((((((((((((((((((((((((((((((((((((((((1)))))))))))))))))))))))))))))))))))))))))))))))))))))))))))))))))\n",
     },
+    CodeDoc {
+        code: "E0111",
+        title: "table with fewer than two rows",
+        explanation: "A `table` is a function of one scalar, linear (or, with `hold = zero`, \
+constant) between its rows and clamped outside them, so it needs two rows or more, each `key => \
+value` with the key a number literal and its unit (`200 m => [0.3, 1.0, 0]`). A table without \
+rows has no value anywhere; a table of one row is a constant: write it as a `const`.",
+        example: "table Density(h: m) -> scalar[kg/m^3] {\n    0 m => 5.4\n}\n",
+    },
 ];
 
 /// Every syntax code (E01xx) with its title, explanation and an example file.

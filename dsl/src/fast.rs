@@ -39,13 +39,7 @@ pub(super) fn file(b: &mut Builder<'_>) -> R<File> {
     if src.contains('\u{FEFF}') {
         return Err(Bail);
     }
-    let mut r = Reader {
-        src: src.as_bytes(),
-        text: src,
-        pos: 0,
-        tok_end: 0,
-        b,
-    };
+    let mut r = Reader::new(b, 0);
     let mut items = Vec::new();
     loop {
         r.skip();
@@ -59,6 +53,151 @@ pub(super) fn file(b: &mut Builder<'_>) -> R<File> {
         comments: r.b.comments(),
         span: r.b.at(0, src.len()),
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Entry points for the recovering parser (`recover.rs`): one item, one statement, a header.
+
+/// Reads the item at `pos`; returns it and where the next one may start. (The entry points
+/// expect a text without U+FEFF, as [`file`] does.)
+pub(super) fn item_at(b: &mut Builder<'_>, pos: usize) -> R<(Item, usize)> {
+    let mut r = Reader::new(b, pos);
+    let item = r.item()?;
+    Ok((item, r.pos))
+}
+
+/// The kinds of block whose statements the recovering parser reads one by one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Block {
+    /// `body` and `vehicle`: fields.
+    Record,
+    Model,
+    Mission,
+    /// Rows.
+    Table,
+    Simulation,
+    Campaign,
+    Sweep,
+}
+
+/// One statement of a block.
+pub(super) enum Stmt {
+    Field(Field),
+    Model(ModelStmt),
+    Mission(MissionStmt),
+    Row(TableRow),
+    Simulation(SimulationStmt),
+    Campaign(CampaignStmt),
+    Sweep(SweepStmt),
+}
+
+impl Stmt {
+    pub(super) fn span(&self) -> Span {
+        match self {
+            Stmt::Field(x) => x.span,
+            Stmt::Model(x) => x.span,
+            Stmt::Mission(x) => x.span,
+            Stmt::Row(x) => x.span,
+            Stmt::Simulation(x) => x.span,
+            Stmt::Campaign(x) => x.span,
+            Stmt::Sweep(x) => x.span,
+        }
+    }
+}
+
+/// Reads one statement of `block` at `pos` (its `;` too); returns it and where the next may
+/// start.
+pub(super) fn stmt_at(b: &mut Builder<'_>, pos: usize, block: Block) -> R<(Stmt, usize)> {
+    let mut r = Reader::new(b, pos);
+    let stmt = match block {
+        Block::Record => {
+            if !r.ident_at(pos) {
+                return Err(Bail);
+            }
+            let f = r.field()?;
+            r.semicolon();
+            Stmt::Field(f)
+        }
+        Block::Model => {
+            if !matches!(
+                r.word(),
+                b"param" | b"state" | b"control" | b"let" | b"der" | b"output"
+            ) {
+                return Err(Bail);
+            }
+            Stmt::Model(r.model_stmt()?)
+        }
+        Block::Mission => Stmt::Mission(r.mission_stmt()?),
+        Block::Table => {
+            if !matches!(r.peek(), b'-' | b'.' | b'0'..=b'9') {
+                return Err(Bail);
+            }
+            let row = r.table_row()?;
+            r.semicolon();
+            Stmt::Row(row)
+        }
+        Block::Simulation => {
+            if !matches!(r.word(), b"mission" | b"control") && !r.ident_at(pos) {
+                return Err(Bail);
+            }
+            Stmt::Simulation(r.simulation_stmt()?)
+        }
+        Block::Campaign => {
+            if r.word() != b"simulation" && !r.ident_at(pos) {
+                return Err(Bail);
+            }
+            Stmt::Campaign(r.campaign_stmt()?)
+        }
+        Block::Sweep => {
+            if !matches!(r.word(), b"mission" | b"simulation") && !r.ident_at(pos) {
+                return Err(Bail);
+            }
+            Stmt::Sweep(r.sweep_stmt()?)
+        }
+    };
+    Ok((stmt, r.pos))
+}
+
+/// What a broken item's header says: its name, and for a block item whose header reads
+/// through `{`, where its body starts (and a table's argument, options and type).
+pub(super) struct Head {
+    pub name: Option<Ident>,
+    pub body: Option<usize>,
+    pub table: Option<(TableArg, Vec<TableOption>, TypeExpr)>,
+}
+
+/// Reads the header of the item at `pos`, which starts with the keyword `kw`, as far as it
+/// goes.
+pub(super) fn head(b: &mut Builder<'_>, pos: usize, kw: ItemKeyword) -> Head {
+    let mut out = Head {
+        name: None,
+        body: None,
+        table: None,
+    };
+    let mut r = Reader::new(b, pos);
+    r.bump(kw.as_str().len());
+    if matches!(kw, ItemKeyword::Import | ItemKeyword::Units) {
+        return out;
+    }
+    let Ok(name) = r.next_ident() else {
+        return out;
+    };
+    out.name = Some(name);
+    match kw {
+        ItemKeyword::Const | ItemKeyword::Def => {}
+        ItemKeyword::Table => {
+            if let Ok(t) = r.table_head() {
+                out.table = Some(t);
+                out.body = Some(r.pos);
+            }
+        }
+        _ => {
+            if r.expect(b'{').is_ok() {
+                out.body = Some(r.pos);
+            }
+        }
+    }
+    out
 }
 
 fn is_ident_char(c: u8) -> bool {
@@ -100,6 +239,10 @@ fn is_keyword(w: &[u8]) -> bool {
             | b"and"
             | b"or"
             | b"in"
+            | b"table"
+            | b"simulation"
+            | b"campaign"
+            | b"sweep"
     )
 }
 
@@ -141,7 +284,20 @@ struct Reader<'a, 's> {
     b: &'a mut Builder<'s>,
 }
 
-impl<'s> Reader<'_, 's> {
+impl<'a, 's> Reader<'a, 's> {
+    /// A reader of `b`'s text from `pos` (the caller makes sure the text has no U+FEFF: see
+    /// [`file`]).
+    fn new(b: &'a mut Builder<'s>, pos: usize) -> Reader<'a, 's> {
+        let text = b.src;
+        Reader {
+            src: text.as_bytes(),
+            text,
+            pos,
+            tok_end: pos,
+            b,
+        }
+    }
+
     // -----------------------------------------------------------------------------------------
     // Bytes and tokens
 
@@ -189,6 +345,33 @@ impl<'s> Reader<'_, 's> {
     /// Would `ident` match at `i`?
     fn ident_at(&self, i: usize) -> bool {
         is_ident_start(self.at(i)) && !is_keyword(&self.src[i..self.word_end(i)])
+    }
+
+    /// Where the next token after `i` starts (`(WHITESPACE | COMMENT)*` skipped), without
+    /// moving.
+    fn token_after(&self, mut i: usize) -> usize {
+        loop {
+            match self.at(i) {
+                b' ' | b'\t' | b'\r' | b'\n' => i += 1,
+                b'/' if self.at(i + 1) == b'/' => {
+                    while i < self.src.len() && self.src[i] != b'\n' {
+                        i += 1;
+                    }
+                }
+                _ => return i,
+            }
+        }
+    }
+
+    /// Is the word at the cursor `kw`, and is the token after it `{`? (`replan {`, `errors {`:
+    /// the contextual keywords of `simulation` and `campaign` blocks.)
+    fn kw_then_brace(&self, kw: &[u8]) -> bool {
+        self.word() == kw && self.at(self.token_after(self.pos + kw.len())) == b'{'
+    }
+
+    /// Is the word at the cursor `kw`, followed by a name? (`truth point_mass`, `vary r0`.)
+    fn kw_then_ident(&self, kw: &[u8]) -> bool {
+        self.word() == kw && self.ident_at(self.token_after(self.pos + kw.len()))
     }
 
     fn bump(&mut self, n: usize) {
@@ -386,6 +569,54 @@ impl<'s> Reader<'_, 's> {
                 self.expect(b'}')?;
                 ItemKind::Mission { name, stmts }
             }
+            b"table" => self.table()?,
+            b"simulation" => {
+                self.bump(word.len());
+                let name = self.next_ident()?;
+                self.expect(b'{')?;
+                let mut stmts = Vec::new();
+                loop {
+                    self.skip();
+                    if !matches!(self.word(), b"mission" | b"control") && !self.ident_at(self.pos) {
+                        break;
+                    }
+                    stmts.push(self.simulation_stmt()?);
+                }
+                self.expect(b'}')?;
+                ItemKind::Simulation { name, stmts }
+            }
+            b"campaign" => {
+                self.bump(word.len());
+                let name = self.next_ident()?;
+                self.expect(b'{')?;
+                let mut stmts = Vec::new();
+                loop {
+                    self.skip();
+                    if self.word() != b"simulation" && !self.ident_at(self.pos) {
+                        break;
+                    }
+                    stmts.push(self.campaign_stmt()?);
+                }
+                self.expect(b'}')?;
+                ItemKind::Campaign { name, stmts }
+            }
+            b"sweep" => {
+                self.bump(word.len());
+                let name = self.next_ident()?;
+                self.expect(b'{')?;
+                let mut stmts = Vec::new();
+                loop {
+                    self.skip();
+                    if !matches!(self.word(), b"mission" | b"simulation")
+                        && !self.ident_at(self.pos)
+                    {
+                        break;
+                    }
+                    stmts.push(self.sweep_stmt()?);
+                }
+                self.expect(b'}')?;
+                ItemKind::Sweep { name, stmts }
+            }
             _ => return Err(Bail),
         };
         let span = self.span(start, self.tok_end);
@@ -445,25 +676,347 @@ impl<'s> Reader<'_, 's> {
             if !self.ident_at(self.pos) {
                 break;
             }
-            let start = self.pos;
-            let doc = self.b.doc(start);
-            let (name, value) = self.name_eq_expr()?;
-            fields.push(Field {
-                doc,
-                name,
-                value,
-                span: self.span(start, self.tok_end),
-            });
+            fields.push(self.field()?);
             self.semicolon();
         }
         self.expect(b'}')?;
         Ok(fields)
     }
 
+    /// `field`, the cursor on its name.
+    fn field(&mut self) -> R<Field> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let (name, value) = self.name_eq_expr()?;
+        Ok(Field {
+            doc,
+            name,
+            value,
+            span: self.span(start, self.tok_end),
+        })
+    }
+
     /// `settings`, skipping first.
     fn settings(&mut self) -> R<Vec<Field>> {
         self.expect(b'{')?;
         self.fields()
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Tables
+
+    /// `table_item`, the cursor on `table`.
+    fn table(&mut self) -> R<ItemKind> {
+        self.bump(5);
+        let name = self.next_ident()?;
+        let (arg, options, ty) = self.table_head()?;
+        let mut rows = Vec::new();
+        loop {
+            self.skip();
+            if !matches!(self.peek(), b'-' | b'.' | b'0'..=b'9') {
+                break;
+            }
+            rows.push(self.table_row()?);
+            self.semicolon();
+        }
+        self.expect(b'}')?;
+        // Fewer than two rows is E0111.
+        self.b.check_table_rows(&name, &rows).map_err(|_| Bail)?;
+        Ok(ItemKind::Table {
+            name,
+            arg,
+            options,
+            ty,
+            rows,
+        })
+    }
+
+    /// A table's header after its name, through the `{`.
+    fn table_head(&mut self) -> R<(TableArg, Vec<TableOption>, TypeExpr)> {
+        self.expect(b'(')?;
+        self.skip();
+        let arg = self.table_arg()?;
+        let mut options = Vec::new();
+        loop {
+            self.skip();
+            if !self.eat(b',') {
+                break;
+            }
+            self.skip();
+            // `(comma ~ table_option)* ~ comma?`: a comma before `)` ends the list.
+            if !self.ident_at(self.pos) {
+                break;
+            }
+            let start = self.pos;
+            let (name, value) = self.name_eq_expr()?;
+            options.push(TableOption {
+                name,
+                value,
+                span: self.span(start, self.tok_end),
+            });
+        }
+        self.expect(b')')?;
+        self.skip();
+        if !self.src[self.pos..].starts_with(b"->") {
+            return Err(Bail);
+        }
+        self.bump(2);
+        self.skip();
+        let ty = self.type_expr()?;
+        self.expect(b'{')?;
+        Ok((arg, options, ty))
+    }
+
+    /// `ident ~ colon ~ (dimensionless | type_unit_expr)`
+    fn table_arg(&mut self) -> R<TableArg> {
+        let start = self.pos;
+        let name = self.ident()?;
+        self.expect(b':')?;
+        self.skip();
+        let unit = if self.peek() == b'1' && !is_ident_char(self.at(self.pos + 1)) {
+            self.bump(1);
+            None
+        } else {
+            Some(self.unit(true)?)
+        };
+        Ok(TableArg {
+            name,
+            unit,
+            span: self.span(start, self.tok_end),
+        })
+    }
+
+    /// `table_row`, the cursor on its first character.
+    fn table_row(&mut self) -> R<TableRow> {
+        let start = self.pos;
+        let mut negs = Vec::new();
+        if self.peek() == b'-' {
+            negs.push(self.span(start, start + 1));
+            self.bump(1);
+            self.skip();
+        }
+        if !self.peek().is_ascii_digit() || self.bad_number_at(self.pos) {
+            return Err(Bail);
+        }
+        let number = self.number_lit()?;
+        let key = self.b.negate(negs, number).map_err(|_| Bail)?.0;
+        self.skip();
+        if !self.src[self.pos..].starts_with(b"=>") {
+            return Err(Bail);
+        }
+        self.bump(2);
+        self.skip();
+        let value = self.expr()?.0;
+        Ok(TableRow {
+            key,
+            value,
+            span: self.span(start, self.tok_end),
+        })
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Simulations, campaigns and sweeps
+
+    /// `setting` at the cursor: `name = value`.
+    fn setting(&mut self) -> R<(Ident, Expr)> {
+        self.name_eq_expr()
+    }
+
+    fn simulation_stmt(&mut self) -> R<SimulationStmt> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let word = self.word();
+        let kind = if word == b"mission" {
+            self.bump(word.len());
+            SimulationStmtKind::Mission {
+                name: self.next_ident()?,
+            }
+        } else if word == b"control" {
+            self.bump(word.len());
+            let law = self.next_ident()?;
+            let fields = self.settings()?;
+            SimulationStmtKind::Control { law, fields }
+        } else if self.kw_then_ident(b"truth") {
+            self.bump(word.len());
+            let model = self.next_ident()?;
+            self.skip();
+            let args = if self.peek() == b'(' {
+                self.call_args()?.0
+            } else {
+                Vec::new()
+            };
+            SimulationStmtKind::Truth { model, args }
+        } else if self.kw_then_brace(b"replan") {
+            self.bump(word.len());
+            SimulationStmtKind::Replan {
+                fields: self.settings()?,
+            }
+        } else if self.kw_then_brace(b"errors") {
+            self.bump(word.len());
+            SimulationStmtKind::Errors {
+                draws: self.draws()?,
+            }
+        } else if self.kw_then_brace(b"record") {
+            self.bump(word.len());
+            self.expect(b'{')?;
+            let mut entries: Vec<RecordEntry> = Vec::new();
+            loop {
+                self.skip();
+                if !self.ident_at(self.pos) {
+                    break;
+                }
+                let start = self.pos;
+                let doc = self.b.doc(start);
+                let name = self.ident()?;
+                self.skip();
+                let value = if self.eat(b'=') {
+                    self.skip();
+                    Some(self.expr()?.0)
+                } else {
+                    None
+                };
+                if let (Some(prev), None) = (entries.last(), &value) {
+                    // `a = 3 furlongs` (E0103).
+                    self.b
+                        .check_juxtaposed_name(prev.span, &name)
+                        .map_err(|_| Bail)?;
+                }
+                entries.push(RecordEntry {
+                    doc,
+                    name,
+                    value,
+                    span: self.span(start, self.tok_end),
+                });
+                self.semicolon();
+            }
+            self.expect(b'}')?;
+            SimulationStmtKind::Record { entries }
+        } else {
+            let (name, value) = self.setting()?;
+            SimulationStmtKind::Setting { name, value }
+        };
+        let span = self.span(start, self.tok_end);
+        self.semicolon();
+        Ok(SimulationStmt { doc, kind, span })
+    }
+
+    fn campaign_stmt(&mut self) -> R<CampaignStmt> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let word = self.word();
+        let kind = if word == b"simulation" {
+            self.bump(word.len());
+            CampaignStmtKind::Simulation {
+                name: self.next_ident()?,
+            }
+        } else if self.kw_then_brace(b"disperse") {
+            self.bump(word.len());
+            CampaignStmtKind::Disperse {
+                draws: self.draws()?,
+            }
+        } else {
+            let (name, value) = self.setting()?;
+            CampaignStmtKind::Setting { name, value }
+        };
+        let span = self.span(start, self.tok_end);
+        self.semicolon();
+        Ok(CampaignStmt { doc, kind, span })
+    }
+
+    fn sweep_stmt(&mut self) -> R<SweepStmt> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let word = self.word();
+        let kind = if word == b"mission" {
+            self.bump(word.len());
+            SweepStmtKind::Mission {
+                name: self.next_ident()?,
+            }
+        } else if word == b"simulation" {
+            self.bump(word.len());
+            SweepStmtKind::Simulation {
+                name: self.next_ident()?,
+            }
+        } else if self.kw_then_ident(b"vary") {
+            self.bump(word.len());
+            self.skip();
+            let target = self.path()?;
+            self.skip();
+            self.expect_kw(b"by")?;
+            self.skip();
+            let values = self.expr()?.0;
+            SweepStmtKind::Vary { target, values }
+        } else {
+            let (name, value) = self.setting()?;
+            SweepStmtKind::Setting { name, value }
+        };
+        let span = self.span(start, self.tok_end);
+        self.semicolon();
+        Ok(SweepStmt { doc, kind, span })
+    }
+
+    /// `draws`, skipping first: `{ (draw ~ ";"?)* }`.
+    fn draws(&mut self) -> R<Vec<Draw>> {
+        self.expect(b'{')?;
+        let mut draws = Vec::new();
+        loop {
+            self.skip();
+            if !self.ident_at(self.pos) {
+                break;
+            }
+            draws.push(self.draw()?);
+            self.semicolon();
+        }
+        self.expect(b'}')?;
+        Ok(draws)
+    }
+
+    /// `path ~ tilde ~ distribution ~ per_clause?`
+    fn draw(&mut self) -> R<Draw> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let target = self.path()?;
+        self.expect(b'~')?;
+        self.skip();
+        let dstart = self.pos;
+        let name = self.ident()?;
+        if self.peek() != b'(' {
+            return Err(Bail);
+        }
+        let args = self.call_args()?.0;
+        let dist = Distribution {
+            name,
+            args,
+            span: self.span(dstart, self.pos),
+        };
+        self.skip();
+        let per = if self.kw_then_ident(b"per") {
+            self.bump(3);
+            Some(self.next_ident()?)
+        } else {
+            None
+        };
+        Ok(Draw {
+            doc,
+            target,
+            dist,
+            per,
+            span: self.span(start, self.tok_end),
+        })
+    }
+
+    /// `path`: names joined by tight dots.
+    fn path(&mut self) -> R<DottedName> {
+        let start = self.pos;
+        let mut segments = vec![self.ident()?];
+        while self.peek() == b'.' && self.ident_at(self.pos + 1) {
+            self.bump(1);
+            segments.push(self.ident()?);
+        }
+        Ok(DottedName {
+            segments,
+            span: self.span(start, self.pos),
+        })
     }
 
     // -----------------------------------------------------------------------------------------

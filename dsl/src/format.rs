@@ -267,6 +267,179 @@ impl Fmt<'_> {
                     }
                 },
             ),
+            ItemKind::Table {
+                name,
+                arg,
+                options,
+                ty,
+                rows,
+            } => {
+                let mut header = format!("table {}({}: ", name.name, arg.name.name);
+                match &arg.unit {
+                    Some(u) => header.push_str(&unit_text(u)),
+                    None => header.push('1'),
+                }
+                for o in options {
+                    header.push_str(&format!(", {} = {}", o.name.name, format_expr(&o.value)));
+                }
+                header.push_str(&format!(") -> {}", type_text(ty)));
+                self.block(it.span, doc, &header, rows.is_empty(), |f| {
+                    let keys: Vec<String> = rows.iter().map(|r| format_expr(&r.key)).collect();
+                    for (i, r) in rows.iter().enumerate() {
+                        let text = format!("{} => {}", keys[i], format_expr(&r.value));
+                        f.leaf(r.span, None, &keep_apart(&text, keys.get(i + 1)));
+                    }
+                });
+            }
+            ItemKind::Simulation { name, stmts } => self.block(
+                it.span,
+                doc,
+                &format!("simulation {}", name.name),
+                stmts.is_empty(),
+                |f| {
+                    for s in stmts {
+                        f.simulation_stmt(s);
+                    }
+                },
+            ),
+            ItemKind::Campaign { name, stmts } => self.block(
+                it.span,
+                doc,
+                &format!("campaign {}", name.name),
+                stmts.is_empty(),
+                |f| {
+                    for s in stmts {
+                        f.campaign_stmt(s);
+                    }
+                },
+            ),
+            ItemKind::Sweep { name, stmts } => self.block(
+                it.span,
+                doc,
+                &format!("sweep {}", name.name),
+                stmts.is_empty(),
+                |f| {
+                    for s in stmts {
+                        f.sweep_stmt(s);
+                    }
+                },
+            ),
+            ItemKind::Error(_) => self.verbatim(it.span, doc),
+        }
+    }
+
+    /// An item with a syntax error, as written (its comments included).
+    fn verbatim(&mut self, span: Span, doc: Option<&String>) {
+        self.open(span, doc, false);
+        let end = span.end as usize;
+        let text = self.src.get(span.range()).unwrap_or("");
+        for l in text.lines() {
+            self.out.push_str(l.trim_end());
+            self.out.push('\n');
+        }
+        while self
+            .comments
+            .get(self.next)
+            .is_some_and(|c| (c.span.start as usize) < end)
+        {
+            self.next += 1;
+        }
+        self.cursor = self.cursor.max(end);
+    }
+
+    fn setting(&mut self, span: Span, doc: Option<&String>, name: &Ident, value: &Expr) {
+        self.leaf(
+            span,
+            doc,
+            &format!("{} = {}", name.name, format_expr(value)),
+        );
+    }
+
+    fn draws(&mut self, span: Span, doc: Option<&String>, kw: &str, draws: &[Draw]) {
+        self.block(span, doc, kw, draws.is_empty(), |f| {
+            for d in draws {
+                let mut t = format!(
+                    "{} ~ {}{}",
+                    path_text(&d.target),
+                    d.dist.name.name,
+                    args_text(&d.dist.args)
+                );
+                if let Some(p) = &d.per {
+                    t.push_str(" per ");
+                    t.push_str(&p.name);
+                }
+                f.leaf(d.span, d.doc.as_ref(), &t);
+            }
+        });
+    }
+
+    fn simulation_stmt(&mut self, s: &SimulationStmt) {
+        let doc = s.doc.as_ref();
+        match &s.kind {
+            SimulationStmtKind::Mission { name } => {
+                self.leaf(s.span, doc, &format!("mission {}", name.name))
+            }
+            SimulationStmtKind::Truth { model, args } => {
+                let mut t = format!("truth {}", model.name);
+                if !args.is_empty() {
+                    t.push_str(&args_text(args));
+                }
+                self.leaf(s.span, doc, &t);
+            }
+            SimulationStmtKind::Control { law, fields } => self.block(
+                s.span,
+                doc,
+                &format!("control {}", law.name),
+                fields.is_empty(),
+                |f| f.fields(fields),
+            ),
+            SimulationStmtKind::Replan { fields } => {
+                self.block(s.span, doc, "replan", fields.is_empty(), |f| {
+                    f.fields(fields)
+                })
+            }
+            SimulationStmtKind::Errors { draws } => self.draws(s.span, doc, "errors", draws),
+            SimulationStmtKind::Record { entries } => {
+                self.block(s.span, doc, "record", entries.is_empty(), |f| {
+                    for e in entries {
+                        let t = match &e.value {
+                            Some(v) => format!("{} = {}", e.name.name, format_expr(v)),
+                            None => e.name.name.clone(),
+                        };
+                        f.leaf(e.span, e.doc.as_ref(), &t);
+                    }
+                })
+            }
+            SimulationStmtKind::Setting { name, value } => self.setting(s.span, doc, name, value),
+        }
+    }
+
+    fn campaign_stmt(&mut self, s: &CampaignStmt) {
+        let doc = s.doc.as_ref();
+        match &s.kind {
+            CampaignStmtKind::Simulation { name } => {
+                self.leaf(s.span, doc, &format!("simulation {}", name.name))
+            }
+            CampaignStmtKind::Disperse { draws } => self.draws(s.span, doc, "disperse", draws),
+            CampaignStmtKind::Setting { name, value } => self.setting(s.span, doc, name, value),
+        }
+    }
+
+    fn sweep_stmt(&mut self, s: &SweepStmt) {
+        let doc = s.doc.as_ref();
+        match &s.kind {
+            SweepStmtKind::Mission { name } => {
+                self.leaf(s.span, doc, &format!("mission {}", name.name))
+            }
+            SweepStmtKind::Simulation { name } => {
+                self.leaf(s.span, doc, &format!("simulation {}", name.name))
+            }
+            SweepStmtKind::Vary { target, values } => self.leaf(
+                s.span,
+                doc,
+                &format!("vary {} by {}", path_text(target), format_expr(values)),
+            ),
+            SweepStmtKind::Setting { name, value } => self.setting(s.span, doc, name, value),
         }
     }
 
@@ -437,6 +610,11 @@ fn quote(s: &str) -> String {
     }
     out.push('"');
     out
+}
+
+fn path_text(p: &DottedName) -> String {
+    let names: Vec<&str> = p.segments.iter().map(|s| s.name.as_str()).collect();
+    names.join(".")
 }
 
 fn type_text(t: &TypeExpr) -> String {

@@ -1,7 +1,8 @@
 //! The `.descent` language front end: grammar (`descent.pest`), AST with byte spans, syntax
 //! diagnostics (E01xx) and the canonical formatter.
 //!
-//! Start reading at [`parse()`] (text → [`ast::File`]) and [`format()`] (AST → canonical text).
+//! Start reading at [`parse()`] (text → [`ast::File`]), [`parse_recovering()`] (the same, going
+//! on after syntax errors) and [`format()`] (AST → canonical text).
 //!
 //! Code map: `descent.pest` (the grammar, by banner sections), `parse.rs` (pairs → AST, spans,
 //! doc comments, the `bad_*` rules turned into diagnostics, [`strip_spans`]), `syntax_error.rs`
@@ -47,6 +48,6 @@ mod syntax_error;
 pub use codes::syntax_codes;
 pub use diagnostic::{CodeDoc, Diagnostic, Label, Severity};
 pub use format::{format, format_expr};
-pub use parse::{parse, parse_expr, strip_expr_spans, strip_spans};
+pub use parse::{parse, parse_expr, parse_recovering, strip_expr_spans, strip_spans};
 pub use span::{FileId, Span};
 pub use syntax_error::{KEYWORDS, UNITS};

@@ -48,6 +48,18 @@ pub fn parse(file: FileId, src: &str) -> Result<File, Diagnostic> {
     parse_pest(file, src, &scan)
 }
 
+/// Parses a whole `.descent` file, going on after syntax errors: every error is reported,
+/// and everything the errors leave readable is in the tree.
+///
+/// On a file without errors this is [`parse`] (the same tree, no diagnostics). Otherwise the
+/// diagnostics start with the one [`parse`] gives and add the errors after it; an item with
+/// an error is an [`ItemKind::Error`] holding its keyword, its name if its header parsed and
+/// the statements read (see `recover.rs` for where reading finds its footing again). Too large
+/// or too deeply nested a file (E0110) gives an empty tree.
+pub fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic>) {
+    recover::parse_recovering(file, src)
+}
+
 /// [`parse`] with pest only, never the fast path: the reference the fast path is tested
 /// against (`tests/fast_path.rs`). Not for other uses.
 #[doc(hidden)]
@@ -69,7 +81,7 @@ pub fn fast_path_reads(file: FileId, src: &str) -> bool {
 
 fn parse_pest(file: FileId, src: &str, scan: &Scan) -> Result<File, Diagnostic> {
     let mut pairs = DescentParser::parse(Rule::file, src)
-        .map_err(|e| syntax_error::from_pest(file, src, scan, e))?;
+        .map_err(|e| syntax_error::from_pest(file, src, 0, scan, e))?;
     let top = pairs.next().ok_or_else(|| internal(file, src.len()))?;
     let mut b = Builder::new(file, src, scan);
     let parsed = b.file(top)?;
@@ -81,7 +93,7 @@ fn parse_pest(file: FileId, src: &str, scan: &Scan) -> Result<File, Diagnostic> 
 pub fn parse_expr(file: FileId, src: &str) -> Result<Expr, Diagnostic> {
     let scan = precheck(file, src)?;
     let mut pairs = DescentParser::parse(Rule::expr_only, src)
-        .map_err(|e| syntax_error::from_pest(file, src, &scan, e))?;
+        .map_err(|e| syntax_error::from_pest(file, src, 0, &scan, e))?;
     let top = pairs.next().ok_or_else(|| internal(file, src.len()))?;
     let mut b = Builder::new(file, src, &scan);
     let inner = first(top, file)?;
@@ -140,6 +152,9 @@ fn is_punct(r: Rule) -> bool {
             | Rule::comma
             | Rule::colon
             | Rule::eq
+            | Rule::arrow
+            | Rule::fat_arrow
+            | Rule::tilde
             | Rule::EOI
     )
 }
@@ -154,8 +169,14 @@ type Built = (Expr, u32);
 pub(crate) struct Builder<'s> {
     file: FileId,
     src: &'s str,
+    /// Where in `src` the text pest parsed starts (pest's positions are relative to it): 0, or
+    /// the start of an item or statement parsed on its own by `recover.rs`.
+    base: usize,
     docs: Vec<RawComment>,
     doc_used: Vec<bool>,
+    /// Indices of `docs` in the order they were marked used (so that a failed attempt can give
+    /// them back: [`Builder::docs_mark`], [`Builder::docs_rollback`]).
+    doc_log: Vec<usize>,
     plain: Vec<RawComment>,
     /// `(end, start)` of every comment, sorted by end; `end` without trailing whitespace.
     comment_ends: Vec<(usize, usize)>,
@@ -181,7 +202,9 @@ impl<'s> Builder<'s> {
         Builder {
             file,
             src,
+            base: 0,
             doc_used: vec![false; docs.len()],
+            doc_log: Vec::new(),
             docs,
             plain,
             comment_ends,
@@ -192,7 +215,7 @@ impl<'s> Builder<'s> {
     /// ending in `x?` or `x*` keeps the whitespace it skipped before trying `x`).
     fn span(&self, p: &Pair<'_, Rule>) -> Span {
         let s = p.as_span();
-        let (start, mut end) = (s.start(), s.end());
+        let (start, mut end) = (self.base + s.start(), self.base + s.end());
         let b = self.src.as_bytes();
         loop {
             while end > start && b.get(end - 1).is_some_and(u8::is_ascii_whitespace) {
@@ -209,6 +232,11 @@ impl<'s> Builder<'s> {
 
     fn at(&self, start: usize, end: usize) -> Span {
         Span::new(self.file, start, end)
+    }
+
+    /// Where the pair ends in `src` (with the whitespace pest skipped at its end).
+    fn end_of(&self, p: &Pair<'_, Rule>) -> usize {
+        self.base + p.as_span().end()
     }
 
     fn ident(&self, p: Pair<'_, Rule>) -> Ident {
@@ -244,9 +272,22 @@ impl<'s> Builder<'s> {
         let mut lines = Vec::new();
         for i in idx {
             self.doc_used[i] = true;
+            self.doc_log.push(i);
             lines.push(doc_text(self.src, self.docs[i]));
         }
         Some(lines.join("\n"))
+    }
+
+    /// A mark to roll doc comments back to if what is being read fails.
+    pub(crate) fn docs_mark(&self) -> usize {
+        self.doc_log.len()
+    }
+
+    /// Gives back the doc comments marked used since `mark`.
+    pub(crate) fn docs_rollback(&mut self, mark: usize) {
+        for i in self.doc_log.drain(mark..) {
+            self.doc_used[i] = false;
+        }
     }
 
     fn check_docs_used(&self) -> Res<()> {
@@ -257,14 +298,19 @@ impl<'s> Builder<'s> {
             .find(|(_, used)| !**used)
         {
             None => Ok(()),
-            Some((c, _)) => Err(Diagnostic::error(
-                "E0109",
-                "doc comment `///` documents nothing",
-                self.at(c.start, c.end),
-            )
-            .with_label("not followed by an item, a statement or a setting")
-            .with_help("use `//` for a plain comment")),
+            Some((c, _)) => Err(self.orphan_doc(c.start, c.end)),
         }
+    }
+
+    /// E0109 for the doc comment at `start..end`.
+    fn orphan_doc(&self, start: usize, end: usize) -> Diagnostic {
+        Diagnostic::error(
+            "E0109",
+            "doc comment `///` documents nothing",
+            self.at(start, end),
+        )
+        .with_label("not followed by an item, a statement or a setting")
+        .with_help("use `//` for a plain comment")
     }
 
     fn comments(&self) -> Vec<Comment> {
@@ -299,7 +345,7 @@ impl<'s> Builder<'s> {
     }
 
     fn item(&mut self, p: Pair<'_, Rule>) -> Res<Item> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let inner = kids(p)
             .into_iter()
             .next()
@@ -401,6 +447,57 @@ impl<'s> Builder<'s> {
                 }
                 ItemKind::Mission { name, stmts }
             }
+            Rule::table_item => {
+                let _kw = self.next(&mut k, end)?;
+                let name = self.ident(self.next(&mut k, end)?);
+                let arg = self.table_arg(self.next(&mut k, end)?)?;
+                let mut options = Vec::new();
+                let mut ty = None;
+                let mut rows = Vec::new();
+                for c in k {
+                    match c.as_rule() {
+                        Rule::table_option => options.push(self.table_option(c)?),
+                        Rule::type_expr => ty = Some(self.type_expr(c)?),
+                        _ => rows.push(self.table_row(c)?),
+                    }
+                }
+                let ty = ty.ok_or_else(|| self.missing(end))?;
+                self.check_table_rows(&name, &rows)?;
+                ItemKind::Table {
+                    name,
+                    arg,
+                    options,
+                    ty,
+                    rows,
+                }
+            }
+            Rule::simulation_item => {
+                let _kw = self.next(&mut k, end)?;
+                let name = self.ident(self.next(&mut k, end)?);
+                let mut stmts = Vec::new();
+                for s in k {
+                    stmts.push(self.simulation_stmt(s)?);
+                }
+                ItemKind::Simulation { name, stmts }
+            }
+            Rule::campaign_item => {
+                let _kw = self.next(&mut k, end)?;
+                let name = self.ident(self.next(&mut k, end)?);
+                let mut stmts = Vec::new();
+                for s in k {
+                    stmts.push(self.campaign_stmt(s)?);
+                }
+                ItemKind::Campaign { name, stmts }
+            }
+            Rule::sweep_item => {
+                let _kw = self.next(&mut k, end)?;
+                let name = self.ident(self.next(&mut k, end)?);
+                let mut stmts = Vec::new();
+                for s in k {
+                    stmts.push(self.sweep_stmt(s)?);
+                }
+                ItemKind::Sweep { name, stmts }
+            }
             _ => return Err(self.missing(end)),
         };
         Ok(Item { doc, kind, span })
@@ -430,10 +527,282 @@ impl<'s> Builder<'s> {
     }
 
     // -----------------------------------------------------------------------------------------
+    // Tables
+
+    fn table_arg(&mut self, p: Pair<'_, Rule>) -> Res<TableArg> {
+        let span = self.span(&p);
+        let end = span.end as usize;
+        let mut k = kids(p).into_iter();
+        let name = self.ident(self.next(&mut k, end)?);
+        let unit_pair = self.next(&mut k, end)?;
+        let inner = kids(unit_pair)
+            .into_iter()
+            .next()
+            .ok_or_else(|| self.missing(end))?;
+        let unit = match inner.as_rule() {
+            Rule::dimensionless => None,
+            _ => Some(self.unit(inner)?),
+        };
+        Ok(TableArg { name, unit, span })
+    }
+
+    fn table_option(&mut self, p: Pair<'_, Rule>) -> Res<TableOption> {
+        let span = self.span(&p);
+        let end = span.end as usize;
+        let mut k = kids(p).into_iter();
+        let name = self.ident(self.next(&mut k, end)?);
+        let value = self.expr(self.next(&mut k, end)?)?.0;
+        Ok(TableOption { name, value, span })
+    }
+
+    pub(crate) fn table_row(&mut self, p: Pair<'_, Rule>) -> Res<TableRow> {
+        let span = self.span(&p);
+        let end = span.end as usize;
+        let mut k = kids(p).into_iter();
+        let key_pair = self.next(&mut k, end)?;
+        let mut negs = Vec::new();
+        let mut key = None;
+        for c in kids(key_pair) {
+            if c.as_rule() == Rule::neg_op {
+                negs.push(self.span(&c));
+            } else {
+                key = Some(self.primary(c)?);
+            }
+        }
+        let key = self.negate(negs, key.ok_or_else(|| self.missing(end))?)?.0;
+        let value = self.expr(self.next(&mut k, end)?)?.0;
+        Ok(TableRow { key, value, span })
+    }
+
+    /// A table interpolates between rows: it needs two (E0111).
+    pub(crate) fn check_table_rows(&self, name: &Ident, rows: &[TableRow]) -> Res<()> {
+        match rows {
+            [] => Err(Diagnostic::error(
+                "E0111",
+                format!("table `{}` has no rows", name.name),
+                name.span,
+            )
+            .with_label("no rows")
+            .with_help(
+                "a table needs two rows or more, `key => value`: `0 m => 1.2` and `200 m => 0.9`",
+            )),
+            [only] => Err(Diagnostic::error(
+                "E0111",
+                format!("table `{}` has only one row", name.name),
+                name.span,
+            )
+            .with_label("one row")
+            .with_secondary(only.span, "the only row")
+            .with_help(
+                "a table interpolates between two rows or more; for a constant value, use `const`",
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Simulations, campaigns and sweeps
+
+    /// The one statement inside a `*_stmt` pair, its span and doc.
+    fn stmt_inner<'i>(&mut self, p: Pair<'i, Rule>) -> Res<(Pair<'i, Rule>, Span, Option<String>)> {
+        let end = self.end_of(&p);
+        let inner = kids(p)
+            .into_iter()
+            .next()
+            .ok_or_else(|| self.missing(end))?;
+        let span = self.span(&inner);
+        let doc = self.doc(span.start as usize);
+        Ok((inner, span, doc))
+    }
+
+    /// `setting`: `name = value`.
+    fn setting(&mut self, p: Pair<'_, Rule>) -> Res<(Ident, Expr)> {
+        let end = self.end_of(&p);
+        let mut k = kids(p).into_iter();
+        let name = self.ident(self.next(&mut k, end)?);
+        let value = self.expr(self.next(&mut k, end)?)?.0;
+        Ok((name, value))
+    }
+
+    /// The name after a keyword: `mission Fig7`, `simulation Fig7Loop`.
+    fn named(&mut self, p: Pair<'_, Rule>) -> Res<Ident> {
+        let end = self.end_of(&p);
+        let mut k = kids(p).into_iter();
+        let _kw = self.next(&mut k, end)?;
+        Ok(self.ident(self.next(&mut k, end)?))
+    }
+
+    pub(crate) fn simulation_stmt(&mut self, p: Pair<'_, Rule>) -> Res<SimulationStmt> {
+        let (inner, span, doc) = self.stmt_inner(p)?;
+        let end = span.end as usize;
+        let rule = inner.as_rule();
+        let kind = match rule {
+            Rule::sim_mission => SimulationStmtKind::Mission {
+                name: self.named(inner)?,
+            },
+            Rule::setting => {
+                let (name, value) = self.setting(inner)?;
+                SimulationStmtKind::Setting { name, value }
+            }
+            _ => {
+                let mut k = kids(inner).into_iter();
+                let _kw = self.next(&mut k, end)?;
+                match rule {
+                    Rule::sim_truth => {
+                        let model = self.ident(self.next(&mut k, end)?);
+                        let args = match k.next() {
+                            Some(a) => self.call_args(a)?.0,
+                            None => Vec::new(),
+                        };
+                        SimulationStmtKind::Truth { model, args }
+                    }
+                    Rule::sim_control => {
+                        let law = self.ident(self.next(&mut k, end)?);
+                        let fields = self.settings(self.next(&mut k, end)?)?;
+                        SimulationStmtKind::Control { law, fields }
+                    }
+                    Rule::sim_replan => SimulationStmtKind::Replan {
+                        fields: self.settings(self.next(&mut k, end)?)?,
+                    },
+                    Rule::sim_errors => SimulationStmtKind::Errors {
+                        draws: self.draws(self.next(&mut k, end)?)?,
+                    },
+                    Rule::sim_record => {
+                        let mut entries: Vec<RecordEntry> = Vec::new();
+                        for e in k {
+                            let entry = self.record_entry(e)?;
+                            if let (Some(prev), None) = (entries.last(), &entry.value) {
+                                self.check_juxtaposed_name(prev.span, &entry.name)?;
+                            }
+                            entries.push(entry);
+                        }
+                        SimulationStmtKind::Record { entries }
+                    }
+                    _ => return Err(self.missing(end)),
+                }
+            }
+        };
+        Ok(SimulationStmt { doc, kind, span })
+    }
+
+    fn record_entry(&mut self, p: Pair<'_, Rule>) -> Res<RecordEntry> {
+        let span = self.span(&p);
+        let end = span.end as usize;
+        let doc = self.doc(span.start as usize);
+        let mut k = kids(p).into_iter();
+        let name = self.ident(self.next(&mut k, end)?);
+        let value = match k.next() {
+            Some(v) => Some(self.expr(v)?.0),
+            None => None,
+        };
+        Ok(RecordEntry {
+            doc,
+            name,
+            value,
+            span,
+        })
+    }
+
+    fn draws(&mut self, p: Pair<'_, Rule>) -> Res<Vec<Draw>> {
+        let mut out = Vec::new();
+        for d in kids(p) {
+            out.push(self.draw(d)?);
+        }
+        Ok(out)
+    }
+
+    fn draw(&mut self, p: Pair<'_, Rule>) -> Res<Draw> {
+        let span = self.span(&p);
+        let end = span.end as usize;
+        let doc = self.doc(span.start as usize);
+        let mut k = kids(p).into_iter();
+        let target = self.path(self.next(&mut k, end)?);
+        let dp = self.next(&mut k, end)?;
+        let dspan = self.span(&dp);
+        let mut dk = kids(dp).into_iter();
+        let name = self.ident(self.next(&mut dk, end)?);
+        let args = self.call_args(self.next(&mut dk, end)?)?.0;
+        let dist = Distribution {
+            name,
+            args,
+            span: dspan,
+        };
+        let per = match k.next() {
+            Some(pc) => {
+                let mut pk = kids(pc).into_iter();
+                let _kw = self.next(&mut pk, end)?;
+                Some(self.ident(self.next(&mut pk, end)?))
+            }
+            None => None,
+        };
+        Ok(Draw {
+            doc,
+            target,
+            dist,
+            per,
+            span,
+        })
+    }
+
+    fn path(&self, p: Pair<'_, Rule>) -> DottedName {
+        let span = self.span(&p);
+        let segments = p.into_inner().map(|id| self.ident(id)).collect();
+        DottedName { segments, span }
+    }
+
+    pub(crate) fn campaign_stmt(&mut self, p: Pair<'_, Rule>) -> Res<CampaignStmt> {
+        let (inner, span, doc) = self.stmt_inner(p)?;
+        let end = span.end as usize;
+        let kind = match inner.as_rule() {
+            Rule::campaign_simulation => CampaignStmtKind::Simulation {
+                name: self.named(inner)?,
+            },
+            Rule::campaign_disperse => {
+                let mut k = kids(inner).into_iter();
+                let _kw = self.next(&mut k, end)?;
+                CampaignStmtKind::Disperse {
+                    draws: self.draws(self.next(&mut k, end)?)?,
+                }
+            }
+            _ => {
+                let (name, value) = self.setting(inner)?;
+                CampaignStmtKind::Setting { name, value }
+            }
+        };
+        Ok(CampaignStmt { doc, kind, span })
+    }
+
+    pub(crate) fn sweep_stmt(&mut self, p: Pair<'_, Rule>) -> Res<SweepStmt> {
+        let (inner, span, doc) = self.stmt_inner(p)?;
+        let end = span.end as usize;
+        let kind = match inner.as_rule() {
+            Rule::sweep_mission => SweepStmtKind::Mission {
+                name: self.named(inner)?,
+            },
+            Rule::sweep_simulation => SweepStmtKind::Simulation {
+                name: self.named(inner)?,
+            },
+            Rule::sweep_vary => {
+                let mut k = kids(inner).into_iter();
+                let _kw = self.next(&mut k, end)?;
+                let target = self.path(self.next(&mut k, end)?);
+                let _by = self.next(&mut k, end)?;
+                let values = self.expr(self.next(&mut k, end)?)?.0;
+                SweepStmtKind::Vary { target, values }
+            }
+            _ => {
+                let (name, value) = self.setting(inner)?;
+                SweepStmtKind::Setting { name, value }
+            }
+        };
+        Ok(SweepStmt { doc, kind, span })
+    }
+
+    // -----------------------------------------------------------------------------------------
     // Models
 
     fn model_stmt(&mut self, p: Pair<'_, Rule>) -> Res<ModelStmt> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let inner = kids(p)
             .into_iter()
             .next()
@@ -492,7 +861,7 @@ impl<'s> Builder<'s> {
         let unit = match k.next() {
             None => None,
             Some(tu) => {
-                let tend = tu.as_span().end();
+                let tend = self.end_of(&tu);
                 let mut tk = kids(tu).into_iter();
                 let ue = self.next(&mut tk, tend)?;
                 if let Some(bad) = tk.next() {
@@ -500,13 +869,13 @@ impl<'s> Builder<'s> {
                     return Err(Diagnostic::error(
                         "E0105",
                         "malformed unit expression: a unit is written without spaces",
-                        Span::new(self.file, ue.as_span().end(), s.end as usize),
+                        Span::new(self.file, self.end_of(&ue), s.end as usize),
                     )
                     .with_label("space inside the unit")
                     .with_help(format!(
                         "write `{}`",
                         self.src
-                            .get(ue.as_span().start()..s.end as usize)
+                            .get(self.base + ue.as_span().start()..s.end as usize)
                             .unwrap_or("")
                             .split_whitespace()
                             .collect::<String>()
@@ -522,7 +891,7 @@ impl<'s> Builder<'s> {
     // Missions
 
     fn mission_stmt(&mut self, p: Pair<'_, Rule>) -> Res<MissionStmt> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let inner = kids(p)
             .into_iter()
             .next()
@@ -620,7 +989,7 @@ impl<'s> Builder<'s> {
     ) -> Res<Vec<ConstraintStmt>> {
         let mut out: Vec<ConstraintStmt> = Vec::new();
         for c in pairs {
-            let end = c.as_span().end();
+            let end = self.end_of(&c);
             let inner = kids(c)
                 .into_iter()
                 .next()
@@ -653,10 +1022,15 @@ impl<'s> Builder<'s> {
 
     /// `norm(v) <= 60 furlongs` parses as two statements, `norm(v) <= 60` and `furlongs`; a lone
     /// name right after a literal on the same line is an unknown unit (E0103), not a statement.
-    fn check_juxtaposed_unit(&self, prev: Span, e: &Expr) -> Res<()> {
-        let ExprKind::Name(id) = &e.kind else {
-            return Ok(());
-        };
+    pub(crate) fn check_juxtaposed_unit(&self, prev: Span, e: &Expr) -> Res<()> {
+        match &e.kind {
+            ExprKind::Name(id) => self.check_juxtaposed_name(prev, id),
+            _ => Ok(()),
+        }
+    }
+
+    /// [`Builder::check_juxtaposed_unit`] for a lone name (a `record { … }` entry).
+    pub(crate) fn check_juxtaposed_name(&self, prev: Span, id: &Ident) -> Res<()> {
         let gap = self
             .src
             .get(prev.end as usize..id.span.start as usize)
@@ -686,7 +1060,7 @@ impl<'s> Builder<'s> {
     }
 
     pub(crate) fn expr(&mut self, p: Pair<'_, Rule>) -> Res<Built> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         match p.as_rule() {
             Rule::expr | Rule::and_expr | Rule::sum | Rule::product => self.chain(p),
             Rule::condition => {
@@ -785,7 +1159,7 @@ impl<'s> Builder<'s> {
 
     /// `operand (op operand)*`, folded to the left.
     fn chain(&mut self, p: Pair<'_, Rule>) -> Res<Built> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let mut k = kids(p).into_iter();
         let mut acc = self.expr(self.next(&mut k, end)?)?;
         while let Some(op) = k.next() {
@@ -815,7 +1189,7 @@ impl<'s> Builder<'s> {
     /// `a ^ -b ^ c` is `a ^ (-(b ^ c))`: right-associative, a negation on the right binds
     /// looser than the `^` after it.
     fn power(&mut self, p: Pair<'_, Rule>) -> Res<Built> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let mut k = kids(p).into_iter();
         let base = self.expr(self.next(&mut k, end)?)?;
         // (span of `^`, spans of the `-` after it, operand)
@@ -847,7 +1221,7 @@ impl<'s> Builder<'s> {
     }
 
     fn postfix(&mut self, p: Pair<'_, Rule>) -> Res<Built> {
-        let end = p.as_span().end();
+        let end = self.end_of(&p);
         let mut k = kids(p).into_iter();
         let mut acc = self.expr(self.next(&mut k, end)?)?;
         for op in k {
@@ -1291,9 +1665,36 @@ fn strip_constraint(c: &mut ConstraintStmt) {
     }
 }
 
+fn strip_path(p: &mut DottedName) {
+    p.span = Span::default();
+    for s in &mut p.segments {
+        s.span = Span::default();
+    }
+}
+
+fn strip_draw(d: &mut Draw) {
+    d.span = Span::default();
+    strip_path(&mut d.target);
+    d.dist.span = Span::default();
+    d.dist.name.span = Span::default();
+    d.dist.args.iter_mut().for_each(strip_arg);
+    if let Some(p) = &mut d.per {
+        p.span = Span::default();
+    }
+}
+
+fn strip_setting(name: &mut Ident, value: &mut Expr) {
+    name.span = Span::default();
+    strip_expr_spans(value);
+}
+
 fn strip_item(it: &mut Item) {
     it.span = Span::default();
-    match &mut it.kind {
+    strip_item_kind(&mut it.kind);
+}
+
+fn strip_item_kind(kind: &mut ItemKind) {
+    match kind {
         ItemKind::Import { path_span, .. } => *path_span = Span::default(),
         ItemKind::Units { system } => system.span = Span::default(),
         ItemKind::Const { name, value } => {
@@ -1387,11 +1788,105 @@ fn strip_item(it: &mut Item) {
                 }
             }
         }
+        ItemKind::Table {
+            name,
+            arg,
+            options,
+            ty,
+            rows,
+        } => {
+            name.span = Span::default();
+            arg.span = Span::default();
+            arg.name.span = Span::default();
+            if let Some(u) = &mut arg.unit {
+                strip_unit(u);
+            }
+            for o in options {
+                o.span = Span::default();
+                strip_setting(&mut o.name, &mut o.value);
+            }
+            strip_type(ty);
+            for r in rows {
+                r.span = Span::default();
+                strip_expr_spans(&mut r.key);
+                strip_expr_spans(&mut r.value);
+            }
+        }
+        ItemKind::Simulation { name, stmts } => {
+            name.span = Span::default();
+            for s in stmts {
+                s.span = Span::default();
+                match &mut s.kind {
+                    SimulationStmtKind::Mission { name } => name.span = Span::default(),
+                    SimulationStmtKind::Truth { model, args } => {
+                        model.span = Span::default();
+                        args.iter_mut().for_each(strip_arg);
+                    }
+                    SimulationStmtKind::Control { law, fields } => {
+                        law.span = Span::default();
+                        fields.iter_mut().for_each(strip_field);
+                    }
+                    SimulationStmtKind::Replan { fields } => {
+                        fields.iter_mut().for_each(strip_field)
+                    }
+                    SimulationStmtKind::Errors { draws } => draws.iter_mut().for_each(strip_draw),
+                    SimulationStmtKind::Record { entries } => {
+                        for e in entries {
+                            e.span = Span::default();
+                            e.name.span = Span::default();
+                            if let Some(v) = &mut e.value {
+                                strip_expr_spans(v);
+                            }
+                        }
+                    }
+                    SimulationStmtKind::Setting { name, value } => strip_setting(name, value),
+                }
+            }
+        }
+        ItemKind::Campaign { name, stmts } => {
+            name.span = Span::default();
+            for s in stmts {
+                s.span = Span::default();
+                match &mut s.kind {
+                    CampaignStmtKind::Simulation { name } => name.span = Span::default(),
+                    CampaignStmtKind::Disperse { draws } => draws.iter_mut().for_each(strip_draw),
+                    CampaignStmtKind::Setting { name, value } => strip_setting(name, value),
+                }
+            }
+        }
+        ItemKind::Sweep { name, stmts } => {
+            name.span = Span::default();
+            for s in stmts {
+                s.span = Span::default();
+                match &mut s.kind {
+                    SweepStmtKind::Mission { name } | SweepStmtKind::Simulation { name } => {
+                        name.span = Span::default()
+                    }
+                    SweepStmtKind::Vary { target, values } => {
+                        strip_path(target);
+                        strip_expr_spans(values);
+                    }
+                    SweepStmtKind::Setting { name, value } => strip_setting(name, value),
+                }
+            }
+        }
+        ItemKind::Error(b) => {
+            b.keyword_span = Span::default();
+            if let Some(n) = &mut b.name {
+                n.span = Span::default();
+            }
+            if let Some(p) = &mut b.partial {
+                strip_item_kind(p);
+            }
+        }
     }
 }
 
 #[path = "fast.rs"]
 mod fast;
+
+#[path = "recover.rs"]
+mod recover;
 
 #[cfg(test)]
 #[path = "parse_tests.rs"]

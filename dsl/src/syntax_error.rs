@@ -45,7 +45,14 @@ pub const KEYWORDS: &[&str] = &[
     "and",
     "or",
     "in",
+    "table",
+    "simulation",
+    "campaign",
+    "sweep",
 ];
+
+const ITEM_WORDS: &str = "an item (`import`, `units`, `const`, `body`, `vehicle`, `model`, `def`, \
+`mission`, `table`, `simulation`, `campaign`, `sweep`)";
 
 /// How a rule is named in messages, and where it goes in a list of alternatives (low first).
 pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
@@ -88,6 +95,18 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         Rule::kw_and => ("`and`", 5),
         Rule::kw_or => ("`or`", 5),
         Rule::kw_in => ("`in`", 5),
+        Rule::kw_table => ("`table`", 1),
+        Rule::kw_simulation => ("`simulation`", 1),
+        Rule::kw_campaign => ("`campaign`", 1),
+        Rule::kw_sweep => ("`sweep`", 1),
+        Rule::kw_truth => ("`truth`", 1),
+        Rule::kw_replan => ("`replan`", 1),
+        Rule::kw_errors => ("`errors`", 1),
+        Rule::kw_record => ("`record`", 1),
+        Rule::kw_disperse => ("`disperse`", 1),
+        Rule::kw_vary => ("`vary`", 1),
+        Rule::kw_by => ("`by` (as in `vary x by [...]`)", 1),
+        Rule::kw_per => ("`per` (as in `per step`)", 6),
         Rule::ident => ("a name", 2),
         Rule::number => ("a number", 2),
         Rule::bad_number => ("a number", 2),
@@ -120,6 +139,9 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         Rule::comma => ("`,`", 7),
         Rule::colon => ("`:`", 7),
         Rule::eq => ("`=`", 7),
+        Rule::arrow => ("`->` and the type of the values", 7),
+        Rule::fat_arrow => ("`=>`", 7),
+        Rule::tilde => ("`~` and a distribution", 7),
         Rule::expr => ("an expression", 2),
         Rule::and_expr => ("an expression", 2),
         Rule::cmp_expr => ("an expression", 2),
@@ -174,6 +196,46 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         Rule::guess => ("a `guess { … }` block", 0),
         Rule::settings => ("a block of settings `{ name = value … }`", 0),
         Rule::field => ("a field `name = value`", 0),
+        Rule::table_item => ("a `table` block", 0),
+        Rule::table_arg => ("the table's argument `name: unit` (`h: m`)", 2),
+        Rule::table_unit => ("the unit of the argument (`m`, `s`, `1`)", 4),
+        Rule::dimensionless => ("`1` (dimensionless)", 4),
+        Rule::table_option => ("an option `name = value` (`hold = zero`)", 2),
+        Rule::table_row => ("a row `key => value` (`0 m => [0.3, 1.0, 0]`)", 0),
+        Rule::table_key => ("a number with its unit (`200 m`)", 2),
+        Rule::path => ("a name or a dotted path (`nav.r`, `Lander.thrust_min`)", 2),
+        Rule::draw => ("a draw `name ~ distribution(…)`", 0),
+        Rule::distribution => ("a distribution (`normal(mean, sd)`, `uniform(a, b)`)", 2),
+        Rule::per_clause => ("`per step`", 6),
+        Rule::draws => ("a block of draws `{ name ~ normal(…) … }`", 0),
+        Rule::setting => ("a setting `name = value`", 0),
+        Rule::simulation_stmt => (
+            "a simulation statement (`mission`, `truth`, `control`, `replan`, `errors`, `record`, `name = value`)",
+            0,
+        ),
+        Rule::sim_mission => ("a `mission` line", 0),
+        Rule::sim_truth => ("a `truth` line", 0),
+        Rule::sim_control => ("a `control` block", 0),
+        Rule::sim_replan => ("a `replan { … }` block", 0),
+        Rule::sim_errors => ("an `errors { … }` block", 0),
+        Rule::sim_record => ("a `record { … }` block", 0),
+        Rule::record_entry => ("a recorded value (`fuel`, `name = value`)", 0),
+        Rule::campaign_stmt => (
+            "a campaign statement (`simulation`, `disperse`, `name = value`)",
+            0,
+        ),
+        Rule::campaign_simulation => ("a `simulation` line", 0),
+        Rule::campaign_disperse => ("a `disperse { … }` block", 0),
+        Rule::sweep_stmt => (
+            "a sweep statement (`mission`, `simulation`, `vary`, `name = value`)",
+            0,
+        ),
+        Rule::sweep_mission => ("a `mission` line", 0),
+        Rule::sweep_simulation => ("a `simulation` line", 0),
+        Rule::sweep_vary => ("a `vary name by [values]` line", 0),
+        Rule::simulation_item => ("a `simulation` block", 0),
+        Rule::campaign_item => ("a `campaign` block", 0),
+        Rule::sweep_item => ("a `sweep` block", 0),
         Rule::import_item => ("an `import`", 0),
         Rule::units_item => ("a `units` line", 0),
         Rule::const_item => ("a `const`", 0),
@@ -182,14 +244,8 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         Rule::def_item => ("a `def`", 0),
         Rule::def_param => ("a parameter name", 2),
         Rule::mission_item => ("a `mission` block", 0),
-        Rule::item => (
-            "an item (`import`, `units`, `const`, `body`, `vehicle`, `model`, `def`, `mission`)",
-            0,
-        ),
-        Rule::file => (
-            "an item (`import`, `units`, `const`, `body`, `vehicle`, `model`, `def`, `mission`)",
-            0,
-        ),
+        Rule::item => (ITEM_WORDS, 0),
+        Rule::file => (ITEM_WORDS, 0),
         Rule::expr_only => ("an expression", 2),
     }
 }
@@ -319,6 +375,24 @@ pub(crate) fn ends_with_literal(src: &str, end: usize) -> bool {
         }
     }
     b.get(i).is_some_and(u8::is_ascii_digit)
+}
+
+/// `-5 m =` right before `pos`: a table row's negative key read as a subtraction.
+fn negative_row_key_before(b: &[u8], pos: usize) -> bool {
+    if pos == 0 || b[pos - 1] != b'=' {
+        return false;
+    }
+    let mut i = pos - 1;
+    while i > 0
+        && (is_ident_char(b[i - 1])
+            || matches!(b[i - 1], b'.' | b'*' | b'/' | b'^' | b'%' | b' ' | b'\t'))
+    {
+        i -= 1;
+    }
+    i > 0
+        && b[i - 1] == b'-'
+        && b.get(i..pos - 1)
+            .is_some_and(|k| k.iter().any(u8::is_ascii_digit))
 }
 
 /// Moves back from `q` over whitespace and comments.
@@ -558,16 +632,20 @@ pub(crate) fn bad_number(text: &str, span: Span) -> Diagnostic {
         .with_help(fix)
 }
 
+/// Pest's failure `e` in words. `base` is where in `src` the text pest parsed starts (0, or
+/// an item or statement parsed alone by the recovering parser); `scan` is of all of `src`.
 pub(crate) fn from_pest(
     file: FileId,
     src: &str,
+    base: usize,
     scan: &Scan,
     e: pest::error::Error<Rule>,
 ) -> Diagnostic {
-    let pos = match e.location {
-        pest::error::InputLocation::Pos(p) => p,
-        pest::error::InputLocation::Span((s, _)) => s,
-    };
+    let pos = base
+        + match e.location {
+            pest::error::InputLocation::Pos(p) => p,
+            pest::error::InputLocation::Span((s, _)) => s,
+        };
     let positives = match &e.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
         pest::error::ErrorVariant::CustomError { .. } => {
@@ -641,6 +719,12 @@ pub(crate) fn from_pest(
         d = d.with_help("statements and fields are separated by spaces or new lines, not `,`");
     } else if b.get(pos) == Some(&b'=') && prev > 0 && b[prev - 1] == b'=' {
         d = d.with_help("write `=` for equality and equations; there is no `==`");
+    } else if b.get(pos) == Some(&b'>') && negative_row_key_before(b, pos) {
+        // `0 m => a   -5 m => b` reads `a - 5 m = > b`.
+        d = d.with_help(
+            "a table row whose key is negative continues the value before it (`a -5 m`): \
+             end that row with `;`",
+        );
     } else if word == Some("during") && positives.contains(&Rule::mission_stmt) {
         d = d.with_help("`during` windows go inside `subject to { … }`");
     }

@@ -57,7 +57,7 @@ fn e0101_unexpected_token_in_words() {
     let d = check(
         "const a = 3 4",
         "E0101",
-        "expected an item (`import`, `units`, `const`, `body`, `vehicle`, `model`, `def`, `mission`), a unit (`m`, `s`, `kg`, `N`, `deg`, `%`, …), an operator or end of file, found the number `4`",
+        "expected an item (`import`, `units`, `const`, `body`, `vehicle`, `model`, `def`, `mission`, `table`, `simulation`, `campaign`, `sweep`), a unit (`m`, `s`, `kg`, `N`, `deg`, `%`, …), an operator or end of file, found the number `4`",
         "4",
     );
     no_rule_names(&d);

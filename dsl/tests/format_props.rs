@@ -421,34 +421,36 @@ fn constraint_strategy() -> impl Strategy<Value = ConstraintStmt> {
     })
 }
 
+/// Arguments as the parser reads them in a call (see `fix`).
+fn fixed_args(args: Vec<Arg>) -> Vec<Arg> {
+    args.into_iter()
+        .map(|a| Arg {
+            value: match fix(
+                ex(ExprKind::Call {
+                    func: id("f"),
+                    args: vec![a.clone()],
+                }),
+                0,
+            )
+            .kind
+            {
+                ExprKind::Call { mut args, .. } => args.remove(0).value,
+                _ => a.value.clone(),
+            },
+            ..a
+        })
+        .collect()
+}
+
+fn args_strategy() -> impl Strategy<Value = Vec<Arg>> {
+    prop::collection::vec(arg_strategy(expr_strategy()), 0..3).prop_map(fixed_args)
+}
+
 fn mission_stmt_strategy() -> impl Strategy<Value = MissionStmtKind> {
     let fields = || prop::collection::vec(field_strategy(), 0..3);
     prop_oneof![
-        (
-            name_strategy(),
-            prop::collection::vec(arg_strategy(expr_strategy()), 0..3)
-        )
-            .prop_map(|(n, args)| {
-                let args = args
-                    .into_iter()
-                    .map(|a| Arg {
-                        value: match fix(
-                            ex(ExprKind::Call {
-                                func: id("f"),
-                                args: vec![a.clone()],
-                            }),
-                            0,
-                        )
-                        .kind
-                        {
-                            ExprKind::Call { mut args, .. } => args.remove(0).value,
-                            _ => a.value.clone(),
-                        },
-                        ..a
-                    })
-                    .collect();
-                MissionStmtKind::Model { name: id(&n), args }
-            }),
+        (name_strategy(), args_strategy())
+            .prop_map(|(n, args)| MissionStmtKind::Model { name: id(&n), args }),
         (name_strategy(), name_strategy()).prop_map(|(k, v)| MissionStmtKind::Frame {
             key: id(&k),
             value: id(&v)
@@ -524,8 +526,191 @@ fn model_stmt_strategy() -> impl Strategy<Value = ModelStmtKind> {
     ]
 }
 
+// Version-2 items
+
+fn path_strategy() -> impl Strategy<Value = DottedName> {
+    prop::collection::vec(name_strategy(), 1..3).prop_map(|ns| DottedName {
+        segments: ns.iter().map(|n| id(n)).collect(),
+        span: Default::default(),
+    })
+}
+
+fn draw_strategy() -> impl Strategy<Value = Draw> {
+    (
+        doc_strategy(),
+        path_strategy(),
+        name_strategy(),
+        args_strategy(),
+        prop::option::of(name_strategy()),
+    )
+        .prop_map(|(doc, target, dist, args, per)| Draw {
+            doc,
+            target,
+            dist: Distribution {
+                name: id(&dist),
+                args,
+                span: Default::default(),
+            },
+            per: per.map(|p| id(&p)),
+            span: Default::default(),
+        })
+}
+
+fn draws_strategy() -> impl Strategy<Value = Vec<Draw>> {
+    prop::collection::vec(draw_strategy(), 0..3)
+}
+
+fn table_strategy() -> impl Strategy<Value = ItemKind> {
+    let key = (number_strategy(), any::<bool>()).prop_map(|(n, neg)| {
+        if neg {
+            ex(ExprKind::Neg(Box::new(n)))
+        } else {
+            n
+        }
+    });
+    let row = (key, expr_strategy()).prop_map(|(key, value)| TableRow {
+        key,
+        value,
+        span: Default::default(),
+    });
+    let option = (name_strategy(), expr_strategy()).prop_map(|(n, value)| TableOption {
+        name: id(&n),
+        value,
+        span: Default::default(),
+    });
+    (
+        name_strategy(),
+        name_strategy(),
+        prop::option::of(unit_strategy()),
+        prop::collection::vec(option, 0..3),
+        type_strategy(),
+        prop::collection::vec(row, 2..5),
+    )
+        .prop_map(|(n, a, unit, options, ty, rows)| ItemKind::Table {
+            name: id(&n),
+            arg: TableArg {
+                name: id(&a),
+                unit,
+                span: Default::default(),
+            },
+            options,
+            ty,
+            rows,
+        })
+}
+
+fn simulation_stmt_strategy() -> impl Strategy<Value = SimulationStmtKind> {
+    let fields = || prop::collection::vec(field_strategy(), 0..3);
+    let entry = (
+        doc_strategy(),
+        name_strategy(),
+        prop::option::of(expr_strategy()),
+    )
+        .prop_map(|(doc, n, value)| RecordEntry {
+            doc,
+            name: id(&n),
+            value,
+            span: Default::default(),
+        });
+    prop_oneof![
+        name_strategy().prop_map(|n| SimulationStmtKind::Mission { name: id(&n) }),
+        (name_strategy(), args_strategy()).prop_map(|(n, args)| SimulationStmtKind::Truth {
+            model: id(&n),
+            args
+        }),
+        (name_strategy(), fields()).prop_map(|(n, fields)| SimulationStmtKind::Control {
+            law: id(&n),
+            fields
+        }),
+        fields().prop_map(|fields| SimulationStmtKind::Replan { fields }),
+        draws_strategy().prop_map(|draws| SimulationStmtKind::Errors { draws }),
+        prop::collection::vec(entry, 0..4)
+            .prop_map(|entries| SimulationStmtKind::Record { entries }),
+        (name_strategy(), expr_strategy()).prop_map(|(n, value)| SimulationStmtKind::Setting {
+            name: id(&n),
+            value
+        }),
+    ]
+}
+
+fn campaign_stmt_strategy() -> impl Strategy<Value = CampaignStmtKind> {
+    prop_oneof![
+        name_strategy().prop_map(|n| CampaignStmtKind::Simulation { name: id(&n) }),
+        draws_strategy().prop_map(|draws| CampaignStmtKind::Disperse { draws }),
+        (name_strategy(), expr_strategy()).prop_map(|(n, value)| CampaignStmtKind::Setting {
+            name: id(&n),
+            value
+        }),
+    ]
+}
+
+fn sweep_stmt_strategy() -> impl Strategy<Value = SweepStmtKind> {
+    prop_oneof![
+        name_strategy().prop_map(|n| SweepStmtKind::Mission { name: id(&n) }),
+        name_strategy().prop_map(|n| SweepStmtKind::Simulation { name: id(&n) }),
+        (path_strategy(), expr_strategy())
+            .prop_map(|(target, values)| SweepStmtKind::Vary { target, values }),
+        (name_strategy(), expr_strategy()).prop_map(|(n, value)| SweepStmtKind::Setting {
+            name: id(&n),
+            value
+        }),
+    ]
+}
+
+fn v2_item_strategy() -> impl Strategy<Value = ItemKind> {
+    prop_oneof![
+        table_strategy(),
+        (
+            name_strategy(),
+            prop::collection::vec((doc_strategy(), simulation_stmt_strategy()), 0..6)
+        )
+            .prop_map(|(n, stmts)| ItemKind::Simulation {
+                name: id(&n),
+                stmts: stmts
+                    .into_iter()
+                    .map(|(doc, kind)| SimulationStmt {
+                        doc,
+                        kind,
+                        span: Default::default()
+                    })
+                    .collect()
+            }),
+        (
+            name_strategy(),
+            prop::collection::vec((doc_strategy(), campaign_stmt_strategy()), 0..4)
+        )
+            .prop_map(|(n, stmts)| ItemKind::Campaign {
+                name: id(&n),
+                stmts: stmts
+                    .into_iter()
+                    .map(|(doc, kind)| CampaignStmt {
+                        doc,
+                        kind,
+                        span: Default::default()
+                    })
+                    .collect()
+            }),
+        (
+            name_strategy(),
+            prop::collection::vec((doc_strategy(), sweep_stmt_strategy()), 0..4)
+        )
+            .prop_map(|(n, stmts)| ItemKind::Sweep {
+                name: id(&n),
+                stmts: stmts
+                    .into_iter()
+                    .map(|(doc, kind)| SweepStmt {
+                        doc,
+                        kind,
+                        span: Default::default()
+                    })
+                    .collect()
+            }),
+    ]
+}
+
 fn item_strategy() -> impl Strategy<Value = ItemKind> {
     prop_oneof![
+        v2_item_strategy(),
         "[a-z/._ \"\\\\é]{0,12}".prop_map(|path| ItemKind::Import {
             path,
             path_span: Default::default()

@@ -1,7 +1,7 @@
-//! The parser never panics, whatever the input; and whatever it accepts, the formatter keeps.
+//! The parser (and the recovering parser) never panics, whatever the input; and whatever it accepts, the formatter keeps.
 //! Inputs: arbitrary strings, and the fixtures with random edits (a cheap fuzzer).
 
-use dsl::{format, parse, parse_expr, strip_spans, FileId};
+use dsl::{format, parse, parse_expr, parse_recovering, strip_spans, FileId};
 use proptest::prelude::*;
 
 const F: FileId = FileId(0);
@@ -94,6 +94,7 @@ proptest! {
     #[test]
     fn arbitrary_text_never_panics(s in "\\PC{0,200}") {
         let _ = parse(F, &s);
+        let _ = parse_recovering(F, &s);
         let _ = parse_expr(F, &s);
         formatter_keeps(&s)?;
     }
