@@ -294,6 +294,25 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "E0217",
+        title: "`table` items are not checked by this version",
+        explanation: "\
+The parser reads `table` items (LANGUAGE.md §7: a function of one scalar, piecewise linear \
+between rows) and the checker registers their names, but this version does not give them a \
+meaning yet: their rows are not unit- or shape-checked and a call such as `TitanWind(h)` cannot \
+be lowered into a model or a constraint. Tables arrive with the Titan parafoil work. A file \
+with a table therefore does not solve rather than solve without it.
+
+Fix: until then, write the data as a `def` of the argument (e.g. a linear `a + b * h`) or as \
+constants.",
+        example: "\
+table Wind(h: m) -> vec3[m/s] {      // error: tables are not checked yet
+    0 m   => [0.3, 1.0, 0]
+    200 m => [0.3, 1.0, 0]
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {
@@ -894,6 +913,24 @@ mission M {
 ",
     },
     CodeDoc {
+        code: "W0202",
+        title: "`simulation`, `campaign` and `sweep` items are not checked or run by this version",
+        explanation: "\
+The parser reads the closed-loop items of LANGUAGE.md §7 (`simulation`, `campaign`, `sweep`) and \
+the checker registers their names (a second item of the same name is E0201), but this version \
+neither checks them (the mission, truth model, controller, distributions and recorded values \
+they name) nor runs them: `descent solve` solves the file's missions as if they were absent. \
+They arrive with the closed-loop and Monte Carlo work (`descent simulate`, `campaign`, `sweep`).
+
+Fix: nothing to do for the missions of the file; the item is kept for when it can run.",
+        example: "\
+simulation Loop {                    // warning: not checked or run by this version
+    mission Fig7
+    step = 10 ms
+}
+",
+    },
+    CodeDoc {
         code: "W0601",
         title: "lossless relaxation not tight at some nodes",
         explanation: "\
@@ -939,10 +976,10 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0301", "E0302", "E0303", "E0304", "E0305", "E0306",
-        "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315", "E0401",
-        "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601", "E0602",
-        "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0301", "E0302", "E0303", "E0304", "E0305",
+        "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
+        "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601",
+        "E0602", "E0603", "E0604", "W0101", "W0201", "W0202", "W0601", "W0602",
     ];
 
     #[test]
@@ -1107,7 +1144,7 @@ mod example_tests {
                 || doc.code.starts_with("E03")
                 || matches!(
                     doc.code,
-                    "E0404" | "E0501" | "E0502" | "E0503" | "W0101" | "W0201"
+                    "E0404" | "E0501" | "E0502" | "E0503" | "W0101" | "W0201" | "W0202"
                 );
             if !family_checked || NOT_CHECKABLE.contains(&doc.code) {
                 continue;

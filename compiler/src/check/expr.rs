@@ -1030,6 +1030,10 @@ impl Checker<'_> {
                 if self.items[item].kind == ItemTag::Def {
                     return self.call_def(cx, item, func, args, span);
                 }
+                if self.items[item].kind == ItemTag::Table {
+                    // Not callable yet: the table itself is E0217.
+                    return Lowered::Poison;
+                }
                 let d = Diagnostic::error(
                     "E0206",
                     format!(

@@ -151,7 +151,11 @@ impl Checker<'_> {
                 }
                 ItemTag::Model => self.check_model(id),
                 ItemTag::Def => self.check_def_names(id),
-                ItemTag::Mission => {}
+                ItemTag::Mission
+                | ItemTag::Table
+                | ItemTag::Simulation
+                | ItemTag::Campaign
+                | ItemTag::Sweep => {}
             }
         }
     }

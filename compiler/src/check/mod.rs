@@ -292,6 +292,11 @@ pub(crate) enum ItemTag {
     Model,
     Def,
     Mission,
+    /// Version-2 items: registered by name, not yet checked (E0217, W0202).
+    Table,
+    Simulation,
+    Campaign,
+    Sweep,
 }
 
 impl ItemTag {
@@ -303,7 +308,29 @@ impl ItemTag {
             ItemTag::Model => "a model",
             ItemTag::Def => "a def",
             ItemTag::Mission => "a mission",
+            ItemTag::Table => "a table",
+            ItemTag::Simulation => "a simulation",
+            ItemTag::Campaign => "a campaign",
+            ItemTag::Sweep => "a sweep",
         }
+    }
+
+    /// The tag of an item written `kw …` (`None` for `import` and `units`, which name nothing).
+    pub fn of_keyword(kw: ast::ItemKeyword) -> Option<ItemTag> {
+        use ast::ItemKeyword as K;
+        Some(match kw {
+            K::Import | K::Units => return None,
+            K::Const => ItemTag::Const,
+            K::Body => ItemTag::Record(ast::RecordKind::Body),
+            K::Vehicle => ItemTag::Record(ast::RecordKind::Vehicle),
+            K::Model => ItemTag::Model,
+            K::Def => ItemTag::Def,
+            K::Mission => ItemTag::Mission,
+            K::Table => ItemTag::Table,
+            K::Simulation => ItemTag::Simulation,
+            K::Campaign => ItemTag::Campaign,
+            K::Sweep => ItemTag::Sweep,
+        })
     }
 }
 

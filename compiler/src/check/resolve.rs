@@ -48,16 +48,14 @@ fn prelude_ast() -> Result<ast::File, Diagnostic> {
         .clone()
 }
 
-/// The span that names an item (its name, or the whole item for `import`).
+/// The span that names an item (its name; the path of an `import`; the keyword of a broken
+/// item without a name).
 fn item_head(item: &ast::Item) -> Span {
     match &item.kind {
         ItemKind::Import { path_span, .. } => *path_span,
         ItemKind::Units { system } => system.span,
-        ItemKind::Const { name, .. }
-        | ItemKind::Record { name, .. }
-        | ItemKind::Model { name, .. }
-        | ItemKind::Def { name, .. }
-        | ItemKind::Mission { name, .. } => name.span,
+        ItemKind::Error(b) => b.name.as_ref().map_or(b.keyword_span, |n| n.span),
+        k => k.name().map_or(item.span, |n| n.span),
     }
 }
 
@@ -67,21 +65,20 @@ impl Checker<'_> {
     pub fn load_file(&mut self, name: String, path: PathBuf, text: String) -> usize {
         let fid = self.sources.add(name, path.clone(), text);
         let idx = fid.0 as usize;
-        let parsed = if idx == 0 {
-            prelude_ast()
-        } else {
-            dsl::parse(fid, &self.sources.get(fid).text)
-        };
-        let file = match parsed {
-            Ok(file) => file,
-            Err(d) => {
+        // Every syntax error, and the items that parsed (the others are `ItemKind::Error`).
+        let file = if idx == 0 {
+            prelude_ast().unwrap_or_else(|d| {
                 self.diags.push(d);
                 ast::File {
                     items: Vec::new(),
                     comments: Vec::new(),
                     span: Span::new(fid, 0, 0),
                 }
-            }
+            })
+        } else {
+            let (file, diags) = dsl::parse_recovering(fid, &self.sources.get(fid).text);
+            self.diags.extend(diags);
+            file
         };
         let ast = Rc::new(file);
         let scope = if idx == 0 {
@@ -134,13 +131,14 @@ impl Checker<'_> {
                         self.files[idx].nondim = true;
                     }
                 }
-                ItemKind::Const { name, .. } => self.define(idx, i, name, ItemTag::Const),
-                ItemKind::Record { kind, name, .. } => {
-                    self.define(idx, i, name, ItemTag::Record(*kind))
+                ItemKind::Error(broken) => self.define_broken(idx, i, broken),
+                kind => {
+                    let tag = ItemTag::of_keyword(kind.keyword());
+                    if let (Some(name), Some(tag)) = (kind.name(), tag) {
+                        self.define(idx, i, name, tag);
+                        self.not_checked_yet(tag, item);
+                    }
                 }
-                ItemKind::Model { name, .. } => self.define(idx, i, name, ItemTag::Model),
-                ItemKind::Def { name, .. } => self.define(idx, i, name, ItemTag::Def),
-                ItemKind::Mission { name, .. } => self.define(idx, i, name, ItemTag::Mission),
             }
         }
         self.loading.truncate(start);
@@ -224,7 +222,64 @@ impl Checker<'_> {
         }
     }
 
-    fn define(&mut self, file: usize, index: usize, name: &ast::Ident, kind: ItemTag) {
+    /// A broken item (its syntax error is reported) whose header gave its name: defined, so
+    /// that its uses are not unknown names, and failed already, so that they are silent.
+    fn define_broken(&mut self, file: usize, index: usize, broken: &ast::BrokenItem) {
+        let (Some(name), Some(tag)) = (&broken.name, ItemTag::of_keyword(broken.keyword)) else {
+            return;
+        };
+        let Some(id) = self.define(file, index, name, tag) else {
+            return;
+        };
+        // `const_item` and `record_item` answer `None` (poison), `bind_model`, `call_def` and
+        // the mission loop find no AST of their kind; never "unused" (W0201).
+        self.consts.insert(id, super::Eval::Done(None));
+        self.records.insert(id, super::Eval::Done(None));
+        self.used.insert(id);
+    }
+
+    /// The version-2 items are read and named but not given a meaning yet.
+    fn not_checked_yet(&mut self, tag: ItemTag, item: &ast::Item) {
+        let head = item_head(item);
+        let d = match tag {
+            ItemTag::Table => Diagnostic::error(
+                "E0217",
+                "`table` items are not checked by this version",
+                head,
+            )
+            .with_label("not checked, and cannot be called yet")
+            .with_note("tables (docs/language.md §13) arrive with the Titan parafoil work")
+            .with_help("for now, write the data as a `def` of the argument or as constants"),
+            ItemTag::Simulation | ItemTag::Campaign | ItemTag::Sweep => Diagnostic::warning(
+                "W0202",
+                format!(
+                    "{} items are not checked or run by this version",
+                    match tag {
+                        ItemTag::Simulation => "`simulation`",
+                        ItemTag::Campaign => "`campaign`",
+                        _ => "`sweep`",
+                    }
+                ),
+                head,
+            )
+            .with_label("read, not checked")
+            .with_note(
+                "closed-loop simulation, Monte Carlo campaigns and sweeps (docs/language.md §13) arrive \
+                 with the closed-loop work; `descent solve` solves the missions without them",
+            ),
+            _ => return,
+        };
+        self.err(d);
+    }
+
+    /// Adds `name` to `file`'s scope (E0201 if it is taken or built in); its id if it was.
+    fn define(
+        &mut self,
+        file: usize,
+        index: usize,
+        name: &ast::Ident,
+        kind: ItemTag,
+    ) -> Option<ItemId> {
         if BUILTIN_VALUES.contains(&name.name.as_str())
             || super::expr::builtin(&name.name).is_some()
         {
@@ -236,7 +291,7 @@ impl Checker<'_> {
             .with_label("built-in")
             .with_help("choose another name");
             self.err(d);
-            return;
+            return None;
         }
         if let Some(&old) = self.files[file].scope.get(&name.name) {
             let first = self.items[old].span;
@@ -259,7 +314,7 @@ impl Checker<'_> {
                 "rename one of them".to_string()
             });
             self.err(d);
-            return;
+            return None;
         }
         let id = self.items.len();
         self.items.push(ItemInfo {
@@ -270,6 +325,7 @@ impl Checker<'_> {
             kind,
         });
         self.files[file].scope.insert(name.name.clone(), id);
+        Some(id)
     }
 
     /// The item `name` refers to in `file`'s scope.
