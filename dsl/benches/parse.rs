@@ -58,13 +58,23 @@ criterion_group!(benches, bench);
 /// `PARSE_ONCE=N` parses the mission N times and exits without criterion, for instruction
 /// counts that do not depend on the machine's load:
 /// `PARSE_ONCE=10 valgrind --tool=callgrind target/release/deps/parse-…`; with
-/// `PARSE_RECOVERING=1` too, the recovering parse of the file with ten errors.
+/// `PARSE_RECOVERING=1` too, the recovering parse of the file with ten errors; with
+/// `PARSE_PEST=1`, the parse by pest alone (no fast path).
 fn main() {
     if let Some(n) = std::env::var("PARSE_ONCE")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
         let src = generated(1000);
+        if std::env::var("PARSE_PEST").is_ok() {
+            let ok = (0..n)
+                .filter(|_| {
+                    dsl::parse::parse_reference(dsl::FileId(1), std::hint::black_box(&src)).is_ok()
+                })
+                .count();
+            println!("{ok}/{n} pest parses ok, {} bytes", src.len());
+            return;
+        }
         if std::env::var("PARSE_RECOVERING").is_ok() {
             let broken = with_errors(&src);
             let errors: usize = (0..n)

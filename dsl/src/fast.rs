@@ -78,6 +78,8 @@ pub(super) enum Block {
     Simulation,
     Campaign,
     Sweep,
+    /// The constraints of a `subject to { … }` block of a mission.
+    Constraints,
 }
 
 /// One statement of a block.
@@ -89,6 +91,7 @@ pub(super) enum Stmt {
     Simulation(SimulationStmt),
     Campaign(CampaignStmt),
     Sweep(SweepStmt),
+    Constraint(ConstraintStmt),
 }
 
 impl Stmt {
@@ -101,15 +104,29 @@ impl Stmt {
             Stmt::Simulation(x) => x.span,
             Stmt::Campaign(x) => x.span,
             Stmt::Sweep(x) => x.span,
+            Stmt::Constraint(x) => x.span,
         }
     }
 }
 
 /// Reads one statement of `block` at `pos` (its `;` too); returns it and where the next may
-/// start.
-pub(super) fn stmt_at(b: &mut Builder<'_>, pos: usize, block: Block) -> R<(Stmt, usize)> {
+/// start. `prev` is the statement before in the block.
+pub(super) fn stmt_at(
+    b: &mut Builder<'_>,
+    pos: usize,
+    block: Block,
+    prev: Option<&Stmt>,
+) -> R<(Stmt, usize)> {
     let mut r = Reader::new(b, pos);
     let stmt = match block {
+        Block::Constraints => {
+            if !r.constraint_starts() {
+                return Err(Bail);
+            }
+            let c = r.constraint(prev.map(Stmt::span))?;
+            r.semicolon();
+            Stmt::Constraint(c)
+        }
         Block::Record => {
             if !r.ident_at(pos) {
                 return Err(Bail);
@@ -156,6 +173,16 @@ pub(super) fn stmt_at(b: &mut Builder<'_>, pos: usize, block: Block) -> R<(Stmt,
         }
     };
     Ok((stmt, r.pos))
+}
+
+/// `subject to {` at `pos`: where the constraints start.
+pub(super) fn subject_to_head(b: &mut Builder<'_>, pos: usize) -> Option<usize> {
+    let mut r = Reader::new(b, pos);
+    r.expect_kw(b"subject").ok()?;
+    r.skip();
+    r.expect_kw(b"to").ok()?;
+    r.expect(b'{').ok()?;
+    Some(r.pos)
 }
 
 /// What a broken item's header says: its name, and for a block item whose header reads
@@ -1226,49 +1253,56 @@ impl<'a, 's> Reader<'a, 's> {
         let mut out: Vec<ConstraintStmt> = Vec::new();
         loop {
             self.skip();
-            let during = self.word() == b"during";
-            if !during && !self.expr_starts() {
+            if !self.constraint_starts() {
                 break;
             }
-            let start = self.pos;
-            let doc = self.b.doc(start);
-            let kind = if during {
-                self.bump(6);
-                self.skip();
-                let begin = self.sum()?.0;
-                self.skip();
-                if !self.src[self.pos..].starts_with(b"..") {
-                    return Err(Bail);
-                }
-                self.bump(2);
-                self.skip();
-                let stop = self.sum()?.0;
-                self.expect(b'{')?;
-                let body = self.constraints()?;
-                ConstraintKind::During {
-                    start: begin,
-                    end: stop,
-                    body,
-                }
-            } else {
-                let e = self.expr()?.0;
-                if let Some(prev) = out.last() {
-                    // `norm(v) <= 60 furlongs` (E0103).
-                    self.b
-                        .check_juxtaposed_unit(prev.span, &e)
-                        .map_err(|_| Bail)?;
-                }
-                ConstraintKind::Expr(e)
-            };
-            out.push(ConstraintStmt {
-                doc,
-                kind,
-                span: self.span(start, self.tok_end),
-            });
+            let c = self.constraint(out.last().map(|c| c.span))?;
+            out.push(c);
             self.semicolon();
         }
         self.expect(b'}')?;
         Ok(out)
+    }
+
+    fn constraint_starts(&self) -> bool {
+        self.word() == b"during" || self.expr_starts()
+    }
+
+    /// `constraint` (without its `;`), `prev` the span of the constraint before in its block.
+    fn constraint(&mut self, prev: Option<Span>) -> R<ConstraintStmt> {
+        let start = self.pos;
+        let doc = self.b.doc(start);
+        let kind = if self.word() == b"during" {
+            self.bump(6);
+            self.skip();
+            let begin = self.sum()?.0;
+            self.skip();
+            if !self.src[self.pos..].starts_with(b"..") {
+                return Err(Bail);
+            }
+            self.bump(2);
+            self.skip();
+            let stop = self.sum()?.0;
+            self.expect(b'{')?;
+            let body = self.constraints()?;
+            ConstraintKind::During {
+                start: begin,
+                end: stop,
+                body,
+            }
+        } else {
+            let e = self.expr()?.0;
+            if let Some(prev) = prev {
+                // `norm(v) <= 60 furlongs` (E0103).
+                self.b.check_juxtaposed_unit(prev, &e).map_err(|_| Bail)?;
+            }
+            ConstraintKind::Expr(e)
+        };
+        Ok(ConstraintStmt {
+            doc,
+            kind,
+            span: self.span(start, self.tok_end),
+        })
     }
 
     // -----------------------------------------------------------------------------------------

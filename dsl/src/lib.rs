@@ -9,8 +9,9 @@
 //! (pest failures in words: every rule named by an exhaustive match), `lex.rs` (the side scan
 //! for comments and brackets), `fast.rs` (a hand-written reader of the same grammar that
 //! [`parse()`] tries first, about 15 times faster; on anything unexpected pest parses again and
-//! words the error; `tests/fast_path.rs` holds the two equal), `format.rs`, `codes.rs`
-//! ([`syntax_codes`]).
+//! words the error; `tests/fast_path.rs` holds the two equal), `recover.rs` (the recovering
+//! parse: item by item, then statement by statement inside a broken item), `format.rs`,
+//! `codes.rs` ([`syntax_codes`]).
 //!
 //! Changing the grammar means changing `fast.rs` too: `tests/fast_path.rs` fails while the two
 //! read a file of the workspace differently, or while the fast path gives up on one that parses.
@@ -24,8 +25,15 @@
 //!   checker reports unknown ones, E0304) and spaces are E0105.
 //! - Calls, `[i]` and `.field` are tight (no space before `(`, `[`, `.`), so a statement
 //!   starting with `(` or `[` never continues the previous one.
-//! - Reserved words: the item and statement keywords, `during`, `and`, `or`, `in`; not
-//!   `initial`, `final`, `to`, `guess` (calls and named arguments use them).
+//! - Reserved words: the item and statement keywords (`table`, `simulation`, `campaign`,
+//!   `sweep` too), `during`, `and`, `or`, `in`; not `initial`, `final`, `to`, `guess` (calls and
+//!   named arguments use them), nor the words that start statements of the version-2 blocks
+//!   (`truth`, `replan`, `errors`, `record`, `disperse`, `vary`, `by`, `per`), which are told
+//!   from a setting `name = value` by the token after them.
+//! - Version 2 (LANGUAGE.md §7, sketched there): a table's argument unit is written as in a
+//!   type, `1` when dimensionless; a row's key is a number literal with its unit, maybe negated;
+//!   fewer than two rows is E0111. Draws are `dotted.name ~ dist(args) [per word]`.
+//! - Recovery ([`parse_recovering()`]): see `recover.rs` for where reading resumes.
 //! - A `///` doc comment must be followed by an item, a model or mission statement, a setting
 //!   or a constraint; elsewhere it is E0109.
 //!

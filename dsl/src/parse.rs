@@ -52,10 +52,10 @@ pub fn parse(file: FileId, src: &str) -> Result<File, Diagnostic> {
 /// and everything the errors leave readable is in the tree.
 ///
 /// On a file without errors this is [`parse`] (the same tree, no diagnostics). Otherwise the
-/// diagnostics start with the one [`parse`] gives and add the errors after it; an item with
-/// an error is an [`ItemKind::Error`] holding its keyword, its name if its header parsed and
-/// the statements read (see `recover.rs` for where reading finds its footing again). Too large
-/// or too deeply nested a file (E0110) gives an empty tree.
+/// diagnostics, in source order, include the one [`parse`] gives (worded the same) and every
+/// other error found; an item with an error is an [`ItemKind::Error`] holding its keyword, its
+/// name if its header parsed and the statements read (see `recover.rs` for where reading finds
+/// its footing again). Too large or too deeply nested a file (E0110) gives an empty tree.
 pub fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic>) {
     recover::parse_recovering(file, src)
 }

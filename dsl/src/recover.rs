@@ -1,34 +1,52 @@
 //! The recovering parse behind [`super::parse_recovering`]: every syntax error of a file, and
 //! the tree of everything else, for the checker and the language server.
 //!
-//! A file that parses is returned as [`super::parse`] returns it. Otherwise the file is read
-//! again one item at a time, each by the fast path first and by pest when the fast path gives
-//! up, so that every error is still pest's (worded by `syntax_error.rs`) or one of the
-//! `Builder`'s E01xx checks. An item that fails becomes an [`ItemKind::Error`] and the reader
-//! finds its footing again:
+//! A file the fast path reads is returned as [`super::parse`] returns it. Otherwise the file is
+//! read one item at a time by the fast path, and where it gives up, pest words the error, so
+//! that every error is still pest's (in `syntax_error.rs`'s words) or one of the `Builder`'s
+//! E01xx checks:
+//!
+//! - A block item (`vehicle`, `model`, `mission`, `table`, `simulation`, …) whose header the
+//!   fast path reads is read statement by statement (a mission's `subject to { … }`
+//!   constraint by constraint). Where the fast path gives up on a
+//!   statement, pest parses the rest of the block from there (`*_rest` in the grammar): it
+//!   fails where a parse of the whole item fails, with the same alternatives, and pest reads
+//!   only the failing part. A block read without an error is an ordinary item.
+//! - Any other item is parsed by pest alone from its first byte.
+//!
+//! An item with an error becomes an [`ItemKind::Error`] keeping its keyword, its name if the
+//! header got that far, and the statements read (`BrokenItem`), so that the checker knows the
+//! name and an editor can still outline it. Reading finds its footing again:
 //!
 //! - *Between items*, at the next line whose first token starts an item: a reserved item
 //!   keyword (`const`, `vehicle`, `table`, …), or `model`, `mission`, `simulation` followed by a
 //!   name and `{` (those three words also start statements). Indentation does not matter.
 //!   Such a line never continues an item, so a broken item ends at the first one after its
 //!   keyword even when the error is found a few tokens into it.
-//! - *Inside a broken item* whose header parsed (`vehicle Lander {`), statement by statement:
-//!   the statements before the error are kept; after a statement that fails, reading goes on
-//!   at the next line that starts a statement of the same block (`state …` in a model,
-//!   `horizon` in a mission, `name =` in a record) at the item's own level — its brackets
-//!   balanced since the failed statement began, or indented no deeper than that statement (an
-//!   unclosed `{` then does not hide the rest). A `}` at the item's level ends the item.
+//! - *Inside a broken block*, after the failed statement, at the next line that starts a
+//!   statement of the same block (`state …` in a model, `horizon` in a mission, `name =` in a
+//!   record) at the block's own level — its brackets balanced since the failed statement began,
+//!   or indented no deeper than that statement (so an unclosed `{` does not hide the rest). A
+//!   `}` at the block's level ends it.
+//! - Text that starts no item right after a `const`, `def`, `import` or `units` on the same line
+//!   (`const k = 0.5 * * x`) was meant to continue it: that item is broken too.
 //!
-//! The broken item keeps its keyword, its name and the statements read (`BrokenItem`), so
-//! the checker knows the name and an editor can still outline it. Diagnostics: the first one
-//! is exactly [`super::parse`]'s; after it, the first error of every other broken item, every
-//! further error inside a broken item, and every doc comment that documents nothing (E0109)
-//! outside the broken parts.
+//! Wording: pest is started where a parse of the whole file would have the same alternatives
+//! at the failure — at the statement before the failing one (what could have continued it),
+//! at the item before text that starts no item, at the start of the file before a first item
+//! — so that the error [`super::parse`] reports is among these, worded the same
+//! (`tests/recovery.rs` holds this on thousands of edited files).
+//!
+//! Diagnostics, in source order: one per failure, and every doc comment that documents nothing
+//! (E0109) outside the broken parts. A file with U+FEFF (which the fast path leaves to pest) is read item by item
+//! by pest, without the statement-level recovery.
 
 use pest::Parser as _;
 
 use super::fast::{self, Block, Stmt};
-use super::{internal, parse_pest, precheck, Builder, DescentParser, Rule};
+use pest::iterators::Pair;
+
+use super::{internal, precheck, Builder, DescentParser, Rule};
 use crate::ast::*;
 use crate::diagnostic::Diagnostic;
 use crate::lex::Scan;
@@ -48,7 +66,7 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
             return (empty, vec![d]);
         }
     };
-    // What `parse` does, sharing the scan.
+    // What `parse` does first, sharing the scan.
     let fast = !src.contains('\u{FEFF}');
     if fast {
         let mut b = Builder::new(file, src, &scan);
@@ -58,10 +76,6 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
             }
         }
     }
-    let first = match parse_pest(file, src, &scan) {
-        Ok(parsed) => return (parsed, Vec::new()),
-        Err(d) => d,
-    };
 
     let mut r = Recover {
         b: Builder::new(file, src, &scan),
@@ -71,6 +85,7 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
         fast,
         diags: Vec::new(),
         broken: Vec::new(),
+        pest_read: None,
     };
     let items = r.items();
     let mut diags = r.diags;
@@ -80,12 +95,11 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
             diags.push(r.b.orphan_doc(c.start, c.end));
         }
     }
-    // `parse`'s diagnostic, worded with the whole file as context, replaces the one for the
-    // same place read item by item.
-    let at = first.primary.span.start;
-    diags.retain(|d| d.primary.span.start != at);
-    diags.push(first);
-    diags.sort_by_key(|d| d.primary.span.start);
+    // One diagnostic per place and code: the last one made, which is pest's where the
+    // `Builder` refused an item that pest read (`3 m/ s`: E0105 for `m/` by the `Builder`,
+    // then pest's E0105 for the ` s` that starts no item), as in `parse`, where pest's errors
+    // come first.
+    diags.reverse();
     let mut seen = Vec::new();
     diags.retain(|d| {
         let key = (d.code, d.primary.span);
@@ -93,6 +107,8 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
         seen.push(key);
         new
     });
+    diags.reverse();
+    diags.sort_by_key(|d| d.primary.span.start);
     let parsed = File {
         items,
         comments: r.b.comments(),
@@ -111,6 +127,27 @@ struct Recover<'s, 'c> {
     diags: Vec<Diagnostic>,
     /// `[start, end)` of every broken item (its unused doc comments are not reported).
     broken: Vec<(usize, usize)>,
+    /// The start of the item just read, if pest would read it (the `Builder` may have refused
+    /// it): where to start pest to word an error right after it.
+    pest_read: Option<usize>,
+}
+
+/// The rest of a block, read by pest.
+struct Rest {
+    /// Where its `}` is.
+    close: usize,
+    /// The statement before the one pest started at is refused too (E0103).
+    drop_prev: bool,
+}
+
+/// How a block read statement by statement ends.
+enum End {
+    /// At its `}`, here.
+    Closed(usize),
+    /// Without its `}`: a statement of the block around it starts here.
+    Parent(usize),
+    /// Without its `}`, at the next item.
+    Unclosed,
 }
 
 /// How reading a broken block goes on after a statement that failed.
@@ -119,6 +156,8 @@ enum Resync {
     At(usize),
     /// The block's `}` is here.
     Close(usize),
+    /// The block has no `}`: a statement of the block around it starts here.
+    Parent(usize),
     /// Nothing more of this block before the next item.
     End,
 }
@@ -132,10 +171,14 @@ impl<'s> Recover<'s, '_> {
             if pos >= self.src.len() {
                 return items;
             }
-            let prev = items
-                .last()
-                .filter(|it| !matches!(it.kind, ItemKind::Error(_)))
-                .map(|it| it.span.start as usize);
+            // Where pest may start to word an error at `pos` as `parse` would: the item before,
+            // if pest read it, or the start of the file if nothing came before.
+            let prev = if items.is_empty() && self.diags.is_empty() {
+                Some(0)
+            } else {
+                self.pest_read
+            };
+            self.pest_read = None;
             let (item, next) = self.item(pos, prev);
             if item.is_none() {
                 // `const k = 0.5 * * x`: pest read `const k = 0.5`, and the rest of the line
@@ -188,15 +231,28 @@ impl<'s> Recover<'s, '_> {
     }
 
     /// The item at `pos` (or `None` for text that starts no item) and where to go on; `prev`
-    /// is the start of the item before, if it parsed.
+    /// is where pest may start to word an error right at `pos`.
     fn item(&mut self, pos: usize, prev: Option<usize>) -> (Option<Item>, usize) {
         let mark = self.b.docs_mark();
         if self.fast {
             if let Ok((item, next)) = fast::item_at(&mut self.b, pos) {
+                self.pest_read = Some(pos);
                 return (Some(item), next);
             }
             self.b.docs_rollback(mark);
+            if let Some(kw) = ItemKeyword::from_word(word_at(self.src, pos)) {
+                if let Some(block) = block_of(kw) {
+                    let doc = self.b.doc(pos);
+                    let head = fast::head(&mut self.b, pos, kw);
+                    if let (Some(name), Some(body)) = (head.name.clone(), head.body) {
+                        return self.block_item(pos, kw, block, doc, name, body, head.table);
+                    }
+                    self.b.docs_rollback(mark);
+                }
+            }
         }
+        // Where pest's reading ends when the `Builder` refuses what pest read.
+        let mut refused_end = None;
         let d = match DescentParser::parse(Rule::item, &self.src[pos..]) {
             Ok(mut pairs) => match pairs.next() {
                 Some(pair) => {
@@ -204,9 +260,13 @@ impl<'s> Recover<'s, '_> {
                     self.b.base = pos;
                     let built = self.b.item(pair);
                     self.b.base = 0;
+                    self.pest_read = Some(pos);
                     match built {
                         Ok(item) => return (Some(item), end),
-                        Err(d) => d,
+                        Err(d) => {
+                            refused_end = Some(end);
+                            d
+                        }
                     }
                 }
                 None => internal(self.file, pos),
@@ -218,12 +278,13 @@ impl<'s> Recover<'s, '_> {
             Some(prev) if d.primary.span.start as usize == pos => self.reworded(prev).unwrap_or(d),
             _ => d,
         };
-        self.broken(pos, d)
+        self.broken(pos, d, refused_end)
     }
 
-    /// Text that starts no item right after the item at `prev`: pest's error for the rest of
-    /// the file from `prev`, which knows what could have continued that item (`const b = 3 +`
-    /// then `const c …` is "expected an expression, found the keyword `const`").
+    /// Text that starts no item right after the item at `prev` (or at the start of the file):
+    /// pest's error for the rest of the file from `prev`, which knows what could have
+    /// continued that item (`const b = 3 +` then `const c …` is "expected an expression, found
+    /// the keyword `const`") and that the file could end there.
     fn reworded(&self, prev: usize) -> Option<Diagnostic> {
         let e = DescentParser::parse(Rule::file, &self.src[prev..]).err()?;
         Some(syntax_error::from_pest(
@@ -231,90 +292,308 @@ impl<'s> Recover<'s, '_> {
         ))
     }
 
-    /// The item at `pos` failed with `d`: what can be kept of it, and where to go on.
-    fn broken(&mut self, pos: usize, d: Diagnostic) -> (Option<Item>, usize) {
-        let err = (d.primary.span.start as usize).max(pos);
+    /// The item at `pos`, not a block read statement by statement, failed with `d`: its
+    /// keyword and name, and where to go on — where pest stopped if pest read it and the
+    /// `Builder` refused it (`refused_end`), else the next item.
+    fn broken(
+        &mut self,
+        pos: usize,
+        d: Diagnostic,
+        refused_end: Option<usize>,
+    ) -> (Option<Item>, usize) {
         self.diags.push(d);
         // A line that starts an item never continues one (`model X {` is no statement of any
-        // block, `const` no word of an expression), even before the error: `mission M {
-        // … model point_mass {` fails only at that `{`.
-        let limit = next_item_start(self.src, next_char(self.src, pos)).unwrap_or(self.src.len());
+        // block, `const` no word of an expression), even before the error: `mission M { …
+        // model point_mass {` fails only at that `{`.
+        let limit = refused_end.unwrap_or_else(|| {
+            next_item_start(self.src, next_char(self.src, pos)).unwrap_or(self.src.len())
+        });
+        self.broken.push((pos, limit));
         let word = word_at(self.src, pos);
         let Some(keyword) = ItemKeyword::from_word(word) else {
-            self.broken.push((pos, limit));
             return (None, limit);
         };
         let doc = self.b.doc(pos);
-        let head = fast::head(&mut self.b, pos, keyword);
-        let mut next = limit;
-        let mut partial = None;
-        if let (Some(name), Some(body), Some(block)) = (&head.name, head.body, block_of(keyword)) {
-            let (stmts, end) = self.statements(block, body, err, limit);
-            next = end;
-            partial = assemble(keyword, name.clone(), stmts, head.table).map(Box::new);
-        }
-        self.broken.push((pos, next));
-        let end = trim_back(self.src, self.scan, next).max(pos + word.len());
+        let name = fast::head(&mut self.b, pos, keyword).name;
+        let end = trim_back(self.src, self.scan, limit).max(pos + word.len());
         let item = Item {
             doc,
             kind: ItemKind::Error(BrokenItem {
                 keyword,
                 keyword_span: self.b.at(pos, pos + word.len()),
-                name: head.name,
-                partial,
+                name,
+                partial: None,
+            }),
+            span: self.b.at(pos, end),
+        };
+        (Some(item), limit)
+    }
+
+    /// The block item at `pos` (`kw name {`, its body from `body`), statement by statement:
+    /// an ordinary item if all is well, else a broken one with the statements read.
+    #[allow(clippy::too_many_arguments)]
+    fn block_item(
+        &mut self,
+        pos: usize,
+        kw: ItemKeyword,
+        block: Block,
+        doc: Option<String>,
+        name: Ident,
+        body: usize,
+        table: Option<(TableArg, Vec<TableOption>, TypeExpr)>,
+    ) -> (Option<Item>, usize) {
+        let limit = next_item_start(self.src, next_char(self.src, pos)).unwrap_or(self.src.len());
+        let errors = self.diags.len();
+        let (stmts, end, pest_reads) = self.statements(block, body, limit, None);
+        let close = match end {
+            End::Closed(c) => Some(c),
+            End::Parent(_) | End::Unclosed => None,
+        };
+        if pest_reads {
+            self.pest_read = Some(pos);
+        }
+        let keyword_span = self.b.at(pos, pos + kw.as_str().len());
+        let next = match close {
+            Some(c) => self.after_close(c),
+            None => limit,
+        };
+        let kind = assemble(kw, name.clone(), stmts, table);
+        if let (Some(c), true, Some(kind)) = (close, self.diags.len() == errors, &kind) {
+            let table_ok = match kind {
+                ItemKind::Table { name, rows, .. } => self.b.check_table_rows(name, rows),
+                _ => Ok(()),
+            };
+            match table_ok {
+                Ok(()) => {
+                    let item = Item {
+                        doc,
+                        kind: kind.clone(),
+                        span: self.b.at(pos, c + 1),
+                    };
+                    return (Some(item), next);
+                }
+                Err(d) => self.diags.push(d),
+            }
+        }
+        self.broken.push((pos, next));
+        let end = match close {
+            Some(c) => c + 1,
+            None => trim_back(self.src, self.scan, limit).max(pos + kw.as_str().len()),
+        };
+        let item = Item {
+            doc,
+            kind: ItemKind::Error(BrokenItem {
+                keyword: kw,
+                keyword_span,
+                name: Some(name),
+                partial: kind.map(Box::new),
             }),
             span: self.b.at(pos, end),
         };
         (Some(item), next)
     }
 
-    /// The statements of a broken block whose body starts at `body` (after its `{`), its
-    /// first error at `err`, the next item at `limit`; and where the block ends (after its
-    /// `}` and `;`, or `limit`).
+    /// The statements of a block whose body starts at `body` (after its `{`), the next item at
+    /// `limit`, `parent` the block around it (and that block's statements' indentation) if it
+    /// is nested; how it ends; and whether pest reads it (the `Builder` may still have refused
+    /// statements). Errors go to `self.diags`.
     fn statements(
         &mut self,
         block: Block,
         body: usize,
-        err: usize,
         limit: usize,
-    ) -> (Vec<Stmt>, usize) {
-        let mut out = Vec::new();
+        parent: Option<(Block, usize)>,
+    ) -> (Vec<Stmt>, End, bool) {
+        let mut pest_reads = true;
+        let mut out: Vec<Stmt> = Vec::new();
         let mut p = body;
         loop {
             p = skip_trivia(self.src, p);
             if p >= limit {
-                return (out, limit);
+                // No `}` before the next item: pest says so, unless pest failed in this block
+                // already (which may have hidden its `}`).
+                if pest_reads {
+                    let end = p.min(self.src.len());
+                    if let Err(d) = self
+                        .rest(block, end, out.last(), &mut Vec::new())
+                        .map(|_| ())
+                    {
+                        self.diags.push(d);
+                    }
+                }
+                return (out, End::Unclosed, false);
             }
             if self.src.as_bytes()[p] == b'}' {
-                return (out, self.after_close(p));
+                return (out, End::Closed(p), pest_reads);
             }
-            match self.stmt(block, p) {
-                Ok((s, after)) => {
+            if self.fast {
+                let mark = self.b.docs_mark();
+                if let Ok((s, after)) = fast::stmt_at(&mut self.b, p, block, out.last()) {
                     out.push(s);
                     p = if after > p {
                         after
                     } else {
                         next_char(self.src, p)
                     };
+                    continue;
                 }
+                self.b.docs_rollback(mark);
+                // A `subject to { … }` is read constraint by constraint.
+                if block == Block::Mission && word_at(self.src, p) == "subject" {
+                    if let Some(inner) = fast::subject_to_head(&mut self.b, p) {
+                        let doc = self.b.doc(p);
+                        let indent = p - line_start(self.src.as_bytes(), p);
+                        let (cs, end, reads) = self.statements(
+                            Block::Constraints,
+                            inner,
+                            limit,
+                            Some((block, indent)),
+                        );
+                        pest_reads &= reads;
+                        let constraints = cs
+                            .into_iter()
+                            .filter_map(|s| match s {
+                                Stmt::Constraint(c) => Some(c),
+                                _ => None,
+                            })
+                            .collect();
+                        let stop = match end {
+                            End::Closed(c) => c + 1,
+                            End::Parent(q) => trim_back(self.src, self.scan, q),
+                            End::Unclosed => trim_back(self.src, self.scan, limit),
+                        };
+                        out.push(Stmt::Mission(MissionStmt {
+                            doc,
+                            kind: MissionStmtKind::SubjectTo { constraints },
+                            span: self.b.at(p, stop.max(p)),
+                        }));
+                        match end {
+                            End::Closed(c) => p = self.after_close(c),
+                            End::Parent(q) => p = q,
+                            End::Unclosed => return (out, End::Unclosed, false),
+                        }
+                        continue;
+                    }
+                }
+            }
+            let mut more = Vec::new();
+            let read = self.rest(block, p, out.last(), &mut more);
+            if read.as_ref().is_ok_and(|r| r.drop_prev) {
+                out.pop();
+            }
+            out.append(&mut more);
+            match read {
+                Ok(r) => return (out, End::Closed(r.close), pest_reads),
                 Err(d) => {
+                    pest_reads = false;
                     let at = (d.primary.span.start as usize).max(p);
                     // `dry_mass = 1505 kgs` read `dry_mass = 1505`, then failed at `kgs`.
                     if d.code == "E0103" && out.last().is_some_and(|s| self.just_before(s, at)) {
                         out.pop();
                     }
-                    // The item's first error is reported already (worded for the item).
-                    if at > err {
-                        self.diags.push(d);
-                    }
-                    match self.resync(block, p, at.max(next_char(self.src, p)), limit) {
+                    self.diags.push(d);
+                    let from = at.max(next_char(self.src, p));
+                    match self.resync(block, p, from, limit, parent) {
                         Resync::At(q) => p = q,
-                        Resync::Close(c) => return (out, self.after_close(c)),
-                        Resync::End => return (out, limit),
+                        Resync::Close(c) => return (out, End::Closed(c), false),
+                        Resync::Parent(q) => return (out, End::Parent(q), false),
+                        Resync::End => return (out, End::Unclosed, false),
                     }
                 }
             }
         }
+    }
+
+    /// Pest on the rest of `block` from the statement at `p`: its statements (pushed to `out`)
+    /// and its `}`, or the error. Pest starts at the statement before (`prev`), read again but
+    /// not pushed again. A statement the `Builder` refuses (E01xx) is reported and left out.
+    fn rest(
+        &mut self,
+        block: Block,
+        p: usize,
+        prev: Option<&Stmt>,
+        out: &mut Vec<Stmt>,
+    ) -> Result<Rest, Diagnostic> {
+        let from = prev.map_or(p, |s| (s.span().start as usize).min(p));
+        let mut drop_prev = false;
+        let mut refused: Option<usize> = None;
+        let rule = match block {
+            Block::Record => Rule::record_rest,
+            Block::Model => Rule::model_rest,
+            Block::Mission => Rule::mission_rest,
+            Block::Table => Rule::table_rest,
+            Block::Simulation => Rule::simulation_rest,
+            Block::Campaign => Rule::campaign_rest,
+            Block::Sweep => Rule::sweep_rest,
+            Block::Constraints => Rule::constraints_rest,
+        };
+        let pairs = DescentParser::parse(rule, &self.src[from..])
+            .map_err(|e| syntax_error::from_pest(self.file, self.src, from, self.scan, e))?;
+        let mut close = None;
+        let mut last = prev.map(Stmt::span);
+        self.b.base = from;
+        for c in pairs {
+            if c.as_rule() == Rule::rbrace {
+                close = Some(from + c.as_span().start());
+                continue;
+            }
+            let start = from + c.as_span().start();
+            if start < p {
+                continue;
+            }
+            // `norm(v) <= 1 m/ s`: the `Builder` refused `… m/`; the `s` after it on its line
+            // is no statement of its own.
+            if refused.is_some_and(|r| !self.src[r..start].contains('\n')) {
+                continue;
+            }
+            refused = None;
+            let end = self.b.span(&c).end as usize;
+            let built = match block {
+                Block::Constraints => self.constraint(c, last),
+                Block::Record => self.b.field(c).map(Stmt::Field),
+                Block::Model => self.b.model_stmt(c).map(Stmt::Model),
+                Block::Mission => self.b.mission_stmt(c).map(Stmt::Mission),
+                Block::Table => self.b.table_row(c).map(Stmt::Row),
+                Block::Simulation => self.b.simulation_stmt(c).map(Stmt::Simulation),
+                Block::Campaign => self.b.campaign_stmt(c).map(Stmt::Campaign),
+                Block::Sweep => self.b.sweep_stmt(c).map(Stmt::Sweep),
+            };
+            match built {
+                Ok(s) => {
+                    last = Some(s.span());
+                    out.push(s);
+                }
+                Err(d) => {
+                    refused = Some(end);
+                    // `norm(v) <= 60 furlongs`: the constraint before is not what was written.
+                    if d.code == "E0103" {
+                        let at = d.primary.span.start as usize;
+                        match out.last() {
+                            Some(s) if self.just_before(s, at) => {
+                                out.pop();
+                            }
+                            None => drop_prev = prev.is_some_and(|s| self.just_before(s, at)),
+                            Some(_) => {}
+                        }
+                    }
+                    self.diags.push(d);
+                }
+            }
+        }
+        self.b.base = 0;
+        let close = close.ok_or_else(|| internal(self.file, p))?;
+        Ok(Rest { close, drop_prev })
+    }
+
+    /// One `constraint` pair, `prev` the span of the constraint before it (`norm(v) <= 60
+    /// furlongs` is E0103, as in `Builder::constraints`).
+    fn constraint(&mut self, c: Pair<'_, Rule>, prev: Option<Span>) -> Result<Stmt, Diagnostic> {
+        let mut built = self.b.constraints(std::iter::once(c))?;
+        let c = built.pop().ok_or_else(|| internal(self.file, 0))?;
+        if let (Some(prev), ConstraintKind::Expr(e)) = (prev, &c.kind) {
+            self.b.check_juxtaposed_unit(prev, e)?;
+        }
+        Ok(Stmt::Constraint(c))
     }
 
     /// Does `s` end right before `at`, on the same line?
@@ -337,60 +616,28 @@ impl<'s> Recover<'s, '_> {
         }
     }
 
-    /// One statement of `block` at `p`, and where the next may start.
-    fn stmt(&mut self, block: Block, p: usize) -> Result<(Stmt, usize), Diagnostic> {
-        let mark = self.b.docs_mark();
-        if self.fast {
-            if let Ok(x) = fast::stmt_at(&mut self.b, p, block) {
-                return Ok(x);
-            }
-            self.b.docs_rollback(mark);
-        }
-        let rule = match block {
-            Block::Record => Rule::field,
-            Block::Model => Rule::model_stmt,
-            Block::Mission => Rule::mission_stmt,
-            Block::Table => Rule::table_row,
-            Block::Simulation => Rule::simulation_stmt,
-            Block::Campaign => Rule::campaign_stmt,
-            Block::Sweep => Rule::sweep_stmt,
-        };
-        let mut pairs = DescentParser::parse(rule, &self.src[p..])
-            .map_err(|e| syntax_error::from_pest(self.file, self.src, p, self.scan, e))?;
-        let pair = pairs.next().ok_or_else(|| internal(self.file, p))?;
-        let mut end = p + pair.as_span().end();
-        self.b.base = p;
-        let built = match block {
-            Block::Record => self.b.field(pair).map(Stmt::Field),
-            Block::Model => self.b.model_stmt(pair).map(Stmt::Model),
-            Block::Mission => self.b.mission_stmt(pair).map(Stmt::Mission),
-            Block::Table => self.b.table_row(pair).map(Stmt::Row),
-            Block::Simulation => self.b.simulation_stmt(pair).map(Stmt::Simulation),
-            Block::Campaign => self.b.campaign_stmt(pair).map(Stmt::Campaign),
-            Block::Sweep => self.b.sweep_stmt(pair).map(Stmt::Sweep),
-        };
-        self.b.base = 0;
-        let stmt = built.inspect_err(|_| self.b.docs_rollback(mark))?;
-        if matches!(block, Block::Record | Block::Table) {
-            // `(field ~ ";"?)*`, `(table_row ~ ";"?)*`
-            let q = skip_trivia(self.src, end);
-            if self.src.as_bytes().get(q) == Some(&b';') {
-                end = q + 1;
-            }
-        }
-        Ok((stmt, end))
-    }
-
     /// Where reading `block` goes on after the statement at `p` failed at `from`: the first
     /// line at or after `from` that starts a statement of `block` at the block's level, or
     /// the block's `}`.
-    fn resync(&self, block: Block, p: usize, from: usize, limit: usize) -> Resync {
+    fn resync(
+        &self,
+        block: Block,
+        p: usize,
+        from: usize,
+        limit: usize,
+        parent: Option<(Block, usize)>,
+    ) -> Resync {
         let b = self.src.as_bytes();
         let indent = p - line_start(b, p);
         // Brackets opened since `p` and not closed.
         let mut depth = 0usize;
-        let mut i = p;
-        let mut at_line_start = false;
+        // The failed statement's own line may start a statement of the block around (a `}`
+        // forgotten before it); it cannot start one of this block again.
+        let mut i = line_start(b, p);
+        let mut at_line_start = self.src[i..p].bytes().all(|c| c == b' ' || c == b'\t');
+        if !at_line_start {
+            i = p;
+        }
         while i < limit {
             if at_line_start {
                 at_line_start = false;
@@ -398,9 +645,23 @@ impl<'s> Recover<'s, '_> {
                 while matches!(b.get(q), Some(b' ' | b'\t')) {
                     q += 1;
                 }
-                let level = depth == 0 || q - i <= indent;
-                if q >= from && q < limit && level && stmt_starts(b, block, q) {
-                    return Resync::At(q);
+                let col = q - i;
+                if let Some((outer, outer_indent)) = parent {
+                    // A keyword line ends any statement before it, even before the error.
+                    if q >= p && q < limit && col <= outer_indent && stmt_starts(b, outer, q) {
+                        return Resync::Parent(q);
+                    }
+                }
+                if q >= from && q < limit {
+                    // Constraints are expressions, which may go on over lines: only the
+                    // indentation tells a new one.
+                    let level = match block {
+                        Block::Constraints => col <= indent,
+                        _ => depth == 0 || col <= indent,
+                    };
+                    if level && stmt_starts(b, block, q) {
+                        return Resync::At(q);
+                    }
                 }
                 i = q;
                 continue;
@@ -706,6 +967,12 @@ fn stmt_starts(b: &[u8], block: Block, q: usize) -> bool {
             matches!(w, b"mission" | b"simulation")
                 || kw_ident(b, q, b"vary")
                 || setting_starts(b, q)
+        }
+        Block::Constraints => {
+            w == b"during"
+                || ident_at(b, q)
+                || b.get(q)
+                    .is_some_and(|c| c.is_ascii_digit() || matches!(c, b'-' | b'(' | b'['))
         }
     }
 }

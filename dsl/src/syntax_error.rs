@@ -247,6 +247,29 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         Rule::item => (ITEM_WORDS, 0),
         Rule::file => (ITEM_WORDS, 0),
         Rule::expr_only => ("an expression", 2),
+        Rule::record_rest => ("a field `name = value` or `}`", 0),
+        Rule::model_rest => (
+            "a model statement (`param`, `state`, `control`, `let`, `der`, `output`) or `}`",
+            0,
+        ),
+        Rule::mission_rest => (
+            "a mission statement (`model`, `input`, `initial`, `final`, `minimize`, `subject to`, `horizon`, `convexify`, …) or `}`",
+            0,
+        ),
+        Rule::table_rest => ("a row `key => value` (`0 m => [0.3, 1.0, 0]`) or `}`", 0),
+        Rule::simulation_rest => (
+            "a simulation statement (`mission`, `truth`, `control`, `replan`, `errors`, `record`, `name = value`) or `}`",
+            0,
+        ),
+        Rule::campaign_rest => (
+            "a campaign statement (`simulation`, `disperse`, `name = value`) or `}`",
+            0,
+        ),
+        Rule::constraints_rest => ("a constraint, a `during` block or `}`", 0),
+        Rule::sweep_rest => (
+            "a sweep statement (`mission`, `simulation`, `vary`, `name = value`) or `}`",
+            0,
+        ),
     }
 }
 

@@ -1,6 +1,7 @@
 //! The recovering parse (`parse_recovering`): several errors of one file, each with its span;
 //! a broken item leaves the rest of the file read; on a valid file it is `parse` exactly; and
-//! whatever the input, its first diagnostic is `parse`'s and it never panics.
+//! whatever the input, `parse`'s diagnostic is among its diagnostics (worded the same) and it
+//! never panics.
 
 use dsl::ast::*;
 use dsl::{parse, parse_recovering, strip_spans, Diagnostic, FileId};
@@ -142,8 +143,11 @@ mission A {
         panic!("{:?}", file.items[3])
     };
     assert!(matches!(stmts[0].kind, MissionStmtKind::Objective { .. }));
-    assert!(matches!(stmts[1].kind, MissionStmtKind::Horizon { .. }));
-    assert_eq!(stmts.len(), 2);
+    assert!(
+        matches!(&stmts[1].kind, MissionStmtKind::SubjectTo { constraints } if constraints.is_empty())
+    );
+    assert!(matches!(stmts[2].kind, MissionStmtKind::Horizon { .. }));
+    assert_eq!(stmts.len(), 3);
     // Each broken item's span: from its keyword to its last token.
     assert_eq!(
         &src[file.items[1].span.range()],
@@ -212,13 +216,66 @@ model point_mass {
         .iter()
         .map(|s| match s.kind {
             MissionStmtKind::Objective { .. } => "objective",
+            MissionStmtKind::SubjectTo { .. } => "subject to",
             MissionStmtKind::Horizon { .. } => "horizon",
             MissionStmtKind::Convexify { .. } => "convexify",
             _ => "other",
         })
         .collect();
-    assert_eq!(kinds, ["objective", "horizon", "convexify"]);
+    assert_eq!(kinds, ["objective", "subject to", "horizon", "convexify"]);
+    // The constraint before the missing `}` is kept.
+    let MissionStmtKind::SubjectTo { constraints } = &stmts[1].kind else {
+        panic!()
+    };
+    assert_eq!(constraints.len(), 1);
+    assert_eq!(
+        &src[stmts[1].span.range()],
+        "subject to {\n        norm(v) <= 90 m/s"
+    );
     assert!(matches!(file.items[1].kind, ItemKind::Model { .. }));
+}
+
+#[test]
+fn a_subject_to_block_is_read_constraint_by_constraint() {
+    let src = "\
+mission A {
+    minimize fuel
+    subject to {
+        norm(T) <= 3 N
+        norm(v) <= (90 m/s
+        altitude(r) >= 0 m
+        during 0% .. 50% { glide_slope(r, 4 deg) }
+        norm(w) <= 60 furlongs
+        pointing(T, 90 deg)
+        norm(v) <= 1 m/ s
+    }
+    horizon { step = 1 s }
+}
+";
+    let (file, ds) = parse_recovering(F, src);
+    assert_eq!(
+        found(src, &ds),
+        [("E0106", "altitude"), ("E0103", "furlongs"), ("E0105", "/")],
+        "{ds:#?}"
+    );
+    assert_eq!(Some(&ds[0]), parse(F, src).err().as_ref());
+    let Some(ItemKind::Mission { stmts, .. }) = broken(&file.items[0]).partial.as_deref() else {
+        panic!()
+    };
+    let MissionStmtKind::SubjectTo { constraints } = &stmts[1].kind else {
+        panic!("{:?}", stmts[1])
+    };
+    let kept: Vec<&str> = constraints.iter().map(|c| &src[c.span.range()]).collect();
+    assert_eq!(
+        kept,
+        [
+            "norm(T) <= 3 N",
+            "altitude(r) >= 0 m",
+            "during 0% .. 50% { glide_slope(r, 4 deg) }",
+            "pointing(T, 90 deg)"
+        ]
+    );
+    assert!(matches!(stmts[2].kind, MissionStmtKind::Horizon { .. }));
 }
 
 #[test]
@@ -260,11 +317,11 @@ table U(h: m) -> scalar {
     assert!(matches!(stmts[0].kind, SimulationStmtKind::Mission { .. }));
     assert!(matches!(&stmts[1].kind, SimulationStmtKind::Errors { draws } if draws.len() == 1));
     assert_eq!(stmts.len(), 2);
-    // `1 m => 2 + ⏎ 2 m` is a row on its own: kept, as read.
+    // The row before the error is kept, not the one that fails.
     let Some(ItemKind::Table { rows, .. }) = broken(&file.items[1]).partial.as_deref() else {
         panic!()
     };
-    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert_eq!(rows.len(), 1, "{rows:?}");
     assert_eq!(file.items.len(), 3);
 }
 
@@ -373,6 +430,35 @@ fn every_workspace_file_reads_as_parse_reads_it() {
         }
     }
     assert!(n > 60, "{n}");
+}
+
+#[test]
+fn odd_forms_read_as_parse_reads_them() {
+    // Valid forms the fast path leaves to pest (src/fast.rs), and errors next to them.
+    for src in [
+        "const a = f (1)\nconst b = 2",
+        "mission M { final { v = e[0, 0, 0] m/s } }",
+        "mission M { final { v = e[0, 0, 0] m/s } minimize\n}",
+        "vehicle V { a = f (1)  b = 2 }",
+        "vehicle V { a = f (1)  b = }",
+        "model m { let a = x (1) der r = a }\nconst c = 1",
+        "\u{FEFF}const a = 1",
+        "const a = 1\u{FEFF}\nconst b = 2",
+        "const a = 1\u{FEFF}\nconst b = ",
+        "table T(x: 1) -> scalar { 0 => f (1)  1 => 2 }",
+        "table T(x: 1) -> scalar { 0 => f (1) }",
+        "simulation S { record { a = f (1) } step = 1 s }",
+        "/// doc\n/// more\nvehicle V { /// a\n a = f (1) }\n/// orphan",
+    ] {
+        let (file, ds) = parse_recovering(F, src);
+        match parse(F, src) {
+            Ok(f) => {
+                assert_eq!(file, f, "{src}");
+                assert!(ds.is_empty(), "{src}: {ds:?}");
+            }
+            Err(d) => assert!(ds.contains(&d), "{src}: {d:?} not in {ds:#?}"),
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
