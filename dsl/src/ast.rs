@@ -199,8 +199,9 @@ pub struct BrokenItem {
     pub name: Option<Ident>,
     /// For a block item (`vehicle`, `model`, `mission`, `table`, `simulation`, …) whose header
     /// parsed: the same item with the statements (fields, rows) that parsed — those before the
-    /// error, and those after each place where the parser found its footing again. `None`
-    /// for `import`, `units`, `const`, `def` and a broken header.
+    /// error, and those after each place where the parser found its footing again. For an
+    /// `import` whose string has no closing quote (E0102): the import of the rest of the line.
+    /// `None` otherwise (`units`, `const`, `def`, a broken header).
     pub partial: Option<Box<ItemKind>>,
 }
 

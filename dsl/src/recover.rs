@@ -28,8 +28,10 @@
 //!   record) at the block's own level — its brackets balanced since the failed statement began,
 //!   or indented no deeper than that statement (so an unclosed `{` does not hide the rest). A
 //!   `}` at the block's level ends it.
-//! - Text that starts no item right after a `const`, `def`, `import` or `units` on the same line
-//!   (`const k = 0.5 * * x`) was meant to continue it: that item is broken too.
+//! - Text that starts no item right after a `const` or `def` on the same line
+//!   (`const k = 0.5 * * x`) was meant to continue its expression: that item is broken too.
+//! - An `import` whose string has no closing quote (E0102) keeps the rest of its line as the
+//!   path meant (`BrokenItem::partial`), so that the checker can still read that file.
 //!
 //! Wording: pest is started where a parse of the whole file would have the same alternatives
 //! at the failure — at the statement before the failing one (what could have continued it),
@@ -197,21 +199,16 @@ impl<'s> Recover<'s, '_> {
     }
 
     /// Text that starts no item at `pos..next`: if it follows `last` on the same line and
-    /// `last` ends with an expression or a word (`const`, `def`, `import`, `units`), `last`
-    /// becomes a broken item reaching to `next`.
+    /// `last` ends with an expression (`const`, `def`), `last` becomes a broken item reaching
+    /// to `next`.
     fn continued(&mut self, last: &mut Item, pos: usize, next: usize) {
         let end = last.span.end as usize;
         let same_line = self
             .src
             .get(end..pos)
             .is_some_and(|gap| !gap.contains('\n'));
-        let open_ended = matches!(
-            last.kind,
-            ItemKind::Const { .. }
-                | ItemKind::Def { .. }
-                | ItemKind::Import { .. }
-                | ItemKind::Units { .. }
-        );
+        // An `import "…"` or `units nondimensional` is complete whatever follows it.
+        let open_ended = matches!(last.kind, ItemKind::Const { .. } | ItemKind::Def { .. });
         if !same_line || !open_ended {
             return;
         }
@@ -316,13 +313,32 @@ impl<'s> Recover<'s, '_> {
         let doc = self.b.doc(pos);
         let name = fast::head(&mut self.b, pos, keyword).name;
         let end = trim_back(self.src, self.scan, limit).max(pos + word.len());
+        // `import "lib/mars.descent   // Mars` (E0102): the path meant is the rest of the line
+        // before a comment.
+        let partial = match self.diags.last() {
+            Some(d) if keyword == ItemKeyword::Import && d.code == "E0102" => {
+                let path_span = d.primary.span;
+                let raw = self.src.get(path_span.range()).unwrap_or("");
+                let raw = raw.strip_prefix('"').unwrap_or(raw);
+                let raw = match raw.find(" //").or_else(|| raw.find("\t//")) {
+                    Some(c) => &raw[..c],
+                    None => raw,
+                };
+                let raw = raw.trim_end();
+                Some(Box::new(ItemKind::Import {
+                    path: super::unescape(raw),
+                    path_span,
+                }))
+            }
+            _ => None,
+        };
         let item = Item {
             doc,
             kind: ItemKind::Error(BrokenItem {
                 keyword,
                 keyword_span: self.b.at(pos, pos + word.len()),
                 name,
-                partial: None,
+                partial,
             }),
             span: self.b.at(pos, end),
         };

@@ -381,6 +381,19 @@ fn the_rest_of_a_line_that_starts_no_item_breaks_the_item_before_it() {
 }
 
 #[test]
+fn an_unterminated_import_keeps_the_path_meant() {
+    let src = "import \"lib/mars.descent   // Mars\nconst a = 1\n";
+    let (file, ds) = parse_recovering(F, src);
+    assert_eq!(found(src, &ds), [("E0102", "\"lib/mars.descent   // Mars")]);
+    let b = broken(&file.items[0]);
+    assert!(
+        matches!(b.partial.as_deref(), Some(ItemKind::Import { path, .. }) if path == "lib/mars.descent"),
+        "{b:?}"
+    );
+    assert!(matches!(file.items[1].kind, ItemKind::Const { .. }));
+}
+
+#[test]
 fn a_broken_header_still_names_the_item_when_it_got_that_far() {
     let src =
         "model M ( state r: vec3 }\nvehicle { a = 1 }\ntable T(h: m -> scalar { 0 => 1 1 => 2 }\n";

@@ -1,6 +1,6 @@
 //! The syntax UI inputs (`tests/ui/syntax/*.descent` at the workspace root) carry an inline
-//! marker `//~ E01xx` on the offending line: each must fail with that code, its primary span on
-//! that line. (The workspace UI harness renders and snapshots the full output.)
+//! marker `//~ E01xx` on the offending line: `parse` must fail with that code (one of the codes
+//! of the first marked line), its primary span on that line. (The workspace UI harness renders and snapshots the full output.)
 
 use std::path::Path;
 
@@ -17,16 +17,22 @@ fn every_syntax_ui_input_fails_on_its_marked_line() {
     let mut codes = std::collections::BTreeSet::new();
     for path in &paths {
         let src = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
-        let (line, code) = src
+        let (line, marked) = src
             .lines()
             .enumerate()
-            .find_map(|(i, l)| l.find("//~ ").map(|p| (i, l[p + 4..].trim().to_string())))
+            .find_map(|(i, l)| l.find("//~ ").map(|p| (i, l[p + 4..].to_string())))
             .unwrap_or_else(|| panic!("{path:?}: no `//~ CODE` marker"));
         let d = match dsl::parse(dsl::FileId(0), &src) {
-            Ok(_) => panic!("{path:?}: parses, expected {code}"),
+            Ok(_) => panic!("{path:?}: parses, expected {marked}"),
             Err(d) => d,
         };
-        assert_eq!(d.code, code, "{path:?}: {}", d.message);
+        // The line may mark the checker's codes too (`//~ E0102 E0204`).
+        assert!(
+            marked.split_whitespace().any(|c| c == d.code),
+            "{path:?}: {} {} (marked {marked})",
+            d.code,
+            d.message
+        );
         let at = src[..d.primary.span.start as usize].matches('\n').count();
         assert_eq!(
             at,

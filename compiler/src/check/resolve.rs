@@ -131,7 +131,18 @@ impl Checker<'_> {
                         self.files[idx].nondim = true;
                     }
                 }
-                ItemKind::Error(broken) => self.define_broken(idx, i, broken),
+                ItemKind::Error(broken) => {
+                    // `import "lib/mars.descent` (E0102): the file meant is read all the same,
+                    // so that its names are known.
+                    if let Some(ItemKind::Import {
+                        path: rel,
+                        path_span,
+                    }) = broken.partial.as_deref()
+                    {
+                        self.import(idx, &path, rel, *path_span);
+                    }
+                    self.define_broken(idx, i, broken)
+                }
                 kind => {
                     let tag = ItemTag::of_keyword(kind.keyword());
                     if let (Some(name), Some(tag)) = (kind.name(), tag) {
