@@ -40,14 +40,15 @@
 //! (`tests/recovery.rs` holds this on thousands of edited files).
 //!
 //! Diagnostics, in source order: one per failure, and every doc comment that documents nothing
-//! (E0109) outside the broken parts. A file with U+FEFF (which the fast path leaves to pest) is read item by item
-//! by pest, without the statement-level recovery.
+//! (E0109) outside the broken parts. A file with U+FEFF (which the fast path leaves to pest) is
+//! read item by item by pest, without the statement-level recovery.
 
+use std::collections::HashSet;
+
+use pest::iterators::Pair;
 use pest::Parser as _;
 
 use super::fast::{self, Block, Stmt};
-use pest::iterators::Pair;
-
 use super::{internal, precheck, Builder, DescentParser, Rule};
 use crate::ast::*;
 use crate::diagnostic::Diagnostic;
@@ -91,8 +92,13 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
     };
     let items = r.items();
     let mut diags = r.diags;
+    // Broken parts follow each other in the file; one may only grow over the broken text
+    // right after it, to the same end (`Recover::continued`). So the last one starting at or
+    // before a comment is the one that may hold it.
+    r.broken.sort_unstable();
     for (i, c) in r.b.docs.iter().enumerate() {
-        let inside_broken = r.broken.iter().any(|&(s, e)| s <= c.start && c.start < e);
+        let k = r.broken.partition_point(|&(s, _)| s <= c.start);
+        let inside_broken = k > 0 && c.start < r.broken[k - 1].1;
         if !r.b.doc_used[i] && !inside_broken {
             diags.push(r.b.orphan_doc(c.start, c.end));
         }
@@ -102,13 +108,8 @@ pub(super) fn parse_recovering(file: FileId, src: &str) -> (File, Vec<Diagnostic
     // then pest's E0105 for the ` s` that starts no item), as in `parse`, where pest's errors
     // come first.
     diags.reverse();
-    let mut seen = Vec::new();
-    diags.retain(|d| {
-        let key = (d.code, d.primary.span);
-        let new = !seen.contains(&key);
-        seen.push(key);
-        new
-    });
+    let mut seen = HashSet::new();
+    diags.retain(|d| seen.insert((d.code, d.primary.span)));
     diags.reverse();
     diags.sort_by_key(|d| d.primary.span.start);
     let parsed = File {
