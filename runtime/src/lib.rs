@@ -4,6 +4,8 @@
 //! Architecture invariant: this crate never depends on `dsl` or `compiler`; emitted solver
 //! crates link it (and clarabel) alone.
 
+#[cfg(feature = "closed-loop")]
+pub mod campaign;
 pub mod certificate;
 pub mod cone;
 pub mod foh;
