@@ -14,6 +14,8 @@ pub mod plot_successive;
 pub mod propagate;
 pub mod scvx;
 pub mod search;
+#[cfg(feature = "closed-loop")]
+pub mod sensitivity;
 pub mod solver;
 pub mod sparse;
 pub mod tape;
