@@ -10,6 +10,8 @@ pub mod certificate;
 pub mod cone;
 pub mod foh;
 pub mod plot;
+#[cfg(feature = "closed-loop")]
+pub mod plot_campaign;
 pub mod plot_successive;
 pub mod propagate;
 pub mod scvx;

@@ -27,7 +27,10 @@ impl TempDir {
 
 impl Drop for TempDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        // DESCENT_KEEP_TEST_DIRS=1 keeps the outputs to look at (plots).
+        if std::env::var_os("DESCENT_KEEP_TEST_DIRS").is_none() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
     }
 }
 
@@ -436,4 +439,42 @@ fn bad_options_write_nothing() {
         Err(CampaignError::BadOption { .. })
     ));
     assert!(!dir.exists());
+}
+
+#[test]
+fn plots_of_a_campaign() {
+    use runtime::plot_campaign::*;
+    let tmp = TempDir::new("plots");
+    let m = manifest(300);
+    let out = run_dir(&tmp.0, &m, 2);
+    let summary = Summary::compute(&m, &out.records);
+    let written = plot_campaign(&tmp.0, &summary, &out.records).unwrap();
+    assert_eq!(written.len(), 3);
+    let read = |name: &str| std::fs::read_to_string(tmp.join(name)).unwrap();
+    let fuel = read(FUEL_SVG);
+    assert!(fuel.starts_with("<svg") && fuel.contains("capacity 400.0 kg"));
+    assert!(read(MISS_SVG).contains("CEP50"));
+    let touchdown = read(TOUCHDOWN_SVG);
+    assert!(touchdown.contains("99 % ellipse") && touchdown.contains("target"));
+    // A fan of side views: straight-in descents from a spread of start points.
+    let runs: Vec<Vec<(f64, f64)>> = (0..50)
+        .map(|i| {
+            let x0 = 2000.0 + 10.0 * i as f64;
+            (0..=20)
+                .map(|k| {
+                    let s = k as f64 / 20.0;
+                    (x0 * (1.0 - s), 1500.0 * (1.0 - s).powi(2))
+                })
+                .collect()
+        })
+        .collect();
+    let fan = TrajectoryFan {
+        title: "Synthetic fan".into(),
+        reference: Some(runs[0].clone()),
+        runs,
+    };
+    plot_fan(&tmp.join("fan.svg"), &fan).unwrap();
+    assert!(read("fan.svg").contains("Synthetic fan (50 runs)"));
+    let empty = TrajectoryFan::default();
+    assert!(plot_fan(&tmp.join("none.svg"), &empty).is_err());
 }
