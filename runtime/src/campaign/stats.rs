@@ -175,37 +175,51 @@ impl Ellipse {
     }
 }
 
-/// ln C(n, k) by log-gamma.
-fn ln_binomial(n: u64, k: u64) -> f64 {
-    let g = |x: u64| libm::lgamma(x as f64 + 1.0);
-    g(n) - g(k) - g(n - k)
+/// P(X ≥ s) for X ~ Binomial(n, p) as a function of p, summing whichever tail has fewer terms
+/// in log space; the log binomial coefficients (log-gamma) are computed once.
+struct UpperTail {
+    n: u64,
+    s: u64,
+    /// k and ln C(n, k) of the summed tail.
+    terms: Vec<(f64, f64)>,
+    /// The summed tail is the upper one (else P = 1 − lower tail).
+    upper: bool,
 }
 
-/// P(X ≥ s) for X ~ Binomial(n, p), summing whichever tail has fewer terms in log space.
-fn binomial_upper_tail(n: u64, s: u64, p: f64) -> f64 {
-    if s == 0 {
-        return 1.0;
+impl UpperTail {
+    fn new(n: u64, s: u64) -> UpperTail {
+        let g = |x: u64| libm::lgamma(x as f64 + 1.0);
+        let upper = n - s < s;
+        let ks = if upper { s..n + 1 } else { 0..s };
+        let terms = ks.map(|k| (k as f64, g(n) - g(k) - g(n - k))).collect();
+        UpperTail { n, s, terms, upper }
     }
-    if p <= 0.0 {
-        return 0.0;
-    }
-    if p >= 1.0 {
-        return 1.0;
-    }
-    let (lp, lq) = (libm::log(p), libm::log1p(-p));
-    let term = |k: u64| ln_binomial(n, k) + k as f64 * lp + (n - k) as f64 * lq;
-    let log_sum = |ks: &mut dyn Iterator<Item = u64>| {
-        let t: Vec<f64> = ks.map(term).collect();
-        let m = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if m == f64::NEG_INFINITY {
+
+    fn at(&self, p: f64) -> f64 {
+        if self.s == 0 || p >= 1.0 {
+            return 1.0;
+        }
+        if p <= 0.0 {
             return 0.0;
         }
-        libm::exp(m) * t.iter().map(|x| libm::exp(x - m)).sum::<f64>()
-    };
-    if n - s < s {
-        log_sum(&mut (s..=n)).min(1.0)
-    } else {
-        (1.0 - log_sum(&mut (0..s))).max(0.0)
+        let (lp, lq) = (libm::log(p), libm::log1p(-p));
+        let n = self.n as f64;
+        let t: Vec<f64> = self
+            .terms
+            .iter()
+            .map(|&(k, c)| c + k * lp + (n - k) * lq)
+            .collect();
+        let m = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let sum = if m == f64::NEG_INFINITY {
+            0.0
+        } else {
+            libm::exp(m) * t.iter().map(|x| libm::exp(x - m)).sum::<f64>()
+        };
+        if self.upper {
+            sum.min(1.0)
+        } else {
+            (1.0 - sum).max(0.0)
+        }
     }
 }
 
@@ -224,13 +238,14 @@ pub fn success_lower_bound(successes: u64, n: u64, confidence: f64) -> Option<f6
         return Some(libm::pow(alpha, 1.0 / n as f64));
     }
     // P(X ≥ s) grows with p: bisect to the last bit.
+    let tail = UpperTail::new(n, successes);
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi {
             break;
         }
-        if binomial_upper_tail(n, successes, mid) < alpha {
+        if tail.at(mid) < alpha {
             lo = mid;
         } else {
             hi = mid;

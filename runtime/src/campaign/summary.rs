@@ -156,10 +156,11 @@ impl Summary {
         sorted.sort_by_key(|r| r.run);
         let n = sorted.len() as u64;
         let planned = manifest.planned_runs();
-        let mut statuses = BTreeMap::new();
+        let mut tally: BTreeMap<&str, u64> = BTreeMap::new();
         for r in &sorted {
-            *statuses.entry(r.status.clone()).or_insert(0u64) += 1;
+            *tally.entry(r.status.as_str()).or_insert(0) += 1;
         }
+        let statuses = tally.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
         let opt = |f: &dyn Fn(&Record) -> Option<f64>| -> (Vec<f64>, u64) {
             let v: Vec<f64> = sorted.iter().filter_map(|r| f(r)).collect();
             let missing = n - v.len() as u64;
@@ -233,9 +234,8 @@ impl Summary {
             }
         });
 
-        let mut names: Vec<&String> = sorted.iter().flat_map(|r| r.margins.keys()).collect();
-        names.sort();
-        names.dedup();
+        let names: std::collections::BTreeSet<&String> =
+            sorted.iter().flat_map(|r| r.margins.keys()).collect();
         let margins = names
             .into_iter()
             .filter_map(|name| {
