@@ -535,6 +535,9 @@ impl Sensitivity {
         let mut row = 0;
         for &cone in &program.cones {
             let k = cone.dim();
+            if k == 0 {
+                continue; // an empty cone: no rows, nothing to linearize
+            }
             if cone == Cone::Exponential {
                 return Err(SensitivityError::Unsupported {
                     cone: "exponential",

@@ -37,20 +37,28 @@ impl Drop for TempDir {
 /// A stand-in for "perturb, solve, fly": dispersed initial position and thrust bound, a
 /// fuel and a miss that depend on them and on per-run noise, failures in some runs.
 fn synthetic_run(run: u64, stream: &mut Stream) -> Record {
-    let r0 = DistSpec::normal(
-        Quantity::Relative(vec![0.0]),
-        Quantity::Absolute(vec![20.0]),
-    )
-    .resolve(&[2000.0, 0.0, 1500.0])
-    .unwrap();
-    let thrust = DistSpec::uniform(
-        Quantity::Relative(vec![-0.05]),
-        Quantity::Relative(vec![0.05]),
-    )
-    .resolve(&[4972.0])
-    .unwrap();
-    let r = r0.sample(&mut stream.sibling(Purpose::named("r0")));
-    let t = thrust.sample(&mut stream.sibling(Purpose::named("thrust_min")));
+    let dispersions = [
+        Dispersion::new(
+            "r0",
+            DistSpec::normal(
+                Quantity::Relative(vec![0.0]),
+                Quantity::Absolute(vec![20.0]),
+            )
+            .resolve(&[2000.0, 0.0, 1500.0])
+            .unwrap(),
+        ),
+        Dispersion::new(
+            "thrust_min",
+            DistSpec::uniform(
+                Quantity::Relative(vec![-0.05]),
+                Quantity::Relative(vec![0.05]),
+            )
+            .resolve(&[4972.0])
+            .unwrap(),
+        ),
+    ];
+    let draws = draw_all(&dispersions, stream);
+    let (r, t) = (draws["r0"].clone(), draws["thrust_min"].clone());
     let noise = DistSpec::normal(Quantity::Absolute(vec![0.0]), Quantity::Absolute(vec![1.0]))
         .resolve(&[0.0, 0.0, 0.0])
         .unwrap();
@@ -69,8 +77,7 @@ fn synthetic_run(run: u64, stream: &mut Stream) -> Record {
         },
         fuel <= 400.0 && run % 37 != 5,
     );
-    rec.draws.insert("r0".into(), r.clone());
-    rec.draws.insert("thrust_min".into(), t);
+    rec.draws = draws;
     rec.fuel = Some(fuel);
     if run % 37 != 5 {
         rec.miss = Some(Miss::horizontal(2.0 * z[1] + 0.5 * z[2], 1.0 * z[2]));

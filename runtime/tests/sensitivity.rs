@@ -294,7 +294,22 @@ fn no_optimum_unsupported_cones_and_degenerate_duals_are_typed_errors() {
     ));
     // Wrong lengths and steps.
     let base = lp(1.0, 5.0, 2.0, 2.0);
-    let sens = Sensitivity::new(&base, &solve(&base)).unwrap();
+    let sol = solve(&base);
+    let sens = Sensitivity::new(&base, &sol).unwrap();
+    // An empty cone in the list is no row: same derivatives.
+    let mut padded = base.clone();
+    padded.cones.insert(0, Cone::SecondOrder(0));
+    let d = ProgramDerivative {
+        b: vec![-1.0, 0.0, 0.0, 0.0],
+        ..Default::default()
+    };
+    let with_empty = Sensitivity::new(&padded, &sol).unwrap();
+    close(
+        with_empty.differentiate(&d).unwrap().objective,
+        2.0,
+        1e-6,
+        "empty cone",
+    );
     assert!(matches!(
         sens.envelope(&ProgramDerivative {
             b: vec![1.0],

@@ -18,9 +18,11 @@
 //! `StandardNormal` (ziggurat); uniform = a + (b − a)·u with u from `rand`'s `StandardUniform`
 //! (53 random bits, in [0, 1)). σ = 0 and a = b are allowed and draw the nominal point.
 
+use super::stream::{Purpose, Stream};
 use rand::distr::{Distribution as _, StandardUniform};
 use rand::Rng;
 use rand_distr::StandardNormal;
+use std::collections::BTreeMap;
 use std::fmt;
 
 /// A distribution parameter: absolute values, or fractions of the nominal. Length 1
@@ -355,10 +357,43 @@ impl Distribution {
     }
 }
 
+/// A named dispersion of a campaign: one draw per run, from the run's stream for the purpose
+/// of its name, so each dispersion's draws are independent of the others and of their order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dispersion {
+    /// The dispersed name as the file writes it (`r0`, `Lander.thrust_min`): the record key
+    /// and the stream purpose.
+    pub name: String,
+    pub distribution: Distribution,
+}
+
+impl Dispersion {
+    pub fn new(name: impl Into<String>, distribution: Distribution) -> Dispersion {
+        Dispersion {
+            name: name.into(),
+            distribution,
+        }
+    }
+
+    /// This run's draw: from `run.sibling(Purpose::named(name))`, whatever has been drawn
+    /// from `run` itself.
+    pub fn draw(&self, run: &Stream) -> Vec<f64> {
+        self.distribution
+            .sample(&mut run.sibling(Purpose::named(&self.name)))
+    }
+}
+
+/// Every dispersion's draw for one run, by name (what [`super::Record::draws`] holds).
+pub fn draw_all(dispersions: &[Dispersion], run: &Stream) -> BTreeMap<String, Vec<f64>> {
+    dispersions
+        .iter()
+        .map(|d| (d.name.clone(), d.draw(run)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::campaign::{Purpose, Stream};
     use Quantity::{Absolute as Abs, Relative as Rel};
 
     #[test]
@@ -463,6 +498,33 @@ mod tests {
                 assert!((sd - d.sd()[i]).abs() < 5.0 * se, "{spec:?} sd {sd}");
             }
         }
+    }
+
+    #[test]
+    fn a_dispersion_draws_the_same_whatever_else_is_dispersed() {
+        let r0 = Dispersion::new(
+            "r0",
+            DistSpec::normal(Rel(vec![0.0]), Abs(vec![20.0]))
+                .resolve(&[2000.0, 0.0, 1500.0])
+                .unwrap(),
+        );
+        let thrust = Dispersion::new(
+            "Lander.thrust_min",
+            DistSpec::uniform(Rel(vec![-0.05]), Rel(vec![0.05]))
+                .resolve(&[4972.0])
+                .unwrap(),
+        );
+        let mut run = Stream::new(1, 7, Purpose::RUN);
+        let alone = draw_all(std::slice::from_ref(&r0), &run);
+        // Drawing from the run stream first changes nothing either.
+        let _ = run.next_u64();
+        let both = draw_all(&[thrust, r0.clone()], &run);
+        assert_eq!(both["r0"], alone["r0"]);
+        assert_eq!(both.len(), 2);
+        assert_ne!(
+            draw_all(std::slice::from_ref(&r0), &Stream::new(1, 8, Purpose::RUN))["r0"],
+            alone["r0"]
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //!
 //! ```text
 //!   DistSpec ──resolve(nominal)──► Distribution ──sample(&mut Stream)──► draw
+//!   Dispersion { name, Distribution } ──draw_all(&dispersions, &run_stream)──► Record::draws
 //!   Manifest (campaign, mission hash, seed, runs, shard, options)
 //!      │
 //!   run_campaign(dir, &manifest, OpenMode, &RunOptions, |run, stream| -> Record)
@@ -37,7 +38,7 @@ pub mod stats;
 mod stream;
 mod summary;
 
-pub use dist::{DistError, DistSpec, Distribution, Param, Quantity};
+pub use dist::{draw_all, Dispersion, DistError, DistSpec, Distribution, Param, Quantity};
 pub use error::CampaignError;
 pub use manifest::{
     write_atomic, Manifest, MANIFEST_FILE, MANIFEST_FORMAT, RECORDS_FILE, SUMMARY_FILE, TIMING_FILE,
