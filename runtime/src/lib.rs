@@ -1,18 +1,25 @@
 //! The descent runtime: cone programs, the Clarabel glue, guidance solve drivers (tf search,
 //! lexicographic stages, SCvx), trajectories, propagation and plots, and (feature
-//! `closed-loop`, on by default) the closed-loop simulator [`sim`].
+//! `closed-loop`, on by default) the closed-loop simulator [`sim`], Monte Carlo [`campaign`] and
+//! [`sensitivity`].
 //!
 //! Architecture invariant: this crate never depends on `dsl` or `compiler`; emitted solver
 //! crates link it (and clarabel) alone.
 
+#[cfg(feature = "closed-loop")]
+pub mod campaign;
 pub mod certificate;
 pub mod cone;
 pub mod foh;
 pub mod plot;
+#[cfg(feature = "closed-loop")]
+pub mod plot_campaign;
 pub mod plot_successive;
 pub mod propagate;
 pub mod scvx;
 pub mod search;
+#[cfg(feature = "closed-loop")]
+pub mod sensitivity;
 #[cfg(feature = "closed-loop")]
 pub mod sim;
 pub mod solver;
