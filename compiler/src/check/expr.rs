@@ -1031,7 +1031,7 @@ impl Checker<'_> {
                     return self.call_def(cx, item, func, args, span);
                 }
                 if self.items[item].kind == ItemTag::Table {
-                    // Not callable yet: the table itself is E0217.
+                    // Not callable yet: the table itself is E0219.
                     return Lowered::Poison;
                 }
                 let d = Diagnostic::error(

@@ -292,7 +292,7 @@ pub(crate) enum ItemTag {
     Model,
     Def,
     Mission,
-    /// Version-2 items: registered by name, not yet checked (E0217, W0202).
+    /// Version-2 items: registered by name, not yet checked (E0219, W0202).
     Table,
     Simulation,
     Campaign,

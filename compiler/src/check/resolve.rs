@@ -254,7 +254,7 @@ impl Checker<'_> {
         let head = item_head(item);
         let d = match tag {
             ItemTag::Table => Diagnostic::error(
-                "E0217",
+                "E0219",
                 "`table` items are not checked by this version",
                 head,
             )
