@@ -294,6 +294,25 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "E0217",
+        title: "imports or `def` calls nested too deeply",
+        explanation: "\
+Two chains are limited so that checking can never run out of stack: a chain of imports (a file \
+that imports a file that imports a file …) may hold 64 files, and an expression may nest 512 \
+levels deep counting through the `def`s it calls (a `def` is inlined where it is called, so a \
+`def` calling a `def` calling a `def` … nests its bodies). Consts and records have no such \
+limit: they are evaluated in dependency order, whatever order the file writes them in.
+
+Fix: import shared files from one place instead of through a chain; write a long chain of \
+`def`s as fewer `def`s, or name intermediate values with `let` in a model.",
+        example: "\
+def d0(x) = d1(x) + 1 m
+def d1(x) = d2(x) + 1 m
+// … d2 to d599, each calling the next …
+const h = d0(0 m)                  // error: nested more than 512 levels deep
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {
@@ -939,10 +958,10 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0301", "E0302", "E0303", "E0304", "E0305", "E0306",
-        "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315", "E0401",
-        "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601", "E0602",
-        "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0301", "E0302", "E0303", "E0304", "E0305",
+        "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
+        "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601",
+        "E0602", "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
     ];
 
     #[test]
@@ -1095,8 +1114,9 @@ mod tests {
 mod example_tests {
     use super::*;
 
-    /// Codes whose example needs more than one file, the command line or a solve.
-    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214"];
+    /// Codes whose example needs more than one file, the command line, a solve, or a chain
+    /// too long to print (E0217: tests/ui/names/def_chain_too_deep.descent).
+    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217"];
 
     /// The example of every code the checker can report produces that code when checked.
     #[test]

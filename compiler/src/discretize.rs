@@ -125,7 +125,8 @@ impl Step {
 pub fn node_count(grid: Grid, tf: f64) -> usize {
     match grid {
         Grid::Step(step) if step > 0.0 && tf.is_finite() => {
-            ((tf / step).round().max(1.0) as usize) + 1
+            // Saturating: the checker caps the grid (E0311), this only never wraps.
+            ((tf / step).round().max(1.0) as usize).saturating_add(1)
         }
         Grid::Step(_) => 2,
         Grid::Nodes(n) => n.max(2),

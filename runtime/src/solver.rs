@@ -178,6 +178,54 @@ pub enum SettingError {
     },
 }
 
+/// The kind of value a `solver { … }` key takes ([`Settings::keys`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SettingKind {
+    /// A real number (`time_limit` in seconds; ranges per [`Settings::apply`]).
+    Real,
+    /// A whole number (`max_iter`, `max_threads`, …).
+    Integer,
+    /// On or off (1 or 0).
+    Flag,
+}
+
+/// Clarabel settings that are deliberately not settings here, with the reason: the checker
+/// says why when a mission names one.
+pub const FIXED_SETTINGS: &[(&str, &str)] = &[
+    (
+        "presolve_enable",
+        "presolve is always off: it would change the program's structure between re-solves",
+    ),
+    (
+        "input_sparse_dropzeros",
+        "zeros are never dropped: the sparsity pattern is fixed across re-solves",
+    ),
+    (
+        "direct_kkt_solver",
+        "the KKT solver is always Clarabel's built-in direct solver",
+    ),
+    (
+        "direct_solve_method",
+        "the KKT solver is always Clarabel's built-in direct solver",
+    ),
+    (
+        "chordal_decomposition_enable",
+        "chordal decomposition applies to semidefinite cones, which descent never builds",
+    ),
+    (
+        "chordal_decomposition_merge_method",
+        "chordal decomposition applies to semidefinite cones, which descent never builds",
+    ),
+    (
+        "chordal_decomposition_compact",
+        "chordal decomposition applies to semidefinite cones, which descent never builds",
+    ),
+    (
+        "chordal_decomposition_complete_dual",
+        "chordal decomposition applies to semidefinite cones, which descent never builds",
+    ),
+];
+
 /// Name kept for code written against the first plan.
 pub type UnknownSetting = SettingError;
 
@@ -227,6 +275,16 @@ macro_rules! settings {
             /// Every key [`Settings::apply`] accepts, in declaration order.
             pub fn known_keys() -> &'static [&'static str] {
                 &[$(stringify!($rname),)* $(stringify!($iname),)* $(stringify!($bname),)*]
+            }
+
+            /// Every key with the kind of value it takes: the one list the checker reads
+            /// `solver { … }` against, so that a key `check` accepts is one `apply` accepts.
+            pub fn keys() -> &'static [(&'static str, SettingKind)] {
+                &[
+                    $((stringify!($rname), SettingKind::Real),)*
+                    $((stringify!($iname), SettingKind::Integer),)*
+                    $((stringify!($bname), SettingKind::Flag),)*
+                ]
             }
 
             /// Set one key from a number: reals as given, integers must be whole and ≥ 0

@@ -24,7 +24,7 @@ use crate::ir::{BinaryOp, ConstraintExpr, Dim, ExprId, Node, Relation, Shape, Te
 use crate::units;
 
 use super::resolve::BUILTIN_VALUES;
-use super::{shape_name, suggest, Checker, ItemId, ItemTag};
+use super::{shape_name, suggest, Checker, ItemId, ItemTag, MAX_ELEMENTS};
 
 /// A lowered value: a node of the current arena with its shape and dimension.
 #[derive(Debug, Clone, Copy)]
@@ -136,6 +136,22 @@ const TIME: Dim = Dim {
     time: 1,
 };
 
+/// How deeply lowerings may nest, `def` inlining included (E0217). The parser allows one
+/// expression 256 levels (E0110); twice that leaves room for `def`s calling `def`s while
+/// staying far inside a 2 MiB thread stack.
+pub(crate) const MAX_LOWER_DEPTH: u32 = 512;
+
+/// E0305 for a value of more than [`MAX_ELEMENTS`] entries.
+fn too_large(shape: Shape, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "E0305",
+        format!("{} is too large a value", shape_name(shape)),
+        span,
+    )
+    .with_label(format!("{} entries; at most {MAX_ELEMENTS}", shape.len()))
+    .with_note("every entry is a number of the cone program at every node")
+}
+
 fn children(node: &Node) -> Vec<ExprId> {
     match node {
         Node::Unary(_, a) | Node::Select(a, _) => vec![*a],
@@ -151,6 +167,11 @@ impl Checker<'_> {
 
     /// Interns `node`, folding it to a constant when all its children are constants.
     pub fn mk(&mut self, node: Node, shape: Shape, dim: Dim) -> ExprId {
+        if shape.len() > MAX_ELEMENTS {
+            // Never folded (that would allocate it): [`Checker::value`] reports it.
+            self.oversized.get_or_insert(shape);
+            return self.arena.intern(node, shape, dim);
+        }
         let kids = children(&node);
         let foldable = !kids.is_empty() && kids.iter().all(|&k| self.arena.as_const(k).is_some());
         let id = self.arena.intern(node, shape, dim);
@@ -224,6 +245,10 @@ impl Checker<'_> {
     pub fn value(&mut self, cx: &Cx, e: &Expr) -> Option<Val> {
         let outer = std::mem::take(&mut self.bad_fold);
         let lowered = self.lower(cx, e);
+        if let Some(shape) = self.oversized.take() {
+            self.err(too_large(shape, e.span));
+            return None;
+        }
         if std::mem::replace(&mut self.bad_fold, outer) {
             let d = Diagnostic::error("E0315", "this constant is not a finite number", e.span)
                 .with_label("division by zero, or a function outside its domain")
@@ -260,7 +285,47 @@ impl Checker<'_> {
         }
     }
 
+    /// Lowers `e`, counting how deeply lowerings nest: `def`s are inlined where they are
+    /// called, so a chain of `def`s calling one another nests without any one expression
+    /// being deep. Past [`MAX_LOWER_DEPTH`] it is E0217 instead of a stack overflow.
     pub fn lower(&mut self, cx: &Cx, e: &Expr) -> Lowered {
+        if self.depth >= MAX_LOWER_DEPTH {
+            if std::mem::replace(&mut self.too_deep, true) {
+                // Reported once per outermost expression.
+                return Lowered::Poison;
+            }
+            let mut d = Diagnostic::error(
+                "E0217",
+                format!("expression nested more than {MAX_LOWER_DEPTH} levels deep"),
+                e.span,
+            )
+            .with_label("too deep")
+            .with_note(format!(
+                "the limit counts through inlined `def`s ({} nested here)",
+                self.def_stack.len()
+            ));
+            if let Some(&first) = self.def_stack.first() {
+                let name = self.items[first].name.clone();
+                d = d.with_secondary(
+                    self.items[first].span,
+                    format!("the chain of calls starts with `{name}`"),
+                );
+            }
+            self.err(d.with_help(
+                "write the chain out in fewer levels, or name intermediate values with `let` in a model",
+            ));
+            return Lowered::Poison;
+        }
+        self.depth += 1;
+        let out = self.lower_here(cx, e);
+        self.depth -= 1;
+        if self.depth == 0 {
+            self.too_deep = false;
+        }
+        out
+    }
+
+    fn lower_here(&mut self, cx: &Cx, e: &Expr) -> Lowered {
         match &e.kind {
             ExprKind::Number { value, unit, .. } => {
                 let (f, dim) = match unit {
@@ -1332,6 +1397,10 @@ impl Checker<'_> {
             }
             "diag" => {
                 let n = v.len();
+                if n.saturating_mul(n) > MAX_ELEMENTS {
+                    self.err(too_large(Shape::Matrix(n, n), span));
+                    return None;
+                }
                 let mut dim = None;
                 for (x, sx) in v.iter().zip(s) {
                     if x.shape != Shape::Scalar {

@@ -136,6 +136,106 @@ impl Checker<'_> {
         self.mute = mute;
     }
 
+    /// Evaluates every `const` and record of every file, each after the ones it needs, with an
+    /// explicit stack: a chain of thousands of consts written in reverse order (`const c0 = c1
+    /// + 1 m`, `const c1 = c2 + 1 m`, …) then never nests one evaluation inside another, so it
+    /// cannot run out of stack. Dependencies are the names and called `def`s of an item's
+    /// expressions, resolved in its file (a `def`'s body counts for every item that calls it;
+    /// a name that turns out to be a parameter only evaluates a const early). Items on a
+    /// cycle are left to [`Checker::const_item`], which reports it (E0213) as before.
+    pub fn evaluate_in_dependency_order(&mut self) {
+        const WHITE: u8 = 0;
+        const ON_PATH: u8 = 1;
+        const DONE: u8 = 2;
+        let n = self.items.len();
+        let mut state = vec![WHITE; n];
+        let mut cyclic = vec![false; n];
+        let mut order = Vec::new();
+        for root in 0..n {
+            if state[root] != WHITE || !self.is_dependency_node(root) {
+                continue;
+            }
+            // (item, its dependencies, the next one to visit)
+            let mut path: Vec<(ItemId, Vec<ItemId>, usize)> = vec![(root, self.item_refs(root), 0)];
+            state[root] = ON_PATH;
+            while let Some((item, deps, next)) = path.last_mut() {
+                let Some(&dep) = deps.get(*next) else {
+                    state[*item] = DONE;
+                    order.push(*item);
+                    path.pop();
+                    continue;
+                };
+                *next += 1;
+                match state[dep] {
+                    WHITE => {
+                        state[dep] = ON_PATH;
+                        let refs = self.item_refs(dep);
+                        path.push((dep, refs, 0));
+                    }
+                    ON_PATH => {
+                        // A cycle: every item on the path from `dep` up is on it.
+                        let from = path.iter().position(|(i, _, _)| *i == dep).unwrap_or(0);
+                        for (i, _, _) in &path[from..] {
+                            cyclic[*i] = true;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        for id in order {
+            if cyclic[id] {
+                continue;
+            }
+            match self.items[id].kind {
+                ItemTag::Const => {
+                    self.const_item(id);
+                }
+                ItemTag::Record(_) => {
+                    self.record_item(id);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Consts and records are evaluated; `def`s only pass dependencies through.
+    fn is_dependency_node(&self, id: ItemId) -> bool {
+        matches!(
+            self.items[id].kind,
+            ItemTag::Const | ItemTag::Record(_) | ItemTag::Def
+        )
+    }
+
+    /// The consts, records and defs that the expressions of item `id` name.
+    fn item_refs(&self, id: ItemId) -> Vec<ItemId> {
+        let (file, index) = self.item_ast(id);
+        let mut names = Vec::new();
+        match &file.items[index].kind {
+            ItemKind::Const { value, .. } => collect_refs(value, &mut names),
+            ItemKind::Record { fields, .. } => fields
+                .iter()
+                .for_each(|f| collect_refs(&f.value, &mut names)),
+            ItemKind::Def { params, body, .. } => {
+                for p in params {
+                    if let Some(d) = &p.default {
+                        collect_refs(d, &mut names);
+                    }
+                }
+                collect_refs(body, &mut names);
+            }
+            _ => {}
+        }
+        let scope = &self.files[self.items[id].file].scope;
+        let mut out: Vec<ItemId> = names
+            .iter()
+            .filter_map(|n| scope.get(&n.name).copied())
+            .filter(|&d| d != id && self.is_dependency_node(d))
+            .collect();
+        out.dedup();
+        out
+    }
+
     /// Evaluates every const and record of `file` and checks its models.
     pub fn check_items(&mut self, file: usize) {
         let ids: Vec<ItemId> = (0..self.items.len())
@@ -238,30 +338,45 @@ impl Checker<'_> {
 
 /// Every plain name (not a call's function, not a record's field) in `e`.
 pub(crate) fn collect_names<'a>(e: &'a ast::Expr, out: &mut Vec<&'a ast::Ident>) {
+    walk_names(e, false, out);
+}
+
+/// Every plain name and every called function's name in `e`.
+fn collect_refs<'a>(e: &'a ast::Expr, out: &mut Vec<&'a ast::Ident>) {
+    walk_names(e, true, out);
+}
+
+fn walk_names<'a>(e: &'a ast::Expr, calls: bool, out: &mut Vec<&'a ast::Ident>) {
     use ast::ExprKind as K;
+    let walk = |x: &'a ast::Expr, out: &mut Vec<&'a ast::Ident>| walk_names(x, calls, out);
     match &e.kind {
         K::Name(id) => out.push(id),
         K::Number { .. } => {}
-        K::Vector { elems, .. } => elems.iter().for_each(|x| collect_names(x, out)),
-        K::Field { base, .. } => collect_names(base, out),
+        K::Vector { elems, .. } => elems.iter().for_each(|x| walk(x, out)),
+        K::Field { base, .. } => walk(base, out),
         K::Index { base, index } => {
-            collect_names(base, out);
-            collect_names(index, out);
+            walk(base, out);
+            walk(index, out);
         }
-        K::Call { args, .. } => args.iter().for_each(|a| collect_names(&a.value, out)),
-        K::Neg(a) | K::Paren(a) => collect_names(a, out),
+        K::Call { func, args } => {
+            if calls {
+                out.push(func);
+            }
+            args.iter().for_each(|a| walk(&a.value, out));
+        }
+        K::Neg(a) | K::Paren(a) => walk(a, out),
         K::Binary { lhs, rhs, .. } => {
-            collect_names(lhs, out);
-            collect_names(rhs, out);
+            walk(lhs, out);
+            walk(rhs, out);
         }
         K::In { value, lo, hi } => {
-            collect_names(value, out);
-            collect_names(lo, out);
-            collect_names(hi, out);
+            walk(value, out);
+            walk(lo, out);
+            walk(hi, out);
         }
         K::Range { lo, hi } => {
-            collect_names(lo, out);
-            collect_names(hi, out);
+            walk(lo, out);
+            walk(hi, out);
         }
     }
 }

@@ -17,7 +17,7 @@ use crate::units;
 
 use super::expr::ConsPart;
 use super::resolve::BUILTIN_VALUES;
-use super::{shape_name, Checker, Cx, ItemTag, Lowered, Val};
+use super::{shape_name, Checker, Cx, ItemId, ItemTag, Lowered, Val};
 
 const TIME: Dim = Dim {
     length: 0,
@@ -173,6 +173,9 @@ impl Checker<'_> {
                     self.err(d);
                 }
             },
+        }
+        if let (Some(inst), Some(it), Some((_, _, line))) = (&model, model_item, model_line) {
+            self.const_shadowed_by_model(file, it, &inst.names, line);
         }
         if let Some(inst) = &model {
             for (n, v) in &inst.names {
@@ -398,6 +401,50 @@ impl Checker<'_> {
         .with_secondary(convexify_at, format!("`convexify {method}` chosen here"))
         .with_help(help);
         self.err(d);
+    }
+
+    /// E0201 for a `const` or record visible in the mission's file that has the name of a
+    /// variable of the mission's model: inside the mission the model's name wins, so
+    /// `final { v = v }` would silently constrain the state to itself.
+    fn const_shadowed_by_model(
+        &mut self,
+        file: usize,
+        model: ItemId,
+        names: &[(String, Val)],
+        line: Span,
+    ) {
+        let model_name = self.items[model].name.clone();
+        let (ast, index) = self.item_ast(model);
+        let ItemKind::Model { stmts, .. } = &ast.items[index].kind else {
+            return;
+        };
+        for (n, _) in names {
+            let Some(&id) = self.files[file].scope.get(n) else {
+                continue;
+            };
+            let info = &self.items[id];
+            if !matches!(info.kind, ItemTag::Const | ItemTag::Record(_)) {
+                continue;
+            }
+            let what = info.kind.word().trim_start_matches("a ");
+            let mut d = Diagnostic::error(
+                "E0201",
+                format!("{what} `{n}` has the name of a variable of model `{model_name}`"),
+                info.span,
+            )
+            .with_label(format!(
+                "hidden by the model's `{n}` in every mission that uses `{model_name}`"
+            ))
+            .with_secondary(line, format!("this mission uses model `{model_name}`"));
+            if let Some(at) = super::model::model_name_span(stmts, n, Span::default()) {
+                d = d.with_secondary(at, format!("`{n}` is defined here"));
+            }
+            self.err(d.with_help(format!(
+                "rename the {what} (inside a mission `{n}` means the model's variable)"
+            )));
+            // Reported once, not again as unused.
+            self.used.insert(id);
+        }
     }
 
     pub fn duplicate(&mut self, what: &str, span: Span, first: Span) {

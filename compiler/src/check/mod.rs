@@ -259,6 +259,11 @@ pub(crate) fn shape_name(s: ir::Shape) -> String {
     }
 }
 
+/// Most entries of one value (a `vec65536`, a 256×256 matrix): a longer vector type or a
+/// larger `diag(…)` or product is E0305. Every entry becomes numbers of the cone program at
+/// every node, so this is already far beyond any problem a solver can take.
+pub(crate) const MAX_ELEMENTS: usize = 65536;
+
 // ---------------------------------------------------------------------------------------------
 // The checker's tables
 
@@ -354,6 +359,12 @@ pub(crate) struct Checker<'l> {
     pub used: std::collections::HashSet<ItemId>,
     /// Set when folding constants gave a value that is not finite (`1 / 0`, `sqrt(-1)`).
     pub bad_fold: bool,
+    /// How deeply [`Checker::lower`] calls nest right now (E0217 past a limit).
+    pub depth: u32,
+    /// E0217 was reported inside the current outermost expression.
+    pub too_deep: bool,
+    /// Set when a node of more than [`MAX_ELEMENTS`] entries was built (E0305).
+    pub oversized: Option<ir::Shape>,
 }
 
 impl<'l> Checker<'l> {
@@ -375,6 +386,9 @@ impl<'l> Checker<'l> {
             loaded: HashMap::new(),
             used: std::collections::HashSet::new(),
             bad_fold: false,
+            depth: 0,
+            too_deep: false,
+            oversized: None,
         };
         let text = crate::prelude::prelude_source().to_string();
         let f = ck.load_file(
@@ -394,6 +408,7 @@ impl<'l> Checker<'l> {
 
     /// Steps 2 and 3 for the root file `root`.
     fn run(mut self, root: usize) -> CheckResult {
+        self.evaluate_in_dependency_order();
         for f in 0..self.files.len() {
             self.check_items(f);
         }

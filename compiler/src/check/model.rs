@@ -11,7 +11,7 @@ use dsl::{Diagnostic, Span};
 use crate::ir::{self, Dim, ExprArena, ExprId, Node, OutputKind, Shape};
 use crate::units;
 
-use super::{shape_name, suggest, Checker, Cx, ItemId, Val};
+use super::{shape_name, suggest, Checker, Cx, ItemId, Val, MAX_ELEMENTS};
 
 /// A model instantiated in a mission.
 pub(crate) struct ModelInstance {
@@ -19,9 +19,6 @@ pub(crate) struct ModelInstance {
     /// States, controls, lets and outputs by name, for the mission's scope.
     pub names: Vec<(String, Val)>,
 }
-
-/// Longest vector type accepted (a state of this size is already far beyond any solver).
-const MAX_LEN: usize = 65536;
 
 const TIME: Dim = Dim {
     length: 0,
@@ -43,9 +40,9 @@ impl Checker<'_> {
             None => Dim::NONE,
         };
         if let TypeKind::Vec(n) = ty.kind {
-            if n > MAX_LEN {
+            if n > MAX_ELEMENTS {
                 let d = Diagnostic::error("E0305", format!("`vec{n}` is too long"), ty.span)
-                    .with_label(format!("at most vec{MAX_LEN}"));
+                    .with_label(format!("at most vec{MAX_ELEMENTS}"));
                 self.err(d);
                 return None;
             }

@@ -13,6 +13,9 @@ use dsl::{Diagnostic, Span};
 
 use super::{suggest, Checker, FileData, ItemId, ItemInfo, ItemTag};
 
+/// How many files one chain of imports may hold (E0217): each level is a nested load.
+pub(crate) const MAX_IMPORT_DEPTH: usize = 64;
+
 /// Names with a built-in meaning that no item may take.
 pub(crate) const BUILTIN_VALUES: &[&str] = &["t", "tf", "tau", "up"];
 
@@ -169,6 +172,27 @@ impl Checker<'_> {
                 d = d.with_secondary(*s, "imported here");
             }
             self.err(d.with_help("move the shared items into a file that both import"));
+            return;
+        }
+        if !self.loaded.contains_key(&target) && self.loading.len() >= MAX_IMPORT_DEPTH {
+            let d = Diagnostic::error(
+                "E0217",
+                format!("imports nested more than {MAX_IMPORT_DEPTH} files deep"),
+                span,
+            )
+            .with_label(format!(
+                "`{rel}` would be file {} of one chain",
+                self.loading.len() + 1
+            ))
+            .with_note(format!(
+                "the chain starts at `{}`",
+                self.loading
+                    .first()
+                    .map(|(p, _)| p.display().to_string())
+                    .unwrap_or_default()
+            ))
+            .with_help("import the shared files from one file instead of through a chain");
+            self.err(d);
             return;
         }
         let g = match self.loaded.get(&target) {

@@ -1,13 +1,16 @@
 //! Setting blocks: `horizon`, `convexify`, `solver`.
 //!
 //! Every value is a constant. Unknown keys are E0211 (with "did you mean"), a key given twice is
-//! E0212, a value of the wrong type or dimension is E0311. Solver keys are Clarabel 0.11's
-//! `DefaultSettings` field names (clarabel/src/solver/implementations/default/settings.rs).
+//! E0212, a value of the wrong type or dimension is E0311. Solver keys and their ranges are
+//! `runtime::Settings`'s (Clarabel 0.11's `DefaultSettings` field names): one list, read here
+//! once, so that `solve` never refuses a key `check` accepted.
 
 use dsl::ast::{self, ExprKind};
 use dsl::{Diagnostic, Span};
 
 use crate::ir::{self, Dim, Discretization, Grid, Shape, SuccessiveSettings, TimeOfFlight};
+
+use runtime::SettingKind;
 
 use super::{suggest, Checker, Cx};
 
@@ -17,61 +20,7 @@ const TIME: Dim = Dim {
     time: 1,
 };
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Kind {
-    Float,
-    Int,
-    Bool,
-    /// Seconds (`time_limit = 5 s`; a bare number is read as seconds).
-    Seconds,
-}
-
-/// Clarabel settings accepted in `solver { … }` and their types.
-pub(crate) const SOLVER_KEYS: &[(&str, Kind)] = &[
-    ("max_iter", Kind::Int),
-    ("time_limit", Kind::Seconds),
-    ("verbose", Kind::Bool),
-    ("max_step_fraction", Kind::Float),
-    ("tol_gap_abs", Kind::Float),
-    ("tol_gap_rel", Kind::Float),
-    ("tol_feas", Kind::Float),
-    ("tol_infeas_abs", Kind::Float),
-    ("tol_infeas_rel", Kind::Float),
-    ("tol_ktratio", Kind::Float),
-    ("reduced_tol_gap_abs", Kind::Float),
-    ("reduced_tol_gap_rel", Kind::Float),
-    ("reduced_tol_feas", Kind::Float),
-    ("reduced_tol_infeas_abs", Kind::Float),
-    ("reduced_tol_infeas_rel", Kind::Float),
-    ("reduced_tol_ktratio", Kind::Float),
-    ("equilibrate_enable", Kind::Bool),
-    ("equilibrate_max_iter", Kind::Int),
-    ("equilibrate_min_scaling", Kind::Float),
-    ("equilibrate_max_scaling", Kind::Float),
-    ("linesearch_backtrack_step", Kind::Float),
-    ("min_switch_step_length", Kind::Float),
-    ("min_terminate_step_length", Kind::Float),
-    ("max_threads", Kind::Int),
-    ("direct_kkt_solver", Kind::Bool),
-    ("static_regularization_enable", Kind::Bool),
-    ("static_regularization_constant", Kind::Float),
-    ("static_regularization_proportional", Kind::Float),
-    ("dynamic_regularization_enable", Kind::Bool),
-    ("dynamic_regularization_eps", Kind::Float),
-    ("dynamic_regularization_delta", Kind::Float),
-    ("iterative_refinement_enable", Kind::Bool),
-    ("iterative_refinement_reltol", Kind::Float),
-    ("iterative_refinement_abstol", Kind::Float),
-    ("iterative_refinement_max_iter", Kind::Int),
-    ("iterative_refinement_stop_ratio", Kind::Float),
-    ("presolve_enable", Kind::Bool),
-    ("input_sparse_dropzeros", Kind::Bool),
-    ("chordal_decomposition_enable", Kind::Bool),
-    ("chordal_decomposition_compact", Kind::Bool),
-    ("chordal_decomposition_complete_dual", Kind::Bool),
-];
-
-/// Most nodes accepted in `horizon { nodes = … }`.
+/// Most nodes of a grid: `horizon { nodes = … }`, or `step = …` at the longest tf.
 const MAX_NODES: usize = 100_000;
 
 const HORIZON_KEYS: &[&str] = &["step", "nodes", "time", "method"];
@@ -263,6 +212,51 @@ impl Checker<'_> {
         Some(TimeOfFlight::Fixed(x))
     }
 
+    /// `step = …` gives N = round(tf / step) + 1 nodes for every tf the solve may try (the
+    /// fixed tf, the top of a `search` bracket, a `free` guess): E0311 when that can pass
+    /// [`MAX_NODES`], as `nodes = …` would, before anything is allocated.
+    fn step_grid_within_cap(
+        &mut self,
+        step: f64,
+        tf: TimeOfFlight,
+        step_at: Span,
+        time_at: Span,
+    ) -> bool {
+        let (tf_max, which) = match tf {
+            TimeOfFlight::Fixed(tf) => (tf, "the time of flight"),
+            TimeOfFlight::Search { hi, .. } => (hi, "the top of the search bracket"),
+            TimeOfFlight::Free { guess, .. } => (guess, "the guess"),
+        };
+        let intervals = tf_max / step;
+        if intervals.is_finite() && intervals < MAX_NODES as f64 {
+            return true;
+        }
+        let nodes = if intervals.is_finite() && intervals < 1e15 {
+            format!("{} nodes", intervals.round() as u64 + 1)
+        } else {
+            format!("about {} nodes", short(intervals))
+        };
+        let d = Diagnostic::error(
+            "E0311",
+            format!(
+                "`step = {} s` makes {nodes}; at most {MAX_NODES}",
+                short(step)
+            ),
+            step_at,
+        )
+        .with_label(format!("{} s steps", short(step)))
+        .with_secondary(time_at, format!("{which} is {} s", short(tf_max)))
+        .with_note(format!(
+            "N = round(tf / step) + 1 nodes, and a grid holds at most {MAX_NODES}"
+        ))
+        .with_help(format!(
+            "use a longer step (at least {} s here) or `nodes = …`",
+            short(tf_max / (MAX_NODES - 1) as f64)
+        ));
+        self.err(d);
+        false
+    }
+
     pub fn horizon(
         &mut self,
         file: usize,
@@ -273,6 +267,7 @@ impl Checker<'_> {
         let mut grid: Option<Grid> = None;
         let mut grid_at: Option<Span> = None;
         let mut time = None;
+        let mut time_at: Option<Span> = None;
         let mut method = None;
         let mut ok = true;
         for f in fields {
@@ -329,6 +324,7 @@ impl Checker<'_> {
                 }
                 "time" => {
                     time = self.time_of_flight(file, &f.value);
+                    time_at = Some(f.span);
                     ok &= time.is_some();
                 }
                 _ => {
@@ -358,6 +354,11 @@ impl Checker<'_> {
                     };
                 }
             }
+        }
+        if let (Some(Grid::Step(step)), Some(tf), Some(step_at), Some(time_at)) =
+            (grid, time, grid_at, time_at)
+        {
+            ok &= self.step_grid_within_cap(step, tf, step_at, time_at);
         }
         if ok && time.is_none() {
             let d = Diagnostic::error("E0215", "`horizon` without `time`", span)
@@ -457,11 +458,25 @@ impl Checker<'_> {
     pub fn solver(&mut self, file: usize, fields: &[ast::Field]) -> ir::SolverSettings {
         let mut out = ir::SolverSettings::default();
         let mut spans: Vec<Span> = Vec::new();
-        let names: Vec<&str> = SOLVER_KEYS.iter().map(|(k, _)| *k).collect();
+        let keys = runtime::Settings::keys();
+        let names: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
         for f in fields {
             let key = f.name.name.as_str();
-            let Some(&(_, kind)) = SOLVER_KEYS.iter().find(|(k, _)| *k == key) else {
-                self.unknown_key("solver", &f.name, &names);
+            let Some(&(_, kind)) = keys.iter().find(|(k, _)| *k == key) else {
+                match runtime::FIXED_SETTINGS.iter().find(|(k, _)| *k == key) {
+                    Some((_, why)) => {
+                        let d = Diagnostic::error(
+                            "E0211",
+                            format!("`solver` setting `{key}` cannot be changed"),
+                            f.name.span,
+                        )
+                        .with_label("not a setting of descent's solver")
+                        .with_note(why.to_string())
+                        .with_help("remove the line");
+                        self.err(d);
+                    }
+                    None => self.unknown_key("solver", &f.name, &names),
+                }
                 continue;
             };
             if let Some(i) = out.entries.iter().position(|(k, _)| k == key) {
@@ -470,7 +485,7 @@ impl Checker<'_> {
                 continue;
             }
             let value = match kind {
-                Kind::Bool => match &f.value.kind {
+                SettingKind::Flag => match &f.value.kind {
                     ExprKind::Name(n) if n.name == "true" => Some(1.0),
                     ExprKind::Name(n) if n.name == "false" => Some(0.0),
                     ExprKind::Number {
@@ -483,24 +498,66 @@ impl Checker<'_> {
                         "not a boolean".into(),
                     ),
                 },
-                Kind::Int => self.setting_int(file, key, &f.value, 1.0).map(|n| n as f64),
-                Kind::Float => {
-                    self.setting_number(file, key, &f.value, Dim::NONE, "a positive number")
-                }
-                Kind::Seconds => {
+                SettingKind::Integer => self.solver_number(file, key, &f.value, Dim::NONE),
+                // `time_limit = 5 s`; a bare number is read as seconds.
+                SettingKind::Real if key == "time_limit" => {
                     let bare = matches!(&f.value.kind, ExprKind::Number { unit: None, .. });
-                    if bare {
-                        self.setting_number(file, key, &f.value, Dim::NONE, "a positive time")
-                    } else {
-                        self.setting_number(file, key, &f.value, TIME, "a positive time")
-                    }
+                    self.solver_number(file, key, &f.value, if bare { Dim::NONE } else { TIME })
                 }
+                SettingKind::Real => self.solver_number(file, key, &f.value, Dim::NONE),
             };
+            // The runtime's own range check, here, so that the span is the value's.
+            let value = value.and_then(|v| match runtime::Settings::default().apply(key, v) {
+                Ok(()) => Some(v),
+                Err(runtime::SettingError::BadValue { expected, .. }) => {
+                    self.bad_setting(key, expected, f.value.span, format!("this is {v}"))
+                }
+                Err(e) => {
+                    let d = Diagnostic::error("E0211", e.to_string(), f.name.span)
+                        .with_label("refused by the solver");
+                    self.err(d);
+                    None
+                }
+            });
             if let Some(v) = value {
                 out.entries.push((key.to_string(), v));
                 spans.push(f.span);
             }
         }
         out
+    }
+
+    /// A scalar constant of dimension `dim` for a solver key (its range is the runtime's).
+    fn solver_number(&mut self, file: usize, key: &str, e: &ast::Expr, dim: Dim) -> Option<f64> {
+        let (t, v) = self.const_value(&Cx::constant(file), e)?;
+        if t.shape != Shape::Scalar {
+            let found = format!("this is {}", super::shape_name(t.shape));
+            return self.bad_setting(key, "a number", e.span, found);
+        }
+        let dim_ok = v.dim == dim || !self.dims_on || (t.data[0] == 0.0 && v.bare);
+        if !dim_ok {
+            let found = if v.bare {
+                "a bare number".to_string()
+            } else {
+                format!("this is `{}`", v.dim)
+            };
+            let want = if dim == TIME { "a time" } else { "a number" };
+            return self.bad_setting(key, want, e.span, found);
+        }
+        Some(t.data[0])
+    }
+}
+
+/// A number for a message: plain in 1e-3 .. 1e6 (at most 4 significant decimals), else in
+/// exponent form (`1e-300`, not three hundred zeros).
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        let s = format!("{x:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{x:.3e}")
+            .replace(".000e", "e")
+            .replace("00e", "e")
+            .replace("0e", "e")
     }
 }

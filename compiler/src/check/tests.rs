@@ -1087,7 +1087,8 @@ fn e0211_suggests_keys_by_prefix_and_lists_them() {
     let d = &r.diagnostics[0];
     assert_eq!(d.code, "E0211");
     assert_eq!(d.help.as_deref(), Some("did you mean `max_iter`?"));
-    assert!(d.notes[0].starts_with("keys: max_iter, time_limit"));
+    assert!(d.notes[0].starts_with("keys: time_limit, max_step_fraction"));
+    assert!(d.notes[0].contains(", max_iter,"), "{}", d.notes[0]);
     let r = check_source("t.descent", &mini_with("nodes = 20", "nodez = 20"));
     assert_eq!(r.diagnostics[0].notes, ["keys: step, nodes, time, method"]);
     assert_eq!(
@@ -1112,12 +1113,29 @@ fn e0315_input_of_a_model_variable() {
     first_is(&src, "E0315", "tf");
     let r = check_source("t.descent", &src);
     assert!(r.diagnostics[0].message.ends_with("`tf` is the final time"));
-    // a const of the same name is fine
+    // A const of the name of a model variable is E0201: inside the mission the model's name
+    // would win (`final { v = v }` would constrain nothing).
     let src = format!(
         "const v = [1, 0, 1] m\n{}",
         mini_with("input r0 = [1, 0, 1] m", "input r0 = v")
     );
-    clean(&src);
+    first_is(&src, "E0201", "v");
+    let r = check_source("t.descent", &src);
+    let d = &r.diagnostics[0];
+    assert!(
+        d.message.contains("has the name of a variable of model"),
+        "{}",
+        d.message
+    );
+    assert_eq!(
+        d.secondary.len(),
+        2,
+        "the mission's model line and the state: {d:?}"
+    );
+    assert!(
+        !r.diagnostics.iter().any(|d| d.code == "W0201"),
+        "not also unused"
+    );
 }
 
 #[test]
@@ -1191,4 +1209,139 @@ fn e0201_def_and_model_params_twice() {
         "param k: scalar = 2\n    param k: scalar",
     );
     assert_eq!(codes(&src), ["E0201"]);
+}
+
+/// Runs `f` on a thread with the default test stack (2 MiB): what must not overflow there
+/// cannot overflow the CLI's 8 MiB main thread.
+fn on_small_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
+    std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(f)
+        .expect("spawn")
+        .join()
+        .expect("no stack overflow, no panic")
+}
+
+#[test]
+fn thousands_of_consts_and_records_in_reverse_order_are_evaluated_without_recursion() {
+    let n = 5000;
+    let mut src = String::new();
+    for i in 0..n {
+        src.push_str(&format!("const c{i} = c{} + 1 m\n", i + 1));
+    }
+    src.push_str(&format!("const c{n} = 1 m\n"));
+    for i in 0..n {
+        src.push_str(&format!("body B{i} {{ a = B{}.a + c{i} }}\n", i + 1));
+    }
+    src.push_str(&format!("body B{n} {{ a = 0 m }}\n"));
+    src.push_str("const top = B0.a\n");
+    let r = on_small_stack(move || check_source("chain.descent", &src));
+    assert!(r.diagnostics.is_empty(), "{:?}", r.diagnostics.first());
+    // A cycle inside a long chain is still E0213 on one of its members.
+    let mut src = String::new();
+    for i in 0..n {
+        src.push_str(&format!("const c{i} = c{} + 1 m\n", i + 1));
+    }
+    src.push_str(&format!("const c{n} = c{} + 1 m\n", n - 1));
+    let r = on_small_stack(move || check_source("cycle.descent", &src));
+    assert!(
+        r.diagnostics.iter().any(|d| d.code == "E0213"),
+        "{:?}",
+        r.diagnostics.first()
+    );
+}
+
+#[test]
+fn a_chain_of_800_defs_is_e0217_not_a_stack_overflow() {
+    let n = 800;
+    let mut src = String::from("const z = d0(1 m)\n");
+    for i in 0..n {
+        src.push_str(&format!("def d{i}(x) = d{}(x) + 1 m\n", i + 1));
+    }
+    src.push_str(&format!("def d{n}(x) = x\n"));
+    let r = on_small_stack(move || check_source("defs.descent", &src));
+    let codes: Vec<&str> = r.diagnostics.iter().map(|d| d.code).collect();
+    assert_eq!(codes, ["E0217"], "reported once: {:?}", r.diagnostics);
+    // 100 nested defs are fine.
+    let mut src = String::from("const z = d0(1 m)\n");
+    for i in 0..100 {
+        src.push_str(&format!("def d{i}(x) = d{}(x) + 1 m\n", i + 1));
+    }
+    src.push_str("def d100(x) = x\n");
+    let r = check_source("defs.descent", &src);
+    assert!(r.diagnostics.is_empty(), "{:?}", r.diagnostics.first());
+}
+
+#[test]
+fn an_import_chain_of_6000_files_is_e0217_at_the_limit() {
+    let n = 6000;
+    let mut loader = crate::MemoryLoader::default();
+    for i in 0..n {
+        let import = if i + 1 < n {
+            format!("import \"f{}.descent\"\n", i + 1)
+        } else {
+            String::new()
+        };
+        loader = loader.with(
+            format!("f{i}.descent"),
+            format!("{import}const k{i} = 1 m\n"),
+        );
+    }
+    let r = on_small_stack(move || check(Path::new("f0.descent"), &loader));
+    let d: Vec<_> = r.diagnostics.iter().filter(|d| d.is_error()).collect();
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!(d[0].code, "E0217");
+    assert!(d[0].message.contains("64 files"), "{}", d[0].message);
+    // The refused import is the one in file 64 (f63), naming f64.
+    let file = &r.sources.get(d[0].primary.span.file).name;
+    assert_eq!(file, "f63.descent");
+    assert_eq!(
+        r.sources.files.len(),
+        1 + 64,
+        "the prelude and 64 files were read"
+    );
+}
+
+#[test]
+fn every_solver_key_check_accepts_the_runtime_accepts_and_the_rest_are_e0211_on_the_key() {
+    for (key, kind) in runtime::Settings::keys() {
+        let value = match (key, kind) {
+            (_, runtime::SettingKind::Flag) => "true",
+            (&"time_limit", _) => "5 s",
+            (&"max_threads", _) => "0",
+            (_, runtime::SettingKind::Integer) => "10",
+            (&"max_step_fraction" | &"linesearch_backtrack_step", _) => "0.5",
+            _ => "1e-3",
+        };
+        let src = mini_with(
+            "minimize effort",
+            &format!("minimize effort\n solver {{ {key} = {value} }}"),
+        );
+        let p = clean(&src);
+        let mut settings = runtime::Settings::default();
+        for (k, v) in &p.missions[0].solver.entries {
+            settings
+                .apply(k, *v)
+                .unwrap_or_else(|e| panic!("check accepted `{k} = {value}`, the runtime: {e}"));
+        }
+    }
+    for (key, _) in runtime::FIXED_SETTINGS {
+        let src = mini_with(
+            "minimize effort",
+            &format!("minimize effort\n solver {{ {key} = true }}"),
+        );
+        first_is(&src, "E0211", key);
+    }
+    // Out of the runtime's range: E0311 on the value.
+    for (key, value) in [
+        ("max_iter", "0"),
+        ("tol_feas", "-1"),
+        ("max_step_fraction", "2"),
+    ] {
+        let src = mini_with(
+            "minimize effort",
+            &format!("minimize effort\n solver {{ {key} = {value} }}"),
+        );
+        first_is(&src, "E0311", value);
+    }
 }

@@ -166,6 +166,12 @@ pub struct SuccessiveSolved {
     mission_ir: Box<Mission>,
 }
 
+/// Most states and controls over the grid (nodes × (n_x + n_u)) of one SCvx subproblem:
+/// about 1.2 GB at the ~6 kB each that the subproblem, its discretization and Clarabel's
+/// factorization take together (6-DoF: 110 kB per node of 17 unknowns; drag: 57 kB per node
+/// of 10). The 6-DoF model can take 11,700 nodes, a point mass 20,000.
+pub const MAX_GRID_UNKNOWNS: usize = 200_000;
+
 fn fail(code: &'static str, msg: String, m: &Mission) -> Vec<Diagnostic> {
     vec![Diagnostic::error(code, msg, m.span)]
 }
@@ -200,6 +206,30 @@ pub fn prepare(
             mission,
         )
     })?;
+    let unknowns = nodes.saturating_mul(dynamics.n_x() + dynamics.n_u());
+    if unknowns > MAX_GRID_UNKNOWNS {
+        let per_node = dynamics.n_x() + dynamics.n_u();
+        let d = Diagnostic::error(
+            "E0311",
+            format!(
+                "{nodes} nodes of {} states and {} controls are too many for successive \
+                 convexification: {unknowns} unknowns, at most {MAX_GRID_UNKNOWNS}",
+                dynamics.n_x(),
+                dynamics.n_u()
+            ),
+            mission.horizon.span,
+        )
+        .with_label("this grid")
+        .with_note(
+            "each SCvx subproblem needs about 6 kB per state or control and node \
+             (measured on the 6-DoF and drag missions)",
+        )
+        .with_help(format!(
+            "use at most {} nodes for this model",
+            MAX_GRID_UNKNOWNS / per_node.max(1)
+        ));
+        return Err(vec![d]);
+    }
     let params: Vec<f64> = inputs.iter().flat_map(|t| t.data.iter().copied()).collect();
     let form = problem::formulate(mission, inputs, nodes, tf)?;
     let (x0, u0) = problem::initial_reference(mission, inputs, &dynamics, &params, nodes, tf)
