@@ -65,7 +65,12 @@ pub fn lookup(symbol: &str) -> Option<&'static Unit> {
     UNITS.iter().find(|u| u.symbol == symbol)
 }
 
-/// SI factor and dimension of a unit expression; E0304 for an unknown unit symbol.
+/// Largest magnitude of a dimension's exponent: a [`Dim`] keeps each in an `i8`, and −128
+/// is left out so that every exponent can be negated.
+pub const MAX_EXPONENT: i32 = 127;
+
+/// SI factor and dimension of a unit expression; E0304 for an unknown unit symbol, E0105 for
+/// an exponent past ±[`MAX_EXPONENT`] (`m^200/m^199` is not `m`: it does not fit).
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
 pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
     let mut factor = 1.0;
@@ -75,9 +80,24 @@ pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
             return Err(unknown_unit(&f.symbol, f.span));
         };
         factor *= u.factor.powi(f.exponent);
-        dim = dim.times(u.dim.pow(f.exponent));
+        dim = u
+            .dim
+            .pow(f.exponent)
+            .and_then(|d| dim.times(d))
+            .ok_or_else(|| exponent_out_of_range(f.span))?;
     }
     Ok((factor, dim))
+}
+
+/// E0105 for a dimension whose exponent passes ±[`MAX_EXPONENT`].
+pub fn exponent_out_of_range(span: Span) -> Diagnostic {
+    Diagnostic::error("E0105", "unit exponent out of range", span)
+        .with_label(format!(
+            "a dimension's exponents must stay within ±{MAX_EXPONENT}"
+        ))
+        .with_note(
+            "exponents are not saturated: `m^200 / m^199` would otherwise read as dimensionless",
+        )
 }
 
 fn unknown_unit(symbol: &str, span: Span) -> Diagnostic {
@@ -97,32 +117,29 @@ pub fn is_percent(unit: &UnitExpr) -> bool {
 }
 
 impl Dim {
-    /// Product of two quantities: exponents add.
-    pub fn times(self, o: Dim) -> Dim {
-        Dim {
-            length: self.length.saturating_add(o.length),
-            mass: self.mass.saturating_add(o.mass),
-            time: self.time.saturating_add(o.time),
-        }
+    /// Product of two quantities: exponents add. `None` past ±[`MAX_EXPONENT`].
+    pub fn times(self, o: Dim) -> Option<Dim> {
+        let add = |a: i8, b: i8| exponent(a as i32 + b as i32);
+        Some(Dim {
+            length: add(self.length, o.length)?,
+            mass: add(self.mass, o.mass)?,
+            time: add(self.time, o.time)?,
+        })
     }
 
     /// Quotient: exponents subtract.
-    pub fn per(self, o: Dim) -> Dim {
-        self.times(o.pow(-1))
+    pub fn per(self, o: Dim) -> Option<Dim> {
+        self.times(o.pow(-1)?)
     }
 
     /// Integer power: exponents scale.
-    pub fn pow(self, k: i32) -> Dim {
-        let s = |e: i8| {
-            (e as i32)
-                .saturating_mul(k)
-                .clamp(i8::MIN as i32, i8::MAX as i32) as i8
-        };
-        Dim {
-            length: s(self.length),
-            mass: s(self.mass),
-            time: s(self.time),
-        }
+    pub fn pow(self, k: i32) -> Option<Dim> {
+        let s = |e: i8| exponent((e as i32).checked_mul(k)?);
+        Some(Dim {
+            length: s(self.length)?,
+            mass: s(self.mass)?,
+            time: s(self.time)?,
+        })
     }
 
     /// Square root when every exponent is even.
@@ -140,11 +157,15 @@ impl Dim {
     }
 }
 
+fn exponent(e: i32) -> Option<i8> {
+    (e.abs() <= MAX_EXPONENT).then_some(e as i8)
+}
+
 /// `m/s^2`, `kg*m^2`, `s/m`, `1/s`; `1` for dimensionless. Mass, length, time in that order.
 impl std::fmt::Display for Dim {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let parts = [("kg", self.mass), ("m", self.length), ("s", self.time)];
-        let show = |sym: &str, e: i8| {
+        let show = |sym: &str, e: i16| {
             if e == 1 {
                 sym.to_string()
             } else {
@@ -154,12 +175,12 @@ impl std::fmt::Display for Dim {
         let num: Vec<String> = parts
             .iter()
             .filter(|(_, e)| *e > 0)
-            .map(|(s, e)| show(s, *e))
+            .map(|(s, e)| show(s, *e as i16))
             .collect();
         let den: Vec<String> = parts
             .iter()
             .filter(|(_, e)| *e < 0)
-            .map(|(s, e)| show(s, -*e))
+            .map(|(s, e)| show(s, -(*e as i16)))
             .collect();
         if num.is_empty() && den.is_empty() {
             return write!(f, "1 (dimensionless)");
@@ -251,6 +272,21 @@ mod tests {
         let e = eval_unit(&unit(&[("kn", 1)])).unwrap_err();
         assert_eq!(e.code, "E0304");
         assert!(e.help.unwrap_or_default().contains("kN"));
+    }
+
+    #[test]
+    fn exponents_past_127_are_e0105_not_saturated() {
+        let e = eval_unit(&unit(&[("m", 200), ("m", -199)])).unwrap_err();
+        assert_eq!(e.code, "E0105");
+        assert!(eval_unit(&unit(&[("m", -128)])).is_err());
+        assert_eq!(si(&[("m", 127), ("m", -126)]).1, d(1, 0, 0));
+        // N^64 is kg^64 m^64 s^-128: out of range.
+        assert!(eval_unit(&unit(&[("N", 64)])).is_err());
+        assert_eq!(d(100, 0, 0).times(d(28, 0, 0)), None);
+        assert_eq!(d(100, 0, 0).per(d(-28, 0, 0)), None);
+        assert_eq!(d(-127, 0, 0).per(d(1, 0, 0)), None);
+        assert_eq!(d(2, 0, -1).pow(i32::MAX), None);
+        assert_eq!(d(0, 0, -127).to_string(), "1/s^127");
     }
 
     #[test]

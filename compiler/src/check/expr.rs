@@ -554,9 +554,9 @@ impl Checker<'_> {
         let Some(i) = self.value(cx, index) else {
             return Lowered::Poison;
         };
-        let k = match self.const_of(&i) {
+        let x = match self.const_of(&i) {
             Some(t) if t.shape == Shape::Scalar && t.data[0] >= 0.0 && t.data[0].fract() == 0.0 => {
-                t.data[0] as usize
+                t.data[0]
             }
             _ => {
                 let d =
@@ -571,10 +571,17 @@ impl Checker<'_> {
             Shape::Matrix(r, _) => r,
             Shape::Scalar => 0,
         };
-        if k >= len {
+        if x >= len as f64 {
+            // As written: an index past 2^53 is no longer a whole number in f64, and one past
+            // usize::MAX would print as 18446744073709551615 after a cast.
+            let shown = if x < 9.007_199_254_740_992e15 {
+                format!("{x}")
+            } else {
+                format!("{x:e}")
+            };
             let d = Diagnostic::error(
                 "E0307",
-                format!("index {k} is out of range for {}", shape_name(v.shape)),
+                format!("index {shown} is out of range for {}", shape_name(v.shape)),
                 index.span,
             )
             .with_label(if len == 0 {
@@ -585,6 +592,7 @@ impl Checker<'_> {
             self.err(d);
             return Lowered::Poison;
         }
+        let k = x as usize;
         let ix = match v.shape {
             Shape::Matrix(_, c) => (k * c..k * c + c).collect(),
             _ => vec![k],
@@ -688,7 +696,10 @@ impl Checker<'_> {
         let bare = unit.is_none() && vals.iter().all(|(v, _)| v.bare);
         let ids = vals.iter().map(|(v, _)| v.id).collect();
         let mut v = self.val(Node::Stack(ids), shape, dim, bare);
-        let full = dim.times(udim);
+        let Some(full) = dim.times(udim) else {
+            self.err(units::exponent_out_of_range(span));
+            return Lowered::Poison;
+        };
         if factor != 1.0 {
             let f = self.konst(Tensor::scalar(factor), udim, false);
             v = self.val(Node::Binary(BinaryOp::Mul, f.id, v.id), shape, full, false);
@@ -920,7 +931,10 @@ impl Checker<'_> {
                         return r;
                     }
                 };
-                let dim = a.dim.times(b.dim);
+                let Some(dim) = a.dim.times(b.dim) else {
+                    self.err(units::exponent_out_of_range(op_span));
+                    return Lowered::Poison;
+                };
                 Lowered::Val(self.val(
                     Node::Binary(BinaryOp::Mul, a.id, b.id),
                     shape,
@@ -939,7 +953,10 @@ impl Checker<'_> {
                     self.err(d);
                     return Lowered::Poison;
                 }
-                let dim = a.dim.per(b.dim);
+                let Some(dim) = a.dim.per(b.dim) else {
+                    self.err(units::exponent_out_of_range(op_span));
+                    return Lowered::Poison;
+                };
                 Lowered::Val(self.val(
                     Node::Binary(BinaryOp::Div, a.id, b.id),
                     a.shape,
@@ -963,7 +980,13 @@ impl Checker<'_> {
                     .filter(|x| x.fract() == 0.0 && x.abs() <= 64.0)
                     .map(|x| x as i32);
                 let dim = match k {
-                    Some(k) => a.dim.pow(k),
+                    Some(k) => match a.dim.pow(k) {
+                        Some(d) => d,
+                        None => {
+                            self.err(units::exponent_out_of_range(op_span));
+                            return Lowered::Poison;
+                        }
+                    },
                     None if a.dim.is_none() || !self.dims_on => a.dim,
                     None => {
                         let d = Diagnostic::error(
@@ -1178,6 +1201,15 @@ impl Checker<'_> {
         }
     }
 
+    /// The dimension of a product, quotient or power, or E0105 when an exponent leaves
+    /// ±127 ([`units::MAX_EXPONENT`]).
+    fn dim_op(&mut self, dim: Option<Dim>, span: Span) -> Option<Dim> {
+        if dim.is_none() {
+            self.err(units::exponent_out_of_range(span));
+        }
+        dim
+    }
+
     fn wrong_arg(&mut self, name: &str, want: &str, v: &Val, span: Span) -> Option<Val> {
         let d = Diagnostic::error(
             "E0306",
@@ -1305,10 +1337,11 @@ impl Checker<'_> {
                         s[1],
                     );
                 }
+                let dim = self.dim_op(a.dim.times(b.dim), span)?;
                 self.val(
                     Node::Binary(BinaryOp::Dot, a.id, b.id),
                     Shape::Scalar,
-                    a.dim.times(b.dim),
+                    dim,
                     a.bare && b.bare,
                 )
             }
@@ -1319,10 +1352,11 @@ impl Checker<'_> {
                         return self.wrong_arg(name, "vec3 arguments", x, sx);
                     }
                 }
+                let dim = self.dim_op(a.dim.times(b.dim), span)?;
                 self.val(
                     Node::Binary(BinaryOp::Cross, a.id, b.id),
                     Shape::Vector(3),
-                    a.dim.times(b.dim),
+                    dim,
                     a.bare && b.bare,
                 )
             }
@@ -1383,7 +1417,8 @@ impl Checker<'_> {
                     return None;
                 }
                 if name == "inv" {
-                    let v = self.val(un(UnaryOp::Inv), a.shape, Dim::NONE.per(a.dim), false);
+                    let dim = self.dim_op(Dim::NONE.per(a.dim), span)?;
+                    let v = self.val(un(UnaryOp::Inv), a.shape, dim, false);
                     if self.const_of(&a).is_some() && self.const_of(&v).is_none() {
                         let d = Diagnostic::error("E0312", "`inv` of a singular matrix", s[0])
                             .with_label("this matrix has no inverse");
@@ -1463,9 +1498,11 @@ impl Checker<'_> {
                     self.needs_mission(name, span)?;
                 }
                 if name == "integral" {
-                    self.val(Node::Integral(a.id), a.shape, a.dim.times(TIME), false)
+                    let dim = self.dim_op(a.dim.times(TIME), span)?;
+                    self.val(Node::Integral(a.id), a.shape, dim, false)
                 } else {
-                    self.val(Node::Rate(a.id), a.shape, a.dim.per(TIME), false)
+                    let dim = self.dim_op(a.dim.per(TIME), span)?;
+                    self.val(Node::Rate(a.id), a.shape, dim, false)
                 }
             }
             _ => return None,

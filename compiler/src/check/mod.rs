@@ -36,6 +36,7 @@ use crate::ir;
 use crate::source::{FileLoader, SourceMap};
 
 pub(crate) use expr::{Cx, Lowered, Val};
+pub use resolve::normalize;
 
 /// Everything one check produced.
 #[derive(Debug, Clone)]

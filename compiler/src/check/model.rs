@@ -447,7 +447,11 @@ impl Checker<'_> {
                         continue;
                     };
                     let s = &states[i];
-                    let want = s.dim.per(TIME);
+                    let Some(want) = s.dim.per(TIME) else {
+                        self.err(units::exponent_out_of_range(st.span));
+                        ok = false;
+                        continue;
+                    };
                     let bad_shape = v.shape != s.shape;
                     let bad_dim = self.dims_on && v.dim != want && !self.is_bare_zero(&v);
                     if bad_shape || bad_dim {

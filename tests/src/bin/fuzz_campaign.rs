@@ -1,0 +1,258 @@
+//! The long robustness campaign: `cargo run --release -p descent-tests --bin fuzz_campaign --
+//! --inputs 1000000 --out /tmp/descent-fuzz` (docs/robustness.md).
+//!
+//! Input `i` is mutation `i` of seed `--seed` (reproducible alone: `--from i --inputs i+1`).
+//! A supervisor runs the inputs in a child process (this binary with `--worker`) that reports
+//! each index before running it, so that a panic, an abort (stack overflow, failed
+//! allocation) or a hang longer than `--timeout` seconds is pinned to one input, saved under
+//! `--out`, and the campaign goes on from the next one.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use descent_tests::fuzz::{self, Corpus, Rng};
+
+struct Args {
+    inputs: u64,
+    from: u64,
+    seed: u64,
+    out: PathBuf,
+    timeout: u64,
+    worker: bool,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        inputs: 10_000,
+        from: 0,
+        seed: 0x5EED,
+        out: std::env::temp_dir().join("descent-fuzz"),
+        timeout: 20,
+        worker: false,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = || it.next().ok_or(format!("{a} needs a value"));
+        match a.as_str() {
+            "--inputs" => args.inputs = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--from" => args.from = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--seed" => args.seed = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--timeout" => args.timeout = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--out" => args.out = PathBuf::from(value()?),
+            "--worker" => args.worker = true,
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(args)
+}
+
+/// Input `i` of the campaign: which seed file, and its mutated bytes.
+fn input(corpus: &Corpus, seed: u64, i: u64) -> (PathBuf, Vec<u8>) {
+    let mut rng = Rng::new(seed ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let (path, text) = corpus.pick(&mut rng);
+    (path.clone(), fuzz::mutate(text.as_bytes(), &mut rng))
+}
+
+fn worker(args: &Args) {
+    let corpus = match Corpus::workspace() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("cannot read the corpus: {e}");
+            std::process::exit(2);
+        }
+    };
+    // Quiet panics: the supervisor reports them.
+    std::panic::set_hook(Box::new(|_| {}));
+    let (seed, from, to) = (args.seed, args.from, args.inputs);
+    let run = move || {
+        let mut out = std::io::stdout().lock();
+        for i in from..to {
+            let (path, bytes) = input(&corpus, seed, i);
+            let _ = writeln!(out, "start {i}");
+            let _ = out.flush();
+            let loader = corpus.loader_with(&path, &String::from_utf8_lossy(&bytes));
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                fuzz::run(&path, &bytes, &loader)
+            }));
+            let line = match result {
+                Ok(r) => format!(
+                    "done {i} {} {} {}",
+                    u8::from(r.parsed),
+                    u8::from(r.checked),
+                    r.solved
+                ),
+                Err(_) => format!("panic {i}"),
+            };
+            let _ = writeln!(out, "{line}");
+        }
+        let _ = out.flush();
+    };
+    // The CLI's main thread has 8 MiB of stack: so does the campaign.
+    if fuzz::on_main_sized_stack(run).is_err() {
+        std::process::exit(3);
+    }
+}
+
+#[derive(Default)]
+struct Tally {
+    ran: u64,
+    parsed: u64,
+    checked: u64,
+    solved: u64,
+    panics: Vec<u64>,
+    aborts: Vec<u64>,
+    timeouts: Vec<u64>,
+}
+
+fn save(out: &Path, kind: &str, corpus: &Corpus, seed: u64, i: u64) {
+    let (path, bytes) = input(corpus, seed, i);
+    let file = out.join(format!("{kind}-{i}.descent"));
+    let _ = std::fs::write(&file, &bytes);
+    eprintln!(
+        "{kind} on input {i} (a mutation of {}): saved as {}",
+        path.display(),
+        file.display()
+    );
+}
+
+fn supervise(args: &Args) -> Result<Tally, String> {
+    let corpus = Corpus::workspace().map_err(|e| format!("cannot read the corpus: {e}"))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut tally = Tally::default();
+    let mut next = args.from;
+    let started = Instant::now();
+    while next < args.inputs {
+        let mut child = Command::new(&exe)
+            .args(["--worker", "--seed", &args.seed.to_string()])
+            .args([
+                "--from",
+                &next.to_string(),
+                "--inputs",
+                &args.inputs.to_string(),
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start a worker: {e}"))?;
+        let stdout = child.stdout.take().ok_or("no worker stdout")?;
+        let (tx, rx) = mpsc::channel::<String>();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let mut current: Option<u64> = None;
+        loop {
+            match rx.recv_timeout(Duration::from_secs(args.timeout)) {
+                Ok(line) => {
+                    let words: Vec<&str> = line.split_whitespace().collect();
+                    let index = words.get(1).and_then(|w| w.parse::<u64>().ok());
+                    match (words.first().copied(), index) {
+                        (Some("start"), Some(i)) => current = Some(i),
+                        (Some("done"), Some(i)) => {
+                            let n = |k: usize| words.get(k).and_then(|w| w.parse::<u64>().ok());
+                            tally.ran += 1;
+                            tally.parsed += n(2).unwrap_or(0);
+                            tally.checked += n(3).unwrap_or(0);
+                            tally.solved += n(4).unwrap_or(0);
+                            current = None;
+                            next = i + 1;
+                            if tally.ran % 50_000 == 0 {
+                                eprintln!(
+                                    "{} inputs in {:.0} s",
+                                    tally.ran,
+                                    started.elapsed().as_secs_f64()
+                                );
+                            }
+                        }
+                        (Some("panic"), Some(i)) => {
+                            tally.ran += 1;
+                            tally.panics.push(i);
+                            save(&args.out, "panic", &corpus, args.seed, i);
+                            current = None;
+                            next = i + 1;
+                        }
+                        _ => {}
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    if let Some(i) = current {
+                        tally.ran += 1;
+                        tally.timeouts.push(i);
+                        save(&args.out, "timeout", &corpus, args.seed, i);
+                        next = i + 1;
+                    }
+                    break;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    let status = child.wait().map_err(|e| e.to_string())?;
+                    if let Some(i) = current {
+                        tally.ran += 1;
+                        tally.aborts.push(i);
+                        eprintln!("worker ended with {status}");
+                        save(&args.out, "abort", &corpus, args.seed, i);
+                        next = i + 1;
+                    } else if !status.success() {
+                        return Err(format!("worker failed outside an input: {status}"));
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    let secs = started.elapsed().as_secs_f64();
+    let summary = format!(
+        "inputs {} (seed {}, from {} to {}) in {:.0} s ({:.0} per second)\n\
+         parsed {}, checked {}, missions solved {}\n\
+         panics {} {:?}\naborts {} {:?}\ntimeouts (> {} s) {} {:?}\n",
+        tally.ran,
+        args.seed,
+        args.from,
+        args.inputs,
+        secs,
+        tally.ran as f64 / secs.max(1e-9),
+        tally.parsed,
+        tally.checked,
+        tally.solved,
+        tally.panics.len(),
+        tally.panics,
+        tally.aborts.len(),
+        tally.aborts,
+        args.timeout,
+        tally.timeouts.len(),
+        tally.timeouts,
+    );
+    print!("{summary}");
+    let _ = std::fs::write(args.out.join("summary.txt"), summary);
+    Ok(tally)
+}
+
+fn main() {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("fuzz_campaign: {e}");
+            std::process::exit(2);
+        }
+    };
+    if args.worker {
+        worker(&args);
+        return;
+    }
+    match supervise(&args) {
+        Ok(t) if t.panics.is_empty() && t.aborts.is_empty() && t.timeouts.is_empty() => {}
+        Ok(_) => std::process::exit(1),
+        Err(e) => {
+            eprintln!("fuzz_campaign: {e}");
+            std::process::exit(2);
+        }
+    }
+}
