@@ -313,6 +313,22 @@ def d1(x) = d2(x) + 1 m
 const h = d0(0 m)                  // error: nested more than 512 levels deep
 ",
     },
+    CodeDoc {
+        code: "E0218",
+        title: "`--mission` selects no mission",
+        explanation: "\
+`descent solve` and `descent emit` work on one mission of the file. `--mission NAME` must name \
+one of its missions; it may be left out only when the file holds exactly one. The message \
+lists the missions of the file (or says that it has none: a file of shared bodies and vehicles \
+is checked, not solved).
+
+Fix: give `--mission` with one of the listed names, or solve the file that holds the mission.",
+        example: "\
+// file two.descent holds `mission Fig5 { … }` and `mission Fig6 { … }`
+// descent solve two.descent              error: holds 2 missions: say which one
+// descent solve two.descent --mission Fig8   error: has no mission `Fig8`
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {
@@ -958,10 +974,10 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0217", "E0301", "E0302", "E0303", "E0304", "E0305",
-        "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
-        "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601",
-        "E0602", "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0301", "E0302", "E0303", "E0304",
+        "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314",
+        "E0315", "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506",
+        "E0601", "E0602", "E0603", "E0604", "W0101", "W0201", "W0601", "W0602",
     ];
 
     #[test]
@@ -1116,7 +1132,7 @@ mod example_tests {
 
     /// Codes whose example needs more than one file, the command line, a solve, or a chain
     /// too long to print (E0217: tests/ui/names/def_chain_too_deep.descent).
-    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217"];
+    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218"];
 
     /// The example of every code the checker can report produces that code when checked.
     #[test]

@@ -10,7 +10,9 @@ pub mod prelude;
 pub mod source;
 pub mod units;
 
-pub use source::{DiskLoader, FileLoader, MemoryLoader, SourceFile, SourceMap};
+pub use source::{
+    DiskLoader, FileLoader, LoadError, MemoryLoader, SourceFile, SourceMap, MAX_SOURCE_BYTES,
+};
 pub mod codes;
 pub mod convexify;
 pub mod discretize;

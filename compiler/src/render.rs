@@ -12,6 +12,7 @@ use codespan_reporting::term;
 use codespan_reporting::term::termcolor::{Ansi, NoColor, WriteColor};
 use dsl::{Diagnostic, Label, Severity, Span};
 use serde::Serialize;
+use std::borrow::Cow;
 
 use crate::source::SourceMap;
 
@@ -92,17 +93,75 @@ pub fn summary(diagnostics: &[Diagnostic]) -> Option<String> {
     }
 }
 
-fn files_of(sources: &SourceMap) -> SimpleFiles<String, &str> {
+/// The files as shown on a terminal: names and text with control characters made harmless
+/// ([`shown_text`], [`visible`]).
+fn files_of(sources: &SourceMap) -> SimpleFiles<String, Cow<'_, str>> {
     let mut files = SimpleFiles::new();
     for f in &sources.files {
-        files.add(f.name.clone(), f.text.as_str());
+        files.add(visible(&f.name).into_owned(), shown_text(&f.text));
     }
     files
 }
 
+/// Whether `c` may not reach a terminal as it is: control characters other than newline and
+/// tab (NUL, ESC starting a colour or cursor sequence, a lone carriage return that would
+/// overwrite the line, C1 controls) and the bidirectional overrides that reorder what is
+/// shown ("trojan source").
+fn is_hidden_control(c: char) -> bool {
+    (c.is_control() && c != '\n' && c != '\t')
+        || matches!(c, '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+}
+
+/// Source text with every [`is_hidden_control`] character replaced by the same number of
+/// bytes (`?` per byte), so that every span keeps its meaning; a CR before a newline (CRLF
+/// line ends) stays.
+fn shown_text(text: &str) -> Cow<'_, str> {
+    if !text.chars().any(|c| is_hidden_control(c) && c != '\r') && !has_lone_cr(text) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\r' && chars.peek() == Some(&'\n') {
+            out.push(c);
+        } else if is_hidden_control(c) {
+            out.extend(std::iter::repeat_n('?', c.len_utf8()));
+        } else {
+            out.push(c);
+        }
+    }
+    Cow::Owned(out)
+}
+
+fn has_lone_cr(text: &str) -> bool {
+    let b = text.as_bytes();
+    b.iter()
+        .enumerate()
+        .any(|(i, &c)| c == b'\r' && b.get(i + 1) != Some(&b'\n'))
+}
+
+/// A message, label or file name with every [`is_hidden_control`] character written as an
+/// escape (`\u{1b}`): what a diagnostic quotes from a file is shown, never executed.
+pub fn visible(text: &str) -> Cow<'_, str> {
+    if !text.chars().any(is_hidden_control) {
+        return Cow::Borrowed(text);
+    }
+    Cow::Owned(
+        text.chars()
+            .map(|c| {
+                if is_hidden_control(c) {
+                    c.escape_unicode().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect(),
+    )
+}
+
 /// The byte range of `span` clamped into its file's text on char boundaries, or `None` when the
 /// file is unknown.
-fn clamp(files: &SimpleFiles<String, &str>, span: Span) -> Option<std::ops::Range<usize>> {
+fn clamp(files: &SimpleFiles<String, Cow<'_, str>>, span: Span) -> Option<std::ops::Range<usize>> {
     let text = files.source(span.file.0 as usize).ok()?;
     let mut start = (span.start as usize).min(text.len());
     let mut end = (span.end as usize).clamp(start, text.len());
@@ -115,8 +174,14 @@ fn clamp(files: &SimpleFiles<String, &str>, span: Span) -> Option<std::ops::Rang
     Some(start..end)
 }
 
+fn is_empty_file(files: &SimpleFiles<String, Cow<'_, str>>, span: Span) -> bool {
+    files
+        .source(span.file.0 as usize)
+        .is_ok_and(|text| text.is_empty())
+}
+
 fn to_codespan(
-    files: &SimpleFiles<String, &str>,
+    files: &SimpleFiles<String, Cow<'_, str>>,
     d: &Diagnostic,
     with_labels: bool,
 ) -> cs::Diagnostic<usize> {
@@ -128,11 +193,17 @@ fn to_codespan(
     let mut notes = Vec::new();
     if with_labels {
         let mut add = |label: &Label, style: cs::LabelStyle| match clamp(files, label.span) {
+            // A file that could not be read is registered empty: there is no line to show.
+            Some(range) if range.is_empty() && is_empty_file(files, label.span) => {
+                if !label.message.is_empty() {
+                    notes.push(visible(&label.message).into());
+                }
+            }
             Some(range) => labels.push(
                 cs::Label::new(style, label.span.file.0 as usize, range)
-                    .with_message(label.message.clone()),
+                    .with_message(visible(&label.message)),
             ),
-            None if !label.message.is_empty() => notes.push(label.message.clone()),
+            None if !label.message.is_empty() => notes.push(visible(&label.message).into()),
             None => {}
         };
         add(&d.primary, cs::LabelStyle::Primary);
@@ -140,13 +211,13 @@ fn to_codespan(
             add(s, cs::LabelStyle::Secondary);
         }
     }
-    notes.extend(d.notes.iter().map(|n| format!("note: {n}")));
+    notes.extend(d.notes.iter().map(|n| format!("note: {}", visible(n))));
     if let Some(help) = &d.help {
-        notes.push(format!("help: {help}"));
+        notes.push(format!("help: {}", visible(help)));
     }
     cs::Diagnostic::new(severity)
         .with_code(d.code)
-        .with_message(d.message.clone())
+        .with_message(visible(&d.message))
         .with_labels(labels)
         .with_notes(notes)
 }
@@ -189,7 +260,7 @@ pub struct JsonDiagnostic {
     pub help: Option<String>,
 }
 
-fn location(files: &SimpleFiles<String, &str>, span: Span) -> Location {
+fn location(files: &SimpleFiles<String, Cow<'_, str>>, span: Span) -> Location {
     let id = span.file.0 as usize;
     let name = files.name(id).unwrap_or_default();
     match clamp(files, span) {
@@ -427,6 +498,43 @@ error[E0201]: `a` is defined twice
         );
         assert!(items[0]["help"].is_null());
         assert_eq!(items[0]["severity"], "warning");
+    }
+
+    #[test]
+    fn control_characters_never_reach_the_terminal() {
+        let mut map = SourceMap::default();
+        map.add(
+            "e\u{1b}[2Jvil.descent",
+            PathBuf::from("evil.descent"),
+            "const a = 1 m\u{1b}[31m RED\u{0}\rX\u{202E}dcba\u{85}\r\nconst b = 2\r\n".into(),
+        );
+        let diags = vec![Diagnostic::error("E0101", "found `\u{1b}`", at(0, 13, 14))
+            .with_label("the \u{7}bell")
+            .with_note("\u{9b}31m")];
+        for color in [Color::Never, Color::Always] {
+            let text = human(&map, &diags, color);
+            if color == Color::Never {
+                assert!(!text.contains('\u{1b}'), "{text}");
+                assert!(
+                    text.contains("const a = 1 m?[31m RED??X???dcba??"),
+                    "{text}"
+                );
+            } else {
+                // Our own colour codes only: the file's `ESC [2J` (clear screen) is not there.
+                assert!(!text.contains("\u{1b}[2J"), "{text}");
+            }
+            for bad in ['\u{0}', '\u{7}', '\u{9b}', '\u{202E}', '\u{85}'] {
+                assert!(!text.contains(bad), "{bad:?} in {text:?}");
+            }
+            assert!(!text.contains("\rX"), "a lone CR: {text:?}");
+            assert!(
+                text.contains("\\u{1b}"),
+                "the message shows the escape: {text}"
+            );
+        }
+        // Spans keep their meaning: the caret is under the ESC's place.
+        let data = json_diagnostics(&map, &diags);
+        assert_eq!((data[0].location.line, data[0].location.column), (1, 14));
     }
 
     #[test]

@@ -284,10 +284,24 @@ const FUZZ_NODES: usize = 8;
 /// SCvx iterations per stage.
 const FUZZ_ITERATIONS: usize = 4;
 
+/// How far [`run_stages`] goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stages {
+    /// Parse, format, check, render.
+    Check,
+    /// And lower and solve every mission that checks.
+    All,
+}
+
 /// Takes `bytes` (the text of the file at `path`) through everything the CLI does with a
 /// file, against `loader` for its imports. Returns how far it got; a bug shows as a panic
 /// (or an abort, or a hang), which is for the caller to catch.
 pub fn run(path: &Path, bytes: &[u8], loader: &dyn FileLoader) -> Reached {
+    run_stages(path, bytes, loader, Stages::All)
+}
+
+/// [`run`], stopping after the check when `stages` says so.
+pub fn run_stages(path: &Path, bytes: &[u8], loader: &dyn FileLoader, stages: Stages) -> Reached {
     let mut reached = Reached::default();
     let text = String::from_utf8_lossy(bytes);
     let _ = dsl::parse_expr(dsl::FileId(1), &text);
@@ -306,6 +320,9 @@ pub fn run(path: &Path, bytes: &[u8], loader: &dyn FileLoader) -> Reached {
         return reached;
     };
     reached.checked = true;
+    if stages == Stages::Check {
+        return reached;
+    }
     for mission in &program.missions {
         let mission = bounded(mission);
         let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
@@ -361,12 +378,19 @@ fn bounded(mission: &Mission) -> Mission {
         Grid::Step(step) if tf_max / step <= 2.0 * FUZZ_NODES as f64 => Grid::Step(step),
         Grid::Step(_) => Grid::Nodes(FUZZ_NODES),
     };
+    // A search stays a search (its bracket handling is code to exercise) over a bracket
+    // narrow enough for a few evaluations instead of fifteen.
+    if let TimeOfFlight::Search { lo, hi } = &mut m.horizon.time {
+        if lo.is_finite() && *lo > 0.0 {
+            *hi = hi.min(*lo * 1.05 + 1.0);
+        }
+    }
     if let Convexify::Successive(s) = &mut m.convexify {
         s.iterations = s.iterations.min(FUZZ_ITERATIONS);
     }
     let entries = &mut m.solver.entries;
     entries.retain(|(k, _)| k != "max_iter" && k != "time_limit" && k != "verbose");
-    entries.push(("max_iter".into(), 60.0));
+    entries.push(("max_iter".into(), 40.0));
     entries.push(("time_limit".into(), 1.0));
     m
 }

@@ -1,107 +1,144 @@
-//! No panic on any input: seeded random byte-level mutations of every shipped `.descent` file
-//! (UI tests and missions) go through parse + check, and none may panic. The fuzz target in
-//! `fuzz/` explores the same entry point without a time bound; this test keeps a fixed, fast
-//! sample in the ordinary suite.
+//! No panic, no abort, no hang on any input: seeded mutations (byte-level edits, and number
+//! literals replaced by 0, −0, 1e-300, 1e300, huge integers, negatives) of every shipped
+//! `.descent` file go through the whole pipeline of `descent_tests::fuzz::run` (parse, format,
+//! check with imports, rendering, lowering and a bounded solve of every mission), on a thread
+//! with the CLI's 8 MiB stack. The long campaign (`fuzz_campaign`, docs/robustness.md) and the
+//! cargo-fuzz targets in `fuzz/` run the same harness without this test's time bound.
 
-use std::panic;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
-/// Mutations per seed file. With ~60 files this is a few thousand checks (well under a second
-/// each in total).
-const MUTATIONS_PER_FILE: usize = 60;
+use descent_tests::fuzz::{self, Corpus, Rng};
 
-/// A tiny deterministic generator (xorshift64*): reproducible failures, no dependency.
-struct Rng(u64);
+/// Inputs of the CI-sized run: a few seconds of the suite's time.
+const INPUTS: usize = 600;
 
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-/// Bytes that matter to the grammar: delimiters, operators, unit characters, digits, quotes.
-const INTERESTING: &[u8] = b"()[]{}.,;=<>+-*/^%\"'\n \t0123456789eEmsNkgdx_";
-
-fn mutate(src: &[u8], rng: &mut Rng) -> Vec<u8> {
-    let mut out = src.to_vec();
-    for _ in 0..1 + rng.below(4) {
-        let at = rng.below(out.len() + 1);
-        match rng.below(5) {
-            0 if !out.is_empty() && at < out.len() => {
-                out.remove(at);
-            }
-            1 => out.insert(at, INTERESTING[rng.below(INTERESTING.len())]),
-            2 => out.insert(at, rng.next() as u8),
-            3 if !out.is_empty() => {
-                // Duplicate a short slice somewhere else (repeats blocks, operators, units).
-                let start = rng.below(out.len());
-                let end = (start + 1 + rng.below(16)).min(out.len());
-                let piece = out[start..end].to_vec();
-                let at = at.min(out.len());
-                out.splice(at..at, piece);
-            }
-            _ if !out.is_empty() && at < out.len() => {
-                let len = (1 + rng.below(24)).min(out.len() - at);
-                out.drain(at..at + len);
-            }
-            _ => {}
-        }
-    }
-    out
-}
-
-fn descent_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let path = entry.path();
-        if path.is_dir() {
-            descent_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "descent") {
-            out.push(path);
-        }
-    }
-}
+/// Longest time one input may take (a bounded solve takes milliseconds; the slowest seeds,
+/// the 6-DoF missions, well under a second in a test build).
+const TIMEOUT: Duration = Duration::from_secs(30);
 
 #[test]
-fn parse_and_check_never_panic_on_mutated_inputs() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut files = Vec::new();
-    descent_files(&root.join("tests/ui"), &mut files);
-    descent_files(&root.join("missions"), &mut files);
-    files.sort();
+fn the_pipeline_never_panics_aborts_or_hangs_on_mutated_inputs() {
+    let corpus = Corpus::workspace().expect("the corpus reads");
     assert!(
-        files.len() >= 10,
-        "expected the UI tests and missions, found {files:?}"
+        corpus.files.len() >= 100 && corpus.clean.len() >= 10,
+        "expected the UI tests and missions: {} files, {} that check",
+        corpus.files.len(),
+        corpus.clean.len()
     );
-
-    let mut rng = Rng(0x5EED_D35C_E17A_u64);
-    let mut checked = 0;
-    for file in &files {
-        let src = std::fs::read(file).expect("readable test input");
-        for _ in 0..MUTATIONS_PER_FILE {
-            let mutated = mutate(&src, &mut rng);
-            let text = String::from_utf8_lossy(&mutated).into_owned();
-            let result = panic::catch_unwind(|| {
-                let _ = dsl::parse(dsl::FileId(1), &text);
-                compiler::check::check_source("mutated.descent", &text)
-            });
-            if result.is_err() {
+    let mut rng = Rng::new(0x5EED_D35C_E17A);
+    let inputs: Vec<(PathBuf, Vec<u8>)> = (0..INPUTS)
+        .map(|_| {
+            let (path, text) = corpus.pick(&mut rng);
+            (path.clone(), fuzz::mutate(text.as_bytes(), &mut rng))
+        })
+        .collect();
+    // A worker runs the inputs and reports each one; this thread watches the clock.
+    let (tx, rx) = mpsc::channel::<(usize, Result<fuzz::Reached, String>)>();
+    let work = inputs.clone();
+    let files = corpus.files.clone();
+    let _worker = std::thread::Builder::new()
+        .stack_size(8 << 20)
+        .spawn(move || {
+            let corpus = Corpus {
+                files,
+                clean: Vec::new(),
+            };
+            for (i, (path, bytes)) in work.iter().enumerate() {
+                let loader = corpus.loader_with(path, &String::from_utf8_lossy(bytes));
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    fuzz::run(path, bytes, &loader)
+                }))
+                .map_err(|e| {
+                    e.downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_default()
+                });
+                if tx.send((i, r)).is_err() {
+                    return;
+                }
+            }
+        })
+        .expect("spawn the worker");
+    let mut reached = fuzz::Reached::default();
+    let started = Instant::now();
+    for expected in 0..INPUTS {
+        let (i, result) = match rx.recv_timeout(TIMEOUT) {
+            Ok(x) => x,
+            Err(_) => {
+                let (path, bytes) = &inputs[expected];
                 panic!(
-                    "parse + check panicked on a mutation of {}:\n----\n{text}\n----",
-                    file.display()
+                    "input {expected} (a mutation of {}) ran longer than {TIMEOUT:?}:\n----\n{}\n----",
+                    path.display(),
+                    String::from_utf8_lossy(bytes)
                 );
             }
-            checked += 1;
+        };
+        let (path, bytes) = &inputs[i];
+        match result {
+            Ok(r) => {
+                reached.parsed |= r.parsed;
+                reached.checked |= r.checked;
+                reached.solved += r.solved;
+            }
+            Err(message) => panic!(
+                "input {i} (a mutation of {}) panicked: {message}\n----\n{}\n----",
+                path.display(),
+                String::from_utf8_lossy(bytes)
+            ),
         }
     }
-    assert!(checked >= 500, "only {checked} mutations ran");
+    // The run reached every stage: numeric substitution keeps files valid enough to solve.
+    assert!(reached.parsed && reached.checked, "{reached:?}");
+    assert!(
+        reached.solved >= INPUTS / 10,
+        "only {} missions reached the solver",
+        reached.solved
+    );
+    eprintln!(
+        "{INPUTS} inputs, {} missions solved, in {:.1} s",
+        reached.solved,
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// The numeric mutator's extremes, each in place of every literal of a mission that checks:
+/// every one must give diagnostics or a status, never a panic.
+#[test]
+fn every_extreme_number_in_every_literal_of_fig7_is_handled() {
+    let corpus = Corpus::workspace().expect("the corpus reads");
+    let (path, text) = corpus
+        .files
+        .iter()
+        .find(|(p, _)| p.ends_with("missions/quickstart.descent"))
+        .expect("the quickstart mission");
+    let literals = fuzz::number_literals(text);
+    assert!(literals.len() > 20, "{}", literals.len());
+    let (path, text) = (path.clone(), text.clone());
+    let files = corpus.files.clone();
+    let checked = fuzz::on_main_sized_stack(move || {
+        let corpus = Corpus {
+            files,
+            clean: Vec::new(),
+        };
+        let mut n = 0;
+        for r in &literals {
+            // Every other extreme value, alternating by literal: half the product, all values.
+            for (k, x) in fuzz::EXTREME_NUMBERS.iter().enumerate() {
+                if (k + r.start) % 2 == 1 {
+                    continue;
+                }
+                let mut mutated = text.clone();
+                mutated.replace_range(r.clone(), x);
+                let loader = corpus.loader_with(&path, &mutated);
+                fuzz::run(&path, mutated.as_bytes(), &loader);
+                n += 1;
+            }
+        }
+        n
+    })
+    .expect("no panic");
+    assert!(checked > 200, "{checked}");
 }

@@ -56,17 +56,12 @@ pub fn check(root: &Path, loader: &dyn FileLoader) -> CheckResult {
     let name = root.display().to_string();
     match loader.load(&root) {
         Ok(text) => {
-            let f = ck.load_file(name, root, text);
+            let identity = loader.canonical(&root).unwrap_or_else(|| root.clone());
+            let f = ck.load_file(name, root, identity, text);
             ck.run(f)
         }
         Err(e) => {
-            // An empty source for the root, so that the diagnostic names it.
-            let fid = ck.sources.add(name.clone(), root, String::new());
-            let d = Diagnostic::error(
-                "E0204",
-                format!("cannot read `{name}`: {e}"),
-                Span::new(fid, 0, 0),
-            );
+            let d = ck.unreadable(name, root, e, None);
             ck.diags.push(d);
             ck.finish(None)
         }
@@ -79,7 +74,7 @@ pub fn check_source(name: &str, text: &str) -> CheckResult {
     let loader = crate::source::MemoryLoader::default();
     let mut ck = Checker::new(&loader);
     let path = resolve::normalize(Path::new(name));
-    let f = ck.load_file(name.to_string(), path, text.to_string());
+    let f = ck.load_file(name.to_string(), path.clone(), path, text.to_string());
     ck.run(f)
 }
 
@@ -352,9 +347,10 @@ pub(crate) struct Checker<'l> {
     pub arena: ir::ExprArena,
     /// `def`s being inlined (recursion is E0213).
     pub def_stack: Vec<ItemId>,
-    /// Paths being loaded (import cycle detection).
-    pub loading: Vec<(PathBuf, Span)>,
-    /// Normalized path → file index, so a file imported twice is read once.
+    /// Files being loaded, outermost first (import cycle detection).
+    pub loading: Vec<resolve::Loading>,
+    /// File identity ([`FileLoader::canonical`]) → file index, so a file imported twice, by
+    /// whatever path, is read once.
     pub loaded: HashMap<PathBuf, usize>,
     /// Items referred to at least once (W0201 for the rest of the root file).
     pub used: std::collections::HashSet<ItemId>,
@@ -394,6 +390,7 @@ impl<'l> Checker<'l> {
         let text = crate::prelude::prelude_source().to_string();
         let f = ck.load_file(
             crate::prelude::PRELUDE_NAME.to_string(),
+            PathBuf::from(crate::prelude::PRELUDE_NAME),
             PathBuf::from(crate::prelude::PRELUDE_NAME),
             text,
         );

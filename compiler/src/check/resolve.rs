@@ -12,6 +12,7 @@ use dsl::ast::{self, ItemKind};
 use dsl::{Diagnostic, Span};
 
 use super::{suggest, Checker, FileData, ItemId, ItemInfo, ItemTag};
+use crate::source::LoadError;
 
 /// How many files one chain of imports may hold (E0217): each level is a nested load.
 pub(crate) const MAX_IMPORT_DEPTH: usize = 64;
@@ -64,11 +65,111 @@ fn item_head(item: &ast::Item) -> Span {
     }
 }
 
+/// A file whose imports are being loaded (import cycle detection).
+pub(crate) struct Loading {
+    pub identity: PathBuf,
+    /// As diagnostics name it.
+    pub name: String,
+    /// The import in this file that is loading the next file on the stack.
+    pub import: Span,
+}
+
 impl Checker<'_> {
+    /// E0204 for a file that could not be loaded (the root when `import` is `None`, else the
+    /// import `(path as written, span)`). A file that is not UTF-8 is registered with its
+    /// invalid bytes replaced, so that the diagnostic points at the first one.
+    pub fn unreadable(
+        &mut self,
+        name: String,
+        path: PathBuf,
+        error: LoadError,
+        import: Option<(&str, Span)>,
+    ) -> Diagnostic {
+        let what = match import {
+            Some((rel, _)) => format!("imported file `{rel}`"),
+            None => format!("`{name}`"),
+        };
+        let (d, text) = match error {
+            LoadError::NotUtf8 {
+                text,
+                valid_up_to,
+                byte,
+            } => {
+                let at = Span::new(
+                    dsl::FileId(self.sources.files.len() as u32),
+                    valid_up_to,
+                    valid_up_to + '\u{FFFD}'.len_utf8(),
+                );
+                let d = Diagnostic::error("E0204", format!("{what} is not UTF-8 text"), at)
+                    .with_label(format!("byte 0x{byte:02X} is not valid UTF-8 here"))
+                    .with_note("source files are UTF-8 (ASCII is UTF-8)");
+                (d, text)
+            }
+            LoadError::Io(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let d = match import {
+                    Some((rel, span)) => Diagnostic::error(
+                        "E0204",
+                        format!("imported file not found: `{rel}`"),
+                        span,
+                    )
+                    .with_label(format!("looked for `{name}`"))
+                    .with_note(e.to_string())
+                    .with_help("import paths are relative to the importing file"),
+                    None => Diagnostic::error(
+                        "E0204",
+                        format!("cannot read {what}: {e}"),
+                        Span::new(dsl::FileId(self.sources.files.len() as u32), 0, 0),
+                    ),
+                };
+                (d, String::new())
+            }
+            other => {
+                let span = import.map(|(_, s)| s).unwrap_or(Span::new(
+                    dsl::FileId(self.sources.files.len() as u32),
+                    0,
+                    0,
+                ));
+                let d = Diagnostic::error("E0204", format!("cannot read {what}: {other}"), span)
+                    .with_label(match &other {
+                        LoadError::NotAFile => "only regular files are read".to_string(),
+                        LoadError::TooLarge { .. } => "too large to read".to_string(),
+                        _ => "unreadable".to_string(),
+                    });
+                (d, String::new())
+            }
+        };
+        // Registered as an empty file: the source map and the file table stay in step, and
+        // the diagnostic has a file to name.
+        let fid = self.sources.add(name, path, text);
+        let scope = self
+            .files
+            .first()
+            .map(|f| f.scope.clone())
+            .unwrap_or_default();
+        self.files.push(FileData {
+            ast: Rc::new(ast::File {
+                items: Vec::new(),
+                comments: Vec::new(),
+                span: Span::new(fid, 0, 0),
+            }),
+            nondim: false,
+            scope,
+        });
+        d
+    }
+
     /// Parses `text`, registers it as the next file and builds its scope (loading its imports).
     /// Returns the file's index (equal to its `FileId`).
-    pub fn load_file(&mut self, name: String, path: PathBuf, text: String) -> usize {
-        let fid = self.sources.add(name, path.clone(), text);
+    /// `path` is the file's normalized path (imports are relative to it), `identity` what
+    /// names the file whatever the spelling ([`FileLoader::canonical`]).
+    pub fn load_file(
+        &mut self,
+        name: String,
+        path: PathBuf,
+        identity: PathBuf,
+        text: String,
+    ) -> usize {
+        let fid = self.sources.add(name.clone(), path.clone(), text);
         let idx = fid.0 as usize;
         let parsed = if idx == 0 {
             prelude_ast()
@@ -97,9 +198,13 @@ impl Checker<'_> {
             nondim: false,
             scope,
         });
-        self.loaded.insert(path.clone(), idx);
+        self.loaded.insert(identity.clone(), idx);
         let start = self.loading.len();
-        self.loading.push((path.clone(), Span::default()));
+        self.loading.push(Loading {
+            identity,
+            name,
+            import: Span::default(),
+        });
         for (i, item) in ast.items.iter().enumerate() {
             match &item.kind {
                 ItemKind::Import {
@@ -153,11 +258,29 @@ impl Checker<'_> {
     fn import(&mut self, importer: usize, importer_path: &Path, rel: &str, span: Span) {
         let base = importer_path.parent().unwrap_or(Path::new(""));
         let target = normalize(&base.join(rel));
-        if let Some(pos) = self.loading.iter().position(|(p, _)| *p == target) {
-            let mut chain: Vec<String> = self.loading[pos..]
-                .iter()
-                .map(|(p, _)| p.display().to_string())
-                .collect();
+        // Only `.descent` sources are read, so that no diagnostic ever shows a line of some
+        // other file (`import "../../etc/shadow"` would print its first line in a syntax
+        // error); a link is judged by what it points to.
+        let identity = self.loader.canonical(&target);
+        let not_source = |p: &Path| p.extension().is_none_or(|e| e != "descent");
+        if not_source(&target) || identity.as_deref().is_some_and(not_source) {
+            let d = Diagnostic::error("E0204", format!("`{rel}` is not a `.descent` file"), span)
+                .with_label(if not_source(&target) {
+                    "imports name `.descent` files".to_string()
+                } else {
+                    format!(
+                        "a link to `{}`",
+                        identity.as_deref().unwrap_or(&target).display()
+                    )
+                })
+                .with_note("the file was not read");
+            self.err(d);
+            return;
+        }
+        let identity = identity.unwrap_or_else(|| target.clone());
+        if let Some(pos) = self.loading.iter().position(|l| l.identity == identity) {
+            let mut chain: Vec<String> =
+                self.loading[pos..].iter().map(|l| l.name.clone()).collect();
             chain.push(target.display().to_string());
             let mut d = Diagnostic::error(
                 "E0205",
@@ -165,16 +288,16 @@ impl Checker<'_> {
                 span,
             )
             .with_label("this import closes the cycle");
-            // `loading[k].1` is the import in file `k` that is loading file `k + 1`; the last
-            // file's import is the primary span.
+            // `loading[k].import` is the import in file `k` that is loading file `k + 1`; the
+            // last file's import is the primary span.
             let last = self.loading.len().saturating_sub(1);
-            for (_, s) in self.loading.get(pos..last).unwrap_or_default() {
-                d = d.with_secondary(*s, "imported here");
+            for l in self.loading.get(pos..last).unwrap_or_default() {
+                d = d.with_secondary(l.import, "imported here");
             }
             self.err(d.with_help("move the shared items into a file that both import"));
             return;
         }
-        if !self.loaded.contains_key(&target) && self.loading.len() >= MAX_IMPORT_DEPTH {
+        if !self.loaded.contains_key(&identity) && self.loading.len() >= MAX_IMPORT_DEPTH {
             let d = Diagnostic::error(
                 "E0217",
                 format!("imports nested more than {MAX_IMPORT_DEPTH} files deep"),
@@ -188,36 +311,29 @@ impl Checker<'_> {
                 "the chain starts at `{}`",
                 self.loading
                     .first()
-                    .map(|(p, _)| p.display().to_string())
+                    .map(|l| l.name.as_str())
                     .unwrap_or_default()
             ))
             .with_help("import the shared files from one file instead of through a chain");
             self.err(d);
             return;
         }
-        let g = match self.loaded.get(&target) {
+        let g = match self.loaded.get(&identity) {
             Some(&g) => g,
-            None => match self.loader.load(&target) {
-                Ok(text) => {
-                    if let Some(last) = self.loading.last_mut() {
-                        last.1 = span;
+            None => {
+                if let Some(last) = self.loading.last_mut() {
+                    last.import = span;
+                }
+                let name = target.display().to_string();
+                match self.loader.load(&target) {
+                    Ok(text) => self.load_file(name, target.clone(), identity, text),
+                    Err(e) => {
+                        let d = self.unreadable(name, target.clone(), e, Some((rel, span)));
+                        self.err(d);
+                        return;
                     }
-                    let name = target.display().to_string();
-                    self.load_file(name, target.clone(), text)
                 }
-                Err(e) => {
-                    let d = Diagnostic::error(
-                        "E0204",
-                        format!("imported file not found: `{rel}`"),
-                        span,
-                    )
-                    .with_label(format!("looked for `{}`", target.display()))
-                    .with_note(format!("{e}"))
-                    .with_help("import paths are relative to the importing file");
-                    self.err(d);
-                    return;
-                }
-            },
+            }
         };
         let names: Vec<(String, ItemId)> = self.files[g]
             .scope

@@ -1,5 +1,6 @@
 //! `descent check FILE… [--format human|json]`: exit 0 when no file has errors (warnings do
-//! not fail), 1 otherwise.
+//! not fail), 1 otherwise. A file that cannot be read is an E0204 diagnostic like any other,
+//! so `--format json` lists it; output that cannot be written is exit 1.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -7,7 +8,7 @@ use std::path::PathBuf;
 use compiler::render;
 
 use super::{
-    check_file, print_diagnostics, print_error, unique_paths, Format, EXIT_INPUT, EXIT_OK,
+    check_file, print_diagnostics, unique_paths, write_stdout, Format, EXIT_INPUT, EXIT_OK,
 };
 
 #[derive(Debug, clap::Args)]
@@ -28,58 +29,52 @@ pub fn run(args: Args) -> u8 {
     let mut json = Vec::new();
     let mut all = Vec::new();
     for path in unique_paths(&args.files) {
-        match check_file(path) {
-            Ok(result) => {
-                failed |= result.diagnostics.iter().any(|d| d.is_error());
-                match args.format {
-                    Format::Human => print_diagnostics(&result.sources, &result.diagnostics),
-                    Format::Json => json.extend(render::json_diagnostics(
-                        &result.sources,
-                        &result.diagnostics,
-                    )),
+        let result = check_file(path);
+        failed |= result.diagnostics.iter().any(|d| d.is_error());
+        match args.format {
+            Format::Human => print_diagnostics(&result.sources, &result.diagnostics),
+            Format::Json => json.extend(render::json_diagnostics(
+                &result.sources,
+                &result.diagnostics,
+            )),
+        }
+        if args.explain_method {
+            if let Some(program) = &result.program {
+                for mission in &program.missions {
+                    let choice = compiler::successive::choose_method(mission);
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "mission {}: {} ({}): {}",
+                        mission.name,
+                        method_word(choice.method),
+                        if choice.explicit {
+                            "as the file says"
+                        } else {
+                            "auto"
+                        },
+                        choice.reason
+                    );
                 }
-                if args.explain_method {
-                    if let Some(program) = &result.program {
-                        for mission in &program.missions {
-                            let choice = compiler::successive::choose_method(mission);
-                            let _ = writeln!(
-                                std::io::stderr(),
-                                "mission {}: {} ({}): {}",
-                                mission.name,
-                                method_word(choice.method),
-                                if choice.explicit {
-                                    "as the file says"
-                                } else {
-                                    "auto"
-                                },
-                                choice.reason
-                            );
-                        }
-                    }
-                }
-                all.extend(result.diagnostics);
-            }
-            Err(message) => {
-                failed = true;
-                print_error(message);
             }
         }
+        all.extend(result.diagnostics);
     }
+    let code = if failed { EXIT_INPUT } else { EXIT_OK };
     match args.format {
         Format::Human => {
             if let Some(summary) = render::summary(&all) {
                 let _ = writeln!(std::io::stderr(), "{summary}");
             }
+            code
         }
         Format::Json => {
-            let text = serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into());
-            let _ = writeln!(std::io::stdout(), "{text}");
+            let mut text = serde_json::to_string_pretty(&json).unwrap_or_else(|_| "[]".into());
+            text.push('\n');
+            match write_stdout(&text) {
+                Ok(()) => code,
+                Err(e) => e.exit_code(code),
+            }
         }
-    }
-    if failed {
-        EXIT_INPUT
-    } else {
-        EXIT_OK
     }
 }
 

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::{check_or_report, print_error, select_mission, EXIT_INPUT, EXIT_SOLVER};
+use super::{check_or_report, input_error, print_error, select_mission, EXIT_SOLVER};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -19,18 +19,21 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> u8 {
-    let Some(result) = check_or_report(&args.file) else {
-        return EXIT_INPUT;
+    let mut result = match check_or_report(&args.file, false) {
+        Ok(r) => r,
+        Err(code) => return code,
     };
     let Some(program) = result.program.as_ref() else {
-        return EXIT_INPUT;
+        return input_error(&result.sources, &result.diagnostics, false, None);
     };
-    let mission = match select_mission(program, args.mission.as_deref(), &args.file) {
+    let mission = match select_mission(
+        program,
+        args.mission.as_deref(),
+        &args.file,
+        &mut result.sources,
+    ) {
         Ok(i) => &program.missions[i],
-        Err(message) => {
-            print_error(message);
-            return EXIT_INPUT;
-        }
+        Err(d) => return input_error(&result.sources, &[d], false, None),
     };
     print_error(format!(
         "mission `{}` checks, but emitting a solver crate (to `{}`) arrives with later work",

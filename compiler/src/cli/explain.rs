@@ -4,7 +4,7 @@ use std::io::Write;
 
 use compiler::codes;
 
-use super::{EXIT_INPUT, EXIT_OK};
+use super::{write_stdout, EXIT_INPUT, EXIT_OK};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -15,10 +15,10 @@ pub struct Args {
 
 pub fn run(args: Args) -> u8 {
     match codes::lookup(&args.code) {
-        Some(doc) => {
-            let _ = write!(std::io::stdout(), "{}", page(&doc));
-            EXIT_OK
-        }
+        Some(doc) => match write_stdout(&page(&doc)) {
+            Ok(()) => EXIT_OK,
+            Err(e) => e.exit_code(EXIT_OK),
+        },
         None => {
             let mut text = format!("error: no diagnostic code `{}`\n", args.code.trim());
             text.push_str("help: the known codes are:\n");

@@ -2,11 +2,11 @@
 //! file 0 (models `point_mass` and `rigid_body`, `g0`, `glide_slope`, `pointing`, `tilt`,
 //! `gimbal`).
 
-use std::io::Write;
-
-use super::EXIT_OK;
+use super::{write_stdout, EXIT_OK};
 
 pub fn run() -> u8 {
-    let _ = write!(std::io::stdout(), "{}", compiler::prelude::prelude_source());
-    EXIT_OK
+    match write_stdout(compiler::prelude::prelude_source()) {
+        Ok(()) => EXIT_OK,
+        Err(e) => e.exit_code(EXIT_OK),
+    }
 }

@@ -1,13 +1,21 @@
 //! `descent solve FILE [--mission NAME] [--set NAME=VALUE]… [--json] [--trajectory PATH]
-//! [--plot PATH]`: check, apply the `--set` overrides (E0214 for a name that is no input), solve
-//! with `compiler::solve`, print the summary (or the `--json` report) and write the files.
+//! [--plot PATH]`: check, apply the `--set` overrides (E0214 for a name that is no input or a
+//! text that is not NAME=VALUE), solve with `compiler::solve`, print the summary (or the
+//! `--json` report) and write the files.
 //! Exit 0 solved, 1 input error, 2 infeasible (E0601), 3 solver failure (E0603).
+//!
+//! With `--json`, stdout holds exactly one JSON object on every path: the solve report with
+//! the diagnostics added, or `{"status": "input_error", "diagnostics": […]}`.
 
 use std::path::PathBuf;
 
+use compiler::render;
+use compiler::SourceMap;
+use dsl::{Diagnostic, Span};
+
 use super::{
-    check_or_report, print_diagnostics, print_error, select_mission, EXIT_INFEASIBLE, EXIT_INPUT,
-    EXIT_OK, EXIT_SOLVER,
+    check_or_report, input_error, print_diagnostics, print_error, select_mission, write_stdout,
+    EXIT_INFEASIBLE, EXIT_INPUT, EXIT_OK, EXIT_SOLVER,
 };
 
 #[derive(Debug, clap::Args)]
@@ -19,8 +27,8 @@ pub struct Args {
     #[arg(long, value_name = "NAME")]
     pub mission: Option<String>,
     /// Override an `input` of the mission: `--set r0=[1500,500,2000]m`.
-    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
-    pub sets: Vec<(String, String)>,
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub sets: Vec<String>,
     /// Print exactly one JSON object with the result on stdout.
     #[arg(long)]
     pub json: bool,
@@ -37,149 +45,248 @@ pub struct Args {
 }
 
 /// `NAME=VALUE` → `(NAME, VALUE)`; the value is checked against the input later.
-fn parse_set(text: &str) -> Result<(String, String), String> {
+fn parse_set(text: &str) -> Option<(String, String)> {
     match text.split_once('=') {
         Some((name, value)) if !name.trim().is_empty() && !value.trim().is_empty() => {
-            Ok((name.trim().to_string(), value.trim().to_string()))
+            Some((name.trim().to_string(), value.trim().to_string()))
         }
-        _ => Err(format!(
-            "expected NAME=VALUE (e.g. r0=[1500,500,2000]m), found `{text}`"
-        )),
+        _ => None,
+    }
+}
+
+/// Every `--set`, or E0214 on each one that is not `NAME=VALUE` (its text added to `sources`).
+fn parse_sets(
+    sets: &[String],
+    sources: &mut SourceMap,
+) -> Result<Vec<(String, String)>, Vec<Diagnostic>> {
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for text in sets {
+        match parse_set(text) {
+            Some(pair) => out.push(pair),
+            None => {
+                let fid = sources.add("--set", PathBuf::new(), text.clone());
+                errors.push(
+                    Diagnostic::error(
+                        "E0214",
+                        format!("`--set {text}` is not NAME=VALUE"),
+                        Span::new(fid, 0, text.len()),
+                    )
+                    .with_label("expected NAME=VALUE")
+                    .with_help("e.g. `--set r0=[1500,500,2000]m`"),
+                );
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(errors)
     }
 }
 
 pub fn run(args: Args) -> u8 {
-    let Some(mut result) = check_or_report(&args.file) else {
-        return EXIT_INPUT;
+    let mut result = match check_or_report(&args.file, args.json) {
+        Ok(r) => r,
+        Err(code) => return code,
     };
+    // Warnings of the check go into the JSON object too.
+    let mut diagnostics = std::mem::take(&mut result.diagnostics);
+    let sources = &mut result.sources;
     let Some(program) = result.program.as_mut() else {
-        return EXIT_INPUT;
+        return input_error(sources, &diagnostics, args.json, None);
     };
-    let index = match select_mission(program, args.mission.as_deref(), &args.file) {
+    let index = match select_mission(program, args.mission.as_deref(), &args.file, sources) {
         Ok(i) => i,
-        Err(message) => {
-            print_error(message);
-            return EXIT_INPUT;
+        Err(d) => {
+            diagnostics.push(d);
+            return input_error(sources, &diagnostics, args.json, None);
         }
     };
-    if let Err(diagnostics) =
-        compiler::check::apply_overrides(program, index, &args.sets, &mut result.sources)
-    {
-        print_diagnostics(&result.sources, &diagnostics);
-        return EXIT_INPUT;
+    let name = program.missions[index].name.clone();
+    let overridden = parse_sets(&args.sets, sources)
+        .and_then(|sets| compiler::check::apply_overrides(program, index, &sets, sources));
+    if let Err(errors) = overridden {
+        // The check's warnings were printed already.
+        print_diagnostics(sources, &errors);
+        diagnostics.extend(errors);
+        return finish_json(args.json, sources, &diagnostics, &name);
     }
     let mission = &program.missions[index];
     let inputs: Vec<compiler::ir::Tensor> =
         mission.inputs.iter().map(|i| i.value.clone()).collect();
     // `convexify successive`, or `auto` on a model that is not a point mass.
     if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
-        return run_successive(&args, &result.sources, mission, &inputs);
+        return run_successive(&args, sources, diagnostics, mission, &inputs);
     }
     match compiler::solve::solve(mission, &inputs, &compiler::solve::SolveOptions::default()) {
         Ok(solved) => {
-            print_diagnostics(&result.sources, &solved.warnings);
-            if let Err(code) = write_outputs(
+            print_diagnostics(sources, &solved.warnings);
+            diagnostics.extend(solved.warnings.iter().cloned());
+            let files = write_files(&args, &solved.trajectory(), || {
+                let (series, overlays) = solved.plot_data();
+                runtime::plot_descent(args.plot.as_deref()?, &series, &overlays)
+                    .err()
+                    .map(|e| e.to_string())
+            });
+            let shown = show(
                 &args,
+                sources,
+                &diagnostics,
                 &solved.report(),
                 &solved.summary(),
-                &solved.trajectory(),
-            ) {
-                return code;
-            }
-            if let Some(path) = &args.plot {
-                let (series, overlays) = solved.plot_data();
-                if let Err(e) = runtime::plot_descent(path, &series, &overlays) {
-                    print_error(format!("cannot write `{}`: {e}", path.display()));
-                    return EXIT_INPUT;
-                }
-            }
-            EXIT_OK
+            );
+            finish(EXIT_OK, files, shown)
         }
         Err(failure) => {
-            print_diagnostics(&result.sources, &failure.diagnostics());
-            if args.json {
-                if let Some(Ok(j)) = failure.report().map(|r| r.to_json_string()) {
-                    println!("{j}");
-                }
-            }
-            match failure {
+            let failed = failure.diagnostics();
+            print_diagnostics(sources, &failed);
+            diagnostics.extend(failed);
+            let code = match failure {
                 compiler::solve::Failure::Input(_) => EXIT_INPUT,
                 compiler::solve::Failure::Infeasible { .. } => EXIT_INFEASIBLE,
                 compiler::solve::Failure::Solver { .. } => EXIT_SOLVER,
+            };
+            if !args.json {
+                return code;
             }
+            let text = match failure.report() {
+                Some(report) => report_json(report, sources, &diagnostics),
+                None => super::error_json(sources, &diagnostics, Some(&name)),
+            };
+            finish(code, Ok(()), write_stdout(&text))
         }
     }
 }
 
-/// Prints the report (one JSON object with `--json`, else the summary) and writes
-/// `--trajectory`; a failure to write is an input error (exit 1).
-fn write_outputs(
+/// With `--json`, the error object (exit 1 whatever happens to stdout, unless it fails).
+fn finish_json(json: bool, sources: &SourceMap, diagnostics: &[Diagnostic], mission: &str) -> u8 {
+    if !json {
+        return EXIT_INPUT;
+    }
+    let text = super::error_json(sources, diagnostics, Some(mission));
+    finish(EXIT_INPUT, Ok(()), write_stdout(&text))
+}
+
+/// The exit code: `planned`, unless a file could not be written or stdout failed (exit 1).
+fn finish(planned: u8, files: Result<(), ()>, shown: Result<(), super::Unwritten>) -> u8 {
+    match (files, shown) {
+        (Err(()), _) => EXIT_INPUT,
+        (Ok(()), Err(e)) => e.exit_code(planned),
+        (Ok(()), Ok(())) => planned,
+    }
+}
+
+/// The solve report as `--json` prints it: the report's fields, then `diagnostics` (every
+/// diagnostic of the check and the solve).
+fn report_json(
+    report: &runtime::SolveReport,
+    sources: &SourceMap,
+    diagnostics: &[Diagnostic],
+) -> String {
+    #[derive(serde::Serialize)]
+    struct WithDiagnostics<'a> {
+        #[serde(flatten)]
+        report: &'a runtime::SolveReport,
+        diagnostics: Vec<render::JsonDiagnostic>,
+    }
+    let object = WithDiagnostics {
+        report,
+        diagnostics: render::json_diagnostics(sources, diagnostics),
+    };
+    match serde_json::to_string(&object) {
+        Ok(mut text) => {
+            text.push('\n');
+            text
+        }
+        // Cannot happen (non-finite numbers are written as null); still one object.
+        Err(_) => super::error_json(sources, diagnostics, Some(&report.mission)),
+    }
+}
+
+/// Prints the report (one JSON object with `--json`, else the summary).
+fn show(
     args: &Args,
+    sources: &SourceMap,
+    diagnostics: &[Diagnostic],
     report: &runtime::SolveReport,
     summary: &str,
-    trajectory: &runtime::Trajectory,
-) -> Result<(), u8> {
+) -> Result<(), super::Unwritten> {
     if args.json {
-        match report.to_json_string() {
-            Ok(j) => println!("{j}"),
-            Err(e) => {
-                print_error(format!("cannot write the JSON report: {e}"));
-                return Err(EXIT_INPUT);
-            }
-        }
+        write_stdout(&report_json(report, sources, diagnostics))
     } else {
-        print!("{summary}");
+        write_stdout(summary)
     }
+}
+
+/// Writes `--trajectory` and `--plot` (`plot` draws it and says what went wrong, if anything);
+/// a failure is said on stderr.
+fn write_files(
+    args: &Args,
+    trajectory: &runtime::Trajectory,
+    plot: impl FnOnce() -> Option<String>,
+) -> Result<(), ()> {
+    let mut ok = true;
     if let Some(path) = &args.trajectory {
         if let Err(e) = trajectory.save(path) {
             print_error(format!("cannot write `{}`: {e}", path.display()));
-            return Err(EXIT_INPUT);
+            ok = false;
         }
     }
-    Ok(())
+    if let (Some(path), Some(e)) = (&args.plot, plot()) {
+        print_error(format!("cannot write `{}`: {e}", path.display()));
+        ok = false;
+    }
+    if ok {
+        Ok(())
+    } else {
+        Err(())
+    }
 }
 
 /// `descent solve` under successive convexification: exit 0 converged,
 /// 3 when the loop stopped at its limit or failed (the best iterate is still reported).
 fn run_successive(
     args: &Args,
-    sources: &compiler::SourceMap,
+    sources: &SourceMap,
+    mut diagnostics: Vec<Diagnostic>,
     mission: &compiler::ir::Mission,
     inputs: &[compiler::ir::Tensor],
 ) -> u8 {
     let solved = match compiler::successive::solve(mission, inputs, &Default::default()) {
         Ok(s) => s,
-        Err(diagnostics) => {
-            print_diagnostics(sources, &diagnostics);
-            return EXIT_INPUT;
+        Err(errors) => {
+            print_diagnostics(sources, &errors);
+            diagnostics.extend(errors);
+            return finish_json(args.json, sources, &diagnostics, &mission.name);
         }
     };
     print_diagnostics(sources, &solved.warnings);
+    diagnostics.extend(solved.warnings.iter().cloned());
     if args.verbose {
-        eprint!("{}", solved.iteration_table());
+        let _ =
+            std::io::Write::write_all(&mut std::io::stderr(), solved.iteration_table().as_bytes());
     }
-    if let Err(code) = write_outputs(
+    let files = write_files(args, &solved.trajectory(), || {
+        let path = args.plot.as_deref()?;
+        solved
+            .plot_data(inputs)
+            .and_then(|figure| runtime::plot_trajectory(path, &figure).map_err(|e| e.to_string()))
+            .err()
+    });
+    let shown = show(
         args,
+        sources,
+        &diagnostics,
         &solved.report(),
         &solved.summary(),
-        &solved.trajectory(),
-    ) {
-        return code;
-    }
-    if let Some(path) = &args.plot {
-        let drawn = solved
-            .plot_data(inputs)
-            .and_then(|figure| runtime::plot_trajectory(path, &figure).map_err(|e| e.to_string()));
-        if let Err(e) = drawn {
-            print_error(format!("cannot write `{}`: {e}", path.display()));
-            return EXIT_INPUT;
-        }
-    }
-    if solved.status == runtime::ScvxStatus::Converged {
+    );
+    let planned = if solved.status == runtime::ScvxStatus::Converged {
         EXIT_OK
     } else {
         EXIT_SOLVER
-    }
+    };
+    finish(planned, files, shown)
 }
 
 #[cfg(test)]
@@ -190,11 +297,11 @@ mod tests {
     fn set_splits_at_the_first_equals_sign() {
         assert_eq!(
             parse_set("r0=[1500,500,2000]m"),
-            Ok(("r0".into(), "[1500,500,2000]m".into()))
+            Some(("r0".into(), "[1500,500,2000]m".into()))
         );
-        assert_eq!(parse_set(" tf = 80 s"), Ok(("tf".into(), "80 s".into())));
-        assert!(parse_set("r0").is_err());
-        assert!(parse_set("=3 m").is_err());
-        assert!(parse_set("r0=").is_err());
+        assert_eq!(parse_set(" tf = 80 s"), Some(("tf".into(), "80 s".into())));
+        assert!(parse_set("r0").is_none());
+        assert!(parse_set("=3 m").is_none());
+        assert!(parse_set("r0=").is_none());
     }
 }

@@ -22,6 +22,11 @@ struct Args {
     out: PathBuf,
     timeout: u64,
     worker: bool,
+    /// Time every seed that checks, unmutated, and stop.
+    seeds: bool,
+    /// Lower and solve the missions of every k-th input only (the others stop after checking
+    /// and rendering): solves are ~95 % of the time.
+    solve_every: u64,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -32,6 +37,8 @@ fn parse_args() -> Result<Args, String> {
         out: std::env::temp_dir().join("descent-fuzz"),
         timeout: 20,
         worker: false,
+        seeds: false,
+        solve_every: 1,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -43,6 +50,10 @@ fn parse_args() -> Result<Args, String> {
             "--timeout" => args.timeout = value()?.parse().map_err(|e| format!("{e}"))?,
             "--out" => args.out = PathBuf::from(value()?),
             "--worker" => args.worker = true,
+            "--seeds" => args.seeds = true,
+            "--solve-every" => {
+                args.solve_every = value()?.parse::<u64>().map_err(|e| format!("{e}"))?.max(1)
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
@@ -66,7 +77,7 @@ fn worker(args: &Args) {
     };
     // Quiet panics: the supervisor reports them.
     std::panic::set_hook(Box::new(|_| {}));
-    let (seed, from, to) = (args.seed, args.from, args.inputs);
+    let (seed, from, to, every) = (args.seed, args.from, args.inputs, args.solve_every);
     let run = move || {
         let mut out = std::io::stdout().lock();
         for i in from..to {
@@ -74,8 +85,13 @@ fn worker(args: &Args) {
             let _ = writeln!(out, "start {i}");
             let _ = out.flush();
             let loader = corpus.loader_with(&path, &String::from_utf8_lossy(&bytes));
+            let stages = if i % every == 0 {
+                fuzz::Stages::All
+            } else {
+                fuzz::Stages::Check
+            };
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                fuzz::run(&path, &bytes, &loader)
+                fuzz::run_stages(&path, &bytes, &loader, stages)
             }));
             let line = match result {
                 Ok(r) => format!(
@@ -128,6 +144,7 @@ fn supervise(args: &Args) -> Result<Tally, String> {
     while next < args.inputs {
         let mut child = Command::new(&exe)
             .args(["--worker", "--seed", &args.seed.to_string()])
+            .args(["--solve-every", &args.solve_every.to_string()])
             .args([
                 "--from",
                 &next.to_string(),
@@ -210,13 +227,14 @@ fn supervise(args: &Args) -> Result<Tally, String> {
     }
     let secs = started.elapsed().as_secs_f64();
     let summary = format!(
-        "inputs {} (seed {}, from {} to {}) in {:.0} s ({:.0} per second)\n\
+        "inputs {} (seed {}, from {} to {}, solving every {}) in {:.0} s ({:.0} per second)\n\
          parsed {}, checked {}, missions solved {}\n\
          panics {} {:?}\naborts {} {:?}\ntimeouts (> {} s) {} {:?}\n",
         tally.ran,
         args.seed,
         args.from,
         args.inputs,
+        args.solve_every,
         secs,
         tally.ran as f64 / secs.max(1e-9),
         tally.parsed,
@@ -235,6 +253,26 @@ fn supervise(args: &Args) -> Result<Tally, String> {
     Ok(tally)
 }
 
+/// How long [`fuzz::run`] takes on every seed that checks, slowest first.
+fn time_seeds() {
+    let Ok(corpus) = Corpus::workspace() else {
+        eprintln!("cannot read the corpus");
+        std::process::exit(2);
+    };
+    let mut times = Vec::new();
+    for &i in &corpus.clean {
+        let (path, text) = &corpus.files[i];
+        let loader = corpus.loader_with(path, text);
+        let start = Instant::now();
+        let r = fuzz::run(path, text.as_bytes(), &loader);
+        times.push((start.elapsed().as_secs_f64(), r.solved, path.clone()));
+    }
+    times.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (t, solved, path) in times {
+        println!("{:8.1} ms  {solved} missions  {}", t * 1e3, path.display());
+    }
+}
+
 fn main() {
     let args = match parse_args() {
         Ok(a) => a,
@@ -245,6 +283,10 @@ fn main() {
     };
     if args.worker {
         worker(&args);
+        return;
+    }
+    if args.seeds {
+        time_seeds();
         return;
     }
     match supervise(&args) {
