@@ -810,6 +810,23 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "E0507",
+        title: "model without states or controls",
+        explanation: "\
+A model is the dynamics of an optimal-control problem: states that evolve by their `der` \
+equations and controls chosen at every node. A model with neither (only params, lets or \
+outputs) leaves a mission nothing to decide and nothing to integrate, so no cone program can \
+be built for it.
+
+Fix: declare the states with their `der` equations and the controls, or use the prelude's \
+`point_mass` or `rigid_body`.",
+        example: "\
+model empty {                   // error: no states and no controls
+    param k: scalar = 1
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E06xx problem level
     CodeDoc {
@@ -1143,7 +1160,7 @@ mod example_tests {
                 || doc.code.starts_with("E03")
                 || matches!(
                     doc.code,
-                    "E0404" | "E0501" | "E0502" | "E0503" | "W0101" | "W0201"
+                    "E0404" | "E0501" | "E0502" | "E0503" | "E0507" | "W0101" | "W0201"
                 );
             if !family_checked || NOT_CHECKABLE.contains(&doc.code) {
                 continue;

@@ -402,3 +402,483 @@ fn solve_plot_draws_a_successive_solution() {
     assert!(stderr(&out).contains("cannot write"), "{}", stderr(&out));
     assert!(stdout(&out).contains("converged"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Hostile input (issue 8): each test failed before the fix it names.
+
+/// `descent ARGS`, killed after `secs` seconds: `None` if it had to be killed.
+fn descent_within(args: &[&str], secs: u64) -> Option<Output> {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run descent");
+    // Drained while it runs: a full pipe would block it.
+    let drain = |pipe: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out = drain(
+        child
+            .stdout
+            .take()
+            .map(|p| Box::new(p) as Box<dyn Read + Send>),
+    );
+    let err = drain(
+        child
+            .stderr
+            .take()
+            .map(|p| Box::new(p) as Box<dyn Read + Send>),
+    );
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            return Some(Output {
+                status,
+                stdout: out.join().unwrap_or_default(),
+                stderr: err.join().unwrap_or_default(),
+            });
+        }
+        if start.elapsed().as_secs() >= secs {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// One JSON object with `status` and `diagnostics` (and nothing else on stdout).
+fn one_json_object(out: &Output) -> serde_json::Value {
+    let text = stdout(out);
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("not one JSON object ({e}): {text:?}"));
+    assert!(value.is_object(), "{value}");
+    assert!(value["status"].is_string(), "no status: {value}");
+    assert!(value["diagnostics"].is_array(), "no diagnostics: {value}");
+    value
+}
+
+fn codes_of(value: &serde_json::Value) -> Vec<String> {
+    value["diagnostics"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|d| d["code"].as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn solver_keys_that_solve_refuses_are_refused_by_check_on_the_key() {
+    let dir = scratch();
+    for key in [
+        "presolve_enable",
+        "direct_kkt_solver",
+        "input_sparse_dropzeros",
+        "chordal_decomposition_enable",
+    ] {
+        let file = write(
+            &dir,
+            &format!("{key}.descent"),
+            &FIG7.replace(
+                "convexify lossless",
+                &format!("convexify lossless\n    solver {{ {key} = true }}"),
+            ),
+        );
+        for command in ["check", "solve"] {
+            let out = descent(&[command, s(&file)]);
+            assert_eq!(code(&out), 1, "{command} {key}: {}", stderr(&out));
+            let err = stderr(&out);
+            assert!(err.contains("error[E0211]"), "{err}");
+            // The span is the key: its line is shown and underlined, not the whole mission.
+            assert!(err.contains(&format!("solver {{ {key} = true }}")), "{err}");
+            assert!(!err.contains("mission Fig7 {"), "spans the mission: {err}");
+        }
+    }
+}
+
+#[test]
+fn step_grids_past_the_node_cap_are_check_errors_in_bounded_time() {
+    let dir = scratch();
+    for (step, time) in [
+        ("1e-5 s", "search(20 s .. 150 s)"),
+        ("1 s", "1e9 s"),
+        ("1 s", "search(20 s .. 1e9 s)"),
+        ("1e-300 s", "search(20 s .. 150 s)"),
+        ("1e-300 s", "80 s"),
+    ] {
+        let text = FIG7
+            .replace("step = 1 s", &format!("step = {step}"))
+            .replace("time = search(20 s .. 150 s)", &format!("time = {time}"));
+        let file = write(&dir, "grid.descent", &text);
+        for command in ["check", "solve"] {
+            let out = descent_within(&[command, s(&file)], 30)
+                .unwrap_or_else(|| panic!("{command} with step {step}, time {time} hung"));
+            assert_eq!(code(&out), 1, "{step} {time}: {}", stderr(&out));
+            let err = stderr(&out);
+            assert!(
+                err.contains("error[E0311]") && err.contains("at most 100000"),
+                "{err}"
+            );
+        }
+    }
+}
+
+#[test]
+fn deep_chains_check_without_overflowing_the_stack() {
+    let dir = scratch();
+    let mut consts = String::new();
+    for i in 0..3000 {
+        consts.push_str(&format!("const c{i} = c{} + 1 m\n", i + 1));
+    }
+    consts.push_str("const c3000 = 1 m\n");
+    let file = write(&dir, "consts.descent", &consts);
+    let out = descent(&["check", s(&file)]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    let mut defs = String::from("const z = d0(1 m)\n");
+    for i in 0..800 {
+        defs.push_str(&format!("def d{i}(x) = d{}(x) + 1 m\n", i + 1));
+    }
+    defs.push_str("def d800(x) = x\n");
+    let file = write(&dir, "defs.descent", &defs);
+    let out = descent(&["check", s(&file)]);
+    assert_eq!(code(&out), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("error[E0217]"), "{}", stderr(&out));
+    let chain = dir.join("chain");
+    std::fs::create_dir_all(&chain).unwrap();
+    for i in 0..6000 {
+        let import = if i < 5999 {
+            format!("import \"f{}.descent\"\n", i + 1)
+        } else {
+            String::new()
+        };
+        write(
+            &chain,
+            &format!("f{i}.descent"),
+            &format!("{import}const k{i} = 1 m\n"),
+        );
+    }
+    let out = descent(&["check", s(&chain.join("f0.descent"))]);
+    assert_eq!(code(&out), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("error[E0217]"), "{}", stderr(&out));
+}
+
+#[test]
+fn unbounded_inputs_are_diagnostics_naming_the_limit() {
+    let dir = scratch();
+    let args = vec!["1"; 20_000].join(", ");
+    let file = write(&dir, "diag.descent", &format!("const D = diag({args})\n"));
+    let out = descent_within(&["check", s(&file)], 30).expect("diag of 20000 hung");
+    assert_eq!(code(&out), 1);
+    assert!(stderr(&out).contains("error[E0305]") && stderr(&out).contains("at most 65536"));
+    // Devices and FIFOs are not read: /dev/zero would fill memory, a FIFO block forever.
+    let zero = write(&dir, "zero.descent", "import \"/dev/zero\"\n");
+    let out = descent_within(&["check", s(&zero)], 30).expect("import of /dev/zero hung");
+    assert_eq!(code(&out), 1);
+    assert!(stderr(&out).contains("error[E0204]"), "{}", stderr(&out));
+    let fifo = dir.join("pipe.descent");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let file = write(&dir, "fifo.descent", "import \"pipe.descent\"\n");
+        let out = descent_within(&["check", s(&file)], 30).expect("import of a FIFO hung");
+        assert_eq!(code(&out), 1);
+        assert!(
+            stderr(&out).contains("not a regular file"),
+            "{}",
+            stderr(&out)
+        );
+        let out = descent_within(&["check", s(&fifo)], 30).expect("checking a FIFO hung");
+        assert_eq!(code(&out), 1);
+    }
+    let big = dir.join("big.descent");
+    std::fs::write(&big, vec![b'\n'; (4 << 20) + 1]).unwrap();
+    let out = descent(&["check", s(&big)]);
+    assert_eq!(code(&out), 1);
+    assert!(
+        stderr(&out).contains("at most 4194304 bytes"),
+        "{}",
+        stderr(&out)
+    );
+    // The 6-DoF mission at 65536 nodes (inside the grid cap) grew past 6.7 GB.
+    let six = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/szmuk2018_6dof.descent");
+    let text = std::fs::read_to_string(six)
+        .unwrap()
+        .replacen("nodes = 50", "nodes = 65536", 1);
+    let file = write(&dir, "6dof.descent", &text);
+    let out = descent_within(&["solve", s(&file), "--mission", "Planar"], 60)
+        .expect("the 65536-node 6-DoF mission ran on");
+    assert_eq!(code(&out), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("error[E0311]") && stderr(&out).contains("at most 200000"));
+}
+
+#[test]
+fn a_closed_or_full_stdout_never_panics() {
+    let dir = scratch();
+    let file = write(&dir, "fig7.descent", FIG7);
+    let bad = write(&dir, "bad.descent", &bare_number());
+    // Closed: the reader is gone before anything is written (`descent solve … | true`).
+    for args in [
+        vec!["solve", s(&file)],
+        vec!["solve", s(&file), "--json"],
+        vec!["check", "--format", "json", s(&bad)],
+        vec!["prelude"],
+        vec!["explain", "E0302"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_descent"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("run descent");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        assert_ne!(code(&out), 101, "{args:?}: {}", stderr(&out));
+        assert!(
+            !stderr(&out).contains("panicked"),
+            "{args:?}: {}",
+            stderr(&out)
+        );
+        assert!(
+            !stderr(&out).contains("cannot write"),
+            "quietly: {}",
+            stderr(&out)
+        );
+    }
+    // Full: exit 1 with a message, never 0 having written nothing.
+    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        for args in [
+            vec!["solve", s(&file)],
+            vec!["check", "--format", "json", s(&file)],
+            vec!["check", "--format", "json", s(&bad)],
+            vec!["prelude"],
+        ] {
+            let out = Command::new(env!("CARGO_BIN_EXE_descent"))
+                .args(&args)
+                .stdout(full.try_clone().unwrap())
+                .output()
+                .expect("run descent");
+            assert_eq!(code(&out), 1, "{args:?}: {}", stderr(&out));
+            assert!(
+                stderr(&out).contains("cannot write the output"),
+                "{}",
+                stderr(&out)
+            );
+        }
+    }
+}
+
+#[test]
+fn fmt_never_leaves_a_truncated_file() {
+    let dir = scratch();
+    // About 12 kB before and after formatting; a 4 kB file-size limit stops the write.
+    let messy: String = (0..400)
+        .map(|i| format!("const   c{i} =   {i}   m\n"))
+        .collect();
+    let file = write(&dir, "messy.descent", &messy);
+    let script = format!(
+        "ulimit -f 4; exec '{}' fmt '{}'",
+        env!("CARGO_BIN_EXE_descent"),
+        s(&file)
+    );
+    let out = Command::new("sh")
+        .args(["-c", &script])
+        .output()
+        .expect("sh");
+    assert_ne!(code_or_signal(&out), 0, "the write should have failed");
+    let after = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(after, messy, "the original is untouched");
+    // Without the limit it is formatted.
+    let out = descent(&["fmt", s(&file)]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    assert!(std::fs::read_to_string(&file)
+        .unwrap()
+        .starts_with("const c0 = 0 m\n"));
+}
+
+fn code_or_signal(out: &Output) -> i32 {
+    out.status.code().unwrap_or(-1)
+}
+
+#[test]
+fn solve_json_prints_one_object_on_every_failure_path() {
+    let dir = scratch();
+    let good = write(&dir, "fig7.descent", FIG7);
+    let two = write(
+        &dir,
+        "two.descent",
+        &format!(
+            "{FIG7}\n{}",
+            &FIG7[FIG7.find("/// Açıkmeşe").unwrap()..].replace("Fig7", "Fig7b")
+        ),
+    );
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![s(&write(&dir, "syntax.descent", "const a = (1 m\n")).into()],
+            "E0106",
+        ),
+        (
+            vec![s(&write(&dir, "unit.descent", &bare_number())).into()],
+            "E0302",
+        ),
+        (vec![s(&dir.join("missing.descent")).into()], "E0204"),
+        (vec![s(&good).into(), "--set".into(), "r0".into()], "E0214"),
+        (vec![s(&good).into(), "--set".into(), "q=1".into()], "E0214"),
+        (
+            vec![s(&good).into(), "--set".into(), "r0=[1,2]m".into()],
+            "E0305",
+        ),
+        (
+            vec![s(&good).into(), "--mission".into(), "Fig8".into()],
+            "E0218",
+        ),
+        (vec![s(&two).into()], "E0218"),
+    ];
+    for (args, want) in cases {
+        let mut all = vec!["solve".to_string(), "--json".to_string()];
+        all.extend(args.iter().cloned());
+        let refs: Vec<&str> = all.iter().map(String::as_str).collect();
+        let out = descent(&refs);
+        assert_eq!(code(&out), 1, "{args:?}: {}", stderr(&out));
+        let value = one_json_object(&out);
+        assert_eq!(value["status"], "input_error", "{args:?}: {value}");
+        assert!(
+            codes_of(&value).iter().any(|c| c == want),
+            "{args:?}: {value}"
+        );
+    }
+    // A successful solve has `diagnostics` too.
+    let out = descent(&["solve", "--json", s(&good)]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    let value = one_json_object(&out);
+    assert_eq!(value["status"], "optimal");
+    // check --format json of a missing file is not `[]`.
+    let out = descent(&["check", "--format", "json", s(&dir.join("missing.descent"))]);
+    assert_eq!(code(&out), 1);
+    let value: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("JSON");
+    assert_eq!(value[0]["code"], "E0204", "{value}");
+}
+
+#[test]
+fn imports_are_read_once_by_identity_and_only_descent_files_are_read() {
+    let dir = scratch();
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    write(
+        &dir,
+        "lib/mars.descent",
+        "body Mars { gravity = [0, 0, -3.7114] m/s^2 }\n",
+    );
+    let file = write(
+        &dir,
+        "two_paths.descent",
+        "import \"lib/mars.descent\"\nimport \"lib/../lib/./mars.descent\"\nconst g = Mars.gravity\n",
+    );
+    let out = descent(&["check", s(&file)]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    // Relative to the working directory, one path climbs out of it and back in: lexically
+    // `../D/lib/mars.descent` and `lib/mars.descent` differ (this was E0201 "defined twice").
+    let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+    write(
+        &dir,
+        "climb.descent",
+        &format!("import \"lib/mars.descent\"\nimport \"../{name}/lib/mars.descent\"\n"),
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args(["check", "climb.descent"])
+        .current_dir(&dir)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run descent");
+    assert_eq!(code(&out), 0, "read twice: {}", stderr(&out));
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(dir.join("lib"), dir.join("other")).unwrap();
+        let file = write(
+            &dir,
+            "linked.descent",
+            "import \"lib/mars.descent\"\nimport \"other/mars.descent\"\n",
+        );
+        let out = descent(&["check", s(&file)]);
+        assert_eq!(code(&out), 0, "one file through a link: {}", stderr(&out));
+        // A `.descent` link to a secret is judged by its target.
+        write(
+            &dir,
+            "secret.txt",
+            "root:$6$SECRET-HASH:19000:0:99999:7:::\n",
+        );
+        std::os::unix::fs::symlink(dir.join("secret.txt"), dir.join("sneaky.descent")).unwrap();
+        let file = write(&dir, "leak2.descent", "import \"sneaky.descent\"\n");
+        let out = descent(&["check", s(&file)]);
+        assert_eq!(code(&out), 1);
+        assert!(!stderr(&out).contains("SECRET"), "{}", stderr(&out));
+    }
+    write(&dir, "shadow", "root:$6$SECRET-HASH:19000:0:99999:7:::\n");
+    let file = write(&dir, "leak.descent", "import \"shadow\"\n");
+    for args in [
+        vec!["check", s(&file)],
+        vec!["check", "--format", "json", s(&file)],
+    ] {
+        let out = descent(&args);
+        assert_eq!(code(&out), 1);
+        let all = format!("{}{}", stdout(&out), stderr(&out));
+        assert!(all.contains("not a `.descent` file"), "{all}");
+        assert!(!all.contains("SECRET"), "{all}");
+    }
+}
+
+#[test]
+fn raw_bytes_are_never_echoed_and_invalid_utf8_is_pinned_to_its_byte() {
+    let dir = scratch();
+    let path = dir.join("esc.descent");
+    std::fs::write(&path, b"const a = 1 m\x1b[2J\x00 RED\n").unwrap();
+    let out = descent(&["check", s(&path)]);
+    assert_eq!(code(&out), 1);
+    assert!(
+        !out.stderr.contains(&0x1b) && !out.stderr.contains(&0),
+        "{:?}",
+        stderr(&out)
+    );
+    let path = dir.join("utf.descent");
+    std::fs::write(&path, b"const a = 1 m\nconst \xff\xfe = 2\n").unwrap();
+    let out = descent(&["check", "--format", "json", s(&path)]);
+    assert_eq!(code(&out), 1);
+    let value: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("JSON");
+    assert_eq!(value[0]["code"], "E0204");
+    assert_eq!(
+        (value[0]["line"].as_u64(), value[0]["column"].as_u64()),
+        (Some(2), Some(7))
+    );
+    let out = descent(&["check", s(&path)]);
+    assert!(stderr(&out).contains("utf.descent:2:7"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("0xFF"), "{}", stderr(&out));
+}
+
+#[test]
+fn scvx_stops_on_stagnation_instead_of_running_a_million_iterations() {
+    let dir = scratch();
+    let drag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/szmuk2016_drag.descent");
+    let text = std::fs::read_to_string(drag).unwrap().replacen(
+        "    convexify successive\n",
+        "    convexify successive { iterations = 1000000  tolerance = 1e-300 }\n",
+        1,
+    );
+    assert!(text.contains("iterations = 1000000"));
+    let file = write(&dir, "stall.descent", &text);
+    let out =
+        descent_within(&["solve", "--json", s(&file)], 120).expect("a million iterations ran");
+    assert_eq!(code(&out), 3, "{}", stderr(&out));
+    let value = one_json_object(&out);
+    assert_eq!(value["status"], "failed", "{value}");
+    assert!(stderr(&out).contains("stalled"), "{}", stderr(&out));
+    let outer = value["iterations"]["outer"].as_u64().unwrap_or(u64::MAX);
+    assert!(outer < 1000, "{outer} iterations");
+}

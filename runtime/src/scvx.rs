@@ -203,6 +203,14 @@ const LINE_SEARCH_FAR: f64 = 0.1;
 const SHORTENED_SCALE_MAX: f64 = 16.0;
 /// Step lengths tried after the full step, in order.
 const SHORTER_STEPS: [f64; 2] = [0.5, 0.25];
+/// The stagnation stop: when the best merit has not fallen by [`STALL_RELATIVE`] (relative)
+/// over this many iterations, the loop stops (status failed, the best iterate kept) instead
+/// of running to an iteration limit that a tolerance below what the arithmetic resolves
+/// (`tolerance = 1e-300`) would never let it reach. The literature cases converge in at most
+/// 18 iterations, every one of them improving the merit.
+const STALL_WINDOW: usize = 20;
+/// About 4500 ε: rounding noise, not progress.
+const STALL_RELATIVE: f64 = 1e-12;
 
 /// What the merit line search chose.
 struct LineSearch {
@@ -287,8 +295,26 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
     };
     let mut objective_ref = problem.merit_parts().0;
     problem.set_trust_scale(scale);
+    // The best merit before each iteration, for the stagnation stop.
+    let mut best_before: Vec<f64> = Vec::new();
     for iteration in 1..=settings.max_iterations {
         let any = best_merit.is_finite();
+        if let Some(&then) = best_before
+            .len()
+            .checked_sub(STALL_WINDOW)
+            .and_then(|k| best_before.get(k))
+        {
+            let improved = best_merit < then
+                && (then.is_infinite() || then - best_merit > STALL_RELATIVE * then.abs());
+            if !improved {
+                let why = format!(
+                    "stalled: the merit did not improve in {STALL_WINDOW} iterations (best \
+                     {best_merit:.6e}); the tolerances may be finer than the arithmetic resolves"
+                );
+                return fail(why, records, total_iterations, problem, any);
+            }
+        }
+        best_before.push(best_merit);
         let t0 = Instant::now();
         if stale {
             if let Err(e) = problem.discretize() {
@@ -504,6 +530,29 @@ mod tests {
         assert_eq!(out.records[0].iteration, 1);
     }
 
+    /// A million iterations at a tolerance no step can meet: the toy reaches its fixed point
+    /// to the last bit in about 55 steps, then nothing changes; the loop stops there, not a
+    /// million iterations later.
+    #[test]
+    fn stagnation_stops_the_loop_with_the_best_iterate() {
+        let mut t = toy(None);
+        let s = ScvxSettings {
+            max_iterations: 1_000_000,
+            virtual_tolerance: -1.0,
+            step_tolerance: -1.0,
+            flat_tolerance: -1.0,
+        };
+        let out = run(&mut t, &s);
+        let ScvxStatus::Failed(why) = &out.status else {
+            panic!("{:?}", out.status);
+        };
+        assert!(why.starts_with("stalled"), "{why}");
+        assert_eq!(out.status.contract_word(), "failed");
+        assert!(out.records.len() < 2000, "{}", out.records.len());
+        // x halves its distance to 1 every step: 1 − 2^−k rounds to 1 at k = 53.
+        assert!((t.x - 1.0).abs() < 1e-15, "{}", t.x);
+    }
+
     #[test]
     fn max_iterations_keeps_best() {
         let mut t = toy(None);
@@ -688,8 +737,15 @@ mod tests {
             scale: 1.0,
             defect: 1e-2,
         };
+        // Nor is it progress: the merit stays flat, so after the stagnation window the loop
+        // stops (it ran to the iteration limit before).
         let out = run(&mut p, &ScvxSettings::default());
-        assert_eq!(out.status, ScvxStatus::MaxIterations);
+        assert!(
+            matches!(&out.status, ScvxStatus::Failed(why) if why.starts_with("stalled")),
+            "{:?}",
+            out.status
+        );
+        assert_eq!(out.records.len(), 1 + STALL_WINDOW);
     }
 
     #[test]

@@ -310,8 +310,8 @@ fn complete_examples_of_the_manual_check_clean() {
 }
 
 /// Every code the checker and the parser can report has at least one UI test marking it
-/// (E0214 comes from `--set` and is tested through the CLI; E04xx, E0504–E0505, E06xx and
-/// W06xx need convexification or a solve).
+/// (E0214 and E0218 come from `--set` and `--mission` and are tested through the CLI; E04xx,
+/// E0504–E0505, E06xx and W06xx need convexification or a solve).
 #[test]
 fn every_check_time_code_has_a_ui_test() {
     let mut inputs = Vec::new();
@@ -327,8 +327,8 @@ fn every_check_time_code_has_a_ui_test() {
             let check_time = ["E01", "E02", "E03", "W01", "W02"]
                 .iter()
                 .any(|family| code.starts_with(family))
-                || matches!(*code, "E0501" | "E0502" | "E0503");
-            check_time && *code != "E0214" && !marked.contains(*code)
+                || matches!(*code, "E0501" | "E0502" | "E0503" | "E0507");
+            check_time && !matches!(*code, "E0214" | "E0218") && !marked.contains(*code)
         })
         .collect();
     assert!(missing.is_empty(), "codes without a UI test: {missing:?}");

@@ -169,6 +169,26 @@ impl Checker<'_> {
                 cx.locals.push((name.name.clone(), v));
             }
         }
+        let moves = stmts.iter().any(|st| {
+            matches!(
+                st.kind,
+                ModelStmtKind::State { .. } | ModelStmtKind::Control { .. }
+            )
+        });
+        if !moves {
+            let d = Diagnostic::error(
+                "E0507",
+                format!(
+                    "model `{}` has no states and no controls",
+                    self.items[item].name
+                ),
+                self.items[item].span,
+            )
+            .with_label("nothing here is a decision or evolves in time")
+            .with_note("a mission optimizes the controls of a model's states over a horizon")
+            .with_help("declare `state x: scalar[m]` with its `der x = …`, or a `control`");
+            self.err(d);
+        }
         self.instantiate(item, cx);
         let after = self.diags.iter().filter(|d| d.is_error()).count();
         self.bad_models.insert(item, after > before);

@@ -24,6 +24,9 @@ struct Args {
     worker: bool,
     /// Time every seed that checks, unmutated, and stop.
     seeds: bool,
+    /// The workspace whose `tests/ui` and `missions` are the seeds (default: this one). A
+    /// copy keeps a long campaign reproducible while the tree changes.
+    corpus: Option<PathBuf>,
     /// Lower and solve the missions of every k-th input only (the others stop after checking
     /// and rendering): solves are ~95 % of the time.
     solve_every: u64,
@@ -39,6 +42,7 @@ fn parse_args() -> Result<Args, String> {
         worker: false,
         seeds: false,
         solve_every: 1,
+        corpus: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -49,6 +53,7 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = value()?.parse().map_err(|e| format!("{e}"))?,
             "--timeout" => args.timeout = value()?.parse().map_err(|e| format!("{e}"))?,
             "--out" => args.out = PathBuf::from(value()?),
+            "--corpus" => args.corpus = Some(PathBuf::from(value()?)),
             "--worker" => args.worker = true,
             "--seeds" => args.seeds = true,
             "--solve-every" => {
@@ -67,8 +72,15 @@ fn input(corpus: &Corpus, seed: u64, i: u64) -> (PathBuf, Vec<u8>) {
     (path.clone(), fuzz::mutate(text.as_bytes(), &mut rng))
 }
 
+fn corpus(args: &Args) -> std::io::Result<Corpus> {
+    match &args.corpus {
+        Some(root) => Corpus::load(root),
+        None => Corpus::workspace(),
+    }
+}
+
 fn worker(args: &Args) {
-    let corpus = match Corpus::workspace() {
+    let corpus = match corpus(args) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("cannot read the corpus: {e}");
@@ -135,14 +147,18 @@ fn save(out: &Path, kind: &str, corpus: &Corpus, seed: u64, i: u64) {
 }
 
 fn supervise(args: &Args) -> Result<Tally, String> {
-    let corpus = Corpus::workspace().map_err(|e| format!("cannot read the corpus: {e}"))?;
+    let corpus = corpus(args).map_err(|e| format!("cannot read the corpus: {e}"))?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut tally = Tally::default();
     let mut next = args.from;
     let started = Instant::now();
     while next < args.inputs {
-        let mut child = Command::new(&exe)
+        let mut child = Command::new(&exe);
+        if let Some(root) = &args.corpus {
+            child.arg("--corpus").arg(root);
+        }
+        let mut child = child
             .args(["--worker", "--seed", &args.seed.to_string()])
             .args(["--solve-every", &args.solve_every.to_string()])
             .args([
@@ -227,7 +243,7 @@ fn supervise(args: &Args) -> Result<Tally, String> {
     }
     let secs = started.elapsed().as_secs_f64();
     let summary = format!(
-        "inputs {} (seed {}, from {} to {}, solving every {}) in {:.0} s ({:.0} per second)\n\
+        "inputs {} (seed {}, from {} to {}, solving every {}, {} seed files) in {:.0} s ({:.0} per second)\n\
          parsed {}, checked {}, missions solved {}\n\
          panics {} {:?}\naborts {} {:?}\ntimeouts (> {} s) {} {:?}\n",
         tally.ran,
@@ -235,6 +251,7 @@ fn supervise(args: &Args) -> Result<Tally, String> {
         args.from,
         args.inputs,
         args.solve_every,
+        corpus.files.len(),
         secs,
         tally.ran as f64 / secs.max(1e-9),
         tally.parsed,
