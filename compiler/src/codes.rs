@@ -86,9 +86,13 @@ const m_dry = Lander.drymass     // error: `Lander` has no field `drymass`
     },
     CodeDoc {
         code: "E0204",
-        title: "imported file not found",
+        title: "file not found or not readable",
         explanation: "\
-An `import \"path\"` names a file that could not be read. Import paths are relative to the file \
+An `import \"path\"` (or the file named on the command line) could not be read: it does not \
+exist, it is a directory, a FIFO or a device (only regular files are read), it is larger than \
+4 MiB, or it is not UTF-8 text (the diagnostic points at the first invalid byte). An import must \
+also name a `.descent` file (a link is judged by the file it points to): any other file is not \
+read at all, so that no diagnostic can show a line of it. Import paths are relative to the file \
 that contains the `import`, not to the current directory, and use `/` as separator on every \
 platform.
 
@@ -251,10 +255,11 @@ const h = climb(0 m)
         title: "`--set` names no input of the mission",
         explanation: "\
 `descent solve --set NAME=VALUE` overrides a mission's `input NAME = …`; the NAME given is not an \
-input of the selected mission. Only inputs can be overridden: constants, record fields and \
-model params are compiled into the problem.
+input of the selected mission, or the text is not of the form NAME=VALUE at all. Only inputs can \
+be overridden: constants, record fields and model params are compiled into the problem.
 
-Fix: correct the name, or turn the constant into an `input` in the mission.",
+Fix: correct the name (or write `--set NAME=VALUE`), or turn the constant into an `input` in the \
+mission.",
         example: "\
 mission M {
     input r0 = [2000, 0, 1500] m
@@ -414,7 +419,9 @@ model m1 {
 The operands have incompatible shapes. `+ -` and comparisons need equal shapes (a vector and a \
 scalar are not added element-wise: write `v + [1, 1, 1] m/s` rather than `v + 1 m/s`; a bare \
 `0` compares with anything); `*` multiplies a scalar by anything, a matrix by a vector or a \
-matrix of matching size; `/` divides by a scalar only. `mat3 * vec2` and `vec3 + vec2` fail.
+matrix of matching size; `/` divides by a scalar only. `mat3 * vec2` and `vec3 + vec2` fail. \
+A value also has at most 65536 entries (a `vec65536`, a 256×256 matrix): `diag` of 20,000 \
+values, or the product of a long column by a long row, is refused before it is built.
 
 Fix: check the shapes in the labels; select components with a swizzle (`r.xy`, `horizontal(r)`) \
 or take a norm where a scalar is meant.",
@@ -523,7 +530,10 @@ mission M {
 A setting's value has the wrong kind: `step` is a duration (`1 s`), `nodes` a whole number ≥ 2, \
 `time` a duration or `search(a .. b)` / `free(guess = …)`, `method` one of `trapezoid foh zoh`, \
 `iterations` a whole number, `trust_region`, `virtual_control` and `tolerance` positive numbers, \
-solver tolerances positive numbers and `max_iter` a whole number.
+solver tolerances positive numbers and `max_iter` a whole number, each in the range the solver \
+accepts. A grid holds at most 100 000 nodes: `nodes = …`, and `step = …` at the longest tf a \
+solve may try (`step = 1e-5 s` with `time = search(20 s .. 150 s)` would make 15 million); \
+under successive convexification also at most 200 000 states and controls over the nodes.
 
 Fix: write the value with the type and unit the key expects (see the settings tables in \
 docs/language.md).",

@@ -48,7 +48,8 @@ multiply a number by a value, write `*` (`2 * pi`).",
 with an optional integer power `^n` (`m/s^2`, `kg*m^2`, `m^-1`). A `*`, `/` or `^` right \
 after a unit must be followed at once by a unit or an integer. After a literal, `3 m / s` \
 (with spaces) is the number `3 m` divided by a value named `s`; inside a type, `vec3[m / s]` \
-is an error.",
+is an error. A dimension's exponents must stay within ±127, in a unit (`m^200/m^199`) and in \
+the dimension a product or power of quantities reaches (`1 m^100 * 1 m^100`).",
         example: "model M {\n    state v: vec3[m / s]\n    der v = [0, 0, 0] m/s^2\n}\n",
     },
     CodeDoc {
