@@ -194,11 +194,14 @@ fn to_codespan(
     if with_labels {
         let mut add = |label: &Label, style: cs::LabelStyle| match clamp(files, label.span) {
             // A file that could not be read is registered empty: there is no line to show.
-            Some(range) if range.is_empty() && is_empty_file(files, label.span) => {
-                if !label.message.is_empty() {
-                    notes.push(visible(&label.message).into());
-                }
+            Some(range)
+                if range.is_empty()
+                    && is_empty_file(files, label.span)
+                    && !label.message.is_empty() =>
+            {
+                notes.push(visible(&label.message).into())
             }
+            Some(range) if range.is_empty() && is_empty_file(files, label.span) => {}
             Some(range) => labels.push(
                 cs::Label::new(style, label.span.file.0 as usize, range)
                     .with_message(visible(&label.message)),

@@ -26,7 +26,7 @@ impl Rng {
         Rng(seed | 1)
     }
 
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
@@ -34,7 +34,7 @@ impl Rng {
     }
 
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        (self.next_u64() % n.max(1) as u64) as usize
     }
 }
 
@@ -55,7 +55,7 @@ pub fn mutate_bytes(src: &[u8], rng: &mut Rng) -> Vec<u8> {
                 out.remove(at);
             }
             1 => out.insert(at, INTERESTING[rng.below(INTERESTING.len())]),
-            2 => out.insert(at, rng.next() as u8),
+            2 => out.insert(at, rng.next_u64() as u8),
             3 if !out.is_empty() => {
                 // Duplicate a short slice somewhere else (repeats blocks, operators, units).
                 let start = rng.below(out.len());
@@ -206,7 +206,9 @@ impl Corpus {
         paths.sort();
         let mut files = Vec::new();
         for p in paths {
-            let text = std::fs::read_to_string(&p)?;
+            // One seed is not UTF-8 on purpose (tests/ui/syntax/not_utf8.descent); loaders
+            // here hold text, so it is read as the checker would show it.
+            let text = String::from_utf8_lossy(&std::fs::read(&p)?).into_owned();
             files.push((compiler::check::normalize(&p), text));
         }
         let mut corpus = Corpus {

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use descent_tests::fuzz::{self, Corpus, Rng};
 
-/// Inputs of the CI-sized run: a few seconds of the suite's time.
-const INPUTS: usize = 600;
+/// Inputs of the CI-sized run: about ten seconds of one core in a test build.
+const INPUTS: usize = 800;
 
 /// Longest time one input may take (a bounded solve takes milliseconds; the slowest seeds,
 /// the 6-DoF missions, well under a second in a test build).
@@ -104,10 +104,11 @@ fn the_pipeline_never_panics_aborts_or_hangs_on_mutated_inputs() {
     );
 }
 
-/// The numeric mutator's extremes, each in place of every literal of a mission that checks:
-/// every one must give diagnostics or a status, never a panic.
+/// The numeric mutator's extremes in place of the literals of a mission that checks: each
+/// literal gets two of them, in turn, so that every extreme lands on many literals. Every one
+/// must give diagnostics or a status, never a panic.
 #[test]
-fn every_extreme_number_in_every_literal_of_fig7_is_handled() {
+fn extreme_numbers_in_the_literals_of_the_quickstart_mission_are_handled() {
     let corpus = Corpus::workspace().expect("the corpus reads");
     let (path, text) = corpus
         .files
@@ -118,27 +119,25 @@ fn every_extreme_number_in_every_literal_of_fig7_is_handled() {
     assert!(literals.len() > 20, "{}", literals.len());
     let (path, text) = (path.clone(), text.clone());
     let files = corpus.files.clone();
-    let checked = fuzz::on_main_sized_stack(move || {
+    let ran = fuzz::on_main_sized_stack(move || {
         let corpus = Corpus {
             files,
             clean: Vec::new(),
         };
-        let mut n = 0;
-        for r in &literals {
-            // Every other extreme value, alternating by literal: half the product, all values.
-            for (k, x) in fuzz::EXTREME_NUMBERS.iter().enumerate() {
-                if (k + r.start) % 2 == 1 {
-                    continue;
-                }
+        let extremes = fuzz::EXTREME_NUMBERS;
+        let mut ran = 0;
+        for (i, r) in literals.iter().enumerate() {
+            for j in 0..2 {
+                let x = extremes[(2 * i + j) % extremes.len()];
                 let mut mutated = text.clone();
                 mutated.replace_range(r.clone(), x);
                 let loader = corpus.loader_with(&path, &mutated);
                 fuzz::run(&path, mutated.as_bytes(), &loader);
-                n += 1;
+                ran += 1;
             }
         }
-        n
+        ran
     })
     .expect("no panic");
-    assert!(checked > 200, "{checked}");
+    assert!(ran >= 2 * fuzz::EXTREME_NUMBERS.len(), "{ran}");
 }

@@ -197,6 +197,7 @@ pub fn check_or_report(path: &Path, json: bool) -> Result<CheckResult, u8> {
 /// Picks the mission to solve or emit: the one named by `--mission`, or the only one. E0218
 /// otherwise: on the `--mission` text for an unknown name (its text is added to `sources`),
 /// on every mission of the file when several are there and none is named.
+#[allow(clippy::result_large_err)] // Diagnostic is the shared error type
 pub fn select_mission(
     program: &compiler::ir::Program,
     wanted: Option<&str>,
