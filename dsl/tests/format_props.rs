@@ -46,11 +46,17 @@ fn workspace_files_format_idempotently_and_keep_their_tree() {
     files.sort();
     let mut checked = 0;
     for path in &files {
-        let src = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+        let in_ui = path.components().any(|c| c.as_os_str() == "ui");
+        let src = match std::fs::read_to_string(path) {
+            Ok(src) => src,
+            // tests/ui/syntax/not_utf8.descent is not UTF-8 on purpose.
+            Err(_) if in_ui => continue,
+            Err(e) => panic!("{path:?}: {e}"),
+        };
         let tree = match stripped(&src) {
             Ok(t) => t,
             // UI inputs are broken on purpose.
-            Err(_) if path.components().any(|c| c.as_os_str() == "ui") => continue,
+            Err(_) if in_ui => continue,
             Err(d) => panic!("{path:?}: {} {}", d.code, d.message),
         };
         let parsed = parse(F, &src).expect("parsed above");
