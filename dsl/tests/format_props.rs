@@ -49,7 +49,7 @@ fn workspace_files_format_idempotently_and_keep_their_tree() {
         let in_ui = path.components().any(|c| c.as_os_str() == "ui");
         let src = match std::fs::read_to_string(path) {
             Ok(src) => src,
-            // tests/ui/syntax/not_utf8.descent is not UTF-8 on purpose.
+            // tests/ui/imports/not_utf8.descent is not UTF-8 on purpose.
             Err(_) if in_ui => continue,
             Err(e) => panic!("{path:?}: {e}"),
         };

@@ -206,7 +206,7 @@ impl Corpus {
         paths.sort();
         let mut files = Vec::new();
         for p in paths {
-            // One seed is not UTF-8 on purpose (tests/ui/syntax/not_utf8.descent); loaders
+            // One seed is not UTF-8 on purpose (tests/ui/imports/not_utf8.descent); loaders
             // here hold text, so it is read as the checker would show it.
             let text = String::from_utf8_lossy(&std::fs::read(&p)?).into_owned();
             files.push((compiler::check::normalize(&p), text));
