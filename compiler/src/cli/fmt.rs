@@ -64,8 +64,10 @@ fn format_file(path: &Path) -> Outcome {
 
 /// Replaces the file at `path` by `text`: written to a new temporary file beside it (same
 /// permissions), synced, then renamed over it. On any error the temporary file is removed
-/// and the original is untouched.
+/// and the original is untouched. A symbolic link stays a link: the file it points to is
+/// replaced.
 pub fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
+    let path = &std::fs::canonicalize(path)?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -151,6 +153,18 @@ mod tests {
         // A file that does not exist is an error, and nothing is created.
         assert!(replace_file(&dir.join("missing.descent"), "x").is_err());
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        // Through a link, the target is replaced and the link stays.
+        #[cfg(unix)]
+        {
+            let link = dir.join("link.descent");
+            std::os::unix::fs::symlink(&file, &link).unwrap();
+            replace_file(&link, "const b = 2\n").unwrap();
+            assert!(std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink());
+            assert_eq!(std::fs::read_to_string(&file).unwrap(), "const b = 2\n");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
