@@ -1345,3 +1345,25 @@ fn every_solver_key_check_accepts_the_runtime_accepts_and_the_rest_are_e0211_on_
         first_is(&src, "E0311", value);
     }
 }
+
+#[test]
+fn the_deepest_lowering_the_limits_allow_fits_a_small_stack() {
+    // Each body is a left-leaning chain of 180 additions whose innermost term calls the next
+    // def, and the innermost arguments nest 60 brackets: as deep as the parser allows per
+    // expression, through as many defs as the lowering limit allows.
+    let mut src = String::from("const z = d0(1 m)\n");
+    let adds = " + x".repeat(180);
+    let open = "(".repeat(60);
+    let close = ")".repeat(60);
+    for i in 0..8 {
+        src.push_str(&format!("def d{i}(x) = d{}({open}x{close}){adds}\n", i + 1));
+    }
+    src.push_str("def d8(x) = abs(abs(abs(abs(x))))\n");
+    let r = on_small_stack(move || check_source("deep.descent", &src));
+    let codes: Vec<&str> = r.diagnostics.iter().map(|d| d.code).collect();
+    assert_eq!(
+        codes,
+        ["E0217"],
+        "reached the lowering limit, not a parser limit"
+    );
+}
