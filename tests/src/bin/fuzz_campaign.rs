@@ -135,6 +135,18 @@ struct Tally {
     timeouts: Vec<u64>,
 }
 
+/// User + system CPU seconds of process `pid` (Linux `/proc`; `None` elsewhere).
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the line: 12 and 13 after the name.
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    // USER_HZ is 100 on every Linux configuration this runs on.
+    Some(ticks / 100.0)
+}
+
 fn save(out: &Path, kind: &str, corpus: &Corpus, seed: u64, i: u64) {
     let (path, bytes) = input(corpus, seed, i);
     let file = out.join(format!("{kind}-{i}.descent"));
@@ -181,13 +193,37 @@ fn supervise(args: &Args) -> Result<Tally, String> {
             }
         });
         let mut current: Option<u64> = None;
+        // When the current input started: wall clock and the worker's CPU seconds. The limit
+        // is on CPU time (at `nice 19` on a busy machine a worker can wait far longer than it
+        // runs), with the wall clock at 20× as a backstop.
+        let mut since = (Instant::now(), cpu_seconds(child.id()));
         loop {
-            match rx.recv_timeout(Duration::from_secs(args.timeout)) {
+            let over = {
+                let cpu = match (cpu_seconds(child.id()), since.1) {
+                    (Some(now), Some(then)) => now - then,
+                    _ => since.0.elapsed().as_secs_f64(),
+                };
+                current.is_some()
+                    && (cpu > args.timeout as f64
+                        || since.0.elapsed().as_secs_f64() > 20.0 * args.timeout as f64)
+            };
+            let message = if over {
+                Err(mpsc::RecvTimeoutError::Timeout)
+            } else {
+                match rx.recv_timeout(Duration::from_secs(1)) {
+                    Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                    other => other,
+                }
+            };
+            match message {
                 Ok(line) => {
                     let words: Vec<&str> = line.split_whitespace().collect();
                     let index = words.get(1).and_then(|w| w.parse::<u64>().ok());
                     match (words.first().copied(), index) {
-                        (Some("start"), Some(i)) => current = Some(i),
+                        (Some("start"), Some(i)) => {
+                            current = Some(i);
+                            since = (Instant::now(), cpu_seconds(child.id()));
+                        }
                         (Some("done"), Some(i)) => {
                             let n = |k: usize| words.get(k).and_then(|w| w.parse::<u64>().ok());
                             tally.ran += 1;
@@ -245,7 +281,7 @@ fn supervise(args: &Args) -> Result<Tally, String> {
     let summary = format!(
         "inputs {} (seed {}, from {} to {}, solving every {}, {} seed files) in {:.0} s ({:.0} per second)\n\
          parsed {}, checked {}, missions solved {}\n\
-         panics {} {:?}\naborts {} {:?}\ntimeouts (> {} s) {} {:?}\n",
+         panics {} {:?}\naborts {} {:?}\ntimeouts (> {} s of CPU) {} {:?}\n",
         tally.ran,
         args.seed,
         args.from,
