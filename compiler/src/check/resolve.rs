@@ -89,52 +89,37 @@ impl Checker<'_> {
             Some((rel, _)) => format!("imported file `{rel}`"),
             None => format!("`{name}`"),
         };
+        // The file about to be registered: where the root's diagnostic points.
+        let here = dsl::FileId(self.sources.files.len() as u32);
+        let at = import.map_or(Span::new(here, 0, 0), |(_, s)| s);
         let (d, text) = match error {
             LoadError::NotUtf8 {
                 text,
                 valid_up_to,
                 byte,
             } => {
-                let at = Span::new(
-                    dsl::FileId(self.sources.files.len() as u32),
-                    valid_up_to,
-                    valid_up_to + '\u{FFFD}'.len_utf8(),
-                );
-                let d = Diagnostic::error("E0204", format!("{what} is not UTF-8 text"), at)
+                let bad = Span::new(here, valid_up_to, valid_up_to + '\u{FFFD}'.len_utf8());
+                let d = Diagnostic::error("E0204", format!("{what} is not UTF-8 text"), bad)
                     .with_label(format!("byte 0x{byte:02X} is not valid UTF-8 here"))
                     .with_note("source files are UTF-8 (ASCII is UTF-8)");
                 (d, text)
             }
-            LoadError::Io(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                let d = match import {
-                    Some((rel, span)) => Diagnostic::error(
-                        "E0204",
-                        format!("imported file not found: `{rel}`"),
-                        span,
-                    )
+            LoadError::Io(e) if e.kind() == std::io::ErrorKind::NotFound && import.is_some() => {
+                let rel = import.map(|(r, _)| r).unwrap_or_default();
+                let d = Diagnostic::error("E0204", format!("imported file not found: `{rel}`"), at)
                     .with_label(format!("looked for `{name}`"))
                     .with_note(e.to_string())
-                    .with_help("import paths are relative to the importing file"),
-                    None => Diagnostic::error(
-                        "E0204",
-                        format!("cannot read {what}: {e}"),
-                        Span::new(dsl::FileId(self.sources.files.len() as u32), 0, 0),
-                    ),
-                };
+                    .with_help("import paths are relative to the importing file");
                 (d, String::new())
             }
             other => {
-                let span = import.map(|(_, s)| s).unwrap_or(Span::new(
-                    dsl::FileId(self.sources.files.len() as u32),
-                    0,
-                    0,
-                ));
-                let d = Diagnostic::error("E0204", format!("cannot read {what}: {other}"), span)
-                    .with_label(match &other {
-                        LoadError::NotAFile => "only regular files are read".to_string(),
-                        LoadError::TooLarge { .. } => "too large to read".to_string(),
-                        _ => "unreadable".to_string(),
-                    });
+                let label = match &other {
+                    LoadError::NotAFile => "only regular files are read",
+                    LoadError::TooLarge { .. } => "too large to read",
+                    _ => "cannot be read",
+                };
+                let d = Diagnostic::error("E0204", format!("cannot read {what}: {other}"), at)
+                    .with_label(label);
                 (d, String::new())
             }
         };
