@@ -227,12 +227,13 @@ impl Checker<'_> {
             TimeOfFlight::Search { hi, .. } => (hi, "the top of the search bracket"),
             TimeOfFlight::Free { guess, .. } => (guess, "the guess"),
         };
-        let intervals = tf_max / step;
-        if intervals.is_finite() && intervals < MAX_NODES as f64 {
+        // As `discretize::node_count` counts them.
+        let intervals = (tf_max / step).round().max(1.0);
+        if intervals.is_finite() && intervals + 1.0 <= MAX_NODES as f64 {
             return true;
         }
         let nodes = if intervals.is_finite() && intervals < 1e15 {
-            format!("{} nodes", intervals.round() as u64 + 1)
+            format!("{} nodes", intervals as u64 + 1)
         } else {
             format!("about {} nodes", short(intervals))
         };
