@@ -80,6 +80,15 @@ pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
             return Err(unknown_unit(&f.symbol, f.span));
         };
         factor *= u.factor.powi(f.exponent);
+        if !(factor.is_finite() && factor > 0.0) {
+            // `km^120` is 1e360 m^120: not a float (and `km^-120` would be 0).
+            return Err(Diagnostic::error("E0105", "unit out of range", unit.span)
+                .with_label("its size in SI units does not fit a 64-bit float")
+                .with_note(format!(
+                    "`{}` in SI units overflows a 64-bit float, or underflows to zero",
+                    unit_text(unit)
+                )));
+        }
         dim = u
             .dim
             .pow(f.exponent)
@@ -87,6 +96,22 @@ pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
             .ok_or_else(|| exponent_out_of_range(f.span))?;
     }
     Ok((factor, dim))
+}
+
+/// A unit expression as written (`km^120`).
+fn unit_text(unit: &UnitExpr) -> String {
+    let mut out = String::new();
+    for (i, f) in unit.factors.iter().enumerate() {
+        if i > 0 {
+            out.push(if f.exponent < 0 { '/' } else { '*' });
+        }
+        out.push_str(&f.symbol);
+        let e = if i > 0 { f.exponent.abs() } else { f.exponent };
+        if e != 1 {
+            out.push_str(&format!("^{e}"));
+        }
+    }
+    out
 }
 
 /// E0105 for a dimension whose exponent passes ±[`MAX_EXPONENT`].
@@ -287,6 +312,11 @@ mod tests {
         assert_eq!(d(-127, 0, 0).per(d(1, 0, 0)), None);
         assert_eq!(d(2, 0, -1).pow(i32::MAX), None);
         assert_eq!(d(0, 0, -127).to_string(), "1/s^127");
+        // In range as a dimension, out of range as a number.
+        let e = eval_unit(&unit(&[("km", 120)])).unwrap_err();
+        assert_eq!(e.code, "E0105");
+        assert!(eval_unit(&unit(&[("km", -120)])).is_err());
+        assert!(eval_unit(&unit(&[("km", 100)])).is_ok());
     }
 
     #[test]

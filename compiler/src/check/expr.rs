@@ -338,6 +338,12 @@ impl Checker<'_> {
                     },
                     None => (1.0, Dim::NONE),
                 };
+                if !(value * f).is_finite() {
+                    let d = Diagnostic::error("E0104", "number too large in SI units", e.span)
+                        .with_label(format!("{value:e} × {f:e} does not fit a 64-bit float"));
+                    self.err(d);
+                    return Lowered::Poison;
+                }
                 Lowered::Val(self.konst(Tensor::scalar(value * f), dim, unit.is_none()))
             }
             ExprKind::Vector { elems, unit } => self.vector(cx, elems, unit.as_ref(), e.span),
