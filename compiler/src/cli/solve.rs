@@ -15,7 +15,7 @@ use dsl::{Diagnostic, Span};
 
 use super::{
     check_or_report, input_error, print_diagnostics, print_error, select_mission, write_stdout,
-    EXIT_INFEASIBLE, EXIT_INPUT, EXIT_OK, EXIT_SOLVER,
+    EXIT_INPUT, EXIT_OK, EXIT_SOLVER,
 };
 
 #[derive(Debug, clap::Args)]
@@ -142,11 +142,7 @@ pub fn run(args: Args) -> u8 {
             let failed = failure.diagnostics();
             print_diagnostics(sources, &failed);
             diagnostics.extend(failed);
-            let code = match failure {
-                compiler::solve::Failure::Input(_) => EXIT_INPUT,
-                compiler::solve::Failure::Infeasible { .. } => EXIT_INFEASIBLE,
-                compiler::solve::Failure::Solver { .. } => EXIT_SOLVER,
-            };
+            let code = u8::try_from(failure.exit_code()).unwrap_or(EXIT_SOLVER);
             if !args.json {
                 return code;
             }
