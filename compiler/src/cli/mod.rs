@@ -93,9 +93,11 @@ pub fn print_diagnostics(sources: &SourceMap, diagnostics: &[Diagnostic]) {
     let _ = out.flush();
 }
 
-/// Prints an error that has no place in a source file (`error: …` on stderr).
+/// Prints an error that has no place in a source file (`error: …` on stderr); control
+/// characters (of a file name, say) are shown as escapes.
 pub fn print_error(message: impl std::fmt::Display) {
-    let _ = writeln!(std::io::stderr(), "error: {message}");
+    let text = message.to_string();
+    let _ = writeln!(std::io::stderr(), "error: {}", render::visible(&text));
 }
 
 /// Why writing a command's result to stdout stopped.
