@@ -20,7 +20,8 @@ pub fn run(args: Args) -> u8 {
             Err(e) => e.exit_code(EXIT_OK),
         },
         None => {
-            let mut text = format!("error: no diagnostic code `{}`\n", args.code.trim());
+            let code = compiler::render::visible(args.code.trim()).into_owned();
+            let mut text = format!("error: no diagnostic code `{code}`\n");
             text.push_str("help: the known codes are:\n");
             for doc in codes::all() {
                 text.push_str(&format!("  {}  {}\n", doc.code, doc.title));
