@@ -86,9 +86,13 @@ const m_dry = Lander.drymass     // error: `Lander` has no field `drymass`
     },
     CodeDoc {
         code: "E0204",
-        title: "imported file not found",
+        title: "file not found or not readable",
         explanation: "\
-An `import \"path\"` names a file that could not be read. Import paths are relative to the file \
+An `import \"path\"` (or the file named on the command line) could not be read: it does not \
+exist, it is a directory, a FIFO or a device (only regular files are read), it is larger than \
+4 MiB, or it is not UTF-8 text (the diagnostic points at the first invalid byte). An import must \
+also name a `.descent` file (a link is judged by the file it points to): any other file is not \
+read at all, so that no diagnostic can show a line of it. Import paths are relative to the file \
 that contains the `import`, not to the current directory, and use `/` as separator on every \
 platform.
 
@@ -251,10 +255,11 @@ const h = climb(0 m)
         title: "`--set` names no input of the mission",
         explanation: "\
 `descent solve --set NAME=VALUE` overrides a mission's `input NAME = …`; the NAME given is not an \
-input of the selected mission. Only inputs can be overridden: constants, record fields and \
-model params are compiled into the problem.
+input of the selected mission, or the text is not of the form NAME=VALUE at all. Only inputs can \
+be overridden: constants, record fields and model params are compiled into the problem.
 
-Fix: correct the name, or turn the constant into an `input` in the mission.",
+Fix: correct the name (or write `--set NAME=VALUE`), or turn the constant into an `input` in the \
+mission.",
         example: "\
 mission M {
     input r0 = [2000, 0, 1500] m
@@ -292,6 +297,41 @@ Fix: write one of `x`, `y`, `z`.",
 mission M {
     frame up = w            // error: `w` is not an axis; expected `x`, `y` or `z`
 }
+",
+    },
+    CodeDoc {
+        code: "E0217",
+        title: "imports or `def` calls nested too deeply",
+        explanation: "\
+Two chains are limited so that checking can never run out of stack: a chain of imports (a file \
+that imports a file that imports a file …) may hold 64 files, and an expression may nest 512 \
+levels deep counting through the `def`s it calls (a `def` is inlined where it is called, so a \
+`def` calling a `def` calling a `def` … nests its bodies). Consts and records have no such \
+limit: they are evaluated in dependency order, whatever order the file writes them in.
+
+Fix: import shared files from one place instead of through a chain; write a long chain of \
+`def`s as fewer `def`s, or name intermediate values with `let` in a model.",
+        example: "\
+def d0(x) = d1(x) + 1 m
+def d1(x) = d2(x) + 1 m
+// … d2 to d599, each calling the next …
+const h = d0(0 m)                  // error: nested more than 512 levels deep
+",
+    },
+    CodeDoc {
+        code: "E0218",
+        title: "`--mission` selects no mission",
+        explanation: "\
+`descent solve` and `descent emit` work on one mission of the file. `--mission NAME` must name \
+one of its missions; it may be left out only when the file holds exactly one. The message \
+lists the missions of the file (or says that it has none: a file of shared bodies and vehicles \
+is checked, not solved).
+
+Fix: give `--mission` with one of the listed names, or solve the file that holds the mission.",
+        example: "\
+// file two.descent holds `mission Fig5 { … }` and `mission Fig6 { … }`
+// descent solve two.descent              error: holds 2 missions: say which one
+// descent solve two.descent --mission Fig8   error: has no mission `Fig8`
 ",
     },
     CodeDoc {
@@ -398,7 +438,9 @@ model m1 {
 The operands have incompatible shapes. `+ -` and comparisons need equal shapes (a vector and a \
 scalar are not added element-wise: write `v + [1, 1, 1] m/s` rather than `v + 1 m/s`; a bare \
 `0` compares with anything); `*` multiplies a scalar by anything, a matrix by a vector or a \
-matrix of matching size; `/` divides by a scalar only. `mat3 * vec2` and `vec3 + vec2` fail.
+matrix of matching size; `/` divides by a scalar only. `mat3 * vec2` and `vec3 + vec2` fail. \
+A value also has at most 65536 entries (a `vec65536`, a 256×256 matrix): `diag` of 20,000 \
+values, or the product of a long column by a long row, is refused before it is built.
 
 Fix: check the shapes in the labels; select components with a swizzle (`r.xy`, `horizontal(r)`) \
 or take a norm where a scalar is meant.",
@@ -507,7 +549,10 @@ mission M {
 A setting's value has the wrong kind: `step` is a duration (`1 s`), `nodes` a whole number ≥ 2, \
 `time` a duration or `search(a .. b)` / `free(guess = …)`, `method` one of `trapezoid foh zoh`, \
 `iterations` a whole number, `trust_region`, `virtual_control` and `tolerance` positive numbers, \
-solver tolerances positive numbers and `max_iter` a whole number.
+solver tolerances positive numbers and `max_iter` a whole number, each in the range the solver \
+accepts. A grid holds at most 100 000 nodes: `nodes = …`, and `step = …` at the longest tf a \
+solve may try (`step = 1e-5 s` with `time = search(20 s .. 150 s)` would make 15 million); \
+under successive convexification also at most 200 000 states and controls over the nodes.
 
 Fix: write the value with the type and unit the key expects (see the settings tables in \
 docs/language.md).",
@@ -794,6 +839,23 @@ mission M {
 }
 ",
     },
+    CodeDoc {
+        code: "E0507",
+        title: "model without states or controls",
+        explanation: "\
+A model is the dynamics of an optimal-control problem: states that evolve by their `der` \
+equations and controls chosen at every node. A model with neither (only params, lets or \
+outputs) leaves a mission nothing to decide and nothing to integrate, so no cone program can \
+be built for it.
+
+Fix: declare the states with their `der` equations and the controls, or use the prelude's \
+`point_mass` or `rigid_body`.",
+        example: "\
+model empty {                   // error: no states and no controls
+    param k: scalar = 1
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E06xx problem level
     CodeDoc {
@@ -1054,11 +1116,11 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0219", "E0301", "E0302", "E0303", "E0304", "E0305",
-        "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
-        "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0601",
-        "E0602", "E0603", "E0604", "E0605", "E0606", "W0101", "W0201", "W0202", "W0601", "W0602",
-        "W0603",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0219", "E0301", "E0302", "E0303",
+        "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313",
+        "E0314", "E0315", "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505",
+        "E0506", "E0507", "E0601", "E0602", "E0603", "E0604", "E0605", "E0606", "W0101", "W0201",
+        "W0202", "W0601", "W0602", "W0603",
     ];
 
     #[test]
@@ -1211,8 +1273,9 @@ mod tests {
 mod example_tests {
     use super::*;
 
-    /// Codes whose example needs more than one file, the command line or a solve.
-    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214"];
+    /// Codes whose example needs more than one file, the command line, a solve, or a chain
+    /// too long to print (E0217: tests/ui/names/def_chain_too_deep.descent).
+    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218"];
 
     /// The example of every code the checker can report produces that code when checked.
     #[test]
@@ -1223,7 +1286,7 @@ mod example_tests {
                 || doc.code.starts_with("E03")
                 || matches!(
                     doc.code,
-                    "E0404" | "E0501" | "E0502" | "E0503" | "W0101" | "W0201" | "W0202"
+                    "E0404" | "E0501" | "E0502" | "E0503" | "E0507" | "W0101" | "W0201" | "W0202"
                 );
             if !family_checked || NOT_CHECKABLE.contains(&doc.code) {
                 continue;

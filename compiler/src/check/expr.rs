@@ -24,7 +24,7 @@ use crate::ir::{BinaryOp, ConstraintExpr, Dim, ExprId, Node, Relation, Shape, Te
 use crate::units;
 
 use super::resolve::BUILTIN_VALUES;
-use super::{shape_name, suggest, Checker, ItemId, ItemTag};
+use super::{shape_name, suggest, Checker, ItemId, ItemTag, MAX_ELEMENTS};
 
 /// A lowered value: a node of the current arena with its shape and dimension.
 #[derive(Debug, Clone, Copy)]
@@ -136,6 +136,22 @@ const TIME: Dim = Dim {
     time: 1,
 };
 
+/// How deeply lowerings may nest, `def` inlining included (E0217). The parser allows one
+/// expression 256 levels (E0110); twice that leaves room for `def`s calling `def`s while
+/// staying far inside a 2 MiB thread stack.
+pub(crate) const MAX_LOWER_DEPTH: u32 = 512;
+
+/// E0305 for a value of more than [`MAX_ELEMENTS`] entries.
+fn too_large(shape: Shape, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "E0305",
+        format!("{} is too large a value", shape_name(shape)),
+        span,
+    )
+    .with_label(format!("{} entries; at most {MAX_ELEMENTS}", shape.len()))
+    .with_note("every entry is a number of the cone program at every node")
+}
+
 fn children(node: &Node) -> Vec<ExprId> {
     match node {
         Node::Unary(_, a) | Node::Select(a, _) => vec![*a],
@@ -151,6 +167,11 @@ impl Checker<'_> {
 
     /// Interns `node`, folding it to a constant when all its children are constants.
     pub fn mk(&mut self, node: Node, shape: Shape, dim: Dim) -> ExprId {
+        if shape.len() > MAX_ELEMENTS {
+            // Never folded (that would allocate it): [`Checker::value`] reports it.
+            self.oversized.get_or_insert(shape);
+            return self.arena.intern(node, shape, dim);
+        }
         let kids = children(&node);
         let foldable = !kids.is_empty() && kids.iter().all(|&k| self.arena.as_const(k).is_some());
         let id = self.arena.intern(node, shape, dim);
@@ -224,6 +245,10 @@ impl Checker<'_> {
     pub fn value(&mut self, cx: &Cx, e: &Expr) -> Option<Val> {
         let outer = std::mem::take(&mut self.bad_fold);
         let lowered = self.lower(cx, e);
+        if let Some(shape) = self.oversized.take() {
+            self.err(too_large(shape, e.span));
+            return None;
+        }
         if std::mem::replace(&mut self.bad_fold, outer) {
             let d = Diagnostic::error("E0315", "this constant is not a finite number", e.span)
                 .with_label("division by zero, or a function outside its domain")
@@ -260,7 +285,47 @@ impl Checker<'_> {
         }
     }
 
+    /// Lowers `e`, counting how deeply lowerings nest: `def`s are inlined where they are
+    /// called, so a chain of `def`s calling one another nests without any one expression
+    /// being deep. Past [`MAX_LOWER_DEPTH`] it is E0217 instead of a stack overflow.
     pub fn lower(&mut self, cx: &Cx, e: &Expr) -> Lowered {
+        if self.depth >= MAX_LOWER_DEPTH {
+            if std::mem::replace(&mut self.too_deep, true) {
+                // Reported once per outermost expression.
+                return Lowered::Poison;
+            }
+            let mut d = Diagnostic::error(
+                "E0217",
+                format!("expression nested more than {MAX_LOWER_DEPTH} levels deep"),
+                e.span,
+            )
+            .with_label("too deep")
+            .with_note(format!(
+                "the limit counts through inlined `def`s ({} nested here)",
+                self.def_stack.len()
+            ));
+            if let Some(&first) = self.def_stack.first() {
+                let name = self.items[first].name.clone();
+                d = d.with_secondary(
+                    self.items[first].span,
+                    format!("the chain of calls starts with `{name}`"),
+                );
+            }
+            self.err(d.with_help(
+                "write the chain out in fewer levels, or name intermediate values with `let` in a model",
+            ));
+            return Lowered::Poison;
+        }
+        self.depth += 1;
+        let out = self.lower_here(cx, e);
+        self.depth -= 1;
+        if self.depth == 0 {
+            self.too_deep = false;
+        }
+        out
+    }
+
+    fn lower_here(&mut self, cx: &Cx, e: &Expr) -> Lowered {
         match &e.kind {
             ExprKind::Number { value, unit, .. } => {
                 let (f, dim) = match unit {
@@ -273,6 +338,12 @@ impl Checker<'_> {
                     },
                     None => (1.0, Dim::NONE),
                 };
+                if !(value * f).is_finite() {
+                    let d = Diagnostic::error("E0104", "number too large in SI units", e.span)
+                        .with_label(format!("{value:e} × {f:e} does not fit a 64-bit float"));
+                    self.err(d);
+                    return Lowered::Poison;
+                }
                 Lowered::Val(self.konst(Tensor::scalar(value * f), dim, unit.is_none()))
             }
             ExprKind::Vector { elems, unit } => self.vector(cx, elems, unit.as_ref(), e.span),
@@ -489,9 +560,9 @@ impl Checker<'_> {
         let Some(i) = self.value(cx, index) else {
             return Lowered::Poison;
         };
-        let k = match self.const_of(&i) {
+        let x = match self.const_of(&i) {
             Some(t) if t.shape == Shape::Scalar && t.data[0] >= 0.0 && t.data[0].fract() == 0.0 => {
-                t.data[0] as usize
+                t.data[0]
             }
             _ => {
                 let d =
@@ -506,10 +577,17 @@ impl Checker<'_> {
             Shape::Matrix(r, _) => r,
             Shape::Scalar => 0,
         };
-        if k >= len {
+        if x >= len as f64 {
+            // As written: an index past 2^53 is no longer a whole number in f64, and one past
+            // usize::MAX would print as 18446744073709551615 after a cast.
+            let shown = if x < 9.007_199_254_740_992e15 {
+                format!("{x}")
+            } else {
+                format!("{x:e}")
+            };
             let d = Diagnostic::error(
                 "E0307",
-                format!("index {k} is out of range for {}", shape_name(v.shape)),
+                format!("index {shown} is out of range for {}", shape_name(v.shape)),
                 index.span,
             )
             .with_label(if len == 0 {
@@ -520,6 +598,7 @@ impl Checker<'_> {
             self.err(d);
             return Lowered::Poison;
         }
+        let k = x as usize;
         let ix = match v.shape {
             Shape::Matrix(_, c) => (k * c..k * c + c).collect(),
             _ => vec![k],
@@ -623,7 +702,10 @@ impl Checker<'_> {
         let bare = unit.is_none() && vals.iter().all(|(v, _)| v.bare);
         let ids = vals.iter().map(|(v, _)| v.id).collect();
         let mut v = self.val(Node::Stack(ids), shape, dim, bare);
-        let full = dim.times(udim);
+        let Some(full) = dim.times(udim) else {
+            self.err(units::exponent_out_of_range(span));
+            return Lowered::Poison;
+        };
         if factor != 1.0 {
             let f = self.konst(Tensor::scalar(factor), udim, false);
             v = self.val(Node::Binary(BinaryOp::Mul, f.id, v.id), shape, full, false);
@@ -855,7 +937,10 @@ impl Checker<'_> {
                         return r;
                     }
                 };
-                let dim = a.dim.times(b.dim);
+                let Some(dim) = a.dim.times(b.dim) else {
+                    self.err(units::exponent_out_of_range(op_span));
+                    return Lowered::Poison;
+                };
                 Lowered::Val(self.val(
                     Node::Binary(BinaryOp::Mul, a.id, b.id),
                     shape,
@@ -874,7 +959,10 @@ impl Checker<'_> {
                     self.err(d);
                     return Lowered::Poison;
                 }
-                let dim = a.dim.per(b.dim);
+                let Some(dim) = a.dim.per(b.dim) else {
+                    self.err(units::exponent_out_of_range(op_span));
+                    return Lowered::Poison;
+                };
                 Lowered::Val(self.val(
                     Node::Binary(BinaryOp::Div, a.id, b.id),
                     a.shape,
@@ -898,7 +986,13 @@ impl Checker<'_> {
                     .filter(|x| x.fract() == 0.0 && x.abs() <= 64.0)
                     .map(|x| x as i32);
                 let dim = match k {
-                    Some(k) => a.dim.pow(k),
+                    Some(k) => match a.dim.pow(k) {
+                        Some(d) => d,
+                        None => {
+                            self.err(units::exponent_out_of_range(op_span));
+                            return Lowered::Poison;
+                        }
+                    },
                     None if a.dim.is_none() || !self.dims_on => a.dim,
                     None => {
                         let d = Diagnostic::error(
@@ -1117,6 +1211,15 @@ impl Checker<'_> {
         }
     }
 
+    /// The dimension of a product, quotient or power, or E0105 when an exponent leaves
+    /// ±127 ([`units::MAX_EXPONENT`]).
+    fn dim_op(&mut self, dim: Option<Dim>, span: Span) -> Option<Dim> {
+        if dim.is_none() {
+            self.err(units::exponent_out_of_range(span));
+        }
+        dim
+    }
+
     fn wrong_arg(&mut self, name: &str, want: &str, v: &Val, span: Span) -> Option<Val> {
         let d = Diagnostic::error(
             "E0306",
@@ -1244,10 +1347,11 @@ impl Checker<'_> {
                         s[1],
                     );
                 }
+                let dim = self.dim_op(a.dim.times(b.dim), span)?;
                 self.val(
                     Node::Binary(BinaryOp::Dot, a.id, b.id),
                     Shape::Scalar,
-                    a.dim.times(b.dim),
+                    dim,
                     a.bare && b.bare,
                 )
             }
@@ -1258,10 +1362,11 @@ impl Checker<'_> {
                         return self.wrong_arg(name, "vec3 arguments", x, sx);
                     }
                 }
+                let dim = self.dim_op(a.dim.times(b.dim), span)?;
                 self.val(
                     Node::Binary(BinaryOp::Cross, a.id, b.id),
                     Shape::Vector(3),
-                    a.dim.times(b.dim),
+                    dim,
                     a.bare && b.bare,
                 )
             }
@@ -1322,7 +1427,8 @@ impl Checker<'_> {
                     return None;
                 }
                 if name == "inv" {
-                    let v = self.val(un(UnaryOp::Inv), a.shape, Dim::NONE.per(a.dim), false);
+                    let dim = self.dim_op(Dim::NONE.per(a.dim), span)?;
+                    let v = self.val(un(UnaryOp::Inv), a.shape, dim, false);
                     if self.const_of(&a).is_some() && self.const_of(&v).is_none() {
                         let d = Diagnostic::error("E0312", "`inv` of a singular matrix", s[0])
                             .with_label("this matrix has no inverse");
@@ -1336,6 +1442,10 @@ impl Checker<'_> {
             }
             "diag" => {
                 let n = v.len();
+                if n.saturating_mul(n) > MAX_ELEMENTS {
+                    self.err(too_large(Shape::Matrix(n, n), span));
+                    return None;
+                }
                 let mut dim = None;
                 for (x, sx) in v.iter().zip(s) {
                     if x.shape != Shape::Scalar {
@@ -1398,9 +1508,11 @@ impl Checker<'_> {
                     self.needs_mission(name, span)?;
                 }
                 if name == "integral" {
-                    self.val(Node::Integral(a.id), a.shape, a.dim.times(TIME), false)
+                    let dim = self.dim_op(a.dim.times(TIME), span)?;
+                    self.val(Node::Integral(a.id), a.shape, dim, false)
                 } else {
-                    self.val(Node::Rate(a.id), a.shape, a.dim.per(TIME), false)
+                    let dim = self.dim_op(a.dim.per(TIME), span)?;
+                    self.val(Node::Rate(a.id), a.shape, dim, false)
                 }
             }
             _ => return None,

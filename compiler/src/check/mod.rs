@@ -36,6 +36,7 @@ use crate::ir;
 use crate::source::{FileLoader, SourceMap};
 
 pub(crate) use expr::{Cx, Lowered, Val};
+pub use resolve::normalize;
 
 /// Everything one check produced.
 #[derive(Debug, Clone)]
@@ -55,17 +56,12 @@ pub fn check(root: &Path, loader: &dyn FileLoader) -> CheckResult {
     let name = root.display().to_string();
     match loader.load(&root) {
         Ok(text) => {
-            let f = ck.load_file(name, root, text);
+            let identity = loader.canonical(&root).unwrap_or_else(|| root.clone());
+            let f = ck.load_file(name, root, identity, text);
             ck.run(f)
         }
         Err(e) => {
-            // An empty source for the root, so that the diagnostic names it.
-            let fid = ck.sources.add(name.clone(), root, String::new());
-            let d = Diagnostic::error(
-                "E0204",
-                format!("cannot read `{name}`: {e}"),
-                Span::new(fid, 0, 0),
-            );
+            let d = ck.unreadable(name, root, e, None);
             ck.diags.push(d);
             ck.finish(None)
         }
@@ -78,7 +74,7 @@ pub fn check_source(name: &str, text: &str) -> CheckResult {
     let loader = crate::source::MemoryLoader::default();
     let mut ck = Checker::new(&loader);
     let path = resolve::normalize(Path::new(name));
-    let f = ck.load_file(name.to_string(), path, text.to_string());
+    let f = ck.load_file(name.to_string(), path.clone(), path, text.to_string());
     ck.run(f)
 }
 
@@ -259,6 +255,11 @@ pub(crate) fn shape_name(s: ir::Shape) -> String {
     }
 }
 
+/// Most entries of one value (a `vec65536`, a 256×256 matrix): a longer vector type or a
+/// larger `diag(…)` or product is E0305. Every entry becomes numbers of the cone program at
+/// every node, so this is already far beyond any problem a solver can take.
+pub(crate) const MAX_ELEMENTS: usize = 65536;
+
 // ---------------------------------------------------------------------------------------------
 // The checker's tables
 
@@ -373,14 +374,21 @@ pub(crate) struct Checker<'l> {
     pub arena: ir::ExprArena,
     /// `def`s being inlined (recursion is E0213).
     pub def_stack: Vec<ItemId>,
-    /// Paths being loaded (import cycle detection).
-    pub loading: Vec<(PathBuf, Span)>,
-    /// Normalized path → file index, so a file imported twice is read once.
+    /// Files being loaded, outermost first (import cycle detection).
+    pub loading: Vec<resolve::Loading>,
+    /// File identity ([`FileLoader::canonical`]) → file index, so a file imported twice, by
+    /// whatever path, is read once.
     pub loaded: HashMap<PathBuf, usize>,
     /// Items referred to at least once (W0201 for the rest of the root file).
     pub used: std::collections::HashSet<ItemId>,
     /// Set when folding constants gave a value that is not finite (`1 / 0`, `sqrt(-1)`).
     pub bad_fold: bool,
+    /// How deeply [`Checker::lower`] calls nest right now (E0217 past a limit).
+    pub depth: u32,
+    /// E0217 was reported inside the current outermost expression.
+    pub too_deep: bool,
+    /// Set when a node of more than [`MAX_ELEMENTS`] entries was built (E0305).
+    pub oversized: Option<ir::Shape>,
 }
 
 impl<'l> Checker<'l> {
@@ -402,10 +410,14 @@ impl<'l> Checker<'l> {
             loaded: HashMap::new(),
             used: std::collections::HashSet::new(),
             bad_fold: false,
+            depth: 0,
+            too_deep: false,
+            oversized: None,
         };
         let text = crate::prelude::prelude_source().to_string();
         let f = ck.load_file(
             crate::prelude::PRELUDE_NAME.to_string(),
+            PathBuf::from(crate::prelude::PRELUDE_NAME),
             PathBuf::from(crate::prelude::PRELUDE_NAME),
             text,
         );
@@ -421,6 +433,7 @@ impl<'l> Checker<'l> {
 
     /// Steps 2 and 3 for the root file `root`.
     fn run(mut self, root: usize) -> CheckResult {
+        self.evaluate_in_dependency_order();
         for f in 0..self.files.len() {
             self.check_items(f);
         }

@@ -11,7 +11,7 @@ use dsl::{Diagnostic, Span};
 use crate::ir::{self, Dim, ExprArena, ExprId, Node, OutputKind, Shape};
 use crate::units;
 
-use super::{shape_name, suggest, Checker, Cx, ItemId, Val};
+use super::{shape_name, suggest, Checker, Cx, ItemId, Val, MAX_ELEMENTS};
 
 /// A model instantiated in a mission.
 pub(crate) struct ModelInstance {
@@ -19,9 +19,6 @@ pub(crate) struct ModelInstance {
     /// States, controls, lets and outputs by name, for the mission's scope.
     pub names: Vec<(String, Val)>,
 }
-
-/// Longest vector type accepted (a state of this size is already far beyond any solver).
-const MAX_LEN: usize = 65536;
 
 const TIME: Dim = Dim {
     length: 0,
@@ -43,9 +40,9 @@ impl Checker<'_> {
             None => Dim::NONE,
         };
         if let TypeKind::Vec(n) = ty.kind {
-            if n > MAX_LEN {
+            if n > MAX_ELEMENTS {
                 let d = Diagnostic::error("E0305", format!("`vec{n}` is too long"), ty.span)
-                    .with_label(format!("at most vec{MAX_LEN}"));
+                    .with_label(format!("at most vec{MAX_ELEMENTS}"));
                 self.err(d);
                 return None;
             }
@@ -171,6 +168,26 @@ impl Checker<'_> {
                 };
                 cx.locals.push((name.name.clone(), v));
             }
+        }
+        let moves = stmts.iter().any(|st| {
+            matches!(
+                st.kind,
+                ModelStmtKind::State { .. } | ModelStmtKind::Control { .. }
+            )
+        });
+        if !moves {
+            let d = Diagnostic::error(
+                "E0507",
+                format!(
+                    "model `{}` has no states and no controls",
+                    self.items[item].name
+                ),
+                self.items[item].span,
+            )
+            .with_label("nothing here is a decision or evolves in time")
+            .with_note("a mission optimizes the controls of a model's states over a horizon")
+            .with_help("declare `state x: scalar[m]` with its `der x = …`, or a `control`");
+            self.err(d);
         }
         self.instantiate(item, cx);
         let after = self.diags.iter().filter(|d| d.is_error()).count();
@@ -450,7 +467,11 @@ impl Checker<'_> {
                         continue;
                     };
                     let s = &states[i];
-                    let want = s.dim.per(TIME);
+                    let Some(want) = s.dim.per(TIME) else {
+                        self.err(units::exponent_out_of_range(st.span));
+                        ok = false;
+                        continue;
+                    };
                     let bad_shape = v.shape != s.shape;
                     let bad_dim = self.dims_on && v.dim != want && !self.is_bare_zero(&v);
                     if bad_shape || bad_dim {
