@@ -353,6 +353,65 @@ table Wind(h: m) -> vec3[m/s] {      // error: tables are not checked yet
 }
 ",
     },
+    CodeDoc {
+        code: "E0220",
+        title: "a closed-loop item names something that is not there",
+        explanation: "\
+A `simulation` flies one mission (`mission NAME`), a `campaign` repeats one simulation \
+(`simulation NAME`) and a `sweep` varies one mission or simulation; each of these lines is \
+required and must name an item of that kind in the root file (imported files' missions are not \
+checked or run). A dispersion (`disperse { NAME ~ … }`) or a varied parameter (`vary NAME by \
+…`) must name an `input` of the simulated mission (`r0`) or a field of a `body` or `vehicle` \
+(`Lander.thrust_max`): those are the values a run can change before it solves the guidance.
+
+Fix: name an existing item or value; the note lists the mission's inputs.",
+        example: "\
+mission Fig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5e-4 s/m)
+    input r0 = [2000, 0, 1500] m
+    initial { r = r0   v = [100, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4972 N .. 13260 N }
+    horizon { step = 1 s   time = search(20 s .. 150 s) }
+}
+simulation Loop { mission Fig7 }
+campaign Dispersed {
+    simulation Loop
+    disperse { v0 ~ normal(v0, 1 m/s) }   // error: Fig7 has no input `v0`
+}
+",
+    },
+    CodeDoc {
+        code: "E0221",
+        title: "unknown or repeated key in a closed-loop item",
+        explanation: "\
+The statements of `simulation`, `campaign` and `sweep` items have fixed keys: a simulation's \
+settings `step` and `end`; `control pid { rate  preset  kp  ki  kd  anti_windup }`; `replan { \
+every }`; the error targets `thrust_scale`, `thrust_noise`, `thrust_pointing`, `nav.r`, `nav.v`, \
+`nav.m` (optionally `per step`); the recorded values `fuel`, `landing_error`, \
+`touchdown_speed`, `tilt`, `final_time`, `max_tracking_error`, `replans` (or the expressions \
+`norm(horizontal(final(r)))` and `norm(final(v))`); a campaign's `runs`, `seed`, \
+`fuel_capacity`, `max_miss`. Anything else, or a key given twice, is this error: an ignored \
+typo would silently run a different experiment.
+
+Fix: use one of the keys listed in the note (a suggestion is given for a near miss).",
+        example: "\
+mission Fig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5e-4 s/m)
+    input r0 = [2000, 0, 1500] m
+    initial { r = r0   v = [100, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4972 N .. 13260 N }
+    horizon { step = 1 s   time = search(20 s .. 150 s) }
+}
+simulation Loop {
+    mission Fig7
+    control pid { rate = 20 Hz   kq = 0.4 }   // error: unknown pid key `kq`
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {
@@ -631,6 +690,59 @@ Fix: compute the value from literals, constants and record fields only; to refer
 trajectory, write a constraint or an `output` in the mission instead.",
         example: "\
 const half_time = tf / 2          // error: `tf` is not known outside a mission
+",
+    },
+    CodeDoc {
+        code: "E0316",
+        title: "a distribution that cannot be drawn",
+        explanation: "\
+`normal(mean, sd)` needs σ ≥ 0 and `uniform(a, b)` needs a ≤ b (after a relative `%` parameter \
+is resolved against the nominal); each takes exactly two arguments, in the unit of what is \
+drawn. σ = 0 and a = b are allowed (they draw the nominal). In `errors { … }` the values are \
+absolute: `%` has no nominal there. Only `normal` and `uniform` exist.
+
+Fix: give a non-negative standard deviation, or bounds in increasing order.",
+        example: "\
+mission Fig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5e-4 s/m)
+    input r0 = [2000, 0, 1500] m
+    initial { r = r0   v = [100, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4972 N .. 13260 N }
+    horizon { step = 1 s   time = search(20 s .. 150 s) }
+}
+simulation Loop {
+    mission Fig7
+    errors { thrust_noise ~ normal(100 N, -25 N) per step }   // error: σ < 0
+}
+",
+    },
+    CodeDoc {
+        code: "E0317",
+        title: "a closed-loop setting outside its domain",
+        explanation: "\
+A simulation's `step` and `end`, a controller's `rate` and a re-plan's `every` must be positive; \
+the controller may not update more often than the truth is integrated (rate ≤ 1 / step: the \
+command is held between updates, and an update inside one truth step would be lost); a \
+campaign's `runs` is a whole number ≥ 1 and its `seed` a whole number ≥ 0 (below 2⁵³).
+
+Fix: lower the controller rate or make the truth step smaller; give whole counts.",
+        example: "\
+mission Fig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5e-4 s/m)
+    input r0 = [2000, 0, 1500] m
+    initial { r = r0   v = [100, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4972 N .. 13260 N }
+    horizon { step = 1 s   time = search(20 s .. 150 s) }
+}
+simulation Loop {
+    mission Fig7
+    step = 100 ms
+    control pid { rate = 20 Hz }   // error: 20 Hz is above the truth's 10 Hz
+}
 ",
     },
     // -----------------------------------------------------------------------------------------
@@ -1029,17 +1141,16 @@ mission M {
     },
     CodeDoc {
         code: "W0202",
-        title: "`simulation`, `campaign` and `sweep` items are not checked or run by this version",
+        title: "`simulation`, `campaign` and `sweep` items were not checked (no longer reported)",
         explanation: "\
-The parser reads the closed-loop items of LANGUAGE.md §7 (`simulation`, `campaign`, `sweep`) and \
-the checker registers their names (a second item of the same name is E0201), but this version \
-neither checks them (the mission, truth model, controller, distributions and recorded values \
-they name) nor runs them: `descent solve` solves the file's missions as if they were absent. \
-They arrive with the closed-loop and Monte Carlo work (`descent simulate`, `campaign`, `sweep`).
+Earlier versions read the closed-loop items of LANGUAGE.md §7 without checking or running them \
+and said so with this warning. They are now checked (E0220, E0221, E0316, E0317 and the unit \
+codes) and run by `descent simulate`, `descent campaign` and `descent sweep`. The code is kept \
+so that older reports and scripts still resolve it.
 
-Fix: nothing to do for the missions of the file; the item is kept for when it can run.",
+Fix: nothing to do.",
         example: "\
-simulation Loop {                    // warning: not checked or run by this version
+simulation Loop {                    // was: not checked or run by this version
     mission Fig7
     step = 10 ms
 }
@@ -1116,11 +1227,11 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0219", "E0301", "E0302", "E0303",
-        "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313",
-        "E0314", "E0315", "E0401", "E0402", "E0403", "E0501", "E0502", "E0503", "E0504", "E0505",
-        "E0506", "E0507", "E0601", "E0602", "E0603", "E0604", "E0605", "E0606", "W0101", "W0201",
-        "W0202", "W0601", "W0602", "W0603",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0219", "E0220", "E0221", "E0301",
+        "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311",
+        "E0312", "E0313", "E0314", "E0315", "E0316", "E0317", "E0401", "E0402", "E0403", "E0501",
+        "E0502", "E0503", "E0504", "E0505", "E0506", "E0507", "E0601", "E0602", "E0603", "E0604",
+        "E0605", "E0606", "W0101", "W0201", "W0202", "W0601", "W0602", "W0603",
     ];
 
     #[test]
@@ -1286,7 +1397,7 @@ mod example_tests {
                 || doc.code.starts_with("E03")
                 || matches!(
                     doc.code,
-                    "E0404" | "E0501" | "E0502" | "E0503" | "E0507" | "W0101" | "W0201" | "W0202"
+                    "E0404" | "E0501" | "E0502" | "E0503" | "E0507" | "W0101" | "W0201"
                 );
             if !family_checked || NOT_CHECKABLE.contains(&doc.code) {
                 continue;

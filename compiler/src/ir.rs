@@ -387,10 +387,193 @@ pub enum OutputKind {
 // ---------------------------------------------------------------------------------------------
 // Missions
 
-/// The whole checked program: every mission of the root file (imports resolved).
-#[derive(Debug, Clone)]
+/// The whole checked program: every mission of the root file (imports resolved), and its
+/// closed-loop items (`simulation`, `campaign`, `sweep`; [`crate::ir::Simulation`] …).
+#[derive(Debug, Clone, Default)]
 pub struct Program {
     pub missions: Vec<Mission>,
+    pub simulations: Vec<Simulation>,
+    pub campaigns: Vec<Campaign>,
+    pub sweeps: Vec<Sweep>,
+}
+
+impl Program {
+    pub fn mission(&self, name: &str) -> Option<&Mission> {
+        self.missions.iter().find(|m| m.name == name)
+    }
+
+    pub fn simulation(&self, name: &str) -> Option<&Simulation> {
+        self.simulations.iter().find(|s| s.name == name)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Closed loop (docs/language.md §13.2)
+
+/// A checked `simulation` item: the guidance of `mission` flown against a truth model.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    pub name: String,
+    pub doc: Option<String>,
+    pub span: Span,
+    /// The mission whose solution is the reference (a mission of the root file).
+    pub mission: String,
+    /// `truth MODEL(params)`: the truth model as a mission of its own (the flown mission's
+    /// frame, no inputs, constraints or objectives) so that `tape_build` and the structural
+    /// roles apply to it; `None`: the mission's own model.
+    pub truth: Option<Box<Mission>>,
+    /// Truth integration step (RK4), s (`step`, default 10 ms).
+    pub step: f64,
+    /// End of the flight, s after the start (`end`); default the reference's final time.
+    pub end: Option<f64>,
+    pub control: Control,
+    /// `replan { every = … }`: re-plan period, s.
+    pub replan: Option<f64>,
+    /// `errors { … }`: one spec per draw, in file order.
+    pub errors: Vec<runtime::sim::ErrorSpec>,
+    /// `record { … }`: the values reported per run, in file order.
+    pub record: Vec<RecordValue>,
+}
+
+/// `control pid { … }`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Control {
+    /// Controller rate, Hz (`rate`, default 20 Hz).
+    pub rate: f64,
+    pub gains: Gains,
+    /// Conditional-integration anti-windup (`anti_windup`, default on).
+    pub anti_windup: bool,
+    pub span: Span,
+}
+
+/// The PID gains: a named preset, or per-axis values (1/s², 1/s³, 1/s).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gains {
+    /// `preset = stable` (the default): poles placed on the sampled loop.
+    Stable,
+    /// `preset = thesis`: Mazouz 2019's gains as printed (unstable with the integral).
+    Thesis,
+    Explicit {
+        kp: [f64; 3],
+        ki: [f64; 3],
+        kd: [f64; 3],
+    },
+}
+
+/// A recorded value of `record { … }`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordValue {
+    pub name: String,
+    pub quantity: Recorded,
+    pub span: Span,
+}
+
+/// What a recorded value is: one of the closed-loop results by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Recorded {
+    /// Propellant used, kg.
+    Fuel,
+    /// Horizontal distance from the target at touchdown, m.
+    LandingError,
+    /// ‖v‖ at touchdown, m/s.
+    TouchdownSpeed,
+    /// Tilt from vertical at touchdown, rad.
+    Tilt,
+    /// Time of flight, s.
+    FinalTime,
+    /// Largest position tracking error, m.
+    MaxTrackingError,
+    /// Re-plans attempted.
+    Replans,
+}
+
+impl Recorded {
+    pub const ALL: [(&'static str, Recorded); 7] = [
+        ("fuel", Recorded::Fuel),
+        ("landing_error", Recorded::LandingError),
+        ("touchdown_speed", Recorded::TouchdownSpeed),
+        ("tilt", Recorded::Tilt),
+        ("final_time", Recorded::FinalTime),
+        ("max_tracking_error", Recorded::MaxTrackingError),
+        ("replans", Recorded::Replans),
+    ];
+
+    pub fn name(self) -> &'static str {
+        Recorded::ALL
+            .iter()
+            .find(|(_, r)| *r == self)
+            .map_or("", |(n, _)| n)
+    }
+}
+
+/// A checked `campaign` item.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    pub name: String,
+    pub doc: Option<String>,
+    pub span: Span,
+    /// The simulation repeated (a simulation of the root file).
+    pub simulation: String,
+    pub runs: u64,
+    pub seed: u64,
+    /// Propellant available, kg (`fuel_capacity`): success needs the fuel used within it.
+    pub fuel_capacity: Option<f64>,
+    /// Largest landing error of a success, m (`max_miss`, default none).
+    pub max_miss: Option<f64>,
+    pub disperse: Vec<Dispersed>,
+}
+
+/// One `disperse { TARGET ~ … }` line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dispersed {
+    /// As written: `r0`, `MSL.thrust_min`.
+    pub name: String,
+    pub target: DisperseTarget,
+    /// The distribution resolved against the nominal (checked: σ ≥ 0, a ≤ b).
+    pub distribution: runtime::campaign::Distribution,
+    /// The nominal value (SI).
+    pub nominal: Vec<f64>,
+    pub span: Span,
+}
+
+/// What a dispersion changes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DisperseTarget {
+    /// An input of the simulated mission (its index).
+    Input(usize),
+    /// A field of a `body` or `vehicle` (re-checked with the drawn value).
+    Field { record: String, field: String },
+}
+
+/// A checked `sweep` item: one parameter at a time over its values.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub name: String,
+    pub doc: Option<String>,
+    pub span: Span,
+    pub subject: SweepSubject,
+    pub vary: Vec<Vary>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SweepSubject {
+    /// Open loop: the mission is solved per case.
+    Mission(String),
+    /// Closed loop: the simulation is flown per case.
+    Simulation(String),
+}
+
+/// `vary TARGET by VALUES`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    pub name: String,
+    pub target: DisperseTarget,
+    pub nominal: Vec<f64>,
+    /// One value per case (SI), the whole value of the target.
+    pub cases: Vec<Vec<f64>>,
+    /// Each case as written relative to the nominal (`%`), when it was: the fraction.
+    pub relative: Vec<Option<f64>>,
+    pub span: Span,
 }
 
 #[derive(Debug, Clone)]

@@ -95,11 +95,23 @@ impl Checker<'_> {
                 self.err(d);
                 continue;
             }
-            let value = self.const_value(&cx, &field.value).map(|(t, v)| ConstVal {
+            let mut value = self.const_value(&cx, &field.value).map(|(t, v)| ConstVal {
                 value: t,
                 dim: v.dim,
                 quat: v.quat,
             });
+            // A campaign's draw or a sweep's case replaces the field's value (same shape).
+            let record = &self.items[item].name;
+            if let (Some(c), Some((_, _, data))) = (
+                value.as_mut(),
+                self.field_overrides
+                    .iter()
+                    .find(|(r, f, _)| r == record && *f == field.name.name),
+            ) {
+                if data.len() == c.value.data.len() {
+                    c.value.data.clone_from(data);
+                }
+            }
             match &value {
                 Some(c) => {
                     let mut v = self.konst(c.value.clone(), c.dim, false);

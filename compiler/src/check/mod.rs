@@ -18,6 +18,7 @@
 //! expression is *poison* and produces no further diagnostics (no cascades). Diagnostics are
 //! deduplicated (a `def` called twice reports an error in its body once).
 
+mod closed_loop;
 mod expr;
 mod items;
 mod mission;
@@ -51,7 +52,20 @@ pub struct CheckResult {
 
 /// Checks the file at `root` (read through `loader`, as are its imports).
 pub fn check(root: &Path, loader: &dyn FileLoader) -> CheckResult {
+    check_with_fields(root, loader, &[])
+}
+
+/// [`check`] with the values of some `body`/`vehicle` fields replaced: `(record, field,
+/// value)`, the value in SI with the field's number of entries (others are ignored). This is
+/// how a campaign's draw or a sweep's case of `Lander.thrust_max` reaches every expression
+/// that uses it (constraints, the model's params, consts).
+pub fn check_with_fields(
+    root: &Path,
+    loader: &dyn FileLoader,
+    fields: &[(String, String, Vec<f64>)],
+) -> CheckResult {
     let mut ck = Checker::new(loader);
+    ck.field_overrides = fields.to_vec();
     let root = resolve::normalize(root);
     let name = root.display().to_string();
     match loader.load(&root) {
@@ -293,7 +307,7 @@ pub(crate) enum ItemTag {
     Model,
     Def,
     Mission,
-    /// Version-2 items: registered by name, not yet checked (E0219, W0202).
+    /// Version-2 items: a table is registered by name, not yet checked (E0219).
     Table,
     Simulation,
     Campaign,
@@ -389,6 +403,8 @@ pub(crate) struct Checker<'l> {
     pub too_deep: bool,
     /// Set when a node of more than [`MAX_ELEMENTS`] entries was built (E0305).
     pub oversized: Option<ir::Shape>,
+    /// `(record, field, value)`: record fields whose value is replaced ([`check_with_fields`]).
+    pub field_overrides: Vec<(String, String, Vec<f64>)>,
 }
 
 impl<'l> Checker<'l> {
@@ -413,6 +429,7 @@ impl<'l> Checker<'l> {
             depth: 0,
             too_deep: false,
             oversized: None,
+            field_overrides: Vec::new(),
         };
         let text = crate::prelude::prelude_source().to_string();
         let f = ck.load_file(
@@ -446,8 +463,13 @@ impl<'l> Checker<'l> {
                 }
             }
         }
+        let mut program = ir::Program {
+            missions,
+            ..ir::Program::default()
+        };
+        self.check_closed_loop(root, &mut program);
         self.warn_unused(root);
-        self.finish(Some(ir::Program { missions }))
+        self.finish(Some(program))
     }
 
     fn finish(mut self, program: Option<ir::Program>) -> CheckResult {

@@ -374,7 +374,7 @@ impl Checker<'_> {
         self.used.insert(id);
     }
 
-    /// The version-2 items are read and named but not given a meaning yet.
+    /// `table` items are read and named but not given a meaning yet.
     fn not_checked_yet(&mut self, tag: ItemTag, item: &ast::Item) {
         let head = item_head(item);
         let d = match tag {
@@ -386,23 +386,6 @@ impl Checker<'_> {
             .with_label("not checked, and cannot be called yet")
             .with_note("tables (docs/language.md §13) arrive with the Titan parafoil work")
             .with_help("for now, write the data as a `def` of the argument or as constants"),
-            ItemTag::Simulation | ItemTag::Campaign | ItemTag::Sweep => Diagnostic::warning(
-                "W0202",
-                format!(
-                    "{} items are not checked or run by this version",
-                    match tag {
-                        ItemTag::Simulation => "`simulation`",
-                        ItemTag::Campaign => "`campaign`",
-                        _ => "`sweep`",
-                    }
-                ),
-                head,
-            )
-            .with_label("read, not checked")
-            .with_note(
-                "closed-loop simulation, Monte Carlo campaigns and sweeps (docs/language.md §13) arrive \
-                 with the closed-loop work; `descent solve` solves the missions without them",
-            ),
             _ => return,
         };
         self.err(d);
