@@ -13,6 +13,7 @@ pub mod units;
 pub use source::{
     DiskLoader, FileLoader, LoadError, MemoryLoader, SourceFile, SourceMap, MAX_SOURCE_BYTES,
 };
+pub mod closed_loop;
 pub mod codes;
 pub mod convexify;
 pub mod discretize;

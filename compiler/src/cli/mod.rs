@@ -7,6 +7,7 @@ mod explain;
 mod fmt;
 mod lsp;
 mod prelude;
+mod simulate;
 mod solve;
 
 use std::io::{IsTerminal, Write};
@@ -24,7 +25,6 @@ pub const EXIT_OK: u8 = 0;
 /// Input error: diagnostics with errors, an unreadable file, a bad command line.
 pub const EXIT_INPUT: u8 = 1;
 /// The problem is infeasible.
-#[allow(dead_code)] // returned by `solve` once the solver is wired in
 pub const EXIT_INFEASIBLE: u8 = 2;
 /// Solver failure (or a stage not available in this build).
 pub const EXIT_SOLVER: u8 = 3;
@@ -53,6 +53,9 @@ pub enum Command {
     Prelude,
     /// Run the language server on stdin/stdout.
     Lsp,
+    /// Fly a `simulation`: solve its mission's guidance and track it against the truth model
+    /// (exit 0 flown, 1 input error, 2 infeasible guidance, 3 solver or simulation failure).
+    Simulate(simulate::Args),
 }
 
 pub fn run(cli: Cli) -> u8 {
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> u8 {
         Command::Explain(args) => explain::run(args),
         Command::Prelude => prelude::run(),
         Command::Lsp => lsp::run(),
+        Command::Simulate(args) => simulate::run(args),
     }
 }
 

@@ -1,0 +1,445 @@
+//! A checked `simulation` flown: the guidance solved through the mission's solve path
+//! ([`guidance`]), its solution as the reference, the truth model (the mission's, or the
+//! simulation's `truth`) as a [`DynamicsTape`] with its structural roles, and
+//! [`runtime::sim::simulate`] with the simulation's controller, errors and settings ([`fly`]).
+//! Campaign runs ([`run_record`]) chain the two and turn the result into a
+//! [`runtime::campaign::Record`]. No I/O (the CLI writes the files).
+
+use std::time::Instant;
+
+use runtime::campaign::{Miss, Record, RunTiming};
+
+use runtime::propagate::Hold;
+use runtime::sim::{
+    self, aligned_attitude, ErrorModel, PidGains, PidSettings, Reference, ReferenceColumns,
+    SimResult, SimSettings, Simulation, TapeTruth, ThrustLimits, TruthLayout, TruthModel,
+    TruthRoles,
+};
+use runtime::tape::DynamicsTape;
+use runtime::{ReportStatus, Trajectory};
+
+use crate::ir::{self, Mission, Tensor};
+use crate::successive::plot::{self, Roles};
+
+/// A solved guidance: the reference a simulation flies.
+#[derive(Debug, Clone)]
+pub struct Guidance {
+    pub trajectory: Trajectory,
+    /// The solve's status word (`optimal`, `inaccurate`, …).
+    pub status: String,
+    pub optimal: bool,
+    /// Wall time of the solve, s.
+    pub solve_s: f64,
+    /// The method that solved it.
+    pub method: runtime::Method,
+}
+
+/// A guidance solve that gave no trajectory: its status word and why.
+#[derive(Debug, Clone)]
+pub struct GuidanceFailure {
+    pub status: String,
+    pub diagnostics: Vec<dsl::Diagnostic>,
+    pub solve_s: f64,
+}
+
+fn status_word(s: ReportStatus) -> String {
+    serde_json::to_value(s)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{s:?}").to_lowercase())
+}
+
+/// Solves `mission` for `inputs` as `descent solve` does (lossless, successive, or `auto`
+/// with its fallback). The one place the closed loop calls a solver.
+pub fn guidance(mission: &Mission, inputs: &[Tensor]) -> Result<Guidance, GuidanceFailure> {
+    let start = Instant::now();
+    let elapsed = |s: Instant| s.elapsed().as_secs_f64();
+    let successive =
+        |solved: Result<crate::successive::SuccessiveSolved, Vec<dsl::Diagnostic>>| match solved {
+            Ok(s) => {
+                let status = s.report().status;
+                Ok(Guidance {
+                    trajectory: s.trajectory(),
+                    status: status_word(status),
+                    optimal: status == ReportStatus::Optimal,
+                    solve_s: elapsed(start),
+                    method: runtime::Method::Successive,
+                })
+            }
+            Err(diagnostics) => Err(GuidanceFailure {
+                status: "failed".into(),
+                diagnostics,
+                solve_s: elapsed(start),
+            }),
+        };
+    if crate::successive::choose_method(mission).method == runtime::Method::Successive {
+        return successive(crate::successive::solve(
+            mission,
+            inputs,
+            &Default::default(),
+        ));
+    }
+    let outcome = crate::solve::solve(mission, inputs, &crate::solve::SolveOptions::default());
+    if let Some(fb) = crate::successive::fallback(mission, &outcome) {
+        return successive(crate::successive::solve_fallback(
+            &fb,
+            inputs,
+            &Default::default(),
+        ));
+    }
+    match outcome {
+        Ok(solved) => {
+            let status = solved.report_status();
+            Ok(Guidance {
+                trajectory: solved.trajectory(),
+                status: status_word(status),
+                optimal: solved.is_optimal(),
+                solve_s: elapsed(start),
+                method: runtime::Method::Lossless,
+            })
+        }
+        Err(failure) => Err(GuidanceFailure {
+            status: failure
+                .report()
+                .map_or_else(|| "failed".to_string(), |r| status_word(r.status)),
+            diagnostics: failure.diagnostics(),
+            solve_s: elapsed(start),
+        }),
+    }
+}
+
+/// Why a simulation could not fly.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FlyError {
+    /// The model has no position, velocity or thrust the simulator can find by structure.
+    Roles(String),
+    /// The model could not become a tape.
+    Tape(String),
+    /// A truth state the guidance does not give and the simulator cannot start by itself.
+    InitialState(String),
+    /// Re-planning was asked for but is not available (see [`fly`]).
+    Replan(String),
+    Sim(sim::SimError),
+}
+
+impl std::fmt::Display for FlyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FlyError::Roles(m) | FlyError::Tape(m) | FlyError::InitialState(m) => f.write_str(m),
+            FlyError::Replan(m) => write!(f, "re-planning: {m}"),
+            FlyError::Sim(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl From<sim::SimError> for FlyError {
+    fn from(e: sim::SimError) -> FlyError {
+        FlyError::Sim(e)
+    }
+}
+
+fn params(mission: &Mission) -> Vec<f64> {
+    mission
+        .inputs
+        .iter()
+        .flat_map(|i| i.value.data.clone())
+        .collect()
+}
+
+fn roles_of(mission: &Mission) -> Result<Roles, FlyError> {
+    plot::roles(mission).ok_or_else(|| {
+        FlyError::Roles(format!(
+            "model `{}` has no position and velocity the simulator can find",
+            mission.model.name
+        ))
+    })
+}
+
+/// The truth's layout from the compiler's structural roles.
+fn layout(mission: &Mission, tape: &DynamicsTape, roles: &Roles) -> Result<TruthLayout, FlyError> {
+    let thrust = roles.thrust.ok_or_else(|| {
+        FlyError::Roles(format!(
+            "model `{}` has no thrust control the simulator can find",
+            mission.model.name
+        ))
+    })?;
+    Ok(TruthLayout::from_roles(
+        tape.states(),
+        tape.controls(),
+        &TruthRoles {
+            position: roles.position,
+            velocity: roles.velocity,
+            mass: roles.mass,
+            thrust,
+            attitude: roles.attitude,
+            rate: roles.rate,
+            body_thrust: roles.body_thrust,
+        },
+        mission.up,
+    )?)
+}
+
+/// The trajectory column names of a variable: `m`, or `r.x r.y r.z`, `q.w q.x q.y q.z`.
+fn columns(trajectory: &Trajectory, var: &ir::Var) -> Option<Vec<String>> {
+    let n = var.shape.len();
+    if n == 1 {
+        return trajectory.column(&var.name).map(|_| vec![var.name.clone()]);
+    }
+    let mut candidates = vec![runtime::trajectory::vector_suffixes(n)];
+    if n == 4 {
+        candidates.push(
+            runtime::trajectory::QUAT_SUFFIXES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+        );
+    }
+    candidates.into_iter().find_map(|suffixes| {
+        let names: Vec<String> = suffixes
+            .iter()
+            .map(|s| format!("{}.{s}", var.name))
+            .collect();
+        names
+            .iter()
+            .all(|c| trajectory.column(c).is_some())
+            .then_some(names)
+    })
+}
+
+/// Row `k` of a variable's columns.
+fn row(trajectory: &Trajectory, names: &[String], k: usize) -> Vec<f64> {
+    names
+        .iter()
+        .map(|c| {
+            trajectory
+                .column(c)
+                .and_then(|c| c.values.get(k).copied())
+                .unwrap_or(f64::NAN)
+        })
+        .collect()
+}
+
+/// The thrust bounds the controller clips to: those of the mission's constraints.
+pub fn thrust_limits(
+    mission: &Mission,
+    inputs: &[Tensor],
+) -> Result<(ThrustLimits, Option<f64>), FlyError> {
+    let roles = roles_of(mission)?;
+    let limits = plot::limits(mission, &roles, inputs);
+    Ok((
+        ThrustLimits {
+            min: limits.thrust_min.unwrap_or(0.0),
+            max: limits.thrust_max.unwrap_or(f64::INFINITY),
+            ..ThrustLimits::default()
+        },
+        limits.thrust_angle,
+    ))
+}
+
+/// Flies `simulation` with `guidance` (solved for `mission` with `inputs`), drawing its errors
+/// from `rng`.
+///
+/// Re-planning (`replan { every = … }`) is refused: the solve paths re-solve a mission from
+/// its own `initial { … }` conditions, which are checked constants and inputs, not from an
+/// arbitrary navigated state with a shortened horizon; that needs a solve entry point that
+/// takes the initial state and horizon as data (the fixed-structure refill), not there yet.
+pub fn fly(
+    mission: &Mission,
+    inputs: &[Tensor],
+    simulation: &ir::Simulation,
+    guidance: &Guidance,
+    rng: &mut runtime::campaign::Stream,
+) -> Result<SimResult, FlyError> {
+    if simulation.replan.is_some() {
+        return Err(FlyError::Replan(
+            "not available yet: the solve paths cannot re-solve from a navigated state".into(),
+        ));
+    }
+    let mut solved_mission = mission.clone();
+    for (input, value) in solved_mission.inputs.iter_mut().zip(inputs) {
+        input.value = value.clone();
+    }
+    let mission = &solved_mission;
+    let groles = roles_of(mission)?;
+    let tape_err = |e: crate::tape_build::TapeError| FlyError::Tape(format!("{e:?}"));
+    let gtape = crate::tape_build::build_dynamics_tape(mission).map_err(tape_err)?;
+    let gmodel = &mission.model;
+    let name = |i: usize| gmodel.states[i].name.clone();
+    let thrust = groles
+        .thrust
+        .ok_or_else(|| FlyError::Roles("the guidance model has no thrust".into()))?;
+    let mass = groles
+        .mass
+        .ok_or_else(|| FlyError::Roles("the guidance model has no mass".into()))?;
+    let tr = &guidance.trajectory;
+    let columns_ref = ReferenceColumns {
+        position: name(groles.position),
+        velocity: name(groles.velocity),
+        mass: name(mass),
+        thrust: gmodel.controls[thrust].name.clone(),
+    };
+    // Gravity as the guidance model has it: the velocity's derivative without thrust.
+    let mut gx0 = Vec::new();
+    for v in &gmodel.states {
+        let names = columns(tr, v)
+            .ok_or_else(|| FlyError::InitialState(format!("no column for state `{}`", v.name)))?;
+        gx0.extend(row(tr, &names, 0));
+    }
+    let glayout = layout(mission, &gtape, &groles)?;
+    let mut gtruth = TapeTruth::new(&gtape, params(mission))?;
+    let mut dx = vec![0.0; gtruth.n_x()];
+    gtruth.derivative(0.0, &gx0, &vec![0.0; gtruth.n_u()], &mut dx);
+    let gravity = [0, 1, 2].map(|i| dx[glayout.velocity + i]);
+    let reference = Reference::from_trajectory(tr, &columns_ref, gravity, Hold::Foh)
+        .map_err(sim::SimError::from)?;
+
+    // The truth: the simulation's model or the mission's.
+    let truth_mission: &Mission = simulation.truth.as_deref().unwrap_or(mission);
+    let troles = roles_of(truth_mission)?;
+    let ttape = crate::tape_build::build_dynamics_tape(truth_mission).map_err(tape_err)?;
+    let tlayout = layout(truth_mission, &ttape, &troles)?;
+    let mut x0 = Vec::new();
+    let start = reference.sample(reference.start_time());
+    for (i, v) in truth_mission.model.states.iter().enumerate() {
+        if let Some(names) = columns(tr, v).filter(|n| n.len() == v.shape.len()) {
+            x0.extend(row(tr, &names, 0));
+        } else if Some(i) == troles.attitude {
+            x0.extend(aligned_attitude(start.thrust, truth_mission.up.min(2)));
+        } else if Some(i) == troles.rate {
+            x0.extend([0.0; 3]);
+        } else {
+            return Err(FlyError::InitialState(format!(
+                "the truth's state `{}` is not a state of the guidance, nor an attitude or body \
+                 rate the simulator can start",
+                v.name
+            )));
+        }
+    }
+    let mut truth = TapeTruth::new(&ttape, params(truth_mission))?;
+    let (limits, angle) = thrust_limits(mission, inputs)?;
+    let mut s = Simulation::new(&mut truth, tlayout, x0, reference);
+    s.settings = settings(simulation, limits)?;
+    if tlayout_is_body(&troles) {
+        s.settings.attitude.max_gimbal = angle;
+    }
+    s.errors = ErrorModel::new(simulation.errors.clone())
+        .map_err(|e| FlyError::Sim(sim::SimError::Layout(e.to_string())))?;
+    Ok(sim::simulate(s, rng)?)
+}
+
+fn tlayout_is_body(roles: &Roles) -> bool {
+    roles.body_thrust
+}
+
+/// The runtime's settings of a checked simulation.
+pub fn settings(
+    simulation: &ir::Simulation,
+    limits: ThrustLimits,
+) -> Result<SimSettings, FlyError> {
+    let c = &simulation.control;
+    let gains = match &c.gains {
+        ir::Gains::Stable => PidGains::stable(c.rate)?,
+        ir::Gains::Thesis => PidGains::thesis(),
+        ir::Gains::Explicit { kp, ki, kd } => {
+            let mut g = PidGains::uniform(0.0, 0.0, 0.0);
+            for i in 0..3 {
+                g.kp[i] = kp[i];
+                g.ki[i] = ki[i];
+                g.kd[i] = kd[i];
+            }
+            g
+        }
+    };
+    let control = PidSettings {
+        rate: c.rate,
+        gains,
+        anti_windup: c.anti_windup,
+        ..PidSettings::default()
+    };
+    let settings = SimSettings {
+        step: simulation.step,
+        control,
+        limits,
+        end: simulation.end,
+        ..SimSettings::default()
+    };
+    settings.validate()?;
+    Ok(settings)
+}
+
+/// The values of a run's `record { … }` by name.
+pub fn recorded(simulation: &ir::Simulation, r: &SimResult) -> Vec<(String, Option<f64>)> {
+    simulation
+        .record
+        .iter()
+        .map(|v| {
+            let x = match v.quantity {
+                ir::Recorded::Fuel => r.fuel,
+                ir::Recorded::LandingError => Some(r.landing.radial),
+                ir::Recorded::TouchdownSpeed => Some(r.touchdown_speed),
+                ir::Recorded::Tilt => r.tilt.map(|t| t.angle),
+                ir::Recorded::FinalTime => Some(r.final_time),
+                ir::Recorded::MaxTrackingError => Some(r.tracking.max_position_error),
+                ir::Recorded::Replans => Some(r.replans.attempts as f64),
+            };
+            (v.name.clone(), x)
+        })
+        .collect()
+}
+
+/// One campaign run's record from its guidance and flight (either may have failed). Success:
+/// an optimal guidance, a flight that ended at the ground or the final time, and the
+/// campaign's fuel capacity and largest miss respected.
+pub fn record_of(
+    campaign: &ir::Campaign,
+    simulation: &ir::Simulation,
+    guidance: &Result<Guidance, GuidanceFailure>,
+    flight: Option<(&Result<SimResult, FlyError>, f64)>,
+) -> Record {
+    let (status, solve_s) = match guidance {
+        Ok(g) => (g.status.clone(), g.solve_s),
+        Err(f) => (f.status.clone(), f.solve_s),
+    };
+    let mut rec = Record::new(status, false);
+    rec.timing = RunTiming {
+        solve_s: Some(solve_s),
+        simulate_s: flight.map(|(_, s)| s),
+        total_s: Some(solve_s + flight.map_or(0.0, |(_, s)| s)),
+    };
+    if guidance.is_err() {
+        rec.solver_failures = 1;
+    }
+    let Some((Ok(r), _)) = flight else {
+        if let Some((Err(e), _)) = flight {
+            rec.status = "sim_failed".into();
+            rec.extra
+                .insert("error".into(), serde_json::Value::String(e.to_string()));
+        }
+        return rec;
+    };
+    rec.fuel = r.fuel;
+    let [a, b] = r.landing.horizontal;
+    rec.miss = Some(Miss::horizontal(a, b));
+    rec.touchdown_speed = Some(r.touchdown_speed);
+    rec.tilt = r.tilt.map(|t| t.angle);
+    for m in &r.margins {
+        rec.margins.insert(m.name.clone(), m.min);
+    }
+    for (name, v) in recorded(simulation, r) {
+        rec.extra.insert(
+            name,
+            v.and_then(serde_json::Number::from_f64)
+                .map_or(serde_json::Value::Null, serde_json::Value::Number),
+        );
+    }
+    let fuel_ok = match (campaign.fuel_capacity, r.fuel) {
+        (Some(cap), Some(f)) => f <= cap,
+        (Some(_), None) => false,
+        (None, _) => true,
+    };
+    let miss_ok = campaign.max_miss.is_none_or(|m| r.landing.radial <= m);
+    let optimal = guidance.as_ref().is_ok_and(|g| g.optimal);
+    let landed = matches!(r.end, sim::EndReason::Touchdown | sim::EndReason::FinalTime);
+    rec.success = optimal && landed && fuel_ok && miss_ok;
+    rec
+}
