@@ -412,6 +412,22 @@ simulation Loop {
 }
 ",
     },
+    CodeDoc {
+        code: "E0222",
+        title: "a campaign's command line or directory is refused",
+        explanation: "\
+`descent campaign` and `descent merge` refuse, before writing anything: a `--shard K/N` that is \
+not 1 ≤ K ≤ N; `--jobs 0` or `--runs 0`; an output directory that holds a campaign already \
+(use `--resume` to finish it, or another directory); a `--resume` of a directory whose manifest \
+differs (another campaign, file, seed, run count or shard); and a merge of directories that are \
+not the shards of one campaign (different campaigns, files, seeds or run counts, a shard given \
+twice or missing, a shard with runs missing: resume it first).
+
+Fix: as the message says; docs/campaigns.md describes the directory and the merge rules.",
+        example: "\
+descent campaign missions/closed_loop.descent --campaign LowerThrust --shard 3/2 --out out/
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {
@@ -1227,11 +1243,11 @@ mod tests {
     const PLANNED: &[&str] = &[
         "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0201", "E0202",
         "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212",
-        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0219", "E0220", "E0221", "E0301",
-        "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311",
-        "E0312", "E0313", "E0314", "E0315", "E0316", "E0317", "E0401", "E0402", "E0403", "E0501",
-        "E0502", "E0503", "E0504", "E0505", "E0506", "E0507", "E0601", "E0602", "E0603", "E0604",
-        "E0605", "E0606", "W0101", "W0201", "W0202", "W0601", "W0602", "W0603",
+        "E0213", "E0214", "E0215", "E0216", "E0217", "E0218", "E0219", "E0220", "E0221", "E0222",
+        "E0301", "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310",
+        "E0311", "E0312", "E0313", "E0314", "E0315", "E0316", "E0317", "E0401", "E0402", "E0403",
+        "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0507", "E0601", "E0602", "E0603",
+        "E0604", "E0605", "E0606", "W0101", "W0201", "W0202", "W0601", "W0602", "W0603",
     ];
 
     #[test]
@@ -1386,7 +1402,7 @@ mod example_tests {
 
     /// Codes whose example needs more than one file, the command line, a solve, or a chain
     /// too long to print (E0217: tests/ui/names/def_chain_too_deep.descent).
-    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218"];
+    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218", "E0222"];
 
     /// The example of every code the checker can report produces that code when checked.
     #[test]

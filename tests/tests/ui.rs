@@ -368,8 +368,10 @@ fn every_check_time_code_has_a_ui_test() {
                 .iter()
                 .any(|family| code.starts_with(family))
                 || matches!(*code, "E0501" | "E0502" | "E0503" | "E0507");
-            // E0214, E0218: command-line errors; W0202: no longer reported.
-            check_time && !matches!(*code, "E0214" | "E0218" | "W0202") && !marked.contains(*code)
+            // E0214, E0218, E0222: command-line errors; W0202: no longer reported.
+            check_time
+                && !matches!(*code, "E0214" | "E0218" | "E0222" | "W0202")
+                && !marked.contains(*code)
         })
         .collect();
     assert!(missing.is_empty(), "codes without a UI test: {missing:?}");

@@ -1,6 +1,7 @@
 //! The `descent` subcommands, one module each. Every command returns its exit code; only this
 //! layer touches the terminal and the disk (the compiler does no I/O).
 
+mod campaign;
 mod check;
 mod emit;
 mod explain;
@@ -56,6 +57,12 @@ pub enum Command {
     /// Fly a `simulation`: solve its mission's guidance and track it against the truth model
     /// (exit 0 flown, 1 input error, 2 infeasible guidance, 3 solver or simulation failure).
     Simulate(simulate::Args),
+    /// Run a Monte Carlo `campaign` (or one shard of it) into a directory: per-run records,
+    /// summary.json, timing.json and plots.
+    Campaign(campaign::Args),
+    /// Merge the shard directories of one campaign into one (the same summary.json as an
+    /// unsharded run).
+    Merge(campaign::MergeArgs),
 }
 
 pub fn run(cli: Cli) -> u8 {
@@ -68,6 +75,8 @@ pub fn run(cli: Cli) -> u8 {
         Command::Prelude => prelude::run(),
         Command::Lsp => lsp::run(),
         Command::Simulate(args) => simulate::run(args),
+        Command::Campaign(args) => campaign::run(args),
+        Command::Merge(args) => campaign::merge(args),
     }
 }
 

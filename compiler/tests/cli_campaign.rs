@@ -1,0 +1,283 @@
+//! `descent simulate`, `descent campaign` and `descent merge` end to end, as separate
+//! processes: the summary.json of a campaign is the same bytes for `--jobs 1` and `--jobs 2`
+//! and for two shards run by two processes and merged (docs/campaigns.md); bad shards and
+//! merges of different campaigns are E0222 with nothing written. Few runs and a coarse grid
+//! keep it short.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Fig. 7 (with its glide slope: without it the optimum flies below the ground and the
+/// flight touches down early) on a 2 s grid, its thrust bound and initial position dispersed (a field: the file is
+/// re-checked per run; an input: set directly), flown with every error model.
+const FILE: &str = r#"
+vehicle Lander {
+    wet_mass = 1905 kg
+    dry_mass = 1505 kg
+    thrust_min = 4972 N
+    thrust_max = 13260 N
+    alpha = 5.086e-4 s/m
+}
+
+mission Fig7 {
+    frame up = x
+    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = Lander.alpha)
+    input r0 = [1500, 0, 2000] m
+    input v0 = [-75, 0, 100] m/s
+    initial { r = r0   v = v0   m = Lander.wet_mass }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= Lander.dry_mass }
+    minimize fuel
+    subject to {
+        norm(T) in Lander.thrust_min .. Lander.thrust_max
+        glide_slope(r, 4 deg)
+    }
+    horizon { step = 2 s   time = search(40 s .. 110 s) }
+    convexify lossless
+}
+
+simulation Loop {
+    mission Fig7
+    step = 10 ms
+    control pid { rate = 20 Hz }
+    errors {
+        thrust_noise ~ normal(100 N, 25 N) per step
+        nav.r ~ normal(0 m, 1 m) per step
+    }
+    record { fuel  landing_error }
+}
+
+simulation Replanned {
+    mission Fig7
+    replan { every = 5 s }
+}
+
+campaign Dispersed {
+    simulation Loop
+    runs = 6   seed = 7   fuel_capacity = 400 kg
+    disperse { Lander.thrust_min ~ normal(0 %, 2 %)   r0 ~ normal(r0, [5, 5, 5] m) }
+}
+"#;
+
+fn descent(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args(args)
+        .output()
+        .expect("descent runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "descent-cli-campaign-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn campaign(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    descent(&args)
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn summary(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("summary.json")).expect("summary.json")
+}
+
+#[test]
+fn shards_merged_and_any_job_count_give_the_same_summary() {
+    let dir = scratch("shards");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let whole = dir.join("whole");
+    let one = dir.join("one");
+    ok(&campaign(&file, &whole, &["--jobs", "2"]));
+    ok(&campaign(&file, &one, &["--jobs", "1"]));
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    // Two processes at once, as a job array would run them.
+    let ca = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args([
+            "campaign",
+            file.to_str().unwrap(),
+            "--shard",
+            "1/2",
+            "--jobs",
+            "1",
+            "--out",
+        ])
+        .arg(&a)
+        .spawn()
+        .unwrap();
+    let cb = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args([
+            "campaign",
+            file.to_str().unwrap(),
+            "--shard",
+            "2/2",
+            "--jobs",
+            "1",
+            "--out",
+        ])
+        .arg(&b)
+        .spawn()
+        .unwrap();
+    ok(&ca.wait_with_output().unwrap());
+    ok(&cb.wait_with_output().unwrap());
+    let merged = dir.join("merged");
+    ok(&descent(&[
+        "merge",
+        b.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]));
+    let s = summary(&whole);
+    assert_eq!(s, summary(&one), "--jobs 1 vs --jobs 2");
+    assert_eq!(s, summary(&merged), "shards merged vs unsharded");
+
+    // The records are the campaign's: 6 runs, each with its draws; the dispersed thrust
+    // bound is around its nominal (2 % σ: within 10 % for 6 draws).
+    let text = std::fs::read_to_string(whole.join("records.jsonl")).unwrap();
+    let records: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 6);
+    let mut flown = 0;
+    for r in &records {
+        let rho1 = r["draws"]["Lander.thrust_min"][0].as_f64().unwrap();
+        assert!((rho1 / 4972.0 - 1.0).abs() < 0.1, "{rho1}");
+        assert_eq!(r["draws"]["r0"].as_array().unwrap().len(), 3);
+        // With the glide slope the nominal needs 398 of the 400 kg: a draw may be
+        // infeasible, and is then recorded with its status and counted, never dropped.
+        if r["status"] == "infeasible" {
+            assert_eq!(r["solver_failures"], 1);
+            assert!(r["fuel"].is_null() && r["success"] == false);
+            continue;
+        }
+        assert_eq!(r["status"], "optimal", "{r}");
+        flown += 1;
+        // A flown run: fuel near the nominal's ~400 kg, a landing within tens of metres.
+        let fuel = r["fuel"].as_f64().unwrap();
+        assert!(fuel > 300.0 && fuel < 500.0, "{fuel}");
+        assert!(r["miss"]["radial"].as_f64().unwrap() < 50.0, "{r}");
+    }
+    assert!(flown >= 3, "{flown} of 6 flown");
+    for plot in ["fuel.svg", "miss.svg", "touchdown.svg"] {
+        assert!(whole.join(plot).is_file(), "{plot}");
+    }
+
+    // Resume of a finished directory runs nothing and keeps the summary.
+    let again = campaign(&file, &whole, &["--resume"]);
+    ok(&again);
+    assert!(String::from_utf8_lossy(&again.stdout).contains("6 resumed, 0 run"));
+    assert_eq!(s, summary(&whole));
+
+    // A different seed is a different campaign: its shard does not merge with these.
+    let c = dir.join("c");
+    ok(&campaign(
+        &file,
+        &c,
+        &["--shard", "2/2", "--seed", "8", "--jobs", "1"],
+    ));
+    let bad = dir.join("bad");
+    let o = descent(&[
+        "merge",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("error[E0222]"));
+    assert!(!bad.exists(), "nothing written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_shard_is_refused_before_anything_is_written() {
+    let dir = scratch("bad-shard");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let out = dir.join("out");
+    for shard in ["3/2", "0/2", "two"] {
+        let o = campaign(&file, &out, &["--shard", shard]);
+        assert_eq!(o.status.code(), Some(1), "{shard}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("error[E0222]"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(!out.exists(), "nothing written for {shard}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn simulate_reports_the_flight_and_writes_its_files() {
+    let dir = scratch("simulate");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let csv = dir.join("flown.csv");
+    let svg = dir.join("flown.svg");
+    let o = descent(&[
+        "simulate",
+        file.to_str().unwrap(),
+        "--simulation",
+        "Loop",
+        "--json",
+        "--trajectory",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "flown");
+    assert_eq!(v["guidance"]["status"], "optimal");
+    // The propellant burnt is the mass lost: the flown trajectory's first and last m.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let m = header.iter().position(|c| *c == "m").expect("an m column");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let burnt = rows[0][m] - rows[rows.len() - 1][m];
+    let fuel = v["fuel"].as_f64().unwrap();
+    assert!((burnt - fuel).abs() < 1e-6 * fuel, "{burnt} vs {fuel}");
+    assert_eq!(v["record"]["fuel"], v["fuel"]);
+    assert!(svg.is_file());
+
+    // Re-planning is refused, said, exit 1.
+    let o = descent(&[
+        "simulate",
+        file.to_str().unwrap(),
+        "--simulation",
+        "Replanned",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("re-planning"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
