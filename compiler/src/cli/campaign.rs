@@ -175,7 +175,7 @@ pub fn run(args: Args) -> u8 {
             if p.done == p.total {
                 let _ = writeln!(err);
             }
-        } else if p.done % step == 0 || p.done == p.total {
+        } else if p.done.is_multiple_of(step) || p.done == p.total {
             let _ = writeln!(
                 err,
                 "{}/{} runs, {} failed, {:.1} s",

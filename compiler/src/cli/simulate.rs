@@ -42,8 +42,8 @@ pub struct Args {
 
 /// Picks an item by `--NAME` or the only one; E0218 otherwise (as for missions).
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
-pub fn select<'p>(
-    names: &[&'p str],
+pub fn select(
+    names: &[&str],
     kind: &str,
     wanted: Option<&str>,
     file: &Path,
