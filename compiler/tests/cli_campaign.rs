@@ -51,6 +51,12 @@ simulation Replanned {
     replan { every = 5 s }
 }
 
+sweep Table {
+    mission Fig7
+    vary r0 by [5 %]
+    vary Lander.thrust_max by [5 %]
+}
+
 campaign Dispersed {
     simulation Loop
     runs = 6   seed = 7   fuel_capacity = 400 kg
@@ -279,5 +285,59 @@ fn simulate_reports_the_flight_and_writes_its_files() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("re-planning"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A sweep's case is the mission solved with that one value: the same fuel as `descent solve`
+/// with the input set on the command line, and as the file with the field's value written in.
+#[test]
+fn sweep_cases_solve_the_mission_with_the_value_applied() {
+    let dir = scratch("sweep");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let o = descent(&["sweep", file.to_str().unwrap(), "--json"]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    let fuel_of = |args: &[&str]| -> f64 {
+        let o = descent(args);
+        ok(&o);
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        r["outputs"]["fuel"].as_f64().unwrap()
+    };
+    // r0 + 5 % = [1575, 0, 2100] m.
+    assert_eq!(cases[0]["parameter"], "r0");
+    let set = fuel_of(&[
+        "solve",
+        file.to_str().unwrap(),
+        "--mission",
+        "Fig7",
+        "--set",
+        "r0=[1575,0,2100]m",
+        "--json",
+    ]);
+    let swept = cases[0]["fuel"].as_f64().unwrap();
+    assert!((swept - set).abs() < 1e-6 * set, "{swept} vs {set}");
+    // thrust_max + 5 % = 13923 N, written into the file.
+    let edited = dir.join("edited.descent");
+    std::fs::write(
+        &edited,
+        FILE.replace("thrust_max = 13260 N", "thrust_max = 13923 N"),
+    )
+    .unwrap();
+    let written = fuel_of(&[
+        "solve",
+        edited.to_str().unwrap(),
+        "--mission",
+        "Fig7",
+        "--json",
+    ]);
+    let swept = cases[1]["fuel"].as_f64().unwrap();
+    assert_eq!(cases[1]["value"][0].as_f64().unwrap(), 13923.0);
+    assert!(
+        (swept - written).abs() < 1e-6 * written,
+        "{swept} vs {written}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

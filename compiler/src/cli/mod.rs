@@ -10,6 +10,7 @@ mod lsp;
 mod prelude;
 mod simulate;
 mod solve;
+mod sweep;
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -63,6 +64,8 @@ pub enum Command {
     /// Merge the shard directories of one campaign into one (the same summary.json as an
     /// unsharded run).
     Merge(campaign::MergeArgs),
+    /// Run a `sweep`: one parameter at a time from the nominal; a table (or JSON) of every case.
+    Sweep(sweep::Args),
 }
 
 pub fn run(cli: Cli) -> u8 {
@@ -77,6 +80,7 @@ pub fn run(cli: Cli) -> u8 {
         Command::Simulate(args) => simulate::run(args),
         Command::Campaign(args) => campaign::run(args),
         Command::Merge(args) => campaign::merge(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }
 

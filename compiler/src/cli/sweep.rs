@@ -1,0 +1,215 @@
+//! `descent sweep FILE [--sweep NAME] [--seed S] [--json]`: one parameter at a time from the
+//! nominal (thesis Table 7.3). Each case changes one `vary` target (an input directly, a record
+//! field by re-checking the file with the value), solves the guidance and, for a sweep of a
+//! simulation, flies it with the errors of run 0 of seed S. Prints a table (or one JSON
+//! object): per case the value, status, time of flight and fuel (open loop: the guidance's
+//! final-minus-initial mass; closed loop: the flight's), miss and touchdown speed.
+
+use std::path::PathBuf;
+
+use compiler::closed_loop;
+use compiler::ir::{self, DisperseTarget, SweepSubject};
+use compiler::DiskLoader;
+use runtime::campaign::{Purpose, Stream};
+
+use super::simulate::select;
+use super::{check_or_report, input_error, print_error, write_stdout, EXIT_INPUT, EXIT_OK};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The mission file.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Which sweep of the file (may be left out when the file holds one).
+    #[arg(long, value_name = "NAME")]
+    pub sweep: Option<String>,
+    /// Seed of a closed-loop sweep's error draws (run 0's stream).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object with every case on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One case of a sweep.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Case {
+    pub parameter: String,
+    /// The whole value of the target (SI).
+    pub value: Vec<f64>,
+    /// As written relative to the nominal, when it was (a fraction: −0.1 for −10 %).
+    pub relative: Option<f64>,
+    pub status: String,
+    pub tf: Option<f64>,
+    pub fuel: Option<f64>,
+    pub miss: Option<f64>,
+    pub touchdown_speed: Option<f64>,
+    pub solve_s: f64,
+}
+
+fn mass_used(trajectory: &runtime::Trajectory, mass: &str) -> Option<f64> {
+    let m = &trajectory.column(mass)?.values;
+    Some(m.first()? - m.last()?)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn case(
+    args: &Args,
+    simulation: Option<&str>,
+    mission_name: &str,
+    vary: &ir::Vary,
+    k: usize,
+    base: &ir::Program,
+) -> Case {
+    let value = vary.cases[k].clone();
+    let mut out = Case {
+        parameter: vary.name.clone(),
+        value: value.clone(),
+        relative: vary.relative[k],
+        status: "input_error".into(),
+        tf: None,
+        fuel: None,
+        miss: None,
+        touchdown_speed: None,
+        solve_s: 0.0,
+    };
+    let rechecked;
+    let program = match &vary.target {
+        DisperseTarget::Field { record, field } => {
+            rechecked = compiler::check::check_with_fields(
+                &args.file,
+                &DiskLoader,
+                &[(record.clone(), field.clone(), value.clone())],
+            );
+            match rechecked.program.as_ref() {
+                Some(p) => p,
+                None => return out,
+            }
+        }
+        DisperseTarget::Input(_) => base,
+    };
+    let Some(mission) = program.mission(mission_name) else {
+        return out;
+    };
+    let mut inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    if let DisperseTarget::Input(i) = vary.target {
+        if let Some(input) = inputs.get_mut(i) {
+            input.data = value;
+        }
+    }
+    let guidance = closed_loop::guidance(mission, &inputs);
+    match &guidance {
+        Ok(g) => {
+            out.status = g.status.clone();
+            out.solve_s = g.solve_s;
+            out.tf = g.trajectory.t.last().copied();
+            let mass = compiler::successive::plot::roles(mission)
+                .and_then(|r| r.mass)
+                .map(|i| mission.model.states[i].name.clone());
+            out.fuel = mass.and_then(|m| mass_used(&g.trajectory, &m));
+        }
+        Err(f) => {
+            out.status = f.status.clone();
+            out.solve_s = f.solve_s;
+            return out;
+        }
+    }
+    let (Some(sim_name), Ok(g)) = (simulation, &guidance) else {
+        return out;
+    };
+    let Some(sim) = program.simulation(sim_name) else {
+        return out;
+    };
+    let mut stream = Stream::new(args.seed, 0, Purpose::RUN);
+    match closed_loop::fly(mission, &inputs, sim, g, &mut stream) {
+        Ok(r) => {
+            out.fuel = r.fuel;
+            out.tf = Some(r.final_time);
+            out.miss = Some(r.landing.radial);
+            out.touchdown_speed = Some(r.touchdown_speed);
+        }
+        Err(e) => {
+            out.status = format!("sim_failed: {e}");
+        }
+    }
+    out
+}
+
+pub fn run(args: Args) -> u8 {
+    let mut result = match check_or_report(&args.file, args.json) {
+        Ok(r) => r,
+        Err(code) => return code,
+    };
+    let sources = &mut result.sources;
+    let Some(program) = result.program.as_ref() else {
+        return input_error(sources, &result.diagnostics, args.json, None);
+    };
+    let names: Vec<&str> = program.sweeps.iter().map(|s| s.name.as_str()).collect();
+    let index = match select(&names, "sweep", args.sweep.as_deref(), &args.file, sources) {
+        Ok(i) => i,
+        Err(d) => return input_error(sources, &[d], args.json, None),
+    };
+    let sweep = &program.sweeps[index];
+    let (simulation, mission) = match &sweep.subject {
+        SweepSubject::Mission(m) => (None, m.clone()),
+        SweepSubject::Simulation(s) => match program.simulation(s) {
+            Some(sim) => (Some(s.as_str()), sim.mission.clone()),
+            None => {
+                print_error(format!("simulation `{s}` is missing"));
+                return EXIT_INPUT;
+            }
+        },
+    };
+    let mut cases = Vec::new();
+    for vary in &sweep.vary {
+        for k in 0..vary.cases.len() {
+            cases.push(case(&args, simulation, &mission, vary, k, program));
+        }
+    }
+    let text = if args.json {
+        let object = serde_json::json!({
+            "sweep": sweep.name,
+            "mission": mission,
+            "simulation": simulation,
+            "cases": cases,
+            "diagnostics": [],
+        });
+        format!("{object}\n")
+    } else {
+        table(&sweep.name, &cases)
+    };
+    match write_stdout(&text) {
+        Ok(()) => EXIT_OK,
+        Err(e) => e.exit_code(EXIT_OK),
+    }
+}
+
+fn table(name: &str, cases: &[Case]) -> String {
+    use std::fmt::Write;
+    let num = |x: Option<f64>, p: usize| x.map_or("-".to_string(), |v| format!("{v:.p$}"));
+    let mut s = format!("sweep {name}\n");
+    let _ = writeln!(
+        s,
+        "{:<20} {:>8} {:<12} {:>8} {:>9} {:>8} {:>9}",
+        "parameter", "case", "status", "tf [s]", "fuel [kg]", "miss [m]", "v_td [m/s]"
+    );
+    for c in cases {
+        let case = match c.relative {
+            Some(f) => format!("{:+.0} %", f * 100.0),
+            None if c.value.len() == 1 => format!("{}", c.value[0]),
+            None => "value".into(),
+        };
+        let _ = writeln!(
+            s,
+            "{:<20} {:>8} {:<12} {:>8} {:>9} {:>8} {:>9}",
+            c.parameter,
+            case,
+            c.status,
+            num(c.tf, 1),
+            num(c.fuel, 2),
+            num(c.miss, 2),
+            num(c.touchdown_speed, 2)
+        );
+    }
+    s
+}
