@@ -388,8 +388,8 @@ pub fn recorded(simulation: &ir::Simulation, r: &SimResult) -> Vec<(String, Opti
 }
 
 /// One campaign run's record from its guidance and flight (either may have failed). Success:
-/// an optimal guidance, a flight that ended at the ground or the final time, and the
-/// campaign's fuel capacity and largest miss respected.
+/// an optimal guidance, a flight that came down (a touchdown, or the reference's end within
+/// 1 m of the target's altitude), and the campaign's fuel capacity and largest miss respected.
 pub fn record_of(
     campaign: &ir::Campaign,
     simulation: &ir::Simulation,
@@ -439,7 +439,8 @@ pub fn record_of(
     };
     let miss_ok = campaign.max_miss.is_none_or(|m| r.landing.radial <= m);
     let optimal = guidance.as_ref().is_ok_and(|g| g.optimal);
-    let landed = matches!(r.end, sim::EndReason::Touchdown | sim::EndReason::FinalTime);
+    // Down: a touchdown, or the end of the reference within a metre of the target's altitude.
+    let landed = r.end == sim::EndReason::Touchdown || r.landing.altitude.abs() <= 1.0;
     rec.success = optimal && landed && fuel_ok && miss_ok;
     rec
 }
