@@ -1,13 +1,16 @@
 //! The `descent` subcommands, one module each. Every command returns its exit code; only this
 //! layer touches the terminal and the disk (the compiler does no I/O).
 
+mod campaign;
 mod check;
 mod emit;
 mod explain;
 mod fmt;
 mod lsp;
 mod prelude;
+mod simulate;
 mod solve;
+mod sweep;
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -24,7 +27,6 @@ pub const EXIT_OK: u8 = 0;
 /// Input error: diagnostics with errors, an unreadable file, a bad command line.
 pub const EXIT_INPUT: u8 = 1;
 /// The problem is infeasible.
-#[allow(dead_code)] // returned by `solve` once the solver is wired in
 pub const EXIT_INFEASIBLE: u8 = 2;
 /// Solver failure (or a stage not available in this build).
 pub const EXIT_SOLVER: u8 = 3;
@@ -53,6 +55,17 @@ pub enum Command {
     Prelude,
     /// Run the language server on stdin/stdout.
     Lsp,
+    /// Fly a `simulation`: solve its mission's guidance and track it against the truth model
+    /// (exit 0 flown, 1 input error, 2 infeasible guidance, 3 solver or simulation failure).
+    Simulate(simulate::Args),
+    /// Run a Monte Carlo `campaign` (or one shard of it) into a directory: per-run records,
+    /// summary.json, timing.json and plots.
+    Campaign(campaign::Args),
+    /// Merge the shard directories of one campaign into one (the same summary.json as an
+    /// unsharded run).
+    Merge(campaign::MergeArgs),
+    /// Run a `sweep`: one parameter at a time from the nominal; a table (or JSON) of every case.
+    Sweep(sweep::Args),
 }
 
 pub fn run(cli: Cli) -> u8 {
@@ -64,6 +77,10 @@ pub fn run(cli: Cli) -> u8 {
         Command::Explain(args) => explain::run(args),
         Command::Prelude => prelude::run(),
         Command::Lsp => lsp::run(),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Campaign(args) => campaign::run(args),
+        Command::Merge(args) => campaign::merge(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }
 
