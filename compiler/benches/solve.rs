@@ -64,7 +64,7 @@ fn benches(c: &mut Criterion) {
         let all = solve(&m, &x, &so).expect("solves");
         eprintln!(
             "scaling {scaling}: tf = 78 s {} solves, {} iterations; whole search {} solves, {} iterations, fuel {:.3} kg",
-            one.solves, one.solver_iterations, all.solves, all.solver_iterations, all.outputs[0].1
+            one.lossless().unwrap().solves, one.iterations.solver, all.lossless().unwrap().solves, all.iterations.solver, all.outputs[0].1
         );
     }
 
@@ -204,10 +204,10 @@ fn lower_bound_forms(c: &mut Criterion) {
                 "{label}, {form_name}: tf {} s, fuel {:.4} kg, {} solves, {} iterations ({:.1} per solve), {:?}",
                 s.tf,
                 s.outputs[0].1,
-                s.solves,
-                s.solver_iterations,
-                s.solver_iterations as f64 / s.solves as f64,
-                s.report_status()
+                s.lossless().unwrap().solves,
+                s.iterations.solver,
+                s.iterations.solver as f64 / s.lossless().unwrap().solves as f64,
+                s.status
             );
         }
     }

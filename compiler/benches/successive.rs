@@ -59,14 +59,16 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Prints the per-iteration split of one run (criterion times the whole).
-fn report(case: &str, s: &compiler::successive::SuccessiveSolved) {
-    let n = s.records.len() as f64;
-    let mean = |f: fn(&runtime::IterationRecord) -> f64| s.records.iter().map(f).sum::<f64>() / n;
+fn report(case: &str, s: &compiler::Solution) {
+    let n = s.successive().unwrap().records.len() as f64;
+    let mean = |f: fn(&runtime::IterationRecord) -> f64| {
+        s.successive().unwrap().records.iter().map(f).sum::<f64>() / n
+    };
     eprintln!(
         "{case} case: {} iterations, tf {:.5}, loop {:.1} ms; per iteration: discretize {:.2} ms, \
          refill {:.2} ms, solve {:.2} ms, line search {:.2} ms ({:.1} IPM iterations); \
          subproblem {:?} (vars, rows, nnz)",
-        s.records.len(),
+        s.successive().unwrap().records.len(),
         s.tf,
         s.timing.solve,
         mean(|r| r.discretize_ms),
@@ -74,7 +76,7 @@ fn report(case: &str, s: &compiler::successive::SuccessiveSolved) {
         mean(|r| r.solve_ms),
         mean(|r| r.search_ms),
         mean(|r| r.solver_iterations as f64),
-        s.size,
+        s.successive().unwrap().size,
     );
 }
 

@@ -2,12 +2,13 @@
 //! and independent numbers of refs/cases.md.
 
 use compiler::ir::{Mission, Tensor};
-use compiler::solve::{SolveOptions, Solved};
+use compiler::solve::SolveOptions;
+use compiler::Solution;
 
 mod common;
 use common::{assert_honest_lossless, inputs, load, missions_dir, solve_lossless as solve};
 
-fn run(file: &str, name: &str) -> Solved {
+fn run(file: &str, name: &str) -> Solution {
     let m = load(file, name);
     match solve(&m, &inputs(&m), &SolveOptions::default()) {
         Ok(s) => s,
@@ -15,7 +16,7 @@ fn run(file: &str, name: &str) -> Solved {
     }
 }
 
-fn fuel(s: &Solved) -> f64 {
+fn fuel(s: &Solution) -> f64 {
     s.outputs
         .iter()
         .find(|o| o.0 == "fuel")
@@ -48,15 +49,16 @@ const TF_TOL: f64 = 0.05;
 
 /// Invariants every optimal lossless solution of a published case satisfies: optimal, and
 /// honestly so (`common::assert_honest_lossless`), with tighter bounds than the status needs.
-fn invariants(s: &Solved) {
+fn invariants(s: &Solution) {
     assert!(
         assert_honest_lossless(s),
         "{}: {:?} {:?}",
         s.mission,
-        s.report_status(),
+        s.status,
         s.diagnostics
     );
     let c = &s.checks;
+    let loose = &s.lossless().unwrap().loose_nodes;
     assert!(
         c.max_violation_relative < 1e-6,
         "{}: constraint violation {} (constraint {:?})",
@@ -64,12 +66,7 @@ fn invariants(s: &Solved) {
         c.max_violation_relative,
         c.worst_constraint
     );
-    assert!(
-        c.loose_nodes.is_empty(),
-        "{}: {:?}",
-        s.mission,
-        c.loose_nodes
-    );
+    assert!(loose.is_empty(), "{}: {:?}", s.mission, loose);
     // RK4 of the model's own der equations under the piecewise-linear thrust, per interval.
     assert!(
         c.dynamics_relative < 1e-3,
@@ -79,7 +76,7 @@ fn invariants(s: &Solved) {
     );
 }
 
-fn close(s: &Solved, fuel_ref: f64, tf_ref: f64) {
+fn close(s: &Solution, fuel_ref: f64, tf_ref: f64) {
     let f = fuel(s);
     assert!(
         (f - fuel_ref).abs() / fuel_ref < FUEL_TOL,
@@ -141,7 +138,11 @@ fn published_fuel_lies_between_the_outer_bound_and_the_independent_solution() {
         let s = solve(&m, &inputs(&m), &o).unwrap_or_else(|f| panic!("{:?}", f.diagnostics()));
         invariants(&s);
         let f = fuel(&s);
-        let lower = s.outer_objective.expect("the outer approximation solves");
+        let lower = s
+            .lossless()
+            .unwrap()
+            .outer_objective
+            .expect("the outer approximation solves");
         eprintln!(
             "{name}: outer {lower:.5} ≤ fuel {f:.5}, gap {:.2e}",
             (f - lower) / f
@@ -152,14 +153,18 @@ fn published_fuel_lies_between_the_outer_bound_and_the_independent_solution() {
             f <= independent * (1.0 + 5e-4),
             "{name}: {f} vs {independent}"
         );
-        assert!(s.recentring.solves >= 1, "{name}: {:?}", s.recentring);
+        assert!(
+            s.lossless().unwrap().recentring.solves >= 1,
+            "{name}: {:?}",
+            s.lossless().unwrap().recentring
+        );
     }
 }
 
 #[test]
 fn fig7_vertical_thrust_is_vertical_at_touchdown() {
     let s = run("acikmese2007_fig7.descent", "Fig7Vertical");
-    let t = s.data.thrust.last().copied().unwrap();
+    let t = s.lossless().unwrap().data.thrust.last().copied().unwrap();
     assert!(
         t[1].abs() < 1e-3 && t[2].abs() < 1e-3 && t[0] > 1000.0,
         "{t:?}"
@@ -175,8 +180,8 @@ fn fig10_vertical_descent_from_rest_is_inaccurate_at_its_loose_node() {
     let s = run("acikmese2007_fig10.descent", "Fig10");
     close(&s, 293.40, 70.0);
     assert!(!assert_honest_lossless(&s));
-    assert_eq!(s.report_status(), runtime::ReportStatus::Inaccurate);
-    let loose = s.checks.loose_nodes.clone();
+    assert_eq!(s.status, runtime::ReportStatus::Inaccurate);
+    let loose = s.lossless().unwrap().loose_nodes.clone();
     assert_eq!(loose.len(), 1, "{loose:?}");
     let d = &s.diagnostics[0];
     assert_eq!(d.code, "E0606");
@@ -185,7 +190,7 @@ fn fig10_vertical_descent_from_rest_is_inaccurate_at_its_loose_node() {
     assert_eq!(report.warnings[0].nodes, vec![loose[0] as u32]);
     // Independently: at that node ‖T‖ is far below ρ1, everywhere else the bounds hold.
     for k in 0..s.nodes {
-        let t = s.data.thrust[k];
+        let t = s.lossless().unwrap().data.thrust[k];
         let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
         let slack = compiler::solve::CONSTRAINT_TOLERANCE * 13258.2;
         let inside = (4971.8 - slack..=13258.2 + slack).contains(&n);
@@ -201,14 +206,30 @@ fn fig10_with_pointing_is_the_known_loose_case() {
     // relaxed optimum falls freely (u = 0) while σ burns fuel at ρ1: E0606 at those nodes.
     let s = run("acikmese2007_fig10.descent", "Fig10Pointing");
     assert!(!assert_honest_lossless(&s));
-    assert!(s.checks.loose_nodes.len() > 5, "{:?}", s.checks.loose_nodes);
+    assert!(
+        s.lossless().unwrap().loose_nodes.len() > 5,
+        "{:?}",
+        s.lossless().unwrap().loose_nodes
+    );
     let report = s.report();
     assert_eq!(report.status, runtime::ReportStatus::Inaccurate);
     assert_eq!(report.warnings[0].code, "E0606");
-    let loose: Vec<u32> = s.checks.loose_nodes.iter().map(|&k| k as u32).collect();
+    let loose: Vec<u32> = s
+        .lossless()
+        .unwrap()
+        .loose_nodes
+        .iter()
+        .map(|&k| k as u32)
+        .collect();
     assert!(loose.iter().all(|k| report.warnings[0].nodes.contains(k)));
     // Pointing within 90°: the thrust never points down.
-    assert!(s.data.thrust.iter().all(|t| t[0] >= -1e-6));
+    assert!(s
+        .lossless()
+        .unwrap()
+        .data
+        .thrust
+        .iter()
+        .all(|t| t[0] >= -1e-6));
 }
 
 #[test]
@@ -218,13 +239,16 @@ fn blackmore_minimum_landing_error_then_minimum_fuel() {
     assert_eq!(s.stages.len(), 2);
     // Target reachable: landing error ~0 (independent: 0).
     assert!(
-        s.stages[0].value < 1e-3,
+        s.stages[0].objective < 1e-3,
         "landing error {}",
-        s.stages[0].value
+        s.stages[0].objective
     );
     close(&s, 398.90, 78.0);
     // Stage 2 never gives up stage 1's optimum beyond its tolerance (1e-3 relative, 1e-3 m floor).
-    assert!(s.objective[0] <= s.stages[0].value + 1e-3 * s.stages[0].value.abs().max(1.0) + 1e-9);
+    assert!(
+        s.objective[0]
+            <= s.stages[0].objective + 1e-3 * s.stages[0].objective.abs().max(1.0) + 1e-9
+    );
     invariants(&s);
 }
 
@@ -239,6 +263,8 @@ fn carson_pointing_free_and_within_90_degrees() {
         close(&s, fuel_ref, tf_ref);
         invariants(&s);
         let vmax = s
+            .lossless()
+            .unwrap()
             .data
             .v
             .iter()
@@ -247,7 +273,12 @@ fn carson_pointing_free_and_within_90_degrees() {
         assert!(vmax <= 90.0 * (1.0 + 1e-6));
         if name == "Pointing90" {
             assert!(
-                s.data.thrust.iter().all(|t| t[0] >= -1e-6),
+                s.lossless()
+                    .unwrap()
+                    .data
+                    .thrust
+                    .iter()
+                    .all(|t| t[0] >= -1e-6),
                 "thrust never points down"
             );
         }
@@ -326,7 +357,7 @@ fn nodes_grid_searches_tf_continuously() {
     close(&s, 398.22, 78.0);
     invariants(&s);
     // Continuous tf: not on an integer grid in general, and one solver reused (no rebuilds).
-    assert!(s.stages[0].history.len() > 5);
+    assert!(s.lossless().unwrap().searches[0].history.len() > 5);
 }
 
 #[test]
@@ -413,7 +444,7 @@ fn fuel_budget_out_of_reach_is_e0601_naming_the_final_mass() {
         "1605 kg",
     );
     let f = failure(&src);
-    assert_eq!(f.exit_code(), 2);
+    assert!(matches!(f, compiler::solve::Failure::Infeasible { .. }));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0601");
     let named: Vec<&str> = d.secondary.iter().map(|l| &src[l.span.range()]).collect();
@@ -435,7 +466,7 @@ fn fuel_budget_out_of_reach_is_e0601_naming_the_final_mass() {
 fn a_lower_thrust_bound_alone_is_e0401_in_gnc_words() {
     let src = text("", PM, &format!("{BOUNDS}\n norm(T) >= 6000 N"), "1505 kg");
     let f = failure(&src);
-    assert_eq!(f.exit_code(), 1);
+    assert!(matches!(f, compiler::solve::Failure::Input(_)));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0401");
     assert_eq!(span_text(&src, d), "norm(T) >= 6000 N");
@@ -626,7 +657,7 @@ fn solver_failure_is_e0603_with_the_best_iterate() {
         "convexify lossless\n    solver { max_iter = 3 }",
     );
     let f = failure(&src);
-    assert_eq!(f.exit_code(), 3);
+    assert!(matches!(f, compiler::solve::Failure::Solver { .. }));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0603");
     let report = f.report().expect("a report");
@@ -685,9 +716,15 @@ fn during_windows_in_seconds_hold_on_their_nodes_only() {
     let (m, _) = from_text(&src);
     let s = solve(&m, &inputs(&m), &SolveOptions::default()).expect("solves");
     invariants(&s);
-    let speed = |k: usize| s.data.v[k].iter().map(|x| x * x).sum::<f64>().sqrt();
+    let speed = |k: usize| {
+        s.lossless().unwrap().data.v[k]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+    };
     let inside: Vec<usize> = (0..s.nodes)
-        .filter(|&k| s.data.t[k] >= 30.0 - 1e-9)
+        .filter(|&k| s.lossless().unwrap().data.t[k] >= 30.0 - 1e-9)
         .collect();
     assert!(!inside.is_empty());
     assert!(inside.iter().all(|&k| speed(k) <= 60.0 * (1.0 + 1e-6)));
@@ -707,7 +744,10 @@ fn inputs_are_values_not_structure() {
         ],
     );
     let s = solve(&m, &x, &SolveOptions::default()).expect("solves");
-    assert!((s.data.r[0][1] - 150.0).abs() < 1e-6 && (s.data.v[0][2] - 95.0).abs() < 1e-6);
+    assert!(
+        (s.lossless().unwrap().data.r[0][1] - 150.0).abs() < 1e-6
+            && (s.lossless().unwrap().data.v[0][2] - 95.0).abs() < 1e-6
+    );
     invariants(&s);
 }
 
@@ -729,26 +769,34 @@ fn obstacle_windows_bind_and_hold() {
     invariants(&rim);
 }
 
-/// The side view draws the floor each altitude constraint puts beneath the trajectory: for the
-/// landing glide slope (10°, apex at the target) it is tan 10° · downrange at every node.
+/// The side view draws the glide slope (10°, apex at the target) the landing keeps, and the
+/// trajectory is above its cone at every node: altitude ≥ tan 10° · distance from the apex.
 #[test]
-fn plot_shows_the_floors_of_the_hills_and_the_glide_slope() {
+fn plot_shows_the_glide_slope_the_trajectory_keeps() {
     let s = run("hill_avoidance.descent", "TwoHills");
-    let (series, overlays) = s.plot_data();
-    assert_eq!(
-        overlays.terrain.len(),
-        3,
-        "two hill cones and the glide slope"
-    );
-    let landing = overlays
-        .terrain
+    let fig = s.plot_data().expect("a figure");
+    let landing = fig
+        .glide_slopes
         .iter()
-        .find(|p| p.label == "floor 0% .. 100%")
-        .expect("the whole-horizon glide slope");
-    // Every node but the last, where r is the apex itself (`final(r)` moves with it).
-    assert_eq!(landing.points.len(), series.t.len() - 1);
-    for ((d, floor), alt) in landing.points.iter().zip(&series.altitude) {
-        assert!((floor - 10f64.to_radians().tan() * d).abs() < 1e-6 * (1.0 + d));
-        assert!(alt + 1e-6 >= *floor, "the trajectory stays above its floor");
+        .find(|g| g.apex.iter().all(|a| a.abs() < 1e-6))
+        .expect("the landing glide slope, apex at the target");
+    assert!((landing.angle - 10f64.to_radians()).abs() < 1e-12);
+    assert_eq!(
+        fig.glide_slopes.len(),
+        3,
+        "two hill cones and the landing cone"
+    );
+    assert_eq!(fig.position.len(), s.nodes);
+    for r in &fig.position {
+        let d = [
+            r[0] - landing.apex[0],
+            r[1] - landing.apex[1],
+            r[2] - landing.apex[2],
+        ];
+        let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        assert!(
+            d[2] + 1e-6 >= 10f64.to_radians().tan() * horizontal,
+            "{r:?}"
+        );
     }
 }

@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 use compiler::ir::{Mission, TimeOfFlight};
 use compiler::lower::LowerBound;
-use compiler::solve::{Failure, SolveOptions, Solved};
+use compiler::solve::{Failure, SolveOptions};
+use compiler::Solution;
 use runtime::ReportStatus;
 
 mod common;
@@ -35,11 +36,11 @@ fn mission(file: &str, name: &str) -> Mission {
         .unwrap_or_else(|| panic!("mission {name}"))
 }
 
-fn fuel_of(s: &Solved) -> f64 {
+fn fuel_of(s: &Solution) -> f64 {
     s.outputs.iter().find(|o| o.0 == "fuel").expect("fuel").1
 }
 
-fn lossless(m: &Mission, opts: &SolveOptions) -> Result<Solved, Failure> {
+fn lossless(m: &Mission, opts: &SolveOptions) -> Result<Solution, Failure> {
     solve(m, &inputs(m), opts)
 }
 
@@ -63,7 +64,7 @@ fn cli(file: &str, name: &str) -> (i32, serde_json::Value, String) {
 
 /// Successive convexification of `m` at tf (an independent method: FOH of the nonlinear
 /// model in the physical variables).
-fn successive_at(m: &Mission, tf: f64) -> compiler::successive::SuccessiveSolved {
+fn successive_at(m: &Mission, tf: f64) -> compiler::Solution {
     let mut sm = m.clone();
     sm.horizon.time = TimeOfFlight::Fixed(tf);
     sm.convexify = compiler::ir::Convexify::Successive(Default::default());
@@ -89,12 +90,12 @@ fn the_false_infeasible_lander_flies_for_the_successive_fuel() {
     let (f, g) = (fuel_of(&s), successive.output("fuel").expect("fuel"));
     eprintln!(
         "lossless {f} kg, successive {g} kg, outer {:?}",
-        s.outer_objective
+        s.lossless().unwrap().outer_objective
     );
     // The two discretizations differ (trapezoid in u = T/m vs FOH in T): 1e-4 of the fuel.
     assert!((f - g).abs() < 1e-4 * g, "lossless {f} vs successive {g}");
     // And the outer approximation at 60 s bounds the mission's optimum from below.
-    let lower = s.outer_objective.expect("outer solves");
+    let lower = s.lossless().unwrap().outer_objective.expect("outer solves");
     assert!(
         lower <= f * (1.0 + 1e-7) && (f - lower) / f < 1e-3,
         "{lower} .. {f}"
@@ -146,7 +147,7 @@ fn a_landing_that_is_too_short_is_proven_infeasible() {
     assert!(farthest < h, "{farthest}");
     let m = mission("false_infeasible.descent", "TooShort");
     let f = lossless(&m, &SolveOptions::default()).expect_err("no solution");
-    assert_eq!(f.exit_code(), 2);
+    assert!(matches!(f, Failure::Infeasible { .. }));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0601");
     assert!(
@@ -170,7 +171,10 @@ fn a_budget_between_the_bounds_is_inconclusive_not_infeasible() {
     m.horizon.time = TimeOfFlight::Fixed(78.0);
     let opts = SolveOptions::default();
     let s = lossless(&m, &opts).expect("solves");
-    let (upper, lower) = (fuel_of(&s), s.outer_objective.expect("outer"));
+    let (upper, lower) = (
+        fuel_of(&s),
+        s.lossless().unwrap().outer_objective.expect("outer"),
+    );
     assert!(upper - lower > 1e-3, "{lower} .. {upper}");
     let budget = lower + 0.01 * (upper - lower);
     // `final { m >= MSL.dry_mass }`: replace the dry mass by m_wet − budget.
@@ -200,7 +204,11 @@ fn a_budget_between_the_bounds_is_inconclusive_not_infeasible() {
         }
     }
     let f = lossless(&tight, &SolveOptions::default()).expect_err("no solution");
-    assert_eq!(f.exit_code(), 3, "{:#?}", f.diagnostics());
+    assert!(
+        matches!(f, Failure::Inconclusive { .. }),
+        "{:#?}",
+        f.diagnostics()
+    );
     assert_eq!(f.diagnostics()[0].code, "E0605", "{:#?}", f.diagnostics());
     assert_eq!(f.report().map(|r| r.status), Some(ReportStatus::Failed));
     let Failure::Inconclusive { relaxed, tf, .. } = &f else {
@@ -235,19 +243,21 @@ fn loose_objectives_are_inaccurate_with_the_nodes_and_the_violation() {
             .unwrap_or_else(|f| panic!("{name}: {:#?}", f.diagnostics()));
         eprintln!("{}", s.summary());
         assert!(!assert_honest_lossless(&s), "{name}");
-        assert_eq!(s.report_status(), ReportStatus::Inaccurate, "{name}");
+        assert_eq!(s.status, ReportStatus::Inaccurate, "{name}");
         let d = &s.diagnostics[0];
         assert_eq!(d.code, "E0606", "{name}");
         assert!(d.message.contains("node(s)"), "{}", d.message);
         // Independently: some node has ‖T‖ < ρ1, or ‖u‖ below σ (the mass burns σ's fuel),
         // beyond the stated tolerances (1e-5 of the constraint's magnitude, ρ2; 1e-4 of σ).
-        let p = s.params;
+        let p = s.lossless().unwrap().params;
         let bad: Vec<usize> = (0..s.nodes)
             .filter(|&k| {
                 let n = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                n(s.data.thrust[k]) < p.rho1 - compiler::solve::CONSTRAINT_TOLERANCE * p.rho2
-                    || n(s.data.u[k])
-                        < s.data.sigma[k] * (1.0 - compiler::solve::TIGHTNESS_TOLERANCE)
+                n(s.lossless().unwrap().data.thrust[k])
+                    < p.rho1 - compiler::solve::CONSTRAINT_TOLERANCE * p.rho2
+                    || n(s.lossless().unwrap().data.u[k])
+                        < s.lossless().unwrap().data.sigma[k]
+                            * (1.0 - compiler::solve::TIGHTNESS_TOLERANCE)
             })
             .collect();
         assert!(!bad.is_empty(), "{name}");
@@ -277,7 +287,7 @@ fn auto_recovers_a_loose_solution_by_successive_convexification() {
     let m = mission("loose.descent", "MaximizeFuelAuto");
     let outcome = lossless(&m, &SolveOptions::default());
     let relaxed = outcome.as_ref().expect("a relaxed solution");
-    assert_eq!(relaxed.report_status(), ReportStatus::Inaccurate);
+    assert_eq!(relaxed.status, ReportStatus::Inaccurate);
     let fb = compiler::successive::fallback(&m, &outcome).expect("falls back");
     assert!(fb.reason.contains("E0606"), "{}", fb.reason);
     let reference = fb.reference.as_ref().expect("from the relaxed solution");
@@ -291,7 +301,7 @@ fn auto_recovers_a_loose_solution_by_successive_convexification() {
     );
     let s = compiler::successive::solve_fallback(&fb, &inputs(&m), &Default::default())
         .expect("sets up");
-    assert_eq!(s.warnings[0].code, "W0603");
+    assert_eq!(s.diagnostics[0].code, "W0603");
     assert!(
         assert_honest_successive(&s, common::SUCCESSIVE_NODE_TOLERANCE),
         "{}",
@@ -325,12 +335,19 @@ fn auto_recovers_a_loose_solution_by_successive_convexification() {
 fn the_lower_bound_form_is_chosen_where_it_pays() {
     let fig7 = common::load("acikmese2007_fig7.descent", "Fig7");
     let s = lossless(&fig7, &SolveOptions::default()).expect("solves");
-    assert_eq!(s.lower_bound, LowerBound::Taylor);
-    assert!(s.taylor_excess <= compiler::solve::TAYLOR_TOLERANCE);
+    assert_eq!(s.lossless().unwrap().lower_bound, LowerBound::Taylor);
+    assert!(s.lossless().unwrap().taylor_excess <= compiler::solve::TAYLOR_TOLERANCE);
     let m = mission("false_infeasible.descent", "LongCoast");
     let exact = lossless(&m, &SolveOptions::default()).expect("solves");
-    assert_eq!(exact.lower_bound, LowerBound::Exponential);
-    assert!(exact.taylor_excess > 0.05, "{}", exact.taylor_excess);
+    assert_eq!(
+        exact.lossless().unwrap().lower_bound,
+        LowerBound::Exponential
+    );
+    assert!(
+        exact.lossless().unwrap().taylor_excess > 0.05,
+        "{}",
+        exact.lossless().unwrap().taylor_excess
+    );
     assert!(assert_honest_lossless(&exact), "{}", exact.summary());
     let taylor = lossless(
         &m,

@@ -3,20 +3,21 @@
 //! Ploen 2007 Fig. 7).
 
 use compiler::ir::Mission;
-use compiler::successive::{Options, SuccessiveSolved};
+use compiler::successive::Options;
+use compiler::Solution;
 use runtime::ScvxStatus;
 
 mod common;
 use common::{inputs, load, missions_dir, solve_successive as solve};
 
-fn run(m: &Mission, opts: &Options) -> SuccessiveSolved {
+fn run(m: &Mission, opts: &Options) -> Solution {
     match solve(m, &inputs(m), opts) {
         Ok(s) => s,
         Err(d) => panic!("{}: {d:#?}", m.name),
     }
 }
 
-fn last_mass(s: &SuccessiveSolved) -> f64 {
+fn last_mass(s: &Solution) -> f64 {
     s.state("m", s.nodes - 1).expect("state m")[0]
 }
 
@@ -29,16 +30,25 @@ fn last_mass(s: &SuccessiveSolved) -> f64 {
 fn szmuk_planar_converges() {
     let m = load("szmuk2018_6dof.descent", "Planar");
     let s = run(&m, &Options::default());
-    eprintln!("{}", s.iteration_table());
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
-    assert!(s.records.len() <= 15, "{} iterations", s.records.len());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
+    assert!(
+        s.successive().unwrap().records.len() <= 15,
+        "{} iterations",
+        s.successive().unwrap().records.len()
+    );
     assert!((s.tf - 2.8871).abs() < 2e-3, "tf {}", s.tf);
     assert!(
         (last_mass(&s) - 1.8661).abs() < 2e-4,
         "mass {}",
         last_mass(&s)
     );
-    assert!(s.checks.node_violation < 1e-6, "{:?}", s.checks);
+    assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
     assert!(s.checks.final_state_error < 1e-5, "{:?}", s.checks);
     let r = s.report();
     assert_eq!(r.status, runtime::ReportStatus::Optimal);
@@ -56,16 +66,20 @@ fn szmuk_planar_any_tf_guess() {
             ..Options::default()
         };
         let s = run(&m, &opts);
-        assert_eq!(s.status, ScvxStatus::Converged, "guess {guess}");
+        assert_eq!(
+            s.successive().unwrap().status,
+            ScvxStatus::Converged,
+            "guess {guess}"
+        );
         assert!(
             (s.tf - 2.8871).abs() < 0.01 * 2.8871,
             "guess {guess}: tf {}",
             s.tf
         );
         assert!(
-            s.records.len() <= 25,
+            s.successive().unwrap().records.len() <= 25,
             "guess {guess}: {} iterations",
-            s.records.len()
+            s.successive().unwrap().records.len()
         );
     }
 }
@@ -79,12 +93,21 @@ fn szmuk_planar_any_tf_guess() {
 fn szmuk_spatial_converges() {
     let m = load("szmuk2018_6dof.descent", "Spatial");
     let s = run(&m, &Options::default());
-    eprintln!("{}", s.iteration_table());
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
-    assert!(s.records.len() <= 25, "{} iterations", s.records.len());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
+    assert!(
+        s.successive().unwrap().records.len() <= 25,
+        "{} iterations",
+        s.successive().unwrap().records.len()
+    );
     assert!((s.tf - 4.159).abs() < 0.01 * 4.159, "tf {}", s.tf);
     assert!(last_mass(&s) >= 1.0 - 1e-9);
-    assert!(s.checks.node_violation < 1e-6, "{:?}", s.checks);
+    assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
     // Within 1e-4 UL/UT of the final node (measured 2.4e-5).
     assert!(s.checks.final_state_error < 1e-4, "{:?}", s.checks);
 }
@@ -102,7 +125,11 @@ fn szmuk_spatial_any_tf_guess() {
             ..Options::default()
         };
         let s = run(&m, &opts);
-        assert_eq!(s.status, ScvxStatus::Converged, "guess {guess}");
+        assert_eq!(
+            s.successive().unwrap().status,
+            ScvxStatus::Converged,
+            "guess {guess}"
+        );
         assert!(
             (s.tf - 4.15886).abs() < 0.01 * 4.15886,
             "guess {guess}: tf {}",
@@ -118,19 +145,24 @@ fn fig7_successive_matches_lossless() {
     let m = load("acikmese2007_fig7.descent", "Fig7");
     let (tf_lossless, fuel_lossless, sm) = common::lossless_reference(&m);
     let s = run(&sm, &Options::default());
-    eprintln!("{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
     let fuel = s.output("fuel").expect("fuel");
     eprintln!(
         "lossless tf {} fuel {fuel_lossless}; successive fuel {fuel} {:?}",
         tf_lossless, s.checks
     );
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     assert!(
         (fuel - fuel_lossless).abs() <= 0.005 * fuel_lossless,
         "successive {fuel} vs lossless {fuel_lossless}"
     );
     // Constraints at the nodes to 1e-6 of their scale (thrust in N, positions in m).
-    assert!(s.checks.node_violation < 1e-3, "{:?}", s.checks);
+    assert!(s.checks.max_violation < 1e-3, "{:?}", s.checks);
 }
 
 fn load_source(text: &str, name: &str) -> Mission {
@@ -160,18 +192,25 @@ fn impossible_time_gives_max_iterations() {
     };
     let s = run(&m, &opts);
     assert_eq!(
-        s.status,
+        s.successive().unwrap().status,
         ScvxStatus::MaxIterations,
         "{}",
-        s.iteration_table()
+        s.successive().unwrap().iteration_table()
     );
-    assert_eq!(s.records.len(), 6);
-    assert!(s.records.iter().all(|r| r.virtual_control > 1e-3));
+    assert_eq!(s.successive().unwrap().records.len(), 6);
+    assert!(s
+        .successive()
+        .unwrap()
+        .records
+        .iter()
+        .all(|r| r.virtual_control > 1e-3));
     assert_eq!(s.report().status, runtime::ReportStatus::MaxIterations);
-    assert!(s.warnings.iter().any(|w| w.code == "W0602"));
+    assert!(s.diagnostics.iter().any(|w| w.code == "W0602"));
     assert!((s.tf - 0.4).abs() < 1e-12);
     // The kept iterate is the one with the smallest merit among those visited.
     let best = s
+        .successive()
+        .unwrap()
         .records
         .iter()
         .filter(|r| !r.rejected)
@@ -210,9 +249,14 @@ mission Divert {
 "#;
     let m = load_source(text, "Divert");
     let s = run(&m, &Options::default());
-    eprintln!("{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
     eprintln!("tf {} checks {:?}", s.tf, s.checks);
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     assert!(s.tf >= 20.0 - 1e-6 && s.tf <= 100.0 + 1e-6);
     // Flying longer costs impulse (the dilation multiplies the integral): tf stays well inside
     // its bounds (36.9 s; it ran to the 100 s bound while the objective ignored σ).
@@ -226,7 +270,24 @@ mission Divert {
             ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt() / dt;
         assert!(rate <= 2000.0 * (1.0 + 1e-6), "node {k}: rate {rate}");
     }
-    assert!(s.checks.node_violation < 1e-3, "{:?}", s.checks);
+    // The window in seconds is resolved on the initial tf (60 s: the node sets are part of the
+    // fixed structure), so the solution keeps `altitude(r) >= 10 m` on the nodes of 10–30 s of
+    // a 60 s flight; at the solved tf (≈ 37 s) the window as written reaches the last nodes,
+    // where the altitude goes to 0. The checks read the mission's own window at the solved tf:
+    // that constraint alone is violated, and the solution is not `optimal`.
+    let windowed = m
+        .constraints
+        .iter()
+        .position(|c| matches!(c.at, compiler::ir::At::Path(w) if matches!(w.start, compiler::ir::TimePoint::Seconds(_))))
+        .expect("the window in seconds");
+    assert!(
+        s.checks.violated.iter().all(|v| v.constraint == windowed),
+        "{:?}",
+        s.checks
+    );
+    if !s.checks.violated.is_empty() {
+        assert_eq!(s.status, runtime::ReportStatus::Inaccurate);
+    }
 }
 
 /// `convexify auto` chooses lossless for the point-mass Fig. 7 and successive for the 6-DoF
@@ -269,7 +330,12 @@ fn drag_mission_reconciled() {
                 ..Options::default()
             },
         );
-        assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+        assert_eq!(
+            s.successive().unwrap().status,
+            ScvxStatus::Converged,
+            "{}",
+            s.successive().unwrap().iteration_table()
+        );
         assert!(
             (s.tf - 37.1253).abs() < 1e-3 * 37.1253,
             "guess {guess}: tf {}",
@@ -282,7 +348,7 @@ fn drag_mission_reconciled() {
         );
         // Constraints at the nodes within 1 N (1e-5 of T_min; the flat-objective stop leaves
         // ‖T‖ ≤ Γ violated by up to 0.25 N).
-        assert!(s.checks.node_violation < 1.0, "{:?}", s.checks);
+        assert!(s.checks.max_violation < 1.0, "{:?}", s.checks);
         assert!(s.checks.final_state_error < 1e-5, "{:?}", s.checks);
 
         // Controls per node: T (3 components), then Γ.
@@ -326,9 +392,23 @@ fn drag_mission_29_s_infeasible() {
     let mut m = load("szmuk2016_drag.descent", "Drag");
     m.horizon.time = compiler::ir::TimeOfFlight::Fixed(29.0);
     let s = run(&m, &Options::default());
-    assert_ne!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
-    let last = s.records.last().expect("an iteration");
-    assert!(last.virtual_control > 0.1, "{}", s.iteration_table());
+    assert_ne!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
+    let last = s
+        .successive()
+        .unwrap()
+        .records
+        .last()
+        .expect("an iteration");
+    assert!(
+        last.virtual_control > 0.1,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     assert!(s.checks.final_state_error > 100.0, "{:?}", s.checks);
 }
 
@@ -370,13 +450,13 @@ fn planar_zoh_l1_and_hard_trust_region() {
     );
     for (what, s) in [("zoh", &zoh), ("l1", &l1), ("hard", &hard)] {
         assert_eq!(
-            s.status,
+            s.successive().unwrap().status,
             ScvxStatus::Converged,
             "{what}: {}",
-            s.iteration_table()
+            s.successive().unwrap().iteration_table()
         );
         assert!((s.tf - 2.8871).abs() < 0.01 * 2.8871, "{what}: tf {}", s.tf);
-        assert!(s.checks.node_violation < 1e-6, "{what}: {:?}", s.checks);
+        assert!(s.checks.max_violation < 1e-6, "{what}: {:?}", s.checks);
     }
 }
 
@@ -401,7 +481,12 @@ fn guess_block_sets_tf_and_states() {
     assert!((p.subproblem.x[0] - 1.9).abs() < 1e-12);
     assert!((p.subproblem.x[n] - 1.9).abs() < 1e-12);
     let s = run(&m, &Options::default());
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     assert!((s.tf - 2.8871).abs() < 0.01 * 2.8871, "tf {}", s.tf);
 }
 
@@ -450,7 +535,11 @@ fn contradictory_constraints_fail_cleanly() {
         );
     let m = load_source(&text, "Planar");
     let s = run(&m, &Options::default());
-    assert!(matches!(s.status, ScvxStatus::Failed(_)), "{:?}", s.status);
+    assert!(
+        matches!(s.successive().unwrap().status, ScvxStatus::Failed(_)),
+        "{:?}",
+        s.successive().unwrap().status
+    );
     assert_eq!(s.report().status, runtime::ReportStatus::Failed);
-    assert!(s.warnings.iter().any(|w| w.code == "W0602"));
+    assert!(s.diagnostics.iter().any(|w| w.code == "W0602"));
 }

@@ -55,8 +55,11 @@ fn planar_6dof_figure_has_every_panel_and_limit() {
         ..Options::default()
     };
     let s = solve(&m, &inputs(&m), &opts).expect("solve");
-    assert_eq!(s.status, runtime::ScvxStatus::Converged);
-    let fig = s.plot_data(&inputs(&m)).expect("plot data");
+    assert_eq!(
+        s.successive().unwrap().status,
+        runtime::ScvxStatus::Converged
+    );
+    let fig = s.plot_data().expect("plot data");
     assert_eq!(
         captions(&fig),
         [
@@ -128,7 +131,7 @@ fn drag_point_mass_figure_has_the_panels_that_apply() {
         ..Options::default()
     };
     let s = solve(&m, &inputs(&m), &opts).expect("solve");
-    let fig = s.plot_data(&inputs(&m)).expect("plot data");
+    let fig = s.plot_data().expect("plot data");
     assert_eq!(
         captions(&fig),
         [

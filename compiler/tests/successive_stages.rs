@@ -2,7 +2,8 @@
 //! and of `integral(…)` in constraints, end to end.
 
 use compiler::ir::Mission;
-use compiler::successive::{Options, StageStart, SuccessiveSolved};
+use compiler::successive::{Options, StageStart};
+use compiler::Solution;
 use runtime::ScvxStatus;
 
 mod common;
@@ -20,7 +21,7 @@ fn load_source(text: &str, name: &str) -> Mission {
         .unwrap_or_else(|| panic!("mission {name}"))
 }
 
-fn run(m: &Mission, opts: &Options) -> SuccessiveSolved {
+fn run(m: &Mission, opts: &Options) -> Solution {
     match solve(m, &inputs(m), opts) {
         Ok(s) => s,
         Err(d) => panic!("{}: {d:#?}", m.name),
@@ -70,7 +71,7 @@ mission Planar {{
 #[test]
 fn planar_minimum_time_then_fuel() {
     let single = run(&planar("minimize tf", ""), &Options::default());
-    assert_eq!(single.status, ScvxStatus::Converged);
+    assert_eq!(single.successive().unwrap().status, ScvxStatus::Converged);
     let fuel_min_time = single.output("fuel").expect("fuel");
     assert!(
         (fuel_min_time - (2.0 - 1.8661)).abs() < 2e-4,
@@ -84,20 +85,33 @@ fn planar_minimum_time_then_fuel() {
         };
         let s = run(&m, &opts);
         eprintln!("{start:?}\n{}", s.summary());
-        eprintln!("{}", s.iteration_table());
+        eprintln!("{}", s.successive().unwrap().iteration_table());
         assert_eq!(s.stages.len(), 2);
-        assert_eq!(s.stages[0].status, ScvxStatus::Converged);
+        assert_eq!(
+            s.successive().unwrap().runs[0].status,
+            ScvxStatus::Converged
+        );
         if start == StageStart::Initial {
-            assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+            assert_eq!(
+                s.successive().unwrap().status,
+                ScvxStatus::Converged,
+                "{}",
+                s.successive().unwrap().iteration_table()
+            );
         } else {
             // From the converged minimum-time reference the ratio test rejects stage 2's
             // steps until the trust weight is at its cap (module docs of `successive`; today
             // the iteration limit): the best iterate is kept, the worst status reported, with
             // a W0602 naming the stage.
-            assert_eq!(s.status, s.stages[1].status);
             assert_eq!(
-                s.warnings.iter().any(|w| w.message.contains("of stage 2")),
-                s.status != ScvxStatus::Converged
+                s.successive().unwrap().status,
+                s.successive().unwrap().runs[1].status
+            );
+            assert_eq!(
+                s.diagnostics
+                    .iter()
+                    .any(|w| w.message.contains("of stage 2")),
+                s.successive().unwrap().status != ScvxStatus::Converged
             );
         }
         let tf1 = s.stages[0].objective;
@@ -109,14 +123,14 @@ fn planar_minimum_time_then_fuel() {
         let tol = 1e-3 * tf1.max(1.0);
         assert_eq!(s.stages[0].bound, Some(tf1 + tol));
         assert!(s.tf <= tf1 + tol * (1.0 + 1e-6), "tf {} vs {tf1}", s.tf);
-        assert!((s.objectives[0] - s.tf).abs() < 1e-12);
+        assert!((s.objective[0] - s.tf).abs() < 1e-12);
         let fuel = s.output("fuel").expect("fuel");
         assert!(
             fuel <= fuel_min_time + 1e-7,
             "fuel {fuel} vs {fuel_min_time}"
         );
-        assert!((s.objectives[1] - fuel).abs() < 1e-12);
-        assert!(s.checks.node_violation < 1e-6, "{:?}", s.checks);
+        assert!((s.objective[1] - fuel).abs() < 1e-12);
+        assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
         // The flat-objective stop leaves a scaled defect ≤ 1e-5 (measured 3.6e-6).
         assert!(s.checks.final_state_error < 1e-5, "{:?}", s.checks);
         let r = s.report();
@@ -126,7 +140,11 @@ fn planar_minimum_time_then_fuel() {
             r.iterations.outer,
             r.stages.iter().map(|st| st.iterations.outer).sum::<u32>()
         );
-        assert!(s.iteration_table().contains("stage 2:"));
+        assert!(s
+            .successive()
+            .unwrap()
+            .iteration_table()
+            .contains("stage 2:"));
         if start == StageStart::Initial {
             // With 0.1 % more time the throttle comes off the bound: 0.4 % less fuel.
             assert!(
@@ -147,23 +165,28 @@ fn blackmore_lexicographic_successive_matches_lossless() {
     let (tf_lossless, fuel_lossless, sm) = common::lossless_reference(&m);
     let s = run(&sm, &Options::default());
     eprintln!("{}", s.summary());
-    eprintln!("{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
     eprintln!("lossless tf {tf_lossless} fuel {fuel_lossless}");
     assert_eq!(s.stages.len(), 2);
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     // Stage 1: the landing error, kept within 1e-3 · max(error, 1 m) in stage 2.
-    assert!(s.objectives[0] <= 1e-3 * (1.0 + 1e-6), "{:?}", s.objectives);
+    assert!(s.objective[0] <= 1e-3 * (1.0 + 1e-6), "{:?}", s.objective);
     let fuel = s.output("fuel").expect("fuel");
     assert!(
         (fuel - fuel_lossless).abs() <= 0.001 * fuel_lossless,
         "successive {fuel} vs lossless {fuel_lossless}"
     );
-    assert!((s.objectives[1] - fuel).abs() < 1e-9);
-    assert!(s.checks.node_violation < 1e-3, "{:?}", s.checks);
+    assert!((s.objective[1] - fuel).abs() < 1e-9);
+    assert!(s.checks.max_violation < 1e-3, "{:?}", s.checks);
 }
 
 /// `∫ ‖T‖ dt` on the returned nodes by the trapezoid rule, computed here from the trajectory.
-fn thrust_integral(s: &SuccessiveSolved) -> f64 {
+fn thrust_integral(s: &Solution) -> f64 {
     let norm = |k: usize| {
         let t = s.control("T", k).expect("control T");
         t.iter().map(|c| c * c).sum::<f64>().sqrt()
@@ -193,8 +216,13 @@ fn planar_impulse_budget_binds() {
     );
     let s = run(&m, &Options::default());
     eprintln!("{}", s.summary());
-    eprintln!("{}", s.iteration_table());
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     let impulse = thrust_integral(&s);
     assert!(
         impulse <= budget * (1.0 + 1e-6),
@@ -213,7 +241,7 @@ fn planar_impulse_budget_binds() {
     // The fuel is α ∫‖T‖ under the FOH-held thrust: close to α times the trapezoid sum.
     let fuel = s.output("fuel").expect("fuel");
     assert!((fuel - 0.01 * impulse).abs() < 1e-3 * fuel, "fuel {fuel}");
-    assert!(s.checks.node_violation < 1e-6, "{:?}", s.checks);
+    assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
     assert!(s.checks.final_state_error < 1e-6, "{:?}", s.checks);
 }
 
@@ -226,15 +254,20 @@ fn planar_impulse_lower_bound_binds() {
     let m = planar("minimize tf", &format!("integral(norm(T)) >= {bound}"));
     let s = run(&m, &Options::default());
     eprintln!("{}", s.summary());
-    eprintln!("{}", s.iteration_table());
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     let impulse = thrust_integral(&s);
     assert!(
         impulse >= bound * (1.0 - 1e-6),
         "∫‖T‖ = {impulse} < {bound}"
     );
     assert!(impulse <= bound * (1.0 + 1e-3), "not binding: {impulse}");
-    assert!(s.checks.node_violation < 1e-6, "{:?}", s.checks);
+    assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
 }
 
 /// Blackmore et al. 2010 at a fixed 78 s with a thrust-impulse budget too small to reach the
@@ -281,7 +314,12 @@ mission Budget {{
     let s = run(&m, &Options::default());
     eprintln!("{}", s.summary());
     eprintln!("lossless {:?}", lossless.objective);
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     let alpha = 1.0 / (225.0 * 9.807 * (27.0f64).to_radians().cos());
     let budget = 395.0 / alpha;
     let impulse = thrust_integral(&s);
@@ -290,7 +328,7 @@ mission Budget {{
         "∫‖T‖ = {impulse} > {budget}"
     );
     assert!(impulse >= budget * (1.0 - 1e-3), "not binding: {impulse}");
-    let (e_succ, e_loss) = (s.objectives[0], lossless.objective[0]);
+    let (e_succ, e_loss) = (s.objective[0], lossless.objective[0]);
     assert!(
         e_loss > 10.0,
         "the budget should keep the target out of reach: {e_loss}"
@@ -386,9 +424,14 @@ fn fig7_free_time_integral_objective_matches_lossless() {
     ));
     let s = run(&sm, &Options::default());
     eprintln!("{}", s.summary());
-    eprintln!("{}", s.iteration_table());
+    eprintln!("{}", s.successive().unwrap().iteration_table());
     eprintln!("lossless tf {} fuel {fuel_lossless}", lossless.tf);
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     let alpha = 1.0 / (225.0 * 9.807 * (27.0f64).to_radians().cos());
     let fuel = alpha * thrust_integral(&s);
     assert!(
@@ -442,14 +485,19 @@ mission MaxMass {{
     let s = run(&m, &Options::default());
     eprintln!("{}", s.summary());
     eprintln!("lossless {:?}", lossless.objective);
-    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert_eq!(
+        s.successive().unwrap().status,
+        ScvxStatus::Converged,
+        "{}",
+        s.successive().unwrap().iteration_table()
+    );
     let m1 = s.stages[0].objective;
     let bound = s.stages[0].bound.expect("bound");
     assert!(
         (bound - (m1 - 1e-3 * m1)).abs() < 1e-9,
         "bound {bound} for {m1}"
     );
-    let mf = s.objectives[0];
+    let mf = s.objective[0];
     assert!(
         mf >= bound - 1e-6,
         "final mass {mf} below the bound {bound}"
@@ -461,7 +509,7 @@ mission MaxMass {{
     );
     // 4561.4 m against 4541.4 m: the discretizations differ (FOH against the lossless
     // trapezoid with conservative thrust bounds in z = ln m).
-    let (e, e_loss) = (s.objectives[1], lossless.objective[1]);
+    let (e, e_loss) = (s.objective[1], lossless.objective[1]);
     assert!(
         (e - e_loss).abs() <= 0.01 * e_loss,
         "stage 2: landing error {e} vs lossless {e_loss}"

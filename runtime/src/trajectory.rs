@@ -161,8 +161,8 @@ impl Trajectory {
         self.columns.iter().find(|c| c.name == name)
     }
 
-    /// CSV with a header `t,r.x,r.y,…` and one row per node; numbers in Rust's shortest
-    /// round-trip form.
+    /// CSV with a header `t,r.x,r.y,…` and one row per node; numbers in the shortest form
+    /// that reads back to the same float (`1e-19`, not nineteen zeros).
     pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
         let mut line = String::from("t");
         for c in &self.columns {
@@ -172,10 +172,10 @@ impl Trajectory {
         writeln!(w, "{line}")?;
         for (k, t) in self.t.iter().enumerate() {
             line.clear();
-            line.push_str(&t.to_string());
+            line.push_str(&csv_number(*t));
             for c in &self.columns {
                 line.push(',');
-                line.push_str(&c.values.get(k).copied().unwrap_or(f64::NAN).to_string());
+                line.push_str(&csv_number(c.values.get(k).copied().unwrap_or(f64::NAN)));
             }
             writeln!(w, "{line}")?;
         }
@@ -211,6 +211,16 @@ impl Trajectory {
                 path.display().to_string(),
             )),
         }
+    }
+}
+
+/// The shortest text that reads back to `x` (Rust's `Debug` form: exponent notation below
+/// 1e-5 and from 1e16), without a trailing `.0` on whole numbers.
+fn csv_number(x: f64) -> String {
+    let s = format!("{x:?}");
+    match s.strip_suffix(".0") {
+        Some(whole) => whole.to_string(),
+        None => s,
     }
 }
 
@@ -424,6 +434,24 @@ mod tests {
             text,
             "t,r.x,r.y,r.z,m\n0,1,2,3,1905\n1,4,5,6,1900.25\n2,7,8,9.5,1895\n"
         );
+    }
+
+    #[test]
+    fn csv_numbers_are_short_and_read_back_exactly() {
+        let values = [8.907189904193916e-19, 1e22, -0.1, 1905.0, f64::MIN_POSITIVE];
+        let mut tr = Trajectory::new(vec![0.0; values.len()]);
+        tr.push_column("x", "", values.to_vec()).unwrap();
+        let mut out = Vec::new();
+        tr.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let read: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(read, values);
+        assert!(text.lines().all(|l| l.len() < 30), "{text}");
+        assert!(text.contains(",8.907189904193916e-19\n"), "{text}");
     }
 
     #[test]

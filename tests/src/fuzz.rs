@@ -339,7 +339,7 @@ pub fn run_stages(path: &Path, bytes: &[u8], loader: &dyn FileLoader, stages: St
                 Ok(solved) => {
                     let _ = solved.report().to_json_string();
                     let _ = solved.summary();
-                    let _ = solved.iteration_table();
+                    let _ = solved.successive().unwrap().iteration_table();
                     let _ = solved.trajectory().write_csv(std::io::sink());
                 }
                 Err(diagnostics) => {

@@ -172,9 +172,8 @@ fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
         return Vec::new();
     };
     let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let successive = |r: Result<compiler::successive::SuccessiveSolved, Vec<Diagnostic>>| {
-        r.map_or_else(|d| d, |s| s.warnings)
-    };
+    let successive =
+        |r: Result<compiler::Solution, Vec<Diagnostic>>| r.map_or_else(|d| d, |s| s.diagnostics);
     if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
         return successive(compiler::successive::solve(
             mission,

@@ -1,7 +1,7 @@
 //! `descent solve FILE [--mission NAME] [--set NAME=VALUE]… [--json] [--trajectory PATH]
 //! [--plot PATH]`: check, apply the `--set` overrides (E0214 for a name that is no input or a
-//! text that is not NAME=VALUE), solve with `compiler::solve` (or `compiler::successive`), print
-//! the summary (or the `--json` report) and write the files. Exit 0 optimal, 1 input error, 2
+//! text that is not NAME=VALUE), solve with the library's [`compiler::solve_ir`] (the method
+//! the mission asks for), print the summary (or the `--json` report) and write the files. Exit 0 optimal, 1 input error, 2
 //! infeasible (E0601), 3 anything else (E0603 solver failure, E0605 no solution and no proof of
 //! infeasibility, E0606 a lossless solution that violates the mission's constraints:
 //! `inaccurate`). Under `convexify auto` the last three fall back to successive convexification
@@ -118,59 +118,58 @@ pub fn run(args: Args) -> u8 {
     let mission = &program.missions[index];
     let inputs: Vec<compiler::ir::Tensor> =
         mission.inputs.iter().map(|i| i.value.clone()).collect();
-    // `convexify successive`, or `auto` on a model that is not a point mass.
-    if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
-        let solved = compiler::successive::solve(mission, &inputs, &Default::default());
-        return run_successive(&args, sources, diagnostics, &name, solved, &inputs);
-    }
-    let outcome =
-        compiler::solve::solve(mission, &inputs, &compiler::solve::SolveOptions::default());
-    // `auto`: a lossless result that is no answer (not optimal, or no solution and no proof of
-    // infeasibility) is recovered by successive convexification.
-    if let Some(fb) = compiler::successive::fallback(mission, &outcome) {
-        let solved = compiler::successive::solve_fallback(&fb, &inputs, &Default::default());
-        return run_successive(&args, sources, diagnostics, &name, solved, &inputs);
-    }
-    match outcome {
-        Ok(solved) => {
-            print_diagnostics(sources, &solved.diagnostics);
-            diagnostics.extend(solved.diagnostics.iter().cloned());
-            let files = write_files(&args, &solved.trajectory(), || {
-                let (series, overlays) = solved.plot_data();
-                runtime::plot_descent(args.plot.as_deref()?, &series, &overlays)
-                    .err()
-                    .map(|e| e.to_string())
-            });
+    match compiler::solve_ir(mission, &inputs, &compiler::Options::default()) {
+        Ok(solution) => {
+            print_diagnostics(sources, &solution.diagnostics);
+            diagnostics.extend(solution.diagnostics.iter().cloned());
+            if args.verbose {
+                if let Some(d) = solution.successive() {
+                    let _ = std::io::Write::write_all(
+                        &mut std::io::stderr(),
+                        d.iteration_table().as_bytes(),
+                    );
+                }
+            }
+            let files = write_files(&args, &solution);
             let shown = show(
                 &args,
                 sources,
                 &diagnostics,
-                &solved.report(),
-                &solved.summary(),
+                &solution.report(),
+                &solution.summary(),
             );
-            // DESIGN.md: anything but `optimal` (here `inaccurate`: E0606, or the solver's
-            // reduced accuracy) is exit 3.
-            let planned = if solved.is_optimal() {
+            // DESIGN.md: anything but `optimal` (`inaccurate`: E0606, the solver's reduced
+            // accuracy; `max_iterations`, `failed`) is exit 3.
+            let planned = if solution.is_optimal() {
                 EXIT_OK
             } else {
                 EXIT_SOLVER
             };
             finish(planned, files, shown)
         }
-        Err(failure) => {
-            let failed = failure.diagnostics();
+        Err(error) => {
+            let failed = error.diagnostics();
             print_diagnostics(sources, &failed);
             diagnostics.extend(failed);
-            let code = u8::try_from(failure.exit_code()).unwrap_or(EXIT_SOLVER);
+            let code = exit_code(&error);
             if !args.json {
                 return code;
             }
-            let text = match failure.report() {
+            let text = match error.report() {
                 Some(report) => report_json(report, sources, &diagnostics),
                 None => super::error_json(sources, &diagnostics, Some(&name)),
             };
             finish(code, Ok(()), write_stdout(&text))
         }
+    }
+}
+
+/// DESIGN.md's exit codes: 1 input error, 2 proven infeasible, 3 no solution otherwise.
+fn exit_code(error: &compiler::SolveError) -> u8 {
+    match error {
+        compiler::SolveError::Input(_) => EXIT_INPUT,
+        compiler::SolveError::Infeasible { .. } => super::EXIT_INFEASIBLE,
+        compiler::SolveError::Failed { .. } => EXIT_SOLVER,
     }
 }
 
@@ -234,75 +233,26 @@ fn show(
     }
 }
 
-/// Writes `--trajectory` and `--plot` (`plot` draws it and says what went wrong, if anything);
-/// a failure is said on stderr.
-fn write_files(
-    args: &Args,
-    trajectory: &runtime::Trajectory,
-    plot: impl FnOnce() -> Option<String>,
-) -> Result<(), ()> {
+/// Writes `--trajectory` and `--plot`; a failure is said on stderr.
+fn write_files(args: &Args, solution: &compiler::Solution) -> Result<(), ()> {
     let mut ok = true;
     if let Some(path) = &args.trajectory {
-        if let Err(e) = trajectory.save(path) {
+        if let Err(e) = solution.trajectory().save(path) {
             print_error(format!("cannot write `{}`: {e}", path.display()));
             ok = false;
         }
     }
-    if let (Some(path), Some(e)) = (&args.plot, plot()) {
-        print_error(format!("cannot write `{}`: {e}", path.display()));
-        ok = false;
+    if let Some(path) = &args.plot {
+        if let Err(e) = solution.plot(path) {
+            print_error(format!("cannot write `{}`: {e}", path.display()));
+            ok = false;
+        }
     }
     if ok {
         Ok(())
     } else {
         Err(())
     }
-}
-
-/// `descent solve` under successive convexification: exit 0 converged,
-/// 3 when the loop stopped at its limit or failed (the best iterate is still reported).
-fn run_successive(
-    args: &Args,
-    sources: &SourceMap,
-    mut diagnostics: Vec<Diagnostic>,
-    mission: &str,
-    solved: Result<compiler::successive::SuccessiveSolved, Vec<Diagnostic>>,
-    inputs: &[compiler::ir::Tensor],
-) -> u8 {
-    let solved = match solved {
-        Ok(s) => s,
-        Err(errors) => {
-            print_diagnostics(sources, &errors);
-            diagnostics.extend(errors);
-            return finish_json(args.json, sources, &diagnostics, mission);
-        }
-    };
-    print_diagnostics(sources, &solved.warnings);
-    diagnostics.extend(solved.warnings.iter().cloned());
-    if args.verbose {
-        let _ =
-            std::io::Write::write_all(&mut std::io::stderr(), solved.iteration_table().as_bytes());
-    }
-    let files = write_files(args, &solved.trajectory(), || {
-        let path = args.plot.as_deref()?;
-        solved
-            .plot_data(inputs)
-            .and_then(|figure| runtime::plot_trajectory(path, &figure).map_err(|e| e.to_string()))
-            .err()
-    });
-    let shown = show(
-        args,
-        sources,
-        &diagnostics,
-        &solved.report(),
-        &solved.summary(),
-    );
-    let planned = if solved.report().status == runtime::ReportStatus::Optimal {
-        EXIT_OK
-    } else {
-        EXIT_SOLVER
-    };
-    finish(planned, files, shown)
 }
 
 #[cfg(test)]

@@ -66,7 +66,24 @@ pub fn eval_at(
             }
             return acc.ok_or(EvalError::NeedsTrajectory);
         }
-        Node::Rate(_) => return Err(EvalError::NeedsTrajectory),
+        // The forward difference to the next node, as successive convexification discretizes
+        // it (0 at the last node).
+        Node::Rate(a) => {
+            let next = (k + 1).min(last);
+            let p = eval_at(arena, deps, a, nodes, k.min(last))?;
+            let q = eval_at(arena, deps, a, nodes, next)?;
+            let h = nodes.times[next] - nodes.times[k.min(last)];
+            let data = p
+                .data
+                .iter()
+                .zip(&q.data)
+                .map(|(p, q)| if h > 0.0 { (q - p) / h } else { 0.0 })
+                .collect();
+            return Ok(Tensor {
+                shape: p.shape,
+                data,
+            });
+        }
         Node::Unary(op, a) => {
             let a = child(a, &mut scratch)?;
             Node::Unary(op, a)

@@ -24,8 +24,7 @@ use std::time::Instant;
 use dsl::Diagnostic;
 use runtime::{
     minimize_continuous, minimize_integer, FinalValue, Iterations, MaxViolation, Method, Named,
-    ReportStatus, ReportWarning, SearchError, Settings, SolveReport, Solver, Status, TimingMs,
-    Trajectory,
+    ReportStatus, SearchError, Settings, SolveReport, Solver, Status, TimingMs,
 };
 
 use crate::convexify::deps;
@@ -34,16 +33,19 @@ use crate::convexify::lossless::{
     lossless, mass_band, taylor_excess, Goal, ItemKind, LosslessProblem,
 };
 use crate::discretize::{node_count, node_time, Scheme};
-use crate::ir::{
-    At, ConstraintExpr, Dim, Grid, Mission, Node, OutputKind, Relation, Sense, Shape, Tensor,
-    TimeOfFlight,
-};
+use crate::ir::{At, Dim, Grid, Mission, Node, Relation, Sense, Tensor, TimeOfFlight};
 use crate::lower::{
     fill_into, Approximation, FillArgs, Filled, LowerBound, LowerError, Options, Structure,
     TagKind, PER_NODE,
 };
 
-pub use checks::{Checks, Violated, CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE, TIGHTNESS_TOLERANCE};
+pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
+pub use checks::TIGHTNESS_TOLERANCE;
+
+use crate::solution::{CheckOptions, Checks, Solution};
+
+/// RK4 steps per node interval of the post-solve propagation.
+pub const CHECK_SUBSTEPS: usize = 8;
 
 /// Options of a solve that are not in the mission file.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,26 +102,23 @@ pub struct StageResult {
     pub value: f64,
     /// Every tf tried and the stage objective there (`None`: infeasible or failed).
     pub history: Vec<(f64, Option<f64>)>,
+    /// Interior-point iterations and solves of this stage.
+    pub iterations: Iterations,
 }
 
-/// A solved mission.
+/// What only the lossless method knows of a solution (in [`crate::Solution::details`]).
 #[derive(Debug, Clone)]
-pub struct Solved {
-    pub mission: String,
-    pub status: Status,
-    pub tf: f64,
-    pub nodes: usize,
-    /// Every stage's objective (physical units) at the final solution.
-    pub objective: Vec<f64>,
-    pub stages: Vec<StageResult>,
+pub struct LosslessDetails {
+    /// The final solve's solver status.
+    pub solver_status: Status,
+    /// Every stage's tf search.
+    pub searches: Vec<StageResult>,
+    /// The solution in the lossless variables too (u, σ) beside the physical ones.
     pub data: NodeData,
-    /// Scalar outputs (`fuel`), SI.
-    pub outputs: Vec<(String, f64)>,
-    pub checks: Checks,
-    /// What the checks found, for rendering: E0606 (an error: the user's constraints or the
-    /// dynamics do not hold at the nodes — a loose relaxation among them —, status
-    /// `inaccurate`).
-    pub diagnostics: Vec<Diagnostic>,
+    /// `(σ_k − ‖u_k‖) / σ_k` at every node, and the nodes where the relaxation is not tight
+    /// (beyond [`TIGHTNESS_TOLERANCE`], part of E0606).
+    pub relaxation_gap: Vec<f64>,
+    pub loose_nodes: Vec<usize>,
     /// The form of the lower thrust bound, and the worst restriction the Taylor form would
     /// have made ([`lower_bound_excess`]).
     pub lower_bound: LowerBound,
@@ -131,18 +130,61 @@ pub struct Solved {
     /// side (below it for a minimized objective), so that the optimum lies between it and
     /// the solution's objective.
     pub outer_objective: Option<f64>,
-    pub solver_iterations: u32,
     pub solves: u32,
     /// Solves repeated after a numerical failure (counted in `solves` too).
     pub retries: u32,
-    pub timing: TimingMs,
     /// Clarabel iterations of the final solve.
     pub last_iterations: u32,
     /// The lossless parameters (g, α, ρ1, ρ2, m_wet) of the solution's inputs.
     pub params: crate::convexify::lossless::Params,
     /// The lossless problem solved (the mission is `lp.mission`).
     pub lp: Box<LosslessProblem>,
-    inputs: Vec<Tensor>,
+}
+
+impl LosslessDetails {
+    /// The relaxation is tight at every node.
+    pub fn tight(&self) -> bool {
+        self.loose_nodes.is_empty()
+    }
+
+    /// The summary's lines on the relaxation, the thrust bounds and the solves.
+    pub fn summary_lines(&self) -> String {
+        let mut s = format!(
+            "  relaxation {}
+",
+            if self.loose_nodes.is_empty() {
+                "tight".to_string()
+            } else {
+                format!("not tight at {} nodes", self.loose_nodes.len())
+            }
+        );
+        s += &format!(
+            "  thrust bounds: lower {}, upper tangent re-centred {} times ({})\n",
+            match self.lower_bound {
+                LowerBound::Taylor => format!(
+                    "second-order Taylor (restriction ≤ {:.1e})",
+                    self.taylor_excess
+                ),
+                LowerBound::Exponential => "exact (exponential cone)".to_string(),
+            },
+            self.recentring.solves,
+            if self.recentring.settled {
+                "settled".to_string()
+            } else {
+                format!("last shift {:.1e} in ln m", self.recentring.shift)
+            }
+        );
+        s += &format!(
+            "  {} solves{}\n",
+            self.solves,
+            if self.retries > 0 {
+                format!(" ({} retried after a numerical failure)", self.retries)
+            } else {
+                String::new()
+            },
+        );
+        s
+    }
 }
 
 /// Why a solve produced no solution.
@@ -172,14 +214,6 @@ pub enum Failure {
 }
 
 impl Failure {
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            Failure::Input(_) => 1,
-            Failure::Infeasible { .. } => 2,
-            Failure::Solver { .. } | Failure::Inconclusive { .. } => 3,
-        }
-    }
-
     pub fn diagnostics(&self) -> Vec<Diagnostic> {
         match self {
             Failure::Input(d) => d.clone(),
@@ -803,7 +837,11 @@ pub fn choose_lower_bound(
 }
 
 /// Solves a checked mission with lossless convexification.
-pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Result<Solved, Failure> {
+pub fn solve(
+    mission: &Mission,
+    inputs: &[Tensor],
+    opts: &SolveOptions,
+) -> Result<Solution, Failure> {
     let start = Instant::now();
     let lp = lossless(mission).map_err(Failure::Input)?;
     // Iterative refinement off by default: it costs ~40 % of Clarabel's time on these
@@ -864,6 +902,7 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
     let mut recentring = Recentring::default();
     let mut outer_objective = None;
     for stage in 0..stages {
+        let stage_start = (engine.iterations, engine.solves);
         let mut best: Option<(f64, f64, Run)> = None; // (value, tf, run)
         let mut first_infeasible: Option<(f64, Run)> = None;
         let mut first_inconclusive: Option<(f64, Run)> = None;
@@ -1048,6 +1087,10 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
                     nodes,
                     value: v,
                     history,
+                    iterations: Iterations {
+                        solver: engine.iterations - stage_start.0,
+                        outer: engine.solves - stage_start.1,
+                    },
                 });
                 let tol = opts.stage_tolerance * v.abs().max(1.0);
                 bounds.push(v + sign * tol);
@@ -1084,67 +1127,118 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
     };
     let nodes = node_count(lp.mission.horizon.grid, tf);
     let data = node_data(&run.x, nodes, tf);
-    let objective: Vec<f64> = (0..lp.goals.len())
-        .map(|j| goal_value(&lp, &dps, j, &data, tf, inputs).unwrap_or(f64::NAN))
-        .collect();
-    let (st, ct) = model_values(&lp, &data);
-    let nd = Nodes {
-        states: &st,
-        controls: &ct,
-        times: &data.t,
-        tf,
-        inputs,
-    };
-    let outputs: Vec<(String, f64)> = lp
-        .mission
-        .model
-        .outputs
-        .iter()
-        .filter(|o| o.kind == OutputKind::Scalar)
-        .filter_map(|o| {
-            let v = eval_at(&lp.mission.exprs, &dps, o.value, &nd, nodes - 1).ok()?;
-            (v.data.len() == 1).then(|| (o.name.clone(), v.data[0]))
+    // The inversion: (z, u, σ) → m = e^z, T = u·m, in the model's order.
+    let (x, u) = model_order(&lp, &data);
+    let (objective, outputs) = crate::solution::evaluate(mission, inputs, &data.t, &x, &u, tf);
+    let relaxation_gap: Vec<f64> = (0..nodes)
+        .map(|k| {
+            let nu = data.u[k].iter().map(|x| x * x).sum::<f64>().sqrt();
+            (data.sigma[k] - nu) / data.sigma[k].abs().max(1e-12)
         })
         .collect();
+    let loose_nodes: Vec<usize> = (0..nodes)
+        .filter(|&k| relaxation_gap[k] > TIGHTNESS_TOLERANCE)
+        .collect();
     let checks = if opts.checks {
-        checks::run(&lp, &dps, &data, &st, &ct, tf, inputs, &run.params)
+        crate::solution::check(
+            mission,
+            inputs,
+            &data.t,
+            &x,
+            &u,
+            tf,
+            &CheckOptions {
+                hold: runtime::Hold::Foh,
+                substeps: CHECK_SUBSTEPS,
+            },
+        )
     } else {
         Checks::default()
     };
-    // The user's constraints and the model's own dynamics at the nodes decide the status.
+    // The user's constraints, the relaxation's tightness and the model's own dynamics at
+    // the nodes decide the status.
     let mut diagnostics = Vec::new();
-    if opts.checks && !checks.holds() {
-        diagnostics.push(checks::e0606(&lp, &checks, &data));
+    if opts.checks && !(checks.holds() && loose_nodes.is_empty()) {
+        diagnostics.push(checks::e0606(
+            &lp,
+            &checks,
+            &loose_nodes,
+            &relaxation_gap,
+            &data,
+        ));
     }
+    let status = if diagnostics.iter().any(|d| d.code == "E0606") {
+        ReportStatus::Inaccurate
+    } else {
+        ReportStatus::from(run.status)
+    };
+    let stages = results
+        .iter()
+        .enumerate()
+        .map(|(j, r)| crate::solution::Stage {
+            status: ReportStatus::Optimal,
+            objective: r.value,
+            bound: bounds.get(j).copied().filter(|_| j + 1 < results.len()),
+            iterations: r.iterations,
+        })
+        .collect();
     let timing = TimingMs {
         compile: engine.compile * 1e3,
         solve: engine.solve * 1e3,
         total: start.elapsed().as_secs_f64() * 1e3,
     };
-    Ok(Solved {
+    Ok(Solution {
         mission: mission.name.clone(),
-        status: run.status,
+        method: Method::Lossless,
+        status,
         tf,
         nodes,
+        t: data.t.clone(),
+        n_x: x.len() / nodes.max(1),
+        n_u: u.len() / nodes.max(1),
+        x,
+        u,
         objective,
-        stages: results,
-        data,
+        stages,
         outputs,
+        iterations: Iterations {
+            solver: engine.iterations,
+            outer: engine.solves,
+        },
+        timing,
         checks,
         diagnostics,
-        lower_bound,
-        taylor_excess,
-        recentring,
-        outer_objective,
-        solver_iterations: engine.iterations,
-        solves: engine.solves,
-        retries: engine.retries,
-        timing,
-        last_iterations: run.iterations,
-        params: run.params,
-        lp: Box::new(lp.clone()),
+        details: crate::solution::Details::Lossless(Box::new(LosslessDetails {
+            solver_status: run.status,
+            searches: results,
+            data,
+            relaxation_gap,
+            loose_nodes,
+            lower_bound,
+            taylor_excess,
+            recentring,
+            outer_objective,
+            solves: engine.solves,
+            retries: engine.retries,
+            last_iterations: run.iterations,
+            params: run.params,
+            lp: Box::new(lp.clone()),
+        })),
+        mission_ir: Box::new(mission.clone()),
         inputs: inputs.to_vec(),
     })
+}
+
+/// States and controls of a lossless node trajectory in the model's order, node-major (the
+/// inversion of the change of variables: the physical `r`, `v`, `m = e^z`, `T = u·m`).
+pub(crate) fn model_order(lp: &LosslessProblem, d: &NodeData) -> (Vec<f64>, Vec<f64>) {
+    let (states, controls) = model_values(lp, d);
+    let flat = |v: &[Vec<Tensor>]| {
+        v.iter()
+            .flat_map(|row| row.iter().flat_map(|t| t.data.iter().copied()))
+            .collect::<Vec<f64>>()
+    };
+    (flat(&states), flat(&controls))
 }
 
 /// E0601 (infeasible at every tf tried) or E0603 (solver failures).
@@ -1484,299 +1578,5 @@ pub fn unit_text(d: Dim) -> String {
         n
     } else {
         format!("{n}/{}", den.join("/"))
-    }
-}
-
-impl Solved {
-    /// The `--json` report (DESIGN.md contract).
-    pub fn report(&self) -> SolveReport {
-        let lp_model = &self.lp.mission.model;
-        let mut outputs = Named::new();
-        for (n, v) in &self.outputs {
-            outputs.push(n.clone(), *v);
-        }
-        let mut report = SolveReport {
-            mission: self.mission.clone(),
-            status: self.report_status(),
-            method: Method::Lossless,
-            tf: self.tf,
-            nodes: self.nodes,
-            objective: self.objective.clone(),
-            outputs,
-            final_state: Named::new(),
-            iterations: Iterations {
-                solver: self.solver_iterations,
-                outer: self.solves,
-            },
-            timing_ms: self.timing,
-            max_violation: MaxViolation {
-                dynamics: self.checks.dynamics_residual,
-                constraints: self.checks.max_violation,
-            },
-            warnings: Vec::new(),
-            stages: Vec::new(),
-        };
-        let Some(last) = self.data.t.len().checked_sub(1) else {
-            return report;
-        };
-        let pm = self.lp.pm;
-        for (i, s) in lp_model.states.iter().enumerate() {
-            let v = if i == pm.r {
-                FinalValue::Vector(self.data.r[last].to_vec())
-            } else if i == pm.v {
-                FinalValue::Vector(self.data.v[last].to_vec())
-            } else {
-                FinalValue::Scalar(self.data.m[last])
-            };
-            report.final_state.push(s.name.clone(), v);
-        }
-        for w in &self.diagnostics {
-            let nodes = self.checks.violated_nodes();
-            report.warnings.push(ReportWarning {
-                code: w.code.to_string(),
-                message: w.message.clone(),
-                nodes: nodes.iter().map(|&k| k as u32).collect(),
-            });
-        }
-        report
-    }
-
-    /// `optimal` only when the solver says so and the user's constraints and the dynamics hold
-    /// at the nodes (DESIGN.md: statuses mean what they say); `inaccurate` when they do not.
-    pub fn report_status(&self) -> ReportStatus {
-        if self.diagnostics.iter().any(|d| d.code == "E0606") {
-            ReportStatus::Inaccurate
-        } else {
-            ReportStatus::from(self.status)
-        }
-    }
-
-    /// The solution can be flown as reported: status `optimal`.
-    pub fn is_optimal(&self) -> bool {
-        self.report_status() == ReportStatus::Optimal
-    }
-
-    /// One row per node: t, states, controls (physical: thrust in N, mass in kg), node-wise
-    /// outputs.
-    pub fn trajectory(&self) -> Trajectory {
-        let mut tr = Trajectory::new(self.data.t.clone());
-        let ms = &self.lp.mission;
-        let pm = self.lp.pm;
-        let flat = |x: &[[f64; 3]]| {
-            x.iter()
-                .flat_map(|a| a.iter().copied())
-                .collect::<Vec<f64>>()
-        };
-        let sfx = runtime::trajectory::vector_suffixes(3);
-        for (i, s) in ms.model.states.iter().enumerate() {
-            let unit = unit_text(s.dim);
-            let _ = if i == pm.r {
-                tr.push_vector(&s.name, &unit, &sfx, &flat(&self.data.r))
-            } else if i == pm.v {
-                tr.push_vector(&s.name, &unit, &sfx, &flat(&self.data.v))
-            } else {
-                tr.push_column(&s.name, unit, self.data.m.clone())
-            };
-        }
-        let c = &ms.model.controls[pm.thrust];
-        let _ = tr.push_vector(&c.name, &unit_text(c.dim), &sfx, &flat(&self.data.thrust));
-        // Node-wise outputs.
-        let dps = &self.lp.deps;
-        {
-            let (st, ct) = model_values(&self.lp, &self.data);
-            let nd = Nodes {
-                states: &st,
-                controls: &ct,
-                times: &self.data.t,
-                tf: self.tf,
-                inputs: &self.inputs,
-            };
-            for o in ms
-                .model
-                .outputs
-                .iter()
-                .filter(|o| o.kind == OutputKind::Nodewise)
-            {
-                let vals: Option<Vec<Tensor>> = (0..self.data.t.len())
-                    .map(|k| eval_at(&ms.exprs, dps, o.value, &nd, k).ok())
-                    .collect();
-                let Some(vals) = vals else { continue };
-                match vals.first().map(|v| v.shape) {
-                    Some(Shape::Scalar) => {
-                        let _ = tr.push_column(
-                            &o.name,
-                            unit_text(o.dim),
-                            vals.iter().map(|v| v.data[0]).collect(),
-                        );
-                    }
-                    Some(Shape::Vector(n)) => {
-                        let flat: Vec<f64> =
-                            vals.iter().flat_map(|v| v.data.iter().copied()).collect();
-                        let _ = tr.push_vector(
-                            &o.name,
-                            &unit_text(o.dim),
-                            &runtime::trajectory::vector_suffixes(n),
-                            &flat,
-                        );
-                    }
-                    _ => {}
-                }
-            }
-        }
-        tr
-    }
-
-    /// Series and overlays for `--plot` (side view: horizontal distance vs altitude).
-    pub fn plot_data(&self) -> (runtime::DescentSeries, runtime::Overlays) {
-        let up = self.lp.mission.up.min(2);
-        let norm = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        let hor = |a: &[f64; 3]| {
-            (0..3)
-                .filter(|&i| i != up)
-                .map(|i| a[i] * a[i])
-                .sum::<f64>()
-                .sqrt()
-        };
-        let series = runtime::DescentSeries {
-            t: self.data.t.clone(),
-            downrange: self.data.r.iter().map(hor).collect(),
-            altitude: self.data.r.iter().map(|r| r[up]).collect(),
-            speed: self.data.v.iter().map(norm).collect(),
-            thrust: self.data.thrust.iter().map(norm).collect(),
-            mass: self.data.m.clone(),
-        };
-        let overlays = runtime::Overlays {
-            title: Some(format!("{}: tf = {:.1} s", self.mission, self.tf)),
-            glide_slopes: Vec::new(),
-            terrain: self.altitude_floors(),
-            thrust_bounds: vec![
-                ("ρ1".into(), self.params.rho1),
-                ("ρ2".into(), self.params.rho2),
-            ],
-        };
-        (series, overlays)
-    }
-
-    /// For the side view: every path constraint that bounds the altitude from below and is
-    /// linear in it at a node (terrain lines, glide-slope cones with any apex), drawn as the
-    /// floor it puts beneath the trajectory over the nodes of its window. The floor at node k
-    /// is the root of g(a) = lhs − rhs (≥; rhs − lhs for ≤) in the altitude a of r_k, the other
-    /// components and states as solved; constraints that are not linear in a are left out.
-    fn altitude_floors(&self) -> Vec<runtime::Polyline> {
-        let lp = &*self.lp;
-        let ms = &lp.mission;
-        let up = ms.up.min(2);
-        let n = self.data.t.len();
-        let (mut states, controls) = model_values(lp, &self.data);
-        let inputs: Vec<Tensor> = ms.inputs.iter().map(|i| i.value.clone()).collect();
-        let mut floors = Vec::new();
-        for con in &ms.constraints {
-            let (At::Path(w), ConstraintExpr::Compare { lhs, rel, rhs }) = (con.at, &con.expr)
-            else {
-                continue;
-            };
-            let sign = match rel {
-                Relation::Ge => 1.0,
-                Relation::Le => -1.0,
-                Relation::Eq => continue,
-            };
-            let mut points = Vec::new();
-            for k in (0..n).filter(|&k| crate::discretize::in_window(w, k, n, self.tf)) {
-                let g = |a: f64, states: &mut Vec<Vec<Tensor>>| -> Option<f64> {
-                    states[k][lp.pm.r].data[up] = a;
-                    let nodes = Nodes {
-                        states,
-                        controls: &controls,
-                        times: &self.data.t,
-                        tf: self.tf,
-                        inputs: &inputs,
-                    };
-                    let l = eval_at(&ms.exprs, &lp.deps, *lhs, &nodes, k).ok()?;
-                    let r = eval_at(&ms.exprs, &lp.deps, *rhs, &nodes, k).ok()?;
-                    (l.data.len() == 1 && r.data.len() == 1).then(|| sign * (l.data[0] - r.data[0]))
-                };
-                let h = 1000.0;
-                let (g0, g1, g2) = (
-                    g(0.0, &mut states),
-                    g(h, &mut states),
-                    g(2.0 * h, &mut states),
-                );
-                states[k][lp.pm.r].data[up] = self.data.r[k][up];
-                let (Some(g0), Some(g1), Some(g2)) = (g0, g1, g2) else {
-                    continue;
-                };
-                let slope = (g1 - g0) / h;
-                let linear = (g2 - 2.0 * g1 + g0).abs() <= 1e-9 * (g0.abs() + g1.abs() + g2.abs());
-                if linear && slope > 1e-12 {
-                    let r = self.data.r[k];
-                    let downrange = (0..3)
-                        .filter(|&i| i != up)
-                        .map(|i| r[i] * r[i])
-                        .sum::<f64>()
-                        .sqrt();
-                    points.push((downrange, -g0 / slope));
-                }
-            }
-            if points.len() >= 2 {
-                floors.push(runtime::Polyline {
-                    points,
-                    label: format!("floor {}", crate::lower::window_text(w)),
-                });
-            }
-        }
-        floors
-    }
-
-    /// A short human summary (what `descent solve` prints without `--json`).
-    pub fn summary(&self) -> String {
-        let word = match self.report_status() {
-            ReportStatus::Optimal => "optimal",
-            ReportStatus::Infeasible => "infeasible",
-            ReportStatus::Inaccurate => "inaccurate",
-            ReportStatus::MaxIterations => "max_iterations",
-            ReportStatus::Failed => "failed",
-        };
-        let mut s = format!(
-            "mission {}: {word} (lossless), tf = {:.2} s, {} nodes\n",
-            self.mission, self.tf, self.nodes
-        );
-        for (j, v) in self.objective.iter().enumerate() {
-            s += &format!("  objective {}: {v:.6}\n", j + 1);
-        }
-        for (n, v) in &self.outputs {
-            s += &format!("  {n} = {v:.4}\n");
-        }
-        if let Some(&m) = self.data.m.last() {
-            s += &format!("  final mass = {m:.3} kg\n");
-        }
-        s += &format!(
-            "  checks: max constraint violation {:.2e} (relative), dynamics residual {:.2e} (relative), relaxation {}\n",
-            self.checks.max_violation_relative,
-            self.checks.dynamics_relative,
-            if self.checks.loose_nodes.is_empty() { "tight".to_string() } else { format!("not tight at {} nodes", self.checks.loose_nodes.len()) }
-        );
-        s += &format!(
-            "  thrust bounds: lower {}, upper tangent re-centred {} times ({})\n",
-            match self.lower_bound {
-                LowerBound::Taylor => format!(
-                    "second-order Taylor (restriction ≤ {:.1e})",
-                    self.taylor_excess
-                ),
-                LowerBound::Exponential => "exact (exponential cone)".to_string(),
-            },
-            self.recentring.solves,
-            if self.recentring.settled {
-                "settled".to_string()
-            } else {
-                format!("last shift {:.1e} in ln m", self.recentring.shift)
-            }
-        );
-        s += &format!(
-            "  {} solves{}, {} interior-point iterations; compile {:.1} ms, solve {:.1} ms, total {:.1} ms\n",
-            self.solves,
-            if self.retries > 0 { format!(" ({} retried after a numerical failure)", self.retries) } else { String::new() },
-            self.solver_iterations, self.timing.compile, self.timing.solve, self.timing.total
-        );
-        s
     }
 }

@@ -138,9 +138,9 @@ fn scaling_is_kept_only_if_it_does_not_cost_iterations() {
         exact.objective[0]
     );
     assert!(
-        on.solver_iterations <= off.solver_iterations,
+        on.iterations.solver <= off.iterations.solver,
         "{} vs {}",
-        on.solver_iterations,
-        off.solver_iterations
+        on.iterations.solver,
+        off.iterations.solver
     );
 }

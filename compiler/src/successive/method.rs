@@ -93,28 +93,14 @@ pub struct Fallback {
     pub reference: Option<super::Reference>,
 }
 
-/// States and controls of a lossless node trajectory in the model's order, node-major.
+/// A relaxed lossless node trajectory as a reference, in the model's order.
 fn reference_of(
     mission: &Mission,
     d: &crate::solve::NodeData,
     tf: f64,
 ) -> Option<super::Reference> {
     let lp = crate::convexify::lossless(mission).ok()?;
-    let pm = lp.pm;
-    let mut x = Vec::new();
-    let mut u = Vec::new();
-    for k in 0..d.t.len() {
-        for i in 0..mission.model.states.len() {
-            if i == pm.r {
-                x.extend_from_slice(&d.r[k]);
-            } else if i == pm.v {
-                x.extend_from_slice(&d.v[k]);
-            } else {
-                x.push(d.m[k]);
-            }
-        }
-        u.extend_from_slice(&d.thrust[k]);
-    }
+    let (x, u) = crate::solve::model_order(&lp, d);
     Some(super::Reference { tf, x, u })
 }
 
@@ -125,7 +111,7 @@ fn reference_of(
 /// input errors.
 pub fn fallback(
     mission: &Mission,
-    outcome: &Result<crate::solve::Solved, crate::solve::Failure>,
+    outcome: &Result<crate::Solution, crate::solve::Failure>,
 ) -> Option<Fallback> {
     use crate::solve::Failure;
     if !matches!(mission.convexify, Convexify::Auto) {
@@ -142,14 +128,18 @@ pub fn fallback(
         Ok(s) => (
             format!(
                 "the lossless solution is not optimal ({})",
-                if s.diagnostics.is_empty() {
-                    format!("solver status {}", s.status)
-                } else {
-                    first(&s.diagnostics)
+                match (s.diagnostics.is_empty(), s.lossless()) {
+                    (true, Some(d)) => format!("solver status {}", d.solver_status),
+                    (true, None) => format!("status {}", crate::solution::status_word(s.status)),
+                    (false, _) => first(&s.diagnostics),
                 }
             ),
             Some(s.tf),
-            reference_of(mission, &s.data, s.tf),
+            Some(super::Reference {
+                tf: s.tf,
+                x: s.x.clone(),
+                u: s.u.clone(),
+            }),
         ),
         Err(f @ Failure::Inconclusive { relaxed, tf, .. }) => (
             first(&f.diagnostics()),
@@ -181,7 +171,7 @@ pub fn solve_fallback(
     fb: &Fallback,
     inputs: &[crate::ir::Tensor],
     opts: &super::Options,
-) -> Result<super::SuccessiveSolved, Vec<dsl::Diagnostic>> {
+) -> Result<crate::Solution, Vec<dsl::Diagnostic>> {
     let opts = super::Options {
         reference: fb.reference.clone(),
         ..opts.clone()
@@ -192,7 +182,7 @@ pub fn solve_fallback(
     } else {
         "from its default initial reference"
     };
-    solved.warnings.insert(
+    solved.diagnostics.insert(
         0,
         dsl::Diagnostic::warning(
             "W0603",

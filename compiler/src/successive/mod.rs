@@ -4,8 +4,8 @@
 //! Pipeline: [`problem::formulate`] normalizes the constraints and the objective into pieces
 //! of one tape; [`problem::initial_reference`] makes the first reference (straight line,
 //! hover, `guess { … }`); [`subproblem::Subproblem`] builds the convex subproblem once; the
-//! generic loop [`runtime::scvx::run`] iterates; [`checks`] propagates the nonlinear model
-//! under the FOH control and measures constraint violations at and between nodes.
+//! generic loop [`runtime::scvx::run`] iterates; the final reference is unscaled into a
+//! [`Solution`] in model order, checked like every solution ([`crate::solution::checks`]).
 //!
 //! Defaults (scaled variables: each state/control block divided by its largest magnitude on
 //! the initial reference, σ by the tf guess, the objective by its value on the reference):
@@ -35,7 +35,6 @@
 //! previous stage ended (Blackmore 2010 stage 2: 399.99 kg instead of the lossless 398.84 kg;
 //! from the initial reference 398.89 kg).
 
-pub mod checks;
 pub mod method;
 pub mod pieces;
 pub mod plot;
@@ -47,14 +46,10 @@ use std::time::Instant;
 use dsl::Diagnostic;
 use runtime::foh::Hold;
 use runtime::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
-use runtime::{
-    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, ReportWarning, Settings,
-    SolveReport, StageReport, TimingMs, Trajectory,
-};
+use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
 
-use crate::convexify::deps;
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::ir::{Convexify, Discretization, Mission, OutputKind, Tensor};
+use crate::ir::{Convexify, Discretization, Mission, Tensor};
+use crate::solution::{CheckOptions, Checks, Details, Solution, Stage};
 use crate::tape_build::build_dynamics_tape;
 
 pub use method::{choose_method, fallback, solve_fallback, Fallback, MethodChoice};
@@ -147,39 +142,20 @@ pub struct StageRun {
     pub bound: Option<f64>,
 }
 
-/// A finished SCvx run (converged or not).
+/// What only successive convexification knows of a solution (in
+/// [`crate::Solution::details`]).
 #[derive(Debug, Clone)]
-pub struct SuccessiveSolved {
-    pub mission: String,
+pub struct SuccessiveDetails {
     /// The worst status of the stages.
     pub status: ScvxStatus,
-    pub tf: f64,
-    pub nodes: usize,
-    /// The user's (first) objective at the final reference (physical units).
-    pub objective: f64,
-    /// Every stage's objective at the final reference (physical units).
-    pub objectives: Vec<f64>,
     /// Every lexicographic stage's loop (one for a single objective).
-    pub stages: Vec<StageRun>,
-    pub outputs: Vec<(String, f64)>,
-    /// Node times, flattened states (node-major) and controls, physical.
-    pub t: Vec<f64>,
-    pub x: Vec<f64>,
-    pub u: Vec<f64>,
-    pub n_x: usize,
-    pub n_u: usize,
+    pub runs: Vec<StageRun>,
     /// The iterations of every stage, in order.
     pub records: Vec<IterationRecord>,
-    pub solver_iterations: u32,
-    pub checks: checks::Checks,
-    pub timing: TimingMs,
-    /// W0602 when the loop stopped without converging.
-    pub warnings: Vec<Diagnostic>,
     /// Subproblem size: variables, rows, A entries.
     pub size: (usize, usize, usize),
     /// Clarabel reached only its reduced tolerances on the last subproblem.
     pub inaccurate: bool,
-    mission_ir: Box<Mission>,
 }
 
 /// Most states and controls over the grid (nodes × (n_x + n_u)) of one SCvx subproblem:
@@ -323,7 +299,7 @@ pub fn solve(
     mission: &Mission,
     inputs: &[Tensor],
     opts: &Options,
-) -> Result<SuccessiveSolved, Vec<Diagnostic>> {
+) -> Result<Solution, Vec<Diagnostic>> {
     let start = Instant::now();
     let Prepared {
         subproblem: mut sp,
@@ -354,13 +330,6 @@ pub fn solve(
         }
     }
     let solve_ms = t_loop.elapsed().as_secs_f64() * 1e3;
-    let checks = if opts.checks {
-        checks::run(&dynamics, &sp, opts.check_substeps.max(1))
-    } else {
-        checks::Checks::default()
-    };
-    let t = sp.times();
-    let (objectives, outputs) = evaluate_outputs(mission, inputs, &sp, &t);
     let mut warnings = Vec::new();
     for (j, st) in stages.iter().enumerate() {
         if st.status == ScvxStatus::Converged {
@@ -392,34 +361,110 @@ pub fn solve(
         .max_by_key(status_rank)
         .unwrap_or(ScvxStatus::Converged);
     let records: Vec<IterationRecord> = stages.iter().flat_map(|s| s.records.clone()).collect();
-    let solver_iterations = stages.iter().map(|s| s.solver_iterations).sum();
-    Ok(SuccessiveSolved {
-        mission: mission.name.clone(),
+    let details = SuccessiveDetails {
         status,
-        tf: sp.sigma,
+        runs: stages,
+        records,
+        size: sp.size(),
+        inaccurate: sp.last_solver_status.is_some_and(|s| s.is_inaccurate()),
+    };
+    Ok(invert(
+        mission, inputs, &sp, nodes, opts, details, warnings, compile, solve_ms, start,
+    ))
+}
+
+/// The inversion: the final reference (the subproblem keeps it unscaled, `x = S_x x̂`,
+/// σ = tf) as a [`Solution`] in model order, checked, with the status the loop and the
+/// checks decide: `optimal` only when every stage converged at full accuracy and the user's
+/// constraints and the dynamics hold at the nodes.
+#[allow(clippy::too_many_arguments)]
+fn invert(
+    mission: &Mission,
+    inputs: &[Tensor],
+    sp: &subproblem::Subproblem,
+    nodes: usize,
+    opts: &Options,
+    details: SuccessiveDetails,
+    diagnostics: Vec<dsl::Diagnostic>,
+    compile: f64,
+    solve_ms: f64,
+    start: Instant,
+) -> Solution {
+    let t = sp.times();
+    let tf = sp.sigma;
+    let checks = if opts.checks {
+        let hold = match sp.disc.settings().hold {
+            Hold::FirstOrder => runtime::Hold::Foh,
+            Hold::ZeroOrder => runtime::Hold::Zoh,
+        };
+        crate::solution::check(
+            mission,
+            inputs,
+            &t,
+            &sp.x,
+            &sp.u,
+            tf,
+            &CheckOptions {
+                hold,
+                substeps: opts.check_substeps.max(1),
+            },
+        )
+    } else {
+        Checks::default()
+    };
+    let (objective, outputs) = crate::solution::evaluate(mission, inputs, &t, &sp.x, &sp.u, tf);
+    let word = |s: &ScvxStatus, inaccurate: bool| match s {
+        ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
+        ScvxStatus::Converged => ReportStatus::Optimal,
+        ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
+        ScvxStatus::Failed(_) => ReportStatus::Failed,
+    };
+    // Converged, but a constraint or the dynamics do not hold at the nodes: not optimal
+    // (DESIGN.md).
+    let status = word(&details.status, details.inaccurate || !checks.holds());
+    let stages = details
+        .runs
+        .iter()
+        .map(|st| Stage {
+            status: word(&st.status, false),
+            objective: st.objective,
+            bound: st.bound,
+            iterations: Iterations {
+                solver: st.solver_iterations,
+                outer: st.records.len() as u32,
+            },
+        })
+        .collect();
+    let solver = details.runs.iter().map(|s| s.solver_iterations).sum();
+    Solution {
+        mission: mission.name.clone(),
+        method: Method::Successive,
+        status,
+        tf,
         nodes,
-        objective: objectives.first().copied().unwrap_or(0.0),
-        objectives,
-        stages,
-        outputs,
         t,
         x: sp.x.clone(),
         u: sp.u.clone(),
         n_x: sp.n,
         n_u: sp.m,
-        records,
-        solver_iterations,
-        checks,
+        objective,
+        stages,
+        outputs,
+        iterations: Iterations {
+            solver,
+            outer: details.records.len() as u32,
+        },
         timing: TimingMs {
             compile,
             solve: solve_ms,
             total: start.elapsed().as_secs_f64() * 1e3,
         },
-        warnings,
-        size: sp.size(),
-        inaccurate: sp.last_solver_status.is_some_and(|s| s.is_inaccurate()),
+        checks,
+        diagnostics,
+        details: Details::Successive(Box::new(details)),
         mission_ir: Box::new(mission.clone()),
-    })
+        inputs: inputs.to_vec(),
+    }
 }
 
 /// Failed is worse than stopping at the iteration limit, which is worse than converging.
@@ -486,250 +531,16 @@ fn next_stage(
     )
 }
 
-/// Splits flat node values into per-variable tensors.
-pub(crate) fn tensors(
-    vars: &[crate::ir::Var],
-    flat: &[f64],
-    width: usize,
-    nodes: usize,
-) -> Vec<Vec<Tensor>> {
-    (0..nodes)
-        .map(|k| {
-            let mut off = k * width;
-            vars.iter()
-                .map(|v| {
-                    let len = v.shape.len();
-                    let t = Tensor {
-                        shape: v.shape,
-                        data: flat[off..off + len].to_vec(),
-                    };
-                    off += len;
-                    t
-                })
-                .collect()
-        })
-        .collect()
-}
-
-fn evaluate_outputs(
-    mission: &Mission,
-    inputs: &[Tensor],
-    sp: &subproblem::Subproblem,
-    t: &[f64],
-) -> (Vec<f64>, Vec<(String, f64)>) {
-    let model = &mission.model;
-    let states = tensors(&model.states, &sp.x, sp.n, sp.nodes);
-    let controls = tensors(&model.controls, &sp.u, sp.m, sp.nodes);
-    let nodes = Nodes {
-        states: &states,
-        controls: &controls,
-        times: t,
-        tf: sp.sigma,
-        inputs,
-    };
-    let dps = deps::all(&mission.exprs);
-    let scalar = |e| {
-        eval_at(&mission.exprs, &dps, e, &nodes, 0)
-            .ok()
-            .and_then(|v| v.data.first().copied())
-            .unwrap_or(f64::NAN)
-    };
-    let objectives = mission.objectives.iter().map(|o| scalar(o.value)).collect();
-    let outputs = model
-        .outputs
-        .iter()
-        .filter(|o| o.kind == OutputKind::Scalar)
-        .map(|o| (o.name.clone(), scalar(o.value)))
-        .collect();
-    (objectives, outputs)
-}
-
-impl SuccessiveSolved {
-    /// The value of a scalar output (`fuel`).
-    pub fn output(&self, name: &str) -> Option<f64> {
-        self.outputs.iter().find(|o| o.0 == name).map(|o| o.1)
-    }
-
-    /// State `name` at node `k` (flattened components).
-    pub fn state(&self, name: &str, k: usize) -> Option<Vec<f64>> {
-        let mut off = 0;
-        for s in &self.mission_ir.model.states {
-            let len = s.shape.len();
-            if s.name == name {
-                let base = k * self.n_x + off;
-                return self.x.get(base..base + len).map(|v| v.to_vec());
-            }
-            off += len;
-        }
-        None
-    }
-
-    /// Control `name` at node `k` (flattened components).
-    pub fn control(&self, name: &str, k: usize) -> Option<Vec<f64>> {
-        let mut off = 0;
-        for c in &self.mission_ir.model.controls {
-            let len = c.shape.len();
-            if c.name == name {
-                let base = k * self.n_u + off;
-                return self.u.get(base..base + len).map(|v| v.to_vec());
-            }
-            off += len;
-        }
-        None
-    }
-
-    /// The `--json` report (DESIGN.md contract).
-    pub fn report(&self) -> SolveReport {
-        let word = |s: &ScvxStatus, inaccurate: bool| match s {
-            ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
-            ScvxStatus::Converged => ReportStatus::Optimal,
-            ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
-            ScvxStatus::Failed(_) => ReportStatus::Failed,
-        };
-        // Converged, but a constraint does not hold at the nodes: not optimal (DESIGN.md).
-        let loose = self.checks.node_violation_relative > crate::solve::CONSTRAINT_TOLERANCE;
-        let status = word(&self.status, self.inaccurate || loose);
-        // Every stage that ran, whenever the objective is lexicographic (a failed stage ends
-        // the run: the later ones are absent).
-        let stages = if self.stages.len() > 1 || self.objectives.len() > 1 {
-            self.stages
-                .iter()
-                .map(|st| StageReport {
-                    status: word(&st.status, false),
-                    objective: st.objective,
-                    iterations: Iterations {
-                        solver: st.solver_iterations,
-                        outer: st.records.len() as u32,
-                    },
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let mut outputs = Named::new();
-        for (n, v) in &self.outputs {
-            outputs.push(n.clone(), *v);
-        }
-        let mut final_state = Named::new();
-        let last = self.nodes - 1;
-        for s in &self.mission_ir.model.states {
-            if let Some(v) = self.state(&s.name, last) {
-                let fv = if v.len() == 1 {
-                    FinalValue::Scalar(v[0])
-                } else {
-                    FinalValue::Vector(v)
-                };
-                final_state.push(s.name.clone(), fv);
-            }
-        }
-        SolveReport {
-            mission: self.mission.clone(),
-            status,
-            method: Method::Successive,
-            tf: self.tf,
-            nodes: self.nodes,
-            objective: if self.objectives.is_empty() {
-                vec![self.objective]
-            } else {
-                self.objectives.clone()
-            },
-            outputs,
-            final_state,
-            iterations: Iterations {
-                solver: self.solver_iterations,
-                outer: self.records.len() as u32,
-            },
-            timing_ms: self.timing,
-            max_violation: MaxViolation {
-                dynamics: self.checks.max_state_error,
-                constraints: self.checks.max_violation(),
-            },
-            warnings: self
-                .warnings
-                .iter()
-                .map(|w| ReportWarning {
-                    code: w.code.to_string(),
-                    message: w.message.clone(),
-                    nodes: Vec::new(),
-                })
-                .collect(),
-            stages,
-        }
-    }
-
-    /// One row per node: t, every state and control component.
-    pub fn trajectory(&self) -> Trajectory {
-        let mut tr = Trajectory::new(self.t.clone());
-        let model = &self.mission_ir.model;
-        let mut push = |vars: &[crate::ir::Var], flat: &[f64], width: usize| {
-            let mut off = 0;
-            for v in vars {
-                let len = v.shape.len();
-                let cols: Vec<Vec<f64>> = (0..len)
-                    .map(|c| (0..self.nodes).map(|k| flat[k * width + off + c]).collect())
-                    .collect();
-                let unit = crate::solve::unit_text(v.dim);
-                if len == 1 {
-                    let _ = tr.push_column(&v.name, &unit, cols[0].clone());
-                } else {
-                    let suffixes = if len == 4 {
-                        runtime::QUAT_SUFFIXES
-                            .iter()
-                            .map(|s| s.to_string())
-                            .collect()
-                    } else {
-                        runtime::vector_suffixes(len)
-                    };
-                    for (c, col) in cols.into_iter().enumerate() {
-                        let _ = tr.push_column(format!("{}_{}", v.name, suffixes[c]), &unit, col);
-                    }
-                }
-                off += len;
-            }
-        };
-        push(&model.states, &self.x, self.n_x);
-        push(&model.controls, &self.u, self.n_u);
-        tr
-    }
-
-    /// The human summary of `descent solve` (without `--json`).
-    pub fn summary(&self) -> String {
-        let mut s = format!(
-            "{}: {} by successive convexification after {} iterations ({} interior-point)\n",
-            self.mission,
-            self.status,
+impl SuccessiveDetails {
+    /// The summary's lines on the loop.
+    pub fn summary_lines(&self) -> String {
+        format!(
+            "  {} SCvx iterations ({}), subproblem of {} variables, {} rows\n",
             self.records.len(),
-            self.solver_iterations
-        );
-        if self.stages.len() > 1 {
-            for (j, st) in self.stages.iter().enumerate() {
-                s += &format!(
-                    "  stage {}: {} after {} iterations, objective {:.6}{}\n",
-                    j + 1,
-                    st.status,
-                    st.records.len(),
-                    st.objective,
-                    st.bound
-                        .map_or(String::new(), |b| format!(", then kept within {b:.6}"))
-                );
-            }
-        }
-        s += &format!(
-            "  tf = {:.6} s, {} nodes, objective {:.6}\n",
-            self.tf, self.nodes, self.objective
-        );
-        for (n, v) in &self.outputs {
-            s += &format!("  {n} = {v:.6}\n");
-        }
-        s += &format!(
-            "  propagated final-state error {:.3e}, largest constraint violation {:.3e} (nodes) / {:.3e} (between)\n",
-            self.checks.final_state_error, self.checks.node_violation, self.checks.between_violation
-        );
-        s += &format!(
-            "  {:.1} ms ({:.1} ms setup, {:.1} ms loop)\n",
-            self.timing.total, self.timing.compile, self.timing.solve
-        );
-        s
+            self.status,
+            self.size.0,
+            self.size.1
+        )
     }
 
     /// The per-iteration table for `--verbose`.
@@ -737,20 +548,20 @@ impl SuccessiveSolved {
         let mut s = String::from(
             "iter        cost      ‖ν‖₁      ‖Δx‖         σ     merit  trust  step  discretize ms  lower ms  solve ms  search ms\n",
         );
-        let several = self.stages.len() > 1;
+        let several = self.runs.len() > 1;
         let mut rows: Vec<&IterationRecord> = Vec::new();
         let mut starts: Vec<usize> = Vec::new();
-        for st in &self.stages {
+        for st in &self.runs {
             starts.push(rows.len());
             rows.extend(st.records.iter());
         }
-        if self.stages.is_empty() {
+        if self.runs.is_empty() {
             rows.extend(self.records.iter());
         }
         for (i, r) in rows.into_iter().enumerate() {
             if several {
                 for j in (0..starts.len()).filter(|&j| starts[j] == i) {
-                    let st = &self.stages[j];
+                    let st = &self.runs[j];
                     s.push_str(&format!(
                         "stage {}: {} iterations, {}\n",
                         j + 1,

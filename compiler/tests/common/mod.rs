@@ -74,7 +74,7 @@ pub fn lossless_reference(m: &Mission) -> (f64, f64, Mission) {
 /// propagation, within their stated tolerances. A solution that is not `optimal` must say why
 /// (E0606). Returns whether the solution is `optimal`.
 #[allow(dead_code)] // not every test file solves lossless
-pub fn assert_honest_lossless(s: &compiler::solve::Solved) -> bool {
+pub fn assert_honest_lossless(s: &compiler::Solution) -> bool {
     use compiler::solve::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE, TIGHTNESS_TOLERANCE};
     let report = s.report();
     if report.status != runtime::ReportStatus::Optimal {
@@ -84,7 +84,9 @@ pub fn assert_honest_lossless(s: &compiler::solve::Solved) -> bool {
             s.mission,
             report.status
         );
-        if report.status == runtime::ReportStatus::Inaccurate && !s.status.is_inaccurate() {
+        if report.status == runtime::ReportStatus::Inaccurate
+            && !s.lossless().unwrap().solver_status.is_inaccurate()
+        {
             assert!(
                 s.diagnostics.iter().any(|d| d.code == "E0606"),
                 "{}: inaccurate without E0606",
@@ -93,10 +95,10 @@ pub fn assert_honest_lossless(s: &compiler::solve::Solved) -> bool {
         }
         return false;
     }
-    let p = s.params;
+    let p = s.lossless().unwrap().params;
     let slack = CONSTRAINT_TOLERANCE * p.rho2;
     for k in 0..s.nodes {
-        let t = s.data.thrust[k];
+        let t = s.lossless().unwrap().data.thrust[k];
         let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
         assert!(
             n >= p.rho1 - slack && n <= p.rho2 + slack,
@@ -105,13 +107,13 @@ pub fn assert_honest_lossless(s: &compiler::solve::Solved) -> bool {
             p.rho1,
             p.rho2
         );
-        let u = s.data.u[k];
+        let u = s.lossless().unwrap().data.u[k];
         let nu = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
         assert!(
-            nu >= s.data.sigma[k] * (1.0 - TIGHTNESS_TOLERANCE),
+            nu >= s.lossless().unwrap().data.sigma[k] * (1.0 - TIGHTNESS_TOLERANCE),
             "{}: optimal, but ‖u‖ = {nu} < σ = {} at node {k}: the mass does not follow ‖T‖",
             s.mission,
-            s.data.sigma[k]
+            s.lossless().unwrap().data.sigma[k]
         );
     }
     assert!(
@@ -140,17 +142,17 @@ pub fn assert_honest_lossless(s: &compiler::solve::Solved) -> bool {
 /// constraint at the nodes by more than `tol` of the constraint's magnitude over the nodes (the
 /// tolerance the calling test states). Returns whether it is `optimal`.
 #[allow(dead_code)] // not every test file solves by successive convexification
-pub fn assert_honest_successive(s: &compiler::successive::SuccessiveSolved, tol: f64) -> bool {
+pub fn assert_honest_successive(s: &compiler::Solution, tol: f64) -> bool {
     if s.report().status != runtime::ReportStatus::Optimal {
         return false;
     }
     assert!(
-        s.checks.node_violation_relative <= tol,
+        s.checks.max_violation_relative <= tol,
         "{}: optimal, but constraint {:?} is violated at a node by {:.3e} ({:.3e} of its magnitude; tolerance {tol:.0e})",
         s.mission,
         s.checks.worst_constraint,
-        s.checks.node_violation,
-        s.checks.node_violation_relative
+        s.checks.max_violation,
+        s.checks.max_violation_relative
     );
     true
 }
@@ -162,7 +164,7 @@ pub fn solve_lossless(
     m: &Mission,
     x: &[Tensor],
     o: &compiler::solve::SolveOptions,
-) -> Result<compiler::solve::Solved, compiler::solve::Failure> {
+) -> Result<compiler::Solution, compiler::solve::Failure> {
     let r = compiler::solve::solve(m, x, o);
     if let Ok(s) = &r {
         assert_honest_lossless(s);
@@ -183,7 +185,7 @@ pub fn solve_successive(
     m: &Mission,
     x: &[Tensor],
     o: &compiler::successive::Options,
-) -> Result<compiler::successive::SuccessiveSolved, Vec<dsl::Diagnostic>> {
+) -> Result<compiler::Solution, Vec<dsl::Diagnostic>> {
     let r = compiler::successive::solve(m, x, o);
     if let Ok(s) = &r {
         assert_honest_successive(s, SUCCESSIVE_NODE_TOLERANCE);
