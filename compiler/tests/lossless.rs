@@ -237,6 +237,18 @@ fn blackmore_minimum_landing_error_then_minimum_fuel() {
     let s = run("blackmore2010.descent", "MinimumLandingError");
     eprintln!("{}", s.summary());
     assert_eq!(s.stages.len(), 2);
+    // `--json` has `"stages"` for a lexicographic lossless solve too, each with its solves.
+    let report = s.report();
+    assert_eq!(report.stages.len(), 2);
+    assert!(report.stages.iter().all(|st| st.iterations.outer >= 1));
+    assert_eq!(
+        report
+            .stages
+            .iter()
+            .map(|st| st.iterations.outer)
+            .sum::<u32>(),
+        report.iterations.outer
+    );
     // Target reachable: landing error ~0 (independent: 0).
     assert!(
         s.stages[0].objective < 1e-3,

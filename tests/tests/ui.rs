@@ -172,26 +172,9 @@ fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
         return Vec::new();
     };
     let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let successive =
-        |r: Result<compiler::Solution, Vec<Diagnostic>>| r.map_or_else(|d| d, |s| s.diagnostics);
-    if compiler::successive::choose_method(mission).method == runtime::Method::Successive {
-        return successive(compiler::successive::solve(
-            mission,
-            &inputs,
-            &Default::default(),
-        ));
-    }
-    let outcome = compiler::solve::solve(mission, &inputs, &Default::default());
-    if let Some(fb) = compiler::successive::fallback(mission, &outcome) {
-        return successive(compiler::successive::solve_fallback(
-            &fb,
-            &inputs,
-            &Default::default(),
-        ));
-    }
-    match outcome {
+    match compiler::solve_ir(mission, &inputs, &Default::default()) {
         Ok(s) => s.diagnostics,
-        Err(f) => f.diagnostics(),
+        Err(e) => e.diagnostics(),
     }
 }
 

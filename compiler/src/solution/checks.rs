@@ -1,12 +1,14 @@
 //! The one post-solve check layer, the same for every method: the user's constraints
 //! evaluated from the IR at the nodes (and, for path constraints, between them on the
-//! propagated trajectory), and the model's own `der` equations propagated by
-//! [`runtime::propagate`] under the held control — multiple shooting from every node (the
+//! propagated trajectory), and the model's own `der` equations (compiled from the IR to a
+//! [`runtime::tape`] tape, or evaluated from the IR where the tape cannot take the model)
+//! propagated by [`runtime::propagate`] under the held control — multiple shooting from every node (the
 //! dynamics residual that decides a status) and single shooting from the first node (what a
 //! vehicle flying the controls open loop would reach).
 //!
-//! Nothing here reads a method's own program or tape: a solution is checked only through
-//! its states, controls and node times in model order (see [`super::Solution`]).
+//! Nothing here reads a method's own program, linearization or constraint rows: a solution is
+//! checked only through its states, controls and node times in model order (see
+//! [`super::Solution`]).
 
 use runtime::{propagate, Hold, PropagateOptions, Shooting};
 
@@ -441,7 +443,21 @@ fn propagation(
         shooting: Shooting::Single,
         substeps: per,
     };
-    let f = |t: f64, xs: &[f64], us: &[f64], dx: &mut [f64]| derivative(tr, t, xs, us, dx);
+    // The `der` equations compiled from the IR to a tape (allocation-free; the IR is
+    // evaluated directly for a model the tape cannot take).
+    let params: Vec<f64> = tr
+        .inputs
+        .iter()
+        .flat_map(|t| t.data.iter().copied())
+        .collect();
+    let tape = crate::tape_build::build_dynamics_tape(ms)
+        .ok()
+        .filter(|d| d.n_x() == nx && d.n_u() == nu && d.n_p() <= params.len());
+    let mut work = vec![0.0; tape.as_ref().map_or(0, |d| d.values().work_len())];
+    let mut f = |t: f64, xs: &[f64], us: &[f64], dx: &mut [f64]| match &tape {
+        Some(d) => d.values().eval(xs, us, &params, t, &mut work, dx),
+        None => derivative(tr, t, xs, us, dx),
+    };
     let mut residual = 0.0f64;
     let mut worst = (0.0f64, None);
     let mut ut = vec![0.0; (BETWEEN + 1) * nu];
@@ -459,7 +475,7 @@ fn propagation(
         xt[..nx].copy_from_slice(&tr.x[k * nx..(k + 1) * nx]);
         // FOH of the node values is FOH of the sub-interval values; for ZOH the left node's
         // control is held over every sub-interval.
-        let Ok(p) = propagate(&times, &xt, nx, &ut, nu, &opts_mini, f) else {
+        let Ok(p) = propagate(&times, &xt, nx, &ut, nu, &opts_mini, &mut f) else {
             c.dynamics_residual = f64::NAN;
             c.dynamics_relative = f64::NAN;
             return;
@@ -526,7 +542,7 @@ fn propagation(
         shooting: Shooting::Single,
         substeps: per * BETWEEN,
     };
-    match propagate(tr.t, tr.x, nx, tr.u, nu, &opts_single, f) {
+    match propagate(tr.t, tr.x, nx, tr.u, nu, &opts_single, &mut f) {
         Ok(p) => {
             let last = (n - 1) * nx;
             for (i, e) in err.iter_mut().enumerate() {
@@ -543,5 +559,88 @@ fn propagation(
             c.final_state_error = f64::NAN;
             c.final_state_error_relative = f64::NAN;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A coast (T = 0) from r0 = (0, 0, 100) m, v0 = (10, 0, 0) m/s under g = (0, 0, −2) m/s²:
+    /// r(t) = r0 + v0·t + g·t²/2, v(t) = v0 + g·t, m constant, so that z(t) = 100 − t² reaches
+    /// 0 at t = 10 s. RK4 integrates this quadratic exactly.
+    const COAST: &str = "
+mission Coast {
+    frame up = z
+    model point_mass(g = [0, 0, -2] m/s^2, alpha = 1e-4 s/m)
+    initial { r = [0, 0, 100] m   v = [10, 0, 0] m/s   m = 1000 kg }
+    minimize 0
+    subject to {
+        altitude(r) >= 0 m
+    }
+    convexify successive
+    horizon { nodes = 11   time = 10 s }
+}
+";
+
+    fn coast() -> (Mission, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let r = crate::check::check_source("coast.descent", COAST);
+        let program = r.program.unwrap_or_else(|| panic!("{:#?}", r.diagnostics));
+        let mission = program.missions[0].clone();
+        let t: Vec<f64> = (0..11).map(|k| k as f64).collect();
+        let mut x = Vec::new();
+        let mut u = Vec::new();
+        for &t in &t {
+            x.extend([10.0 * t, 0.0, 100.0 - t * t, 10.0, 0.0, -2.0 * t, 1000.0]);
+            u.extend([0.0; 3]);
+        }
+        (mission, t, x, u)
+    }
+
+    fn run_on(mission: &Mission, t: &[f64], x: &[f64], u: &[f64]) -> Checks {
+        let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+        run(
+            &Trajectory {
+                mission,
+                inputs: &inputs,
+                t,
+                tf: 10.0,
+                x,
+                u,
+            },
+            &CheckOptions::default(),
+        )
+    }
+
+    #[test]
+    fn the_exact_coast_holds_at_and_between_the_nodes() {
+        let (m, t, x, u) = coast();
+        let c = run_on(&m, &t, &x, &u);
+        assert!(c.holds(), "{c:?}");
+        assert!(c.violated.is_empty() && c.unchecked.is_empty(), "{c:?}");
+        // RK4 is exact on a quadratic: only rounding is left.
+        assert!(c.dynamics_residual < 1e-10, "{c:?}");
+        assert!(c.final_state_error < 1e-10, "{c:?}");
+        // z = 100 − t² ≥ 0 on the whole of [0, 10] s.
+        assert_eq!(c.between_violation, 0.0, "{c:?}");
+    }
+
+    #[test]
+    fn a_node_below_the_ground_and_a_velocity_jump_are_found_with_their_sizes() {
+        let (m, t, mut x, u) = coast();
+        // Node 3 at z = −2 m instead of 91 m: `altitude(r) >= 0 m` violated by 2 m there.
+        x[3 * 7 + 2] = -2.0;
+        // Node 6's v.x one m/s too fast: the interval 5→6 misses it by 1 m/s, the interval
+        // 6→7 then lands 1 m too far.
+        x[6 * 7 + 3] += 1.0;
+        let c = run_on(&m, &t, &x, &u);
+        assert_eq!(c.violated.len(), 1, "{c:?}");
+        assert_eq!(c.violated[0].nodes, vec![3]);
+        assert!((c.violated[0].worst - 2.0).abs() < 1e-12, "{c:?}");
+        assert!((c.max_violation - 2.0).abs() < 1e-12, "{c:?}");
+        // The defect at node 3 (z: 91 − (−2) = 93 m, also at node 4 from −2 m) dominates.
+        assert!((c.dynamics_residual - 93.0).abs() < 1e-9, "{c:?}");
+        assert!(!c.holds());
+        assert_eq!(c.violated_nodes(), vec![3]);
     }
 }
