@@ -53,57 +53,20 @@ fn status_word(s: ReportStatus) -> String {
 /// with its fallback). The one place the closed loop calls a solver.
 pub fn guidance(mission: &Mission, inputs: &[Tensor]) -> Result<Guidance, GuidanceFailure> {
     let start = Instant::now();
-    let elapsed = |s: Instant| s.elapsed().as_secs_f64();
-    let successive =
-        |solved: Result<crate::successive::SuccessiveSolved, Vec<dsl::Diagnostic>>| match solved {
-            Ok(s) => {
-                let status = s.report().status;
-                Ok(Guidance {
-                    trajectory: s.trajectory(),
-                    status: status_word(status),
-                    optimal: status == ReportStatus::Optimal,
-                    solve_s: elapsed(start),
-                    method: runtime::Method::Successive,
-                })
-            }
-            Err(diagnostics) => Err(GuidanceFailure {
-                status: "failed".into(),
-                diagnostics,
-                solve_s: elapsed(start),
-            }),
-        };
-    if crate::successive::choose_method(mission).method == runtime::Method::Successive {
-        return successive(crate::successive::solve(
-            mission,
-            inputs,
-            &Default::default(),
-        ));
-    }
-    let outcome = crate::solve::solve(mission, inputs, &crate::solve::SolveOptions::default());
-    if let Some(fb) = crate::successive::fallback(mission, &outcome) {
-        return successive(crate::successive::solve_fallback(
-            &fb,
-            inputs,
-            &Default::default(),
-        ));
-    }
-    match outcome {
-        Ok(solved) => {
-            let status = solved.report_status();
-            Ok(Guidance {
-                trajectory: solved.trajectory(),
-                status: status_word(status),
-                optimal: solved.is_optimal(),
-                solve_s: elapsed(start),
-                method: runtime::Method::Lossless,
-            })
-        }
+    match crate::solve_ir(mission, inputs, &crate::Options::default()) {
+        Ok(solved) => Ok(Guidance {
+            trajectory: solved.trajectory(),
+            status: status_word(solved.status),
+            optimal: solved.is_optimal(),
+            solve_s: start.elapsed().as_secs_f64(),
+            method: solved.method,
+        }),
         Err(failure) => Err(GuidanceFailure {
             status: failure
                 .report()
                 .map_or_else(|| "failed".to_string(), |r| status_word(r.status)),
             diagnostics: failure.diagnostics(),
-            solve_s: elapsed(start),
+            solve_s: start.elapsed().as_secs_f64(),
         }),
     }
 }
