@@ -6,10 +6,12 @@
 //! A change of pattern is a typed error ([`SolverError::PatternChanged`]), never a silent
 //! rebuild.
 //!
-//! Clarabel never prints here unless `verbose` is set: the CLI's `--json` owns stdout.
+//! Clarabel never prints here unless `verbose` is set, and then on stderr: stdout belongs to
+//! the caller (the CLI's `--json` prints one JSON object there).
 
 use crate::cone::{Cone, ConeProgram, CscMatrix};
 use clarabel::algebra as ca;
+use clarabel::io::ConfigurablePrintTarget;
 use clarabel::solver::{self as cs, IPSolver};
 use std::fmt;
 
@@ -392,7 +394,7 @@ settings! {
         max_threads: 0, "Threads for the linear solver, 0 = automatic (default 0).";
     }
     flag {
-        verbose: false, "Print Clarabel's iteration log to stdout (default off).";
+        verbose: false, "Print Clarabel's iteration log to stderr (default off).";
         equilibrate_enable: true, "Ruiz equilibration of the data (default on).";
         static_regularization_enable: true, "Static KKT regularization (default on).";
         dynamic_regularization_enable: true, "Dynamic KKT regularization (default on).";
@@ -470,7 +472,7 @@ impl Solver {
         let a = to_clarabel_csc(&program.a);
         let cones: Vec<cs::SupportedConeT<f64>> =
             program.cones.iter().map(|c| to_clarabel_cone(*c)).collect();
-        let inner = cs::DefaultSolver::new(
+        let mut inner = cs::DefaultSolver::new(
             &p,
             &program.q,
             &a,
@@ -482,6 +484,8 @@ impl Solver {
             cs::SolverError::SettingsError(s) => SolverError::BadSettings(s.to_string()),
             other => SolverError::Clarabel(other.to_string()),
         })?;
+        // Clarabel prints its log (`verbose = true`) to stdout unless told otherwise.
+        inner.print_to_stream(Box::new(std::io::stderr()));
         Ok(Solver {
             inner,
             structure: Structure::of(program),

@@ -326,6 +326,10 @@ pub struct TimingMs {
     pub total: f64,
 }
 
+/// The post-solve checks' worst cases (docs/language.md §12, "What the report's numbers mean").
+/// In [`SolveReport::max_violation`] absolute, each in the SI unit of the state or constraint it
+/// comes from (so not comparable across them); in [`SolveReport::max_relative_violation`] each
+/// divided by the magnitude of what it measures (what the summary prints).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct MaxViolation {
     /// Largest dynamics defect (propagated vs. node states), SI.
@@ -368,14 +372,27 @@ pub struct SolveReport {
     pub iterations: Iterations,
     pub timing_ms: TimingMs,
     pub max_violation: MaxViolation,
+    /// The same checks relative to the magnitudes they measure (absent in older reports: NaN).
+    #[serde(default = "MaxViolation::unknown")]
+    pub max_relative_violation: MaxViolation,
     pub warnings: Vec<ReportWarning>,
-    /// One entry per lexicographic stage of a successive solve (each stage runs its own SCvx
-    /// loop); left out of the JSON when empty (one stage, or lossless).
+    /// One entry per lexicographic stage (lossless: each stage's tf search; successive: each
+    /// stage's own SCvx loop); left out of the JSON when empty (one stage).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<StageReport>,
 }
 
-/// One lexicographic stage of a successive solve, in [`SolveReport::stages`].
+impl MaxViolation {
+    /// Not measured (no trajectory): both NaN, `null` in JSON.
+    pub fn unknown() -> MaxViolation {
+        MaxViolation {
+            dynamics: f64::NAN,
+            constraints: f64::NAN,
+        }
+    }
+}
+
+/// One lexicographic stage of a solve, in [`SolveReport::stages`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StageReport {
     pub status: ReportStatus,
@@ -504,6 +521,10 @@ mod tests {
             max_violation: MaxViolation {
                 dynamics: 1e-9,
                 constraints: 2e-8,
+            },
+            max_relative_violation: MaxViolation {
+                dynamics: 1e-12,
+                constraints: 2e-9,
             },
             warnings: vec![ReportWarning {
                 code: "W0601".into(),

@@ -24,8 +24,8 @@ use std::time::Instant;
 use dsl::Diagnostic;
 use runtime::{
     minimize_continuous, minimize_integer, FinalValue, Iterations, MaxViolation, Method, Named,
-    ReportStatus, ReportWarning, SearchError, Settings, SolveReport, Solver, Status, TimingMs,
-    Trajectory,
+    ReportStatus, ReportWarning, SearchError, Settings, SolveReport, Solver, StageReport, Status,
+    TimingMs, Trajectory,
 };
 
 use crate::convexify::deps;
@@ -100,6 +100,9 @@ pub struct StageResult {
     pub value: f64,
     /// Every tf tried and the stage objective there (`None`: infeasible or failed).
     pub history: Vec<(f64, Option<f64>)>,
+    /// Interior-point iterations and convex solves of this stage's tf search.
+    pub solver_iterations: u32,
+    pub solves: u32,
 }
 
 /// A solved mission.
@@ -864,6 +867,7 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
     let mut recentring = Recentring::default();
     let mut outer_objective = None;
     for stage in 0..stages {
+        let (iterations_before, solves_before) = (engine.iterations, engine.solves);
         let mut best: Option<(f64, f64, Run)> = None; // (value, tf, run)
         let mut first_infeasible: Option<(f64, Run)> = None;
         let mut first_inconclusive: Option<(f64, Run)> = None;
@@ -1048,6 +1052,8 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
                     nodes,
                     value: v,
                     history,
+                    solver_iterations: engine.iterations - iterations_before,
+                    solves: engine.solves - solves_before,
                 });
                 let tol = opts.stage_tolerance * v.abs().max(1.0);
                 bounds.push(v + sign * tol);
@@ -1174,10 +1180,8 @@ fn no_solution(
             outer: engine.solves,
         },
         timing_ms: timing,
-        max_violation: MaxViolation {
-            dynamics: f64::NAN,
-            constraints: f64::NAN,
-        },
+        max_violation: MaxViolation::unknown(),
+        max_relative_violation: MaxViolation::unknown(),
         warnings: Vec::new(),
         stages: Vec::new(),
     };
@@ -1513,8 +1517,28 @@ impl Solved {
                 dynamics: self.checks.dynamics_residual,
                 constraints: self.checks.max_violation,
             },
+            max_relative_violation: MaxViolation {
+                dynamics: self.checks.dynamics_relative,
+                constraints: self.checks.max_violation_relative,
+            },
             warnings: Vec::new(),
-            stages: Vec::new(),
+            // Every stage of a lexicographic objective (each solved, or the solve would have
+            // ended with an error); its status is the solution's, whose checks cover them all.
+            stages: if self.stages.len() > 1 {
+                self.stages
+                    .iter()
+                    .map(|st| StageReport {
+                        status: self.report_status(),
+                        objective: st.value,
+                        iterations: Iterations {
+                            solver: st.solver_iterations,
+                            outer: st.solves,
+                        },
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         };
         let Some(last) = self.data.t.len().checked_sub(1) else {
             return report;

@@ -644,6 +644,10 @@ impl SuccessiveSolved {
                 dynamics: self.checks.max_state_error,
                 constraints: self.checks.max_violation(),
             },
+            max_relative_violation: MaxViolation {
+                dynamics: self.checks.final_state_error_scaled,
+                constraints: self.checks.node_violation_relative,
+            },
             warnings: self
                 .warnings
                 .iter()
