@@ -583,6 +583,7 @@ mod tests {
             "iterations",
             "timing_ms",
             "max_violation",
+            "max_relative_violation",
             "warnings",
         ]
         .to_vec();
