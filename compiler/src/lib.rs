@@ -4,6 +4,13 @@
 //! Architecture invariant: the compiler does no I/O. Files come in through a [`FileLoader`]
 //! the caller provides; diagnostics go out as data.
 
+// Library code reports bad input as diagnostics and errors, never by panicking (STYLE.md);
+// tests may unwrap. CI (`.ci/run`) runs clippy with `-D warnings`.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 pub mod check;
 pub mod ir;
 pub mod prelude;

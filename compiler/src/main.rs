@@ -4,6 +4,13 @@
 //! command line, output that cannot be written); 2 infeasible; 3 solver failure or a stage that
 //! is not available yet.
 
+// Library code reports bad input as diagnostics and errors, never by panicking (STYLE.md);
+// tests may unwrap. CI (`.ci/run`) runs clippy with `-D warnings`.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 mod cli;
 
 use std::io::Write;

@@ -41,6 +41,12 @@
 //! recursive pass over the tree can overflow the stack; `format` is idempotent and
 //! `parse(format(x)) == parse(x)` up to spans.
 
+// Library code reports bad input as diagnostics and errors, never by panicking (STYLE.md);
+// tests may unwrap. CI (`.ci/run`) runs clippy with `-D warnings`.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 // The API returns `Diagnostic` by value (the shared contract); errors are rare and cold.
 #![allow(clippy::result_large_err)]
 

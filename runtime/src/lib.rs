@@ -6,6 +6,13 @@
 //! Architecture invariant: this crate never depends on `dsl` or `compiler`; emitted solver
 //! crates link it (and clarabel) alone.
 
+// Library code reports bad input as diagnostics and errors, never by panicking (STYLE.md);
+// tests may unwrap. CI (`.ci/run`) runs clippy with `-D warnings`.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 #[cfg(feature = "closed-loop")]
 pub mod campaign;
 pub mod certificate;
