@@ -325,8 +325,21 @@ fn nodes_grid_searches_tf_continuously() {
     assert_eq!(s.nodes, 60);
     close(&s, 398.22, 78.0);
     invariants(&s);
-    // Continuous tf: not on an integer grid in general, and one solver reused (no rebuilds).
-    assert!(s.stages[0].history.len() > 5);
+    // Continuous tf: the golden-section search visits tf values off any integer grid, and
+    // with the node count fixed every one of them refills the one program and solver built.
+    let history = &s.stages[0].history;
+    assert!(history.len() > 5, "{history:?}");
+    let off_grid = history
+        .iter()
+        .filter(|(tf, _)| (tf - tf.round()).abs() > 1e-3)
+        .count();
+    assert!(off_grid >= history.len() - 2, "{history:?}");
+    let mut tfs: Vec<f64> = history.iter().map(|h| h.0).collect();
+    tfs.sort_by(f64::total_cmp);
+    tfs.dedup();
+    assert!(tfs.len() > 5, "distinct tf values: {tfs:?}");
+    assert_eq!(s.rebuilds, 1, "one structure for one node count");
+    assert!(s.solves as usize >= history.len());
 }
 
 #[test]
@@ -712,18 +725,45 @@ fn inputs_are_values_not_structure() {
 }
 
 #[test]
-fn obstacle_windows_bind_and_hold() {
+fn obstacle_windows_hold_and_the_near_hill_binds() {
     // Two hill cones in `during` windows (fractions of tf) against the same mission without them.
     let hills = run("hill_avoidance.descent", "TwoHills");
     let flat = run("hill_avoidance.descent", "NoHills");
     invariants(&hills);
     invariants(&flat);
+    // The hills cost fuel: the same approach without them is a relaxation.
     assert!(
-        fuel(&hills) >= fuel(&flat) - 1e-6,
+        fuel(&hills) > fuel(&flat) + 0.5,
         "{} vs {}",
         fuel(&hills),
         fuel(&flat)
     );
+    // The hill cones (10° above the horizontal from each top, missions/hill_avoidance.descent)
+    // hold in their windows: the slack altitude(r − apex) − tan 10° · ‖horizontal(r − apex)‖
+    // is never below zero (1 mm) at a node where the window holds. The near hill is active
+    // (its slack reaches zero within 1 mm); the far one is not (its least slack is `far_slack`
+    // metres: the approach clears it anyway and it costs nothing).
+    let tan = 10f64.to_radians().tan();
+    for (apex, end, far_slack) in [
+        ([2000.0, 0.0, 450.0], 0.4, Some(173.7)),
+        ([1000.0, 0.0, 300.0], 0.7, None),
+    ] {
+        let slack: Vec<f64> = (0..hills.nodes)
+            .filter(|&k| hills.data.t[k] <= end * hills.tf + 1e-9)
+            .map(|k| {
+                let r = hills.data.r[k];
+                let d = [r[0] - apex[0], r[1] - apex[1], r[2] - apex[2]];
+                d[2] - tan * (d[0] * d[0] + d[1] * d[1]).sqrt()
+            })
+            .collect();
+        let least = slack.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(least > -1e-3, "hill {apex:?} violated: {least} m");
+        match far_slack {
+            None => assert!(least < 1e-3, "hill {apex:?} not active: {least} m"),
+            // Regression guard (our own figure): the far hill's clearance.
+            Some(slack) => assert!((least - slack).abs() < 1.0, "hill {apex:?}: {least} m"),
+        }
+    }
     // A terrain line over the first half, then a glide slope.
     let rim = run("mountain_rim.descent", "RimLanding");
     invariants(&rim);

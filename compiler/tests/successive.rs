@@ -73,8 +73,8 @@ fn szmuk_planar_any_tf_guess() {
 /// Szmuk & Açıkmeşe 2018, 3-D case, with the default settings (at most 30 iterations). The
 /// plain iteration cycles with period 2 (tf 3.91/3.93, as the independent SCvx did); the
 /// merit line search damps the overshooting steps and the loop converges to tf ≈ 4.159 (the
-/// independent SCvx with a stiffer step penalty: ≈ 4.159) in 17 iterations (14–18 from tf
-/// guesses 1–10; the paper reports 9).
+/// independent SCvx with a stiffer step penalty: ≈ 4.159) within 25 iterations (22 from the
+/// file's guess, 14–17 from tf guesses 1–10: missions/README.md; the paper reports 9).
 #[test]
 fn szmuk_spatial_converges() {
     let m = load("szmuk2018_6dof.descent", "Spatial");
@@ -170,14 +170,38 @@ fn impossible_time_gives_max_iterations() {
     assert_eq!(s.report().status, runtime::ReportStatus::MaxIterations);
     assert!(s.warnings.iter().any(|w| w.code == "W0602"));
     assert!((s.tf - 0.4).abs() < 1e-12);
-    // The kept iterate is the one with the smallest merit among those visited.
-    let best = s
-        .records
-        .iter()
-        .filter(|r| !r.rejected)
-        .map(|r| r.merit)
-        .fold(f64::INFINITY, f64::min);
-    assert!(best.is_finite());
+    // The kept iterate is the one with the smallest merit among those visited (the rule is
+    // tested on a toy problem in runtime's `max_iterations_keeps_best`). Here the merit falls
+    // at every iteration (measured: 26182 → 26037.2127678, never rising), so that is the last
+    // one: the kept trajectory is the sixth iterate, not an earlier one — the run stopped after
+    // five iterations (deterministic) ends elsewhere.
+    assert!(s.records.iter().all(|r| !r.rejected && r.merit.is_finite()));
+    assert!(
+        s.records.windows(2).all(|w| w[1].merit <= w[0].merit),
+        "{}",
+        s.iteration_table()
+    );
+    let earlier = run(
+        &m,
+        &Options {
+            iterations: Some(5),
+            ..Options::default()
+        },
+    );
+    assert_eq!(earlier.records.len(), 5);
+    for (a, b) in s.records.iter().zip(&earlier.records) {
+        assert_eq!(a.merit, b.merit, "the loop is deterministic");
+    }
+    let scale = s.x.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let moved =
+        s.x.iter()
+            .zip(&earlier.x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f64, f64::max);
+    assert!(
+        moved > 1e-12 * scale,
+        "the sixth iterate is kept, not the fifth"
+    );
 }
 
 /// The complete successive mission of docs/language.md §8 (thrust slew-rate limit through
@@ -215,7 +239,7 @@ mission Divert {
     assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
     assert!(s.tf >= 20.0 - 1e-6 && s.tf <= 100.0 + 1e-6);
     // Flying longer costs impulse (the dilation multiplies the integral): tf stays well inside
-    // its bounds (36.9 s; it ran to the 100 s bound while the objective ignored σ).
+    // its bounds (39.4 s; it ran to the 100 s bound while the objective ignored σ).
     assert!(s.tf < 90.0, "tf {}", s.tf);
     // The slew-rate limit holds between consecutive nodes.
     let dt = s.tf / (s.nodes - 1) as f64;
@@ -250,14 +274,69 @@ fn auto_method_choice() {
 
 /// The drag mission of Szmuk, Açıkmeşe & Berning 2016 in the paper's Problem 4/5 form (thrust
 /// slack Γ, slew limit on Γ, T₀ = 175 kN up, vertical touchdown), as restated by the public
-/// re-implementation github.com/Galileo-dev/land-rs (missions/README.md). Reconciled numbers,
-/// ours (release CLI, 8 iterations): tf = 37.1253 s, fuel 2584.97 kg, the same from the
-/// paper's tf guess 15 s and from 10 s and 25 s; held to 1e-3 relative. (Guesses of 30 s and
-/// more end in worse local optima, 37.9–38.6 s / 2637–2674 kg. The second-hand ≈ 29 s /
-/// ≈ 1950 kg is not reached: with tf fixed at 29 s the virtual control does not vanish.)
+/// re-implementation github.com/Galileo-dev/land-rs (missions/README.md). Checked
+/// independently: the restatement's equations of motion, written out below from its Table 1
+/// (not from the mission file), propagated with `runtime::propagate` (RK4, single shooting
+/// from the published initial state) under the solved node controls, land on the pad, and the
+/// fuel is the closed-form integral of the mass flow under the first-order-hold Γ. Our own
+/// numbers (tf = 37.1253 s, fuel 2584.97 kg, 7–10 iterations from tf guesses 10–50 s) are kept
+/// only as a regression guard. (The second-hand ≈ 29 s / ≈ 1950 kg is not reached: with tf
+/// fixed at 29 s the virtual control does not vanish.)
 /// The relaxation ‖T‖ ≤ Γ is tight at every node, so Γ ≥ 100 kN is the thrust lower bound
 /// there; between nodes the first-order-hold chord of two 100 kN vectors that turn about the
 /// 15° pointing cone dips below it by T_min (1 − cos(θ/2)): 0.90 kN at the 15.4° turn.
+/// The land-rs restatement of Szmuk et al. (2016), Problem 4/5, with its Table 1 values, x up:
+/// ṙ = v, v̇ = (T − ½ ρ S_D C_D ‖v‖ v)/m + g, ṁ = −(Γ + P_amb A_noz)/(Isp g0), propagated from
+/// r0 = [500, 500, 0] m, v0 = [−50, 0, 50] m/s, m0 = 15 000 kg under the solution's T and Γ
+/// (first-order hold). Tolerances: 1 mm and 0.1 mm/s at touchdown (RK4 with 50 steps per
+/// interval against the solver's exact first-order-hold discretization: measured 4e-7 m and
+/// 2e-7 m/s); the fuel to 1e-9 (relative) of the closed form, the propagated mass to 1e-6.
+fn published_drag_model_lands(s: &SuccessiveSolved, fuel: f64) {
+    const G: [f64; 3] = [-9.807, 0.0, 0.0];
+    const ISP_G0: f64 = 300.0 * 9.807;
+    const RHO_SD_CD: f64 = 1.0 * 10.0 * 1.0;
+    const BACK_PRESSURE_THRUST: f64 = 100e3 * 0.5;
+    let x0 = [500.0, 500.0, 0.0, -50.0, 0.0, 50.0, 15000.0];
+    assert_eq!((s.n_x, s.n_u), (7, 4), "states r, v, m; controls T, Γ");
+    let mut x = vec![0.0; s.nodes * 7];
+    x[..7].copy_from_slice(&x0);
+    let options = runtime::PropagateOptions {
+        hold: runtime::Hold::Foh,
+        shooting: runtime::Shooting::Single,
+        substeps: 50,
+    };
+    let p = runtime::propagate(&s.t, &x, 7, &s.u, 4, &options, |_, x, u, dx| {
+        let (v, m) = (&x[3..6], x[6]);
+        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        for i in 0..3 {
+            dx[i] = v[i];
+            dx[3 + i] = (u[i] - 0.5 * RHO_SD_CD * speed * v[i]) / m + G[i];
+        }
+        dx[6] = -(u[3] + BACK_PRESSURE_THRUST) / ISP_G0;
+    })
+    .expect("propagate");
+    let last = &p.states[(s.nodes - 1) * 7..];
+    let miss = (last[0].powi(2) + last[1].powi(2) + last[2].powi(2)).sqrt();
+    let speed = (last[3].powi(2) + last[4].powi(2) + last[5].powi(2)).sqrt();
+    assert!(miss < 1e-3, "lands {miss} m from the pad");
+    assert!(speed < 1e-4, "lands at {speed} m/s");
+    assert!(last[6] >= 10000.0 - 1e-6, "dry mass {}", last[6]);
+    assert!(
+        (x0[6] - last[6] - fuel).abs() < 1e-6 * fuel,
+        "fuel {fuel} vs {}",
+        x0[6] - last[6]
+    );
+    // ∫ Γ dt is exact for the piecewise-linear Γ: the trapezoid sum.
+    let impulse: f64 = (0..s.nodes - 1)
+        .map(|k| (s.t[k + 1] - s.t[k]) * 0.5 * (s.u[k * 4 + 3] + s.u[(k + 1) * 4 + 3]))
+        .sum();
+    let closed = (impulse + BACK_PRESSURE_THRUST * s.tf) / ISP_G0;
+    assert!(
+        (closed - fuel).abs() < 1e-9 * fuel,
+        "fuel {fuel} vs closed form {closed}"
+    );
+}
+
 #[test]
 fn drag_mission_reconciled() {
     let m = load("szmuk2016_drag.descent", "Drag");
@@ -270,12 +349,14 @@ fn drag_mission_reconciled() {
             },
         );
         assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+        let fuel = s.output("fuel").expect("fuel");
+        published_drag_model_lands(&s, fuel);
+        // Regression guard (our own earlier output, not an independent number).
         assert!(
             (s.tf - 37.1253).abs() < 1e-3 * 37.1253,
             "guess {guess}: tf {}",
             s.tf
         );
-        let fuel = s.output("fuel").expect("fuel");
         assert!(
             (fuel - 2584.97).abs() < 1e-3 * 2584.97,
             "guess {guess}: fuel {fuel}"

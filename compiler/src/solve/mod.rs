@@ -138,6 +138,8 @@ pub struct Solved {
     pub solves: u32,
     /// Solves repeated after a numerical failure (counted in `solves` too).
     pub retries: u32,
+    /// Program structures (and solvers) built: one per node count the tf search visited.
+    pub rebuilds: u32,
     pub timing: TimingMs,
     /// Clarabel iterations of the final solve.
     pub last_iterations: u32,
@@ -1145,6 +1147,7 @@ pub fn solve(mission: &Mission, inputs: &[Tensor], opts: &SolveOptions) -> Resul
         solver_iterations: engine.iterations,
         solves: engine.solves,
         retries: engine.retries,
+        rebuilds: engine.rebuilds,
         timing,
         last_iterations: run.iterations,
         params: run.params,
