@@ -377,6 +377,7 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
                 <= settings.flat_tolerance * objective_ref.abs().max(f64::MIN_POSITIVE);
         let converged = info.virtual_control <= settings.virtual_tolerance
             && (step <= settings.step_tolerance || flat);
+        if std::env::var_os("SCVX_DEBUG").is_some() {
             eprintln!("DBG it {iteration} far {far} obj {objective:.9e} obj_ref {objective_ref:.9e} merit_ref {merit_ref:.6e} defect {defect:.3e} scale {scale} step {step:.3e} rel {:.3e}", (objective - objective_ref).abs() / objective_ref.abs());
         }
         let actual = merit_ref - merit;
