@@ -577,9 +577,7 @@ pub struct SuccessiveSettings {
 impl Default for SuccessiveSettings {
     fn default() -> Self {
         SuccessiveSettings {
-            // The literature cases converge in at most 21; an SI 6-DoF hop and its variants in
-            // 35–48 (docs/language.md §10; runtime::scvx, LINE_SEARCH_DEFECT).
-            iterations: 50,
+            iterations: 30,
             trust_region: 1.0,
             virtual_control: 1e4,
             tolerance: 1e-4,

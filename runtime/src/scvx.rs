@@ -38,7 +38,7 @@ pub struct ScvxSettings {
 impl Default for ScvxSettings {
     fn default() -> Self {
         ScvxSettings {
-            max_iterations: 50,
+            max_iterations: 30,
             virtual_tolerance: 1e-4,
             step_tolerance: 1e-4,
             flat_tolerance: 1e-5,
@@ -199,15 +199,6 @@ const FLAT_SCALE_MAX: f64 = 100.0;
 /// second-order defect of good steps (the Maratos effect): backtracking there only slows the
 /// tail (the integral-bound and lexicographic-stage tests stalled at quarter steps).
 const LINE_SEARCH_FAR: f64 = 0.1;
-/// … and while the reference's true defect (scaled ℓ1) is above this (10 × `tolerance` at its
-/// default). A reference this close
-/// to dynamically feasible is in the tail, where full steps cut the defect quadratically and
-/// the ratio test judges them; searching there takes quarter steps that cut it by a sixth per
-/// iteration (docs/language.md §10's 6-DoF hop, whose objective is small against w_ν times
-/// that defect: 56 iterations without this bound, 37 with it; variants of it 40–62 without,
-/// 35–48 with). 1e-3 is faster still on the hop (30) but doubles Szmuk's 3-D case from a tf
-/// guess of 10 (15 → 28 iterations).
-const LINE_SEARCH_DEFECT: f64 = 1e-4;
 /// A shortened step stiffens the trust weight up to this multiple of its base.
 const SHORTENED_SCALE_MAX: f64 = 16.0;
 /// Step lengths tried after the full step, in order.
@@ -302,7 +293,7 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         Ok(m) => m,
         Err(e) => return fail(e, records, 0, problem, false),
     };
-    let (mut objective_ref, mut defect_ref) = problem.merit_parts();
+    let mut objective_ref = problem.merit_parts().0;
     problem.set_trust_scale(scale);
     // The best merit before each iteration, for the stagnation stop.
     let mut best_before: Vec<f64> = Vec::new();
@@ -352,8 +343,7 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         // Far from dynamically feasible (the defect's share of the merit at least
         // LINE_SEARCH_FAR of the objective) the step is searched; near it, the full step is
         // taken and the ratio test judges it.
-        let far = merit_ref - objective_ref > LINE_SEARCH_FAR * objective_ref.abs()
-            && defect_ref > LINE_SEARCH_DEFECT;
+        let far = merit_ref - objective_ref > LINE_SEARCH_FAR * objective_ref.abs();
         let t3 = Instant::now();
         let search = if far {
             line_search(problem, merit_ref, full_merit, full_predicted)
@@ -377,9 +367,6 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
                 <= settings.flat_tolerance * objective_ref.abs().max(f64::MIN_POSITIVE);
         let converged = info.virtual_control <= settings.virtual_tolerance
             && (step <= settings.step_tolerance || flat);
-        if std::env::var_os("SCVX_DEBUG").is_some() {
-            eprintln!("DBG it {iteration} far {far} obj {objective:.9e} obj_ref {objective_ref:.9e} merit_ref {merit_ref:.6e} defect {defect:.3e} scale {scale} step {step:.3e} rel {:.3e}", (objective - objective_ref).abs() / objective_ref.abs());
-        }
         let actual = merit_ref - merit;
         let predicted = alpha * full_predicted;
         // The ratio test applies once the convex model is dynamically feasible (ν ≈ 0): before,
@@ -416,7 +403,6 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         stale = true;
         merit_ref = merit;
         objective_ref = objective;
-        defect_ref = defect;
         // A converged reference is the answer even if an earlier one had a lower merit.
         if merit <= best_merit || converged {
             best_merit = merit;
