@@ -315,7 +315,10 @@ fn complete_examples_of_the_manual_check_clean() {
     let mut current: Option<String> = None;
     for line in text.lines() {
         match (&mut current, line.trim_start().starts_with("```")) {
-            (None, true) if line.trim() == "```" => current = Some(String::new()),
+            // Plain fences and `descent …` ones (the markers of compiler/tests/doc_examples.rs).
+            (None, true) if line.trim() == "```" || line.trim().starts_with("```descent") => {
+                current = Some(String::new())
+            }
             (None, true) => current = Some("<other language>".into()),
             (Some(block), true) => {
                 if !block.starts_with("<other language>") {
