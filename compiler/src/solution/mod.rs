@@ -305,6 +305,10 @@ impl Solution {
                 dynamics: self.checks.dynamics_residual,
                 constraints: self.checks.max_violation,
             },
+            max_relative_violation: MaxViolation {
+                dynamics: self.checks.dynamics_relative,
+                constraints: self.checks.max_violation_relative,
+            },
             warnings,
             stages,
         }

@@ -133,6 +133,8 @@ pub struct LosslessDetails {
     pub solves: u32,
     /// Solves repeated after a numerical failure (counted in `solves` too).
     pub retries: u32,
+    /// Program structures (and solvers) built: one per node count the tf search visited.
+    pub rebuilds: u32,
     /// Clarabel iterations of the final solve.
     pub last_iterations: u32,
     /// The lossless parameters (g, α, ρ1, ρ2, m_wet) of the solution's inputs.
@@ -1220,6 +1222,7 @@ pub fn solve(
             outer_objective,
             solves: engine.solves,
             retries: engine.retries,
+            rebuilds: engine.rebuilds,
             last_iterations: run.iterations,
             params: run.params,
             lp: Box::new(lp.clone()),
@@ -1268,10 +1271,8 @@ fn no_solution(
             outer: engine.solves,
         },
         timing_ms: timing,
-        max_violation: MaxViolation {
-            dynamics: f64::NAN,
-            constraints: f64::NAN,
-        },
+        max_violation: MaxViolation::unknown(),
+        max_relative_violation: MaxViolation::unknown(),
         warnings: Vec::new(),
         stages: Vec::new(),
     };
