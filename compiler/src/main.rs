@@ -5,6 +5,7 @@
 //! is not available yet.
 
 mod cli;
+mod lsp;
 
 use std::io::Write;
 use std::process::ExitCode;

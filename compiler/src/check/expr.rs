@@ -99,7 +99,7 @@ pub(crate) fn builtin(name: &str) -> Option<(usize, usize)> {
     })
 }
 
-pub(crate) const BUILTIN_FUNCTIONS: &[&str] = &[
+pub const BUILTIN_FUNCTIONS: &[&str] = &[
     "norm",
     "dot",
     "cross",

@@ -19,6 +19,7 @@
 //! deduplicated (a `def` called twice reports an error in its body once).
 
 mod expr;
+mod index;
 mod items;
 mod mission;
 mod model;
@@ -27,7 +28,7 @@ mod settings;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use dsl::ast;
 use dsl::{Diagnostic, Span};
@@ -35,8 +36,10 @@ use dsl::{Diagnostic, Span};
 use crate::ir;
 use crate::source::{FileLoader, SourceMap};
 
+pub use expr::BUILTIN_FUNCTIONS;
 pub(crate) use expr::{Cx, Lowered, Val};
-pub use resolve::normalize;
+pub use index::{FieldSymbol, Index, ItemSymbol, Value};
+pub use resolve::{normalize, BUILTIN_VALUES};
 
 /// Everything one check produced.
 #[derive(Debug, Clone)]
@@ -47,6 +50,8 @@ pub struct CheckResult {
     pub program: Option<ir::Program>,
     /// Errors and warnings, errors first within each file, in source order.
     pub diagnostics: Vec<Diagnostic>,
+    /// Every file's tree, named item and scope (for editors: hover, definition, completion).
+    pub index: Index,
 }
 
 /// Checks the file at `root` (read through `loader`, as are its imports).
@@ -268,7 +273,7 @@ pub(crate) type ItemId = usize;
 
 /// One loaded file.
 pub(crate) struct FileData {
-    pub ast: Rc<ast::File>,
+    pub ast: Arc<ast::File>,
     /// `units nondimensional`.
     pub nondim: bool,
     /// Everything visible in this file by name (the prelude's items included).
@@ -461,7 +466,9 @@ impl<'l> Checker<'l> {
         }
         diags.sort_by_key(|d| (d.primary.span.file, d.primary.span.start, !d.is_error()));
         let failed = diags.iter().any(Diagnostic::is_error);
+        let index = self.symbol_index();
         CheckResult {
+            index,
             sources: self.sources,
             program: if failed { None } else { program },
             diagnostics: diags,

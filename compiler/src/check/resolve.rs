@@ -6,7 +6,7 @@
 //! twice is read once; an import of a file that is still being loaded is a cycle (E0205).
 
 use std::path::{Component, Path, PathBuf};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use dsl::ast::{self, ItemKind};
 use dsl::{Diagnostic, Span};
@@ -18,7 +18,7 @@ use crate::source::LoadError;
 pub(crate) const MAX_IMPORT_DEPTH: usize = 64;
 
 /// Names with a built-in meaning that no item may take.
-pub(crate) const BUILTIN_VALUES: &[&str] = &["t", "tf", "tau", "up"];
+pub const BUILTIN_VALUES: &[&str] = &["t", "tf", "tau", "up"];
 
 /// Lexical normalization: drops `.`, resolves `..` against the preceding component.
 pub fn normalize(path: &Path) -> PathBuf {
@@ -130,7 +130,7 @@ impl Checker<'_> {
             .map(|f| f.scope.clone())
             .unwrap_or_default();
         self.files.push(FileData {
-            ast: Rc::new(ast::File {
+            ast: Arc::new(ast::File {
                 items: Vec::new(),
                 comments: Vec::new(),
                 span: Span::new(fid, 0, 0),
@@ -169,7 +169,7 @@ impl Checker<'_> {
             self.diags.extend(diags);
             file
         };
-        let ast = Rc::new(file);
+        let ast = Arc::new(file);
         let scope = if idx == 0 {
             Default::default()
         } else {
@@ -556,7 +556,7 @@ impl Checker<'_> {
     }
 
     /// The AST item of `id`.
-    pub fn item_ast(&self, id: ItemId) -> (Rc<ast::File>, usize) {
+    pub fn item_ast(&self, id: ItemId) -> (Arc<ast::File>, usize) {
         let info = &self.items[id];
         (self.files[info.file].ast.clone(), info.index)
     }
