@@ -1,0 +1,556 @@
+//! `descent lsp` driven as an editor drives it: the binary spawned, real JSON-RPC messages with
+//! `Content-Length` framing on its stdin, every answer read back from its stdout and asserted.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::Duration;
+
+use serde_json::{json, Value};
+
+/// How long any one answer may take before the test fails (not a performance bound: it keeps
+/// a hung server from hanging the test).
+const WAIT: Duration = Duration::from_secs(60);
+
+struct Client {
+    child: Child,
+    stdin: ChildStdin,
+    messages: Receiver<Value>,
+    next_id: i64,
+}
+
+impl Client {
+    fn start() -> Client {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_descent"))
+            .arg("lsp")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start descent lsp");
+        let stdin = child.stdin.take().expect("stdin");
+        let stdout = child.stdout.take().expect("stdout");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut r = BufReader::new(stdout);
+            loop {
+                let mut length = None;
+                loop {
+                    let mut line = String::new();
+                    if r.read_line(&mut line).unwrap_or(0) == 0 {
+                        return;
+                    }
+                    let line = line.trim_end();
+                    if line.is_empty() {
+                        break;
+                    }
+                    if let Some(n) = line.strip_prefix("Content-Length: ") {
+                        length = n.parse::<usize>().ok();
+                    }
+                }
+                let mut body = vec![0; length.expect("a Content-Length header")];
+                if r.read_exact(&mut body).is_err() {
+                    return;
+                }
+                let value: Value = serde_json::from_slice(&body).expect("the server sends JSON");
+                if tx.send(value).is_err() {
+                    return;
+                }
+            }
+        });
+        Client {
+            child,
+            stdin,
+            messages: rx,
+            next_id: 0,
+        }
+    }
+
+    fn send_raw(&mut self, body: &[u8]) {
+        write!(self.stdin, "Content-Length: {}\r\n\r\n", body.len()).expect("write");
+        self.stdin.write_all(body).expect("write");
+        self.stdin.flush().expect("flush");
+    }
+
+    fn send(&mut self, message: Value) {
+        self.send_raw(message.to_string().as_bytes());
+    }
+
+    fn notify(&mut self, method: &str, params: Value) {
+        self.send(json!({ "jsonrpc": "2.0", "method": method, "params": params }));
+    }
+
+    /// Sends a request and returns its response (notifications before it are dropped).
+    fn request(&mut self, method: &str, params: Value) -> Value {
+        self.next_id += 1;
+        let id = self.next_id;
+        self.send(json!({ "jsonrpc": "2.0", "id": id, "method": method, "params": params }));
+        self.response(json!(id))
+    }
+
+    fn next(&self) -> Value {
+        match self.messages.recv_timeout(WAIT) {
+            Ok(m) => m,
+            Err(RecvTimeoutError::Timeout) => panic!("no message from the server in {WAIT:?}"),
+            Err(RecvTimeoutError::Disconnected) => panic!("the server closed its stdout"),
+        }
+    }
+
+    fn response(&self, id: Value) -> Value {
+        loop {
+            let m = self.next();
+            if m.get("method").is_none() && m["id"] == id {
+                assert_eq!(m["jsonrpc"], "2.0");
+                return m;
+            }
+        }
+    }
+
+    /// The next diagnostics published for `uri`.
+    fn diagnostics(&self, uri: &str) -> Vec<Value> {
+        loop {
+            let m = self.next();
+            if m["method"] == "textDocument/publishDiagnostics" && m["params"]["uri"] == uri {
+                return m["params"]["diagnostics"]
+                    .as_array()
+                    .expect("an array")
+                    .clone();
+            }
+        }
+    }
+
+    fn initialize(&mut self) -> Value {
+        let r = self.request(
+            "initialize",
+            json!({ "processId": null, "rootUri": null, "capabilities": {} }),
+        );
+        self.notify("initialized", json!({}));
+        r
+    }
+
+    fn open(&mut self, uri: &str, text: &str) {
+        self.notify(
+            "textDocument/didOpen",
+            json!({ "textDocument": {
+                "uri": uri, "languageId": "descent", "version": 1, "text": text } }),
+        );
+    }
+
+    fn change(&mut self, uri: &str, version: i32, text: &str) {
+        self.notify(
+            "textDocument/didChange",
+            json!({ "textDocument": { "uri": uri, "version": version },
+                    "contentChanges": [{ "text": text }] }),
+        );
+    }
+
+    /// `shutdown`, `exit`, and the exit code.
+    fn stop(mut self) -> i32 {
+        let r = self.request("shutdown", Value::Null);
+        assert_eq!(r["result"], Value::Null, "{r}");
+        self.notify("exit", Value::Null);
+        let status = self.child.wait().expect("wait");
+        status.code().expect("exited")
+    }
+}
+
+impl Drop for Client {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace")
+        .to_path_buf()
+}
+
+fn uri(path: &Path) -> String {
+    let text = path.to_str().expect("UTF-8 path");
+    assert!(
+        text.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"/-._+".contains(&b)),
+        "{text} needs percent-encoding"
+    );
+    format!("file://{text}")
+}
+
+/// The LSP position (line, UTF-16 column) of byte `offset`, counted here independently of the
+/// server.
+fn position(text: &str, offset: usize) -> Value {
+    let before = &text[..offset];
+    let line = before.matches('\n').count();
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let character = text[start..offset].encode_utf16().count();
+    json!({ "line": line, "character": character })
+}
+
+fn nth_offset(text: &str, needle: &str, n: usize) -> usize {
+    text.match_indices(needle)
+        .nth(n)
+        .unwrap_or_else(|| panic!("`{needle}` #{n} in the text"))
+        .0
+}
+
+/// Applies LSP text edits (non-overlapping) to `text`.
+fn apply(text: &str, edits: &[Value]) -> String {
+    let offset = |p: &Value| -> usize {
+        let line = p["line"].as_u64().expect("line") as usize;
+        let character = p["character"].as_u64().expect("character") as usize;
+        let start: usize = text.split_inclusive('\n').take(line).map(str::len).sum();
+        let mut units = 0;
+        for (i, c) in text[start..].char_indices() {
+            if units >= character || c == '\n' {
+                return start + i;
+            }
+            units += c.len_utf16();
+        }
+        text.len()
+    };
+    let mut edits: Vec<(usize, usize, String)> = edits
+        .iter()
+        .map(|e| {
+            (
+                offset(&e["range"]["start"]),
+                offset(&e["range"]["end"]),
+                e["newText"].as_str().expect("newText").to_string(),
+            )
+        })
+        .collect();
+    edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+    let mut out = text.to_string();
+    for (lo, hi, new) in edits {
+        out.replace_range(lo..hi, &new);
+    }
+    out
+}
+
+fn labels(items: &Value) -> Vec<String> {
+    items
+        .as_array()
+        .expect("completion items")
+        .iter()
+        .map(|i| i["label"].as_str().expect("label").to_string())
+        .collect()
+}
+
+#[test]
+fn an_editing_session_on_quickstart() {
+    let path = workspace().join("missions/quickstart.descent");
+    let text = std::fs::read_to_string(&path).expect("quickstart");
+    let quickstart = uri(&path);
+    let mut c = Client::start();
+
+    let init = c.initialize();
+    let caps = &init["result"]["capabilities"];
+    assert_eq!(caps["textDocumentSync"], 1, "full sync: {init}");
+    for cap in [
+        "hoverProvider",
+        "definitionProvider",
+        "documentSymbolProvider",
+        "documentFormattingProvider",
+        "completionProvider",
+        "codeActionProvider",
+    ] {
+        assert!(!caps[cap].is_null(), "{cap} in {init}");
+    }
+
+    // A clean file: no diagnostics.
+    c.open(&quickstart, &text);
+    assert_eq!(c.diagnostics(&quickstart), Vec::<Value>::new());
+
+    // A misspelled field: E0203 with the suggestion, on the misspelled name, pointing back at
+    // the vehicle; and a quick fix that replaces it.
+    let broken = text.replacen("Lander.thrust_max", "Lander.thrust_mx", 1);
+    c.change(&quickstart, 2, &broken);
+    let diags = c.diagnostics(&quickstart);
+    assert_eq!(diags.len(), 1, "{diags:?}");
+    let d = &diags[0];
+    assert_eq!(d["code"], "E0203");
+    assert_eq!(d["severity"], 1);
+    let message = d["message"].as_str().expect("message");
+    assert!(message.contains("no field `thrust_mx`"), "{message}");
+    assert!(
+        message.contains("help: did you mean `thrust_max`?"),
+        "{message}"
+    );
+    let at = nth_offset(&broken, "thrust_mx", 0);
+    assert_eq!(d["range"]["start"], position(&broken, at));
+    assert_eq!(d["range"]["end"], position(&broken, at + "thrust_mx".len()));
+    let related = &d["relatedInformation"][0];
+    assert_eq!(related["location"]["uri"], quickstart.as_str());
+    let lander = nth_offset(&broken, "Lander", 0);
+    assert_eq!(
+        related["location"]["range"]["start"],
+        position(&broken, lander)
+    );
+
+    let actions = c.request(
+        "textDocument/codeAction",
+        json!({ "textDocument": { "uri": quickstart }, "range": d["range"],
+                "context": { "diagnostics": [d] } }),
+    );
+    let action = &actions["result"][0];
+    assert_eq!(action["kind"], "quickfix", "{actions}");
+    let edits = action["edit"]["changes"][quickstart.as_str()]
+        .as_array()
+        .expect("edits")
+        .clone();
+    assert_eq!(apply(&broken, &edits), text, "the fix restores the file");
+
+    // Fixed again: the diagnostics are cleared.
+    c.change(&quickstart, 3, &text);
+    assert_eq!(c.diagnostics(&quickstart), Vec::<Value>::new());
+
+    // Hover on `Lander.thrust_max`: type, unit and value. 6 engines × 0.8 × 3100 N × cos 27°
+    // (Açıkmeşe & Ploen 2007) = 13258.18 N, to the 6 digits shown.
+    let use_at = nth_offset(&text, "Lander.thrust_max", 0) + "Lander.".len() + 3;
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quickstart }, "position": position(&text, use_at) }),
+    );
+    let shown = hover["result"]["contents"]["value"]
+        .as_str()
+        .expect("markdown");
+    assert!(shown.contains("thrust_max: scalar [N] = "), "{shown}");
+    assert!(shown.contains("field of vehicle `Lander`"), "{shown}");
+    let value: f64 = shown
+        .split("= ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .expect("a number");
+    let expected = 6.0 * 0.8 * 3100.0 * (27.0f64).to_radians().cos();
+    assert!((value - expected).abs() <= 0.05, "{value} vs {expected}");
+
+    // Hover on the vehicle: its doc comment.
+    let vehicle_use = nth_offset(&text, "Lander.alpha", 0);
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quickstart }, "position": position(&text, vehicle_use) }),
+    );
+    let shown = hover["result"]["contents"]["value"]
+        .as_str()
+        .expect("markdown");
+    assert!(shown.contains("vehicle Lander"), "{shown}");
+    assert!(shown.contains("MSL-class descent stage"), "{shown}");
+
+    // Definition of a field use: the field's line in the vehicle.
+    let def = c.request(
+        "textDocument/definition",
+        json!({ "textDocument": { "uri": quickstart }, "position": position(&text, use_at) }),
+    );
+    let field_def = nth_offset(&text, "thrust_max =", 0);
+    assert_eq!(def["result"]["uri"], quickstart.as_str(), "{def}");
+    assert_eq!(def["result"]["range"]["start"], position(&text, field_def));
+
+    // Completion after `Lander.`: exactly the vehicle's fields.
+    let after_dot = nth_offset(&text, "Lander.thrust_max", 0) + "Lander.".len();
+    let items = c.request(
+        "textDocument/completion",
+        json!({ "textDocument": { "uri": quickstart }, "position": position(&text, after_dot) }),
+    );
+    let mut got = labels(&items["result"]);
+    got.sort();
+    let mut fields = vec![
+        "wet_mass",
+        "dry_mass",
+        "engines",
+        "engine_thrust",
+        "cant",
+        "isp",
+        "thrust_min",
+        "thrust_max",
+        "alpha",
+    ];
+    fields.sort();
+    assert_eq!(got, fields);
+
+    // Completion inside `subject to`: the model's states and controls, the file's items, the
+    // prelude's defs and the built-ins.
+    let in_constraints = nth_offset(&text, "glide_slope(r", 0);
+    let items = c.request(
+        "textDocument/completion",
+        json!({ "textDocument": { "uri": quickstart },
+                "position": position(&text, in_constraints) }),
+    );
+    let got = labels(&items["result"]);
+    for name in [
+        "r",
+        "v",
+        "m",
+        "T",
+        "r0",
+        "g_e",
+        "Lander",
+        "Mars",
+        "glide_slope",
+        "norm",
+        "tf",
+    ] {
+        assert!(got.iter().any(|g| g == name), "`{name}` in {got:?}");
+    }
+
+    // The outline: the items, with the vehicle's fields under it.
+    let symbols = c.request(
+        "textDocument/documentSymbol",
+        json!({ "textDocument": { "uri": quickstart } }),
+    );
+    let names: Vec<&str> = symbols["result"]
+        .as_array()
+        .expect("symbols")
+        .iter()
+        .map(|s| s["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(names, ["g_e", "Mars", "Lander", "Fig7"]);
+    assert_eq!(
+        symbols["result"][2]["children"].as_array().map(Vec::len),
+        Some(9)
+    );
+
+    // Formatting: what `descent fmt` writes, and then nothing more to do.
+    let unformatted = text.replace("    wet_mass = 1905 kg", "  wet_mass   =   1905 kg");
+    c.change(&quickstart, 4, &unformatted);
+    let edits = c.request(
+        "textDocument/formatting",
+        json!({ "textDocument": { "uri": quickstart },
+                "options": { "tabSize": 4, "insertSpaces": true } }),
+    );
+    let edits = edits["result"].as_array().expect("edits").clone();
+    let formatted = apply(&unformatted, &edits);
+    let dir = std::env::temp_dir().join(format!("descent-lsp-fmt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let copy = dir.join("q.descent");
+    std::fs::write(&copy, &unformatted).expect("write");
+    let fmt = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .arg("fmt")
+        .arg(&copy)
+        .status()
+        .expect("descent fmt");
+    assert!(fmt.success());
+    assert_eq!(formatted, std::fs::read_to_string(&copy).expect("read"));
+    let _ = std::fs::remove_dir_all(&dir);
+    c.change(&quickstart, 5, &formatted);
+    let again = c.request(
+        "textDocument/formatting",
+        json!({ "textDocument": { "uri": quickstart },
+                "options": { "tabSize": 4, "insertSpaces": true } }),
+    );
+    assert_eq!(again["result"], json!([]), "idempotent: {again}");
+
+    // Bad input never stops the server.
+    c.send_raw(b"{this is not json");
+    let parse_error = c.response(Value::Null);
+    assert_eq!(parse_error["error"]["code"], -32700, "{parse_error}");
+    c.send(json!({ "jsonrpc": "2.0", "id": 999, "params": {} }));
+    let invalid = c.response(json!(999));
+    assert_eq!(invalid["error"]["code"], -32600, "{invalid}");
+    let unknown = c.request("textDocument/noSuchThing", json!({}));
+    assert_eq!(unknown["error"]["code"], -32601, "{unknown}");
+    let bad_params = c.request("textDocument/hover", json!({ "position": 3 }));
+    assert_eq!(bad_params["error"]["code"], -32602, "{bad_params}");
+    let far = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quickstart },
+                "position": { "line": 100000, "character": 5 } }),
+    );
+    assert_eq!(far["result"], Value::Null, "{far}");
+    let past_line_end = c.request(
+        "textDocument/completion",
+        json!({ "textDocument": { "uri": quickstart },
+                "position": { "line": 0, "character": 100000 } }),
+    );
+    assert!(past_line_end["result"].is_array(), "{past_line_end}");
+    let not_open = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": "file:///nowhere/x.descent" },
+                "position": { "line": 0, "character": 0 } }),
+    );
+    assert!(not_open["error"]["code"].is_i64(), "{not_open}");
+    // Still answering (the document is the formatted text now).
+    let at = nth_offset(&formatted, "Lander.thrust_max", 0) + "Lander.".len() + 3;
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quickstart }, "position": position(&formatted, at) }),
+    );
+    assert!(hover["result"]["contents"]["value"].is_string(), "{hover}");
+
+    assert_eq!(c.stop(), 0, "exit after shutdown is success");
+}
+
+#[test]
+fn definitions_and_diagnostics_across_imports() {
+    // Go to definition of `MSL` in Fig. 7 lands in missions/lib/mars.descent.
+    let fig7 = workspace().join("missions/acikmese2007_fig7.descent");
+    let mars = workspace().join("missions/lib/mars.descent");
+    let text = std::fs::read_to_string(&fig7).expect("fig7");
+    let lib = std::fs::read_to_string(&mars).expect("mars");
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&uri(&fig7), &text);
+    assert_eq!(c.diagnostics(&uri(&fig7)), Vec::<Value>::new());
+    let msl_use = text.match_indices("MSL.").next().expect("a use of MSL").0;
+    let def = c.request(
+        "textDocument/definition",
+        json!({ "textDocument": { "uri": uri(&fig7) }, "position": position(&text, msl_use + 1) }),
+    );
+    assert_eq!(def["result"]["uri"], uri(&mars), "{def}");
+    let msl_def = nth_offset(&lib, "vehicle MSL", 0) + "vehicle ".len();
+    assert_eq!(def["result"]["range"]["start"], position(&lib, msl_def));
+    assert_eq!(def["result"]["range"]["end"], position(&lib, msl_def + 3));
+
+    // An import with an error: its diagnostics are published for the imported file; a file
+    // deleted while open goes on being checked from the editor's text.
+    let dir = std::env::temp_dir().join(format!("descent-lsp-imports-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let main = dir.join("main.descent");
+    let part = dir.join("part.descent");
+    let main_text = "import \"part.descent\"\n\nconst twice = 2 * base\n";
+    std::fs::write(&main, main_text).expect("write");
+    std::fs::write(&part, "const base = 3 m\nconst bad = 1 m + 1 s\n").expect("write");
+    c.open(&uri(&main), main_text);
+    let in_part = c.diagnostics(&uri(&part));
+    assert_eq!(in_part.len(), 1, "{in_part:?}");
+    assert_eq!(in_part[0]["code"], "E0301", "{in_part:?}");
+    assert_eq!(in_part[0]["range"]["start"]["line"], 1);
+
+    std::fs::write(&part, "const base = 3 m\n").expect("write");
+    std::fs::remove_file(&main).expect("delete main");
+    c.change(&uri(&main), 2, main_text);
+    let cleared = c.diagnostics(&uri(&part));
+    assert_eq!(cleared, Vec::<Value>::new(), "cleared once fixed");
+    let use_at = nth_offset(main_text, "base", 0);
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": uri(&main) }, "position": position(main_text, use_at) }),
+    );
+    let shown = hover["result"]["contents"]["value"]
+        .as_str()
+        .expect("hover");
+    assert!(shown.contains("const base: scalar [m] = 3 m"), "{shown}");
+    assert!(shown.contains("part.descent"), "{shown}");
+
+    // The import itself deleted: E0204 on the import, in the open file.
+    std::fs::remove_file(&part).expect("delete part");
+    c.change(&uri(&main), 3, main_text);
+    let diags = c.diagnostics(&uri(&main));
+    assert!(diags.iter().any(|d| d["code"] == "E0204"), "{diags:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+
+    assert_eq!(c.stop(), 0);
+}
+
+#[test]
+fn exit_without_shutdown_is_an_error_and_requests_before_initialize_are_refused() {
+    let mut c = Client::start();
+    let early = c.request("textDocument/hover", json!({}));
+    assert_eq!(early["error"]["code"], -32002, "{early}");
+    c.initialize();
+    c.notify("exit", Value::Null);
+    let status = c.child.wait().expect("wait");
+    assert_eq!(status.code(), Some(1));
+}
