@@ -554,3 +554,69 @@ fn exit_without_shutdown_is_an_error_and_requests_before_initialize_are_refused(
     let status = c.child.wait().expect("wait");
     assert_eq!(status.code(), Some(1));
 }
+
+/// Neovim's own LSP client (headless, `tests/nvim/lsp_client.lua`) against the server: the
+/// diagnostics arrive on open (none) and on a change (E0203 with the suggestion and its quick
+/// fix), clear when fixed, and a hover shows the unit and value. Skipped when `nvim` is not
+/// installed (Debian: `apt-get install neovim`, 0.7 or later).
+#[test]
+fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
+    let has_nvim = Command::new("nvim")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !has_nvim {
+        println!("skipped: `nvim` is not installed");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("descent-lsp-nvim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("quickstart.descent");
+    std::fs::copy(workspace().join("missions/quickstart.descent"), &file).expect("copy");
+    let out = dir.join("out.txt");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/nvim/lsp_client.lua");
+    let mut child = Command::new("nvim")
+        .args(["--headless", "--clean", "-u", "NONE", "-c"])
+        .arg(format!("luafile {}", script.display()))
+        .env("DESCENT_BIN", env!("CARGO_BIN_EXE_descent"))
+        .env("DESCENT_FILE", &file)
+        .env("DESCENT_OUT", &out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("start nvim");
+    // The script gives up after 30 s per wait; past two minutes nvim itself is stuck.
+    let mut waited = Duration::ZERO;
+    while child.try_wait().expect("wait").is_none() {
+        assert!(waited < Duration::from_secs(120), "nvim did not finish");
+        std::thread::sleep(Duration::from_millis(100));
+        waited += Duration::from_millis(100);
+    }
+    let results = std::fs::read_to_string(&out).expect("the script's results");
+    let _ = std::fs::remove_dir_all(&dir);
+    let get = |key: &str| -> Vec<&str> {
+        results
+            .lines()
+            .filter_map(|l| l.strip_prefix(key)?.strip_prefix('\t'))
+            .collect()
+    };
+    assert_eq!(get("error"), Vec::<&str>::new(), "{results}");
+    assert_eq!(get("open_diagnostics"), ["0"], "{results}");
+    let diags = get("diagnostic");
+    assert_eq!(diags.len(), 1, "{results}");
+    assert!(diags[0].starts_with("E0203 "), "{results}");
+    assert!(diags[0].contains("did you mean `thrust_max`?"), "{results}");
+    assert_eq!(
+        get("action"),
+        ["Replace `thrust_mx` with `thrust_max`"],
+        "{results}"
+    );
+    assert_eq!(get("fixed_diagnostics"), ["0"], "{results}");
+    let hover = get("hover");
+    assert!(
+        hover.len() == 1 && hover[0].contains("thrust_max: scalar [N] = 13258.2 N"),
+        "{results}"
+    );
+}
