@@ -318,10 +318,16 @@ fn solve_unknown_mission_exits_1() {
 }
 
 #[test]
-fn lsp_says_it_is_not_there_yet() {
+fn lsp_without_a_client_exits_1_saying_why() {
+    // stdin is closed at once: no `shutdown`/`exit`, so exit 1 (tests/lsp.rs has the sessions).
     let out = descent(&["lsp"]);
-    assert_eq!(code(&out), 3);
-    assert!(stderr(&out).contains("language server"));
+    assert_eq!(code(&out), 1);
+    assert!(stdout(&out).is_empty());
+    assert!(
+        stderr(&out).contains("closed the connection"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
