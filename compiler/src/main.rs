@@ -12,6 +12,7 @@
 )]
 
 mod cli;
+mod lsp;
 
 use std::io::Write;
 use std::process::ExitCode;
