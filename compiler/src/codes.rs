@@ -336,18 +336,17 @@ Fix: give `--mission` with one of the listed names, or solve the file that holds
     },
     CodeDoc {
         code: "E0219",
-        title: "`table` items are not checked by this version",
+        title: "`table` items are not checked (retired: no longer reported)",
         explanation: "\
-The parser reads `table` items (LANGUAGE.md §7: a function of one scalar, piecewise linear \
-between rows) and the checker registers their names, but this version does not give them a \
-meaning yet: their rows are not unit- or shape-checked and a call such as `TitanWind(h)` cannot \
-be lowered into a model or a constraint. Tables arrive with the Titan parafoil work. A file \
-with a table therefore does not solve rather than solve without it.
+Versions before the Titan parafoil work read `table` items but did not give them a meaning, and \
+reported every table with this error so that a file with one did not solve without it. Tables \
+are now checked and callable (docs/language.md §13.1): their rows against the header (E0308), \
+their keys in increasing order (E0112), their calls against the argument's unit (E0301). The \
+code keeps its meaning for old logs and scripts; nothing reports it any more.
 
-Fix: until then, write the data as a `def` of the argument (e.g. a linear `a + b * h`) or as \
-constants.",
+Fix: none needed; a file that reported it now checks its tables.",
         example: "\
-table Wind(h: m) -> vec3[m/s] {      // error: tables are not checked yet
+table Wind(h: m) -> vec3[m/s] {      // was E0219; now a checked table
     0 m   => [0.3, 1.0, 0]
     200 m => [0.3, 1.0, 0]
 }
@@ -1275,7 +1274,19 @@ mod example_tests {
 
     /// Codes whose example needs more than one file, the command line, a solve, or a chain
     /// too long to print (E0217: tests/ui/names/def_chain_too_deep.descent).
-    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218"];
+    /// E0219 is retired (tables are checked): its example is a valid table.
+    const NOT_CHECKABLE: &[&str] = &["E0204", "E0205", "E0214", "E0217", "E0218", "E0219"];
+
+    /// The syntax-family codes the checker reports (E0112) give their code on their example.
+    #[test]
+    fn checked_syntax_examples_trigger_their_code() {
+        for code in dsl::CHECKED_SYNTAX_CODES {
+            let doc = lookup(code).unwrap_or_else(|| panic!("{code} undocumented"));
+            let result = crate::check::check_source("example.descent", doc.example);
+            let codes: Vec<&str> = result.diagnostics.iter().map(|d| d.code).collect();
+            assert!(codes.contains(code), "{code}: example gives {codes:?}");
+        }
+    }
 
     /// The example of every code the checker can report produces that code when checked.
     #[test]

@@ -123,6 +123,11 @@ impl Evaluator<'_> {
                     .collect::<Result<Vec<_>, _>>()?;
                 stack(&parts)?
             }
+            Node::Table(t, a) => {
+                let a = self.eval(*a)?;
+                let x = scalar_of(&a).ok_or(EvalError::Invalid("table of a non-scalar"))?;
+                t.eval(x)
+            }
             Node::Initial(_) | Node::Final(_) | Node::Integral(_) | Node::Rate(_) => {
                 return Err(EvalError::NeedsTrajectory)
             }

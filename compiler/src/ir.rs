@@ -13,6 +13,7 @@
 //! and outputs carry the spans that diagnostics and the row map need.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use dsl::Span;
 
@@ -119,6 +120,34 @@ pub enum Node {
     Integral(ExprId),
     /// `rate(e)`: difference of `e` between consecutive nodes over Δt (successive issue).
     Rate(ExprId),
+    /// A `table` item called with a scalar argument: its value there (clamped outside the
+    /// keys). The table travels with the node, so any arena can evaluate it.
+    Table(Arc<Table>, ExprId),
+}
+
+/// A checked `table` item: keys and values in SI, and the type of a value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub name: String,
+    /// Keys, rows and interpolation (`width` = the number of entries of one value).
+    pub data: runtime::table::Table,
+    /// Shape of one value (`vec3` for `-> vec3[m/s]`).
+    pub shape: Shape,
+    pub dim: Dim,
+    /// Dimension of the argument (`h: m`).
+    pub arg_dim: Dim,
+}
+
+impl Table {
+    /// The value at `x` (SI), entry by entry.
+    pub fn eval(&self, x: f64) -> Tensor {
+        Tensor {
+            shape: self.shape,
+            data: (0..self.data.width())
+                .map(|c| self.data.value(c, x))
+                .collect(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -220,6 +249,22 @@ impl NodeKey {
             Node::Final(a) => (12, vec![id(a)]),
             Node::Integral(a) => (13, vec![id(a)]),
             Node::Rate(a) => (14, vec![id(a)]),
+            Node::Table(t, a) => {
+                // Exact, like constants: the data, the type and the name.
+                let d = |e: i8| e as u8 as u64;
+                let code = |x: Dim| d(x.length) | d(x.mass) << 8 | d(x.time) << 16;
+                let mut p = vec![
+                    id(a),
+                    shape_code(t.shape),
+                    code(t.dim) | code(t.arg_dim) << 24,
+                    t.data.hold() as u64,
+                    t.data.keys().len() as u64,
+                ];
+                p.extend(t.data.keys().iter().map(|x| x.to_bits()));
+                p.extend(t.data.values().iter().map(|x| x.to_bits()));
+                p.extend(t.name.bytes().map(u64::from));
+                (15, p)
+            }
         };
         NodeKey { tag, payload }
     }
@@ -242,7 +287,8 @@ impl Node {
             | Node::Initial(a)
             | Node::Final(a)
             | Node::Integral(a)
-            | Node::Rate(a) => vec![*a],
+            | Node::Rate(a)
+            | Node::Table(_, a) => vec![*a],
             Node::Binary(_, a, b) => vec![*a, *b],
             Node::Stack(items) => items.clone(),
             Node::Const(_)

@@ -232,6 +232,20 @@ impl Lowering<'_> {
             Node::Stack(items) => Ok(items.iter().flat_map(|&e| self.value(e).to_vec()).collect()),
             Node::Unary(op, a) => self.unary(id, *op, *a),
             Node::Binary(op, a, b) => self.binary(id, *op, *a, *b),
+            Node::Table(t, a) => {
+                // One table op per entry; its derivative is the table's piecewise slope
+                // (from the right at a breakpoint, 0 where clamped: runtime::table).
+                let &[x] = self.value(*a) else {
+                    return Err(TapeError::Invalid {
+                        node: id,
+                        what: "a table of a non-scalar",
+                    });
+                };
+                let table = self.builder.table(&t.data);
+                Ok((0..t.data.width() as u32)
+                    .map(|c| self.builder.table_value(table, c, x))
+                    .collect())
+            }
         }
     }
 

@@ -101,7 +101,21 @@ value` with the key a number literal and its unit (`200 m => [0.3, 1.0, 0]`). A 
 rows has no value anywhere; a table of one row is a constant: write it as a `const`.",
         example: "table Density(h: m) -> scalar[kg/m^3] {\n    0 m => 5.4\n}\n",
     },
+    CodeDoc {
+        code: "E0112",
+        title: "table keys not increasing",
+        explanation: "The keys of a `table` (the left column, `200 m => …`) must increase \
+strictly from row to row: a table is a function, one value per key, and it interpolates \
+between neighbouring rows. Keys are compared in SI units, so `1 km` after `200 m` is in order \
+and `60 s` after `1 min` repeats it. This is a rule of the text like the row count (E0111), \
+fixed by reordering lines; the checker reports it because only it converts units.",
+        example: "table Wind(h: m) -> scalar[m/s] {\n    0 m => 1\n    1 km => 2\n    200 m => 3\n}\n",
+    },
 ];
+
+/// Syntax-family codes that the checker reports (after unit conversion): their examples parse,
+/// and `compiler::codes` checks that they give the code.
+pub const CHECKED_SYNTAX_CODES: &[&str] = &["E0112"];
 
 /// Every syntax code (E01xx) with its title, explanation and an example file.
 pub fn syntax_codes() -> &'static [CodeDoc] {
@@ -115,6 +129,14 @@ mod tests {
     #[test]
     fn every_example_yields_its_code() {
         for doc in syntax_codes() {
+            if CHECKED_SYNTAX_CODES.contains(&doc.code) {
+                assert!(
+                    crate::parse(crate::FileId(0), doc.example).is_ok(),
+                    "{}",
+                    doc.code
+                );
+                continue;
+            }
             match crate::parse(crate::FileId(0), doc.example) {
                 Ok(_) => panic!("{}: the example parses", doc.code),
                 Err(d) => assert_eq!(d.code, doc.code, "{}: {}", doc.code, d.message),

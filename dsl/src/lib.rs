@@ -53,7 +53,7 @@ pub mod parse;
 pub mod span;
 mod syntax_error;
 
-pub use codes::syntax_codes;
+pub use codes::{syntax_codes, CHECKED_SYNTAX_CODES};
 pub use diagnostic::{CodeDoc, Diagnostic, Label, Severity};
 pub use format::{format, format_expr};
 pub use parse::{parse, parse_expr, parse_recovering, strip_expr_spans, strip_spans};

@@ -24,6 +24,7 @@ pub mod sensitivity;
 pub mod sim;
 pub mod solver;
 pub mod sparse;
+pub mod table;
 pub mod tape;
 pub mod trajectory;
 

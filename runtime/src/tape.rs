@@ -21,6 +21,8 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::table::Table;
+
 /// Index of a slot in a tape (the op that writes it).
 pub type Slot = u32;
 
@@ -69,6 +71,18 @@ pub enum Op {
         then: Slot,
         otherwise: Slot,
     },
+    /// Column `column` of the tape's table `table` at `arg` (see [`crate::table`]).
+    Table {
+        table: u32,
+        column: u32,
+        arg: Slot,
+    },
+    /// Its slope at `arg` (the derivative from the right; 0 where clamped or held).
+    TableSlope {
+        table: u32,
+        column: u32,
+        arg: Slot,
+    },
 }
 
 impl Op {
@@ -87,7 +101,9 @@ impl Op {
             | Op::Tan(a)
             | Op::Asin(a)
             | Op::Acos(a)
-            | Op::Powi(a, _) => ([a, 0, 0, 0], 1),
+            | Op::Powi(a, _)
+            | Op::Table { arg: a, .. }
+            | Op::TableSlope { arg: a, .. } => ([a, 0, 0, 0], 1),
             Op::Add(a, b)
             | Op::Sub(a, b)
             | Op::Mul(a, b)
@@ -122,6 +138,16 @@ impl Op {
             Op::Asin(a) => Op::Asin(f(a)),
             Op::Acos(a) => Op::Acos(f(a)),
             Op::Powi(a, n) => Op::Powi(f(a), n),
+            Op::Table { table, column, arg } => Op::Table {
+                table,
+                column,
+                arg: f(arg),
+            },
+            Op::TableSlope { table, column, arg } => Op::TableSlope {
+                table,
+                column,
+                arg: f(arg),
+            },
             Op::Add(a, b) => Op::Add(f(a), f(b)),
             Op::Sub(a, b) => Op::Sub(f(a), f(b)),
             Op::Mul(a, b) => Op::Mul(f(a), f(b)),
@@ -145,9 +171,9 @@ impl Op {
         }
     }
 
-    /// Applies the op to operand values `v` (in [`Op::operands`] order): constant folding. Must
-    /// agree with [`Tape::eval_slots`] (tested op by op).
-    fn apply(&self, v: [f64; 4]) -> f64 {
+    /// Applies the op to operand values `v` (in [`Op::operands`] order) with the tape's
+    /// `tables`: constant folding. Must agree with [`Tape::eval_slots`] (tested op by op).
+    fn apply(&self, v: [f64; 4], tables: &[Table]) -> f64 {
         let [a, b, c, d] = v;
         match *self {
             Op::Const(x) => x,
@@ -180,8 +206,23 @@ impl Op {
                     d
                 }
             }
+            Op::Table { table, column, .. } => table_value(tables, table, column, a),
+            Op::TableSlope { table, column, .. } => table_slope(tables, table, column, a),
         }
     }
+}
+
+/// Column `column` of `tables[table]` at `x` (NaN for an index a validated tape never has).
+fn table_value(tables: &[Table], table: u32, column: u32, x: f64) -> f64 {
+    tables
+        .get(table as usize)
+        .map_or(f64::NAN, |t| t.value(column as usize, x))
+}
+
+fn table_slope(tables: &[Table], table: u32, column: u32, x: f64) -> f64 {
+    tables
+        .get(table as usize)
+        .map_or(f64::NAN, |t| t.slope(column as usize, x))
 }
 
 /// −1, 0 or 1; NaN stays NaN.
@@ -214,6 +255,8 @@ pub enum TapeError {
     OutputOutOfRange { output: usize, slot: Slot },
     /// A dynamics tape whose output layout or sparsity does not match its dimensions.
     Layout(&'static str),
+    /// Op `op` reads a table or a column the tape does not have.
+    TableOutOfRange { op: usize },
 }
 
 impl fmt::Display for TapeError {
@@ -232,6 +275,12 @@ impl fmt::Display for TapeError {
                 write!(f, "tape output {output} names slot {slot}, past the end")
             }
             TapeError::Layout(what) => write!(f, "dynamics tape layout: {what}"),
+            TapeError::TableOutOfRange { op } => {
+                write!(
+                    f,
+                    "tape op {op} reads a table or column the tape does not have"
+                )
+            }
         }
     }
 }
@@ -250,6 +299,8 @@ pub struct Tape {
     n_x: usize,
     n_u: usize,
     n_p: usize,
+    /// The tables [`Op::Table`] and [`Op::TableSlope`] read.
+    tables: Vec<Table>,
 }
 
 /// The unvalidated serialized form of a [`Tape`].
@@ -260,12 +311,14 @@ struct TapeData {
     n_x: usize,
     n_u: usize,
     n_p: usize,
+    #[serde(default)]
+    tables: Vec<Table>,
 }
 
 impl TryFrom<TapeData> for Tape {
     type Error = TapeError;
     fn try_from(d: TapeData) -> Result<Tape, TapeError> {
-        Tape::new(d.ops, d.outputs, d.n_x, d.n_u, d.n_p)
+        Tape::with_tables(d.ops, d.outputs, d.n_x, d.n_u, d.n_p, d.tables)
     }
 }
 
@@ -279,7 +332,28 @@ impl Tape {
         n_u: usize,
         n_p: usize,
     ) -> Result<Tape, TapeError> {
+        Tape::with_tables(ops, outputs, n_x, n_u, n_p, Vec::new())
+    }
+
+    /// [`Tape::new`] for a tape whose [`Op::Table`]s read `tables`; checks every table op's
+    /// table and column too.
+    pub fn with_tables(
+        ops: Vec<Op>,
+        outputs: Vec<Slot>,
+        n_x: usize,
+        n_u: usize,
+        n_p: usize,
+        tables: Vec<Table>,
+    ) -> Result<Tape, TapeError> {
         for (i, op) in ops.iter().enumerate() {
+            if let Op::Table { table, column, .. } | Op::TableSlope { table, column, .. } = *op {
+                if tables
+                    .get(table as usize)
+                    .is_none_or(|t| column as usize >= t.width())
+                {
+                    return Err(TapeError::TableOutOfRange { op: i });
+                }
+            }
             let (slots, k) = op.operands();
             if let Some(&slot) = slots[..k].iter().find(|&&s| s as usize >= i) {
                 return Err(TapeError::ForwardReference { op: i, slot });
@@ -309,7 +383,13 @@ impl Tape {
             n_x,
             n_u,
             n_p,
+            tables,
         })
+    }
+
+    /// The tables the tape's table ops read.
+    pub fn tables(&self) -> &[Table] {
+        &self.tables
     }
 
     pub fn ops(&self) -> &[Op] {
@@ -414,6 +494,12 @@ impl Tape {
                     } else {
                         at(w, otherwise)
                     }
+                }
+                Op::Table { table, column, arg } => {
+                    table_value(&self.tables, table, column, at(w, arg))
+                }
+                Op::TableSlope { table, column, arg } => {
+                    table_slope(&self.tables, table, column, at(w, arg))
                 }
             };
             w[i] = value;
@@ -717,6 +803,16 @@ fn op_key(op: &Op) -> OpKey {
         Op::Min(..) => 24,
         Op::Max(..) => 25,
         Op::IfLess { .. } => 26,
+        Op::Table { table, column, .. } => {
+            payload[1] = table as u64;
+            payload[2] = column as u64;
+            27
+        }
+        Op::TableSlope { table, column, .. } => {
+            payload[1] = table as u64;
+            payload[2] = column as u64;
+            28
+        }
     };
     OpKey(tag, payload)
 }
@@ -734,6 +830,7 @@ pub struct TapeBuilder {
     n_x: usize,
     n_u: usize,
     n_p: usize,
+    tables: Vec<Table>,
 }
 
 impl TapeBuilder {
@@ -744,7 +841,30 @@ impl TapeBuilder {
             n_x,
             n_u,
             n_p,
+            tables: Vec::new(),
         }
+    }
+
+    /// The index of `table` among the tape's tables (an equal table is added once).
+    pub fn table(&mut self, table: &Table) -> u32 {
+        if let Some(i) = self.tables.iter().position(|t| t == table) {
+            return i as u32;
+        }
+        self.tables.push(table.clone());
+        (self.tables.len() - 1) as u32
+    }
+
+    /// Column `column` of table `table` (from [`TapeBuilder::table`]) at `arg`.
+    pub fn table_value(&mut self, table: u32, column: u32, arg: Slot) -> Slot {
+        self.fold(Op::Table { table, column, arg })
+    }
+
+    /// Its slope at `arg`: the derivative from the right (see [`crate::table`]).
+    pub fn table_slope(&mut self, table: u32, column: u32, arg: Slot) -> Slot {
+        if self.tables.get(table as usize).map(Table::hold) == Some(crate::table::Hold::Zero) {
+            return self.zero();
+        }
+        self.fold(Op::TableSlope { table, column, arg })
     }
 
     /// Number of ops so far.
@@ -793,7 +913,7 @@ impl TapeBuilder {
         if k == 0 {
             return self.intern(op);
         }
-        self.constant(op.apply(v))
+        self.constant(op.apply(v, &self.tables))
     }
 
     pub fn constant(&mut self, value: f64) -> Slot {
@@ -1065,7 +1185,14 @@ impl TapeBuilder {
             }
         }
         let outputs = outputs.iter().map(|&s| renumber[s as usize]).collect();
-        Tape::new(ops, outputs, self.n_x, self.n_u, self.n_p)
+        Tape::with_tables(
+            ops,
+            outputs,
+            self.n_x,
+            self.n_u,
+            self.n_p,
+            self.tables.clone(),
+        )
     }
 
     /// `Σ_j partial_j · grad_j`, merged by input index; entries that fold to 0 are dropped.
@@ -1101,7 +1228,8 @@ impl TapeBuilder {
         let g = |s: Slot| &grads[s as usize];
         let (nx, nu) = (self.n_x as u32, self.n_u as u32);
         match op {
-            Op::Const(_) | Op::Param(_) | Op::Sign(_) => Vec::new(),
+            // Piecewise constant: zero derivative (the tables' slopes are constant on segments).
+            Op::Const(_) | Op::Param(_) | Op::Sign(_) | Op::TableSlope { .. } => Vec::new(),
             Op::State(j) => vec![(j, self.one())],
             Op::Control(j) => vec![(nx + j, self.one())],
             Op::Time => vec![(nx + nu, self.one())],
@@ -1148,6 +1276,11 @@ impl TapeBuilder {
                 self.chain(&[(p, g(a))])
             }
             Op::Exp(a) => self.chain(&[(c, g(a))]),
+            Op::Table { table, column, arg } => {
+                // The piecewise slope, from the right at a breakpoint (crate::table).
+                let p = self.table_slope(table, column, arg);
+                self.chain(&[(p, g(arg))])
+            }
             Op::Ln(a) => {
                 let one = self.one();
                 let p = self.div(one, a);
@@ -1457,6 +1590,68 @@ mod tests {
                 out[0]
             );
         }
+    }
+
+    /// A table op: value and slope against the table itself, the Jacobian against a finite
+    /// difference, constant folding against evaluation, and serde with its tables.
+    #[test]
+    fn table_ops_evaluate_differentiate_fold_and_serialize() {
+        use crate::table::Hold;
+        let wind = Table::new(
+            vec![0.0, 100.0, 200.0],
+            vec![0.0, 1.0, 2.0, 1.0, 1.0, 1.0],
+            2,
+            Hold::Linear,
+        )
+        .unwrap();
+        let mut b = TapeBuilder::new(1, 0, 0);
+        let h = b.state(0);
+        let two = b.constant(2.0);
+        let arg = b.mul(two, h);
+        let id = b.table(&wind);
+        assert_eq!(b.table(&wind), id, "an equal table is added once");
+        let f = [b.table_value(id, 0, arg)];
+        let d = b.dynamics(&f).unwrap();
+        let mut ev = DynamicsEval::new(&d);
+        for x in [-3.0, 10.0, 37.0, 50.0, 80.0, 120.0] {
+            ev.eval(&d, &[x], &[], &[], 0.0);
+            assert_eq!(ev.f()[0], wind.value(0, 2.0 * x));
+            assert_eq!(ev.a()[0], 2.0 * wind.slope(0, 2.0 * x), "chain rule at {x}");
+            // A forward difference: at the breakpoint (x = 50) too, the slope is the right one.
+            let hh = 1e-6;
+            let (mut w, mut o) = (vec![0.0; d.tape().work_len()], vec![0.0; 1]);
+            d.values().eval(&[x + hh], &[], &[], 0.0, &mut w, &mut o);
+            let fd = (o[0] - ev.f()[0]) / hh;
+            assert!((fd - ev.a()[0]).abs() < 1e-8, "{x}: {fd} vs {}", ev.a()[0]);
+        }
+        // A table of a constant folds to the table's value.
+        let mut c = TapeBuilder::new(0, 0, 0);
+        let k = c.constant(150.0);
+        let id = c.table(&wind);
+        let v = c.table_value(id, 0, k);
+        assert_eq!(c.as_const(v), Some(1.5));
+        // Round trip, and a tape naming a table it does not have is refused.
+        let json = serde_json::to_string(&d).unwrap();
+        let back: DynamicsTape = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, d);
+        let bad = r#"{"ops":[{"State":0},{"Table":{"table":0,"column":0,"arg":0}}],"outputs":[1],"n_x":1,"n_u":0,"n_p":0}"#;
+        assert!(serde_json::from_str::<Tape>(bad).is_err());
+        let bad = Tape::with_tables(
+            vec![
+                Op::State(0),
+                Op::Table {
+                    table: 0,
+                    column: 2,
+                    arg: 0,
+                },
+            ],
+            vec![1],
+            1,
+            0,
+            0,
+            vec![wind],
+        );
+        assert_eq!(bad, Err(TapeError::TableOutOfRange { op: 1 }));
     }
 
     #[test]

@@ -368,7 +368,8 @@ fn every_check_time_code_has_a_ui_test() {
                 .iter()
                 .any(|family| code.starts_with(family))
                 || matches!(*code, "E0501" | "E0502" | "E0503" | "E0507");
-            check_time && !matches!(*code, "E0214" | "E0218") && !marked.contains(*code)
+            // E0219 is retired: tables are checked (docs/language.md §13.1).
+            check_time && !matches!(*code, "E0214" | "E0218" | "E0219") && !marked.contains(*code)
         })
         .collect();
     assert!(missing.is_empty(), "codes without a UI test: {missing:?}");

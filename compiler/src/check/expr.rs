@@ -154,7 +154,7 @@ fn too_large(shape: Shape, span: Span) -> Diagnostic {
 
 fn children(node: &Node) -> Vec<ExprId> {
     match node {
-        Node::Unary(_, a) | Node::Select(a, _) => vec![*a],
+        Node::Unary(_, a) | Node::Select(a, _) | Node::Table(_, a) => vec![*a],
         Node::Binary(_, a, b) => vec![*a, *b],
         Node::Stack(items) => items.clone(),
         _ => Vec::new(),
@@ -232,6 +232,7 @@ impl Checker<'_> {
                         | Node::Binary(..)
                         | Node::Select(..)
                         | Node::Stack(_)
+                        | Node::Table(..)
                 )
             },
             |_| false,
@@ -1125,8 +1126,7 @@ impl Checker<'_> {
                     return self.call_def(cx, item, func, args, span);
                 }
                 if self.items[item].kind == ItemTag::Table {
-                    // Not callable yet: the table itself is E0219.
-                    return Lowered::Poison;
+                    return self.call_table(cx, item, func, args, span);
                 }
                 let d = Diagnostic::error(
                     "E0206",

@@ -122,7 +122,7 @@ impl Checker<'_> {
 
     /// Switches to a scratch arena and the dimension mode of `file`; diagnostics are reported
     /// (a constant is evaluated once).
-    fn enter_constant(&mut self, file: usize) -> (ExprArena, bool, u32) {
+    pub(super) fn enter_constant(&mut self, file: usize) -> (ExprArena, bool, u32) {
         let arena = std::mem::take(&mut self.arena);
         let saved = (arena, self.dims_on, self.mute);
         self.dims_on = !self.files[file].nondim;
@@ -130,7 +130,7 @@ impl Checker<'_> {
         saved
     }
 
-    fn leave_constant(&mut self, (arena, dims_on, mute): (ExprArena, bool, u32)) {
+    pub(super) fn leave_constant(&mut self, (arena, dims_on, mute): (ExprArena, bool, u32)) {
         self.arena = arena;
         self.dims_on = dims_on;
         self.mute = mute;
@@ -194,16 +194,19 @@ impl Checker<'_> {
                 ItemTag::Record(_) => {
                     self.record_item(id);
                 }
+                ItemTag::Table => {
+                    self.table_item(id);
+                }
                 _ => {}
             }
         }
     }
 
-    /// Consts and records are evaluated; `def`s only pass dependencies through.
+    /// Consts, records and tables are evaluated; `def`s only pass dependencies through.
     fn is_dependency_node(&self, id: ItemId) -> bool {
         matches!(
             self.items[id].kind,
-            ItemTag::Const | ItemTag::Record(_) | ItemTag::Def
+            ItemTag::Const | ItemTag::Record(_) | ItemTag::Def | ItemTag::Table
         )
     }
 
@@ -224,6 +227,10 @@ impl Checker<'_> {
                 }
                 collect_refs(body, &mut names);
             }
+            ItemKind::Table { rows, .. } => rows.iter().for_each(|r| {
+                collect_refs(&r.key, &mut names);
+                collect_refs(&r.value, &mut names);
+            }),
             _ => {}
         }
         let scope = &self.files[self.items[id].file].scope;
@@ -251,11 +258,10 @@ impl Checker<'_> {
                 }
                 ItemTag::Model => self.check_model(id),
                 ItemTag::Def => self.check_def_names(id),
-                ItemTag::Mission
-                | ItemTag::Table
-                | ItemTag::Simulation
-                | ItemTag::Campaign
-                | ItemTag::Sweep => {}
+                ItemTag::Table => {
+                    self.table_item(id);
+                }
+                ItemTag::Mission | ItemTag::Simulation | ItemTag::Campaign | ItemTag::Sweep => {}
             }
         }
     }
@@ -318,15 +324,16 @@ impl Checker<'_> {
             if info.file != root || self.used.contains(&id) || failed {
                 continue;
             }
-            if matches!(info.kind, ItemTag::Const | ItemTag::Def) {
+            let failed = failed || matches!(self.tables.get(&id), Some(Eval::Done(None)));
+            if !failed && matches!(info.kind, ItemTag::Const | ItemTag::Def | ItemTag::Table) {
                 let d = Diagnostic::warning(
                     "W0201",
                     format!(
                         "unused {} `{}`",
-                        if info.kind == ItemTag::Def {
-                            "def"
-                        } else {
-                            "const"
+                        match info.kind {
+                            ItemTag::Def => "def",
+                            ItemTag::Table => "table",
+                            _ => "const",
                         },
                         info.name
                     ),

@@ -24,6 +24,7 @@ mod mission;
 mod model;
 mod resolve;
 mod settings;
+mod table;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -293,8 +294,9 @@ pub(crate) enum ItemTag {
     Model,
     Def,
     Mission,
-    /// Version-2 items: registered by name, not yet checked (E0219, W0202).
+    /// `table`: checked on first call or in file order (`table.rs`).
     Table,
+    /// Version-2 items: registered by name, not yet checked (W0202).
     Simulation,
     Campaign,
     Sweep,
@@ -363,6 +365,7 @@ pub(crate) struct Checker<'l> {
     pub items: Vec<ItemInfo>,
     pub consts: HashMap<ItemId, Eval<ConstVal>>,
     pub records: HashMap<ItemId, Eval<Vec<RecordField>>>,
+    pub tables: HashMap<ItemId, Eval<std::sync::Arc<ir::Table>>>,
     /// Models whose standalone check failed (missions using them are not built).
     pub bad_models: HashMap<ItemId, bool>,
     pub diags: Vec<Diagnostic>,
@@ -400,6 +403,7 @@ impl<'l> Checker<'l> {
             items: Vec::new(),
             consts: HashMap::new(),
             records: HashMap::new(),
+            tables: HashMap::new(),
             bad_models: HashMap::new(),
             diags: Vec::new(),
             mute: 0,

@@ -371,21 +371,14 @@ impl Checker<'_> {
         // the mission loop find no AST of their kind; never "unused" (W0201).
         self.consts.insert(id, super::Eval::Done(None));
         self.records.insert(id, super::Eval::Done(None));
+        self.tables.insert(id, super::Eval::Done(None));
         self.used.insert(id);
     }
 
-    /// The version-2 items are read and named but not given a meaning yet.
+    /// The closed-loop items are read and named but not given a meaning yet.
     fn not_checked_yet(&mut self, tag: ItemTag, item: &ast::Item) {
         let head = item_head(item);
         let d = match tag {
-            ItemTag::Table => Diagnostic::error(
-                "E0219",
-                "`table` items are not checked by this version",
-                head,
-            )
-            .with_label("not checked, and cannot be called yet")
-            .with_note("tables (docs/language.md §13) arrive with the Titan parafoil work")
-            .with_help("for now, write the data as a `def` of the argument or as constants"),
             ItemTag::Simulation | ItemTag::Campaign | ItemTag::Sweep => Diagnostic::warning(
                 "W0202",
                 format!(

@@ -206,6 +206,24 @@ impl<'a> Curvatures<'a> {
             }
             Node::Unary(op, a) => self.unary(op, a),
             Node::Binary(op, a, b) => self.binary(op, a, b),
+            Node::Table(t, a) => {
+                // A function of data: of constants and `t` (known at each node) a constant,
+                // of the trajectory neither convex nor concave.
+                let x = self.of(a);
+                match x.curvature {
+                    Constant => Self::ok(Constant),
+                    Nonconvex => x,
+                    c => Self::bad(
+                        format!(
+                            "the table `{}` of {} {} expression (a table is convex only of constants and `t`)",
+                            t.name,
+                            if c == Affine { "an" } else { "a" },
+                            c.word()
+                        ),
+                        false,
+                    ),
+                }
+            }
         }
     }
 

@@ -73,7 +73,7 @@ pub fn all(arena: &ExprArena) -> Vec<Deps> {
                 tf: true,
                 ..Deps::default()
             },
-            Node::Unary(_, a) => get(a, &out),
+            Node::Unary(_, a) | Node::Table(_, a) => get(a, &out),
             Node::Binary(_, a, b) => get(a, &out).join(get(b, &out)),
             Node::Select(a, _) => get(a, &out),
             Node::Stack(items) => items

@@ -71,6 +71,10 @@ pub fn eval_at(
             let a = child(a, &mut scratch)?;
             Node::Unary(op, a)
         }
+        Node::Table(t, a) => {
+            let a = child(a, &mut scratch)?;
+            Node::Table(t, a)
+        }
         Node::Binary(op, a, b) => {
             let a = child(a, &mut scratch)?;
             let b = child(b, &mut scratch)?;

@@ -202,6 +202,12 @@ impl Env<'_> {
             }
             Node::Unary(op, a) => self.unary(*op, *a, sel)?,
             Node::Binary(op, a, b) => self.binary(*op, *a, *b, sel)?,
+            // A table of constants and `t` (known at the node) is a constant; of variables it
+            // is not affine.
+            Node::Table(t, a) => match all_const(&self.lin(*a, sel)?) {
+                Some(c) if c.data.len() == 1 => consts(&t.eval(c.data[0])),
+                _ => return Err(NotAffine::Nonlinear),
+            },
         })
     }
 

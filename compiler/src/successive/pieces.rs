@@ -131,6 +131,10 @@ impl<'a> Rewriter<'a> {
                 let a = self.rewrite(a, ctx)?;
                 self.arena.intern(Node::Unary(op, a), shape, dim)
             }
+            Node::Table(t, a) => {
+                let a = self.rewrite(a, ctx)?;
+                self.arena.intern(Node::Table(t, a), shape, dim)
+            }
             Node::Binary(op, a, b) => {
                 let a = self.rewrite(a, ctx)?;
                 let b = self.rewrite(b, ctx)?;

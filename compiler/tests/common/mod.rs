@@ -10,6 +10,7 @@ pub fn missions_dir() -> PathBuf {
 }
 
 /// Mission `name` of `missions/file`, checked; panics with the diagnostics if it does not check.
+#[allow(dead_code)] // not every test file loads a shipped mission
 pub fn load(file: &str, name: &str) -> Mission {
     let r = compiler::check::check(&missions_dir().join(file), &DiskLoader);
     let program = r
