@@ -342,3 +342,76 @@ fn tables_of_time_bound_lossless_constraints() {
     );
     assert!(floor_margin < 1.0, "the floor is active ({floor_margin} m)");
 }
+
+const FUNCS: &str = r#"
+/// Speed schedule over time.
+table V(t: s) -> scalar[m/s] { 0 s => 3   20 s => 2 }
+
+model glider {
+    state r: vec2[m]
+    control u: vec2[m/s]
+    der r = u + [0.3, 1.0] m/s * (1 + 0.1 * sin(t / 1 s))
+    output heading = atan2(u.x, u.y)
+}
+
+mission Funcs {
+    model glider()
+    initial { r = [-30, -20] m }
+    final   { r = [0, 0] m }
+    minimize integral(norm(u))
+    subject to {
+        norm(u) = V(t)
+        norm(r - [-15, -10] m) >= 4 m
+        abs(u.x) <= 2.9 m/s
+        max(u.y, -u.y) <= 2.9 m/s
+        sqrt(dot(u, u)) <= 3 m/s
+        min(u.x, 5 m/s) >= -3 m/s
+        atan2(u.x, u.y) <= 2 rad
+    }
+    horizon { nodes = 31   time = 20 s }
+    convexify successive
+}
+"#;
+
+/// Issue 12's functions under successive convexification (they needed no new machinery, only
+/// this check): `atan2`, `sqrt`, `abs`, `min`, `max` in constraints and outputs, a function of
+/// `t` in the dynamics, a nonconvex equality `norm(u) = V(t)` with a table of `t`, and a
+/// nonconvex lower bound `norm(r - c) >= R`, linearized with the trust region and virtual
+/// control. Converges; the objective is ∫ V dt = (3 + 2) / 2 · 20 s = 50 m in closed form (the
+/// trapezoid is exact on a linear V) to 1e-6; at every node the equality holds to 1e-6 m/s and
+/// the keep-out circle, the component bounds and the heading bound hold to 1e-6.
+#[test]
+fn nonconvex_equalities_and_functions_are_linearized_under_successive() {
+    let r = compiler::check::check_source("funcs.descent", FUNCS);
+    let m = r
+        .program
+        .unwrap_or_else(|| panic!("{:#?}", r.diagnostics))
+        .missions
+        .remove(0);
+    let s =
+        solve_successive(&m, &inputs(&m), &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
+    assert_eq!(s.status, ScvxStatus::Converged, "{}", s.iteration_table());
+    assert!(
+        (s.objective - 50.0).abs() < 1e-6,
+        "objective {}",
+        s.objective
+    );
+    for k in 0..s.nodes {
+        let t = s.t[k];
+        let rk = s.state("r", k).expect("r");
+        let u = s.control("u", k).expect("u");
+        let speed = u[0].hypot(u[1]);
+        let v = lerp(&[(0.0, 3.0), (20.0, 2.0)], t);
+        assert!(
+            (speed - v).abs() < 1e-6,
+            "node {k}: ‖u‖ {speed} vs V(t) {v}"
+        );
+        let away = (rk[0] + 15.0).hypot(rk[1] + 10.0);
+        assert!(away >= 4.0 - 1e-6, "node {k}: {away} m from the centre");
+        assert!(
+            u[0].abs() <= 2.9 + 1e-6 && u[1].abs() <= 2.9 + 1e-6,
+            "node {k}: {u:?}"
+        );
+        assert!(u[0].atan2(u[1]) <= 2.0 + 1e-6, "node {k}: heading");
+    }
+}
