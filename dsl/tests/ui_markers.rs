@@ -45,7 +45,11 @@ fn every_syntax_ui_input_fails_on_its_marked_line() {
     }
     assert!(paths.len() >= 14, "only {} inputs", paths.len());
     let all: Vec<&str> = dsl::syntax_codes().iter().map(|c| c.code).collect();
-    for c in all {
+    // The checker reports E0112 (after unit conversion): its UI input is tests/ui/tables/keys.descent.
+    for c in all
+        .into_iter()
+        .filter(|c| !dsl::CHECKED_SYNTAX_CODES.contains(c))
+    {
         assert!(codes.contains(c), "no UI input for {c}");
     }
 }
