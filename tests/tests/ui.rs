@@ -353,9 +353,10 @@ fn every_check_time_code_has_a_ui_test() {
                 .iter()
                 .any(|family| code.starts_with(family))
                 || matches!(*code, "E0501" | "E0502" | "E0503" | "E0507");
-            // E0214, E0218, E0222: command-line errors; W0202: no longer reported.
+            // E0214, E0218, E0222: command-line errors; W0202 and E0219: no longer reported
+            // (closed-loop items and tables are checked).
             check_time
-                && !matches!(*code, "E0214" | "E0218" | "E0222" | "W0202")
+                && !matches!(*code, "E0214" | "E0218" | "E0222" | "W0202" | "E0219")
                 && !marked.contains(*code)
         })
         .collect();
