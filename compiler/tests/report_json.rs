@@ -145,10 +145,12 @@ fn summary_prints_the_relative_violations_the_json_reports() {
         "{rel:#} vs {abs:#}"
     );
     let summary = String::from_utf8_lossy(&descent(&["solve", &file]).stdout).into_owned();
-    let expected = format!(
-        "max constraint violation {rel_c:.2e} (relative), dynamics residual {rel_d:.2e} (relative)"
-    );
-    assert!(summary.contains(&expected), "{expected}\nnot in\n{summary}");
+    for expected in [
+        format!("max constraint violation {rel_c:.2e} (relative)"),
+        format!("dynamics residual {rel_d:.2e} (relative)"),
+    ] {
+        assert!(summary.contains(&expected), "{expected}\nnot in\n{summary}");
+    }
 }
 
 /// Under successive convexification the relative figures are there too.
