@@ -504,7 +504,8 @@ const KEYWORD_SAMPLES = {
   input: 'input r0 = 1', minimize: 'minimize fuel', maximize: 'maximize fuel', then: 'then minimize fuel',
   subject: 'subject to { }', to: 'subject to { }', horizon: 'horizon { }', convexify: 'convexify lossless', solver: 'solver { }',
   during: 'during 0% .. 50% { }', and: 'a and b', or: 'a or b', in: 'a in b .. c', initial: 'initial { }', final: 'final { }',
-  guess: 'guess { }',
+  guess: 'guess { }', table: 'table W(h: m) -> scalar[m/s] { 0 m => 1   1 m => 2 }', simulation: 'simulation S { }',
+  campaign: 'campaign C { }', sweep: 'sweep W { }',
 };
 
 test('every reserved word of the parser is highlighted as a keyword', async (t) => {
