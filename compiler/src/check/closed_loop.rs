@@ -327,8 +327,7 @@ impl Checker<'_> {
         stmts: &[ast::SimulationStmt],
         missions: &[ir::Mission],
     ) -> Option<ir::Simulation> {
-        let errors = |ck: &Checker| ck.diags.iter().filter(|d| d.is_error()).count();
-        let before = errors(self);
+        let before = self.error_count();
         self.dims_on = !self.files[root].nondim;
         self.mute = 0;
         let cx = Cx::constant(root);
@@ -489,7 +488,7 @@ impl Checker<'_> {
             .with_help("lower the rate, or make the truth step smaller");
             self.err(d);
         }
-        if errors(self) > before {
+        if self.error_count() > before {
             return None;
         }
         let mission = mission?;
@@ -889,8 +888,7 @@ impl Checker<'_> {
         stmts: &[ast::CampaignStmt],
         program: &ir::Program,
     ) -> Option<ir::Campaign> {
-        let errors = |ck: &Checker| ck.diags.iter().filter(|d| d.is_error()).count();
-        let before = errors(self);
+        let before = self.error_count();
         self.dims_on = !self.files[root].nondim;
         self.mute = 0;
         let cx = Cx::constant(root);
@@ -1033,7 +1031,7 @@ impl Checker<'_> {
                 }
             }
         }
-        if errors(self) > before {
+        if self.error_count() > before {
             return None;
         }
         simulation?;
@@ -1150,8 +1148,7 @@ impl Checker<'_> {
         stmts: &[ast::SweepStmt],
         program: &ir::Program,
     ) -> Option<ir::Sweep> {
-        let errors = |ck: &Checker| ck.diags.iter().filter(|d| d.is_error()).count();
-        let before = errors(self);
+        let before = self.error_count();
         self.dims_on = !self.files[root].nondim;
         self.mute = 0;
         let mut subject: Option<(ir::SweepSubject, Option<&ir::Mission>)> = None;
@@ -1217,7 +1214,7 @@ impl Checker<'_> {
                 _ => {}
             }
         }
-        if errors(self) > before || silent {
+        if self.error_count() > before || silent {
             return None;
         }
         let (subject, _) = subject?;

@@ -12,19 +12,25 @@ use crate::ir::ExprArena;
 use super::{Checker, ConstVal, Cx, Eval, ItemId, ItemTag, RecordField};
 
 impl Checker<'_> {
+    /// E0213 on an item whose evaluation reached itself (a const, record or table met again
+    /// while in progress); `label` says what needed the item's own value.
+    pub(super) fn defined_in_terms_of_itself(&mut self, item: ItemId, label: &str) {
+        let info = &self.items[item];
+        let d = Diagnostic::error(
+            "E0213",
+            format!("`{}` is defined in terms of itself", info.name),
+            info.span,
+        )
+        .with_label(label);
+        self.err(d);
+    }
+
     /// Evaluates (or recalls) the value of a `const`.
     pub fn const_item(&mut self, item: ItemId) -> Option<ConstVal> {
         match self.consts.get(&item) {
             Some(Eval::Done(v)) => return v.clone(),
             Some(Eval::InProgress) => {
-                let info = &self.items[item];
-                let d = Diagnostic::error(
-                    "E0213",
-                    format!("`{}` is defined in terms of itself", info.name),
-                    info.span,
-                )
-                .with_label("needs its own value");
-                self.err(d);
+                self.defined_in_terms_of_itself(item, "needs its own value");
                 self.consts.insert(item, Eval::Done(None));
                 return None;
             }
@@ -62,14 +68,7 @@ impl Checker<'_> {
             Some(Eval::Done(Some(fields))) => return Some(out(fields)),
             Some(Eval::Done(None)) => return None,
             Some(Eval::InProgress) => {
-                let info = &self.items[item];
-                let d = Diagnostic::error(
-                    "E0213",
-                    format!("`{}` is defined in terms of itself", info.name),
-                    info.span,
-                )
-                .with_label("a field needs the record's own value");
-                self.err(d);
+                self.defined_in_terms_of_itself(item, "a field needs the record's own value");
                 return None;
             }
             _ => {}

@@ -35,8 +35,7 @@ impl Checker<'_> {
         self.arena = ExprArena::default();
         self.dims_on = !self.files[file].nondim;
         self.mute = 0;
-        let errors = |ck: &Checker| ck.diags.iter().filter(|d| d.is_error()).count();
-        let before = errors(self);
+        let before = self.error_count();
 
         // frame
         let mut up = 2;
@@ -345,7 +344,7 @@ impl Checker<'_> {
             .with_help("add e.g. `horizon { step = 1 s  time = search(20 s .. 150 s) }`");
             self.err(d);
         }
-        if errors(self) > before {
+        if self.error_count() > before {
             return None;
         }
         let model = model?;

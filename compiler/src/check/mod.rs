@@ -457,6 +457,11 @@ impl<'l> Checker<'l> {
         }
     }
 
+    /// Errors reported so far: an item failed when the count grew while checking it.
+    pub(super) fn error_count(&self) -> usize {
+        self.diags.iter().filter(|d| d.is_error()).count()
+    }
+
     /// Steps 2 and 3 for the root file `root`.
     fn run(mut self, root: usize) -> CheckResult {
         self.evaluate_in_dependency_order();

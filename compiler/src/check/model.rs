@@ -132,7 +132,7 @@ impl Checker<'_> {
         let arena = std::mem::take(&mut self.arena);
         let dims_on = self.dims_on;
         self.dims_on = !self.files[f].nondim;
-        let before = self.diags.iter().filter(|d| d.is_error()).count();
+        let before = self.error_count();
         let mut cx = Cx {
             file: f,
             locals: Vec::new(),
@@ -190,7 +190,7 @@ impl Checker<'_> {
             self.err(d);
         }
         self.instantiate(item, cx);
-        let after = self.diags.iter().filter(|d| d.is_error()).count();
+        let after = self.error_count();
         self.bad_models.insert(item, after > before);
         self.arena = arena;
         self.dims_on = dims_on;

@@ -37,14 +37,7 @@ impl Checker<'_> {
         match self.tables.get(&item) {
             Some(Eval::Done(t)) => return t.clone(),
             Some(Eval::InProgress) => {
-                let info = &self.items[item];
-                let d = Diagnostic::error(
-                    "E0213",
-                    format!("`{}` is defined in terms of itself", info.name),
-                    info.span,
-                )
-                .with_label("a row needs the table's own value");
-                self.err(d);
+                self.defined_in_terms_of_itself(item, "a row needs the table's own value");
                 self.tables.insert(item, Eval::Done(None));
                 return None;
             }
