@@ -1,0 +1,158 @@
+//! The Titan parafoil missions (issue 12): `missions/lib/titan.descent` and the missions built
+//! on it, checked against closed forms computed here by hand from refs/titan.md (Quadrelli et
+//! al. 2019 Tables 3–4, the thesis's environment) and against propagations written here, not
+//! against the solver's own numbers.
+
+use runtime::ScvxStatus;
+
+mod common;
+use common::{inputs, load, solve_successive};
+
+// Quadrelli 2019 Table 3 (final version) and Table 4, the thesis's S and mass (refs/titan.md).
+const MASS: f64 = 201.4;
+const AREA: f64 = 7.25;
+const G: f64 = 1.352;
+const RHO0: f64 = 5.43;
+/// The thesis's printed scale height: 1000 m / 0.512.
+const H: f64 = 1000.0 / 0.512;
+const WIND: [f64; 2] = [0.3, 1.0];
+
+/// Trim by hand: C_m0 + C_mα α = 0; C_L, C_D with the lines' ×1.3 and the payload's
+/// 0.4 × 0.25 m² on S. Returns (α, C_L, C_D).
+fn trim() -> (f64, f64, f64) {
+    let alpha = 0.35 / 0.72;
+    let cl = 0.091 + 0.90 * alpha;
+    let cd = 1.3 * (0.25 + 0.12 * alpha * alpha) + 0.4 * 0.25 / AREA;
+    (alpha, cl, cd)
+}
+
+/// Surface glide polar (horizontal, vertical airspeed) at trim:
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))), tan γ = C_D / C_L.
+fn surface_polar() -> (f64, f64) {
+    let (_, cl, cd) = trim();
+    let v = (2.0 * MASS * G / (RHO0 * AREA * cl.hypot(cd))).sqrt();
+    let gamma = cd.atan2(cl);
+    (v * gamma.cos(), v * gamma.sin())
+}
+
+/// Altitude of the trim glide from h0 (ḣ = −V_z0 e^(h/2H), integrated by hand).
+fn altitude(h0: f64, t: f64) -> f64 {
+    let (_, vz) = surface_polar();
+    -2.0 * H * ((-h0 / (2.0 * H)).exp() + vz * t / (2.0 * H)).ln()
+}
+
+fn polar_speed(h0: f64, t: f64) -> f64 {
+    surface_polar().0 * (altitude(h0, t) / (2.0 * H)).exp()
+}
+
+/// RK4 of ẋ = u + W, u̇ = a with `a` linear between the nodes (first-order hold), from the
+/// first node; returns x and u at the last node.
+fn propagate_kinematic(t: &[f64], x0: [f64; 2], u0: [f64; 2], a: &[[f64; 2]]) -> [f64; 4] {
+    let f = |s: [f64; 4], acc: [f64; 2]| [s[2] + WIND[0], s[3] + WIND[1], acc[0], acc[1]];
+    let mut s = [x0[0], x0[1], u0[0], u0[1]];
+    for k in 0..t.len() - 1 {
+        let steps = 50;
+        let dt = (t[k + 1] - t[k]) / steps as f64;
+        let at = |i: f64| {
+            let w = i / steps as f64;
+            [
+                a[k][0] + w * (a[k + 1][0] - a[k][0]),
+                a[k][1] + w * (a[k + 1][1] - a[k][1]),
+            ]
+        };
+        for i in 0..steps {
+            let i = i as f64;
+            let add = |s: [f64; 4], d: [f64; 4], h: f64| {
+                [
+                    s[0] + h * d[0],
+                    s[1] + h * d[1],
+                    s[2] + h * d[2],
+                    s[3] + h * d[3],
+                ]
+            };
+            let k1 = f(s, at(i));
+            let k2 = f(add(s, k1, dt / 2.0), at(i + 0.5));
+            let k3 = f(add(s, k2, dt / 2.0), at(i + 0.5));
+            let k4 = f(add(s, k3, dt), at(i + 1.0));
+            for j in 0..4 {
+                s[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+    }
+    s
+}
+
+/// Both kinematic missions: the time of flight is the closed form by hand (to 1e-9 s), the
+/// vehicle lands within 0.05 m of the target heading into the wind (196.7°, to 0.1°), the
+/// turn rate |u × a| / ‖u‖² stays within 12°/s at every node (1e-9 rad/s), the speed holds the
+/// band (or the polar, to 1e-5 relative) by hand at every node, and the controls propagated by
+/// an RK4 written here land within 1 m of the solver's final position (and the solution's own
+/// single-shooting check, runtime::propagate, agrees to 1 m).
+#[test]
+fn kinematic_glide_lands_on_target_into_the_wind() {
+    let (_, vz0) = surface_polar();
+    let h0 = 183.0;
+    let tf = 2.0 * H * (1.0 - (-h0 / (2.0 * H)).exp()) / vz0;
+    for (name, band) in [("Banded", 0.05), ("OnPolar", 0.0)] {
+        let m = load("parafoil_kinematic.descent", name);
+        let s = solve_successive(&m, &inputs(&m), &Default::default())
+            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let details = s.successive().expect("successive details");
+        assert_eq!(
+            details.status,
+            ScvxStatus::Converged,
+            "{name}: {}",
+            details.iteration_table()
+        );
+        assert!(common::assert_honest_successive(&s, 1e-5), "{name} optimal");
+        assert!((s.tf - tf).abs() < 1e-9, "{name}: tf {} vs {tf}", s.tf);
+        let last = s.nodes - 1;
+        let x_f = s.state("x", last).expect("x");
+        let u_f = s.state("u", last).expect("u");
+        let miss = x_f[0].hypot(x_f[1]);
+        assert!(miss < 0.05, "{name}: miss {miss} m");
+        let into_wind = (-WIND[0]).atan2(-WIND[1]).to_degrees().rem_euclid(360.0);
+        let heading = u_f[0].atan2(u_f[1]).to_degrees().rem_euclid(360.0);
+        assert!(
+            (heading - into_wind).abs() < 0.1,
+            "{name}: heading {heading}° vs {into_wind}°"
+        );
+        let mut fastest_turn = 0.0_f64;
+        let mut a = Vec::new();
+        for k in 0..s.nodes {
+            let u = s.state("u", k).expect("u");
+            let ak = s.control("a", k).expect("a");
+            let speed = u[0].hypot(u[1]);
+            let v = polar_speed(h0, s.t[k]);
+            assert!(
+                speed <= v * (1.0 + 1e-5) && speed >= (1.0 - band) * v * (1.0 - 1e-5),
+                "{name} node {k}: ‖u‖ {speed} outside the band below {v}"
+            );
+            let turn = (u[0] * ak[1] - u[1] * ak[0]).abs() / (speed * speed);
+            assert!(
+                turn <= 12f64.to_radians() + 1e-9,
+                "{name} node {k}: turn rate {}°/s",
+                turn.to_degrees()
+            );
+            fastest_turn = fastest_turn.max(turn);
+            a.push([ak[0], ak[1]]);
+        }
+        let x0 = s.state("x", 0).expect("x");
+        let u0 = s.state("u", 0).expect("u");
+        let p = propagate_kinematic(&s.t, [x0[0], x0[1]], [u0[0], u0[1]], &a);
+        let off = (p[0] - x_f[0]).hypot(p[1] - x_f[1]);
+        assert!(
+            off < 1.0,
+            "{name}: propagation lands {off} m from the solver's end"
+        );
+        assert!(s.checks.final_state_error < 1.0, "{name}: {:?}", s.checks);
+        eprintln!(
+            "{name}: tf {:.3} s, objective {:.4}, miss {miss:.2e} m, heading {heading:.2}°, \
+             fastest turn {:.2}°/s, propagation off {off:.2e} m, {} iterations",
+            s.tf,
+            s.objective[0],
+            fastest_turn.to_degrees(),
+            details.records.len()
+        );
+    }
+}
