@@ -156,3 +156,77 @@ fn kinematic_glide_lands_on_target_into_the_wind() {
         );
     }
 }
+
+/// Unpowered trim of the 3-DoF aerodynamic model (`parafoil_3dof` as `titan_gcold`'s `Ideal`
+/// binds it: no wind, δs = 0, the pitch attitude that trims at C_m = 0): propagated by RK4
+/// (written here, on the model's own compiled `der` equations) with the pull at zero from a
+/// state 60 % too fast and too shallow, it settles on the analytic equilibrium of
+/// refs/titan.md computed by hand: tan γ = C_D / C_L at the trim α and
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))) at the density of the altitude reached, both within 1 %
+/// (measured after 120 s: V 0.25 % and tan γ 0.5 % off, the lag of a glide that slows as the
+/// density grows on the way down, 1/√ρ with the printed 1.95 km scale height).
+#[test]
+fn three_dof_model_settles_on_the_analytic_trim_glide() {
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let m = load("titan_gcold.descent", "Ideal");
+    let tape = build_dynamics_tape(&m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = inputs(&m).iter().flat_map(|i| i.data.clone()).collect();
+    let mut f = |x: &[f64; 6], t: f64| -> [f64; 6] {
+        ev.eval(&tape, x, &[0.0; 3], &p, t);
+        let d = ev.f();
+        [d[0], d[1], d[2], d[3], d[4], d[5]]
+    };
+    let (_, cl, cd) = trim();
+    let gamma_trim = cd.atan2(cl);
+    let v_trim = |h: f64| {
+        let rho = RHO0 * (-h / H).exp();
+        (2.0 * MASS * G / (rho * AREA * cl.hypot(cd))).sqrt()
+    };
+    // 60 % faster than trim at 5° instead of 35.4° below the horizontal, heading north-east.
+    let h0 = 1500.0;
+    let (v0, g0) = (1.6 * v_trim(h0), 5f64.to_radians());
+    let mut x = [
+        0.0,
+        0.0,
+        h0,
+        v0 * g0.cos() * 0.6,
+        v0 * g0.cos() * 0.8,
+        -v0 * g0.sin(),
+    ];
+    let dt = 0.01;
+    let mut t = 0.0;
+    while t < 120.0 {
+        let k1 = f(&x, t);
+        let step = |k: &[f64; 6], h: f64| -> [f64; 6] { std::array::from_fn(|i| x[i] + h * k[i]) };
+        let k2 = f(&step(&k1, dt / 2.0), t + dt / 2.0);
+        let k3 = f(&step(&k2, dt / 2.0), t + dt / 2.0);
+        let k4 = f(&step(&k3, dt), t + dt);
+        for i in 0..6 {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        t += dt;
+    }
+    let horizontal = x[3].hypot(x[4]);
+    let speed = horizontal.hypot(x[5]);
+    let gamma = (-x[5]).atan2(horizontal);
+    let (want_v, want_gamma) = (v_trim(x[2]), gamma_trim);
+    eprintln!(
+        "trim: after {t:.0} s at h {:.1} m: V {speed:.4} m/s (analytic {want_v:.4}), \
+         γ {:.3}° (analytic {:.3}°)",
+        x[2],
+        gamma.to_degrees(),
+        want_gamma.to_degrees()
+    );
+    assert!(x[2] > 0.0, "still airborne: h {}", x[2]);
+    assert!((speed / want_v - 1.0).abs() < 0.01, "V {speed} vs {want_v}");
+    assert!(
+        (gamma.tan() / want_gamma.tan() - 1.0).abs() < 0.01,
+        "tan γ {} vs C_D/C_L {}",
+        gamma.tan(),
+        cd / cl
+    );
+    // Heading kept (no side force at β = 0): the track still points north-east.
+    assert!((x[3].atan2(x[4]) - 0.6f64.atan2(0.8)).abs() < 1e-6);
+}
