@@ -230,3 +230,87 @@ fn three_dof_model_settles_on_the_analytic_trim_glide() {
     // Heading kept (no side force at β = 0): the track still points north-east.
     assert!((x[3].atan2(x[4]) - 0.6f64.atan2(0.8)).abs() < 1e-6);
 }
+
+/// G-COLD (`titan_gcold.descent`), both variants: optimal; soft landing on the target; the
+/// pull within its bound and vertical at touchdown; α recomputed here from v − W and the trim
+/// pitch (C_m = 0 trim by hand) within −10°..45° at every node; in the wind case the 45° glide
+/// cone holds at every node, the last tenth approaches within 30° of into the wind (196.7°),
+/// and part of the flight is a glide without effort (the thesis's finding: at least a quarter
+/// of the nodes with the pull below 1e-3 m/s²); the solution's own single-shooting propagation
+/// (runtime::propagate under the solved controls) lands within 1 m of the solver's end.
+#[test]
+fn gcold_lands_softly_within_its_bounds() {
+    let (alpha_trim, cl, cd) = trim();
+    let pitch = alpha_trim - cd.atan2(cl);
+    for (name, wind) in [("Ideal", 0.0), ("Wind", 1.0)] {
+        let m = load("titan_gcold.descent", name);
+        let s = solve_successive(&m, &inputs(&m), &Default::default())
+            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let details = s.successive().expect("successive details");
+        assert!(common::assert_honest_successive(&s, 1e-5), "{name} optimal");
+        let last = s.nodes - 1;
+        let (r_f, v_f) = (
+            s.state("r", last).expect("r"),
+            s.state("v", last).expect("v"),
+        );
+        assert!(
+            r_f.iter().chain(v_f).all(|c| c.abs() < 1e-6),
+            "{name}: {r_f:?} {v_f:?}"
+        );
+        let u_f = s.control("u", last).expect("u");
+        assert!(
+            u_f[0].abs() < 1e-6 && u_f[1].abs() < 1e-6,
+            "{name}: pull {u_f:?}"
+        );
+        let mut gliding = 0;
+        for k in 0..s.nodes {
+            let (r, v, u) = (
+                s.state("r", k).expect("r"),
+                s.state("v", k).expect("v"),
+                s.control("u", k).expect("u"),
+            );
+            let pull = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            assert!(pull <= 2.0 * G + 1e-6, "{name} node {k}: pull {pull}");
+            if pull < 1e-3 {
+                gliding += 1;
+            }
+            let va = [v[0] - wind * WIND[0], v[1] - wind * WIND[1], v[2]];
+            let alpha = pitch + (-va[2]).atan2((va[0] * va[0] + va[1] * va[1] + 1e-4).sqrt());
+            assert!(
+                (-10f64.to_radians() - 1e-6..=45f64.to_radians() + 1e-6).contains(&alpha),
+                "{name} node {k}: α {}°",
+                alpha.to_degrees()
+            );
+            if wind > 0.0 {
+                assert!(
+                    r[2] >= r[0].hypot(r[1]) - 1e-6,
+                    "node {k}: outside the cone"
+                );
+                if s.t[k] >= 0.9 * s.tf && k < last {
+                    let track = v[0].atan2(v[1]).to_degrees().rem_euclid(360.0);
+                    assert!(
+                        (track - 196.7).abs() < 30.0 + 0.1,
+                        "node {k}: track {track}°"
+                    );
+                }
+            }
+        }
+        if wind > 0.0 {
+            assert!(
+                4 * gliding >= s.nodes,
+                "a glide phase: {gliding} of {} nodes",
+                s.nodes
+            );
+        }
+        assert!(s.checks.final_state_error < 1.0, "{name}: {:?}", s.checks);
+        eprintln!(
+            "{name}: tf {:.2} s, effort {:.3} m/s, {gliding} gliding nodes, propagation off \
+             {:.2e}, {} iterations, {:.0} ms",
+            s.tf,
+            s.objective[0],
+            s.checks.final_state_error,
+            details.records.len(),
+            s.timing.total
+        );
+    }
+}
