@@ -159,7 +159,7 @@ fn kinematic_glide_lands_on_target_into_the_wind() {
 
 /// Unpowered trim of the 3-DoF aerodynamic model (`parafoil_3dof` as `titan_gcold`'s `Ideal`
 /// binds it: no wind, δs = 0, the pitch attitude that trims at C_m = 0): propagated by RK4
-/// (written here, on the model's own compiled `der` equations) with the pull at zero from a
+/// ([`propagate_model`], on the model's own compiled `der` equations) with the pull at zero from a
 /// state 60 % too fast and too shallow, it settles on the analytic equilibrium of
 /// refs/titan.md computed by hand: tan γ = C_D / C_L at the trim α and
 /// V = √(2 m g / (ρ S √(C_L² + C_D²))) at the density of the altitude reached, both within 1 %
@@ -167,17 +167,7 @@ fn kinematic_glide_lands_on_target_into_the_wind() {
 /// density grows on the way down, 1/√ρ with the printed 1.95 km scale height).
 #[test]
 fn three_dof_model_settles_on_the_analytic_trim_glide() {
-    use compiler::tape_build::build_dynamics_tape;
-    use runtime::tape::DynamicsEval;
     let m = load("titan_gcold.descent", "Ideal");
-    let tape = build_dynamics_tape(&m).expect("tape");
-    let mut ev = DynamicsEval::new(&tape);
-    let p: Vec<f64> = inputs(&m).iter().flat_map(|i| i.data.clone()).collect();
-    let mut f = |x: &[f64; 6], t: f64| -> [f64; 6] {
-        ev.eval(&tape, x, &[0.0; 3], &p, t);
-        let d = ev.f();
-        [d[0], d[1], d[2], d[3], d[4], d[5]]
-    };
     let (_, cl, cd) = trim();
     let gamma_trim = cd.atan2(cl);
     let v_trim = |h: f64| {
@@ -187,7 +177,7 @@ fn three_dof_model_settles_on_the_analytic_trim_glide() {
     // 60 % faster than trim at 5° instead of 35.4° below the horizontal, heading north-east.
     let h0 = 1500.0;
     let (v0, g0) = (1.6 * v_trim(h0), 5f64.to_radians());
-    let mut x = [
+    let x0 = [
         0.0,
         0.0,
         h0,
@@ -195,19 +185,8 @@ fn three_dof_model_settles_on_the_analytic_trim_glide() {
         v0 * g0.cos() * 0.8,
         -v0 * g0.sin(),
     ];
-    let dt = 0.01;
-    let mut t = 0.0;
-    while t < 120.0 {
-        let k1 = f(&x, t);
-        let step = |k: &[f64; 6], h: f64| -> [f64; 6] { std::array::from_fn(|i| x[i] + h * k[i]) };
-        let k2 = f(&step(&k1, dt / 2.0), t + dt / 2.0);
-        let k3 = f(&step(&k2, dt / 2.0), t + dt / 2.0);
-        let k4 = f(&step(&k3, dt), t + dt);
-        for i in 0..6 {
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        t += dt;
-    }
+    let out = propagate_model(&m, &x0, &[0.0; 3], 120.0, 0.01);
+    let (x, t) = (out.last().expect("a state"), 120.0);
     let horizontal = x[3].hypot(x[4]);
     let speed = horizontal.hypot(x[5]);
     let gamma = (-x[5]).atan2(horizontal);
@@ -313,4 +292,254 @@ fn gcold_lands_softly_within_its_bounds() {
             s.timing.total
         );
     }
+}
+
+/// RK4 of a mission's compiled model under fixed controls `u` from `x0` over `seconds`
+/// (step 5 ms); returns the state at the end and every second.
+fn propagate_model(
+    m: &compiler::ir::Mission,
+    x0: &[f64],
+    u: &[f64],
+    seconds: f64,
+    dt: f64,
+) -> Vec<Vec<f64>> {
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let tape = build_dynamics_tape(m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = inputs(m).iter().flat_map(|i| i.data.clone()).collect();
+    let mut f = |x: &[f64], t: f64| -> Vec<f64> {
+        ev.eval(&tape, x, u, &p, t);
+        ev.f().to_vec()
+    };
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let mut out = vec![x.clone()];
+    let steps = (seconds / dt).round() as usize;
+    for i in 0..steps {
+        let t = i as f64 * dt;
+        let k1 = f(&x, t);
+        let at = |k: &[f64], h: f64| -> Vec<f64> { (0..n).map(|j| x[j] + h * k[j]).collect() };
+        let k2 = f(&at(&k1, dt / 2.0), t + dt / 2.0);
+        let k3 = f(&at(&k2, dt / 2.0), t + dt / 2.0);
+        let k4 = f(&at(&k3, dt), t + dt);
+        for j in 0..n {
+            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        if (i + 1) % ((1.0 / dt).round() as usize).max(1) == 0 {
+            out.push(x.clone());
+        }
+    }
+    out
+}
+
+/// Unpowered trim of the 6-DoF parafoil (`titan_6dof.descent`'s model, δs = δa = 0, in the
+/// mission's constant wind, which leaves the air-relative glide unchanged):
+/// propagated by RK4 (written here, on the model's compiled `der` equations, step 5 ms) from a
+/// disturbed state — 30 % fast, 10° of roll, body rates of 0.1–0.2 rad/s — every mode settles
+/// (the body rates below 1e-3 rad/s after 150 s: all stable; the lateral ones 1e-15, the pitch
+/// rate 3e-4 as the glide keeps slowing with the density on the way down), ‖q‖ stays 1 to 1e-9, and the glide
+/// is the analytic equilibrium at the canopy's settled angle of attack (α of the canopy's
+/// air-relative velocity, plus the −12° rigging), tan γ = C_D / C_L and
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))), both within 1 % — in steady flight the apparent-mass and
+/// gyroscopic terms vanish and the aerodynamic force alone holds the weight.
+#[test]
+fn six_dof_model_settles_on_a_stable_trim_glide() {
+    let m = load("titan_6dof.descent", "Example");
+    let h0 = 2000.0;
+    let half = 5f64.to_radians();
+    let x0 = [
+        0.0,
+        0.0,
+        h0,
+        6.0,
+        0.0,
+        -2.0,
+        half.cos(),
+        half.sin(),
+        0.0,
+        0.0,
+        0.2,
+        0.1,
+        -0.1,
+    ];
+    let out = propagate_model(&m, &x0, &[0.0, 0.0], 150.0, 0.005);
+    let x = out.last().expect("a state");
+    let q = [x[6], x[7], x[8], x[9]];
+    let qn = (q.iter().map(|c| c * c).sum::<f64>()).sqrt();
+    assert!((qn - 1.0).abs() < 1e-9, "‖q‖ {qn}");
+    let w = [x[10], x[11], x[12]];
+    assert!(w.iter().all(|c| c.abs() < 1e-3), "body rates {w:?}");
+    // Air-relative velocity (wind 0.3 east, 1.0 north: the mission's) in the body frame:
+    // v_b = Rᵀ(q) v_A, with the canopy's rotation term ω × r_c gone with ω.
+    let va = [x[3] - WIND[0], x[4] - WIND[1], x[5]];
+    let (q0, q1, q2, q3) = (q[0] / qn, q[1] / qn, q[2] / qn, q[3] / qn);
+    let r = [
+        [
+            1.0 - 2.0 * (q2 * q2 + q3 * q3),
+            2.0 * (q1 * q2 - q0 * q3),
+            2.0 * (q1 * q3 + q0 * q2),
+        ],
+        [
+            2.0 * (q1 * q2 + q0 * q3),
+            1.0 - 2.0 * (q1 * q1 + q3 * q3),
+            2.0 * (q2 * q3 - q0 * q1),
+        ],
+        [
+            2.0 * (q1 * q3 - q0 * q2),
+            2.0 * (q2 * q3 + q0 * q1),
+            1.0 - 2.0 * (q1 * q1 + q2 * q2),
+        ],
+    ];
+    let vb: Vec<f64> = (0..3)
+        .map(|j| (0..3).map(|i| r[i][j] * va[i]).sum())
+        .collect();
+    let alpha_canopy = (-vb[2]).atan2(vb[0]) - 12f64.to_radians();
+    let cl = 0.091 + 0.90 * alpha_canopy;
+    let cd = 1.3 * (0.25 + 0.12 * alpha_canopy * alpha_canopy) + 0.4 * 0.25 / AREA;
+    let speed = (va[0] * va[0] + va[1] * va[1] + va[2] * va[2]).sqrt();
+    let gamma = (-va[2]).atan2(va[0].hypot(va[1]));
+    let rho = RHO0 * (-x[2] / H).exp();
+    let want_v = (2.0 * MASS * G / (rho * AREA * cl.hypot(cd))).sqrt();
+    eprintln!(
+        "6-DoF trim at h {:.0} m: canopy α {:.2}°, V {speed:.4} (analytic {want_v:.4}) m/s, \
+         tan γ {:.4} (C_D/C_L {:.4}), β {:.3}°",
+        x[2],
+        alpha_canopy.to_degrees(),
+        gamma.tan(),
+        cd / cl,
+        (-vb[1]).atan2(vb[0].hypot(vb[2])).to_degrees()
+    );
+    assert!(x[2] > 0.0, "airborne");
+    assert!((speed / want_v - 1.0).abs() < 0.01, "V {speed} vs {want_v}");
+    assert!(
+        (gamma.tan() / (cd / cl) - 1.0).abs() < 0.01,
+        "tan γ {} vs {}",
+        gamma.tan(),
+        cd / cl
+    );
+}
+
+/// The library's vehicle against refs/titan.md value by value (Quadrelli 2019 Table 3, final
+/// version, and Table 4; S = 7.25 m², 201.4 kg), and the apparent masses against
+/// Lissaman & Brown's formulas evaluated here by hand (B with AR², their form; at ρ0 =
+/// 5.43 kg/m³), each to 1e-12 relative: read through a mission's inputs bound to the records.
+#[test]
+fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
+    let (b, c, t, a) = (3.07_f64, 1.02_f64, 0.075_f64, 0.164_f64);
+    let (ar, ts, as_) = (b / c, t / c, a / b);
+    let rho = RHO0;
+    let pi = std::f64::consts::PI;
+    let expected: Vec<(&str, f64)> = vec![
+        ("Parafoil.span", b),
+        ("Parafoil.chord", c),
+        ("Parafoil.thickness", t),
+        ("Parafoil.canopy_height", a),
+        ("Parafoil.line_length", 1.84),
+        ("Parafoil.rigging", -12f64.to_radians()),
+        ("Parafoil.anhedral", 47.74f64.to_radians()),
+        ("Parafoil.harness", 1.0),
+        ("Parafoil.canopy_mass", 1.4),
+        ("Parafoil.payload_side", 0.5),
+        ("Parafoil.payload_mass", 200.0),
+        ("Parafoil.mass", MASS),
+        ("Parafoil.area", AREA),
+        ("Parafoil.CD0", 0.25),
+        ("Parafoil.CDa2", 0.12),
+        ("Parafoil.CDds", 0.1),
+        ("Parafoil.CYb", -0.23),
+        ("Parafoil.CL0", 0.091),
+        ("Parafoil.CLa", 0.90),
+        ("Parafoil.CLds", 0.15),
+        ("Parafoil.Cm0", 0.35),
+        ("Parafoil.Cma", -0.72),
+        ("Parafoil.Cmq", -1.49),
+        ("Parafoil.Clb", -0.036),
+        ("Parafoil.Clp", -0.84),
+        ("Parafoil.Clr", -0.082),
+        ("Parafoil.Clda", -0.0035),
+        ("Parafoil.Cnb", -0.0015),
+        ("Parafoil.Cnp", -0.082),
+        ("Parafoil.Cnr", -0.27),
+        ("Parafoil.Cnda", 0.0115),
+        ("Parafoil.CD_payload", 0.4),
+        ("Parafoil.line_drag_factor", 1.3),
+        ("Titan.surface_gravity", G),
+        ("Titan.surface_density", RHO0),
+        ("Titan.scale_height", H),
+        (
+            "ApparentMass.A",
+            0.666 * rho * (1.0 + 8.0 / 3.0 * as_ * as_) * t * t * b,
+        ),
+        (
+            "ApparentMass.B",
+            0.267
+                * rho
+                * (1.0 + 2.0 * (as_ * as_ / (ts * ts)) * ar * ar * (1.0 - ts * ts))
+                * t
+                * t
+                * c,
+        ),
+        (
+            "ApparentMass.C",
+            0.785 * rho * (1.0 + 2.0 * as_ * as_ * (1.0 - ts * ts)).sqrt() * ar / (1.0 + ar)
+                * c
+                * c
+                * b,
+        ),
+        (
+            "ApparentMass.IA",
+            0.055 * rho * ar / (1.0 + ar) * c * c * b.powi(3),
+        ),
+        (
+            "ApparentMass.IB",
+            0.0308 * rho * ar / (1.0 + ar)
+                * (1.0 + pi / 6.0 * (1.0 + ar) * ar * as_ * as_ * ts * ts)
+                * c.powi(4)
+                * b,
+        ),
+        (
+            "ApparentMass.IC",
+            0.0555 * rho * (1.0 + 8.0 * as_ * as_) * t * t * b.powi(3),
+        ),
+    ];
+    let mut text = String::from(
+        "import \"lib/titan.descent\"\nmission Values {\n    model glide_kinematic(h0 = 100 m)\n",
+    );
+    for (i, (name, _)) in expected.iter().enumerate() {
+        text.push_str(&format!("    input v{i} = {name}\n"));
+    }
+    text.push_str(
+        "    initial { x = [0, 0] m   u = [1, 0] m/s }\n    minimize 0\n    horizon { nodes = 3   time = 1 s }\n    convexify successive\n}\n",
+    );
+    let dir = common::missions_dir().canonicalize().expect("missions/");
+    let path = dir.join("values.descent");
+    let lib = dir.join("lib/titan.descent");
+    let loader = compiler::source::MemoryLoader::default()
+        .with(path.clone(), &text)
+        .with(
+            lib.clone(),
+            std::fs::read_to_string(&lib).expect("titan.descent"),
+        );
+    let r = compiler::check::check(&path, &loader);
+    let m = r
+        .program
+        .unwrap_or_else(|| panic!("{:#?}", r.diagnostics))
+        .missions
+        .remove(0);
+    for (i, (name, want)) in expected.iter().enumerate() {
+        let got = m.inputs[i].value.data[0];
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs(),
+            "{name}: {got} vs {want}"
+        );
+    }
+    // The orders of magnitude the thesis states: C (normal) dominates, of the canopy mass's
+    // order and below the payload's.
+    let c_mass = expected
+        .iter()
+        .find(|e| e.0 == "ApparentMass.C")
+        .expect("C")
+        .1;
+    assert!(c_mass > 1.4 && c_mass < 200.0, "C {c_mass}");
 }
