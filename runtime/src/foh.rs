@@ -31,6 +31,7 @@
 
 use std::fmt;
 
+use crate::dynamics::{Dynamics, Jacobians, TapeDynamics};
 use crate::tape::DynamicsTape;
 
 /// How the control varies over an interval.
@@ -208,24 +209,23 @@ impl DiscreteDynamics {
 }
 
 /// Discretizes one model on a fixed grid, reusing its buffers across calls (SCvx iterations).
+/// The dynamics come through [`Dynamics`]: a tape in process ([`Discretizer::new`]), generated
+/// code in an emitted solver ([`Discretizer::with_dynamics`]).
 #[derive(Debug, Clone)]
-pub struct Discretizer {
-    dynamics: DynamicsTape,
+pub struct Discretizer<D = TapeDynamics> {
+    dynamics: D,
     settings: FohSettings,
     nodes: usize,
-    /// Tape slots of `f` and `∂f/∂t`.
-    f_slots: Vec<usize>,
-    ft_slots: Vec<usize>,
-    /// Structural nonzeros of `∂f/∂x`: (row, column, tape slot).
-    a_nonzeros: Vec<(usize, usize, usize)>,
-    /// Structural nonzeros of `∂f/∂u`: (row, column, tape slot).
-    b_nonzeros: Vec<(usize, usize, usize)>,
+    /// Structural nonzeros of `∂f/∂x` (row, column), in the order of [`Jacobians::a`].
+    a_nonzeros: Vec<(usize, usize)>,
+    /// Structural nonzeros of `∂f/∂u` (row, column), in the order of [`Jacobians::b`].
+    b_nonzeros: Vec<(usize, usize)>,
     /// Columns of the integrated matrix `P = [Φ | B⁻ | B⁺ (FOH only) | S | z]`.
     cols: usize,
-    /// The tape's work buffer: outputs are read from it in place.
-    work: Vec<f64>,
-    /// Work buffer of the `f`-only tape (propagation).
-    values_work: Vec<f64>,
+    /// The last evaluation of `f` and its Jacobians.
+    jac: Jacobians,
+    /// The last evaluation of `f` alone (propagation).
+    f_values: Vec<f64>,
     /// Output of [`Discretizer::propagate`]: (K − 1)·n_x.
     propagated: Vec<f64>,
     u: Vec<f64>,
@@ -246,13 +246,24 @@ struct Interval<'a> {
     dtau: f64,
 }
 
-impl Discretizer {
-    /// A discretizer for `nodes` nodes (K ≥ 2).
+impl Discretizer<TapeDynamics> {
+    /// A discretizer of a tape's dynamics for `nodes` nodes (K ≥ 2).
     pub fn new(
         dynamics: &DynamicsTape,
         nodes: usize,
         settings: FohSettings,
     ) -> Result<Discretizer, FohError> {
+        Discretizer::with_dynamics(TapeDynamics::new(dynamics), nodes, settings)
+    }
+}
+
+impl<D: Dynamics> Discretizer<D> {
+    /// A discretizer of `dynamics` for `nodes` nodes (K ≥ 2).
+    pub fn with_dynamics(
+        dynamics: D,
+        nodes: usize,
+        settings: FohSettings,
+    ) -> Result<Discretizer<D>, FohError> {
         if nodes < 2 {
             return Err(FohError::TooFewNodes(nodes));
         }
@@ -260,21 +271,19 @@ impl Discretizer {
             return Err(FohError::NoSubsteps);
         }
         let (n, m) = (dynamics.n_x(), dynamics.n_u());
-        let outputs = dynamics.tape().outputs();
-        let slots = |range: std::ops::Range<usize>| {
-            outputs[range]
-                .iter()
-                .map(|&s| s as usize)
-                .collect::<Vec<_>>()
-        };
-        let (a_slots, b_slots) = (slots(dynamics.a_range()), slots(dynamics.b_range()));
-        let nonzeros = |pattern: &[bool], slots: &[usize], cols: usize| {
+        if dynamics.a_sparsity().len() != n * n || dynamics.b_sparsity().len() != n * m {
+            return Err(FohError::Dimension {
+                what: "Jacobian sparsity patterns",
+                expected: n * n + n * m,
+                got: dynamics.a_sparsity().len() + dynamics.b_sparsity().len(),
+            });
+        }
+        let nonzeros = |pattern: &[bool], cols: usize| {
             pattern
                 .iter()
-                .zip(slots)
                 .enumerate()
-                .filter(|(_, (&nz, _))| nz)
-                .map(|(e, (_, &s))| (e / cols, e % cols, s))
+                .filter(|(_, &nz)| nz)
+                .map(|(e, _)| (e / cols, e % cols))
                 .collect::<Vec<_>>()
         };
         let held = match settings.hold {
@@ -284,16 +293,14 @@ impl Discretizer {
         let cols = n + held + 2;
         let len = n + n * cols;
         Ok(Discretizer {
-            dynamics: dynamics.clone(),
             settings,
             nodes,
-            f_slots: slots(dynamics.f_range()),
-            ft_slots: slots(dynamics.ft_range()),
-            a_nonzeros: nonzeros(dynamics.a_sparsity(), &a_slots, n.max(1)),
-            b_nonzeros: nonzeros(dynamics.b_sparsity(), &b_slots, m.max(1)),
+            a_nonzeros: nonzeros(dynamics.a_sparsity(), n.max(1)),
+            b_nonzeros: nonzeros(dynamics.b_sparsity(), m.max(1)),
             cols,
-            work: vec![0.0; dynamics.tape().work_len()],
-            values_work: vec![0.0; dynamics.values().work_len()],
+            jac: Jacobians::for_dynamics(&dynamics),
+            f_values: vec![0.0; n],
+            dynamics,
             propagated: vec![0.0; (nodes - 1) * n],
             u: vec![0.0; m],
             y: vec![0.0; len],
@@ -304,7 +311,7 @@ impl Discretizer {
         })
     }
 
-    pub fn dynamics(&self) -> &DynamicsTape {
+    pub fn dynamics(&self) -> &D {
         &self.dynamics
     }
 
@@ -485,10 +492,10 @@ impl Discretizer {
         for ((u, a), b) in self.u.iter_mut().zip(iv.u_k).zip(iv.u_next) {
             *u = lam_minus * a + lam_plus * b;
         }
-        let values = self.dynamics.values();
-        values.eval_slots(y, &self.u, iv.p, iv.sigma * tau, &mut self.values_work);
-        for (d, &s) in self.k_stage[..n].iter_mut().zip(values.outputs()) {
-            *d = iv.sigma * self.values_work[s as usize];
+        self.dynamics
+            .f(y, &self.u, iv.p, iv.sigma * tau, &mut self.f_values);
+        for (d, &f) in self.k_stage[..n].iter_mut().zip(&self.f_values) {
+            *d = iv.sigma * f;
         }
     }
 
@@ -518,22 +525,20 @@ impl Discretizer {
         let sigma = iv.sigma;
         let t = sigma * tau;
         let x = &y[..n];
-        self.dynamics
-            .tape()
-            .eval_slots(x, &self.u, iv.p, t, &mut self.work);
-        let w = &self.work;
+        self.dynamics.jacobians(x, &self.u, iv.p, t, &mut self.jac);
+        let jac = &self.jac;
         let (dx, dp) = self.k_stage.split_at_mut(n);
         let p_mat = &y[n..];
         // dx/dτ = σ f
-        for (d, &fi) in dx.iter_mut().zip(&self.f_slots) {
-            *d = sigma * w[fi];
+        for (d, &f) in dx.iter_mut().zip(&jac.f) {
+            *d = sigma * f;
         }
         // dP/dτ = σ ∂f/∂x · P (sparse rows of A times dense rows of P) …
         dp.fill(0.0);
         // … and z = σ f − A x − B u − S σ accumulated in the z column as we go.
         let z_col = n + held + 1;
-        for &(i, j, slot) in &self.a_nonzeros {
-            let a = sigma * w[slot];
+        for (&(i, j), &a) in self.a_nonzeros.iter().zip(&jac.a) {
+            let a = sigma * a;
             let (src, dst) = (&p_mat[j * cols..(j + 1) * cols], i * cols);
             for (d, s) in dp[dst..dst + cols].iter_mut().zip(src) {
                 *d += a * s;
@@ -541,8 +546,8 @@ impl Discretizer {
             dp[dst + z_col] -= a * x[j];
         }
         // … plus the sources σ B λ⁻ (B⁻), σ B λ⁺ (B⁺), S and z.
-        for &(i, j, slot) in &self.b_nonzeros {
-            let b = sigma * w[slot];
+        for (&(i, j), &b) in self.b_nonzeros.iter().zip(&jac.b) {
+            let b = sigma * b;
             let row = i * cols;
             dp[row + n + j] += b * lam_minus;
             if held == 2 * m {
@@ -553,9 +558,9 @@ impl Discretizer {
         let time_varying = self.dynamics.time_varying();
         for i in 0..n {
             // S = ∂(σ f(x, u, σ τ))/∂σ = f + σ τ ∂f/∂t
-            let f = w[self.f_slots[i]];
+            let f = jac.f[i];
             let s = if time_varying {
-                f + sigma * tau * w[self.ft_slots[i]]
+                f + sigma * tau * jac.f_t[i]
             } else {
                 f
             };
@@ -856,6 +861,66 @@ mod tests {
                 assert_eq!(&prop[5 * k..5 * k + 5], full.x_next(k));
             }
         }
+    }
+
+    /// The double integrator written by hand, as an emitted crate's generated code would be:
+    /// no tape.
+    struct HandDoubleIntegrator;
+
+    impl Dynamics for HandDoubleIntegrator {
+        fn n_x(&self) -> usize {
+            2
+        }
+        fn n_u(&self) -> usize {
+            1
+        }
+        fn n_p(&self) -> usize {
+            0
+        }
+        fn time_varying(&self) -> bool {
+            false
+        }
+        fn a_sparsity(&self) -> &[bool] {
+            &[false, true, false, false]
+        }
+        fn b_sparsity(&self) -> &[bool] {
+            &[false, true]
+        }
+        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
+            f[0] = x[1];
+            f[1] = u[0];
+        }
+        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
+            self.f(x, u, p, t, &mut out.f);
+            out.a[0] = 1.0;
+            out.b[0] = 1.0;
+            out.f_t.fill(0.0);
+        }
+    }
+
+    /// Dynamics through the trait: hand-written code and the tape give the same bits.
+    #[test]
+    fn dynamics_through_the_trait_match_the_tape_bit_for_bit() {
+        let nodes = 6;
+        let mut by_tape = Discretizer::new(&double_integrator(), nodes, FohSettings::default())
+            .expect("tape discretizer");
+        let mut by_hand =
+            Discretizer::with_dynamics(HandDoubleIntegrator, nodes, FohSettings::default())
+                .expect("hand discretizer");
+        let x: Vec<f64> = (0..2 * nodes).map(|i| (0.7 * i as f64).cos()).collect();
+        let u: Vec<f64> = (0..nodes).map(|i| 0.2 * i as f64 - 0.4).collect();
+        let a = by_tape.discretize(&x, &u, 3.5, &[]).expect("tape").clone();
+        let b = by_hand.discretize(&x, &u, 3.5, &[]).expect("hand");
+        for k in 0..nodes - 1 {
+            assert_eq!(a.a(k), b.a(k));
+            assert_eq!(a.b(k), b.b(k));
+            assert_eq!(a.c(k), b.c(k));
+            assert_eq!(a.s(k), b.s(k));
+            assert_eq!(a.z(k), b.z(k));
+            assert_eq!(a.x_next(k), b.x_next(k));
+        }
+        let pa = by_tape.propagate(&x, &u, 3.5, &[]).expect("tape").to_vec();
+        assert_eq!(pa, by_hand.propagate(&x, &u, 3.5, &[]).expect("hand"));
     }
 
     #[test]

@@ -17,6 +17,7 @@
 pub mod campaign;
 pub mod certificate;
 pub mod cone;
+pub mod dynamics;
 pub mod foh;
 pub mod plot;
 #[cfg(feature = "closed-loop")]

@@ -14,7 +14,8 @@
 
 use std::collections::HashMap;
 
-use runtime::tape::{DynamicsEval, DynamicsTape};
+use runtime::dynamics::{Dynamics, Jacobians, TapeDynamics};
+use runtime::tape::DynamicsTape;
 
 use crate::eval::fixed_scalar;
 use crate::ir::{
@@ -430,21 +431,25 @@ pub fn scalar_param(an: &mut Analysis, inputs: &[Tensor], e: ExprId) -> Option<f
     fixed_scalar(an.arena, e, inputs)
 }
 
-/// `(context, is_control, flat index, column in the tape's A or B)`.
+/// `(context, is_control, flat index, index among the structural nonzeros of the tape's A or
+/// B)`.
 pub type JacEntry = (Ctx, bool, usize, usize);
 
-/// The tape of every piece: an extended model whose dummy states have the pieces as `der`s.
+/// The tape of every piece: an extended model whose dummy states have the pieces as `der`s,
+/// evaluated through [`Dynamics`] (the tape interpreter here; generated code in an emitted
+/// solver, see [`PieceTape::with_dynamics`]).
 #[derive(Debug, Clone)]
-pub struct PieceTape {
+pub struct PieceTape<D = TapeDynamics> {
     pub tape: DynamicsTape,
-    eval: DynamicsEval,
+    dynamics: D,
+    out: Jacobians,
     /// Flattened states / controls of the mission's model.
     pub n_x: usize,
     pub n_u: usize,
     /// Offset and length of each piece in the dummy block.
     pub pieces: Vec<(usize, usize)>,
     /// Per piece component: structural Jacobian entries `(context, is_control, flat index,
-    /// column in the tape's A or B)`.
+    /// index among the nonzeros of the tape's A or B)`.
     pub jac: Vec<Vec<Vec<JacEntry>>>,
     x_ext: Vec<f64>,
     u_ext: Vec<f64>,
@@ -516,6 +521,19 @@ impl PieceTape {
         let tape = build_model_tape(arena, &fake, &inputs).map_err(PieceError::Tape)?;
         let (nx_ext, nu_ext) = (tape.n_x(), tape.n_u());
         let (asp, bsp) = (tape.a_sparsity(), tape.b_sparsity());
+        // Index of each entry among the nonzeros (row-major), as Dynamics::jacobians writes them.
+        let rank = |pattern: &[bool]| {
+            let mut next = 0;
+            pattern
+                .iter()
+                .map(|&nz| {
+                    let r = next;
+                    next += usize::from(nz);
+                    r
+                })
+                .collect::<Vec<_>>()
+        };
+        let (a_rank, b_rank) = (rank(asp), rank(bsp));
         let mut jac = Vec::with_capacity(pieces.len());
         for &(off, len) in &layout {
             let mut per = Vec::with_capacity(len);
@@ -524,20 +542,24 @@ impl PieceTape {
                 let mut entries = Vec::new();
                 for col in 0..CONTEXTS * n_x {
                     if asp[row * nx_ext + col] {
-                        entries.push((ctx_of(col / n_x), false, col % n_x, col));
+                        let k = a_rank[row * nx_ext + col];
+                        entries.push((ctx_of(col / n_x), false, col % n_x, k));
                     }
                 }
                 for col in 0..CONTEXTS * n_u {
                     if bsp[row * nu_ext + col] {
-                        entries.push((ctx_of(col / n_u), true, col % n_u, col));
+                        let k = b_rank[row * nu_ext + col];
+                        entries.push((ctx_of(col / n_u), true, col % n_u, k));
                     }
                 }
                 per.push(entries);
             }
             jac.push(per);
         }
+        let dynamics = TapeDynamics::new(&tape);
         Ok(PieceTape {
-            eval: DynamicsEval::new(&tape),
+            out: Jacobians::for_dynamics(&dynamics),
+            dynamics,
             x_ext: vec![0.0; nx_ext],
             u_ext: vec![0.0; nu_ext],
             tape,
@@ -545,6 +567,28 @@ impl PieceTape {
             n_u,
             pieces: layout,
             jac,
+        })
+    }
+}
+
+impl<D: Dynamics> PieceTape<D> {
+    /// The same pieces evaluated by `dynamics` (generated from [`PieceTape::tape`]); `None`
+    /// if its dimensions or Jacobian patterns are not the tape's.
+    pub fn with_dynamics<E: Dynamics>(self, dynamics: E) -> Option<PieceTape<E>> {
+        let t = &self.tape;
+        let same = (dynamics.n_x(), dynamics.n_u(), dynamics.n_p()) == (t.n_x(), t.n_u(), t.n_p())
+            && dynamics.a_sparsity() == t.a_sparsity()
+            && dynamics.b_sparsity() == t.b_sparsity();
+        same.then(|| PieceTape {
+            out: Jacobians::for_dynamics(&dynamics),
+            dynamics,
+            tape: self.tape,
+            n_x: self.n_x,
+            n_u: self.n_u,
+            pieces: self.pieces,
+            jac: self.jac,
+            x_ext: self.x_ext,
+            u_ext: self.u_ext,
         })
     }
 
@@ -556,23 +600,23 @@ impl PieceTape {
             self.x_ext[c * n..(c + 1) * n].copy_from_slice(x[c]);
             self.u_ext[c * m..(c + 1) * m].copy_from_slice(u[c]);
         }
-        self.eval.eval(&self.tape, &self.x_ext, &self.u_ext, p, t);
+        self.dynamics
+            .jacobians(&self.x_ext, &self.u_ext, p, t, &mut self.out);
     }
 
     /// Value of component `c` of piece `i` after [`PieceTape::eval`].
     pub fn value(&self, i: usize, c: usize) -> f64 {
         let (off, len) = self.pieces[i];
-        self.eval.f()[off + c.min(len.saturating_sub(1))]
+        self.out.f[off + c.min(len.saturating_sub(1))]
     }
 
-    /// Jacobian entry `col` of component `c` of piece `i` (w.r.t. a state or control column).
-    pub fn partial(&self, i: usize, c: usize, control: bool, col: usize) -> f64 {
-        let (off, len) = self.pieces[i];
-        let row = off + c.min(len.saturating_sub(1));
+    /// Jacobian entry `k` (the 4th field of a [`JacEntry`]: its index among the nonzeros of the
+    /// tape's A or B) of a component of a piece, w.r.t. a control or a state.
+    pub fn partial(&self, control: bool, k: usize) -> f64 {
         if control {
-            self.eval.b()[row * self.tape.n_u() + col]
+            self.out.b[k]
         } else {
-            self.eval.a()[row * self.tape.n_x() + col]
+            self.out.a[k]
         }
     }
 

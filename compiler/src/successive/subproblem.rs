@@ -423,7 +423,7 @@ impl Subproblem {
                     cache.values[self.index.value[i][c]] = self.form.tape.value(i, c);
                     let po = self.index.partial[i][c];
                     for (e, &(_, ctrl, _, col)) in entries.iter().enumerate() {
-                        cache.partials[po + e] = self.form.tape.partial(i, c, ctrl, col);
+                        cache.partials[po + e] = self.form.tape.partial(ctrl, col);
                     }
                 }
             }
