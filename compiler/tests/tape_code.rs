@@ -19,8 +19,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use compiler::emit::tape_code::dynamics_module;
+use compiler::emit::tape_code::{dynamics_impl, dynamics_module};
 use compiler::ir::Mission;
+use runtime::foh::{Discretizer, FohSettings, Hold};
 use runtime::tape::{DynamicsEval, DynamicsTape};
 
 mod common;
@@ -439,5 +440,161 @@ fn generated_tapes_match_the_interpreter_and_their_own_finite_differences() {
         }
     }
     assert!(lines.next().is_none(), "one line per query");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The generated 6-DoF dynamics, through `dynamics_impl`, drive the runtime's own FOH
+/// discretizer in a crate that depends on descent-runtime as an emitted crate does (default
+/// features off): its discretization (A, B, C, S, z and the propagated states of every
+/// interval) and its propagation at the mission's initial SCvx reference equal the in-process
+/// discretizer's on the tape within 1e-12 relative (of the entry, or of 1e-6 of the largest
+/// entry for the entries below that, where rounding in sums that cancel dominates).
+#[test]
+fn generated_dynamics_drive_the_runtime_discretizer() {
+    let m = load("szmuk2018_6dof.descent", "Spatial");
+    let prepared = compiler::successive::prepare(&m, &inputs(&m), &Default::default())
+        .unwrap_or_else(|d| panic!("prepares: {d:#?}"));
+    let sub = &prepared.subproblem;
+    let dir = std::env::temp_dir().join(format!("descent-tape-code-rt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("src")).expect("scratch dir");
+    let runtime_path = workspace().join("runtime");
+    std::fs::write(
+        dir.join("Cargo.toml"),
+        format!(
+            "[package]\nname = \"scratch_rt\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\n\
+             [dependencies]\nruntime = {{ package = \"descent-runtime\", path = {:?}, \
+             default-features = false }}\n\n[workspace]\n",
+            runtime_path.display().to_string()
+        ),
+    )
+    .expect("Cargo.toml");
+    let lib = format!(
+        "//! The 6-DoF dynamics as generated code, as the runtime's dynamics.\n\n{}\n{}",
+        dynamics_module(&prepared.dynamics, "six_dof", "The 6-DoF dynamics."),
+        dynamics_impl("six_dof", "SixDof", "runtime")
+    );
+    std::fs::write(dir.join("src/lib.rs"), &lib).expect("lib.rs");
+    std::fs::write(
+        dir.join("src/main.rs"),
+        r#"//! Discretizes at a reference read from stdin (nodes, then x, u, p, sigma as f64 bits).
+
+use std::io::Read;
+
+use runtime::foh::{Discretizer, FohSettings, Hold};
+
+fn main() {
+    let mut text = String::new();
+    std::io::stdin().read_to_string(&mut text).expect("stdin");
+    let mut lines = text.lines();
+    let nodes: usize = lines.next().expect("nodes").parse().expect("a count");
+    let mut read = || -> Vec<f64> {
+        let line = lines.next().expect("a line");
+        line.split_whitespace()
+            .map(|w| f64::from_bits(u64::from_str_radix(w, 16).expect("hex")))
+            .collect()
+    };
+    let (x, u, p, sigma) = (read(), read(), read(), read()[0]);
+    let settings = FohSettings {
+        hold: Hold::FirstOrder,
+        substeps: 10,
+    };
+    let dynamics = scratch_rt::SixDof::default();
+    let mut disc = Discretizer::with_dynamics(dynamics, nodes, settings).expect("discretizer");
+    let mut all = Vec::new();
+    let d = disc.discretize(&x, &u, sigma, &p).expect("discretizes");
+    for k in 0..nodes - 1 {
+        for part in [d.a(k), d.b(k), d.c(k), d.s(k), d.z(k), d.x_next(k)] {
+            all.extend_from_slice(part);
+        }
+    }
+    all.extend_from_slice(disc.propagate(&x, &u, sigma, &p).expect("propagates"));
+    let words: Vec<String> = all.iter().map(|v| format!("{:016x}", v.to_bits())).collect();
+    println!("{}", words.join(" "));
+}
+"#,
+    )
+    .expect("main.rs");
+    let target = workspace().join("target/tape-code-scratch");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    run(
+        Command::new("rustfmt")
+            .args(["--check", "--edition", "2021"])
+            .arg(dir.join("src/lib.rs")),
+        "rustfmt --check of the generated code",
+    );
+    run(
+        Command::new(&cargo)
+            .args(["clippy", "--quiet", "--offline", "--", "-D", "warnings"])
+            .current_dir(&dir)
+            .env("CARGO_TARGET_DIR", &target),
+        "clippy -D warnings on the generated crate",
+    );
+    run(
+        Command::new(&cargo)
+            .args(["build", "--quiet", "--offline"])
+            .current_dir(&dir)
+            .env("CARGO_TARGET_DIR", &target),
+        "building the generated crate",
+    );
+    let hex = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{:016x}", x.to_bits()))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let input = format!(
+        "{}\n{}\n{}\n{}\n{}\n",
+        sub.nodes,
+        hex(&sub.x),
+        hex(&sub.u),
+        hex(&sub.params),
+        hex(&[sub.sigma])
+    );
+    let mut child = Command::new(target.join("debug/scratch_rt"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("the generated binary runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(input.as_bytes())
+        .expect("stdin written");
+    let out = child.wait_with_output().expect("its output");
+    assert!(out.status.success(), "the generated binary failed");
+    let generated: Vec<f64> = String::from_utf8(out.stdout)
+        .expect("utf-8")
+        .split_whitespace()
+        .map(|w| f64::from_bits(u64::from_str_radix(w, 16).expect("hex")))
+        .collect();
+
+    let settings = FohSettings {
+        hold: Hold::FirstOrder,
+        substeps: 10,
+    };
+    let mut disc = Discretizer::new(&prepared.dynamics, sub.nodes, settings).expect("discretizer");
+    let mut expected = Vec::new();
+    let d = disc
+        .discretize(&sub.x, &sub.u, sub.sigma, &sub.params)
+        .expect("discretizes");
+    for k in 0..sub.nodes - 1 {
+        for part in [d.a(k), d.b(k), d.c(k), d.s(k), d.z(k), d.x_next(k)] {
+            expected.extend_from_slice(part);
+        }
+    }
+    expected.extend_from_slice(
+        disc.propagate(&sub.x, &sub.u, sub.sigma, &sub.params)
+            .expect("propagates"),
+    );
+    assert_eq!(generated.len(), expected.len(), "one value per entry");
+    let scale = expected.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for (i, (g, e)) in generated.iter().zip(&expected).enumerate() {
+        assert!(
+            (g - e).abs() <= 1e-12 * e.abs().max(1e-6 * scale),
+            "entry {i}: generated {g:e}, tape {e:e}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -665,3 +665,107 @@ pub fn literal(c: f64) -> String {
     }
     format!("{c:?}")
 }
+
+/// `pub struct {name}`: the functions of module `module` (from [`dynamics_module`]) as the
+/// runtime's `dynamics::Dynamics`, so that an emitted crate runs the runtime's FOH
+/// discretizer (`Discretizer::with_dynamics`) and piece evaluation on the generated code.
+/// `runtime` is the path of the runtime crate in the emitted crate (`runtime` when it depends
+/// on `descent-runtime` under that name). Slices shorter than the dimensions (which the
+/// discretizer rules out before evaluating) give NaN, never a panic.
+pub fn dynamics_impl(module: &str, name: &str, runtime: &str) -> String {
+    format!(
+        r#"/// The generated `{module}` functions as the runtime's dynamics.
+#[derive(Debug, Clone)]
+pub struct {name} {{
+    a_sparsity: Vec<bool>,
+    b_sparsity: Vec<bool>,
+}}
+
+impl Default for {name} {{
+    fn default() -> Self {{
+        let mut a_sparsity = vec![false; {module}::N_X * {module}::N_X];
+        for (i, j) in {module}::A_NONZEROS {{
+            a_sparsity[i * {module}::N_X + j] = true;
+        }}
+        let mut b_sparsity = vec![false; {module}::N_X * {module}::N_U];
+        for (i, j) in {module}::B_NONZEROS {{
+            b_sparsity[i * {module}::N_U + j] = true;
+        }}
+        {name} {{
+            a_sparsity,
+            b_sparsity,
+        }}
+    }}
+}}
+
+impl {runtime}::dynamics::Dynamics for {name} {{
+    fn n_x(&self) -> usize {{
+        {module}::N_X
+    }}
+
+    fn n_u(&self) -> usize {{
+        {module}::N_U
+    }}
+
+    fn n_p(&self) -> usize {{
+        {module}::N_P
+    }}
+
+    fn time_varying(&self) -> bool {{
+        {module}::TIME_VARYING
+    }}
+
+    fn a_sparsity(&self) -> &[bool] {{
+        &self.a_sparsity
+    }}
+
+    fn b_sparsity(&self) -> &[bool] {{
+        &self.b_sparsity
+    }}
+
+    fn f(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, f: &mut [f64]) {{
+        let (Some(x), Some(u), Some(p)) = (x.first_chunk(), u.first_chunk(), p.first_chunk())
+        else {{
+            f.fill(f64::NAN);
+            return;
+        }};
+        let mut values = [0.0; {module}::N_X];
+        {module}::f(x, u, p, t, &mut values);
+        for (d, v) in f.iter_mut().zip(values) {{
+            *d = v;
+        }}
+    }}
+
+    fn jacobians(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        t: f64,
+        out: &mut {runtime}::dynamics::Jacobians,
+    ) {{
+        let (Some(x), Some(u), Some(p)) = (x.first_chunk(), u.first_chunk(), p.first_chunk())
+        else {{
+            for v in [&mut out.f, &mut out.a, &mut out.b, &mut out.f_t] {{
+                v.fill(f64::NAN);
+            }}
+            return;
+        }};
+        let mut j = {module}::Jacobians::ZERO;
+        {module}::jacobians(x, u, p, t, &mut j);
+        let pairs: [(&mut Vec<f64>, &[f64]); 4] = [
+            (&mut out.f, &j.f),
+            (&mut out.a, &j.a),
+            (&mut out.b, &j.b),
+            (&mut out.f_t, &j.f_t),
+        ];
+        for (dst, src) in pairs {{
+            for (d, &v) in dst.iter_mut().zip(src) {{
+                *d = v;
+            }}
+        }}
+    }}
+}}
+"#
+    )
+}
