@@ -49,8 +49,8 @@ pub use propagate::{propagate, Hold, PropagateError, PropagateOptions, Propagati
 pub use scvx::{IterationRecord, ScvxOutcome, ScvxSettings, ScvxStatus, StepInfo, Subproblem};
 pub use search::{minimize_continuous, minimize_integer, SearchError, SearchResult};
 pub use solver::{
-    solve_once, SettingError, SettingKind, Settings, Solution, Solver, SolverError, Status,
-    UnknownSetting, FIXED_SETTINGS,
+    solve_once, DirectSolveMethod, SettingError, SettingKind, Settings, Solution, Solver,
+    SolverError, Status, UnknownSetting, FIXED_SETTINGS,
 };
 pub use sparse::{Pattern, SparseError, TripletBuilder};
 pub use trajectory::{

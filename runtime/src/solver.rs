@@ -189,6 +189,36 @@ pub enum SettingKind {
     Integer,
     /// On or off (1 or 0).
     Flag,
+    /// One of the named options (written as a name, stored as its index).
+    Choice(&'static [&'static str]),
+}
+
+/// Clarabel's direct solver of the KKT systems (its `direct_solve_method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DirectSolveMethod {
+    /// QDLDL, Clarabel's built-in sparse LDLᵀ.
+    #[default]
+    Qdldl,
+    /// faer's supernodal sparse LDLᵀ (Clarabel's `faer-sparse` feature; runtime's feature of
+    /// the same name, on by default).
+    Faer,
+}
+
+impl DirectSolveMethod {
+    /// The names `solver { direct_solve_method = … }` takes, in index order.
+    pub const NAMES: &'static [&'static str] = &["qdldl", "faer"];
+
+    /// Clarabel's name of the method.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The method of index `i` in [`DirectSolveMethod::NAMES`].
+    pub fn from_index(i: usize) -> Option<DirectSolveMethod> {
+        [DirectSolveMethod::Qdldl, DirectSolveMethod::Faer]
+            .get(i)
+            .copied()
+    }
 }
 
 /// Clarabel settings that are deliberately not settings here, with the reason: the checker
@@ -204,10 +234,6 @@ pub const FIXED_SETTINGS: &[(&str, &str)] = &[
     ),
     (
         "direct_kkt_solver",
-        "the KKT solver is always Clarabel's built-in direct solver",
-    ),
-    (
-        "direct_solve_method",
         "the KKT solver is always Clarabel's built-in direct solver",
     ),
     (
@@ -261,6 +287,8 @@ macro_rules! settings {
             $(#[doc = $rdoc] pub $rname: f64,)*
             $(#[doc = $idoc] pub $iname: u32,)*
             $(#[doc = $bdoc] pub $bname: bool,)*
+            /// Clarabel's direct KKT solver (default QDLDL; see docs/performance.md).
+            pub direct_solve_method: DirectSolveMethod,
         }
 
         impl Default for Settings {
@@ -269,6 +297,7 @@ macro_rules! settings {
                     $($rname: $rdef,)*
                     $($iname: $idef,)*
                     $($bname: $bdef,)*
+                    direct_solve_method: DirectSolveMethod::default(),
                 }
             }
         }
@@ -276,7 +305,10 @@ macro_rules! settings {
         impl Settings {
             /// Every key [`Settings::apply`] accepts, in declaration order.
             pub fn known_keys() -> &'static [&'static str] {
-                &[$(stringify!($rname),)* $(stringify!($iname),)* $(stringify!($bname),)*]
+                &[
+                    $(stringify!($rname),)* $(stringify!($iname),)* $(stringify!($bname),)*
+                    "direct_solve_method",
+                ]
             }
 
             /// Every key with the kind of value it takes: the one list the checker reads
@@ -286,6 +318,7 @@ macro_rules! settings {
                     $((stringify!($rname), SettingKind::Real),)*
                     $((stringify!($iname), SettingKind::Integer),)*
                     $((stringify!($bname), SettingKind::Flag),)*
+                    ("direct_solve_method", SettingKind::Choice(DirectSolveMethod::NAMES)),
                 ]
             }
 
@@ -324,6 +357,13 @@ macro_rules! settings {
                             return Err(bad("0 (off) or 1 (on)"));
                         }
                     })*
+                    "direct_solve_method" => {
+                        let method = (value.is_finite() && value.fract() == 0.0 && value >= 0.0)
+                            .then(|| DirectSolveMethod::from_index(value as usize))
+                            .flatten();
+                        self.direct_solve_method =
+                            method.ok_or_else(|| bad("`qdldl` or `faer`"))?;
+                    }
                     _ => return Err(SettingError::Unknown { name: name.to_string() }),
                 }
                 Ok(())
@@ -334,6 +374,7 @@ macro_rules! settings {
                     $($rname: self.$rname,)*
                     $($iname: self.$iname,)*
                     $($bname: self.$bname,)*
+                    direct_solve_method: self.direct_solve_method.name().to_string(),
                     presolve_enable: false,
                     input_sparse_dropzeros: false,
                     ..cs::DefaultSettings::default()
@@ -770,6 +811,51 @@ mod tests {
         assert!((sol.x[0] + 0.5).abs() < 1e-5 && (sol.x[1] - 0.5).abs() < 1e-5);
     }
 
+    /// `direct_solve_method`: faer solves the tiny SOCP to the closed form 7/√2 too (with the
+    /// `faer-sparse` feature; without it Clarabel refuses the setting); the key takes the
+    /// index of a name and nothing else.
+    #[test]
+    fn faer_direct_solver_is_a_setting() {
+        let mut settings = Settings::default();
+        assert_eq!(settings.direct_solve_method, DirectSolveMethod::Qdldl);
+        settings.apply("direct_solve_method", 1.0).unwrap();
+        assert_eq!(settings.direct_solve_method, DirectSolveMethod::Faer);
+        for bad in [2.0, 0.5, -1.0, f64::NAN] {
+            assert!(matches!(
+                Settings::default().apply("direct_solve_method", bad),
+                Err(SettingError::BadValue { .. })
+            ));
+        }
+        let a = csc(
+            4,
+            3,
+            &[
+                (0, 0, 1.0),
+                (0, 1, 1.0),
+                (1, 2, -1.0),
+                (2, 0, -1.0),
+                (3, 1, -1.0),
+            ],
+        );
+        let p = program(
+            3,
+            empty_p(3),
+            vec![0.0, 0.0, 1.0],
+            a,
+            vec![0.0, 0.0, -3.0, -4.0],
+            vec![Cone::Zero(1), Cone::SecondOrder(3)],
+        );
+        let result = solve_once(&p, &settings);
+        if cfg!(feature = "faer-sparse") {
+            let sol = result.unwrap();
+            assert_eq!(sol.status, Status::Optimal);
+            let want = 7.0 / 2f64.sqrt();
+            assert!((sol.objective - want).abs() < 1e-6, "{}", sol.objective);
+        } else {
+            assert!(matches!(result, Err(SolverError::BadSettings(_))));
+        }
+    }
+
     /// A QP: min ½(x² + y²) − x s.t. y ≥ 1: optimum (1, 1), value −½ + ½ = 0.
     #[test]
     fn tiny_qp_uses_p() {
@@ -1041,7 +1127,7 @@ mod tests {
                 k if k.contains("enable") => 1.0,
                 "max_iter" => 200.0,
                 "equilibrate_max_iter" | "iterative_refinement_max_iter" => 10.0,
-                "max_threads" => 0.0,
+                "max_threads" | "direct_solve_method" => 0.0,
                 _ => 1e-3,
             };
             t.apply(key, v).unwrap_or_else(|e| panic!("{key}: {e}"));

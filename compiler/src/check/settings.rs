@@ -500,6 +500,36 @@ impl Checker<'_> {
                     ),
                 },
                 SettingKind::Integer => self.solver_number(file, key, &f.value, Dim::NONE),
+                // `direct_solve_method = faer`: a name, stored as its index.
+                SettingKind::Choice(options) => {
+                    let name = match &f.value.kind {
+                        ExprKind::Name(n) => Some(n.name.as_str()),
+                        _ => None,
+                    };
+                    match name.and_then(|n| options.iter().position(|o| *o == n)) {
+                        Some(i) => Some(i as f64),
+                        None => {
+                            let list: Vec<String> =
+                                options.iter().map(|o| format!("`{o}`")).collect();
+                            let mut d = Diagnostic::error(
+                                "E0311",
+                                format!("`{key}` must be {}", list.join(" or ")),
+                                f.value.span,
+                            )
+                            .with_label(if name.is_some() {
+                                "unknown option"
+                            } else {
+                                "not a name"
+                            });
+                            if let Some(s) = name.and_then(|o| suggest(o, options.iter().copied()))
+                            {
+                                d = d.with_help(format!("did you mean `{s}`?"));
+                            }
+                            self.err(d);
+                            None
+                        }
+                    }
+                }
                 // `time_limit = 5 s`; a bare number is read as seconds.
                 SettingKind::Real if key == "time_limit" => {
                     let bare = matches!(&f.value.kind, ExprKind::Number { unit: None, .. });

@@ -1307,6 +1307,7 @@ fn every_solver_key_check_accepts_the_runtime_accepts_and_the_rest_are_e0211_on_
     for (key, kind) in runtime::Settings::keys() {
         let value = match (key, kind) {
             (_, runtime::SettingKind::Flag) => "true",
+            (_, runtime::SettingKind::Choice(options)) => options[options.len() - 1],
             (&"time_limit", _) => "5 s",
             (&"max_threads", _) => "0",
             (_, runtime::SettingKind::Integer) => "10",
