@@ -39,6 +39,7 @@ pub mod closed_loop;
 pub mod codes;
 pub mod convexify;
 pub mod discretize;
+pub mod emit;
 pub mod eval;
 pub mod lower;
 pub mod render;

@@ -1,0 +1,543 @@
+//! IR expressions → straight-line Rust: the code an emitted solver crate runs where the
+//! compiler evaluates the IR (`crate::eval`), with no interpreter at run time.
+//!
+//! A generated function reads the model's states, controls and the mission's inputs as flat
+//! SI slices (each variable's entries row-major, in declaration order: [`Layout`]), `t` and
+//! `tf`, and writes the entries of its expressions into `out`. Every tensor is scalarized at
+//! generation time: one `let` per computed entry, constants folded in as literals, shared
+//! subexpressions (the arena is hash-consed) computed once. The arithmetic is `eval.rs`'s,
+//! operation for operation and in the same order (sums left to right, `dcm` and `rotate` with
+//! its formulas), so a generated function gives the evaluator's values exactly (IEEE equality;
+//! `tests/emit_expr.rs` compiles the functions of every shipped mission and compares).
+//!
+//! Not generated (an [`ExprCodeError`] that names the node): `initial`, `final`, `integral`
+//! and `rate` (they need the trajectory, not one node), `inv` of a non-constant matrix, and
+//! table calls (an emitted crate will read them through `runtime::table`).
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+
+use crate::eval::eval_const;
+use crate::ir::{BinaryOp, ExprArena, ExprId, Mission, Node, Shape, UnaryOp};
+
+/// Where each variable's entries start in the flat slices a generated function reads.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Layout {
+    pub states: Vec<usize>,
+    pub controls: Vec<usize>,
+    pub inputs: Vec<usize>,
+}
+
+fn offsets(lens: impl Iterator<Item = usize>) -> Vec<usize> {
+    let mut at = 0;
+    lens.map(|n| {
+        let o = at;
+        at += n;
+        o
+    })
+    .collect()
+}
+
+impl Layout {
+    /// The mission's variables in declaration order.
+    pub fn of(mission: &Mission) -> Layout {
+        Layout {
+            states: offsets(mission.model.states.iter().map(|v| v.shape.len())),
+            controls: offsets(mission.model.controls.iter().map(|v| v.shape.len())),
+            inputs: offsets(mission.inputs.iter().map(|v| v.value.shape.len())),
+        }
+    }
+}
+
+/// An expression the generator does not turn into code.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ExprCodeError {
+    pub node: ExprId,
+    pub what: String,
+}
+
+impl std::fmt::Display for ExprCodeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.what)
+    }
+}
+
+/// A Rust `f64` literal for `x` (non-finite values by name; negative ones in parentheses, so
+/// that the literal can stand anywhere in an expression).
+pub fn literal(x: f64) -> String {
+    if x.is_nan() {
+        "f64::NAN".into()
+    } else if x == f64::INFINITY {
+        "f64::INFINITY".into()
+    } else if x == f64::NEG_INFINITY {
+        "f64::NEG_INFINITY".into()
+    } else if x.is_sign_negative() {
+        format!("({x:?}_f64)")
+    } else {
+        format!("{x:?}_f64")
+    }
+}
+
+/// Which of a generated function's arguments its body reads (the others are named `_x`).
+#[derive(Debug, Clone, Copy, Default)]
+struct Used {
+    states: bool,
+    controls: bool,
+    inputs: bool,
+    t: bool,
+    tf: bool,
+}
+
+/// Generates the body of one function: `let` lines and, per expression, its entries.
+struct Gen<'a> {
+    arena: &'a ExprArena,
+    layout: &'a Layout,
+    memo: HashMap<ExprId, Vec<String>>,
+    /// `let` lines in order: (local, value).
+    lets: Vec<(String, String)>,
+    next: usize,
+    used: Used,
+}
+
+impl Gen<'_> {
+    fn bind(&mut self, value: String) -> String {
+        let name = format!("v{}", self.next);
+        self.next += 1;
+        self.lets.push((name.clone(), value));
+        name
+    }
+
+    fn err(id: ExprId, what: &str) -> ExprCodeError {
+        ExprCodeError {
+            node: id,
+            what: what.to_string(),
+        }
+    }
+
+    /// The entries of `id`: atoms (a literal, a slice entry or a local), row-major.
+    fn entries(&mut self, id: ExprId) -> Result<Vec<String>, ExprCodeError> {
+        if let Some(v) = self.memo.get(&id) {
+            return Ok(v.clone());
+        }
+        let v = self.compute(id)?;
+        self.memo.insert(id, v.clone());
+        Ok(v)
+    }
+
+    fn slot(
+        base: &str,
+        offset: Option<&usize>,
+        len: usize,
+        id: ExprId,
+    ) -> Result<Vec<String>, ExprCodeError> {
+        let o = *offset.ok_or_else(|| Self::err(id, "a variable outside the layout"))?;
+        Ok((0..len).map(|k| format!("{base}[{}]", o + k)).collect())
+    }
+
+    fn compute(&mut self, id: ExprId) -> Result<Vec<String>, ExprCodeError> {
+        let arena = self.arena;
+        let shape = arena.shape(id);
+        Ok(match arena.node(id) {
+            Node::Const(t) => t.data.iter().map(|&x| literal(x)).collect(),
+            Node::Input(i) => {
+                self.used.inputs = true;
+                Self::slot("p", self.layout.inputs.get(*i), shape.len(), id)?
+            }
+            Node::State(i) => {
+                self.used.states = true;
+                Self::slot("s", self.layout.states.get(*i), shape.len(), id)?
+            }
+            Node::Control(i) => {
+                self.used.controls = true;
+                Self::slot("c", self.layout.controls.get(*i), shape.len(), id)?
+            }
+            Node::Time => {
+                self.used.t = true;
+                vec!["t".into()]
+            }
+            Node::FinalTime => {
+                self.used.tf = true;
+                vec!["tf".into()]
+            }
+            Node::NormalizedTime => {
+                self.used.t = true;
+                self.used.tf = true;
+                vec![self.bind("if tf != 0.0 { t / tf } else { 0.0 }".into())]
+            }
+            Node::Unary(op, a) => self.unary(id, *op, *a)?,
+            Node::Binary(op, a, b) => self.binary(id, *op, *a, *b)?,
+            Node::Select(a, ix) => {
+                let a = self.entries(*a)?;
+                ix.iter()
+                    .map(|&i| {
+                        a.get(i)
+                            .cloned()
+                            .ok_or_else(|| Self::err(id, "an index out of range"))
+                    })
+                    .collect::<Result<_, _>>()?
+            }
+            // Scalars stack into a vector, vectors into a row-major matrix: the entries in order.
+            Node::Stack(items) => {
+                let mut out = Vec::new();
+                for &e in items {
+                    out.extend(self.entries(e)?);
+                }
+                out
+            }
+            Node::Table(t, _) => {
+                return Err(Self::err(
+                    id,
+                    &format!(
+                        "the call of table `{}` (tables are not generated yet)",
+                        t.name
+                    ),
+                ))
+            }
+            Node::Initial(_) | Node::Final(_) | Node::Integral(_) | Node::Rate(_) => {
+                return Err(Self::err(
+                    id,
+                    "`initial`, `final`, `integral` or `rate` (they need the trajectory)",
+                ))
+            }
+        })
+    }
+
+    fn map(&mut self, a: &[String], f: impl Fn(&str) -> String) -> Vec<String> {
+        a.iter().map(|x| self.bind(f(x))).collect()
+    }
+
+    fn unary(
+        &mut self,
+        id: ExprId,
+        op: UnaryOp,
+        a_id: ExprId,
+    ) -> Result<Vec<String>, ExprCodeError> {
+        let a_shape = self.arena.shape(a_id);
+        if op == UnaryOp::Inv {
+            // The checker allows `inv` of constants only: folded here.
+            let t = eval_const(self.arena, id)
+                .ok_or_else(|| Self::err(id, "`inv` of a matrix that is not constant"))?;
+            return Ok(t.data.iter().map(|&x| literal(x)).collect());
+        }
+        let a = self.entries(a_id)?;
+        Ok(match op {
+            UnaryOp::Neg => self.map(&a, |x| format!("-{x}")),
+            UnaryOp::Norm => {
+                let sum = sum(a.iter().map(|x| format!("{x} * {x}")));
+                vec![self.bind(format!("({sum}).sqrt()"))]
+            }
+            UnaryOp::Abs => self.map(&a, |x| format!("{x}.abs()")),
+            UnaryOp::Sqrt => self.map(&a, |x| format!("{x}.sqrt()")),
+            UnaryOp::Exp => self.map(&a, |x| format!("{x}.exp()")),
+            UnaryOp::Ln => self.map(&a, |x| format!("{x}.ln()")),
+            UnaryOp::Sin => self.map(&a, |x| format!("{x}.sin()")),
+            UnaryOp::Cos => self.map(&a, |x| format!("{x}.cos()")),
+            UnaryOp::Tan => self.map(&a, |x| format!("{x}.tan()")),
+            UnaryOp::Asin => self.map(&a, |x| format!("{x}.asin()")),
+            UnaryOp::Acos => self.map(&a, |x| format!("{x}.acos()")),
+            UnaryOp::Transpose => match a_shape {
+                Shape::Matrix(r, c) => {
+                    let mut out = vec![String::new(); r * c];
+                    for i in 0..r {
+                        for j in 0..c {
+                            out[j * r + i] = a[i * c + j].clone();
+                        }
+                    }
+                    out
+                }
+                _ => a,
+            },
+            UnaryOp::Skew => {
+                let [x, y, z] =
+                    three(&a).ok_or_else(|| Self::err(id, "`skew` of a non-3-vector"))?;
+                let nz = self.bind(format!("-{z}"));
+                let ny = self.bind(format!("-{y}"));
+                let nx = self.bind(format!("-{x}"));
+                let zero = "0.0".to_string();
+                vec![
+                    zero.clone(),
+                    nz,
+                    y.clone(),
+                    z.clone(),
+                    zero.clone(),
+                    nx,
+                    ny,
+                    x.clone(),
+                    zero,
+                ]
+            }
+            UnaryOp::Dcm => {
+                if a.len() != 4 {
+                    return Err(Self::err(id, "`dcm` of a non-quaternion"));
+                }
+                self.dcm(&a)
+            }
+            UnaryOp::Omega => {
+                let [x, y, z] =
+                    three(&a).ok_or_else(|| Self::err(id, "`omega` of a non-3-vector"))?;
+                let n = |g: &mut Self, v: &str| g.bind(format!("-{v}"));
+                let (nx, ny, nz) = (n(self, x), n(self, y), n(self, z));
+                let zero = "0.0".to_string();
+                vec![
+                    zero.clone(),
+                    nx.clone(),
+                    ny.clone(),
+                    nz.clone(),
+                    x.clone(),
+                    zero.clone(),
+                    z.clone(),
+                    ny,
+                    y.clone(),
+                    nz,
+                    zero.clone(),
+                    x.clone(),
+                    z.clone(),
+                    y.clone(),
+                    nx,
+                    zero,
+                ]
+            }
+            UnaryOp::Inv => Vec::new(),
+        })
+    }
+
+    /// `eval::dcm` entry by entry (row-major).
+    fn dcm(&mut self, q: &[String]) -> Vec<String> {
+        let (w, x, y, z) = (&q[0], &q[1], &q[2], &q[3]);
+        let formulas = [
+            format!("1.0 - 2.0 * ({y} * {y} + {z} * {z})"),
+            format!("2.0 * ({x} * {y} - {w} * {z})"),
+            format!("2.0 * ({x} * {z} + {w} * {y})"),
+            format!("2.0 * ({x} * {y} + {w} * {z})"),
+            format!("1.0 - 2.0 * ({x} * {x} + {z} * {z})"),
+            format!("2.0 * ({y} * {z} - {w} * {x})"),
+            format!("2.0 * ({x} * {z} - {w} * {y})"),
+            format!("2.0 * ({y} * {z} + {w} * {x})"),
+            format!("1.0 - 2.0 * ({x} * {x} + {y} * {y})"),
+        ];
+        formulas.into_iter().map(|f| self.bind(f)).collect()
+    }
+
+    /// Element-wise with a scalar broadcast on either side (`eval::zip`).
+    fn zip(
+        &mut self,
+        id: ExprId,
+        (sa, a): (Shape, &[String]),
+        (sb, b): (Shape, &[String]),
+        f: impl Fn(&str, &str) -> String,
+    ) -> Result<Vec<String>, ExprCodeError> {
+        if sa == sb && a.len() == b.len() {
+            Ok(a.iter().zip(b).map(|(x, y)| self.bind(f(x, y))).collect())
+        } else if sb == Shape::Scalar && b.len() == 1 {
+            Ok(a.iter().map(|x| self.bind(f(x, &b[0]))).collect())
+        } else if sa == Shape::Scalar && a.len() == 1 {
+            Ok(b.iter().map(|y| self.bind(f(&a[0], y))).collect())
+        } else {
+            Err(Self::err(id, "mismatched shapes"))
+        }
+    }
+
+    fn binary(
+        &mut self,
+        id: ExprId,
+        op: BinaryOp,
+        a_id: ExprId,
+        b_id: ExprId,
+    ) -> Result<Vec<String>, ExprCodeError> {
+        let (sa, sb) = (self.arena.shape(a_id), self.arena.shape(b_id));
+        let a = self.entries(a_id)?;
+        let b = self.entries(b_id)?;
+        let (x, y) = ((sa, a.as_slice()), (sb, b.as_slice()));
+        Ok(match op {
+            BinaryOp::Add => self.zip(id, x, y, |x, y| format!("{x} + {y}"))?,
+            BinaryOp::Sub => self.zip(id, x, y, |x, y| format!("{x} - {y}"))?,
+            BinaryOp::Div => self.zip(id, x, y, |x, y| format!("{x} / {y}"))?,
+            BinaryOp::Pow => self.zip(id, x, y, |x, y| format!("{x}.powf({y})"))?,
+            BinaryOp::Min => self.zip(id, x, y, |x, y| format!("{x}.min({y})"))?,
+            BinaryOp::Max => self.zip(id, x, y, |x, y| format!("{x}.max({y})"))?,
+            BinaryOp::Atan2 => self.zip(id, x, y, |x, y| format!("{x}.atan2({y})"))?,
+            BinaryOp::Mul => self.multiply(id, sa, sb, &a, &b)?,
+            BinaryOp::Dot => {
+                if a.len() != b.len() {
+                    return Err(Self::err(id, "`dot` of different lengths"));
+                }
+                vec![self.bind(sum(a.iter().zip(&b).map(|(x, y)| format!("{x} * {y}"))))]
+            }
+            BinaryOp::Cross => {
+                let [a1, a2, a3] =
+                    three(&a).ok_or_else(|| Self::err(id, "`cross` of non-3-vectors"))?;
+                let [b1, b2, b3] =
+                    three(&b).ok_or_else(|| Self::err(id, "`cross` of non-3-vectors"))?;
+                vec![
+                    self.bind(format!("{a2} * {b3} - {a3} * {b2}")),
+                    self.bind(format!("{a3} * {b1} - {a1} * {b3}")),
+                    self.bind(format!("{a1} * {b2} - {a2} * {b1}")),
+                ]
+            }
+            BinaryOp::Rotate => {
+                if a.len() != 4 || b.len() != 3 {
+                    return Err(Self::err(id, "`rotate` needs a quaternion and a 3-vector"));
+                }
+                let r = self.dcm(&a);
+                (0..3)
+                    .map(|i| {
+                        self.bind(format!(
+                            "{} * {} + {} * {} + {} * {}",
+                            r[3 * i],
+                            b[0],
+                            r[3 * i + 1],
+                            b[1],
+                            r[3 * i + 2],
+                            b[2]
+                        ))
+                    })
+                    .collect()
+            }
+        })
+    }
+
+    /// `eval::multiply`: a scalar on either side, matrix·vector, matrix·matrix.
+    fn multiply(
+        &mut self,
+        id: ExprId,
+        sa: Shape,
+        sb: Shape,
+        a: &[String],
+        b: &[String],
+    ) -> Result<Vec<String>, ExprCodeError> {
+        if sa == Shape::Scalar || sb == Shape::Scalar {
+            return self.zip(id, (sa, a), (sb, b), |x, y| format!("{x} * {y}"));
+        }
+        match (sa, sb) {
+            (Shape::Matrix(r, k), Shape::Vector(n)) if k == n => Ok((0..r)
+                .map(|i| self.bind(sum((0..k).map(|j| format!("{} * {}", a[i * k + j], b[j])))))
+                .collect()),
+            (Shape::Matrix(r, k), Shape::Matrix(k2, c)) if k == k2 => {
+                let mut out = Vec::with_capacity(r * c);
+                for i in 0..r {
+                    for j in 0..c {
+                        out.push(self.bind(sum(
+                            (0..k).map(|l| format!("{} * {}", a[i * k + l], b[l * c + j])),
+                        )));
+                    }
+                }
+                Ok(out)
+            }
+            _ => Err(Self::err(id, "mismatched shapes in `*`")),
+        }
+    }
+}
+
+fn three(a: &[String]) -> Option<[&String; 3]> {
+    match a {
+        [x, y, z] => Some([x, y, z]),
+        _ => None,
+    }
+}
+
+/// `t1 + t2 + …` left to right, as `Iterator::sum` adds (its start, −0.0, changes no sum but an
+/// all-negative-zero one's sign); `0.0` for no terms.
+fn sum(terms: impl Iterator<Item = String>) -> String {
+    let terms: Vec<String> = terms.collect();
+    if terms.is_empty() {
+        "0.0".into()
+    } else {
+        terms.join(" + ")
+    }
+}
+
+/// The locals `v0`, `v1`, … that `text` reads.
+fn locals(text: &str) -> impl Iterator<Item = &str> + '_ {
+    text.split(|ch: char| !(ch.is_ascii_alphanumeric() || ch == '_'))
+        .filter(|w| w.len() > 1 && w.starts_with('v') && w[1..].bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// The `let`s the outputs need (a selection from a vector leaves other entries unread).
+fn live<'a>(lets: &'a [(String, String)], outs: &[String]) -> Vec<&'a (String, String)> {
+    let mut needed: std::collections::HashSet<&str> = outs.iter().flat_map(|o| locals(o)).collect();
+    let mut kept = Vec::new();
+    for l in lets.iter().rev() {
+        if needed.contains(l.0.as_str()) {
+            needed.extend(locals(&l.1));
+            kept.push(l);
+        }
+    }
+    kept.reverse();
+    kept
+}
+
+/// One generated function: `pub fn NAME(s: &[f64], c: &[f64], p: &[f64], t: f64, tf: f64,
+/// out: &mut [f64])` writing the entries of `roots`, one after another, into `out` (whose
+/// length must be [`entries`]`(roots)`; a shorter `out` is left partly unwritten, never
+/// indexed out of bounds).
+pub fn function(
+    mission: &Mission,
+    layout: &Layout,
+    name: &str,
+    doc: &str,
+    roots: &[ExprId],
+) -> Result<String, ExprCodeError> {
+    let mut g = Gen {
+        arena: &mission.exprs,
+        layout,
+        memo: HashMap::new(),
+        lets: Vec::new(),
+        next: 0,
+        used: Used::default(),
+    };
+    let mut outs = Vec::new();
+    for &r in roots {
+        outs.extend(g.entries(r)?);
+    }
+    let mut code = String::new();
+    for line in doc.lines() {
+        let _ = writeln!(code, "/// {line}");
+    }
+    let arg = |used: bool, n: &str| if used { n.to_string() } else { format!("_{n}") };
+    let _ = writeln!(
+        code,
+        "pub fn {name}({}: &[f64], {}: &[f64], {}: &[f64], {}: f64, {}: f64, out: &mut [f64]) {{",
+        arg(g.used.states, "s"),
+        arg(g.used.controls, "c"),
+        arg(g.used.inputs, "p"),
+        arg(g.used.t, "t"),
+        arg(g.used.tf, "tf"),
+    );
+    for (name, value) in live(&g.lets, &outs) {
+        let _ = writeln!(code, "    let {name}: f64 = {value};");
+    }
+    if outs.is_empty() {
+        code.push_str("    let _ = out;\n}\n");
+    } else {
+        let _ = writeln!(
+            code,
+            "    for (o, v) in out.iter_mut().zip([{}]) {{\n        *o = v;\n    }}\n}}",
+            outs.join(", ")
+        );
+    }
+    Ok(code)
+}
+
+/// How many `f64` a function of `roots` writes.
+pub fn entries(mission: &Mission, roots: &[ExprId]) -> usize {
+    roots.iter().map(|&r| mission.exprs.shape(r).len()).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unread_lets_are_dropped() {
+        let lets = vec![
+            ("v0".to_string(), "s[0] - 1.0_f64".to_string()),
+            ("v1".to_string(), "s[1]".to_string()),
+            ("v2".to_string(), "v0 * 2.0_f64".to_string()),
+        ];
+        let kept: Vec<&str> = live(&lets, &["v2".to_string()])
+            .iter()
+            .map(|l| l.0.as_str())
+            .collect();
+        assert_eq!(kept, ["v0", "v2"]);
+    }
+}
