@@ -4,7 +4,8 @@
 //! sides of every constraint, every objective and output that needs no trajectory) becomes a
 //! generated function; the functions and a `main` that calls them at seeded random points are
 //! compiled with `rustc` (std only, no crates) and run, and every entry must equal
-//! `compiler::eval::eval` at the same point: IEEE equality (`==`, or both NaN), since the
+//! the evaluator (`endpoint::eval_at`, which reads `initial`/`final` from the trajectory) at
+//! the same point: IEEE equality (`==`, or both NaN), since the
 //! generated code repeats the evaluator's operations in its order. This is a check against an
 //! independent implementation of the same semantics (the interpreter), not against itself.
 
@@ -12,8 +13,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use compiler::emit::expr::{entries, function, literal, Layout};
-use compiler::eval::{eval, Point};
+use compiler::convexify::deps;
+use compiler::convexify::endpoint::{eval_at, Nodes};
+use compiler::emit::expr::{entries, function, literal, Layout, POINT};
 use compiler::ir::{ConstraintExpr, ExprId, Mission, Tensor};
 
 const POINTS: usize = 6;
@@ -40,11 +42,12 @@ impl Lcg {
     }
 }
 
+/// Three nodes (first, current, last) of a made-up trajectory.
 struct Sample {
-    states: Vec<Tensor>,
-    controls: Vec<Tensor>,
+    states: Vec<Vec<Tensor>>,
+    controls: Vec<Vec<Tensor>>,
+    times: Vec<f64>,
     inputs: Vec<Tensor>,
-    t: f64,
     tf: f64,
 }
 
@@ -65,7 +68,7 @@ fn flat(ts: &[Tensor]) -> String {
     format!("&[{}]", v.join(", "))
 }
 
-/// The expressions of one mission that need one node only (others are the trajectory's).
+/// The expressions of one mission (those with `integral` or `rate` are not generated).
 fn roots(m: &Mission) -> Vec<ExprId> {
     let mut r: Vec<ExprId> = m.model.dynamics.clone();
     for c in &m.constraints {
@@ -92,7 +95,7 @@ fn mission_files() -> Vec<PathBuf> {
 
 #[test]
 fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
-    let mut code = String::from("#![allow(unused_parens, clippy::all)]\n\n");
+    let mut code = format!("{POINT}\n");
     let mut main = String::from("fn main() {\n    let mut out = [0.0f64; 64];\n");
     // (mission, root, expected entries per point)
     let mut expected: Vec<Vec<Vec<f64>>> = Vec::new();
@@ -106,13 +109,21 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
     for program in &programs {
         for m in &program.ir.missions {
             let layout = Layout::of(m);
+            let dps = deps::all(&m.exprs);
             let samples: Vec<Sample> = (0..POINTS)
-                .map(|_| Sample {
-                    states: tensors(m.model.states.iter().map(|v| v.shape), &mut g),
-                    controls: tensors(m.model.controls.iter().map(|v| v.shape), &mut g),
-                    inputs: tensors(m.inputs.iter().map(|v| v.value.shape), &mut g),
-                    t: 3.0 * g.next(),
-                    tf: 3.0 + 3.0 * g.next(),
+                .map(|_| {
+                    let tf = 3.0 + 3.0 * g.next();
+                    Sample {
+                        states: (0..3)
+                            .map(|_| tensors(m.model.states.iter().map(|v| v.shape), &mut g))
+                            .collect(),
+                        controls: (0..3)
+                            .map(|_| tensors(m.model.controls.iter().map(|v| v.shape), &mut g))
+                            .collect(),
+                        times: vec![0.0, tf * g.next(), tf],
+                        inputs: tensors(m.inputs.iter().map(|v| v.value.shape), &mut g),
+                        tf,
+                    }
                 })
                 .collect();
             for (ri, &root) in roots(m).iter().enumerate() {
@@ -138,24 +149,32 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                 code.push('\n');
                 let mut values = Vec::new();
                 for s in &samples {
-                    let at = Point {
+                    let nodes = Nodes {
                         states: &s.states,
                         controls: &s.controls,
-                        t: s.t,
+                        times: &s.times,
                         tf: s.tf,
                         inputs: &s.inputs,
                     };
-                    let v = eval(&m.exprs, root, &at).expect("evaluates");
+                    let v = eval_at(&m.exprs, &dps, root, &nodes, 1).expect("evaluates");
                     assert_eq!(v.data.len(), len);
                     values.push(v.data);
+                    let node = |k: usize| {
+                        format!(
+                            "Node {{ s: {}, c: {}, t: {} }}",
+                            flat(&s.states[k]),
+                            flat(&s.controls[k]),
+                            literal(s.times[k])
+                        )
+                    };
                     let _ = writeln!(
                         main,
-                        "    {name}({}, {}, {}, {}, {}, &mut out[..{len}]);\n    \
+                        "    {name}(&Point {{ now: {}, first: {}, last: {}, p: {}, tf: {} }}, &mut out[..{len}]);\n    \
                          println!(\"{{}}\", out[..{len}].iter().map(|x| format!(\"{{:016x}}\", x.to_bits())).collect::<Vec<_>>().join(\" \"));",
-                        flat(&s.states),
-                        flat(&s.controls),
+                        node(1),
+                        node(0),
+                        node(2),
                         flat(&s.inputs),
-                        literal(s.t),
                         literal(s.tf),
                     );
                 }
@@ -166,7 +185,7 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
     main.push_str("}\n");
     code.push_str(&main);
     assert!(dynamics >= 40, "only {dynamics} der equations generated");
-    assert!(expected.len() >= 150, "only {} functions", expected.len());
+    assert!(expected.len() >= 300, "only {} functions", expected.len());
 
     let dir = std::env::temp_dir().join(format!("descent-emit-expr-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

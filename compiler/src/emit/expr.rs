@@ -1,18 +1,20 @@
 //! IR expressions → straight-line Rust: the code an emitted solver crate runs where the
 //! compiler evaluates the IR (`crate::eval`), with no interpreter at run time.
 //!
-//! A generated function reads the model's states, controls and the mission's inputs as flat
-//! SI slices (each variable's entries row-major, in declaration order: [`Layout`]), `t` and
-//! `tf`, and writes the entries of its expressions into `out`. Every tensor is scalarized at
+//! A generated function reads a [`POINT`]: the model's states and controls at the current,
+//! first and last node and the mission's inputs as flat SI slices (each variable's entries
+//! row-major, in declaration order: [`Layout`]), the nodes' times and `tf`; it writes the
+//! entries of its expressions into `out`. `initial(e)` and `final(e)` are `e` at the first and
+//! last node (`endpoint::eval_at`). Every tensor is scalarized at
 //! generation time: one `let` per computed entry, constants folded in as literals, shared
 //! subexpressions (the arena is hash-consed) computed once. The arithmetic is `eval.rs`'s,
 //! operation for operation and in the same order (sums left to right, `dcm` and `rotate` with
 //! its formulas), so a generated function gives the evaluator's values exactly (IEEE equality;
 //! `tests/emit_expr.rs` compiles the functions of every shipped mission and compares).
 //!
-//! Not generated (an [`ExprCodeError`] that names the node): `initial`, `final`, `integral`
-//! and `rate` (they need the trajectory, not one node), `inv` of a non-constant matrix, and
-//! table calls (an emitted crate will read them through `runtime::table`).
+//! Not generated (an [`ExprCodeError`] that names the node): `integral` and `rate` (they need
+//! the whole trajectory, not three nodes), `inv` of a non-constant matrix, and table calls (an
+//! emitted crate will read them through `runtime::table`).
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -78,25 +80,55 @@ pub fn literal(x: f64) -> String {
     }
 }
 
-/// Which of a generated function's arguments its body reads (the others are named `_x`).
-#[derive(Debug, Clone, Copy, Default)]
-struct Used {
-    states: bool,
-    controls: bool,
-    inputs: bool,
-    t: bool,
-    tf: bool,
+/// The type generated functions read, written once into a crate that holds them.
+pub const POINT: &str = "\
+/// One node of a trajectory: the model's states and controls (flat, SI) and its time.
+#[derive(Debug, Clone, Copy)]
+pub struct Node<'a> {
+    pub s: &'a [f64],
+    pub c: &'a [f64],
+    pub t: f64,
+}
+
+/// Where generated functions are evaluated: the current node, the first and the last (for
+/// `initial` and `final`), the inputs (flat, SI) and the time of flight.
+#[derive(Debug, Clone, Copy)]
+pub struct Point<'a> {
+    pub now: Node<'a>,
+    pub first: Node<'a>,
+    pub last: Node<'a>,
+    pub p: &'a [f64],
+    pub tf: f64,
+}
+";
+
+/// Which node a subexpression is evaluated at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum At {
+    Now,
+    First,
+    Last,
+}
+
+impl At {
+    fn field(self) -> &'static str {
+        match self {
+            At::Now => "now",
+            At::First => "first",
+            At::Last => "last",
+        }
+    }
 }
 
 /// Generates the body of one function: `let` lines and, per expression, its entries.
 struct Gen<'a> {
     arena: &'a ExprArena,
     layout: &'a Layout,
-    memo: HashMap<ExprId, Vec<String>>,
+    memo: HashMap<(At, ExprId), Vec<String>>,
+    at: At,
     /// `let` lines in order: (local, value).
     lets: Vec<(String, String)>,
     next: usize,
-    used: Used,
 }
 
 impl Gen<'_> {
@@ -116,12 +148,20 @@ impl Gen<'_> {
 
     /// The entries of `id`: atoms (a literal, a slice entry or a local), row-major.
     fn entries(&mut self, id: ExprId) -> Result<Vec<String>, ExprCodeError> {
-        if let Some(v) = self.memo.get(&id) {
+        if let Some(v) = self.memo.get(&(self.at, id)) {
             return Ok(v.clone());
         }
         let v = self.compute(id)?;
-        self.memo.insert(id, v.clone());
+        self.memo.insert((self.at, id), v.clone());
         Ok(v)
+    }
+
+    /// The entries of `id` at another node (`initial`, `final`).
+    fn entries_at(&mut self, at: At, id: ExprId) -> Result<Vec<String>, ExprCodeError> {
+        let outer = std::mem::replace(&mut self.at, at);
+        let v = self.entries(id);
+        self.at = outer;
+        v
     }
 
     fn slot(
@@ -137,33 +177,29 @@ impl Gen<'_> {
     fn compute(&mut self, id: ExprId) -> Result<Vec<String>, ExprCodeError> {
         let arena = self.arena;
         let shape = arena.shape(id);
+        let node = self.at.field();
         Ok(match arena.node(id) {
             Node::Const(t) => t.data.iter().map(|&x| literal(x)).collect(),
-            Node::Input(i) => {
-                self.used.inputs = true;
-                Self::slot("p", self.layout.inputs.get(*i), shape.len(), id)?
-            }
-            Node::State(i) => {
-                self.used.states = true;
-                Self::slot("s", self.layout.states.get(*i), shape.len(), id)?
-            }
-            Node::Control(i) => {
-                self.used.controls = true;
-                Self::slot("c", self.layout.controls.get(*i), shape.len(), id)?
-            }
-            Node::Time => {
-                self.used.t = true;
-                vec!["t".into()]
-            }
-            Node::FinalTime => {
-                self.used.tf = true;
-                vec!["tf".into()]
-            }
-            Node::NormalizedTime => {
-                self.used.t = true;
-                self.used.tf = true;
-                vec![self.bind("if tf != 0.0 { t / tf } else { 0.0 }".into())]
-            }
+            Node::Input(i) => Self::slot("x.p", self.layout.inputs.get(*i), shape.len(), id)?,
+            Node::State(i) => Self::slot(
+                &format!("x.{node}.s"),
+                self.layout.states.get(*i),
+                shape.len(),
+                id,
+            )?,
+            Node::Control(i) => Self::slot(
+                &format!("x.{node}.c"),
+                self.layout.controls.get(*i),
+                shape.len(),
+                id,
+            )?,
+            Node::Time => vec![format!("x.{node}.t")],
+            Node::FinalTime => vec!["x.tf".into()],
+            Node::NormalizedTime => vec![self.bind(format!(
+                "if x.tf != 0.0 {{ x.{node}.t / x.tf }} else {{ 0.0 }}"
+            ))],
+            Node::Initial(a) => self.entries_at(At::First, *a)?,
+            Node::Final(a) => self.entries_at(At::Last, *a)?,
             Node::Unary(op, a) => self.unary(id, *op, *a)?,
             Node::Binary(op, a, b) => self.binary(id, *op, *a, *b)?,
             Node::Select(a, ix) => {
@@ -193,10 +229,10 @@ impl Gen<'_> {
                     ),
                 ))
             }
-            Node::Initial(_) | Node::Final(_) | Node::Integral(_) | Node::Rate(_) => {
+            Node::Integral(_) | Node::Rate(_) => {
                 return Err(Self::err(
                     id,
-                    "`initial`, `final`, `integral` or `rate` (they need the trajectory)",
+                    "`integral` or `rate` (they need the whole trajectory)",
                 ))
             }
         })
@@ -466,10 +502,10 @@ fn live<'a>(lets: &'a [(String, String)], outs: &[String]) -> Vec<&'a (String, S
     kept
 }
 
-/// One generated function: `pub fn NAME(s: &[f64], c: &[f64], p: &[f64], t: f64, tf: f64,
-/// out: &mut [f64])` writing the entries of `roots`, one after another, into `out` (whose
-/// length must be [`entries`]`(roots)`; a shorter `out` is left partly unwritten, never
-/// indexed out of bounds).
+/// One generated function: `pub fn NAME(x: &Point<'_>, out: &mut [f64])` (the [`POINT`]
+/// type) writing the entries of `roots`, one after another, into `out` (whose length must be
+/// [`entries`]`(roots)`; a shorter `out` is left partly unwritten, never indexed out of
+/// bounds).
 pub fn function(
     mission: &Mission,
     layout: &Layout,
@@ -481,29 +517,27 @@ pub fn function(
         arena: &mission.exprs,
         layout,
         memo: HashMap::new(),
+        at: At::Now,
         lets: Vec::new(),
         next: 0,
-        used: Used::default(),
     };
     let mut outs = Vec::new();
     for &r in roots {
         outs.extend(g.entries(r)?);
     }
+    let lets = live(&g.lets, &outs);
+    let reads = |text: &str| text.contains("x.");
+    let x = if outs.iter().any(|o| reads(o)) || lets.iter().any(|l| reads(&l.1)) {
+        "x"
+    } else {
+        "_x"
+    };
     let mut code = String::new();
     for line in doc.lines() {
         let _ = writeln!(code, "/// {line}");
     }
-    let arg = |used: bool, n: &str| if used { n.to_string() } else { format!("_{n}") };
-    let _ = writeln!(
-        code,
-        "pub fn {name}({}: &[f64], {}: &[f64], {}: &[f64], {}: f64, {}: f64, out: &mut [f64]) {{",
-        arg(g.used.states, "s"),
-        arg(g.used.controls, "c"),
-        arg(g.used.inputs, "p"),
-        arg(g.used.t, "t"),
-        arg(g.used.tf, "tf"),
-    );
-    for (name, value) in live(&g.lets, &outs) {
+    let _ = writeln!(code, "pub fn {name}({x}: &Point<'_>, out: &mut [f64]) {{");
+    for (name, value) in lets {
         let _ = writeln!(code, "    let {name}: f64 = {value};");
     }
     if outs.is_empty() {
