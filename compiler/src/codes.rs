@@ -3,8 +3,8 @@
 //!
 //! Codes by family: E01xx syntax (owned by the `dsl` crate, see `dsl::syntax_codes`), E02xx names
 //! and imports, E03xx units and types, E04xx convexity, E05xx model structure, E06xx problem
-//! level, Wxxxx warnings. A code, once published, keeps its meaning: scripts and editors match on
-//! it. New codes go at the end of their family.
+//! level, E07xx emission (`descent emit`), Wxxxx warnings. A code, once published, keeps its
+//! meaning: scripts and editors match on it. New codes go at the end of their family.
 
 pub use dsl::diagnostic::CodeDoc;
 
@@ -1116,6 +1116,30 @@ mission M {
 ",
     },
     // -----------------------------------------------------------------------------------------
+    // E07xx emission
+    CodeDoc {
+        code: "E0701",
+        title: "the mission cannot be emitted as a solver crate",
+        explanation: "\
+`descent emit` writes a standalone Rust crate that solves the mission at run time from its \
+inputs, and must give the answer `descent solve` gives at any inputs. A mission whose method the \
+emitter cannot yet reproduce exactly is refused with this error and nothing is written: in this \
+build that is every mission, since the lossless solve (the cone program's fill from the inputs, \
+the tf search, the inner and outer approximations of the thrust bounds, the re-centring and the \
+post-solve checks) is not yet shared with `runtime`, where an emitted crate would run it, and \
+successive convexification needs the model's dynamics and Jacobians as straight-line code. The \
+note says which method the mission is solved with and why.
+
+Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust).",
+        example: "\
+mission Fig7 {                               // error: cannot be emitted in this build
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    …
+    convexify lossless
+}
+",
+    },
+    // -----------------------------------------------------------------------------------------
     // Warnings
     CodeDoc {
         code: "W0101",
@@ -1296,6 +1320,7 @@ mod tests {
             ("E04", "Convexity"),
             ("E05", "Model structure"),
             ("E06", "Problem level"),
+            ("E07", "Emission"),
             ("W", "Warnings"),
         ];
         for (prefix, family) in families {

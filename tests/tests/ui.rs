@@ -16,6 +16,8 @@
 //! Files under `tests/ui/solve/` are also solved, the one mission of each as `descent solve`
 //! does it (lossless or successive, with `convexify auto`'s fallback), and the solve's
 //! diagnostics join the checker's: the snapshots of the solve-time codes (E06xx, W06xx).
+//! Files under `tests/ui/emit/` are emitted, the first mission of each as `descent emit` does
+//! it (`compiler::emit::emit`, nothing written), and its diagnostics join: E07xx.
 //!
 //! A test whose input has a line starting with `// known-bug:` documents a bug elsewhere (the
 //! markers say what should happen, the snapshot what happens now): its marker mismatches are
@@ -178,6 +180,18 @@ fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
     }
 }
 
+/// What `descent emit` reports for the first mission of a checked file.
+fn emit_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
+    let Some(mission) = result.program.as_ref().and_then(|p| p.missions.first()) else {
+        return Vec::new();
+    };
+    let options = compiler::emit::EmitOptions { crate_name: None };
+    compiler::emit::emit(mission, &options)
+        .err()
+        .into_iter()
+        .collect()
+}
+
 #[test]
 fn ui() {
     let root = ui_dir();
@@ -196,6 +210,10 @@ fn ui() {
         if name.starts_with("solve/") {
             let solved = solve_diagnostics(&result);
             result.diagnostics.extend(solved);
+        }
+        if name.starts_with("emit/") {
+            let emitted = emit_diagnostics(&result);
+            result.diagnostics.extend(emitted);
         }
         let sources = relativize(&result.sources, &root);
         // Messages may quote absolute paths (`looked for /…/imports/x.descent`): make them
