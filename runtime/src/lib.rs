@@ -18,6 +18,7 @@ pub mod campaign;
 pub mod certificate;
 pub mod cone;
 pub mod foh;
+pub mod lossless;
 pub mod plot;
 #[cfg(feature = "closed-loop")]
 pub mod plot_campaign;

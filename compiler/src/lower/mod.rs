@@ -111,24 +111,14 @@ pub enum LowerBound {
     Exponential,
 }
 
-/// Which approximation of the nonconvex thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` a fill
-/// writes (values only: both have the structure of [`Options::lower_bound`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Approximation<'a> {
-    /// A restriction of the user's problem, so that a solution is a trajectory of it: the
-    /// upper bound is the tangent of `ρ2 e^{−z}` at `centre[k]` (below the function: A&P 2007
-    /// Eq. 36), by default at the bottom of the mass band; the lower bound exact or the
-    /// second-order Taylor form. Mass band rows: A&P 2007 Eq. 34, discrete
-    /// ([`crate::convexify::lossless::MassBand`]), with `z ≥ ln m_dry` when a final mass bound is
-    /// kept.
-    Inner { centre: Option<&'a [f64]> },
-    /// A relaxation of the user's problem, so that its infeasibility certificate proves the
-    /// user's problem infeasible: the upper bound is the secant of `ρ2 e^{−z}` over the mass
-    /// band (above the convex function on it), the lower bound exact or a quadratic below the
-    /// exponential on the band, and only band rows that every trajectory of the user's problem
-    /// meets.
-    Outer,
-}
+/// Which approximation of the nonconvex thrust bounds a fill writes: the inner one (a
+/// restriction: the tangent of `ρ2 e^{−z}` at `centre[k]`, the lower bound exact or the
+/// second-order Taylor form, the mass band rows of A&P 2007 Eq. 34 discrete
+/// ([`crate::convexify::lossless::MassBand`]) with `z ≥ ln m_dry` when a final mass bound is
+/// kept) or the outer one (a relaxation: the secant over the mass band, the lower bound exact or
+/// a quadratic below the exponential on the band, only band rows that every trajectory of the
+/// user's problem meets). Defined in runtime, whose lossless engine asks for them.
+pub use runtime::lossless::Approximation;
 
 /// The fixed part of a lowered problem for one node count.
 #[derive(Debug, Clone)]

@@ -7,7 +7,9 @@
 //! inner tangent onto its mass profile) — each solve a [`fill`](crate::lower::fill) +
 //! `Solver::update`, rebuilding the [`Structure`] and the solver only when the node count
 //! changes → at the chosen tf, the outer bound and the tangent re-centred on the solution
-//! until it settles ([`Recentring`]) → lexicographic stages → back to physical variables
+//! until it settles ([`Recentring`]) — the per-tf part is `runtime::lossless::Engine`, with
+//! this module's `LosslessFill` (the lowering) as its mission — → lexicographic stages → back
+//! to physical variables
 //! (`m = e^z`, `T = u·m`) → post-solve checks, which decide the status: relaxation tightness,
 //! the user's constraints at the nodes (on the physical trajectory), and an RK4 propagation of
 //! the model's own `der` equations under the piecewise-linear thrust (E0606 when one fails).
@@ -24,7 +26,7 @@ use std::time::Instant;
 use dsl::Diagnostic;
 use runtime::{
     minimize_continuous, minimize_integer, FinalValue, Iterations, MaxViolation, Method, Named,
-    ReportStatus, SearchError, Settings, SolveReport, Solver, Status, TimingMs,
+    ReportStatus, SearchError, Settings, SolveReport, Status, TimingMs,
 };
 
 use crate::convexify::deps;
@@ -235,319 +237,81 @@ impl Failure {
     }
 }
 
-/// What the solves at one tf established.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Verdict {
-    /// A solution of the inner approximation (a restriction): a trajectory of the user's
-    /// problem.
-    Solved,
-    /// The outer approximation (a relaxation) is infeasible, its certificate checked
-    /// ([`runtime::check_farkas`]): so is the user's problem at this tf.
-    Infeasible,
-    /// The inner approximation has no solution and the outer one does (or its certificate does
-    /// not hold up): the user's problem may or may not be feasible at this tf.
-    Inconclusive,
-    /// The solver failed.
-    Failed,
-}
+pub use runtime::lossless::{
+    Recentring, PROOF_BOX, RECENTRE_LIMIT, RECENTRE_SHIFT, RETRY_REGULARIZATION,
+    RETRY_STEP_FRACTION,
+};
+use runtime::lossless::{Request, Verdict};
 
-/// One solve at one tf.
-struct Run {
-    status: Status,
-    verdict: Verdict,
-    x: Vec<f64>,
-    z: Vec<f64>,
-    iterations: u32,
-    params: crate::convexify::lossless::Params,
-    /// The program as solved, kept for certificates when there is no solution.
-    program: Option<runtime::ConeProgram>,
-}
+/// One solve at one tf (runtime's engine), keeping the lowering's parameters.
+type Run = runtime::lossless::Run<crate::convexify::lossless::Params>;
+type Engine<'a> = runtime::lossless::Engine<LosslessFill<'a>>;
 
-impl Run {
-    fn with(mut self, verdict: Verdict) -> Run {
-        self.verdict = verdict;
-        self
-    }
-}
-
-/// The settings of the one retry after a numerical failure (see `Engine::run`): measured on
-/// Fig. 7 with a 300 kg fuel budget, where tf 53–66 s failed numerically with the defaults
-/// (static regularization 1e-8, step fraction 0.99) and are decided with these.
-pub const RETRY_REGULARIZATION: f64 = 1e-7;
-pub const RETRY_STEP_FRACTION: f64 = 0.9;
-
-/// A certificate proves infeasibility for every scaled trajectory with all variables within
-/// ±`PROOF_BOX` (‖x‖₂ ≤ PROOF_BOX·√n): the lowering scales positions by ‖r0‖, velocities by ‖v0‖,
-/// σ and u by ρ2/m_wet and z − ln m_wet by 10, so this box holds every trajectory with a
-/// physical meaning.
-pub const PROOF_BOX: f64 = 1e3;
-
-/// Re-centring stops when no node's `z = ln m` moves by more than this (the tangent's error at
-/// the solution is then below `RECENTRE_SHIFT²/2` = 5e-9 of ρ2 e^{−z}, under the solver's
-/// feasibility tolerance), when the objective stops improving (by more than 1e-7 of itself:
-/// the solver's accuracy), or after [`RECENTRE_LIMIT`] solves.
-pub const RECENTRE_SHIFT: f64 = 1e-4;
-pub const RECENTRE_LIMIT: u32 = 30;
-
-/// How the re-centring of the upper thrust bound's tangent went at the solution's tf.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Recentring {
-    /// Solves spent re-centring.
-    pub solves: u32,
-    /// The largest move of `z = ln m` at any node in the last re-centring solve.
-    pub shift: f64,
-    /// The shift fell below [`RECENTRE_SHIFT`].
-    pub settled: bool,
-}
-
-/// `z_k = ln m_k` of every node of an unscaled solver iterate.
-fn mass_profile(x: &[f64], nodes: usize) -> Vec<f64> {
-    (0..nodes)
-        .map(|k| x.get(k * PER_NODE + 6).copied().unwrap_or(f64::NAN))
-        .collect()
-}
-
-/// Holds the structure and the Clarabel solver for the current node count.
-struct Engine<'a> {
+/// The compiler's side of runtime's lossless engine: the IR lowered (`crate::lower`) for the
+/// mission's inputs.
+struct LosslessFill<'a> {
     lp: &'a LosslessProblem,
     inputs: &'a [Tensor],
     options: Options,
-    settings: Settings,
-    cache: Option<(Structure, Solver, Filled)>,
-    compile: f64,
-    solve: f64,
-    iterations: u32,
-    solves: u32,
-    rebuilds: u32,
-    /// Solves repeated after a numerical failure.
-    retries: u32,
 }
 
-impl Engine<'_> {
-    /// One solve at `tf` with the given approximation of the thrust bounds.
-    fn run(
-        &mut self,
-        tf: f64,
-        stage: usize,
-        bounds: &[f64],
-        relax_final_mass: bool,
-        approximation: Approximation,
-    ) -> Result<Run, Failure> {
-        let grid = self.lp.mission.horizon.grid;
-        let nodes = node_count(grid, tf);
-        let args = FillArgs {
-            tf,
+impl LosslessFill<'_> {
+    fn args<'r>(&'r self, r: &Request<'r>) -> FillArgs<'r> {
+        FillArgs {
+            tf: r.tf,
             inputs: self.inputs,
-            stage,
-            bounds,
-            relax_final_mass,
-            approximation,
-        };
-        let t0 = Instant::now();
-        let lp = self.lp;
-        let lower_err = |e: LowerError| Failure::Input(vec![lower_diag(lp, &e)]);
-        match self.cache.as_mut() {
-            Some((s, solver, filled)) if s.nodes == nodes => {
-                fill_into(s, lp, &args, filled).map_err(lower_err)?;
-                solver
-                    .update(&filled.program)
-                    .map_err(|e| solver_diag(lp, &e.to_string()))?;
-            }
-            _ => {
-                let (s, filled) =
-                    Structure::build_filled(lp, nodes, self.options, &args).map_err(lower_err)?;
-                let solver = Solver::new(&filled.program, &self.settings)
-                    .map_err(|e| solver_diag(lp, &e.to_string()))?;
-                self.cache = Some((s, solver, filled));
-                self.rebuilds += 1;
-            }
-        }
-        self.compile += t0.elapsed().as_secs_f64();
-        let Some((_, solver, filled)) = self.cache.as_mut() else {
-            return Err(solver_diag(lp, "no solver"));
-        };
-        let t0 = Instant::now();
-        let mut sol = solver.solve();
-        self.iterations += sol.iterations;
-        self.solves += 1;
-        // Near the edge of feasibility Clarabel can lose its way (numerical error, insufficient
-        // progress) on a program whose status it decides with a stronger static regularization
-        // and shorter steps; retried once, then the settings are restored.
-        if matches!(
-            sol.status,
-            Status::NumericalError | Status::InsufficientProgress
-        ) {
-            let robust = Settings {
-                static_regularization_constant: self
-                    .settings
-                    .static_regularization_constant
-                    .max(RETRY_REGULARIZATION),
-                max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
-                ..self.settings.clone()
-            };
-            if solver.update_settings(&robust).is_ok() {
-                sol = solver.solve();
-                self.iterations += sol.iterations;
-                self.solves += 1;
-                self.retries += 1;
-                let _ = solver.update_settings(&self.settings);
-            }
-        }
-        self.solve += t0.elapsed().as_secs_f64();
-        let program = (!sol.status.has_solution()).then(|| filled.program.clone());
-        let verdict = if sol.status.has_solution() {
-            Verdict::Solved
-        } else {
-            Verdict::Failed
-        };
-        Ok(Run {
-            status: sol.status,
-            verdict,
-            x: filled.unscale(&sol.x),
-            z: sol.z,
-            iterations: sol.iterations,
-            params: filled.params,
-            program,
-        })
-    }
-
-    /// Everything one tf can establish: the inner approximation (the thrust bounds' tangent at
-    /// the bottom of the mass band); if it is infeasible, the outer approximation, whose
-    /// checked certificate proves the user's problem infeasible, or whose solution's mass
-    /// profile is a better place for the tangent, solved once more.
-    fn evaluate(
-        &mut self,
-        tf: f64,
-        stage: usize,
-        bounds: &[f64],
-        relax_final_mass: bool,
-    ) -> Result<Run, Failure> {
-        let inner = Approximation::Inner { centre: None };
-        let first = self.run(tf, stage, bounds, relax_final_mass, inner)?;
-        if first.status.has_solution() {
-            return Ok(first);
-        }
-        // A solver limit (the user's `max_iter`, `time_limit`) or an unbounded program is the
-        // answer at this tf; an infeasible restriction, or one the solver lost its way on near
-        // the edge of feasibility, is worth the outer approximation.
-        if matches!(first.status, Status::MaxIterations | Status::MaxTime)
-            || first.status.is_unbounded()
-        {
-            return Ok(first.with(Verdict::Failed));
-        }
-        let outer = self.run(tf, stage, bounds, relax_final_mass, Approximation::Outer)?;
-        if outer.status.is_infeasible() {
-            let proven = outer.program.as_ref().is_some_and(|p| {
-                runtime::check_farkas(p, &outer.z)
-                    .is_some_and(|c| c.radius >= PROOF_BOX * (p.n as f64).sqrt())
-            });
-            let verdict = if proven {
-                Verdict::Infeasible
-            } else {
-                Verdict::Inconclusive
-            };
-            return Ok(outer.with(verdict));
-        }
-        if !outer.status.has_solution() {
-            let verdict = if first.status.is_infeasible() {
-                Verdict::Inconclusive
-            } else {
-                Verdict::Failed
-            };
-            return Ok(first.with(verdict));
-        }
-        let nodes = node_count(self.lp.mission.horizon.grid, tf);
-        let centre = mass_profile(&outer.x, nodes);
-        let again = self.run(
-            tf,
-            stage,
-            bounds,
-            relax_final_mass,
-            Approximation::Inner {
-                centre: Some(&centre),
-            },
-        )?;
-        if again.status.has_solution() {
-            Ok(again)
-        } else {
-            // Keep the relaxed solution: what is known (and a start for other methods).
-            Ok(outer.with(Verdict::Inconclusive))
+            stage: r.stage,
+            bounds: r.bounds,
+            relax_final_mass: r.relax_final_mass,
+            approximation: r.approximation,
         }
     }
+}
 
-    /// At the solution's tf: the outer approximation (the bound from the other side), then
-    /// [`Engine::recentre`]. (Starting the re-centring from the outer solution's mass profile
-    /// instead was measured on Fig. 7, the false-infeasible lander and `LongCoast`: the same
-    /// fuel to 1e-4 kg for one more solve.) Returns the outer run too.
-    fn refine(
-        &mut self,
-        tf: f64,
-        stage: usize,
-        bounds: &[f64],
-        start: Run,
-        value: impl Fn(&Run) -> Option<f64>,
-    ) -> Result<(Run, Recentring, Run), Failure> {
-        let outer = self.run(tf, stage, bounds, false, Approximation::Outer)?;
-        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
-        Ok((run, info, outer))
+impl runtime::lossless::Fill for LosslessFill<'_> {
+    type Structure = Structure;
+    type Filled = Filled;
+    type Extra = crate::convexify::lossless::Params;
+    type Error = Failure;
+
+    fn nodes(&self, tf: f64) -> usize {
+        node_count(self.lp.mission.horizon.grid, tf)
     }
 
-    /// Re-centres the upper bound's tangent on the solved mass profile until it settles: each
-    /// inner problem contains the previous solution (the tangent at `z*` is exact there), so
-    /// the objective never gets worse, and at a settled profile the tangent is the bound itself
-    /// wherever it is active (a convex-concave procedure; Lipp & Boyd 2016). Values only: the
-    /// same structure, refilled.
-    fn recentre(
-        &mut self,
-        tf: f64,
-        stage: usize,
-        bounds: &[f64],
-        start: Run,
-        value: impl Fn(&Run) -> Option<f64>,
-    ) -> Result<(Run, Recentring), Failure> {
-        let nodes = node_count(self.lp.mission.horizon.grid, tf);
-        let mut best = start;
-        let mut best_value = value(&best);
-        let mut info = Recentring::default();
-        while info.solves < RECENTRE_LIMIT {
-            let centre = mass_profile(&best.x, nodes);
-            let next = self.run(
-                tf,
-                stage,
-                bounds,
-                false,
-                Approximation::Inner {
-                    centre: Some(&centre),
-                },
-            )?;
-            info.solves += 1;
-            if !next.status.has_solution() {
-                break;
-            }
-            let v = value(&next);
+    fn structure_nodes(s: &Structure) -> usize {
+        s.nodes
+    }
 
-            // Monotone up to the solver's tolerance; a worse value ends the procedure.
-            let worse = match (v, best_value) {
-                (Some(v), Some(b)) => v > b + 1e-7 * b.abs().max(1.0),
-                (None, _) => true,
-                _ => false,
-            };
-            if worse {
-                break;
-            }
-            info.shift = mass_profile(&next.x, nodes)
-                .iter()
-                .zip(&centre)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            best = next;
-            best_value = v;
-            if info.shift <= RECENTRE_SHIFT {
-                info.settled = true;
-                break;
-            }
-        }
-        Ok((best, info))
+    fn build(&self, nodes: usize, r: &Request) -> Result<(Structure, Filled), Failure> {
+        Structure::build_filled(self.lp, nodes, self.options, &self.args(r))
+            .map_err(|e| Failure::Input(vec![lower_diag(self.lp, &e)]))
+    }
+
+    fn refill(&self, s: &Structure, r: &Request, out: &mut Filled) -> Result<(), Failure> {
+        fill_into(s, self.lp, &self.args(r), out)
+            .map_err(|e| Failure::Input(vec![lower_diag(self.lp, &e)]))
+    }
+
+    fn program(f: &Filled) -> &runtime::ConeProgram {
+        &f.program
+    }
+
+    fn extra(f: &Filled) -> Self::Extra {
+        f.params
+    }
+
+    fn unscale(f: &Filled, x: &[f64]) -> Vec<f64> {
+        f.unscale(x)
+    }
+
+    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
+        (0..nodes)
+            .map(|k| x.get(k * PER_NODE + 6).copied().unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    fn solver_error(&self, what: String) -> Failure {
+        solver_diag(self.lp, &what)
     }
 }
 
@@ -879,23 +643,19 @@ pub fn solve(
         ),
         None => choose_lower_bound(&lp, inputs, tf_max, mission.horizon.grid, scheme),
     };
-    let mut engine = Engine {
-        lp: &lp,
-        inputs,
-        options: Options {
-            scheme,
-            scaling: opts.scaling,
-            lower_bound,
+    let mut engine = Engine::new(
+        LosslessFill {
+            lp: &lp,
+            inputs,
+            options: Options {
+                scheme,
+                scaling: opts.scaling,
+                lower_bound,
+            },
         },
         settings,
-        cache: None,
-        compile: start.elapsed().as_secs_f64(),
-        solve: 0.0,
-        iterations: 0,
-        solves: 0,
-        rebuilds: 0,
-        retries: 0,
-    };
+        start.elapsed().as_secs_f64(),
+    );
     let dps = deps::all(&lp.mission.exprs);
     let stages = lp.goals.len().max(1);
     let mut bounds: Vec<f64> = Vec::new();
@@ -1224,7 +984,7 @@ pub fn solve(
             retries: engine.retries,
             rebuilds: engine.rebuilds,
             last_iterations: run.iterations,
-            params: run.params,
+            params: run.extra,
             lp: Box::new(lp.clone()),
         })),
         mission_ir: Box::new(mission.clone()),
@@ -1301,10 +1061,10 @@ fn no_solution(
             let structure_tags = crate::lower::Structure::build(
                 lp,
                 nodes,
-                engine.options,
+                engine.fill.options,
                 &FillArgs {
                     tf,
-                    inputs: engine.inputs,
+                    inputs: engine.fill.inputs,
                     stage,
                     bounds: &[],
                     relax_final_mass: false,

@@ -1,0 +1,395 @@
+//! The lossless solve's engine, generic over the mission: one fixed-structure cone program per
+//! node count, refilled (values only) and re-solved with `Solver::update`; the one retry after
+//! a numerical failure; and what one tf can establish — the inner approximation of the thrust
+//! bounds (a restriction), the outer one (a relaxation, whose checked certificate proves the
+//! user's problem infeasible), the inner one again on the outer solution's mass profile — and
+//! the re-centring of the inner tangent at the chosen tf.
+//!
+//! What depends on the mission (the node count of a tf, the program's structure and values, the
+//! variables' scaling) comes through [`Fill`]: the compiler implements it by lowering its IR
+//! (`compiler::lower`), and an emitted solver crate is meant to implement it with generated
+//! code, so that both run this same driver (ARCHITECTURE.md, "Emitted solvers").
+
+use std::time::Instant;
+
+use crate::{check_farkas, ConeProgram, Settings, Solver, Status};
+
+/// The settings of the one retry after a numerical failure (see [`Engine::run`]): measured on
+/// Fig. 7 with a 300 kg fuel budget, where tf 53–66 s failed numerically with the defaults
+/// (static regularization 1e-8, step fraction 0.99) and are decided with these.
+pub const RETRY_REGULARIZATION: f64 = 1e-7;
+pub const RETRY_STEP_FRACTION: f64 = 0.9;
+
+/// A certificate proves infeasibility for every scaled trajectory with all variables within
+/// ±`PROOF_BOX` (‖x‖₂ ≤ PROOF_BOX·√n): the lowering scales positions by ‖r0‖, velocities by ‖v0‖,
+/// σ and u by ρ2/m_wet and z − ln m_wet by 10, so this box holds every trajectory with a
+/// physical meaning.
+pub const PROOF_BOX: f64 = 1e3;
+
+/// Re-centring stops when no node's `z = ln m` moves by more than this (the tangent's error at
+/// the solution is then below `RECENTRE_SHIFT²/2` = 5e-9 of ρ2 e^{−z}, under the solver's
+/// feasibility tolerance), when the objective stops improving (by more than 1e-7 of itself:
+/// the solver's accuracy), or after [`RECENTRE_LIMIT`] solves.
+pub const RECENTRE_SHIFT: f64 = 1e-4;
+pub const RECENTRE_LIMIT: u32 = 30;
+
+/// Which approximation of the nonconvex thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` a fill
+/// writes (values only: both have the same structure).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Approximation<'a> {
+    /// A restriction of the user's problem, so that a solution is a trajectory of it: the
+    /// upper bound is the tangent of `ρ2 e^{−z}` at `centre[k]` (below the function: A&P 2007
+    /// Eq. 36), by default at the bottom of the mass band.
+    Inner { centre: Option<&'a [f64]> },
+    /// A relaxation of the user's problem, so that its infeasibility certificate proves the
+    /// user's problem infeasible: the upper bound is the secant of `ρ2 e^{−z}` over the mass
+    /// band (above the convex function on it).
+    Outer,
+}
+
+/// What one fill is for, besides the mission's inputs (which the [`Fill`] holds).
+#[derive(Debug, Clone, Copy)]
+pub struct Request<'a> {
+    pub tf: f64,
+    /// Lexicographic stage being solved (0-based).
+    pub stage: usize,
+    /// For every earlier stage: the bound its objective must keep.
+    pub bounds: &'a [f64],
+    /// Leave out the final lower mass bounds while a minimum-fuel stage searches tf.
+    pub relax_final_mass: bool,
+    pub approximation: Approximation<'a>,
+}
+
+/// The mission-specific part of a lossless solve.
+pub trait Fill {
+    /// The fixed part of the program for one node count.
+    type Structure;
+    /// One fill's values (the program and what is needed to undo the scaling).
+    type Filled;
+    /// What a [`Run`] keeps of its fill (the compiler: the lowering's parameters).
+    type Extra;
+    type Error;
+
+    /// The node count of a solve at `tf`.
+    fn nodes(&self, tf: f64) -> usize;
+    /// The node count a structure was built for.
+    fn structure_nodes(s: &Self::Structure) -> usize;
+    /// The structure for `nodes` nodes and its first fill.
+    fn build(
+        &self,
+        nodes: usize,
+        r: &Request,
+    ) -> Result<(Self::Structure, Self::Filled), Self::Error>;
+    /// Refills `out` (of structure `s`) in place: values only.
+    fn refill(
+        &self,
+        s: &Self::Structure,
+        r: &Request,
+        out: &mut Self::Filled,
+    ) -> Result<(), Self::Error>;
+    fn program(f: &Self::Filled) -> &ConeProgram;
+    fn extra(f: &Self::Filled) -> Self::Extra;
+    /// The physical value of every variable from a solver iterate.
+    fn unscale(f: &Self::Filled, x: &[f64]) -> Vec<f64>;
+    /// `z_k = ln m_k` at every node of a physical solution (where the inner tangent goes).
+    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64>;
+    /// The solver could not be set up or updated.
+    fn solver_error(&self, what: String) -> Self::Error;
+}
+
+/// What one solve at one tf established.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A solution of the inner approximation (a restriction): a trajectory of the user's
+    /// problem.
+    Solved,
+    /// The outer approximation (a relaxation) is infeasible, its certificate checked
+    /// ([`check_farkas`]): so is the user's problem at this tf.
+    Infeasible,
+    /// The inner approximation has no solution and the outer one does (or its certificate does
+    /// not hold up): the user's problem may or may not be feasible at this tf.
+    Inconclusive,
+    /// The solver failed.
+    Failed,
+}
+
+/// One solve at one tf.
+#[derive(Debug, Clone)]
+pub struct Run<F> {
+    pub status: Status,
+    pub verdict: Verdict,
+    /// Physical (unscaled) variables.
+    pub x: Vec<f64>,
+    /// The solver's dual iterate (a certificate when infeasible).
+    pub z: Vec<f64>,
+    pub iterations: u32,
+    /// What the fill keeps ([`Fill::extra`]).
+    pub extra: F,
+    /// The program as solved, kept for certificates when there is no solution.
+    pub program: Option<ConeProgram>,
+}
+
+impl<F> Run<F> {
+    pub fn with(mut self, verdict: Verdict) -> Run<F> {
+        self.verdict = verdict;
+        self
+    }
+}
+
+/// How the re-centring of the upper thrust bound's tangent went at the solution's tf.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Recentring {
+    /// Solves spent re-centring.
+    pub solves: u32,
+    /// The largest move of `z = ln m` at any node in the last re-centring solve.
+    pub shift: f64,
+    /// The shift fell below [`RECENTRE_SHIFT`].
+    pub settled: bool,
+}
+
+/// Holds the structure and the Clarabel solver for the current node count.
+pub struct Engine<F: Fill> {
+    pub fill: F,
+    pub settings: Settings,
+    cache: Option<(F::Structure, Solver, F::Filled)>,
+    /// Seconds spent building and filling (`compile` may start with the caller's own).
+    pub compile: f64,
+    /// Seconds in the solver.
+    pub solve: f64,
+    pub iterations: u32,
+    pub solves: u32,
+    pub rebuilds: u32,
+    /// Solves repeated after a numerical failure.
+    pub retries: u32,
+}
+
+impl<F: Fill> Engine<F> {
+    pub fn new(fill: F, settings: Settings, compile: f64) -> Engine<F> {
+        Engine {
+            fill,
+            settings,
+            cache: None,
+            compile,
+            solve: 0.0,
+            iterations: 0,
+            solves: 0,
+            rebuilds: 0,
+            retries: 0,
+        }
+    }
+
+    /// One solve: refilled when the node count is the cached structure's, else built anew.
+    pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
+        let nodes = self.fill.nodes(r.tf);
+        let t0 = Instant::now();
+        match self.cache.as_mut() {
+            Some((s, solver, filled)) if F::structure_nodes(s) == nodes => {
+                self.fill.refill(s, r, filled)?;
+                solver
+                    .update(F::program(filled))
+                    .map_err(|e| self.fill.solver_error(e.to_string()))?;
+            }
+            _ => {
+                let (s, filled) = self.fill.build(nodes, r)?;
+                let solver = Solver::new(F::program(&filled), &self.settings)
+                    .map_err(|e| self.fill.solver_error(e.to_string()))?;
+                self.cache = Some((s, solver, filled));
+                self.rebuilds += 1;
+            }
+        }
+        self.compile += t0.elapsed().as_secs_f64();
+        let Some((_, solver, filled)) = self.cache.as_mut() else {
+            return Err(self.fill.solver_error("no solver".into()));
+        };
+        let t0 = Instant::now();
+        let mut sol = solver.solve();
+        self.iterations += sol.iterations;
+        self.solves += 1;
+        // Near the edge of feasibility Clarabel can lose its way (numerical error, insufficient
+        // progress) on a program whose status it decides with a stronger static regularization
+        // and shorter steps; retried once, then the settings are restored.
+        if matches!(
+            sol.status,
+            Status::NumericalError | Status::InsufficientProgress
+        ) {
+            let robust = Settings {
+                static_regularization_constant: self
+                    .settings
+                    .static_regularization_constant
+                    .max(RETRY_REGULARIZATION),
+                max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
+                ..self.settings.clone()
+            };
+            if solver.update_settings(&robust).is_ok() {
+                sol = solver.solve();
+                self.iterations += sol.iterations;
+                self.solves += 1;
+                self.retries += 1;
+                let _ = solver.update_settings(&self.settings);
+            }
+        }
+        self.solve += t0.elapsed().as_secs_f64();
+        let program = (!sol.status.has_solution()).then(|| F::program(filled).clone());
+        let verdict = if sol.status.has_solution() {
+            Verdict::Solved
+        } else {
+            Verdict::Failed
+        };
+        Ok(Run {
+            status: sol.status,
+            verdict,
+            x: F::unscale(filled, &sol.x),
+            z: sol.z,
+            iterations: sol.iterations,
+            extra: F::extra(filled),
+            program,
+        })
+    }
+
+    /// Everything one tf can establish: the inner approximation (the thrust bounds' tangent at
+    /// the bottom of the mass band); if it is infeasible, the outer approximation, whose
+    /// checked certificate proves the user's problem infeasible, or whose solution's mass
+    /// profile is a better place for the tangent, solved once more.
+    pub fn evaluate(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        relax_final_mass: bool,
+    ) -> Result<Run<F::Extra>, F::Error> {
+        let request = |approximation| Request {
+            tf,
+            stage,
+            bounds,
+            relax_final_mass,
+            approximation,
+        };
+        let first = self.run(&request(Approximation::Inner { centre: None }))?;
+        if first.status.has_solution() {
+            return Ok(first);
+        }
+        // A solver limit (the user's `max_iter`, `time_limit`) or an unbounded program is the
+        // answer at this tf; an infeasible restriction, or one the solver lost its way on near
+        // the edge of feasibility, is worth the outer approximation.
+        if matches!(first.status, Status::MaxIterations | Status::MaxTime)
+            || first.status.is_unbounded()
+        {
+            return Ok(first.with(Verdict::Failed));
+        }
+        let outer = self.run(&request(Approximation::Outer))?;
+        if outer.status.is_infeasible() {
+            let proven = outer.program.as_ref().is_some_and(|p| {
+                check_farkas(p, &outer.z)
+                    .is_some_and(|c| c.radius >= PROOF_BOX * (p.n as f64).sqrt())
+            });
+            let verdict = if proven {
+                Verdict::Infeasible
+            } else {
+                Verdict::Inconclusive
+            };
+            return Ok(outer.with(verdict));
+        }
+        if !outer.status.has_solution() {
+            let verdict = if first.status.is_infeasible() {
+                Verdict::Inconclusive
+            } else {
+                Verdict::Failed
+            };
+            return Ok(first.with(verdict));
+        }
+        let centre = self.fill.mass_profile(&outer.x, self.fill.nodes(tf));
+        let again = self.run(&request(Approximation::Inner {
+            centre: Some(&centre),
+        }))?;
+        if again.status.has_solution() {
+            Ok(again)
+        } else {
+            // Keep the relaxed solution: what is known (and a start for other methods).
+            Ok(outer.with(Verdict::Inconclusive))
+        }
+    }
+
+    /// At the solution's tf: the outer approximation (the bound from the other side), then
+    /// [`Engine::recentre`]. (Starting the re-centring from the outer solution's mass profile
+    /// instead was measured on Fig. 7, the false-infeasible lander and `LongCoast`: the same
+    /// fuel to 1e-4 kg for one more solve.) Returns the outer run too.
+    #[allow(clippy::type_complexity)]
+    pub fn refine(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring, Run<F::Extra>), F::Error> {
+        let outer = self.run(&Request {
+            tf,
+            stage,
+            bounds,
+            relax_final_mass: false,
+            approximation: Approximation::Outer,
+        })?;
+        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
+        Ok((run, info, outer))
+    }
+
+    /// Re-centres the upper bound's tangent on the solved mass profile until it settles: each
+    /// inner problem contains the previous solution (the tangent at `z*` is exact there), so
+    /// the objective never gets worse, and at a settled profile the tangent is the bound itself
+    /// wherever it is active (a convex-concave procedure; Lipp & Boyd 2016). Values only: the
+    /// same structure, refilled.
+    pub fn recentre(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
+        let nodes = self.fill.nodes(tf);
+        let mut best = start;
+        let mut best_value = value(&best);
+        let mut info = Recentring::default();
+        while info.solves < RECENTRE_LIMIT {
+            let centre = self.fill.mass_profile(&best.x, nodes);
+            let next = self.run(&Request {
+                tf,
+                stage,
+                bounds,
+                relax_final_mass: false,
+                approximation: Approximation::Inner {
+                    centre: Some(&centre),
+                },
+            })?;
+            info.solves += 1;
+            if !next.status.has_solution() {
+                break;
+            }
+            let v = value(&next);
+
+            // Monotone up to the solver's tolerance; a worse value ends the procedure.
+            let worse = match (v, best_value) {
+                (Some(v), Some(b)) => v > b + 1e-7 * b.abs().max(1.0),
+                (None, _) => true,
+                _ => false,
+            };
+            if worse {
+                break;
+            }
+            info.shift = self
+                .fill
+                .mass_profile(&next.x, nodes)
+                .iter()
+                .zip(&centre)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            best = next;
+            best_value = v;
+            if info.shift <= RECENTRE_SHIFT {
+                info.settled = true;
+                break;
+            }
+        }
+        Ok((best, info))
+    }
+}
