@@ -19,6 +19,7 @@ pub mod certificate;
 pub mod cone;
 pub mod dynamics;
 pub mod foh;
+pub mod lossless;
 pub mod plot;
 #[cfg(feature = "closed-loop")]
 pub mod plot_campaign;
