@@ -9,6 +9,7 @@ use runtime::SolveReport;
 
 use crate::check::CheckResult;
 use crate::ir::{self, Tensor};
+use crate::successive::MethodChoice;
 use crate::{DiskLoader, Solution, SourceMap};
 
 /// Diagnostics of a failed check, with the sources to render them against.
@@ -31,24 +32,31 @@ impl std::fmt::Display for Diagnostics {
 
 impl std::error::Error for Diagnostics {}
 
-/// A checked program: its missions, the warnings of the check, the sources read.
+/// A checked program: its missions, the warnings of the check, the sources read, and the
+/// method each mission is solved with.
 #[derive(Debug, Clone)]
 pub struct Program {
     pub ir: ir::Program,
     pub sources: SourceMap,
     /// The check's warnings (a program has no errors).
     pub warnings: Vec<Diagnostic>,
+    /// The method of every mission (in the order of `ir.missions`) and why.
+    pub methods: Vec<MethodChoice>,
 }
 
 impl TryFrom<CheckResult> for Program {
     type Error = Diagnostics;
 
-    fn try_from(r: CheckResult) -> Result<Program, Diagnostics> {
+    /// The program of a check, after the analysis of its missions ([`crate::check::analyze`]:
+    /// what `solve` would reject before solving is an error here too).
+    fn try_from(mut r: CheckResult) -> Result<Program, Diagnostics> {
+        let analyses = crate::check::analyze(&mut r);
         match r.program {
             Some(ir) if !r.diagnostics.iter().any(Diagnostic::is_error) => Ok(Program {
                 ir,
                 sources: r.sources,
                 warnings: r.diagnostics,
+                methods: analyses.into_iter().map(|a| a.choice).collect(),
             }),
             _ => Err(Diagnostics {
                 sources: r.sources,
@@ -58,12 +66,14 @@ impl TryFrom<CheckResult> for Program {
     }
 }
 
-/// Checks the file at `path` and its imports, read from disk.
+/// Checks the file at `path` and its imports, read from disk, and analyzes its missions as
+/// `solve` would before solving (method choice, convexity, model structure).
 pub fn check_file(path: impl AsRef<Path>) -> Result<Program, Diagnostics> {
     Program::try_from(crate::check::check(path.as_ref(), &DiskLoader))
 }
 
-/// Checks `text` as the file `name` (imports read from an empty in-memory loader).
+/// Checks `text` as the file `name` (imports read from an empty in-memory loader), like
+/// [`check_file`].
 pub fn check_source(name: &str, text: &str) -> Result<Program, Diagnostics> {
     Program::try_from(crate::check::check_source(name, text))
 }
@@ -72,13 +82,15 @@ pub fn check_source(name: &str, text: &str) -> Result<Program, Diagnostics> {
 #[derive(Debug, Clone, Copy)]
 pub struct Mission<'a> {
     pub ir: &'a ir::Mission,
+    /// The method it is solved with, as the check decided.
+    pub method: &'a MethodChoice,
 }
 
 impl Program {
     /// The mission called `name`; E0218 when there is none.
     pub fn mission(&self, name: &str) -> Result<Mission<'_>, Diagnostics> {
-        match self.ir.missions.iter().find(|m| m.name == name) {
-            Some(ir) => Ok(Mission { ir }),
+        match self.missions().find(|m| m.ir.name == name) {
+            Some(m) => Ok(m),
             None => {
                 let names: Vec<&str> = self.ir.missions.iter().map(|m| m.name.as_str()).collect();
                 Err(Diagnostics {
@@ -96,7 +108,11 @@ impl Program {
 
     /// Every mission, in source order.
     pub fn missions(&self) -> impl Iterator<Item = Mission<'_>> {
-        self.ir.missions.iter().map(|ir| Mission { ir })
+        self.ir
+            .missions
+            .iter()
+            .zip(&self.methods)
+            .map(|(ir, method)| Mission { ir, method })
     }
 }
 
@@ -203,7 +219,7 @@ pub fn solve(
     inputs: &Inputs,
     options: &Options,
 ) -> Result<Solution, SolveError> {
-    solve_ir(mission.ir, &inputs.0, options)
+    solve_with(mission.ir, mission.method.method, &inputs.0, options)
 }
 
 /// [`solve`] on a mission of the IR (a mission after `--set` overrides, say).
@@ -212,8 +228,20 @@ pub fn solve_ir(
     inputs: &[Tensor],
     options: &Options,
 ) -> Result<Solution, SolveError> {
+    let method = crate::successive::choose_method(mission).method;
+    solve_with(mission, method, inputs, options)
+}
+
+/// [`solve_ir`] by `method` (the check's choice, so that `auto` recognizes the point mass once
+/// in the check and once in the lossless solve, not twice in the solve).
+fn solve_with(
+    mission: &ir::Mission,
+    method: runtime::Method,
+    inputs: &[Tensor],
+    options: &Options,
+) -> Result<Solution, SolveError> {
     use crate::successive;
-    if successive::choose_method(mission).method == runtime::Method::Successive {
+    if method == runtime::Method::Successive {
         return successive::solve(mission, inputs, &options.successive).map_err(SolveError::Input);
     }
     let outcome = crate::solve::solve(mission, inputs, &options.lossless);

@@ -136,6 +136,33 @@ fn check_warnings_do_not_fail() {
     assert!(stderr(&out).contains("warning[W0101]"), "{}", stderr(&out));
 }
 
+/// `check` reports what `solve` would reject before solving (issue 9 item 5): a nonconvex
+/// norm lower bound under `convexify lossless` is E0401 from `check`, with the method in a note.
+#[test]
+fn check_reports_the_convexity_errors_of_solve() {
+    let dir = scratch();
+    let file = write(
+        &dir,
+        "keepout.descent",
+        &FIG7.replace("glide_slope(r, 4 deg)", "norm(r) >= 10 m"),
+    );
+    let checked = descent(&["check", s(&file)]);
+    assert_eq!(code(&checked), 1, "{}", stderr(&checked));
+    let err = stderr(&checked);
+    assert!(err.contains("error[E0401]"), "{err}");
+    assert!(
+        err.contains("is solved by lossless convexification (as the file says)"),
+        "{err}"
+    );
+    let solved = descent(&["solve", s(&file)]);
+    assert_eq!(code(&solved), 1, "{}", stderr(&solved));
+    assert!(
+        stderr(&solved).contains("error[E0401]"),
+        "{}",
+        stderr(&solved)
+    );
+}
+
 #[test]
 fn check_several_files_fails_if_any_fails() {
     let dir = scratch();

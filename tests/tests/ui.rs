@@ -13,9 +13,14 @@
 //! Files whose name starts with `_` are only imported by other tests; they are not checked on
 //! their own (their markers still count whenever a test loads them).
 //!
-//! Files under `tests/ui/solve/` are also solved, the one mission of each as `descent solve`
-//! does it (lossless or successive, with `convexify auto`'s fallback), and the solve's
-//! diagnostics join the checker's: the snapshots of the solve-time codes (E06xx, W06xx).
+//! Every other file is checked as `descent check` does it: the checker, then the analysis of
+//! each mission that `solve` makes before solving (`compiler::check::analyze`: the method,
+//! E04xx, E05xx).
+//!
+//! Files under `tests/ui/solve/` (the solve mode) are solved instead, the one mission of each
+//! as `descent solve` does it: the checker, then the lossless or successive solve (with
+//! `convexify auto`'s fallback), whose diagnostics join the checker's: the snapshots of the
+//! solve-time codes (E04xx–E06xx, W06xx) as `descent solve` reports them.
 //!
 //! A test whose input has a line starting with `// known-bug:` documents a bug elsewhere (the
 //! markers say what should happen, the snapshot what happens now): its marker mismatches are
@@ -165,6 +170,11 @@ fn diff(expected: &str, actual: &str) -> String {
     out
 }
 
+/// Whether the test at `name` (relative to `tests/ui`) is solved rather than only checked.
+fn is_solve_mode(name: &str) -> bool {
+    name.starts_with("solve/")
+}
+
 /// What `descent solve` reports for the first mission of a checked file: the lossless or
 /// successive solve's diagnostics, after `convexify auto`'s fallback.
 fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
@@ -193,9 +203,11 @@ fn ui() {
         checked += 1;
         let name = relative(input, &root).unwrap_or_else(|| input.display().to_string());
         let mut result = compiler::check::check(input, &DiskLoader);
-        if name.starts_with("solve/") {
+        if is_solve_mode(&name) {
             let solved = solve_diagnostics(&result);
             result.diagnostics.extend(solved);
+        } else {
+            compiler::check::analyze(&mut result);
         }
         let sources = relativize(&result.sources, &root);
         // Messages may quote absolute paths (`looked for /…/imports/x.descent`): make them
@@ -288,7 +300,8 @@ fn diff_marks_removed_and_added_lines() {
     assert_eq!(diff("", "new\n"), "+ new\n");
 }
 
-/// The complete missions shown in docs/language.md check without diagnostics.
+/// The complete missions shown in docs/language.md check without diagnostics (the analysis
+/// `solve` makes before solving included).
 #[test]
 fn complete_examples_of_the_manual_check_clean() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/language.md");
@@ -322,7 +335,8 @@ fn complete_examples_of_the_manual_check_clean() {
     assert!(!complete.is_empty(), "no complete mission in the manual");
     let mut failures = Vec::new();
     for (i, block) in complete.iter().enumerate() {
-        let result = compiler::check::check_source("language.md", block);
+        let mut result = compiler::check::check_source("language.md", block);
+        compiler::check::analyze(&mut result);
         if !result.diagnostics.is_empty() {
             failures.push(format!(
                 "example {i}:\n{block}\n{}",
@@ -361,4 +375,51 @@ fn every_check_time_code_has_a_ui_test() {
         })
         .collect();
     assert!(missing.is_empty(), "codes without a UI test: {missing:?}");
+}
+
+/// `descent check` reports what `descent solve` rejects before solving: for every UI test
+/// whose mission the analysis rejects, `solve` stops with an input error of the same codes
+/// (without solving), and for every solve-mode test the analysis passes, `solve` reports no
+/// E04xx/E05xx.
+#[test]
+fn check_reports_what_solve_rejects_before_solving() {
+    let root = ui_dir();
+    let mut inputs = Vec::new();
+    files_with_extension(&root, "descent", &mut inputs);
+    inputs.sort();
+    let codes = |ds: &[Diagnostic]| -> BTreeSet<&'static str> {
+        ds.iter().filter(|d| d.is_error()).map(|d| d.code).collect()
+    };
+    let (mut compared, mut failures) = (0, Vec::new());
+    for input in inputs.iter().filter(|p| !is_helper(p)) {
+        let name = relative(input, &root).unwrap_or_default();
+        let result = compiler::check::check(input, &DiskLoader);
+        let Some(program) = result.program.clone() else {
+            continue;
+        };
+        for mission in &program.missions {
+            let defaults: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+            let analysis = compiler::check::analyze_mission(mission, &defaults);
+            let found = codes(&analysis.diagnostics);
+            if found.is_empty() && !is_solve_mode(&name) {
+                continue; // a clean mission outside the solve mode is not solved here
+            }
+            compared += 1;
+            match compiler::solve_ir(mission, &defaults, &Default::default()) {
+                Err(compiler::SolveError::Input(d)) if codes(&d) == found => {}
+                Err(compiler::SolveError::Input(d)) => failures.push(format!(
+                    "{name} `{}`: check found {found:?}, solve stopped with {:?}",
+                    mission.name,
+                    codes(&d)
+                )),
+                _ if !found.is_empty() => failures.push(format!(
+                    "{name} `{}`: check found {found:?}, solve went on to solve",
+                    mission.name
+                )),
+                Ok(_) | Err(_) => {}
+            }
+        }
+    }
+    assert!(compared >= 5, "only {compared} missions compared");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

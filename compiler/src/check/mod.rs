@@ -9,6 +9,9 @@
 //! 3. `mission`: for each mission of the root file, build its [`ir::Mission`]: inputs, the
 //!    model instance (`model`), conditions, constraints, objectives and settings
 //!    (`settings`).
+//! 4. `presolve` (run by [`analyze`], after the three above, by `descent check`, the editor
+//!    and [`crate::check_file`]): per mission, the method and everything `solve` would reject
+//!    before calling the solver (E04xx, E05xx), without building a cone program.
 //!
 //! Expressions are lowered by `expr` straight into a hash-consed [`ir::ExprArena`]; nodes whose
 //! children are all constants fold to [`ir::Node::Const`]; nothing else is rewritten.
@@ -24,6 +27,7 @@ mod index;
 mod items;
 mod mission;
 mod model;
+mod presolve;
 mod resolve;
 mod settings;
 mod table;
@@ -41,6 +45,7 @@ use crate::source::{FileLoader, SourceMap};
 pub use expr::BUILTIN_FUNCTIONS;
 pub(crate) use expr::{Cx, Lowered, Val};
 pub use index::{FieldSymbol, Index, ItemSymbol, Value};
+pub use presolve::{analyze, analyze_mission, method_words, Analysis};
 pub use resolve::{normalize, BUILTIN_VALUES};
 
 /// Everything one check produced.

@@ -1,5 +1,6 @@
 //! `descent check FILE… [--format human|json]`: exit 0 when no file has errors (warnings do
-//! not fail), 1 otherwise. A file that cannot be read is an E0204 diagnostic like any other,
+//! not fail), 1 otherwise. Besides the checker's diagnostics, every mission is analyzed as
+//! `descent solve` would before solving (the method, E04xx, E05xx: `compiler::check::analyze`). A file that cannot be read is an E0204 diagnostic like any other,
 //! so `--format json` lists it; output that cannot be written is exit 1.
 
 use std::io::Write;
@@ -29,7 +30,8 @@ pub fn run(args: Args) -> u8 {
     let mut json = Vec::new();
     let mut all = Vec::new();
     for path in unique_paths(&args.files) {
-        let result = check_file(path);
+        let mut result = check_file(path);
+        let analyses = compiler::check::analyze(&mut result);
         failed |= result.diagnostics.iter().any(|d| d.is_error());
         match args.format {
             Format::Human => print_diagnostics(&result.sources, &result.diagnostics),
@@ -39,22 +41,23 @@ pub fn run(args: Args) -> u8 {
             )),
         }
         if args.explain_method {
-            if let Some(program) = &result.program {
-                for mission in &program.missions {
-                    let choice = compiler::successive::choose_method(mission);
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "mission {}: {} ({}): {}",
-                        mission.name,
-                        method_word(choice.method),
-                        if choice.explicit {
-                            "as the file says"
-                        } else {
-                            "auto"
-                        },
-                        choice.reason
-                    );
-                }
+            let missions = analyses
+                .iter()
+                .zip(result.program.iter().flat_map(|p| &p.missions));
+            for (analysis, mission) in missions {
+                let choice = &analysis.choice;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "mission {}: {} ({}): {}",
+                    mission.name,
+                    compiler::check::method_words(choice.method),
+                    if choice.explicit {
+                        "as the file says"
+                    } else {
+                        "auto"
+                    },
+                    choice.reason
+                );
             }
         }
         all.extend(result.diagnostics);
@@ -75,12 +78,5 @@ pub fn run(args: Args) -> u8 {
                 Err(e) => e.exit_code(code),
             }
         }
-    }
-}
-
-fn method_word(method: runtime::Method) -> &'static str {
-    match method {
-        runtime::Method::Lossless => "lossless convexification",
-        runtime::Method::Successive => "successive convexification",
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! Synchronous, on rust-analyzer's `lsp-server` (messages) and `lsp-types` (the protocol's
 //! types): one loop reads a message, answers it and publishes diagnostics. Every open document
-//! is checked again on every change with [`compiler::check::check`] through [`Overlay`] (open
+//! is checked again on every change with [`compiler::check::check`] and [`compiler::check::analyze`]
+//! (what `solve` would reject before solving) through [`Overlay`] (open
 //! documents from memory, their imports from disk), and the result is kept for hover,
 //! definition, completion and code actions until the next change.
 //!
@@ -344,7 +345,9 @@ impl<W: Write> Server<W> {
             let Some(doc) = self.docs.get(key) else {
                 continue;
             };
-            let result = compiler::check::check(&doc.path, &Overlay { docs: &self.docs });
+            let mut result = compiler::check::check(&doc.path, &Overlay { docs: &self.docs });
+            // What `solve` would reject before solving (E04xx, E05xx), as `descent check` does.
+            compiler::check::analyze(&mut result);
             if let Some(doc) = self.docs.get_mut(key) {
                 doc.result = result;
             }

@@ -2,6 +2,9 @@
 //! & Ploen 2007), else successive convexification, with a reason in words
 //! (`descent check --explain-method`).
 
+use runtime::Method;
+
+use crate::convexify::LosslessProblem;
 use crate::ir::{Convexify, Mission, TimeOfFlight};
 
 /// The method a mission will be solved with, and why.
@@ -17,66 +20,69 @@ pub struct MethodChoice {
 /// neither gets `successive` with the lossless pass's first objection as the reason, and the
 /// successive pass reports its own errors when solving.
 pub fn choose_method(mission: &Mission) -> MethodChoice {
+    choose(mission).0
+}
+
+/// The lossless recognition of a mission, when [`choose`] ran it.
+pub(crate) type Recognition = Option<Result<LosslessProblem, Vec<dsl::Diagnostic>>>;
+
+/// [`choose_method`], with the lossless recognition it ran on the way (under `auto`), so that
+/// `check` does not run it twice.
+pub(crate) fn choose(mission: &Mission) -> (MethodChoice, Recognition) {
+    let choice = |method, explicit, reason: String| MethodChoice {
+        method,
+        explicit,
+        reason,
+    };
+    let first = |d: &[dsl::Diagnostic]| d.first().map(|d| (d.code, d.message.clone()));
     match &mission.convexify {
         Convexify::Lossless => {
-            return MethodChoice {
-                method: runtime::Method::Lossless,
-                explicit: true,
-                reason: "the mission says `convexify lossless`".into(),
-            }
+            let reason = "the mission says `convexify lossless`".into();
+            return (choice(Method::Lossless, true, reason), None);
         }
         Convexify::Successive(_) => {
-            return MethodChoice {
-                method: runtime::Method::Successive,
-                explicit: true,
-                reason: "the mission says `convexify successive`".into(),
-            }
+            let reason = "the mission says `convexify successive`".into();
+            return (choice(Method::Successive, true, reason), None);
         }
         Convexify::Auto => {}
     }
-    match mission.horizon.time {
-        TimeOfFlight::Free { .. } => return MethodChoice {
-            method: runtime::Method::Successive,
-            explicit: false,
-            reason:
-                "`time = free(…)` is a time dilation, which only successive convexification handles"
-                    .into(),
-        },
-        TimeOfFlight::Search { .. } => {
-            // A tf search needs lossless; report why it does not fit if it does not.
-            return match crate::convexify::lossless(mission) {
-                Ok(_) => MethodChoice {
-                    method: runtime::Method::Lossless,
-                    explicit: false,
-                    reason: "the model is a point mass with mass depletion, every constraint fits the lossless variables, and `time = search(…)` searches tf over lossless solves".into(),
-                },
-                Err(d) => MethodChoice {
-                    method: runtime::Method::Lossless,
-                    explicit: false,
-                    reason: format!(
-                        "`time = search(…)` needs lossless convexification, but {}",
-                        d.first().map_or("it does not apply".to_string(), |d| d.message.clone())
-                    ),
-                },
-            };
-        }
-        TimeOfFlight::Fixed(_) => {}
+    if let TimeOfFlight::Free { .. } = mission.horizon.time {
+        let reason =
+            "`time = free(…)` is a time dilation, which only successive convexification handles";
+        return (choice(Method::Successive, false, reason.into()), None);
     }
-    match crate::convexify::lossless(mission) {
-        Ok(_) => MethodChoice {
-            method: runtime::Method::Lossless,
-            explicit: false,
-            reason: "the model is a point mass with mass depletion and every constraint fits the lossless variables (one convex solve, globally optimal)".into(),
-        },
-        Err(d) => MethodChoice {
-            method: runtime::Method::Successive,
-            explicit: false,
-            reason: format!(
-                "lossless convexification does not apply ({}): successive convexification linearizes the model about each iterate",
-                d.first().map_or("no reason given".to_string(), |d| format!("{}: {}", d.code, d.message))
+    let recognized = crate::convexify::lossless(mission);
+    let search = matches!(mission.horizon.time, TimeOfFlight::Search { .. });
+    let chosen = match (&recognized, search) {
+        (Ok(_), true) => choice(
+            Method::Lossless,
+            false,
+            "the model is a point mass with mass depletion, every constraint fits the lossless variables, and `time = search(…)` searches tf over lossless solves".into(),
+        ),
+        // A tf search needs lossless; say why it does not fit.
+        (Err(d), true) => choice(
+            Method::Lossless,
+            false,
+            format!(
+                "`time = search(…)` needs lossless convexification, but {}",
+                first(d).map_or("it does not apply".to_string(), |(_, m)| m)
             ),
-        },
-    }
+        ),
+        (Ok(_), false) => choice(
+            Method::Lossless,
+            false,
+            "the model is a point mass with mass depletion and every constraint fits the lossless variables (one convex solve, globally optimal)".into(),
+        ),
+        (Err(d), false) => choice(
+            Method::Successive,
+            false,
+            format!(
+                "lossless convexification does not apply ({}): successive convexification linearizes the model about each iterate",
+                first(d).map_or("no reason given".to_string(), |(c, m)| format!("{c}: {m}"))
+            ),
+        ),
+    };
+    (chosen, Some(recognized))
 }
 
 /// Why `convexify auto` does not keep a lossless result, and where successive convexification

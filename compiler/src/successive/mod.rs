@@ -177,23 +177,26 @@ pub struct Prepared {
     pub nodes: usize,
 }
 
-/// Formulates the mission, makes the initial reference and builds the subproblem once.
-pub fn prepare(
+/// What successive convexification establishes about a mission before its first subproblem:
+/// the horizon, the dynamics tape and the formulation. `descent check` runs this too, so it
+/// reports every E04xx/E05xx that [`solve`] would, without building a cone program.
+pub struct Formulated {
+    /// The reference time of flight (the guess under free time).
+    pub tf: f64,
+    pub nodes: usize,
+    pub dynamics: runtime::tape::DynamicsTape,
+    pub form: problem::Formulation,
+}
+
+/// Formulates `mission` at the horizon's tf, or at `tf` when given (a guess or a reference's
+/// tf; the node count stays the horizon's).
+pub fn formulate(
     mission: &Mission,
     inputs: &[Tensor],
-    opts: &Options,
-) -> Result<Prepared, Vec<Diagnostic>> {
-    let (mut tf, nodes) = problem::horizon(mission).map_err(|d| vec![d])?;
-    if let Some(g) = opts.tf_guess {
-        tf = g;
-    }
-    if let Some(r) = &opts.reference {
-        tf = r.tf;
-    }
-    let settings_ir = match &mission.convexify {
-        Convexify::Successive(s) => s.clone(),
-        _ => Default::default(),
-    };
+    tf: Option<f64>,
+) -> Result<Formulated, Vec<Diagnostic>> {
+    let (horizon_tf, nodes) = problem::horizon(mission).map_err(|d| vec![d])?;
+    let tf = tf.unwrap_or(horizon_tf);
     let dynamics = build_dynamics_tape(mission).map_err(|e| {
         fail(
             "E0401",
@@ -225,8 +228,33 @@ pub fn prepare(
         ));
         return Err(vec![d]);
     }
-    let params: Vec<f64> = inputs.iter().flat_map(|t| t.data.iter().copied()).collect();
     let form = problem::formulate(mission, inputs, nodes, tf)?;
+    Ok(Formulated {
+        tf,
+        nodes,
+        dynamics,
+        form,
+    })
+}
+
+/// Formulates the mission, makes the initial reference and builds the subproblem once.
+pub fn prepare(
+    mission: &Mission,
+    inputs: &[Tensor],
+    opts: &Options,
+) -> Result<Prepared, Vec<Diagnostic>> {
+    let tf = opts.reference.as_ref().map(|r| r.tf).or(opts.tf_guess);
+    let Formulated {
+        tf,
+        nodes,
+        dynamics,
+        form,
+    } = formulate(mission, inputs, tf)?;
+    let settings_ir = match &mission.convexify {
+        Convexify::Successive(s) => s.clone(),
+        _ => Default::default(),
+    };
+    let params: Vec<f64> = inputs.iter().flat_map(|t| t.data.iter().copied()).collect();
     let (x0, u0) = match &opts.reference {
         Some(r) => {
             let (nx, nu) = (dynamics.n_x(), dynamics.n_u());
