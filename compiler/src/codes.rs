@@ -778,7 +778,14 @@ part that breaks convexity.",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
-    subject to { norm(v) >= 10 m/s }      // error under lossless: nonconvex lower bound
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+        norm(v) >= 10 m/s      // error under lossless: nonconvex lower bound
+    }
+    horizon { step = 1 s   time = 60 s }
     convexify lossless
 }
 ",
@@ -796,7 +803,13 @@ the mass).",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
     maximize norm(final(v))             // error: concave objective expected, found convex
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+    }
+    horizon { step = 1 s   time = 60 s }
     convexify lossless
 }
 ",
@@ -814,7 +827,14 @@ factors).",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
-    subject to { norm(m * v) <= 1e6 kg*m/s }   // error under lossless: m * v is not affine
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+        norm(r.z * v) <= 1e6 m^2/s   // error under lossless: r.z * v is not affine
+    }
+    horizon { step = 1 s   time = 60 s }
     convexify lossless
 }
 ",
@@ -923,7 +943,15 @@ model with_drag {
     der v = T / m + g - 0.01 m^-1 * norm(v) * v   // drag: not the point-mass shape
     der m = -alpha * norm(T)
 }
-// in a mission using with_drag: `convexify lossless` -> error E0504
+mission Drag {
+    model with_drag(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    maximize final(m)
+    subject to { norm(T) in 4000 N .. 13000 N }
+    horizon { nodes = 40   time = 60 s }
+    convexify lossless                             // error E0504
+}
 ",
     },
     CodeDoc {
@@ -942,7 +970,14 @@ thrust magnitude.",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
-    subject to { dot(T, v) <= 0 N*m/s }   // error under lossless: no form in u, sigma, z
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+        dot(T, v) <= 0 N*m/s   // error under lossless: no form in u, sigma, z
+    }
+    horizon { step = 1 s   time = 60 s }
     convexify lossless
 }
 ",
@@ -1005,28 +1040,35 @@ mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
     initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
     final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
-    subject to { norm(T) <= 100 N }      // far too little thrust to stop: infeasible
+    subject to { norm(T) in 10 N .. 100 N }   // far too little thrust to stop: infeasible
     minimize fuel
     horizon { step = 1 s   time = 20 s }
+    convexify lossless
 }
 ",
     },
     CodeDoc {
         code: "E0602",
-        title: "unbounded",
+        title: "unbounded (not reported: the programs are bounded)",
         explanation: "\
-The objective can be made arbitrarily good: some direction in the variables improves it without \
-limit. This means a bound is missing, e.g. `maximize final(m)` with no thrust lower bound and no \
-mass dynamics, or a free final position with `minimize` of something that decreases with \
-distance.
+\
+An objective that can be made arbitrarily good. This version does not report it, because none \
+of the programs it solves can be unbounded: lossless convexification requires the thrust bounds \
+`norm(T) in ρ1 .. ρ2`, which with the dynamics bound every variable of its cone program, and \
+each successive-convexification subproblem penalizes its step from the reference (the trust \
+region), so its objective is bounded below. A mission whose objective has no bound — `minimize \
+final(r).x` with a free final position and no thrust limit — shows as W0602 instead: the loop \
+keeps improving the objective by a step that does not shrink. The code is kept so that older \
+reports and scripts still resolve it.
 
 Fix: add the missing bound (thrust limits, a final condition, a bound on tf).",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
     initial { r = [0, 0, 1500] m   v = [0, 0, 0] m/s   m = 1905 kg }
-    minimize final(r).x                 // nothing bounds the final x: unbounded
+    minimize final(r).x                 // nothing bounds the final x: W0602, the step does not shrink
     horizon { step = 1 s   time = 30 s }
+    convexify successive
 }
 ",
     },
@@ -1043,25 +1085,45 @@ Fix: raise `solver { max_iter = 400 }`, loosen the tolerances, use a coarser gri
 (km and tonnes, or `units nondimensional` with scaled quantities).",
         example: "\
 mission M {
-    …
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+    }
+    horizon { step = 1 s   time = 60 s }
+    convexify lossless
     solver { max_iter = 5 }      // far too few iterations: status max_iterations
 }
 ",
     },
     CodeDoc {
         code: "E0604",
-        title: "time-of-flight search found no feasible tf",
+        title: "time-of-flight search found no feasible tf (now E0601 or E0605)",
         explanation: "\
-`time = search(a .. b)` solved the problem at several times of flight in [a, b] and all were \
-infeasible. Either the bracket does not contain a feasible tf (a too short: not enough time to \
-stop; b too long: not enough fuel to hover that long), or the problem is infeasible for every tf \
-(see E0601 for typical causes).
+\
+`time = search(a .. b)` solves the problem at several times of flight in [a, b]. When none of \
+them has a solution, this version says what it established: E0601 (infeasible) when every tf \
+tried was proven infeasible, with the tf values tried in the label; E0605 or E0603 when some tf \
+could not be decided. Either the bracket does not contain a feasible tf (a too short: not \
+enough time to stop; b too long: not enough fuel to hover that long), or the problem is \
+infeasible for every tf. E0604 itself is left for a bracket the search cannot use (not finite \
+after the necessary conditions narrowed it), which the check's own E0311 on `a < b` makes \
+unreachable from a file.
 
-Fix: widen the bracket, or fix tf to one value and read the E0601 diagnostic it gives.",
+Fix: widen the bracket, or fix tf to one value and read the diagnostic it gives.",
         example: "\
 mission M {
-    …
-    horizon { step = 1 s   time = search(2 s .. 5 s) }   // no tf in 2..5 s lands the vehicle
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to {
+        norm(T) in 4000 N .. 13000 N
+    }
+    horizon { step = 1 s   time = search(2 s .. 5 s) }   // no tf in 2..5 s lands: E0601
+    convexify lossless
 }
 ",
     },
@@ -1081,10 +1143,17 @@ Status `failed`, exit 3; the relaxed solution, if any, is in the report.
 Fix: under `convexify auto` this falls back to successive convexification, which works on the \
 nonconvex bounds directly (W0603); or write `convexify successive`; or change tf.",
         example: "\
-mission M {
-    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
-    …
-    subject to { norm(T) in 4000 N .. 50000 N }   // error when even the re-centred restriction is empty
+mission Budget {
+    frame up = x
+    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = 1 / (225 s * 9.807 m/s^2 * cos(27 deg)))
+    initial { r = [1500, 0, 2000] m   v = [-75, 0, 100] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= 1506.8804 kg }   // 0.01 kg above the relaxation's best
+    minimize fuel
+    subject to {
+        norm(T) in 5580 N * cos(27 deg) .. 14880 N * cos(27 deg)
+        glide_slope(r, 4 deg)
+    }
+    horizon { step = 1 s   time = 78 s }
     convexify lossless
 }
 ",
@@ -1108,9 +1177,12 @@ Fix: `convexify auto` recovers by successive convexification started from this s
 or write `convexify successive`; or give the objective a reason to be tight (minimum fuel).",
         example: "\
 mission M {
-    …
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
     minimize 0                                   // any trajectory is optimal: ‖T‖ may fall below ρ1
-    subject to { norm(T) in 4000 N .. 50000 N }  // error: violated at nodes 0–40
+    subject to { norm(T) in 4000 N .. 50000 N }  // error: violated at some nodes
+    horizon { step = 1 s   time = 60 s }
     convexify lossless
 }
 ",
@@ -1202,7 +1274,12 @@ Fix: raise `iterations`, give a better `guess { … }`, adjust `trust_region` or
 `virtual_control`, or loosen `tolerance`.",
         example: "\
 mission M {
-    …
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4000 N .. 13000 N }
+    horizon { nodes = 30   time = 60 s }
     convexify successive { iterations = 3 }   // warning: stopped after 3 iterations
 }
 ",
@@ -1224,8 +1301,12 @@ Fix: nothing, if the successive result is what you want; write `convexify succes
 the lossless attempt.",
         example: "\
 mission M {
-    …
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+    initial { r = [0, 0, 1500] m   v = [0, 0, -75] m/s   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
     maximize fuel          // lossless is loose here: recovered by successive convexification
+    subject to { norm(T) in 4000 N .. 50000 N }
+    horizon { step = 1 s   time = 60 s }
     convexify auto
 }
 ",
@@ -1415,6 +1496,52 @@ mod example_tests {
             let codes: Vec<&str> = result.diagnostics.iter().map(|d| d.code).collect();
             assert!(codes.contains(code), "{code}: example gives {codes:?}");
         }
+    }
+
+    /// What `descent check` and then `descent solve` report for the first mission of
+    /// `example`: the check's diagnostics with the pre-solve analysis, and when those have no
+    /// error, the solve's.
+    fn check_then_solve(example: &str) -> Vec<&'static str> {
+        let mut result = crate::check::check_source("example.descent", example);
+        crate::check::analyze(&mut result);
+        let mut codes: Vec<&str> = result.diagnostics.iter().map(|d| d.code).collect();
+        if let Some(mission) = result.program.as_ref().and_then(|p| p.missions.first()) {
+            let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+            let solved = match crate::solve_ir(mission, &inputs, &Default::default()) {
+                Ok(s) => s.diagnostics,
+                Err(e) => e.diagnostics(),
+            };
+            codes.extend(solved.iter().map(|d| d.code));
+        }
+        codes
+    }
+
+    /// The example of every convexity, structure and problem-level code (E04xx–E06xx, W06xx)
+    /// produces that code through `check` or `solve`, as `descent explain` promises. W0601 is
+    /// retired (part of E0606): its example is the message it used to print; E0602 and E0604
+    /// are not reported, and their examples show what is reported instead.
+    #[test]
+    fn solve_time_examples_trigger_their_code() {
+        let mut wrong = Vec::new();
+        for doc in COMPILER_CODES {
+            let family = ["E04", "E05", "E06", "W06"]
+                .iter()
+                .any(|f| doc.code.starts_with(f));
+            if !family || doc.code == "W0601" {
+                continue;
+            }
+            // Retired codes: their example shows what is reported instead.
+            let expected = match doc.code {
+                "E0602" => "W0602",
+                "E0604" => "E0601",
+                code => code,
+            };
+            let codes = check_then_solve(doc.example);
+            if !codes.contains(&expected) {
+                wrong.push(format!("{}: example gives {codes:?}", doc.code));
+            }
+        }
+        assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     }
 
     /// The example of every code the checker can report produces that code when checked.

@@ -349,8 +349,7 @@ fn complete_examples_of_the_manual_check_clean() {
 
 /// Every code the checker and the parser can report has at least one UI test marking it
 /// (E0214 and E0218 come from `--set` and `--mission` and are tested through the CLI; E04xx,
-/// E0504–E0505, E06xx and W06xx need convexification or a solve: those of issue 8 are in
-/// `tests/ui/solve/`).
+/// E0504–E0506, E06xx and W06xx: `every_solve_time_code_has_a_ui_test`).
 #[test]
 fn every_check_time_code_has_a_ui_test() {
     let mut inputs = Vec::new();
@@ -422,4 +421,30 @@ fn check_reports_what_solve_rejects_before_solving() {
     }
     assert!(compared >= 5, "only {compared} missions compared");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Every convexity, structure and problem-level code (E04xx–E06xx, W06xx) has a UI test
+/// marking it: in check mode for what `descent check` reports, under `tests/ui/solve/` for
+/// what only a solve finds. W0601, E0602 and E0604 are not reported (codes.rs says what is
+/// instead).
+#[test]
+fn every_solve_time_code_has_a_ui_test() {
+    let mut inputs = Vec::new();
+    files_with_extension(&ui_dir(), "descent", &mut inputs);
+    let mut marked = BTreeSet::new();
+    for input in &inputs {
+        let text = std::fs::read_to_string(input).unwrap_or_default();
+        marked.extend(markers(&text).into_iter().map(|(_, code)| code));
+    }
+    let missing: Vec<&str> = compiler::codes::all()
+        .map(|doc| doc.code)
+        .filter(|code| {
+            ["E04", "E05", "E06", "W06"]
+                .iter()
+                .any(|family| code.starts_with(family))
+                && !matches!(*code, "W0601" | "E0602" | "E0604")
+                && !marked.contains(*code)
+        })
+        .collect();
+    assert!(missing.is_empty(), "codes without a UI test: {missing:?}");
 }
