@@ -7,6 +7,7 @@ on integer tf (dt fixed). The problem is rebuilt for every tf, as a CVXPY user w
 
     pip install cvxpy clarabel
     python3 compiler/benches/peers/cvxpy_gfold.py [fig5|fig6|fig7|fig10] [--sign +1|-1]
+    python3 compiler/benches/peers/cvxpy_gfold.py --over-n   # canonicalization over N
 """
 import sys
 import time
@@ -22,7 +23,8 @@ M_WET, M_DRY = 1905.0, 1505.0
 G = np.array([-3.7114, 0.0, 0.0])
 
 
-def solve(tf, r0, v0, glide=None, altitude=False, sign=-1.0, dt=1.0):
+def build(tf, r0, v0, glide=None, altitude=False, sign=-1.0, dt=1.0):
+    """The problem at tf with step dt, and its final log-mass variable."""
     n = int(round(tf / dt))
     r = cp.Variable((3, n + 1))
     v = cp.Variable((3, n + 1))
@@ -53,7 +55,11 @@ def solve(tf, r0, v0, glide=None, altitude=False, sign=-1.0, dt=1.0):
         cons.append(np.tan(np.radians(glide)) * cp.norm(r[1:, :], axis=0) <= r[0, :])
     if altitude:
         cons.append(r[0, :] >= 0)
-    prob = cp.Problem(cp.Maximize(z[n]), cons)
+    return cp.Problem(cp.Maximize(z[n]), cons), z, n
+
+
+def solve(tf, r0, v0, glide=None, altitude=False, sign=-1.0, dt=1.0):
+    prob, z, n = build(tf, r0, v0, glide, altitude, sign, dt)
     try:
         prob.solve(solver=cp.CLARABEL)
     except cp.SolverError:
@@ -99,7 +105,35 @@ CASES = {
     "fig7": dict(r0=[1500, 0, 2000], v0=[-75, 0, 100], glide=4),
 }
 
+def over_n(repeats=3):
+    """Fig. 7 at tf = 78 s with N nodes (dt = 78 s / (N - 1)): CVXPY's problem construction
+    and canonicalization (`get_problem_data`), against Clarabel's setup + solve, medians of
+    `repeats` runs (compiler/benches/compile.rs measures descent's phases at the same N)."""
+    kw = CASES["fig7"]
+    r0, v0 = np.array(kw["r0"], float), np.array(kw["v0"], float)
+    print("    N  construct  canonicalize  clarabel setup+solve  (ms)  (construct+canon.) / solve")
+    for nodes in (50, 200, 500, 1000, 2000):
+        dt = 78.0 / (nodes - 1)
+        rows = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            prob, _, _ = build(78.0, r0, v0, kw["glide"], False, -1.0, dt)
+            t1 = time.perf_counter()
+            prob.get_problem_data(cp.CLARABEL)
+            t2 = time.perf_counter()
+            prob.solve(solver=cp.CLARABEL)
+            stats = prob.solver_stats
+            solver_s = (stats.setup_time or 0.0) + (stats.solve_time or 0.0)
+            rows.append(((t1 - t0) * 1e3, (t2 - t1) * 1e3, solver_s * 1e3))
+        construct, canon, solver = (float(np.median([r[i] for r in rows])) for i in range(3))
+        print(f"{nodes:5} {construct:10.1f} {canon:13.1f} {solver:21.1f}"
+              f"        {100 * (construct + canon) / solver:6.1f} %")
+
+
 if __name__ == "__main__":
+    if "--over-n" in sys.argv:
+        over_n()
+        sys.exit(0)
     case = sys.argv[1] if len(sys.argv) > 1 else "fig7"
     sign = float(sys.argv[sys.argv.index("--sign") + 1]) if "--sign" in sys.argv else -1.0
     kw = CASES[case]

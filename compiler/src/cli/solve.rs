@@ -89,10 +89,14 @@ fn parse_sets(
 }
 
 pub fn run(args: Args) -> u8 {
+    let started = std::time::Instant::now();
     let mut result = match check_or_report(&args.file, args.json) {
         Ok(r) => r,
         Err(code) => return code,
     };
+    // The report's compile time is text → program: the check's share is added to the
+    // lowering's below.
+    let check_ms = started.elapsed().as_secs_f64() * 1e3;
     // Warnings of the check go into the JSON object too.
     let mut diagnostics = std::mem::take(&mut result.diagnostics);
     let sources = &mut result.sources;
@@ -119,7 +123,9 @@ pub fn run(args: Args) -> u8 {
     let inputs: Vec<compiler::ir::Tensor> =
         mission.inputs.iter().map(|i| i.value.clone()).collect();
     match compiler::solve_ir(mission, &inputs, &compiler::Options::default()) {
-        Ok(solution) => {
+        Ok(mut solution) => {
+            solution.timing.compile += check_ms;
+            solution.timing.total += check_ms;
             print_diagnostics(sources, &solution.diagnostics);
             diagnostics.extend(solution.diagnostics.iter().cloned());
             if args.verbose {

@@ -343,26 +343,33 @@ impl Engine<'_> {
             relax_final_mass,
             approximation,
         };
+        // Compile time is ours (the structure and its fill: text → program); Clarabel's
+        // setup and data update count as solve time (docs/performance.md, "Compile over N").
         let t0 = Instant::now();
         let lp = self.lp;
         let lower_err = |e: LowerError| Failure::Input(vec![lower_diag(lp, &e)]);
         match self.cache.as_mut() {
             Some((s, solver, filled)) if s.nodes == nodes => {
                 fill_into(s, lp, &args, filled).map_err(lower_err)?;
+                let t1 = Instant::now();
+                self.compile += (t1 - t0).as_secs_f64();
                 solver
                     .update(&filled.program)
                     .map_err(|e| solver_diag(lp, &e.to_string()))?;
+                self.solve += t1.elapsed().as_secs_f64();
             }
             _ => {
                 let (s, filled) =
                     Structure::build_filled(lp, nodes, self.options, &args).map_err(lower_err)?;
+                let t1 = Instant::now();
+                self.compile += (t1 - t0).as_secs_f64();
                 let solver = Solver::new(&filled.program, &self.settings)
                     .map_err(|e| solver_diag(lp, &e.to_string()))?;
+                self.solve += t1.elapsed().as_secs_f64();
                 self.cache = Some((s, solver, filled));
                 self.rebuilds += 1;
             }
         }
-        self.compile += t0.elapsed().as_secs_f64();
         let Some((_, solver, filled)) = self.cache.as_mut() else {
             return Err(solver_diag(lp, "no solver"));
         };
