@@ -122,3 +122,29 @@ fn the_facade_names_a_missing_mission_and_types_an_infeasible_one() {
         other => panic!("{:?}", other.map(|s| s.status)),
     }
 }
+
+/// The facade's check runs the analysis `solve` makes before solving (issue 9 item 5): a drag
+/// model under `convexify lossless` is E0504 from `check_source`, and a checked program keeps
+/// each mission's method, which `convexify auto` decides from the model.
+#[test]
+fn the_facade_check_reports_pre_solve_errors_and_keeps_the_method() {
+    let drag =
+        std::fs::read_to_string("../tests/ui/convexity/drag_lossless.descent").expect("file");
+    let rejected = compiler::check_source("drag.descent", &drag).expect_err("E0504");
+    let codes: Vec<&str> = rejected.diagnostics.iter().map(|d| d.code).collect();
+    assert_eq!(codes, ["E0504"]);
+    let auto = drag.replace("convexify lossless", "convexify auto");
+    let program = compiler::check_source("drag.descent", &auto).expect("checks under auto");
+    let mission = program.mission("Drag").expect("Drag");
+    assert_eq!(mission.method.method, runtime::Method::Successive);
+    assert!(!mission.method.explicit);
+    assert!(
+        mission.method.reason.contains("E0504"),
+        "{}",
+        mission.method.reason
+    );
+    let quickstart = compiler::check_file("../missions/quickstart.descent").expect("checks");
+    let fig7 = quickstart.mission("Fig7").expect("Fig7");
+    assert_eq!(fig7.method.method, runtime::Method::Lossless);
+    assert!(fig7.method.explicit);
+}
