@@ -1,0 +1,545 @@
+//! The Titan parafoil missions (issue 12): `missions/lib/titan.descent` and the missions built
+//! on it, checked against closed forms computed here by hand from refs/titan.md (Quadrelli et
+//! al. 2019 Tables 3–4, the thesis's environment) and against propagations written here, not
+//! against the solver's own numbers.
+
+use runtime::ScvxStatus;
+
+mod common;
+use common::{inputs, load, solve_successive};
+
+// Quadrelli 2019 Table 3 (final version) and Table 4, the thesis's S and mass (refs/titan.md).
+const MASS: f64 = 201.4;
+const AREA: f64 = 7.25;
+const G: f64 = 1.352;
+const RHO0: f64 = 5.43;
+/// The thesis's printed scale height: 1000 m / 0.512.
+const H: f64 = 1000.0 / 0.512;
+const WIND: [f64; 2] = [0.3, 1.0];
+
+/// Trim by hand: C_m0 + C_mα α = 0; C_L, C_D with the lines' ×1.3 and the payload's
+/// 0.4 × 0.25 m² on S. Returns (α, C_L, C_D).
+fn trim() -> (f64, f64, f64) {
+    let alpha = 0.35 / 0.72;
+    let cl = 0.091 + 0.90 * alpha;
+    let cd = 1.3 * (0.25 + 0.12 * alpha * alpha) + 0.4 * 0.25 / AREA;
+    (alpha, cl, cd)
+}
+
+/// Surface glide polar (horizontal, vertical airspeed) at trim:
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))), tan γ = C_D / C_L.
+fn surface_polar() -> (f64, f64) {
+    let (_, cl, cd) = trim();
+    let v = (2.0 * MASS * G / (RHO0 * AREA * cl.hypot(cd))).sqrt();
+    let gamma = cd.atan2(cl);
+    (v * gamma.cos(), v * gamma.sin())
+}
+
+/// Altitude of the trim glide from h0 (ḣ = −V_z0 e^(h/2H), integrated by hand).
+fn altitude(h0: f64, t: f64) -> f64 {
+    let (_, vz) = surface_polar();
+    -2.0 * H * ((-h0 / (2.0 * H)).exp() + vz * t / (2.0 * H)).ln()
+}
+
+fn polar_speed(h0: f64, t: f64) -> f64 {
+    surface_polar().0 * (altitude(h0, t) / (2.0 * H)).exp()
+}
+
+/// RK4 of ẋ = u + W, u̇ = a with `a` linear between the nodes (first-order hold), from the
+/// first node; returns x and u at the last node.
+fn propagate_kinematic(t: &[f64], x0: [f64; 2], u0: [f64; 2], a: &[[f64; 2]]) -> [f64; 4] {
+    let f = |s: [f64; 4], acc: [f64; 2]| [s[2] + WIND[0], s[3] + WIND[1], acc[0], acc[1]];
+    let mut s = [x0[0], x0[1], u0[0], u0[1]];
+    for k in 0..t.len() - 1 {
+        let steps = 50;
+        let dt = (t[k + 1] - t[k]) / steps as f64;
+        let at = |i: f64| {
+            let w = i / steps as f64;
+            [
+                a[k][0] + w * (a[k + 1][0] - a[k][0]),
+                a[k][1] + w * (a[k + 1][1] - a[k][1]),
+            ]
+        };
+        for i in 0..steps {
+            let i = i as f64;
+            let add = |s: [f64; 4], d: [f64; 4], h: f64| {
+                [
+                    s[0] + h * d[0],
+                    s[1] + h * d[1],
+                    s[2] + h * d[2],
+                    s[3] + h * d[3],
+                ]
+            };
+            let k1 = f(s, at(i));
+            let k2 = f(add(s, k1, dt / 2.0), at(i + 0.5));
+            let k3 = f(add(s, k2, dt / 2.0), at(i + 0.5));
+            let k4 = f(add(s, k3, dt), at(i + 1.0));
+            for j in 0..4 {
+                s[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+    }
+    s
+}
+
+/// Both kinematic missions: the time of flight is the closed form by hand (to 1e-9 s), the
+/// vehicle lands within 0.05 m of the target heading into the wind (196.7°, to 0.1°), the
+/// turn rate |u × a| / ‖u‖² stays within 12°/s at every node (1e-9 rad/s), the speed holds the
+/// band (or the polar, to 1e-5 relative) by hand at every node, and the controls propagated by
+/// an RK4 written here land within 1 m of the solver's final position (and the solution's own
+/// single-shooting check, runtime::propagate, agrees to 1 m).
+#[test]
+fn kinematic_glide_lands_on_target_into_the_wind() {
+    let (_, vz0) = surface_polar();
+    let h0 = 183.0;
+    let tf = 2.0 * H * (1.0 - (-h0 / (2.0 * H)).exp()) / vz0;
+    for (name, band) in [("Banded", 0.05), ("OnPolar", 0.0)] {
+        let m = load("parafoil_kinematic.descent", name);
+        let s = solve_successive(&m, &inputs(&m), &Default::default())
+            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let details = s.successive().expect("successive details");
+        assert_eq!(
+            details.status,
+            ScvxStatus::Converged,
+            "{name}: {}",
+            details.iteration_table()
+        );
+        assert!(common::assert_honest_successive(&s, 1e-5), "{name} optimal");
+        assert!((s.tf - tf).abs() < 1e-9, "{name}: tf {} vs {tf}", s.tf);
+        let last = s.nodes - 1;
+        let x_f = s.state("x", last).expect("x");
+        let u_f = s.state("u", last).expect("u");
+        let miss = x_f[0].hypot(x_f[1]);
+        assert!(miss < 0.05, "{name}: miss {miss} m");
+        let into_wind = (-WIND[0]).atan2(-WIND[1]).to_degrees().rem_euclid(360.0);
+        let heading = u_f[0].atan2(u_f[1]).to_degrees().rem_euclid(360.0);
+        assert!(
+            (heading - into_wind).abs() < 0.1,
+            "{name}: heading {heading}° vs {into_wind}°"
+        );
+        let mut fastest_turn = 0.0_f64;
+        let mut a = Vec::new();
+        for k in 0..s.nodes {
+            let u = s.state("u", k).expect("u");
+            let ak = s.control("a", k).expect("a");
+            let speed = u[0].hypot(u[1]);
+            let v = polar_speed(h0, s.t[k]);
+            assert!(
+                speed <= v * (1.0 + 1e-5) && speed >= (1.0 - band) * v * (1.0 - 1e-5),
+                "{name} node {k}: ‖u‖ {speed} outside the band below {v}"
+            );
+            let turn = (u[0] * ak[1] - u[1] * ak[0]).abs() / (speed * speed);
+            assert!(
+                turn <= 12f64.to_radians() + 1e-9,
+                "{name} node {k}: turn rate {}°/s",
+                turn.to_degrees()
+            );
+            fastest_turn = fastest_turn.max(turn);
+            a.push([ak[0], ak[1]]);
+        }
+        let x0 = s.state("x", 0).expect("x");
+        let u0 = s.state("u", 0).expect("u");
+        let p = propagate_kinematic(&s.t, [x0[0], x0[1]], [u0[0], u0[1]], &a);
+        let off = (p[0] - x_f[0]).hypot(p[1] - x_f[1]);
+        assert!(
+            off < 1.0,
+            "{name}: propagation lands {off} m from the solver's end"
+        );
+        assert!(s.checks.final_state_error < 1.0, "{name}: {:?}", s.checks);
+        eprintln!(
+            "{name}: tf {:.3} s, objective {:.4}, miss {miss:.2e} m, heading {heading:.2}°, \
+             fastest turn {:.2}°/s, propagation off {off:.2e} m, {} iterations",
+            s.tf,
+            s.objective[0],
+            fastest_turn.to_degrees(),
+            details.records.len()
+        );
+    }
+}
+
+/// Unpowered trim of the 3-DoF aerodynamic model (`parafoil_3dof` as `titan_gcold`'s `Ideal`
+/// binds it: no wind, δs = 0, the pitch attitude that trims at C_m = 0): propagated by RK4
+/// ([`propagate_model`], on the model's own compiled `der` equations) with the pull at zero from a
+/// state 60 % too fast and too shallow, it settles on the analytic equilibrium of
+/// refs/titan.md computed by hand: tan γ = C_D / C_L at the trim α and
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))) at the density of the altitude reached, both within 1 %
+/// (measured after 120 s: V 0.25 % and tan γ 0.5 % off, the lag of a glide that slows as the
+/// density grows on the way down, 1/√ρ with the printed 1.95 km scale height).
+#[test]
+fn three_dof_model_settles_on_the_analytic_trim_glide() {
+    let m = load("titan_gcold.descent", "Ideal");
+    let (_, cl, cd) = trim();
+    let gamma_trim = cd.atan2(cl);
+    let v_trim = |h: f64| {
+        let rho = RHO0 * (-h / H).exp();
+        (2.0 * MASS * G / (rho * AREA * cl.hypot(cd))).sqrt()
+    };
+    // 60 % faster than trim at 5° instead of 35.4° below the horizontal, heading north-east.
+    let h0 = 1500.0;
+    let (v0, g0) = (1.6 * v_trim(h0), 5f64.to_radians());
+    let x0 = [
+        0.0,
+        0.0,
+        h0,
+        v0 * g0.cos() * 0.6,
+        v0 * g0.cos() * 0.8,
+        -v0 * g0.sin(),
+    ];
+    let out = propagate_model(&m, &x0, &[0.0; 3], 120.0, 0.01);
+    let (x, t) = (out.last().expect("a state"), 120.0);
+    let horizontal = x[3].hypot(x[4]);
+    let speed = horizontal.hypot(x[5]);
+    let gamma = (-x[5]).atan2(horizontal);
+    let (want_v, want_gamma) = (v_trim(x[2]), gamma_trim);
+    eprintln!(
+        "trim: after {t:.0} s at h {:.1} m: V {speed:.4} m/s (analytic {want_v:.4}), \
+         γ {:.3}° (analytic {:.3}°)",
+        x[2],
+        gamma.to_degrees(),
+        want_gamma.to_degrees()
+    );
+    assert!(x[2] > 0.0, "still airborne: h {}", x[2]);
+    assert!((speed / want_v - 1.0).abs() < 0.01, "V {speed} vs {want_v}");
+    assert!(
+        (gamma.tan() / want_gamma.tan() - 1.0).abs() < 0.01,
+        "tan γ {} vs C_D/C_L {}",
+        gamma.tan(),
+        cd / cl
+    );
+    // Heading kept (no side force at β = 0): the track still points north-east.
+    assert!((x[3].atan2(x[4]) - 0.6f64.atan2(0.8)).abs() < 1e-6);
+}
+
+/// G-COLD (`titan_gcold.descent`), both variants: optimal; soft landing on the target; the
+/// pull within its bound and vertical at touchdown; α recomputed here from v − W and the trim
+/// pitch (C_m = 0 trim by hand) within −10°..45° at every node; in the wind case the 45° glide
+/// cone holds at every node, the last tenth approaches within 30° of into the wind (196.7°),
+/// and part of the flight is a glide without effort (the thesis's finding: at least a quarter
+/// of the nodes with the pull below 1e-3 m/s²); the solution's own single-shooting propagation
+/// (runtime::propagate under the solved controls) lands within 1 m of the solver's end.
+#[test]
+fn gcold_lands_softly_within_its_bounds() {
+    let (alpha_trim, cl, cd) = trim();
+    let pitch = alpha_trim - cd.atan2(cl);
+    for (name, wind) in [("Ideal", 0.0), ("Wind", 1.0)] {
+        let m = load("titan_gcold.descent", name);
+        let s = solve_successive(&m, &inputs(&m), &Default::default())
+            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let details = s.successive().expect("successive details");
+        assert!(common::assert_honest_successive(&s, 1e-5), "{name} optimal");
+        let last = s.nodes - 1;
+        let (r_f, v_f) = (
+            s.state("r", last).expect("r"),
+            s.state("v", last).expect("v"),
+        );
+        assert!(
+            r_f.iter().chain(v_f).all(|c| c.abs() < 1e-6),
+            "{name}: {r_f:?} {v_f:?}"
+        );
+        let u_f = s.control("u", last).expect("u");
+        assert!(
+            u_f[0].abs() < 1e-6 && u_f[1].abs() < 1e-6,
+            "{name}: pull {u_f:?}"
+        );
+        let mut gliding = 0;
+        for k in 0..s.nodes {
+            let (r, v, u) = (
+                s.state("r", k).expect("r"),
+                s.state("v", k).expect("v"),
+                s.control("u", k).expect("u"),
+            );
+            let pull = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            assert!(pull <= 2.0 * G + 1e-6, "{name} node {k}: pull {pull}");
+            if pull < 1e-3 {
+                gliding += 1;
+            }
+            let va = [v[0] - wind * WIND[0], v[1] - wind * WIND[1], v[2]];
+            let alpha = pitch + (-va[2]).atan2((va[0] * va[0] + va[1] * va[1] + 1e-4).sqrt());
+            assert!(
+                (-10f64.to_radians() - 1e-6..=45f64.to_radians() + 1e-6).contains(&alpha),
+                "{name} node {k}: α {}°",
+                alpha.to_degrees()
+            );
+            if wind > 0.0 {
+                assert!(
+                    r[2] >= r[0].hypot(r[1]) - 1e-6,
+                    "node {k}: outside the cone"
+                );
+                if s.t[k] >= 0.9 * s.tf && k < last {
+                    let track = v[0].atan2(v[1]).to_degrees().rem_euclid(360.0);
+                    assert!(
+                        (track - 196.7).abs() < 30.0 + 0.1,
+                        "node {k}: track {track}°"
+                    );
+                }
+            }
+        }
+        if wind > 0.0 {
+            assert!(
+                4 * gliding >= s.nodes,
+                "a glide phase: {gliding} of {} nodes",
+                s.nodes
+            );
+        }
+        assert!(s.checks.final_state_error < 1.0, "{name}: {:?}", s.checks);
+        eprintln!(
+            "{name}: tf {:.2} s, effort {:.3} m/s, {gliding} gliding nodes, propagation off \
+             {:.2e}, {} iterations, {:.0} ms",
+            s.tf,
+            s.objective[0],
+            s.checks.final_state_error,
+            details.records.len(),
+            s.timing.total
+        );
+    }
+}
+
+/// RK4 of a mission's compiled model under fixed controls `u` from `x0` over `seconds`
+/// (step 5 ms); returns the state at the end and every second.
+fn propagate_model(
+    m: &compiler::ir::Mission,
+    x0: &[f64],
+    u: &[f64],
+    seconds: f64,
+    dt: f64,
+) -> Vec<Vec<f64>> {
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let tape = build_dynamics_tape(m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = inputs(m).iter().flat_map(|i| i.data.clone()).collect();
+    let mut f = |x: &[f64], t: f64| -> Vec<f64> {
+        ev.eval(&tape, x, u, &p, t);
+        ev.f().to_vec()
+    };
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let mut out = vec![x.clone()];
+    let steps = (seconds / dt).round() as usize;
+    for i in 0..steps {
+        let t = i as f64 * dt;
+        let k1 = f(&x, t);
+        let at = |k: &[f64], h: f64| -> Vec<f64> { (0..n).map(|j| x[j] + h * k[j]).collect() };
+        let k2 = f(&at(&k1, dt / 2.0), t + dt / 2.0);
+        let k3 = f(&at(&k2, dt / 2.0), t + dt / 2.0);
+        let k4 = f(&at(&k3, dt), t + dt);
+        for j in 0..n {
+            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        if (i + 1) % ((1.0 / dt).round() as usize).max(1) == 0 {
+            out.push(x.clone());
+        }
+    }
+    out
+}
+
+/// Unpowered trim of the 6-DoF parafoil (`titan_6dof.descent`'s model, δs = δa = 0, in the
+/// mission's constant wind, which leaves the air-relative glide unchanged):
+/// propagated by RK4 (written here, on the model's compiled `der` equations, step 5 ms) from a
+/// disturbed state — 30 % fast, 10° of roll, body rates of 0.1–0.2 rad/s — every mode settles
+/// (the body rates below 1e-3 rad/s after 150 s: all stable; the lateral ones 1e-15, the pitch
+/// rate 3e-4 as the glide keeps slowing with the density on the way down), ‖q‖ stays 1 to 1e-9, and the glide
+/// is the analytic equilibrium at the canopy's settled angle of attack (α of the canopy's
+/// air-relative velocity, plus the −12° rigging), tan γ = C_D / C_L and
+/// V = √(2 m g / (ρ S √(C_L² + C_D²))), both within 1 % — in steady flight the apparent-mass and
+/// gyroscopic terms vanish and the aerodynamic force alone holds the weight.
+#[test]
+fn six_dof_model_settles_on_a_stable_trim_glide() {
+    let m = load("titan_6dof.descent", "Example");
+    let h0 = 2000.0;
+    let half = 5f64.to_radians();
+    let x0 = [
+        0.0,
+        0.0,
+        h0,
+        6.0,
+        0.0,
+        -2.0,
+        half.cos(),
+        half.sin(),
+        0.0,
+        0.0,
+        0.2,
+        0.1,
+        -0.1,
+    ];
+    let out = propagate_model(&m, &x0, &[0.0, 0.0], 150.0, 0.005);
+    let x = out.last().expect("a state");
+    let q = [x[6], x[7], x[8], x[9]];
+    let qn = (q.iter().map(|c| c * c).sum::<f64>()).sqrt();
+    assert!((qn - 1.0).abs() < 1e-9, "‖q‖ {qn}");
+    let w = [x[10], x[11], x[12]];
+    assert!(w.iter().all(|c| c.abs() < 1e-3), "body rates {w:?}");
+    // Air-relative velocity (wind 0.3 east, 1.0 north: the mission's) in the body frame:
+    // v_b = Rᵀ(q) v_A, with the canopy's rotation term ω × r_c gone with ω.
+    let va = [x[3] - WIND[0], x[4] - WIND[1], x[5]];
+    let (q0, q1, q2, q3) = (q[0] / qn, q[1] / qn, q[2] / qn, q[3] / qn);
+    let r = [
+        [
+            1.0 - 2.0 * (q2 * q2 + q3 * q3),
+            2.0 * (q1 * q2 - q0 * q3),
+            2.0 * (q1 * q3 + q0 * q2),
+        ],
+        [
+            2.0 * (q1 * q2 + q0 * q3),
+            1.0 - 2.0 * (q1 * q1 + q3 * q3),
+            2.0 * (q2 * q3 - q0 * q1),
+        ],
+        [
+            2.0 * (q1 * q3 - q0 * q2),
+            2.0 * (q2 * q3 + q0 * q1),
+            1.0 - 2.0 * (q1 * q1 + q2 * q2),
+        ],
+    ];
+    let vb: Vec<f64> = (0..3)
+        .map(|j| (0..3).map(|i| r[i][j] * va[i]).sum())
+        .collect();
+    let alpha_canopy = (-vb[2]).atan2(vb[0]) - 12f64.to_radians();
+    let cl = 0.091 + 0.90 * alpha_canopy;
+    let cd = 1.3 * (0.25 + 0.12 * alpha_canopy * alpha_canopy) + 0.4 * 0.25 / AREA;
+    let speed = (va[0] * va[0] + va[1] * va[1] + va[2] * va[2]).sqrt();
+    let gamma = (-va[2]).atan2(va[0].hypot(va[1]));
+    let rho = RHO0 * (-x[2] / H).exp();
+    let want_v = (2.0 * MASS * G / (rho * AREA * cl.hypot(cd))).sqrt();
+    eprintln!(
+        "6-DoF trim at h {:.0} m: canopy α {:.2}°, V {speed:.4} (analytic {want_v:.4}) m/s, \
+         tan γ {:.4} (C_D/C_L {:.4}), β {:.3}°",
+        x[2],
+        alpha_canopy.to_degrees(),
+        gamma.tan(),
+        cd / cl,
+        (-vb[1]).atan2(vb[0].hypot(vb[2])).to_degrees()
+    );
+    assert!(x[2] > 0.0, "airborne");
+    assert!((speed / want_v - 1.0).abs() < 0.01, "V {speed} vs {want_v}");
+    assert!(
+        (gamma.tan() / (cd / cl) - 1.0).abs() < 0.01,
+        "tan γ {} vs {}",
+        gamma.tan(),
+        cd / cl
+    );
+}
+
+/// The library's vehicle against refs/titan.md value by value (Quadrelli 2019 Table 3, final
+/// version, and Table 4; S = 7.25 m², 201.4 kg), and the apparent masses against
+/// Lissaman & Brown's formulas evaluated here by hand (B with AR², their form; at ρ0 =
+/// 5.43 kg/m³), each to 1e-12 relative: read through a mission's inputs bound to the records.
+#[test]
+fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
+    let (b, c, t, a) = (3.07_f64, 1.02_f64, 0.075_f64, 0.164_f64);
+    let (ar, ts, as_) = (b / c, t / c, a / b);
+    let rho = RHO0;
+    let pi = std::f64::consts::PI;
+    let expected: Vec<(&str, f64)> = vec![
+        ("Parafoil.span", b),
+        ("Parafoil.chord", c),
+        ("Parafoil.thickness", t),
+        ("Parafoil.canopy_height", a),
+        ("Parafoil.line_length", 1.84),
+        ("Parafoil.rigging", -12f64.to_radians()),
+        ("Parafoil.anhedral", 47.74f64.to_radians()),
+        ("Parafoil.harness", 1.0),
+        ("Parafoil.canopy_mass", 1.4),
+        ("Parafoil.payload_side", 0.5),
+        ("Parafoil.payload_mass", 200.0),
+        ("Parafoil.mass", MASS),
+        ("Parafoil.area", AREA),
+        ("Parafoil.CD0", 0.25),
+        ("Parafoil.CDa2", 0.12),
+        ("Parafoil.CDds", 0.1),
+        ("Parafoil.CYb", -0.23),
+        ("Parafoil.CL0", 0.091),
+        ("Parafoil.CLa", 0.90),
+        ("Parafoil.CLds", 0.15),
+        ("Parafoil.Cm0", 0.35),
+        ("Parafoil.Cma", -0.72),
+        ("Parafoil.Cmq", -1.49),
+        ("Parafoil.Clb", -0.036),
+        ("Parafoil.Clp", -0.84),
+        ("Parafoil.Clr", -0.082),
+        ("Parafoil.Clda", -0.0035),
+        ("Parafoil.Cnb", -0.0015),
+        ("Parafoil.Cnp", -0.082),
+        ("Parafoil.Cnr", -0.27),
+        ("Parafoil.Cnda", 0.0115),
+        ("Parafoil.CD_payload", 0.4),
+        ("Parafoil.line_drag_factor", 1.3),
+        ("Titan.surface_gravity", G),
+        ("Titan.surface_density", RHO0),
+        ("Titan.scale_height", H),
+        (
+            "ApparentMass.A",
+            0.666 * rho * (1.0 + 8.0 / 3.0 * as_ * as_) * t * t * b,
+        ),
+        (
+            "ApparentMass.B",
+            0.267
+                * rho
+                * (1.0 + 2.0 * (as_ * as_ / (ts * ts)) * ar * ar * (1.0 - ts * ts))
+                * t
+                * t
+                * c,
+        ),
+        (
+            "ApparentMass.C",
+            0.785 * rho * (1.0 + 2.0 * as_ * as_ * (1.0 - ts * ts)).sqrt() * ar / (1.0 + ar)
+                * c
+                * c
+                * b,
+        ),
+        (
+            "ApparentMass.IA",
+            0.055 * rho * ar / (1.0 + ar) * c * c * b.powi(3),
+        ),
+        (
+            "ApparentMass.IB",
+            0.0308 * rho * ar / (1.0 + ar)
+                * (1.0 + pi / 6.0 * (1.0 + ar) * ar * as_ * as_ * ts * ts)
+                * c.powi(4)
+                * b,
+        ),
+        (
+            "ApparentMass.IC",
+            0.0555 * rho * (1.0 + 8.0 * as_ * as_) * t * t * b.powi(3),
+        ),
+    ];
+    let mut text = String::from(
+        "import \"lib/titan.descent\"\nmission Values {\n    model glide_kinematic(h0 = 100 m)\n",
+    );
+    for (i, (name, _)) in expected.iter().enumerate() {
+        text.push_str(&format!("    input v{i} = {name}\n"));
+    }
+    text.push_str(
+        "    initial { x = [0, 0] m   u = [1, 0] m/s }\n    minimize 0\n    horizon { nodes = 3   time = 1 s }\n    convexify successive\n}\n",
+    );
+    let dir = common::missions_dir().canonicalize().expect("missions/");
+    let path = dir.join("values.descent");
+    let lib = dir.join("lib/titan.descent");
+    let loader = compiler::source::MemoryLoader::default()
+        .with(path.clone(), &text)
+        .with(
+            lib.clone(),
+            std::fs::read_to_string(&lib).expect("titan.descent"),
+        );
+    let r = compiler::check::check(&path, &loader);
+    let m = r
+        .program
+        .unwrap_or_else(|| panic!("{:#?}", r.diagnostics))
+        .missions
+        .remove(0);
+    for (i, (name, want)) in expected.iter().enumerate() {
+        let got = m.inputs[i].value.data[0];
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs(),
+            "{name}: {got} vs {want}"
+        );
+    }
+    // The orders of magnitude the thesis states: C (normal) dominates, of the canopy mass's
+    // order and below the payload's.
+    let c_mass = expected
+        .iter()
+        .find(|e| e.0 == "ApparentMass.C")
+        .expect("C")
+        .1;
+    assert!(c_mass > 1.4 && c_mass < 200.0, "C {c_mass}");
+}
