@@ -181,23 +181,30 @@ impl<F: Fill> Engine<F> {
     /// One solve: refilled when the node count is the cached structure's, else built anew.
     pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
+        // Compile time is ours (the structure and its fill: text → program); Clarabel's
+        // setup and data update count as solve time (docs/performance.md, "Compile over N").
         let t0 = Instant::now();
         match self.cache.as_mut() {
             Some((s, solver, filled)) if F::structure_nodes(s) == nodes => {
                 self.fill.refill(s, r, filled)?;
+                let t1 = Instant::now();
+                self.compile += (t1 - t0).as_secs_f64();
                 solver
                     .update(F::program(filled))
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
+                self.solve += t1.elapsed().as_secs_f64();
             }
             _ => {
                 let (s, filled) = self.fill.build(nodes, r)?;
+                let t1 = Instant::now();
+                self.compile += (t1 - t0).as_secs_f64();
                 let solver = Solver::new(F::program(&filled), &self.settings)
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
+                self.solve += t1.elapsed().as_secs_f64();
                 self.cache = Some((s, solver, filled));
                 self.rebuilds += 1;
             }
         }
-        self.compile += t0.elapsed().as_secs_f64();
         let Some((_, solver, filled)) = self.cache.as_mut() else {
             return Err(self.fill.solver_error("no solver".into()));
         };

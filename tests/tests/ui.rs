@@ -13,9 +13,14 @@
 //! Files whose name starts with `_` are only imported by other tests; they are not checked on
 //! their own (their markers still count whenever a test loads them).
 //!
-//! Files under `tests/ui/solve/` are also solved, the one mission of each as `descent solve`
-//! does it (lossless or successive, with `convexify auto`'s fallback), and the solve's
-//! diagnostics join the checker's: the snapshots of the solve-time codes (E06xx, W06xx).
+//! Every other file is checked as `descent check` does it: the checker, then the analysis of
+//! each mission that `solve` makes before solving (`compiler::check::analyze`: the method,
+//! E04xx, E05xx).
+//!
+//! Files under `tests/ui/solve/` (the solve mode) are solved instead, the one mission of each
+//! as `descent solve` does it: the checker, then the lossless or successive solve (with
+//! `convexify auto`'s fallback), whose diagnostics join the checker's: the snapshots of the
+//! solve-time codes (E04xx–E06xx, W06xx) as `descent solve` reports them.
 //! Files under `tests/ui/emit/` are emitted, the first mission of each as `descent emit` does
 //! it (`compiler::emit::emit`, nothing written), and its diagnostics join: E07xx.
 //!
@@ -167,6 +172,11 @@ fn diff(expected: &str, actual: &str) -> String {
     out
 }
 
+/// Whether the test at `name` (relative to `tests/ui`) is solved rather than only checked.
+fn is_solve_mode(name: &str) -> bool {
+    name.starts_with("solve/")
+}
+
 /// What `descent solve` reports for the first mission of a checked file: the lossless or
 /// successive solve's diagnostics, after `convexify auto`'s fallback.
 fn solve_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
@@ -207,9 +217,11 @@ fn ui() {
         checked += 1;
         let name = relative(input, &root).unwrap_or_else(|| input.display().to_string());
         let mut result = compiler::check::check(input, &DiskLoader);
-        if name.starts_with("solve/") {
+        if is_solve_mode(&name) {
             let solved = solve_diagnostics(&result);
             result.diagnostics.extend(solved);
+        } else {
+            compiler::check::analyze(&mut result);
         }
         if name.starts_with("emit/") {
             let emitted = emit_diagnostics(&result);
@@ -306,7 +318,8 @@ fn diff_marks_removed_and_added_lines() {
     assert_eq!(diff("", "new\n"), "+ new\n");
 }
 
-/// The complete missions shown in docs/language.md check without diagnostics.
+/// The complete missions shown in docs/language.md check without diagnostics (the analysis
+/// `solve` makes before solving included).
 #[test]
 fn complete_examples_of_the_manual_check_clean() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/language.md");
@@ -340,7 +353,8 @@ fn complete_examples_of_the_manual_check_clean() {
     assert!(!complete.is_empty(), "no complete mission in the manual");
     let mut failures = Vec::new();
     for (i, block) in complete.iter().enumerate() {
-        let result = compiler::check::check_source("language.md", block);
+        let mut result = compiler::check::check_source("language.md", block);
+        compiler::check::analyze(&mut result);
         if !result.diagnostics.is_empty() {
             failures.push(format!(
                 "example {i}:\n{block}\n{}",
@@ -353,8 +367,7 @@ fn complete_examples_of_the_manual_check_clean() {
 
 /// Every code the checker and the parser can report has at least one UI test marking it
 /// (E0214 and E0218 come from `--set` and `--mission` and are tested through the CLI; E04xx,
-/// E0504–E0505, E06xx and W06xx need convexification or a solve: those of issue 8 are in
-/// `tests/ui/solve/`).
+/// E0504–E0506, E06xx and W06xx: `every_solve_time_code_has_a_ui_test`).
 #[test]
 fn every_check_time_code_has_a_ui_test() {
     let mut inputs = Vec::new();
@@ -375,6 +388,79 @@ fn every_check_time_code_has_a_ui_test() {
             // (closed-loop items and tables are checked).
             check_time
                 && !matches!(*code, "E0214" | "E0218" | "E0222" | "W0202" | "E0219")
+                && !marked.contains(*code)
+        })
+        .collect();
+    assert!(missing.is_empty(), "codes without a UI test: {missing:?}");
+}
+
+/// `descent check` reports what `descent solve` rejects before solving: for every UI test
+/// whose mission the analysis rejects, `solve` stops with an input error of the same codes
+/// (without solving), and for every solve-mode test the analysis passes, `solve` reports no
+/// E04xx/E05xx.
+#[test]
+fn check_reports_what_solve_rejects_before_solving() {
+    let root = ui_dir();
+    let mut inputs = Vec::new();
+    files_with_extension(&root, "descent", &mut inputs);
+    inputs.sort();
+    let codes = |ds: &[Diagnostic]| -> BTreeSet<&'static str> {
+        ds.iter().filter(|d| d.is_error()).map(|d| d.code).collect()
+    };
+    let (mut compared, mut failures) = (0, Vec::new());
+    for input in inputs.iter().filter(|p| !is_helper(p)) {
+        let name = relative(input, &root).unwrap_or_default();
+        let result = compiler::check::check(input, &DiskLoader);
+        let Some(program) = result.program.clone() else {
+            continue;
+        };
+        for mission in &program.missions {
+            let defaults: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+            let analysis = compiler::check::analyze_mission(mission, &defaults);
+            let found = codes(&analysis.diagnostics);
+            if found.is_empty() && !is_solve_mode(&name) {
+                continue; // a clean mission outside the solve mode is not solved here
+            }
+            compared += 1;
+            match compiler::solve_ir(mission, &defaults, &Default::default()) {
+                Err(compiler::SolveError::Input(d)) if codes(&d) == found => {}
+                Err(compiler::SolveError::Input(d)) => failures.push(format!(
+                    "{name} `{}`: check found {found:?}, solve stopped with {:?}",
+                    mission.name,
+                    codes(&d)
+                )),
+                _ if !found.is_empty() => failures.push(format!(
+                    "{name} `{}`: check found {found:?}, solve went on to solve",
+                    mission.name
+                )),
+                Ok(_) | Err(_) => {}
+            }
+        }
+    }
+    assert!(compared >= 5, "only {compared} missions compared");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Every convexity, structure and problem-level code (E04xx–E06xx, W06xx) has a UI test
+/// marking it: in check mode for what `descent check` reports, under `tests/ui/solve/` for
+/// what only a solve finds. W0601, E0602 and E0604 are not reported (codes.rs says what is
+/// instead).
+#[test]
+fn every_solve_time_code_has_a_ui_test() {
+    let mut inputs = Vec::new();
+    files_with_extension(&ui_dir(), "descent", &mut inputs);
+    let mut marked = BTreeSet::new();
+    for input in &inputs {
+        let text = std::fs::read_to_string(input).unwrap_or_default();
+        marked.extend(markers(&text).into_iter().map(|(_, code)| code));
+    }
+    let missing: Vec<&str> = compiler::codes::all()
+        .map(|doc| doc.code)
+        .filter(|code| {
+            ["E04", "E05", "E06", "W06"]
+                .iter()
+                .any(|family| code.starts_with(family))
+                && !matches!(*code, "W0601" | "E0602" | "E0604")
                 && !marked.contains(*code)
         })
         .collect();
