@@ -80,8 +80,6 @@ pub enum FlyError {
     Tape(String),
     /// A truth state the guidance does not give and the simulator cannot start by itself.
     InitialState(String),
-    /// Re-planning was asked for but is not available (see [`fly`]).
-    Replan(String),
     Sim(sim::SimError),
 }
 
@@ -89,7 +87,6 @@ impl std::fmt::Display for FlyError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             FlyError::Roles(m) | FlyError::Tape(m) | FlyError::InitialState(m) => f.write_str(m),
-            FlyError::Replan(m) => write!(f, "re-planning: {m}"),
             FlyError::Sim(e) => write!(f, "{e}"),
         }
     }
@@ -200,12 +197,7 @@ pub fn thrust_limits(
 }
 
 /// Flies `simulation` with `guidance` (solved for `mission` with `inputs`), drawing its errors
-/// from `rng`.
-///
-/// Re-planning (`replan { every = … }`) is refused: the solve paths re-solve a mission from
-/// its own `initial { … }` conditions, which are checked constants and inputs, not from an
-/// arbitrary navigated state with a shortened horizon; that needs a solve entry point that
-/// takes the initial state and horizon as data (the fixed-structure refill), not there yet.
+/// from `rng`; with `replan { every = … }`, re-planned by a [`MissionPlanner`].
 pub fn fly(
     mission: &Mission,
     inputs: &[Tensor],
@@ -213,11 +205,34 @@ pub fn fly(
     guidance: &Guidance,
     rng: &mut runtime::campaign::Stream,
 ) -> Result<SimResult, FlyError> {
-    if simulation.replan.is_some() {
-        return Err(FlyError::Replan(
-            "not available yet: the solve paths cannot re-solve from a navigated state".into(),
-        ));
-    }
+    fly_from(
+        mission,
+        inputs,
+        simulation,
+        guidance,
+        &TruthStart::default(),
+        rng,
+    )
+}
+
+/// Where the truth starts when it is not where the guidance starts: a navigation error of the
+/// initial state, which the guidance was solved from (`None`: the guidance's value).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TruthStart {
+    pub position: Option<[f64; 3]>,
+    pub velocity: Option<[f64; 3]>,
+    pub mass: Option<f64>,
+}
+
+/// [`fly`] with the truth's initial position, velocity or mass set apart from the guidance's.
+pub fn fly_from(
+    mission: &Mission,
+    inputs: &[Tensor],
+    simulation: &ir::Simulation,
+    guidance: &Guidance,
+    start_at: &TruthStart,
+    rng: &mut runtime::campaign::Stream,
+) -> Result<SimResult, FlyError> {
     let mut solved_mission = mission.clone();
     for (input, value) in solved_mission.inputs.iter_mut().zip(inputs) {
         input.value = value.clone();
@@ -278,8 +293,23 @@ pub fn fly(
             )));
         }
     }
+    for (offset, value) in [
+        (Some(tlayout.position), start_at.position),
+        (Some(tlayout.velocity), start_at.velocity),
+    ] {
+        if let (Some(o), Some(v)) = (offset, value) {
+            x0[o..o + 3].copy_from_slice(&v);
+        }
+    }
+    if let (Some(o), Some(m)) = (tlayout.mass, start_at.mass) {
+        x0[o] = m;
+    }
     let mut truth = TapeTruth::new(&ttape, params(truth_mission))?;
     let (limits, angle) = thrust_limits(mission, inputs)?;
+    let mut planner = match simulation.replan {
+        Some(_) => Some(MissionPlanner::new(mission, inputs, gravity)?),
+        None => None,
+    };
     let mut s = Simulation::new(&mut truth, tlayout, x0, reference);
     s.settings = settings(simulation, limits)?;
     if tlayout_is_body(&troles) {
@@ -287,7 +317,190 @@ pub fn fly(
     }
     s.errors = ErrorModel::new(simulation.errors.clone())
         .map_err(|e| FlyError::Sim(sim::SimError::Layout(e.to_string())))?;
+    if let Some(p) = planner.as_mut() {
+        s.planner = Some(p);
+    }
     Ok(sim::simulate(s, rng)?)
+}
+
+/// The compiler's re-planner: the mission re-solved from the navigated position, velocity
+/// and mass over the remaining horizon.
+///
+/// How: a copy of the mission whose `initial { … }` equalities on the position, velocity and
+/// mass states take their values from three inputs appended to the mission's, set to the
+/// navigated state at each re-plan, and whose horizon is the time left — fixed `time = tf`
+/// becomes the reference's remaining time; `time = search(a .. b)` searches
+/// [max(a − t, remaining/2), min(b − t, 2·remaining)] (the landing may move, within the
+/// mission's own window); every re-plan is one [`crate::solve_ir`] (the same solve path as the
+/// first guidance: lossless or successive, `auto`'s fallback included). The initial state is
+/// data (inputs), not a rebuilt mission, but each re-plan is a fresh solve: its node count
+/// follows the remaining horizon on a `step` grid, so the lowered structure is built per
+/// re-plan rather than refilled (docs/campaigns.md).
+pub struct MissionPlanner {
+    mission: Mission,
+    inputs: Vec<Tensor>,
+    /// Indices in `inputs` of the appended initial position, velocity, mass (when the mission
+    /// fixes them).
+    slots: [Option<usize>; 3],
+    time: ir::TimeOfFlight,
+    columns: ReferenceColumns,
+    gravity: [f64; 3],
+}
+
+impl MissionPlanner {
+    /// A planner for `mission` solved with `inputs`; `gravity` as the reference has it.
+    pub fn new(
+        mission: &Mission,
+        inputs: &[Tensor],
+        gravity: [f64; 3],
+    ) -> Result<MissionPlanner, FlyError> {
+        let roles = roles_of(mission)?;
+        let mass = roles
+            .mass
+            .ok_or_else(|| FlyError::Roles("the guidance model has no mass".into()))?;
+        let thrust = roles
+            .thrust
+            .ok_or_else(|| FlyError::Roles("the guidance model has no thrust".into()))?;
+        let mut copy = mission.clone();
+        let mut inputs = inputs.to_vec();
+        let mut slots = [None; 3];
+        for (slot, state) in [roles.position, roles.velocity, mass]
+            .into_iter()
+            .enumerate()
+        {
+            let var = &mission.model.states[state];
+            let fixed: Vec<usize> = copy
+                .constraints
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| initial_equality_of(&copy.exprs, c).is_some_and(|s| s == state))
+                .map(|(i, _)| i)
+                .collect();
+            if fixed.is_empty() {
+                continue;
+            }
+            let k = copy.inputs.len();
+            let value = Tensor {
+                shape: var.shape,
+                data: vec![0.0; var.shape.len()],
+            };
+            copy.inputs.push(ir::Input {
+                name: format!("replan.initial.{}", var.name),
+                value: value.clone(),
+                dim: var.dim,
+                span: var.span,
+            });
+            inputs.push(value);
+            let input = copy.exprs.intern(ir::Node::Input(k), var.shape, var.dim);
+            for i in fixed {
+                if let ir::ConstraintExpr::Compare { rhs, .. } = &mut copy.constraints[i].expr {
+                    *rhs = input;
+                }
+            }
+            slots[slot] = Some(k);
+        }
+        let name = |i: usize| mission.model.states[i].name.clone();
+        Ok(MissionPlanner {
+            time: mission.horizon.time,
+            mission: copy,
+            inputs,
+            slots,
+            columns: ReferenceColumns {
+                position: name(roles.position),
+                velocity: name(roles.velocity),
+                mass: name(mass),
+                thrust: mission.model.controls[thrust].name.clone(),
+            },
+            gravity,
+        })
+    }
+
+    /// The horizon of a re-plan at `t` with `remaining` seconds of the reference left.
+    fn horizon(&self, t: f64, remaining: f64) -> ir::TimeOfFlight {
+        use ir::TimeOfFlight as T;
+        match self.time {
+            T::Fixed(_) => T::Fixed(remaining),
+            T::Search { lo, hi } => {
+                let lo = (lo - t).max(0.5 * remaining);
+                let hi = (hi - t).min(2.0 * remaining);
+                if lo < hi {
+                    T::Search { lo, hi }
+                } else {
+                    T::Fixed(remaining)
+                }
+            }
+            T::Free { bounds, .. } => T::Free {
+                guess: remaining,
+                bounds: bounds.map(|(lo, hi)| {
+                    let lo = (lo - t).max(0.5 * remaining);
+                    (lo, (hi - t).max(lo))
+                }),
+            },
+        }
+    }
+}
+
+/// The state `i` an `initial { x = … }` equality fixes, if `c` is one.
+fn initial_equality_of(arena: &ir::ExprArena, c: &ir::Constraint) -> Option<usize> {
+    let ir::ConstraintExpr::Compare {
+        lhs,
+        rel: ir::Relation::Eq,
+        rhs,
+    } = &c.expr
+    else {
+        return None;
+    };
+    // The value must not depend on the trajectory (it becomes an input).
+    let on_trajectory = |e| {
+        arena.reaches(
+            e,
+            |n| matches!(n, ir::Node::State(_) | ir::Node::Control(_)),
+            |_| false,
+        )
+    };
+    if on_trajectory(*rhs) {
+        return None;
+    }
+    match (c.at, arena.node(*lhs)) {
+        (ir::At::Initial, ir::Node::State(i)) => Some(*i),
+        (_, ir::Node::Initial(e)) => match arena.node(*e) {
+            ir::Node::State(i) => Some(*i),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+impl sim::Planner for MissionPlanner {
+    fn replan(&mut self, request: &sim::ReplanRequest<'_>) -> Result<Reference, sim::PlanError> {
+        let values = [
+            request.position.as_slice().to_vec(),
+            request.velocity.as_slice().to_vec(),
+            vec![request.mass],
+        ];
+        for (slot, value) in self.slots.iter().zip(values) {
+            if let Some(k) = *slot {
+                self.inputs[k].data = value;
+            }
+        }
+        self.mission.horizon.time = self.horizon(request.t, request.remaining);
+        let solved = crate::solve_ir(&self.mission, &self.inputs, &crate::Options::default())
+            .map_err(|f| {
+                let status = f
+                    .report()
+                    .map_or_else(|| "failed".to_string(), |r| status_word(r.status));
+                sim::PlanError(format!("re-plan at t = {:.2} s: {status}", request.t))
+            })?;
+        if !solved.is_optimal() {
+            return Err(sim::PlanError(format!(
+                "re-plan at t = {:.2} s: {}",
+                request.t,
+                status_word(solved.status)
+            )));
+        }
+        Reference::from_trajectory(&solved.trajectory(), &self.columns, self.gravity, Hold::Foh)
+            .map_err(|e| sim::PlanError(format!("re-plan at t = {:.2} s: {e}", request.t)))
+    }
 }
 
 fn tlayout_is_body(roles: &Roles) -> bool {
@@ -324,6 +537,7 @@ pub fn settings(
         control,
         limits,
         end: simulation.end,
+        replan: simulation.replan.map(sim::ReplanSettings::every),
         ..SimSettings::default()
     };
     settings.validate()?;
@@ -381,6 +595,20 @@ pub fn record_of(
         return rec;
     };
     rec.fuel = r.fuel;
+    rec.solver_failures += u32::try_from(r.replans.failures).unwrap_or(u32::MAX);
+    if simulation.replan.is_some() {
+        rec.extra.insert(
+            "replans".into(),
+            serde_json::Value::from(r.replans.attempts),
+        );
+        rec.extra.insert(
+            "replan_failures".into(),
+            serde_json::Value::from(r.replans.failures),
+        );
+        // The re-plans' solves are guidance solves too (docs/campaigns.md: `timing.solve_s`).
+        let replan_s = r.replans.solve_ms().iter().sum::<f64>() / 1e3;
+        rec.timing.solve_s = rec.timing.solve_s.map(|s| s + replan_s);
+    }
     let [a, b] = r.landing.horizontal;
     rec.miss = Some(Miss::horizontal(a, b));
     rec.touchdown_speed = Some(r.touchdown_speed);

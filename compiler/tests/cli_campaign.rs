@@ -276,15 +276,26 @@ fn simulate_reports_the_flight_and_writes_its_files() {
     assert_eq!(v["record"]["fuel"], v["fuel"]);
     assert!(svg.is_file());
 
-    // Re-planning is refused, said, exit 1.
+    // Re-planned every 5 s: the count and its records are in the report.
     let o = descent(&[
         "simulate",
         file.to_str().unwrap(),
         "--simulation",
         "Replanned",
+        "--json",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("re-planning"));
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let attempts = v["replans"]["attempts"].as_u64().unwrap();
+    let flight = v["final_time"].as_f64().unwrap();
+    assert!(
+        (attempts as f64 - (flight / 5.0).floor()).abs() <= 1.0,
+        "{attempts} re-plans in {flight} s"
+    );
+    assert_eq!(
+        v["replans"]["records"].as_array().unwrap().len() as u64,
+        attempts
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

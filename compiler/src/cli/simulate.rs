@@ -158,11 +158,7 @@ pub fn run(args: Args) -> u8 {
                 });
                 let _ = write_stdout(&format!("{object}\n"));
             }
-            return if matches!(e, closed_loop::FlyError::Replan(_)) {
-                EXIT_INPUT
-            } else {
-                EXIT_SOLVER
-            };
+            return EXIT_SOLVER;
         }
     };
     let mut ok = true;

@@ -1,0 +1,129 @@
+//! Re-planning (`replan { every = … }`) flown end to end through the library: the guidance is
+//! solved from a biased navigated initial state while the truth starts at the true one; the
+//! re-planner re-solves from the (now correct) navigated state over the remaining horizon.
+
+use compiler::closed_loop::{self, TruthStart};
+use runtime::campaign::{Purpose, Stream};
+
+/// Fig. 7 (Açıkmeşe & Ploen 2007) on a 2 s grid with its glide slope; two simulations that
+/// differ only in re-planning.
+const FILE: &str = r#"
+vehicle Lander {
+    wet_mass = 1905 kg
+    dry_mass = 1505 kg
+    thrust_min = 4972 N
+    thrust_max = 13260 N
+    alpha = 5.086e-4 s/m
+}
+
+mission Fig7 {
+    frame up = x
+    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = Lander.alpha)
+    input r0 = [1500, 0, 2000] m
+    input v0 = [-75, 0, 100] m/s
+    initial { r = r0   v = v0   m = Lander.wet_mass }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= Lander.dry_mass }
+    minimize fuel
+    subject to {
+        norm(T) in Lander.thrust_min .. Lander.thrust_max
+        glide_slope(r, 4 deg)
+    }
+    horizon { step = 2 s   time = search(40 s .. 110 s) }
+    convexify lossless
+}
+
+simulation Open {
+    mission Fig7
+    control pid { rate = 20 Hz }
+}
+
+simulation Replanned {
+    mission Fig7
+    control pid { rate = 20 Hz }
+    replan { every = 10 s }
+}
+"#;
+
+fn inputs_biased(mission: &compiler::ir::Mission) -> Vec<compiler::ir::Tensor> {
+    // The navigated initial position the guidance is solved from is off by [0, 40, −40] m.
+    let mut inputs: Vec<compiler::ir::Tensor> =
+        mission.inputs.iter().map(|i| i.value.clone()).collect();
+    inputs[0].data[1] += 40.0;
+    inputs[0].data[2] -= 40.0;
+    inputs
+}
+
+/// Flies `simulation` of `file` from the true start [1500, 0, 2000] m with the guidance solved
+/// from the biased one, perfect navigation after the start, seed 1.
+fn flown(file: &str, simulation: &str) -> runtime::sim::SimResult {
+    let program = compiler::check_source("replan.descent", file).expect("checks");
+    let ir = &program.ir;
+    let mission = ir.mission("Fig7").expect("Fig7");
+    let inputs = inputs_biased(mission);
+    let guidance = closed_loop::guidance(mission, &inputs).expect("guidance");
+    let start = TruthStart {
+        position: Some([1500.0, 0.0, 2000.0]),
+        ..TruthStart::default()
+    };
+    let mut rng = Stream::new(1, 0, Purpose::RUN);
+    let sim = ir.simulation(simulation).expect("simulation");
+    closed_loop::fly_from(mission, &inputs, sim, &guidance, &start, &mut rng).expect("flies")
+}
+
+/// Re-plans are due at 10, 20, … s while at least 10 s of the reference remain: about
+/// floor(flight / every) of them (± 1 for where the last falls), one record each.
+fn check_count(r: &runtime::sim::SimResult, every: f64) {
+    let expected = (r.final_time / every).floor();
+    let n = r.replans.attempts as f64;
+    assert!(
+        (n - expected).abs() <= 1.0,
+        "{n} re-plans in {} s every {every} s",
+        r.final_time
+    );
+    assert_eq!(r.replans.records.len(), r.replans.attempts);
+    assert_eq!(
+        r.replans.failures,
+        r.replans.records.iter().filter(|x| !x.ok).count()
+    );
+}
+
+/// A 100 kg fuel margin (dry mass 1405 kg): the re-plans are feasible. Without them the PID
+/// tracks the biased reference, which was solved to end at the target from 56 m away from the
+/// truth: the truth's offset is only partly tracked out under saturation (≈ 11 m miss). Each
+/// re-plan starts from the true state, so the last one, 10 s from the ground, leaves only what
+/// the controller's tracking error adds: well under a metre. The margins: ≥ 5 m open, ≤ 1 m
+/// re-planned.
+#[test]
+fn replanning_from_a_biased_start_lands_closer() {
+    let file = FILE.replace("dry_mass = 1505 kg", "dry_mass = 1405 kg");
+    let open = flown(&file, "Open");
+    let replanned = flown(&file, "Replanned");
+    assert_eq!(open.replans.attempts, 0);
+    assert!(open.landing.radial >= 5.0, "open loop: {:?}", open.landing);
+    assert!(
+        replanned.landing.radial <= 1.0,
+        "re-planned: {:?}",
+        replanned.landing
+    );
+    check_count(&replanned, 10.0);
+    assert_eq!(replanned.replans.failures, 0, "{:?}", replanned.replans);
+    assert!(replanned.replans.records.iter().all(|r| r.solve_ms > 0.0));
+}
+
+/// Fig. 7's own 400 kg budget: the tracking effort of the first 10 s leaves too little fuel
+/// for any re-plan (each is infeasible), so every one fails, is counted, and the last
+/// reference is kept: the flight is the open-loop flight, to the bit.
+#[test]
+fn failed_replans_keep_the_reference_and_are_counted() {
+    let open = flown(FILE, "Open");
+    let replanned = flown(FILE, "Replanned");
+    check_count(&replanned, 10.0);
+    assert!(replanned.replans.attempts > 0);
+    assert_eq!(replanned.replans.failures, replanned.replans.attempts);
+    assert!(replanned.replans.records.iter().all(|r| r
+        .message
+        .as_deref()
+        .is_some_and(|m| m.contains("infeasible"))));
+    assert_eq!(open.landing, replanned.landing);
+    assert_eq!(open.fuel, replanned.fuel);
+}
