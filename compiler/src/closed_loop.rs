@@ -205,12 +205,12 @@ pub fn fly(
     guidance: &Guidance,
     rng: &mut runtime::campaign::Stream,
 ) -> Result<SimResult, FlyError> {
-    fly_from(
+    fly_with(
         mission,
         inputs,
         simulation,
         guidance,
-        &TruthStart::default(),
+        &FlyOptions::default(),
         rng,
     )
 }
@@ -224,15 +224,26 @@ pub struct TruthStart {
     pub mass: Option<f64>,
 }
 
-/// [`fly`] with the truth's initial position, velocity or mass set apart from the guidance's.
-pub fn fly_from(
+/// What [`fly_with`] takes beyond [`fly`]'s arguments.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlyOptions<'a> {
+    /// The truth's initial position, velocity or mass apart from the guidance's.
+    pub start: TruthStart,
+    /// The checked sources: margins of `def` constraints are named after the `def`
+    /// (`glide_slope`); without them `constraint_<n>`.
+    pub sources: Option<&'a crate::SourceMap>,
+}
+
+/// [`fly`] with options.
+pub fn fly_with(
     mission: &Mission,
     inputs: &[Tensor],
     simulation: &ir::Simulation,
     guidance: &Guidance,
-    start_at: &TruthStart,
+    options: &FlyOptions<'_>,
     rng: &mut runtime::campaign::Stream,
 ) -> Result<SimResult, FlyError> {
+    let start_at = &options.start;
     let mut solved_mission = mission.clone();
     for (input, value) in solved_mission.inputs.iter_mut().zip(inputs) {
         input.value = value.clone();
@@ -320,7 +331,236 @@ pub fn fly_from(
     if let Some(p) = planner.as_mut() {
         s.planner = Some(p);
     }
+    // Margins of the mission's path constraints, when the truth's variables are the guidance
+    // model's (a different truth, e.g. 6-DoF under a 3-DoF guidance, has other controls).
+    let same_variables = ttape.states() == gtape.states() && ttape.controls() == gtape.controls();
+    let mut margins = if same_variables {
+        PathMargins::new(mission, &guidance.trajectory, options.sources)?
+    } else {
+        None
+    };
+    if let Some(m) = margins.as_mut() {
+        s.margins.push(m);
+    }
     Ok(sim::simulate(s, rng)?)
+}
+
+/// The margins of a mission's path constraints (`subject to { … }`, `during` windows kept) along
+/// the flown path, from one tape over the model's states and controls
+/// ([`crate::tape_build::build_margin_tape`]): `hi − lo` of each side (for `a in lo .. hi`
+/// two margins, `<name>.lo` and `<name>.hi`; the thrust bounds `thrust_min`, `thrust_max`),
+/// the smallest component of a vector constraint, `−|a − b|` of an equality, in the
+/// constraint's SI unit; outside its window a margin is +∞ (it does not count). Constraints
+/// that need the whole trajectory (`tf`, `tau`, `initial`, `final`, `integral`, `rate`) or
+/// do not depend on the state, controls or time are left out.
+pub struct PathMargins {
+    tape: runtime::tape::Tape,
+    params: Vec<f64>,
+    names: Vec<String>,
+    /// Seconds since the start, per margin.
+    windows: Vec<(f64, f64)>,
+    work: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl PathMargins {
+    /// The margins of `mission` (inputs applied) whose horizon is `tf`; `None` when it has no
+    /// path constraint a margin can be taken of.
+    pub fn new(
+        mission: &Mission,
+        trajectory: &Trajectory,
+        sources: Option<&crate::SourceMap>,
+    ) -> Result<Option<PathMargins>, FlyError> {
+        let arena = &mission.exprs;
+        let tf = trajectory.t.last().copied().unwrap_or(0.0);
+        let thrust = roles_of(mission)?.thrust;
+        // `initial(e)` and `final(e)` take their values on the guidance (the glide slope's
+        // apex `final(r)` is the target); `integral` and `rate` have no value at a point.
+        let whole_trajectory = |e: ir::ExprId| {
+            arena.reaches(
+                e,
+                |n| matches!(n, ir::Node::Integral(_) | ir::Node::Rate(_)),
+                |n| matches!(n, ir::Node::Initial(_) | ir::Node::Final(_)),
+            )
+        };
+        let pointwise = |e: ir::ExprId| {
+            arena.reaches(
+                e,
+                |n| {
+                    matches!(
+                        n,
+                        ir::Node::State(_) | ir::Node::Control(_) | ir::Node::Time
+                    )
+                },
+                |_| false,
+            )
+        };
+        let mut exprs = Vec::new();
+        let mut names: Vec<String> = Vec::new();
+        let mut windows = Vec::new();
+        for (i, c) in mission.constraints.iter().enumerate() {
+            let ir::At::Path(w) = c.at else { continue };
+            let sides: Vec<ir::ExprId> = match &c.expr {
+                ir::ConstraintExpr::Compare { lhs, rhs, .. } => vec![*lhs, *rhs],
+                ir::ConstraintExpr::Between { value, lo, hi } => vec![*value, *lo, *hi],
+            };
+            if sides.iter().any(|&e| whole_trajectory(e)) || !sides.iter().any(|&e| pointwise(e)) {
+                continue;
+            }
+            let window = (
+                crate::discretize::seconds(w.start, tf),
+                crate::discretize::seconds(w.end, tf),
+            );
+            let base = label(mission, c, i, sources);
+            match &c.expr {
+                ir::ConstraintExpr::Compare { lhs, rel, rhs } => {
+                    let (hi, lo) = match rel {
+                        ir::Relation::Le => (*rhs, *lhs),
+                        ir::Relation::Ge | ir::Relation::Eq => (*lhs, *rhs),
+                    };
+                    exprs.push(crate::tape_build::MarginExpr {
+                        hi,
+                        lo,
+                        equality: *rel == ir::Relation::Eq,
+                    });
+                    names.push(base);
+                    windows.push(window);
+                }
+                ir::ConstraintExpr::Between { value, lo, hi } => {
+                    let is_thrust = matches!(arena.node(*value), ir::Node::Unary(ir::UnaryOp::Norm, a)
+                        if matches!(arena.node(*a), ir::Node::Control(k) if Some(*k) == thrust));
+                    let (lo_name, hi_name) = if is_thrust {
+                        ("thrust_min".to_string(), "thrust_max".to_string())
+                    } else {
+                        (format!("{base}.lo"), format!("{base}.hi"))
+                    };
+                    for (h, l, name) in [(*value, *lo, lo_name), (*hi, *value, hi_name)] {
+                        exprs.push(crate::tape_build::MarginExpr {
+                            hi: h,
+                            lo: l,
+                            equality: false,
+                        });
+                        names.push(name);
+                        windows.push(window);
+                    }
+                }
+            }
+        }
+        if exprs.is_empty() {
+            return Ok(None);
+        }
+        // Two constraints with one name (two glide slopes): `name`, `name_2`, …
+        let mut unique = Vec::with_capacity(names.len());
+        for (i, n) in names.iter().enumerate() {
+            let k = names[..i].iter().filter(|m| *m == n).count();
+            unique.push(if k == 0 {
+                n.clone()
+            } else {
+                format!("{n}_{}", k + 1)
+            });
+        }
+        let mut fixed = std::collections::HashMap::new();
+        for (id, d) in arena.iter() {
+            let (e, k) = match d.node {
+                ir::Node::Initial(e) => (e, 0),
+                ir::Node::Final(e) => (e, trajectory.nodes().saturating_sub(1)),
+                _ => continue,
+            };
+            // A node no margin uses may have no value at a point: only a used one matters
+            // (the tape build then says which).
+            if let Ok(value) = endpoint_value(mission, trajectory, e, k, tf) {
+                fixed.insert(id, value);
+            }
+        }
+        let tape = crate::tape_build::build_margin_tape(mission, &exprs, tf, &fixed)
+            .map_err(|e| FlyError::Tape(format!("constraint margins: {e}")))?;
+        Ok(Some(PathMargins {
+            work: vec![0.0; tape.work_len()],
+            values: vec![0.0; tape.out_len()],
+            params: params(mission),
+            tape,
+            names: unique,
+            windows,
+        }))
+    }
+}
+
+/// `e` at node `k` of a solved trajectory (states and controls by name, the mission's inputs).
+fn endpoint_value(
+    mission: &Mission,
+    trajectory: &Trajectory,
+    e: ir::ExprId,
+    k: usize,
+    tf: f64,
+) -> Result<Vec<f64>, FlyError> {
+    let tensors = |vars: &[ir::Var]| -> Result<Vec<Tensor>, FlyError> {
+        vars.iter()
+            .map(|v| {
+                let names = columns(trajectory, v)
+                    .ok_or_else(|| FlyError::InitialState(format!("no column for `{}`", v.name)))?;
+                Ok(Tensor {
+                    shape: v.shape,
+                    data: row(trajectory, &names, k),
+                })
+            })
+            .collect()
+    };
+    let states = tensors(&mission.model.states)?;
+    let controls = tensors(&mission.model.controls)?;
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let point = crate::eval::Point {
+        states: &states,
+        controls: &controls,
+        t: trajectory.t.get(k).copied().unwrap_or(0.0),
+        tf,
+        inputs: &inputs,
+    };
+    crate::eval::eval(&mission.exprs, e, &point)
+        .map(|t| t.data)
+        .map_err(|err| FlyError::Tape(format!("constraint margins: an endpoint value: {err:?}")))
+}
+
+/// A constraint's name: the `def` it calls (`glide_slope`), read at its call site in the
+/// sources, else `constraint_<n>` (1-based, as diagnostics count).
+fn label(
+    _mission: &Mission,
+    c: &ir::Constraint,
+    i: usize,
+    sources: Option<&crate::SourceMap>,
+) -> String {
+    let called = c.inlined_from.and(sources).and_then(|sources| {
+        let file = sources.files.get(c.span.file.0 as usize)?;
+        let text = file.text.get(c.span.start as usize..c.span.end as usize)?;
+        let name: String = text
+            .chars()
+            .take_while(|ch| ch.is_ascii_alphanumeric() || *ch == '_')
+            .collect();
+        (!name.is_empty() && text[name.len()..].trim_start().starts_with('(')).then_some(name)
+    });
+    called.unwrap_or_else(|| format!("constraint_{}", i + 1))
+}
+
+impl sim::Margins for PathMargins {
+    fn names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    fn eval(&mut self, t: f64, x: &[f64], u: &[f64], out: &mut [f64]) {
+        self.tape
+            .eval(x, u, &self.params, t, &mut self.work, &mut self.values);
+        let eps = 1e-9 * t.abs().max(1.0);
+        for ((o, &v), &(a, b)) in out.iter_mut().zip(&self.values).zip(&self.windows) {
+            *o = if t >= a - eps && t <= b + eps {
+                v
+            } else {
+                f64::INFINITY
+            };
+        }
+    }
+
+    fn inputs(&self) -> Option<(usize, usize)> {
+        Some((self.tape.n_x(), self.tape.n_u()))
+    }
 }
 
 /// The compiler's re-planner: the mission re-solved from the navigated position, velocity
@@ -613,8 +853,16 @@ pub fn record_of(
     rec.miss = Some(Miss::horizontal(a, b));
     rec.touchdown_speed = Some(r.touchdown_speed);
     rec.tilt = r.tilt.map(|t| t.angle);
-    for m in &r.margins {
+    let mut margin_t = serde_json::Map::new();
+    // A margin never in its window stays +∞: left out (JSON has no infinity).
+    for m in r.margins.iter().filter(|m| m.min.is_finite()) {
         rec.margins.insert(m.name.clone(), m.min);
+        margin_t.insert(m.name.clone(), serde_json::Value::from(m.t_min));
+    }
+    if !margin_t.is_empty() {
+        // When each margin was smallest, s (docs/campaigns.md).
+        rec.extra
+            .insert("margin_t".into(), serde_json::Value::Object(margin_t));
     }
     for (name, v) in recorded(simulation, r) {
         rec.extra.insert(

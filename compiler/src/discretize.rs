@@ -142,7 +142,7 @@ pub fn node_time(k: usize, nodes: usize, tf: f64) -> f64 {
     }
 }
 
-fn seconds(p: TimePoint, tf: f64) -> f64 {
+pub fn seconds(p: TimePoint, tf: f64) -> f64 {
     match p {
         TimePoint::Fraction(f) => f * tf,
         TimePoint::Seconds(s) => s,

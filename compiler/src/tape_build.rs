@@ -129,6 +129,7 @@ pub fn build_model_tape(
         controls: &controls,
         params: &params,
         values: HashMap::new(),
+        tf: None,
     };
     lower.lower_all(&model.dynamics)?;
     let mut f: Vec<Slot> = Vec::with_capacity(total(&states));
@@ -148,6 +149,97 @@ pub fn build_model_tape(
     Ok(tape)
 }
 
+/// One constraint margin over the model's states and controls (≥ 0 where it holds):
+/// `min_i (hi_i − lo_i)` over the components (a scalar side broadcasts), or for an equality
+/// `−max_i |hi_i − lo_i|`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MarginExpr {
+    pub hi: ExprId,
+    pub lo: ExprId,
+    pub equality: bool,
+}
+
+/// A tape with one output per margin, over the mission model's flattened states and controls
+/// (the variable order of [`build_dynamics_tape`]); params are the mission's inputs. `tf` is
+/// the horizon `tf` and `tau = t / tf` stand for; `fixed` gives nodes a known value (e.g.
+/// `final(r)` of a solved trajectory: the glide slope's apex), lowered as constants.
+pub fn build_margin_tape(
+    mission: &Mission,
+    margins: &[MarginExpr],
+    tf: f64,
+    fixed: &HashMap<ExprId, Vec<f64>>,
+) -> Result<runtime::tape::Tape, TapeError> {
+    let model = &mission.model;
+    let layout = |names: &mut dyn Iterator<Item = (String, usize)>| {
+        let mut offset = 0;
+        names
+            .map(|(name, len)| {
+                let l = VarLayout { name, offset, len };
+                offset += len;
+                l
+            })
+            .collect::<Vec<_>>()
+    };
+    let states = layout(&mut model.states.iter().map(|v| (v.name.clone(), v.shape.len())));
+    let controls = layout(
+        &mut model
+            .controls
+            .iter()
+            .map(|v| (v.name.clone(), v.shape.len())),
+    );
+    let params = layout(
+        &mut mission
+            .inputs
+            .iter()
+            .map(|i| (i.name.clone(), i.value.data.len())),
+    );
+    let total = |l: &[VarLayout]| l.last().map_or(0, |l| l.offset + l.len);
+    let mut lower = Lowering {
+        arena: &mission.exprs,
+        builder: TapeBuilder::new(total(&states), total(&controls), total(&params)),
+        states: &states,
+        controls: &controls,
+        params: &params,
+        values: HashMap::new(),
+        tf: Some(tf),
+    };
+    for (&id, v) in fixed {
+        let slots = v.iter().map(|&x| lower.builder.constant(x)).collect();
+        lower.values.insert(id, slots);
+    }
+    let roots: Vec<ExprId> = margins.iter().flat_map(|m| [m.hi, m.lo]).collect();
+    lower.lower_all(&roots)?;
+    let mut outputs = Vec::with_capacity(margins.len());
+    for m in margins {
+        let (hi, lo) = (lower.value(m.hi).to_vec(), lower.value(m.lo).to_vec());
+        let n = hi.len().max(lo.len());
+        let pick = |v: &[Slot], i: usize| if v.len() == 1 { v[0] } else { v[i] };
+        if n == 0 || (hi.len() != n && hi.len() != 1) || (lo.len() != n && lo.len() != 1) {
+            return Err(TapeError::Invalid {
+                node: m.hi,
+                what: "constraint sides of different lengths",
+            });
+        }
+        let b = &mut lower.builder;
+        let mut out: Option<Slot> = None;
+        for i in 0..n {
+            let d = b.sub(pick(&hi, i), pick(&lo, i));
+            let d = if m.equality {
+                let a = b.abs(d);
+                b.neg(a)
+            } else {
+                d
+            };
+            out = Some(match out {
+                Some(o) => b.min(o, d),
+                None => d,
+            });
+        }
+        outputs.extend(out);
+    }
+    Ok(lower.builder.finish(&outputs)?)
+}
+
 struct Lowering<'a> {
     arena: &'a ExprArena,
     builder: TapeBuilder,
@@ -156,6 +248,8 @@ struct Lowering<'a> {
     params: &'a [VarLayout],
     /// Flattened (row-major) slots of every lowered node.
     values: HashMap<ExprId, Vec<Slot>>,
+    /// A known horizon: `tf` and `tau` lower to `tf` and `t / tf` (margins), else unsupported.
+    tf: Option<f64>,
 }
 
 impl Lowering<'_> {
@@ -172,11 +266,18 @@ impl Lowering<'_> {
             };
             if !*seen {
                 *seen = true;
-                stack.extend(self.arena.node(id).children());
+                // A node given a value already (`build_margin_tape`'s `fixed`) needs no
+                // children.
+                if !self.values.contains_key(&id) {
+                    stack.extend(self.arena.node(id).children());
+                }
             }
         }
         for (i, _) in needed.iter().enumerate().filter(|(_, &n)| n) {
             let id = ExprId(i as u32);
+            if self.values.contains_key(&id) {
+                continue;
+            }
             let slots = self.lower(id)?;
             self.values.insert(id, slots);
         }
@@ -212,8 +313,18 @@ impl Lowering<'_> {
             Node::State(i) => self.load(id, self.states, *i, TapeBuilder::state),
             Node::Control(i) => self.load(id, self.controls, *i, TapeBuilder::control),
             Node::Time => Ok(vec![self.builder.time()]),
-            Node::FinalTime => unsupported("tf"),
-            Node::NormalizedTime => unsupported("tau"),
+            Node::FinalTime => match self.tf {
+                Some(tf) => Ok(vec![self.builder.constant(tf)]),
+                None => unsupported("tf"),
+            },
+            Node::NormalizedTime => match self.tf {
+                Some(tf) => {
+                    let t = self.builder.time();
+                    let inv = self.builder.constant(1.0 / tf);
+                    Ok(vec![self.builder.mul(t, inv)])
+                }
+                None => unsupported("tau"),
+            },
             Node::Initial(_) => unsupported("initial()"),
             Node::Final(_) => unsupported("final()"),
             Node::Integral(_) => unsupported("integral()"),

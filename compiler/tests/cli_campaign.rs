@@ -115,6 +115,26 @@ fn shards_merged_and_any_job_count_give_the_same_summary() {
     let one = dir.join("one");
     ok(&campaign(&file, &whole, &["--jobs", "2"]));
     ok(&campaign(&file, &one, &["--jobs", "1"]));
+    // Margins along the flown path: per run in the records (with when), per name in the
+    // summary with the fraction of runs that violated it.
+    let records = std::fs::read_to_string(whole.join("records.jsonl")).unwrap();
+    let mut violated = 0;
+    for line in records.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        let g = r["margins"]["glide_slope"]
+            .as_f64()
+            .expect("a glide-slope margin");
+        violated += usize::from(g < 0.0);
+        assert!(r["extra"]["margin_t"]["glide_slope"].as_f64().is_some());
+        assert!(r["margins"]["thrust_max"].as_f64().is_some());
+    }
+    let s: serde_json::Value = serde_json::from_slice(&summary(&whole)).unwrap();
+    let g = &s["margins"]["glide_slope"];
+    assert_eq!(g["violated"].as_u64(), Some(violated as u64));
+    assert_eq!(
+        g["violated_fraction"].as_f64(),
+        Some(violated as f64 / g["count"].as_f64().unwrap())
+    );
     let (a, b) = (dir.join("a"), dir.join("b"));
     // Two processes at once, as a job array would run them.
     let ca = Command::new(env!("CARGO_BIN_EXE_descent"))
@@ -274,6 +294,14 @@ fn simulate_reports_the_flight_and_writes_its_files() {
     let fuel = v["fuel"].as_f64().unwrap();
     assert!((burnt - fuel).abs() < 1e-6 * fuel, "{burnt} vs {fuel}");
     assert_eq!(v["record"]["fuel"], v["fuel"]);
+    let margins: Vec<&str> = v["margins"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(margins, ["thrust_min", "thrust_max", "glide_slope"]);
+    assert!(v["margins"][2]["t_min"].as_f64().is_some());
     assert!(svg.is_file());
 
     // Re-planned every 5 s: the count and its records are in the report.

@@ -2,7 +2,7 @@
 //! solved from a biased navigated initial state while the truth starts at the true one; the
 //! re-planner re-solves from the (now correct) navigated state over the remaining horizon.
 
-use compiler::closed_loop::{self, TruthStart};
+use compiler::closed_loop::{self, FlyOptions, TruthStart};
 use runtime::campaign::{Purpose, Stream};
 
 /// Fig. 7 (Açıkmeşe & Ploen 2007) on a 2 s grid with its glide slope; two simulations that
@@ -61,13 +61,16 @@ fn flown(file: &str, simulation: &str) -> runtime::sim::SimResult {
     let mission = ir.mission("Fig7").expect("Fig7");
     let inputs = inputs_biased(mission);
     let guidance = closed_loop::guidance(mission, &inputs).expect("guidance");
-    let start = TruthStart {
-        position: Some([1500.0, 0.0, 2000.0]),
-        ..TruthStart::default()
+    let start = FlyOptions {
+        start: TruthStart {
+            position: Some([1500.0, 0.0, 2000.0]),
+            ..TruthStart::default()
+        },
+        sources: None,
     };
     let mut rng = Stream::new(1, 0, Purpose::RUN);
     let sim = ir.simulation(simulation).expect("simulation");
-    closed_loop::fly_from(mission, &inputs, sim, &guidance, &start, &mut rng).expect("flies")
+    closed_loop::fly_with(mission, &inputs, sim, &guidance, &start, &mut rng).expect("flies")
 }
 
 /// Re-plans are due at 10, 20, … s while at least 10 s of the reference remain: about

@@ -154,10 +154,11 @@ pub fn run(args: Args) -> u8 {
         return cli_error(e);
     }
 
+    let sources: &compiler::SourceMap = sources;
     let one_run = |_run: u64, stream: &mut Stream| -> Record {
         let draws = draw_all(&dispersions, stream);
         let mut record = fly_run(
-            &args.file, program, campaign, mission, simulation, &draws, stream,
+            &args.file, sources, campaign, mission, simulation, &draws, stream,
         );
         record.draws = draws;
         record
@@ -229,7 +230,7 @@ pub fn run(args: Args) -> u8 {
 /// One run: apply the draws, solve, fly, record.
 fn fly_run(
     file: &Path,
-    program: &ir::Program,
+    sources: &compiler::SourceMap,
     campaign: &ir::Campaign,
     mission: &ir::Mission,
     simulation: &ir::Simulation,
@@ -272,7 +273,6 @@ fn fly_run(
             }
         }
     };
-    let _ = program;
     let mut inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
     for d in &campaign.disperse {
         if let DisperseTarget::Input(i) = d.target {
@@ -287,7 +287,11 @@ fn fly_run(
     let guidance = closed_loop::guidance(mission, &inputs);
     let flight = guidance.as_ref().ok().map(|g| {
         let start = Instant::now();
-        let r = closed_loop::fly(mission, &inputs, simulation, g, stream);
+        let options = closed_loop::FlyOptions {
+            sources: Some(sources),
+            ..closed_loop::FlyOptions::default()
+        };
+        let r = closed_loop::fly_with(mission, &inputs, simulation, g, &options, stream);
         (r, start.elapsed().as_secs_f64())
     });
     closed_loop::record_of(

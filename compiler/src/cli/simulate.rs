@@ -142,7 +142,18 @@ pub fn run(args: Args) -> u8 {
     };
     let mut stream = Stream::new(args.seed, 0, Purpose::RUN);
     let started = std::time::Instant::now();
-    let flown = closed_loop::fly(mission, &inputs, simulation, &guidance, &mut stream);
+    let options = closed_loop::FlyOptions {
+        sources: Some(sources),
+        ..closed_loop::FlyOptions::default()
+    };
+    let flown = closed_loop::fly_with(
+        mission,
+        &inputs,
+        simulation,
+        &guidance,
+        &options,
+        &mut stream,
+    );
     let simulate_s = started.elapsed().as_secs_f64();
     let flown = match flown {
         Ok(r) => r,

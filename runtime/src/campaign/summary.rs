@@ -143,6 +143,8 @@ pub struct MarginStats {
     pub p50: f64,
     /// Runs with a negative margin (the constraint was violated).
     pub violated: u64,
+    /// `violated / count`: the fraction of the runs with this margin that violated it.
+    pub violated_fraction: f64,
 }
 
 const PERCENTILE_NOTE: &str = "Hyndman & Fan (1996) definition 7 (numpy/R default): \
@@ -253,6 +255,8 @@ impl Summary {
                         p01: stats::percentile(&s, 0.01)?,
                         p50: stats::percentile(&s, 0.5)?,
                         violated: s.iter().filter(|x| **x < 0.0).count() as u64,
+                        violated_fraction: s.iter().filter(|x| **x < 0.0).count() as f64
+                            / s.len() as f64,
                     },
                 ))
             })
