@@ -42,6 +42,7 @@ pub mod discretize;
 pub mod eval;
 pub mod lower;
 pub mod render;
+pub mod sensitivity;
 pub mod solution;
 pub mod solve;
 pub mod successive;

@@ -339,6 +339,14 @@ fn sweep_cases_solve_the_mission_with_the_value_applied() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let cases = v["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 2);
+    // One sensitivity per swept parameter beside the cases (its accuracy: tests/sensitivity.rs).
+    let sens = v["sensitivities"].as_array().unwrap();
+    assert_eq!(sens.len(), 2);
+    assert_eq!(sens[0]["parameter"], "r0");
+    assert!(
+        sens.iter().all(|s| s["kkt_per_percent"].as_f64().is_some()),
+        "{sens:?}"
+    );
     let fuel_of = |args: &[&str]| -> f64 {
         let o = descent(args);
         ok(&o);

@@ -166,17 +166,24 @@ pub fn run(args: Args) -> u8 {
             cases.push(case(&args, simulation, &mission, vary, k, program));
         }
     }
+    // Open loop: the KKT sensitivities at the nominal beside the cases' differences.
+    let sensitivities: Vec<Sensitivity> = if simulation.is_none() {
+        sensitivities(&args, program, &mission, &sweep.vary, &cases)
+    } else {
+        Vec::new()
+    };
     let text = if args.json {
         let object = serde_json::json!({
             "sweep": sweep.name,
             "mission": mission,
             "simulation": simulation,
             "cases": cases,
+            "sensitivities": sensitivities,
             "diagnostics": [],
         });
         format!("{object}\n")
     } else {
-        table(&sweep.name, &cases)
+        table(&sweep.name, &cases) + &sensitivity_table(&sensitivities)
     };
     match write_stdout(&text) {
         Ok(()) => EXIT_OK,
@@ -209,6 +216,130 @@ fn table(name: &str, cases: &[Case]) -> String {
             num(c.fuel, 2),
             num(c.miss, 2),
             num(c.touchdown_speed, 2)
+        );
+    }
+    s
+}
+
+/// d(fuel)/d(1 % of the nominal) of one swept parameter: from the differentiated KKT system at
+/// the nominal's tf ([`compiler::sensitivity`]) and from the sweep's two cases nearest the
+/// nominal on either side (their tf re-optimized).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Sensitivity {
+    pub parameter: String,
+    /// The nominal's time of flight, held by the KKT derivative.
+    pub tf: Option<f64>,
+    pub kkt_per_percent: Option<f64>,
+    /// Why there is no KKT value.
+    pub kkt_error: Option<String>,
+    pub sweep_per_percent: Option<f64>,
+    /// The relative cases the sweep difference uses (fractions).
+    pub sweep_cases: Option<[f64; 2]>,
+}
+
+fn sensitivities(
+    args: &Args,
+    program: &ir::Program,
+    mission_name: &str,
+    varies: &[ir::Vary],
+    cases: &[Case],
+) -> Vec<Sensitivity> {
+    let Some(nominal) = program.mission(mission_name) else {
+        return Vec::new();
+    };
+    let nominal_inputs: Vec<ir::Tensor> = nominal.inputs.iter().map(|i| i.value.clone()).collect();
+    let tf = closed_loop::guidance(nominal, &nominal_inputs)
+        .ok()
+        .and_then(|g| g.trajectory.t.last().copied());
+    varies
+        .iter()
+        .map(|vary| {
+            let at = |eps: f64| -> Option<(ir::Mission, Vec<ir::Tensor>)> {
+                let value: Vec<f64> = vary.nominal.iter().map(|v| v * (1.0 + eps)).collect();
+                match &vary.target {
+                    DisperseTarget::Input(i) => {
+                        let mut inputs = nominal_inputs.clone();
+                        inputs.get_mut(*i)?.data = value;
+                        Some((nominal.clone(), inputs))
+                    }
+                    DisperseTarget::Field { record, field } => {
+                        let r = compiler::check::check_with_fields(
+                            &args.file,
+                            &DiskLoader,
+                            &[(record.clone(), field.clone(), value)],
+                        );
+                        let m = r.program?.mission(mission_name)?.clone();
+                        let inputs = m.inputs.iter().map(|i| i.value.clone()).collect();
+                        Some((m, inputs))
+                    }
+                }
+            };
+            let (kkt, kkt_error) = match tf {
+                Some(tf) => match compiler::sensitivity::fuel_sensitivity(at, tf, 1e-4) {
+                    Ok(s) => (Some(s.dfuel / 100.0), None),
+                    Err(e) => (None, Some(e)),
+                },
+                None => (None, Some("the nominal has no solution".to_string())),
+            };
+            // The feasible relative cases nearest the nominal below and above it.
+            let mine = cases
+                .iter()
+                .filter(|c| c.parameter == vary.name && c.fuel.is_some() && c.status == "optimal");
+            let below = mine
+                .clone()
+                .filter_map(|c| c.relative.filter(|r| *r < 0.0).map(|r| (r, c.fuel)))
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            let above = mine
+                .filter_map(|c| c.relative.filter(|r| *r > 0.0).map(|r| (r, c.fuel)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let sweep = match (below, above) {
+                (Some((a, Some(fa))), Some((b, Some(fb)))) => {
+                    Some(((fb - fa) / ((b - a) * 100.0), [a, b]))
+                }
+                _ => None,
+            };
+            Sensitivity {
+                parameter: vary.name.clone(),
+                tf,
+                kkt_per_percent: kkt,
+                kkt_error,
+                sweep_per_percent: sweep.map(|s| s.0),
+                sweep_cases: sweep.map(|s| s.1),
+            }
+        })
+        .collect()
+}
+
+fn sensitivity_table(rows: &[Sensitivity]) -> String {
+    use std::fmt::Write;
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "sensitivities d fuel / d(1 % of nominal), kg: KKT at the nominal's tf (held) beside \
+         the sweep's nearest cases (tf re-optimized)\n",
+    );
+    let _ = writeln!(
+        s,
+        "{:<20} {:>8} {:>12} {:>12} {:>14}",
+        "parameter", "tf [s]", "KKT", "sweep", "cases"
+    );
+    for r in rows {
+        let num = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.4}"));
+        let cases = r.sweep_cases.map_or("-".to_string(), |[a, b]| {
+            format!("{:+.0} / {:+.0} %", a * 100.0, b * 100.0)
+        });
+        let _ = writeln!(
+            s,
+            "{:<20} {:>8} {:>12} {:>12} {:>14}{}",
+            r.parameter,
+            r.tf.map_or("-".to_string(), |t| format!("{t:.1}")),
+            num(r.kkt_per_percent),
+            num(r.sweep_per_percent),
+            cases,
+            r.kkt_error
+                .as_ref()
+                .map_or(String::new(), |e| format!("  ({e})"))
         );
     }
     s
