@@ -388,3 +388,73 @@ fn sweep_cases_solve_the_mission_with_the_value_applied() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ctrl-C midway: the process stops starting runs, writes what finished and exits 130; every
+/// line of records.jsonl is a whole record; `--resume` runs only the missing runs, and the
+/// summary then equals an uninterrupted campaign's, byte for byte.
+#[test]
+fn an_interrupted_campaign_keeps_its_records_and_resumes() {
+    let dir = scratch("interrupt");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let out = dir.join("out");
+    let runs = "40";
+    let mut child = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args([
+            "campaign",
+            file.to_str().unwrap(),
+            "--runs",
+            runs,
+            "--jobs",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let records = out.join("records.jsonl");
+    let lines = |p: &Path| std::fs::read_to_string(p).map_or(0, |t| t.lines().count());
+    let start = std::time::Instant::now();
+    while lines(&records) < 3 {
+        assert!(start.elapsed().as_secs() < 120, "no records after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "interrupted campaign: {status:?}");
+    let text = std::fs::read_to_string(&records).unwrap();
+    let done: Vec<u64> = text
+        .lines()
+        .map(|l| {
+            let r: serde_json::Value = serde_json::from_str(l).expect("a whole record per line");
+            r["run"].as_u64().unwrap()
+        })
+        .collect();
+    assert!(done.len() >= 3 && done.len() < 40, "{} records", done.len());
+    // Resume: only the missing runs, each once.
+    ok(&campaign(
+        &file,
+        &out,
+        &["--runs", runs, "--jobs", "2", "--resume"],
+    ));
+    let text = std::fs::read_to_string(&records).unwrap();
+    let mut all: Vec<u64> = text
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["run"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    all.sort();
+    assert_eq!(all, (0..40).collect::<Vec<u64>>());
+    let whole = dir.join("whole");
+    ok(&campaign(&file, &whole, &["--runs", runs, "--jobs", "2"]));
+    assert_eq!(summary(&out), summary(&whole));
+    let _ = std::fs::remove_dir_all(&dir);
+}

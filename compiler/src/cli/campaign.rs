@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use compiler::closed_loop;
@@ -24,6 +25,12 @@ use runtime::campaign::{
 
 use super::simulate::select;
 use super::{check_or_report, input_error, print_error, write_stdout, EXIT_INPUT, EXIT_OK};
+
+/// Set by the Ctrl-C handler.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Exit status of an interrupted campaign (128 + SIGINT, the shell's convention).
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -163,31 +170,43 @@ pub fn run(args: Args) -> u8 {
         record.draws = draws;
         record
     };
-    let interactive = std::io::stderr().is_terminal();
+    // A progress bar on a terminal (indicatif), plain lines every 5 % otherwise.
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(manifest.planned_runs());
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, {msg} [{elapsed_precise}, eta {eta}]",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
     let step = (manifest.planned_runs() / 20).max(1);
-    let progress = move |p: &Progress| {
-        let mut err = std::io::stderr();
-        if interactive {
-            let _ = write!(
-                err,
-                "\r{}/{} runs, {} failed, {:.1} s",
-                p.done, p.total, p.failures, p.elapsed_s
-            );
-            if p.done == p.total {
-                let _ = writeln!(err);
+    let progress = |p: &Progress| match &bar {
+        Some(bar) => {
+            bar.set_position(p.done);
+            bar.set_message(format!("{} failed", p.failures));
+        }
+        None => {
+            if p.done.is_multiple_of(step) || p.done == p.total {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{}/{} runs, {} failed, {:.1} s",
+                    p.done,
+                    p.total,
+                    p.failures,
+                    p.elapsed_s
+                );
             }
-        } else if p.done.is_multiple_of(step) || p.done == p.total {
-            let _ = writeln!(
-                err,
-                "{}/{} runs, {} failed, {:.1} s",
-                p.done, p.total, p.failures, p.elapsed_s
-            );
         }
     };
+    // Ctrl-C (SIGINT, and SIGTERM: ctrlc's `termination` feature) stops starting runs; the
+    // started ones finish and are written, the summary says what is missing, and `--resume`
+    // runs only those.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
     let options = RunOptions {
         jobs: args.jobs,
         progress: Some(&progress),
-        cancel: None,
+        cancel: Some(&INTERRUPTED),
     };
     let mode = if args.resume {
         OpenMode::Resume
@@ -207,8 +226,20 @@ pub fn run(args: Args) -> u8 {
         Ok(s) => s,
         Err(e) => return cli_error(e),
     };
+    if let Some(bar) = &bar {
+        bar.finish();
+    }
     if let Err(e) = runtime::plot_campaign::plot_campaign(&args.out, &summary, &outcome.records) {
         print_error(format!("plots: {e}"));
+    }
+    if outcome.cancelled {
+        print_error(format!(
+            "interrupted: {} of {} runs recorded in {}; `--resume` runs the others",
+            outcome.records.len(),
+            manifest.planned_runs(),
+            args.out.display()
+        ));
+        return EXIT_INTERRUPTED;
     }
     let text = format!(
         "campaign {} ({}): {} of {} runs here ({} resumed, {} run), {} succeeded; summary in {}\n",
