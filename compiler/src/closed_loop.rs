@@ -80,8 +80,6 @@ pub enum FlyError {
     Tape(String),
     /// A truth state the guidance does not give and the simulator cannot start by itself.
     InitialState(String),
-    /// Re-planning was asked for but is not available (see [`fly`]).
-    Replan(String),
     Sim(sim::SimError),
 }
 
@@ -89,7 +87,6 @@ impl std::fmt::Display for FlyError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             FlyError::Roles(m) | FlyError::Tape(m) | FlyError::InitialState(m) => f.write_str(m),
-            FlyError::Replan(m) => write!(f, "re-planning: {m}"),
             FlyError::Sim(e) => write!(f, "{e}"),
         }
     }
@@ -200,12 +197,7 @@ pub fn thrust_limits(
 }
 
 /// Flies `simulation` with `guidance` (solved for `mission` with `inputs`), drawing its errors
-/// from `rng`.
-///
-/// Re-planning (`replan { every = … }`) is refused: the solve paths re-solve a mission from
-/// its own `initial { … }` conditions, which are checked constants and inputs, not from an
-/// arbitrary navigated state with a shortened horizon; that needs a solve entry point that
-/// takes the initial state and horizon as data (the fixed-structure refill), not there yet.
+/// from `rng`; with `replan { every = … }`, re-planned by a [`MissionPlanner`].
 pub fn fly(
     mission: &Mission,
     inputs: &[Tensor],
@@ -213,11 +205,45 @@ pub fn fly(
     guidance: &Guidance,
     rng: &mut runtime::campaign::Stream,
 ) -> Result<SimResult, FlyError> {
-    if simulation.replan.is_some() {
-        return Err(FlyError::Replan(
-            "not available yet: the solve paths cannot re-solve from a navigated state".into(),
-        ));
-    }
+    fly_with(
+        mission,
+        inputs,
+        simulation,
+        guidance,
+        &FlyOptions::default(),
+        rng,
+    )
+}
+
+/// Where the truth starts when it is not where the guidance starts: a navigation error of the
+/// initial state, which the guidance was solved from (`None`: the guidance's value).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TruthStart {
+    pub position: Option<[f64; 3]>,
+    pub velocity: Option<[f64; 3]>,
+    pub mass: Option<f64>,
+}
+
+/// What [`fly_with`] takes beyond [`fly`]'s arguments.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlyOptions<'a> {
+    /// The truth's initial position, velocity or mass apart from the guidance's.
+    pub start: TruthStart,
+    /// The checked sources: margins of `def` constraints are named after the `def`
+    /// (`glide_slope`); without them `constraint_<n>`.
+    pub sources: Option<&'a crate::SourceMap>,
+}
+
+/// [`fly`] with options.
+pub fn fly_with(
+    mission: &Mission,
+    inputs: &[Tensor],
+    simulation: &ir::Simulation,
+    guidance: &Guidance,
+    options: &FlyOptions<'_>,
+    rng: &mut runtime::campaign::Stream,
+) -> Result<SimResult, FlyError> {
+    let start_at = &options.start;
     let mut solved_mission = mission.clone();
     for (input, value) in solved_mission.inputs.iter_mut().zip(inputs) {
         input.value = value.clone();
@@ -278,8 +304,23 @@ pub fn fly(
             )));
         }
     }
+    for (offset, value) in [
+        (Some(tlayout.position), start_at.position),
+        (Some(tlayout.velocity), start_at.velocity),
+    ] {
+        if let (Some(o), Some(v)) = (offset, value) {
+            x0[o..o + 3].copy_from_slice(&v);
+        }
+    }
+    if let (Some(o), Some(m)) = (tlayout.mass, start_at.mass) {
+        x0[o] = m;
+    }
     let mut truth = TapeTruth::new(&ttape, params(truth_mission))?;
     let (limits, angle) = thrust_limits(mission, inputs)?;
+    let mut planner = match simulation.replan {
+        Some(_) => Some(MissionPlanner::new(mission, inputs, gravity)?),
+        None => None,
+    };
     let mut s = Simulation::new(&mut truth, tlayout, x0, reference);
     s.settings = settings(simulation, limits)?;
     if tlayout_is_body(&troles) {
@@ -287,7 +328,419 @@ pub fn fly(
     }
     s.errors = ErrorModel::new(simulation.errors.clone())
         .map_err(|e| FlyError::Sim(sim::SimError::Layout(e.to_string())))?;
+    if let Some(p) = planner.as_mut() {
+        s.planner = Some(p);
+    }
+    // Margins of the mission's path constraints, when the truth's variables are the guidance
+    // model's (a different truth, e.g. 6-DoF under a 3-DoF guidance, has other controls).
+    let same_variables = ttape.states() == gtape.states() && ttape.controls() == gtape.controls();
+    let mut margins = if same_variables {
+        PathMargins::new(mission, &guidance.trajectory, options.sources)?
+    } else {
+        None
+    };
+    if let Some(m) = margins.as_mut() {
+        s.margins.push(m);
+    }
     Ok(sim::simulate(s, rng)?)
+}
+
+/// The margins of a mission's path constraints (`subject to { … }`, `during` windows kept) along
+/// the flown path, from one tape over the model's states and controls
+/// ([`crate::tape_build::build_margin_tape`]): `hi − lo` of each side (for `a in lo .. hi`
+/// two margins, `<name>.lo` and `<name>.hi`; the thrust bounds `thrust_min`, `thrust_max`),
+/// the smallest component of a vector constraint, `−|a − b|` of an equality, in the
+/// constraint's SI unit; outside its window a margin is +∞ (it does not count). Constraints
+/// that need the whole trajectory (`tf`, `tau`, `initial`, `final`, `integral`, `rate`) or
+/// do not depend on the state, controls or time are left out.
+pub struct PathMargins {
+    tape: runtime::tape::Tape,
+    params: Vec<f64>,
+    names: Vec<String>,
+    /// Seconds since the start, per margin.
+    windows: Vec<(f64, f64)>,
+    work: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl PathMargins {
+    /// The margins of `mission` (inputs applied) whose horizon is `tf`; `None` when it has no
+    /// path constraint a margin can be taken of.
+    pub fn new(
+        mission: &Mission,
+        trajectory: &Trajectory,
+        sources: Option<&crate::SourceMap>,
+    ) -> Result<Option<PathMargins>, FlyError> {
+        let arena = &mission.exprs;
+        let tf = trajectory.t.last().copied().unwrap_or(0.0);
+        let thrust = roles_of(mission)?.thrust;
+        // `initial(e)` and `final(e)` take their values on the guidance (the glide slope's
+        // apex `final(r)` is the target); `integral` and `rate` have no value at a point.
+        let whole_trajectory = |e: ir::ExprId| {
+            arena.reaches(
+                e,
+                |n| matches!(n, ir::Node::Integral(_) | ir::Node::Rate(_)),
+                |n| matches!(n, ir::Node::Initial(_) | ir::Node::Final(_)),
+            )
+        };
+        let pointwise = |e: ir::ExprId| {
+            arena.reaches(
+                e,
+                |n| {
+                    matches!(
+                        n,
+                        ir::Node::State(_) | ir::Node::Control(_) | ir::Node::Time
+                    )
+                },
+                |_| false,
+            )
+        };
+        let mut exprs = Vec::new();
+        let mut names: Vec<String> = Vec::new();
+        let mut windows = Vec::new();
+        for (i, c) in mission.constraints.iter().enumerate() {
+            let ir::At::Path(w) = c.at else { continue };
+            let sides: Vec<ir::ExprId> = match &c.expr {
+                ir::ConstraintExpr::Compare { lhs, rhs, .. } => vec![*lhs, *rhs],
+                ir::ConstraintExpr::Between { value, lo, hi } => vec![*value, *lo, *hi],
+            };
+            if sides.iter().any(|&e| whole_trajectory(e)) || !sides.iter().any(|&e| pointwise(e)) {
+                continue;
+            }
+            let window = (
+                crate::discretize::seconds(w.start, tf),
+                crate::discretize::seconds(w.end, tf),
+            );
+            let base = label(mission, c, i, sources);
+            match &c.expr {
+                ir::ConstraintExpr::Compare { lhs, rel, rhs } => {
+                    let (hi, lo) = match rel {
+                        ir::Relation::Le => (*rhs, *lhs),
+                        ir::Relation::Ge | ir::Relation::Eq => (*lhs, *rhs),
+                    };
+                    exprs.push(crate::tape_build::MarginExpr {
+                        hi,
+                        lo,
+                        equality: *rel == ir::Relation::Eq,
+                    });
+                    names.push(base);
+                    windows.push(window);
+                }
+                ir::ConstraintExpr::Between { value, lo, hi } => {
+                    let is_thrust = matches!(arena.node(*value), ir::Node::Unary(ir::UnaryOp::Norm, a)
+                        if matches!(arena.node(*a), ir::Node::Control(k) if Some(*k) == thrust));
+                    let (lo_name, hi_name) = if is_thrust {
+                        ("thrust_min".to_string(), "thrust_max".to_string())
+                    } else {
+                        (format!("{base}.lo"), format!("{base}.hi"))
+                    };
+                    for (h, l, name) in [(*value, *lo, lo_name), (*hi, *value, hi_name)] {
+                        exprs.push(crate::tape_build::MarginExpr {
+                            hi: h,
+                            lo: l,
+                            equality: false,
+                        });
+                        names.push(name);
+                        windows.push(window);
+                    }
+                }
+            }
+        }
+        if exprs.is_empty() {
+            return Ok(None);
+        }
+        // Two constraints with one name (two glide slopes): `name`, `name_2`, …
+        let mut unique = Vec::with_capacity(names.len());
+        for (i, n) in names.iter().enumerate() {
+            let k = names[..i].iter().filter(|m| *m == n).count();
+            unique.push(if k == 0 {
+                n.clone()
+            } else {
+                format!("{n}_{}", k + 1)
+            });
+        }
+        let mut fixed = std::collections::HashMap::new();
+        for (id, d) in arena.iter() {
+            let (e, k) = match d.node {
+                ir::Node::Initial(e) => (e, 0),
+                ir::Node::Final(e) => (e, trajectory.nodes().saturating_sub(1)),
+                _ => continue,
+            };
+            // A node no margin uses may have no value at a point: only a used one matters
+            // (the tape build then says which).
+            if let Ok(value) = endpoint_value(mission, trajectory, e, k, tf) {
+                fixed.insert(id, value);
+            }
+        }
+        let tape = crate::tape_build::build_margin_tape(mission, &exprs, tf, &fixed)
+            .map_err(|e| FlyError::Tape(format!("constraint margins: {e}")))?;
+        Ok(Some(PathMargins {
+            work: vec![0.0; tape.work_len()],
+            values: vec![0.0; tape.out_len()],
+            params: params(mission),
+            tape,
+            names: unique,
+            windows,
+        }))
+    }
+}
+
+/// `e` at node `k` of a solved trajectory (states and controls by name, the mission's inputs).
+fn endpoint_value(
+    mission: &Mission,
+    trajectory: &Trajectory,
+    e: ir::ExprId,
+    k: usize,
+    tf: f64,
+) -> Result<Vec<f64>, FlyError> {
+    let tensors = |vars: &[ir::Var]| -> Result<Vec<Tensor>, FlyError> {
+        vars.iter()
+            .map(|v| {
+                let names = columns(trajectory, v)
+                    .ok_or_else(|| FlyError::InitialState(format!("no column for `{}`", v.name)))?;
+                Ok(Tensor {
+                    shape: v.shape,
+                    data: row(trajectory, &names, k),
+                })
+            })
+            .collect()
+    };
+    let states = tensors(&mission.model.states)?;
+    let controls = tensors(&mission.model.controls)?;
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let point = crate::eval::Point {
+        states: &states,
+        controls: &controls,
+        t: trajectory.t.get(k).copied().unwrap_or(0.0),
+        tf,
+        inputs: &inputs,
+    };
+    crate::eval::eval(&mission.exprs, e, &point)
+        .map(|t| t.data)
+        .map_err(|err| FlyError::Tape(format!("constraint margins: an endpoint value: {err:?}")))
+}
+
+/// A constraint's name: the `def` it calls (`glide_slope`), read at its call site in the
+/// sources, else `constraint_<n>` (1-based, as diagnostics count).
+fn label(
+    _mission: &Mission,
+    c: &ir::Constraint,
+    i: usize,
+    sources: Option<&crate::SourceMap>,
+) -> String {
+    let called = c.inlined_from.and(sources).and_then(|sources| {
+        let file = sources.files.get(c.span.file.0 as usize)?;
+        let text = file.text.get(c.span.start as usize..c.span.end as usize)?;
+        let name: String = text
+            .chars()
+            .take_while(|ch| ch.is_ascii_alphanumeric() || *ch == '_')
+            .collect();
+        (!name.is_empty() && text[name.len()..].trim_start().starts_with('(')).then_some(name)
+    });
+    called.unwrap_or_else(|| format!("constraint_{}", i + 1))
+}
+
+impl sim::Margins for PathMargins {
+    fn names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    fn eval(&mut self, t: f64, x: &[f64], u: &[f64], out: &mut [f64]) {
+        self.tape
+            .eval(x, u, &self.params, t, &mut self.work, &mut self.values);
+        let eps = 1e-9 * t.abs().max(1.0);
+        for ((o, &v), &(a, b)) in out.iter_mut().zip(&self.values).zip(&self.windows) {
+            *o = if t >= a - eps && t <= b + eps {
+                v
+            } else {
+                f64::INFINITY
+            };
+        }
+    }
+
+    fn inputs(&self) -> Option<(usize, usize)> {
+        Some((self.tape.n_x(), self.tape.n_u()))
+    }
+}
+
+/// The compiler's re-planner: the mission re-solved from the navigated position, velocity
+/// and mass over the remaining horizon.
+///
+/// How: a copy of the mission whose `initial { … }` equalities on the position, velocity and
+/// mass states take their values from three inputs appended to the mission's, set to the
+/// navigated state at each re-plan, and whose horizon is the time left — fixed `time = tf`
+/// becomes the reference's remaining time; `time = search(a .. b)` searches
+/// [max(a − t, remaining/2), min(b − t, 2·remaining)] (the landing may move, within the
+/// mission's own window); every re-plan is one [`crate::solve_ir`] (the same solve path as the
+/// first guidance: lossless or successive, `auto`'s fallback included). The initial state is
+/// data (inputs), not a rebuilt mission, but each re-plan is a fresh solve: its node count
+/// follows the remaining horizon on a `step` grid, so the lowered structure is built per
+/// re-plan rather than refilled (docs/campaigns.md).
+pub struct MissionPlanner {
+    mission: Mission,
+    inputs: Vec<Tensor>,
+    /// Indices in `inputs` of the appended initial position, velocity, mass (when the mission
+    /// fixes them).
+    slots: [Option<usize>; 3],
+    time: ir::TimeOfFlight,
+    columns: ReferenceColumns,
+    gravity: [f64; 3],
+}
+
+impl MissionPlanner {
+    /// A planner for `mission` solved with `inputs`; `gravity` as the reference has it.
+    pub fn new(
+        mission: &Mission,
+        inputs: &[Tensor],
+        gravity: [f64; 3],
+    ) -> Result<MissionPlanner, FlyError> {
+        let roles = roles_of(mission)?;
+        let mass = roles
+            .mass
+            .ok_or_else(|| FlyError::Roles("the guidance model has no mass".into()))?;
+        let thrust = roles
+            .thrust
+            .ok_or_else(|| FlyError::Roles("the guidance model has no thrust".into()))?;
+        let mut copy = mission.clone();
+        let mut inputs = inputs.to_vec();
+        let mut slots = [None; 3];
+        for (slot, state) in [roles.position, roles.velocity, mass]
+            .into_iter()
+            .enumerate()
+        {
+            let var = &mission.model.states[state];
+            let fixed: Vec<usize> = copy
+                .constraints
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| initial_equality_of(&copy.exprs, c).is_some_and(|s| s == state))
+                .map(|(i, _)| i)
+                .collect();
+            if fixed.is_empty() {
+                continue;
+            }
+            let k = copy.inputs.len();
+            let value = Tensor {
+                shape: var.shape,
+                data: vec![0.0; var.shape.len()],
+            };
+            copy.inputs.push(ir::Input {
+                name: format!("replan.initial.{}", var.name),
+                value: value.clone(),
+                dim: var.dim,
+                span: var.span,
+            });
+            inputs.push(value);
+            let input = copy.exprs.intern(ir::Node::Input(k), var.shape, var.dim);
+            for i in fixed {
+                if let ir::ConstraintExpr::Compare { rhs, .. } = &mut copy.constraints[i].expr {
+                    *rhs = input;
+                }
+            }
+            slots[slot] = Some(k);
+        }
+        let name = |i: usize| mission.model.states[i].name.clone();
+        Ok(MissionPlanner {
+            time: mission.horizon.time,
+            mission: copy,
+            inputs,
+            slots,
+            columns: ReferenceColumns {
+                position: name(roles.position),
+                velocity: name(roles.velocity),
+                mass: name(mass),
+                thrust: mission.model.controls[thrust].name.clone(),
+            },
+            gravity,
+        })
+    }
+
+    /// The horizon of a re-plan at `t` with `remaining` seconds of the reference left.
+    fn horizon(&self, t: f64, remaining: f64) -> ir::TimeOfFlight {
+        use ir::TimeOfFlight as T;
+        match self.time {
+            T::Fixed(_) => T::Fixed(remaining),
+            T::Search { lo, hi } => {
+                let lo = (lo - t).max(0.5 * remaining);
+                let hi = (hi - t).min(2.0 * remaining);
+                if lo < hi {
+                    T::Search { lo, hi }
+                } else {
+                    T::Fixed(remaining)
+                }
+            }
+            T::Free { bounds, .. } => T::Free {
+                guess: remaining,
+                bounds: bounds.map(|(lo, hi)| {
+                    let lo = (lo - t).max(0.5 * remaining);
+                    (lo, (hi - t).max(lo))
+                }),
+            },
+        }
+    }
+}
+
+/// The state `i` an `initial { x = … }` equality fixes, if `c` is one.
+fn initial_equality_of(arena: &ir::ExprArena, c: &ir::Constraint) -> Option<usize> {
+    let ir::ConstraintExpr::Compare {
+        lhs,
+        rel: ir::Relation::Eq,
+        rhs,
+    } = &c.expr
+    else {
+        return None;
+    };
+    // The value must not depend on the trajectory (it becomes an input).
+    let on_trajectory = |e| {
+        arena.reaches(
+            e,
+            |n| matches!(n, ir::Node::State(_) | ir::Node::Control(_)),
+            |_| false,
+        )
+    };
+    if on_trajectory(*rhs) {
+        return None;
+    }
+    match (c.at, arena.node(*lhs)) {
+        (ir::At::Initial, ir::Node::State(i)) => Some(*i),
+        (_, ir::Node::Initial(e)) => match arena.node(*e) {
+            ir::Node::State(i) => Some(*i),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+impl sim::Planner for MissionPlanner {
+    fn replan(&mut self, request: &sim::ReplanRequest<'_>) -> Result<Reference, sim::PlanError> {
+        let values = [
+            request.position.as_slice().to_vec(),
+            request.velocity.as_slice().to_vec(),
+            vec![request.mass],
+        ];
+        for (slot, value) in self.slots.iter().zip(values) {
+            if let Some(k) = *slot {
+                self.inputs[k].data = value;
+            }
+        }
+        self.mission.horizon.time = self.horizon(request.t, request.remaining);
+        let solved = crate::solve_ir(&self.mission, &self.inputs, &crate::Options::default())
+            .map_err(|f| {
+                let status = f
+                    .report()
+                    .map_or_else(|| "failed".to_string(), |r| status_word(r.status));
+                sim::PlanError(format!("re-plan at t = {:.2} s: {status}", request.t))
+            })?;
+        if !solved.is_optimal() {
+            return Err(sim::PlanError(format!(
+                "re-plan at t = {:.2} s: {}",
+                request.t,
+                status_word(solved.status)
+            )));
+        }
+        Reference::from_trajectory(&solved.trajectory(), &self.columns, self.gravity, Hold::Foh)
+            .map_err(|e| sim::PlanError(format!("re-plan at t = {:.2} s: {e}", request.t)))
+    }
 }
 
 fn tlayout_is_body(roles: &Roles) -> bool {
@@ -324,6 +777,7 @@ pub fn settings(
         control,
         limits,
         end: simulation.end,
+        replan: simulation.replan.map(sim::ReplanSettings::every),
         ..SimSettings::default()
     };
     settings.validate()?;
@@ -381,12 +835,34 @@ pub fn record_of(
         return rec;
     };
     rec.fuel = r.fuel;
+    rec.solver_failures += u32::try_from(r.replans.failures).unwrap_or(u32::MAX);
+    if simulation.replan.is_some() {
+        rec.extra.insert(
+            "replans".into(),
+            serde_json::Value::from(r.replans.attempts),
+        );
+        rec.extra.insert(
+            "replan_failures".into(),
+            serde_json::Value::from(r.replans.failures),
+        );
+        // The re-plans' solves are guidance solves too (docs/campaigns.md: `timing.solve_s`).
+        let replan_s = r.replans.solve_ms().iter().sum::<f64>() / 1e3;
+        rec.timing.solve_s = rec.timing.solve_s.map(|s| s + replan_s);
+    }
     let [a, b] = r.landing.horizontal;
     rec.miss = Some(Miss::horizontal(a, b));
     rec.touchdown_speed = Some(r.touchdown_speed);
     rec.tilt = r.tilt.map(|t| t.angle);
-    for m in &r.margins {
+    let mut margin_t = serde_json::Map::new();
+    // A margin never in its window stays +∞: left out (JSON has no infinity).
+    for m in r.margins.iter().filter(|m| m.min.is_finite()) {
         rec.margins.insert(m.name.clone(), m.min);
+        margin_t.insert(m.name.clone(), serde_json::Value::from(m.t_min));
+    }
+    if !margin_t.is_empty() {
+        // When each margin was smallest, s (docs/campaigns.md).
+        rec.extra
+            .insert("margin_t".into(), serde_json::Value::Object(margin_t));
     }
     for (name, v) in recorded(simulation, r) {
         rec.extra.insert(

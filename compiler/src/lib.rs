@@ -43,6 +43,7 @@ pub mod emit;
 pub mod eval;
 pub mod lower;
 pub mod render;
+pub mod sensitivity;
 pub mod solution;
 pub mod solve;
 pub mod successive;

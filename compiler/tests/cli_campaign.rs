@@ -115,6 +115,26 @@ fn shards_merged_and_any_job_count_give_the_same_summary() {
     let one = dir.join("one");
     ok(&campaign(&file, &whole, &["--jobs", "2"]));
     ok(&campaign(&file, &one, &["--jobs", "1"]));
+    // Margins along the flown path: per run in the records (with when), per name in the
+    // summary with the fraction of runs that violated it.
+    let records = std::fs::read_to_string(whole.join("records.jsonl")).unwrap();
+    let mut violated = 0;
+    for line in records.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        let g = r["margins"]["glide_slope"]
+            .as_f64()
+            .expect("a glide-slope margin");
+        violated += usize::from(g < 0.0);
+        assert!(r["extra"]["margin_t"]["glide_slope"].as_f64().is_some());
+        assert!(r["margins"]["thrust_max"].as_f64().is_some());
+    }
+    let s: serde_json::Value = serde_json::from_slice(&summary(&whole)).unwrap();
+    let g = &s["margins"]["glide_slope"];
+    assert_eq!(g["violated"].as_u64(), Some(violated as u64));
+    assert_eq!(
+        g["violated_fraction"].as_f64(),
+        Some(violated as f64 / g["count"].as_f64().unwrap())
+    );
     let (a, b) = (dir.join("a"), dir.join("b"));
     // Two processes at once, as a job array would run them.
     let ca = Command::new(env!("CARGO_BIN_EXE_descent"))
@@ -274,17 +294,36 @@ fn simulate_reports_the_flight_and_writes_its_files() {
     let fuel = v["fuel"].as_f64().unwrap();
     assert!((burnt - fuel).abs() < 1e-6 * fuel, "{burnt} vs {fuel}");
     assert_eq!(v["record"]["fuel"], v["fuel"]);
+    let margins: Vec<&str> = v["margins"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(margins, ["thrust_min", "thrust_max", "glide_slope"]);
+    assert!(v["margins"][2]["t_min"].as_f64().is_some());
     assert!(svg.is_file());
 
-    // Re-planning is refused, said, exit 1.
+    // Re-planned every 5 s: the count and its records are in the report.
     let o = descent(&[
         "simulate",
         file.to_str().unwrap(),
         "--simulation",
         "Replanned",
+        "--json",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("re-planning"));
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let attempts = v["replans"]["attempts"].as_u64().unwrap();
+    let flight = v["final_time"].as_f64().unwrap();
+    assert!(
+        (attempts as f64 - (flight / 5.0).floor()).abs() <= 1.0,
+        "{attempts} re-plans in {flight} s"
+    );
+    assert_eq!(
+        v["replans"]["records"].as_array().unwrap().len() as u64,
+        attempts
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -300,6 +339,14 @@ fn sweep_cases_solve_the_mission_with_the_value_applied() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let cases = v["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 2);
+    // One sensitivity per swept parameter beside the cases (its accuracy: tests/sensitivity.rs).
+    let sens = v["sensitivities"].as_array().unwrap();
+    assert_eq!(sens.len(), 2);
+    assert_eq!(sens[0]["parameter"], "r0");
+    assert!(
+        sens.iter().all(|s| s["kkt_per_percent"].as_f64().is_some()),
+        "{sens:?}"
+    );
     let fuel_of = |args: &[&str]| -> f64 {
         let o = descent(args);
         ok(&o);
@@ -339,5 +386,75 @@ fn sweep_cases_solve_the_mission_with_the_value_applied() {
         (swept - written).abs() < 1e-6 * written,
         "{swept} vs {written}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Ctrl-C midway: the process stops starting runs, writes what finished and exits 130; every
+/// line of records.jsonl is a whole record; `--resume` runs only the missing runs, and the
+/// summary then equals an uninterrupted campaign's, byte for byte.
+#[test]
+fn an_interrupted_campaign_keeps_its_records_and_resumes() {
+    let dir = scratch("interrupt");
+    let file = dir.join("loop.descent");
+    std::fs::write(&file, FILE).unwrap();
+    let out = dir.join("out");
+    let runs = "40";
+    let mut child = Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args([
+            "campaign",
+            file.to_str().unwrap(),
+            "--runs",
+            runs,
+            "--jobs",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let records = out.join("records.jsonl");
+    let lines = |p: &Path| std::fs::read_to_string(p).map_or(0, |t| t.lines().count());
+    let start = std::time::Instant::now();
+    while lines(&records) < 3 {
+        assert!(start.elapsed().as_secs() < 120, "no records after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "interrupted campaign: {status:?}");
+    let text = std::fs::read_to_string(&records).unwrap();
+    let done: Vec<u64> = text
+        .lines()
+        .map(|l| {
+            let r: serde_json::Value = serde_json::from_str(l).expect("a whole record per line");
+            r["run"].as_u64().unwrap()
+        })
+        .collect();
+    assert!(done.len() >= 3 && done.len() < 40, "{} records", done.len());
+    // Resume: only the missing runs, each once.
+    ok(&campaign(
+        &file,
+        &out,
+        &["--runs", runs, "--jobs", "2", "--resume"],
+    ));
+    let text = std::fs::read_to_string(&records).unwrap();
+    let mut all: Vec<u64> = text
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["run"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    all.sort();
+    assert_eq!(all, (0..40).collect::<Vec<u64>>());
+    let whole = dir.join("whole");
+    ok(&campaign(&file, &whole, &["--runs", runs, "--jobs", "2"]));
+    assert_eq!(summary(&out), summary(&whole));
     let _ = std::fs::remove_dir_all(&dir);
 }

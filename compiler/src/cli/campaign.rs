@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use compiler::closed_loop;
@@ -24,6 +25,12 @@ use runtime::campaign::{
 
 use super::simulate::select;
 use super::{check_or_report, input_error, print_error, write_stdout, EXIT_INPUT, EXIT_OK};
+
+/// Set by the Ctrl-C handler.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Exit status of an interrupted campaign (128 + SIGINT, the shell's convention).
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -154,39 +161,52 @@ pub fn run(args: Args) -> u8 {
         return cli_error(e);
     }
 
+    let sources: &compiler::SourceMap = sources;
     let one_run = |_run: u64, stream: &mut Stream| -> Record {
         let draws = draw_all(&dispersions, stream);
         let mut record = fly_run(
-            &args.file, program, campaign, mission, simulation, &draws, stream,
+            &args.file, sources, campaign, mission, simulation, &draws, stream,
         );
         record.draws = draws;
         record
     };
-    let interactive = std::io::stderr().is_terminal();
+    // A progress bar on a terminal (indicatif), plain lines every 5 % otherwise.
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(manifest.planned_runs());
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, {msg} [{elapsed_precise}, eta {eta}]",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
     let step = (manifest.planned_runs() / 20).max(1);
-    let progress = move |p: &Progress| {
-        let mut err = std::io::stderr();
-        if interactive {
-            let _ = write!(
-                err,
-                "\r{}/{} runs, {} failed, {:.1} s",
-                p.done, p.total, p.failures, p.elapsed_s
-            );
-            if p.done == p.total {
-                let _ = writeln!(err);
+    let progress = |p: &Progress| match &bar {
+        Some(bar) => {
+            bar.set_position(p.done);
+            bar.set_message(format!("{} failed", p.failures));
+        }
+        None => {
+            if p.done.is_multiple_of(step) || p.done == p.total {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "{}/{} runs, {} failed, {:.1} s",
+                    p.done,
+                    p.total,
+                    p.failures,
+                    p.elapsed_s
+                );
             }
-        } else if p.done.is_multiple_of(step) || p.done == p.total {
-            let _ = writeln!(
-                err,
-                "{}/{} runs, {} failed, {:.1} s",
-                p.done, p.total, p.failures, p.elapsed_s
-            );
         }
     };
+    // Ctrl-C (SIGINT, and SIGTERM: ctrlc's `termination` feature) stops starting runs; the
+    // started ones finish and are written, the summary says what is missing, and `--resume`
+    // runs only those.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
     let options = RunOptions {
         jobs: args.jobs,
         progress: Some(&progress),
-        cancel: None,
+        cancel: Some(&INTERRUPTED),
     };
     let mode = if args.resume {
         OpenMode::Resume
@@ -206,8 +226,20 @@ pub fn run(args: Args) -> u8 {
         Ok(s) => s,
         Err(e) => return cli_error(e),
     };
+    if let Some(bar) = &bar {
+        bar.finish();
+    }
     if let Err(e) = runtime::plot_campaign::plot_campaign(&args.out, &summary, &outcome.records) {
         print_error(format!("plots: {e}"));
+    }
+    if outcome.cancelled {
+        print_error(format!(
+            "interrupted: {} of {} runs recorded in {}; `--resume` runs the others",
+            outcome.records.len(),
+            manifest.planned_runs(),
+            args.out.display()
+        ));
+        return EXIT_INTERRUPTED;
     }
     let text = format!(
         "campaign {} ({}): {} of {} runs here ({} resumed, {} run), {} succeeded; summary in {}\n",
@@ -229,7 +261,7 @@ pub fn run(args: Args) -> u8 {
 /// One run: apply the draws, solve, fly, record.
 fn fly_run(
     file: &Path,
-    program: &ir::Program,
+    sources: &compiler::SourceMap,
     campaign: &ir::Campaign,
     mission: &ir::Mission,
     simulation: &ir::Simulation,
@@ -272,7 +304,6 @@ fn fly_run(
             }
         }
     };
-    let _ = program;
     let mut inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
     for d in &campaign.disperse {
         if let DisperseTarget::Input(i) = d.target {
@@ -287,7 +318,11 @@ fn fly_run(
     let guidance = closed_loop::guidance(mission, &inputs);
     let flight = guidance.as_ref().ok().map(|g| {
         let start = Instant::now();
-        let r = closed_loop::fly(mission, &inputs, simulation, g, stream);
+        let options = closed_loop::FlyOptions {
+            sources: Some(sources),
+            ..closed_loop::FlyOptions::default()
+        };
+        let r = closed_loop::fly_with(mission, &inputs, simulation, g, &options, stream);
         (r, start.elapsed().as_secs_f64())
     });
     closed_loop::record_of(
