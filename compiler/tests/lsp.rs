@@ -544,6 +544,141 @@ fn definitions_and_diagnostics_across_imports() {
     assert_eq!(c.stop(), 0);
 }
 
+/// The locations of a `textDocument/references` answer as (uri, start, end), sorted.
+fn locations(answer: &Value) -> Vec<(String, Value, Value)> {
+    let mut out: Vec<(String, Value, Value)> = answer["result"]
+        .as_array()
+        .unwrap_or_else(|| panic!("an array of locations: {answer}"))
+        .iter()
+        .map(|l| {
+            (
+                l["uri"].as_str().expect("uri").to_string(),
+                l["range"]["start"].clone(),
+                l["range"]["end"].clone(),
+            )
+        })
+        .collect();
+    out.sort_by_key(|l| format!("{l:?}"));
+    out
+}
+
+/// Every occurrence of the word `name` in `text` (not inside a longer name, nor in a `//`
+/// comment) as a location, found here by text search, independently of the server's
+/// resolution.
+fn occurrences(uri: &str, text: &str, name: &str) -> Vec<(String, Value, Value)> {
+    let is_name = |c: char| c.is_alphanumeric() || c == '_';
+    text.match_indices(name)
+        .filter(|(i, _)| {
+            let before = text[..*i].chars().next_back();
+            let after = text[i + name.len()..].chars().next();
+            let line_start = text[..*i].rfind('\n').map_or(0, |n| n + 1);
+            let in_comment = text[line_start..*i].contains("//");
+            !before.is_some_and(is_name) && !after.is_some_and(is_name) && !in_comment
+        })
+        .map(|(i, _)| {
+            (
+                uri.to_string(),
+                position(text, i),
+                position(text, i + name.len()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn references_across_imports_fields_and_locals() {
+    let fig7 = workspace().join("missions/acikmese2007_fig7.descent");
+    let mars = workspace().join("missions/lib/mars.descent");
+    let text = std::fs::read_to_string(&fig7).expect("fig7");
+    let lib = std::fs::read_to_string(&mars).expect("mars");
+    let mut c = Client::start();
+    let init = c.initialize();
+    assert_eq!(init["result"]["capabilities"]["referencesProvider"], true);
+    c.open(&uri(&fig7), &text);
+    assert_eq!(c.diagnostics(&uri(&fig7)), Vec::<Value>::new());
+    let references = |c: &mut Client, file: &Path, text: &str, offset: usize, decl: bool| {
+        c.request(
+            "textDocument/references",
+            json!({
+                "textDocument": { "uri": uri(file) },
+                "position": position(text, offset),
+                "context": { "includeDeclaration": decl },
+            }),
+        )
+    };
+
+    // `MSL` from a use in Fig. 7: every use in Fig. 7 (ten, in two missions, counted by text
+    // search) and its definition in lib/mars.descent (not the doc comment's "MSL-class").
+    let msl_use = nth_offset(&text, "MSL.", 3);
+    let uses = occurrences(&uri(&fig7), &text, "MSL");
+    assert_eq!(uses.len(), 10);
+    let msl_def = nth_offset(&lib, "vehicle MSL", 0) + "vehicle ".len();
+    let mut expected = uses.clone();
+    expected.push((
+        uri(&mars),
+        position(&lib, msl_def),
+        position(&lib, msl_def + 3),
+    ));
+    expected.sort_by_key(|l| format!("{l:?}"));
+    let all = references(&mut c, &fig7, &text, msl_use + 1, true);
+    assert_eq!(locations(&all), expected, "{all}");
+    // Without the declaration: the uses only.
+    let mut only_uses = uses;
+    only_uses.sort_by_key(|l| format!("{l:?}"));
+    let no_decl = references(&mut c, &fig7, &text, msl_use + 1, false);
+    assert_eq!(locations(&no_decl), only_uses, "{no_decl}");
+
+    // A field from its definition in the imported file: its uses in that file (earlier
+    // fields used by later ones) and none elsewhere.
+    c.open(&uri(&mars), &lib);
+    assert_eq!(c.diagnostics(&uri(&mars)), Vec::<Value>::new());
+    let msl_body = &lib[msl_def..lib[msl_def..].find('}').expect("MSL's end") + msl_def];
+    let engines_def = msl_def + msl_body.find("engines =").expect("engines");
+    let mut expected = occurrences(&uri(&mars), msl_body, "engines");
+    let mut found = locations(&references(&mut c, &mars, &lib, engines_def, true));
+    // `occurrences` counted within MSL's body: shift to the file's positions.
+    let body_line = lib[..msl_def].matches('\n').count() as u64;
+    for l in &mut expected {
+        for p in [&mut l.1, &mut l.2] {
+            p["line"] = json!(p["line"].as_u64().expect("line") + body_line);
+        }
+    }
+    expected.sort_by_key(|l| format!("{l:?}"));
+    found.sort_by_key(|l| format!("{l:?}"));
+    assert_eq!(expected.len(), 3, "the definition and two uses");
+    assert_eq!(found, expected);
+
+    // A mission input: its definition and its one use (`r = r0`); `r` itself, a state of the
+    // prelude's `point_mass`, is found at its uses in the mission, never inside the prelude.
+    let quick = workspace().join("missions/quickstart.descent");
+    let qtext = std::fs::read_to_string(&quick).expect("quickstart");
+    c.open(&uri(&quick), &qtext);
+    assert_eq!(c.diagnostics(&uri(&quick)), Vec::<Value>::new());
+    let r0_use = nth_offset(&qtext, "r = r0", 0) + "r = ".len();
+    let found = locations(&references(&mut c, &quick, &qtext, r0_use, true));
+    let mut expected = occurrences(&uri(&quick), &qtext, "r0");
+    expected.sort_by_key(|l| format!("{l:?}"));
+    assert_eq!(expected.len(), 2);
+    assert_eq!(found, expected);
+    let r_use = nth_offset(&qtext, "r = r0", 0);
+    let found = locations(&references(&mut c, &quick, &qtext, r_use, true));
+    assert!(!found.is_empty());
+    assert!(found.iter().all(|l| l.0 == uri(&quick)), "{found:?}");
+    assert!(
+        found.contains(&(
+            uri(&quick),
+            position(&qtext, r_use),
+            position(&qtext, r_use + 1)
+        )),
+        "{found:?}"
+    );
+
+    // Nothing at the position: a null result, not an error.
+    let none = references(&mut c, &fig7, &text, 0, true);
+    assert_eq!(none["result"], Value::Null, "{none}");
+    assert_eq!(c.stop(), 0);
+}
+
 #[test]
 fn exit_without_shutdown_is_an_error_and_requests_before_initialize_are_refused() {
     let mut c = Client::start();

@@ -24,6 +24,17 @@ pub enum Target {
     Builtin(String),
 }
 
+impl Target {
+    /// Whether two references name the same thing: a local by where it is defined (the same
+    /// model state seen from the model and from a mission), everything else by identity.
+    pub fn same(&self, other: &Target) -> bool {
+        match (self, other) {
+            (Target::Local(a), Target::Local(b)) => a.span == b.span,
+            (a, b) => a == b,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Local {
     pub name: String,
@@ -78,6 +89,26 @@ impl<'a> FileAnalysis<'a> {
             .iter()
             .filter(|r| r.span.start <= offset && offset <= r.span.end)
             .min_by_key(|r| (r.span.len(), r.span.start))
+    }
+
+    /// Every reference to `target` in every file of the check (the file itself, its imports,
+    /// the prelude), its definition among them, in file and then text order. Each file is
+    /// walked as [`FileAnalysis::new`] walks this one, so a reference is found exactly where
+    /// go to definition would resolve it to `target`.
+    pub fn references(&self, target: &Target) -> Vec<Span> {
+        let mut out: Vec<Span> = (0..self.result.index.asts.len())
+            .flat_map(|f| {
+                let a = FileAnalysis::new(self.result, FileId(f as u32));
+                a.refs
+                    .into_iter()
+                    .filter(|r| r.target.same(target))
+                    .map(|r| r.span)
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        out.sort_by_key(|s| (s.file.0, s.start, s.end));
+        out.dedup();
+        out
     }
 
     /// Where `target` is defined (`None` for built-ins).

@@ -4,7 +4,7 @@
 //! types): one loop reads a message, answers it and publishes diagnostics. Every open document
 //! is checked again on every change with [`compiler::check::check`] through [`Overlay`] (open
 //! documents from memory, their imports from disk), and the result is kept for hover,
-//! definition, completion and code actions until the next change.
+//! definition, references, completion and code actions until the next change.
 //!
 //! Architecture invariant: this folder uses the compiler's library (`check`, the `Index`,
 //! `dsl::format`), never the CLI's modules; the checker knows nothing of LSP.
@@ -219,6 +219,7 @@ impl<W: Write> Server<W> {
             }
             "textDocument/hover" => self.answer(id, params, protocol::hover),
             "textDocument/definition" => self.answer(id, params, protocol::definition),
+            "textDocument/references" => self.answer(id, params, protocol::references),
             "textDocument/completion" => self.answer(id, params, protocol::completion),
             "textDocument/documentSymbol" => self.answer(id, params, protocol::document_symbols),
             "textDocument/formatting" => self.answer(id, params, protocol::formatting),

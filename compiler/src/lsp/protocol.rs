@@ -18,6 +18,7 @@ pub fn initialize_result() -> lsp::InitializeResult {
             )),
             hover_provider: Some(lsp::HoverProviderCapability::Simple(true)),
             definition_provider: Some(lsp::OneOf::Left(true)),
+            references_provider: Some(lsp::OneOf::Left(true)),
             document_symbol_provider: Some(lsp::OneOf::Left(true)),
             document_formatting_provider: Some(lsp::OneOf::Left(true)),
             completion_provider: Some(lsp::CompletionOptions {
@@ -178,6 +179,36 @@ pub fn definition(
         uri,
         range,
     })))
+}
+
+/// Every use of the name at the position, in the document and the files it imports, with
+/// its definition when the client asks for it; uses inside the prelude are left out (it has
+/// no file to show).
+pub fn references(
+    docs: &BTreeMap<String, Document>,
+    p: lsp::ReferenceParams,
+) -> Result<Option<Vec<lsp::Location>>, String> {
+    let (d, offset) = at(docs, &p.text_document_position)?;
+    let Some(offset) = offset else {
+        return Ok(None);
+    };
+    let a = FileAnalysis::new(&d.result, root_file(d));
+    let Some(r) = a.at(offset) else {
+        return Ok(None);
+    };
+    let definition = a.definition(&r.target);
+    let locations = a
+        .references(&r.target)
+        .into_iter()
+        .filter(|s| p.context.include_declaration || Some(*s) != definition)
+        .filter_map(|s| {
+            Some(lsp::Location {
+                uri: file_uri(d, s.file)?,
+                range: range_in(&d.result, s)?,
+            })
+        })
+        .collect();
+    Ok(Some(locations))
 }
 
 pub fn completion(
