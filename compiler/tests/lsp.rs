@@ -680,6 +680,103 @@ fn references_across_imports_fields_and_locals() {
 }
 
 #[test]
+fn completion_of_units_and_setting_keys() {
+    let path = workspace().join("missions/quickstart.descent");
+    let original = std::fs::read_to_string(&path).expect("quickstart");
+    // The unit table of LANGUAGE.md §2 (docs/language.md, "Units").
+    let mut table: Vec<&str> =
+        "m km cm mm ft s ms min h kg N kN lbf Pa kPa bar mbar J W Hz rad deg %"
+            .split(' ')
+            .collect();
+    table.sort();
+    // A horizon key being typed, an empty `convexify successive` block and a solver block.
+    let text = original
+        .replacen("    horizon {\n", "    horizon {\n        no\n", 1)
+        .replacen(
+            "    convexify lossless",
+            "    convexify successive {\n        \n    }\n    solver { max_iter = 50\n        tol\n    }",
+            1,
+        )
+        + "\nmodel extra {\n    state q: vec3[km/";
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    let mut complete = |offset: usize| -> Value {
+        let r = c.request(
+            "textDocument/completion",
+            json!({ "textDocument": { "uri": quick }, "position": position(&text, offset) }),
+        );
+        r["result"].clone()
+    };
+    let sorted = |items: &Value| {
+        let mut l = labels(items);
+        l.sort();
+        l
+    };
+
+    // After a number: the unit table, nothing else (`1905 k|g`).
+    let wet = nth_offset(&text, "1905 kg", 0) + "1905 k".len();
+    let units = complete(wet);
+    assert_eq!(sorted(&units), table, "{units}");
+    let kn = units
+        .as_array()
+        .expect("items")
+        .iter()
+        .find(|i| i["label"] == "kN")
+        .expect("kN");
+    assert_eq!(kn["detail"], "force: 1000 N");
+    assert_eq!(kn["kind"], 11, "CompletionItemKind::UNIT");
+    // Inside a compound unit (`9.807 m/|s^2`), after a vector literal (`[0, 0, 0] |m`), right
+    // after the space.
+    let per = nth_offset(&text, "9.807 m/s^2", 0) + "9.807 m/".len();
+    assert_eq!(sorted(&complete(per)), table);
+    let vector = nth_offset(&text, "[0, 0, 0] m/s", 0) + "[0, 0, 0] ".len();
+    assert_eq!(sorted(&complete(vector)), table);
+    // In a type being written at the end of the file (`vec3[km/|`).
+    assert_eq!(sorted(&complete(text.len())), table);
+    // Not after an operator or a name: the names in scope (`engines * |0.3`, `r = |r0`).
+    let product = nth_offset(&text, "engines * 0.3", 0) + "engines * ".len();
+    let names = labels(&complete(product));
+    assert!(names.contains(&"engines".to_string()), "{names:?}");
+    assert!(!names.contains(&"kN".to_string()), "{names:?}");
+    let input = nth_offset(&text, "r = r0", 0) + "r = ".len();
+    let names = labels(&complete(input));
+    assert!(names.contains(&"r0".to_string()), "{names:?}");
+    assert!(!names.contains(&"kg".to_string()), "{names:?}");
+
+    // Keys: the horizon's (docs/language.md, `horizon`), also while the line does not parse.
+    let horizon = nth_offset(&text, "        no\n", 0) + "        no".len();
+    let keys = complete(horizon);
+    assert_eq!(sorted(&keys), ["method", "nodes", "step", "time"], "{keys}");
+    assert_eq!(keys[0]["detail"], "horizon setting");
+    let successive = nth_offset(&text, "convexify successive {\n        ", 0)
+        + "convexify successive {\n        ".len();
+    assert_eq!(
+        sorted(&complete(successive)),
+        ["iterations", "tolerance", "trust_region", "virtual_control"]
+    );
+    let solver = nth_offset(&text, "        tol\n", 0) + "        tol".len();
+    let keys = sorted(&complete(solver));
+    for key in [
+        "max_iter",
+        "time_limit",
+        "tol_gap_abs",
+        "tol_feas",
+        "verbose",
+    ] {
+        assert!(keys.contains(&key.to_string()), "{key} in {keys:?}");
+    }
+    assert!(!keys.contains(&"step".to_string()), "{keys:?}");
+    // Not at a key's place (a value) nor in another block: no keys.
+    let value = nth_offset(&text, "step = 1 s", 0) + "step = ".len();
+    assert!(!labels(&complete(value)).contains(&"nodes".to_string()));
+    let initial = nth_offset(&text, "        v = v0", 0);
+    assert!(!labels(&complete(initial)).contains(&"step".to_string()));
+    assert_eq!(c.stop(), 0);
+}
+
+#[test]
 fn exit_without_shutdown_is_an_error_and_requests_before_initialize_are_refused() {
     let mut c = Client::start();
     let early = c.request("textDocument/hover", json!({}));

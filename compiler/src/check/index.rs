@@ -62,6 +62,28 @@ impl Index {
     }
 }
 
+impl Index {
+    /// The keys `check` accepts in the settings block `horizon`, `successive` (`convexify
+    /// successive { … }`) or `solver`: the settings checker's own lists (the solver's are
+    /// `runtime::Settings`'s), so that an editor never offers a key `check` refuses. `None`
+    /// for any other block.
+    pub fn setting_keys(block: &str) -> Option<Vec<&'static str>> {
+        match block {
+            "horizon" => Some(super::settings::HORIZON_KEYS.to_vec()),
+            "successive" => Some(super::settings::SUCCESSIVE_KEYS.to_vec()),
+            "solver" => Some(runtime::Settings::keys().iter().map(|(k, _)| *k).collect()),
+            _ => None,
+        }
+    }
+
+    /// Every unit of the unit table as (symbol, what it measures, SI factor, dimension).
+    pub fn units() -> impl Iterator<Item = (&'static str, &'static str, f64, ir::Dim)> {
+        crate::units::UNITS
+            .iter()
+            .map(|u| (u.symbol, u.quantity, u.factor, u.dim))
+    }
+}
+
 impl Checker<'_> {
     /// The index of everything checked so far.
     pub(crate) fn symbol_index(&self) -> Index {

@@ -23,8 +23,9 @@ const TIME: Dim = Dim {
 /// Most nodes of a grid: `horizon { nodes = … }`, or `step = …` at the longest tf.
 const MAX_NODES: usize = 100_000;
 
-const HORIZON_KEYS: &[&str] = &["step", "nodes", "time", "method"];
-const SUCCESSIVE_KEYS: &[&str] = &["iterations", "trust_region", "virtual_control", "tolerance"];
+pub(super) const HORIZON_KEYS: &[&str] = &["step", "nodes", "time", "method"];
+pub(super) const SUCCESSIVE_KEYS: &[&str] =
+    &["iterations", "trust_region", "virtual_control", "tolerance"];
 const METHODS: &[&str] = &["trapezoid", "foh", "zoh"];
 const CONVEXIFY: &[&str] = &["lossless", "successive", "auto"];
 

@@ -212,6 +212,33 @@ impl<'a> FileAnalysis<'a> {
             .last()
             .map_or(offset, |(i, _)| i);
         let index = &self.result.index;
+        if unit_position(&before[..word_start]) {
+            return Index::units()
+                .map(|(symbol, quantity, factor, dim)| Completion {
+                    label: symbol.to_string(),
+                    kind: CompletionKind::Unit,
+                    detail: Some(match unit_name(dim) {
+                        Some(si) if factor != 1.0 => format!("{quantity}: {} {si}", number(factor)),
+                        _ => quantity.to_string(),
+                    }),
+                })
+                .collect();
+        }
+        if let Some(block) = settings_block(&before[..word_start]) {
+            let keys = Index::setting_keys(block).unwrap_or_default();
+            let detail = match block {
+                "successive" => "convexify successive setting".to_string(),
+                b => format!("{b} setting"),
+            };
+            return keys
+                .into_iter()
+                .map(|k| Completion {
+                    label: k.to_string(),
+                    kind: CompletionKind::Key,
+                    detail: Some(detail.clone()),
+                })
+                .collect();
+        }
         if let Some(base) = before[..word_start].strip_suffix('.') {
             let base_start = base
                 .char_indices()
@@ -322,6 +349,114 @@ pub enum CompletionKind {
     Function,
     Class,
     Struct,
+    /// A unit after a number (`3100 N`) or in a type (`vec3[m/s]`).
+    Unit,
+    /// A key of a settings block.
+    Key,
+}
+
+/// Whether `before` (the text up to the word being typed) leaves room for a unit only: after a
+/// number literal or a vector literal and a space on its line (`3100 N`, `[0, 0, 0] m`), after `/` or `*`
+/// between the symbols of such a unit (`9.807 m/s^2`), or inside a type's brackets
+/// (`vec3[m/s]`).
+fn unit_position(before: &str) -> bool {
+    let mut s = before;
+    // Back over the `symbol^exponent/` pieces of a unit being written.
+    while let Some(rest) = s.strip_suffix('/').or_else(|| s.strip_suffix('*')) {
+        let rest = strip_exponent(rest);
+        let start = rest
+            .char_indices()
+            .rev()
+            .take_while(|(_, c)| c.is_alphabetic() || *c == '%')
+            .last()
+            .map_or(rest.len(), |(i, _)| i);
+        if !Index::units().any(|(symbol, ..)| symbol == &rest[start..]) {
+            return false;
+        }
+        s = &rest[..start];
+    }
+    if let Some(head) = s.strip_suffix('[') {
+        let ty = head
+            .char_indices()
+            .rev()
+            .take_while(|(_, c)| is_name_char(*c))
+            .last()
+            .map_or("", |(i, _)| &head[i..]);
+        return matches!(ty, "scalar" | "quat" | "mat3")
+            || ty
+                .strip_prefix("vec")
+                .is_some_and(|n| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()));
+    }
+    let trimmed = s.trim_end();
+    if trimmed.len() == s.len() || s[trimmed.len()..].contains('\n') {
+        return false; // a unit is written after a space, on the number's line
+    }
+    if let Some(inner) = trimmed.strip_suffix(']') {
+        // A vector literal, not an index: its `[` follows no name or closing bracket.
+        let mut depth = 0usize;
+        for (i, c) in inner.char_indices().rev() {
+            match c {
+                ']' => depth += 1,
+                '[' if depth > 0 => depth -= 1,
+                '[' => {
+                    let prev = inner[..i].trim_end().chars().next_back();
+                    return !prev.is_some_and(|p| is_name_char(p) || p == ')' || p == ']');
+                }
+                _ => {}
+            }
+        }
+        return false;
+    }
+    let token = trimmed
+        .char_indices()
+        .rev()
+        .take_while(|(_, c)| is_name_char(*c) || *c == '.')
+        .last()
+        .map_or("", |(i, _)| &trimmed[i..]);
+    token.starts_with(|c: char| c.is_ascii_digit())
+}
+
+/// `m/s` from `m/s^2` or `m/s^-2`; the text itself without an exponent.
+fn strip_exponent(s: &str) -> &str {
+    let t = s.trim_end_matches(|c: char| c.is_ascii_digit());
+    if t.len() == s.len() {
+        return s;
+    }
+    let t = t.strip_suffix('-').unwrap_or(t);
+    t.strip_suffix('^').unwrap_or(s)
+}
+
+/// The settings block whose key is being typed at the end of `before` (`"horizon"`,
+/// `"successive"` for `convexify successive`, `"solver"`): the word starts its line (or
+/// follows the block's `{`), and the innermost unclosed `{` before it ends that block's
+/// header. Read from the text, so that it works while the line does not parse yet.
+fn settings_block(before: &str) -> Option<&'static str> {
+    let line = &before[before.rfind('\n').map_or(0, |i| i + 1)..];
+    let prefix = line.trim();
+    if !(prefix.is_empty() || prefix.ends_with('{')) {
+        return None;
+    }
+    let mut depth = 0usize;
+    for line in before.split('\n').rev() {
+        let code = line.split("//").next().unwrap_or("");
+        for (i, c) in code.char_indices().rev() {
+            match c {
+                '}' => depth += 1,
+                '{' if depth > 0 => depth -= 1,
+                '{' => {
+                    let header: Vec<&str> = code[..i].split_whitespace().collect();
+                    return match header.as_slice() {
+                        [.., "horizon"] => Some("horizon"),
+                        [.., "convexify", "successive"] => Some("successive"),
+                        [.., "solver"] => Some("solver"),
+                        _ => None,
+                    };
+                }
+                _ => {}
+            }
+        }
+    }
+    None
 }
 
 fn is_name_char(c: char) -> bool {

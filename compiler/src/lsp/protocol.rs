@@ -232,6 +232,8 @@ pub fn completion(
                 CompletionKind::Function => lsp::CompletionItemKind::FUNCTION,
                 CompletionKind::Class => lsp::CompletionItemKind::CLASS,
                 CompletionKind::Struct => lsp::CompletionItemKind::STRUCT,
+                CompletionKind::Unit => lsp::CompletionItemKind::UNIT,
+                CompletionKind::Key => lsp::CompletionItemKind::PROPERTY,
             }),
             detail: c.detail,
             ..Default::default()
