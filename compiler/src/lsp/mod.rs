@@ -5,7 +5,7 @@
 //! is checked again on every change with [`compiler::check::check`] and [`compiler::check::analyze`]
 //! (what `solve` would reject before solving) through [`Overlay`] (open
 //! documents from memory, their imports from disk), and the result is kept for hover,
-//! definition, references, completion and code actions until the next change.
+//! definition, references, completion, code actions and semantic tokens until the next change.
 //!
 //! Architecture invariant: this folder uses the compiler's library (`check`, the `Index`,
 //! `dsl::format`), never the CLI's modules; the checker knows nothing of LSP.
@@ -17,6 +17,7 @@
 mod analysis;
 mod protocol;
 mod text;
+mod tokens;
 mod transport;
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -225,6 +226,9 @@ impl<W: Write> Server<W> {
             "textDocument/documentSymbol" => self.answer(id, params, protocol::document_symbols),
             "textDocument/formatting" => self.answer(id, params, protocol::formatting),
             "textDocument/codeAction" => self.answer(id, params, protocol::code_actions),
+            "textDocument/semanticTokens/full" => {
+                self.answer(id, params, protocol::semantic_tokens)
+            }
             _ => error(
                 id,
                 ErrorCode::MethodNotFound,

@@ -8,6 +8,7 @@ use lsp_types as lsp;
 
 use super::analysis::{self, CompletionKind, FileAnalysis, Symbol};
 use super::text::{path_to_uri, LineIndex};
+use super::tokens;
 use super::Document;
 
 pub fn initialize_result() -> lsp::InitializeResult {
@@ -31,6 +32,16 @@ pub fn initialize_result() -> lsp::InitializeResult {
                     ..Default::default()
                 },
             )),
+            semantic_tokens_provider: Some(
+                lsp::SemanticTokensServerCapabilities::SemanticTokensOptions(
+                    lsp::SemanticTokensOptions {
+                        legend: tokens::legend(),
+                        full: Some(lsp::SemanticTokensFullOptions::Bool(true)),
+                        range: Some(false),
+                        ..Default::default()
+                    },
+                ),
+            ),
             ..Default::default()
         },
         server_info: Some(lsp::ServerInfo {
@@ -281,6 +292,21 @@ pub fn document_symbols(
         .map(|s| convert(&ix, s))
         .collect();
     Ok(Some(lsp::DocumentSymbolResponse::Nested(symbols)))
+}
+
+/// The semantic tokens of the document, from its last check (see [`tokens`]).
+pub fn semantic_tokens(
+    docs: &BTreeMap<String, Document>,
+    p: lsp::SemanticTokensParams,
+) -> Result<Option<lsp::SemanticTokensResult>, String> {
+    let d = doc(docs, &p.text_document.uri)?;
+    let a = FileAnalysis::new(&d.result, root_file(d));
+    Ok(Some(lsp::SemanticTokensResult::Tokens(
+        lsp::SemanticTokens {
+            result_id: None,
+            data: tokens::semantic_tokens(&d.text, &a),
+        },
+    )))
 }
 
 /// The `descent fmt` formatter: one edit replacing the text, none when it is formatted;
