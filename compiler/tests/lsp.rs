@@ -852,3 +852,184 @@ fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
         "{results}"
     );
 }
+
+/// The semantic tokens of an open document, decoded from the protocol's relative encoding
+/// into absolute (line, UTF-16 column, length, type name, modifier names), with the legend the
+/// server advertised at `initialize`.
+fn semantic_tokens(
+    c: &mut Client,
+    legend: &Value,
+    uri: &str,
+) -> Vec<(u64, u64, u64, String, Vec<String>)> {
+    let r = c.request(
+        "textDocument/semanticTokens/full",
+        json!({ "textDocument": { "uri": uri } }),
+    );
+    let data: Vec<u64> = r["result"]["data"]
+        .as_array()
+        .unwrap_or_else(|| panic!("token data: {r}"))
+        .iter()
+        .map(|x| x.as_u64().expect("an unsigned integer"))
+        .collect();
+    assert_eq!(data.len() % 5, 0, "five integers per token");
+    let name = |list: &str, i: u64| {
+        legend[list][i as usize]
+            .as_str()
+            .expect("in the legend")
+            .to_string()
+    };
+    let (mut line, mut column) = (0, 0);
+    data.chunks(5)
+        .map(|t| {
+            if t[0] > 0 {
+                column = 0;
+            }
+            line += t[0];
+            column += t[1];
+            let modifiers = (0..32)
+                .filter(|b| t[4] & (1 << b) != 0)
+                .map(|b| name("tokenModifiers", b))
+                .collect();
+            (line, column, t[2], name("tokenTypes", t[3]), modifiers)
+        })
+        .collect()
+}
+
+#[test]
+fn semantic_tokens_of_a_mission_and_of_a_file_with_a_syntax_error() {
+    let mut c = Client::start();
+    let init = c.initialize();
+    let provider = &init["result"]["capabilities"]["semanticTokensProvider"];
+    assert_eq!(provider["full"], true, "{provider}");
+    let legend = provider["legend"].clone();
+
+    // `𝑥` is 4 bytes and 2 UTF-16 units, `ş` 2 bytes and 1 unit.
+    let text = "\
+// Açıkmeşe 𝑥: a small landing
+const g_e = 9.807 m/s^2
+vehicle Lander {
+    wet_mass = 1905 kg
+    alpha = 1 / (225 s * g_e)
+}
+mission Small { // 𝑥 then the model's names
+    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = Lander.alpha)
+    input r0 = [2000, 0, 1500] m
+    initial {
+        r = r0
+        m = Lander.wet_mass
+    }
+    minimize fuel
+    subject to {
+        norm(T) <= 13000 N
+    }
+}
+";
+    let path = std::env::temp_dir().join(format!("tokens-{}.descent", std::process::id()));
+    let doc = uri(&path);
+    c.open(&doc, text);
+    let tokens = semantic_tokens(&mut c, &legend, &doc);
+
+    // Ordered and non-overlapping (each token on one line).
+    for w in tokens.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert!(
+            (a.0, a.1 + a.2) <= (b.0, b.1),
+            "{a:?} overlaps or precedes {b:?}"
+        );
+    }
+    let at = |offset: usize| {
+        let p = position(text, offset);
+        let (line, col) = (
+            p["line"].as_u64().unwrap_or(0),
+            p["character"].as_u64().unwrap_or(0),
+        );
+        tokens
+            .iter()
+            .find(|t| t.0 == line && t.1 == col)
+            .unwrap_or_else(|| panic!("a token at byte {offset} ({p}): {tokens:?}"))
+            .clone()
+    };
+    let expect = |word: &str, n: usize, kind: &str, modifiers: &[&str]| {
+        let t = at(nth_offset(text, word, n));
+        // `r =` and `T)` find a name by what follows it; the token is the name.
+        let name = word.trim_end_matches(" =").trim_end_matches(')');
+        assert_eq!(
+            t.2 as usize,
+            name.encode_utf16().count(),
+            "{word} #{n}: {t:?}"
+        );
+        assert_eq!(t.3, kind, "{word} #{n}: {t:?}");
+        for m in modifiers {
+            assert!(t.4.iter().any(|x| x == m), "{word} #{n} is {m}: {t:?}");
+        }
+    };
+    // Comments: lengths in UTF-16 units, not bytes or chars.
+    let first_comment = &text[..text.find('\n').unwrap_or(0)];
+    expect(first_comment, 0, "comment", &[]);
+    assert_ne!(first_comment.len(), first_comment.encode_utf16().count());
+    expect("// 𝑥 then the model's names", 0, "comment", &[]);
+    expect("const", 0, "keyword", &[]);
+    expect("vehicle", 0, "keyword", &[]);
+    expect("mission", 0, "keyword", &[]);
+    expect("subject", 0, "keyword", &[]);
+    expect("to", 0, "keyword", &[]);
+    expect("g_e", 0, "variable", &["declaration", "readonly"]);
+    expect("g_e", 1, "variable", &["readonly"]);
+    expect("9.807", 0, "number", &[]);
+    expect("13000", 0, "number", &[]);
+    expect("Lander", 0, "type", &["declaration"]);
+    expect("Lander", 1, "type", &[]);
+    expect("Small", 0, "type", &["declaration"]);
+    expect("wet_mass", 0, "property", &["declaration"]);
+    expect("wet_mass", 1, "property", &[]);
+    expect("alpha", 2, "property", &[]); // `Lander.alpha`
+    expect("point_mass", 0, "type", &["defaultLibrary"]);
+    expect("r0", 0, "variable", &["declaration"]);
+    expect("r0", 1, "variable", &[]);
+    expect("r =", 0, "parameter", &[]); // a state of `point_mass`
+    expect("norm", 0, "function", &["defaultLibrary"]);
+    expect("T)", 0, "parameter", &[]); // a control
+    expect("fuel", 0, "variable", &[]); // an output
+                                        // Nothing inside a comment is a name: `then` in the comment is no keyword.
+    let then = at(nth_offset(text, "// 𝑥 then", 0));
+    assert_eq!(then.3, "comment");
+    assert_eq!(
+        tokens.iter().filter(|t| t.0 == then.0).count(),
+        3,
+        "`mission`, `Small`, the comment"
+    );
+
+    // A syntax error: the readable items before and after it still get their tokens.
+    let broken = "\
+const g_e = 9.807 m/s^2
+vehicle Lander {
+    wet_mass = 1905 kg
+    dry_mass = (1505 kg +
+}
+body Mars {
+    gravity = [0, 0, -3.7114] m/s^2
+}
+";
+    c.change(&doc, 2, broken);
+    let diagnostics = c.diagnostics(&doc);
+    assert!(
+        diagnostics
+            .iter()
+            .any(|d| d["code"].as_str().is_some_and(|s| s.starts_with("E01"))),
+        "a syntax error: {diagnostics:?}"
+    );
+    let tokens = semantic_tokens(&mut c, &legend, &doc);
+    let find = |word: &str| {
+        let p = position(broken, nth_offset(broken, word, 0));
+        tokens
+            .iter()
+            .find(|t| json!({ "line": t.0, "character": t.1 }) == p)
+            .map(|t| t.3.clone())
+    };
+    assert_eq!(find("g_e").as_deref(), Some("variable"), "{tokens:?}");
+    assert_eq!(find("const").as_deref(), Some("keyword"));
+    assert_eq!(find("1505").as_deref(), Some("number"));
+    assert_eq!(find("Mars").as_deref(), Some("type"), "{tokens:?}");
+    assert_eq!(find("gravity").as_deref(), Some("property"), "{tokens:?}");
+    assert_eq!(c.stop(), 0);
+}
