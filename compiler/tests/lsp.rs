@@ -1000,7 +1000,10 @@ mission Small { // 𝑥 then the model's names
     );
 
     // A syntax error: the readable items before and after it still get their tokens.
+    // The import's string holds non-ASCII, so the comment after it on the same line has a
+    // UTF-16 column that is neither its byte nor its char column.
     let broken = "\
+import \"lib/ünï𝑥.descent\" // after a non-ASCII string
 const g_e = 9.807 m/s^2
 vehicle Lander {
     wet_mass = 1905 kg
@@ -1026,6 +1029,21 @@ body Mars {
             .find(|t| json!({ "line": t.0, "character": t.1 }) == p)
             .map(|t| t.3.clone())
     };
+    assert_eq!(find("import").as_deref(), Some("keyword"));
+    assert_eq!(find("\"lib").as_deref(), Some("string"));
+    let comment = nth_offset(broken, "// after", 0);
+    assert_ne!(broken[..comment].encode_utf16().count(), comment);
+    assert_ne!(
+        broken[..comment].chars().count(),
+        broken[..comment].encode_utf16().count()
+    );
+    assert_eq!(find("// after").as_deref(), Some("comment"), "{tokens:?}");
+    let string = &broken[nth_offset(broken, "\"lib", 0)..comment - 1];
+    let string_token = tokens
+        .iter()
+        .find(|t| t.3 == "string")
+        .expect("the import's string");
+    assert_eq!(string_token.2 as usize, string.encode_utf16().count());
     assert_eq!(find("g_e").as_deref(), Some("variable"), "{tokens:?}");
     assert_eq!(find("const").as_deref(), Some("keyword"));
     assert_eq!(find("1505").as_deref(), Some("number"));
