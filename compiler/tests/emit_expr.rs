@@ -16,7 +16,7 @@ use std::process::Command;
 use compiler::convexify::deps;
 use compiler::convexify::endpoint::{eval_at, Nodes};
 use compiler::emit::expr::{entries, function, literal, Layout, POINT};
-use compiler::ir::{ConstraintExpr, ExprId, Mission, Tensor};
+use compiler::ir::{ConstraintExpr, ExprId, Mission, Node, Tensor};
 
 const POINTS: usize = 6;
 
@@ -134,7 +134,8 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                         // Every der equation is generated, except those that call a table
                         // (the Titan models' wind): tables are not generated yet (emit::expr).
                         assert!(
-                            ri >= m.model.dynamics.len() || e.to_string().contains("table"),
+                            ri >= m.model.dynamics.len()
+                                || matches!(m.exprs.node(e.node), Node::Table(..)),
                             "{}: der equation {ri} not generated: {e}",
                             m.name
                         );
