@@ -91,6 +91,30 @@ pub fn build_dynamics_tape(mission: &Mission) -> Result<DynamicsTape, TapeError>
     build_model_tape(&mission.exprs, &mission.model, &mission.inputs)
 }
 
+/// The flattened layouts of a model's states and controls and of the inputs (the tape's
+/// params), each variable after the previous one in declaration order.
+fn variable_layouts(
+    model: &Model,
+    inputs: &[Input],
+) -> (Vec<VarLayout>, Vec<VarLayout>, Vec<VarLayout>) {
+    fn layout(names: impl Iterator<Item = (String, usize)>) -> Vec<VarLayout> {
+        let mut offset = 0;
+        names
+            .map(|(name, len)| {
+                let l = VarLayout { name, offset, len };
+                offset += len;
+                l
+            })
+            .collect()
+    }
+    let shaped = |v: &crate::ir::Var| (v.name.clone(), v.shape.len());
+    (
+        layout(model.states.iter().map(shaped)),
+        layout(model.controls.iter().map(shaped)),
+        layout(inputs.iter().map(|i| (i.name.clone(), i.value.data.len()))),
+    )
+}
+
 /// [`build_dynamics_tape`] for a model whose expressions live in `arena`.
 pub fn build_model_tape(
     arena: &ExprArena,
@@ -103,24 +127,7 @@ pub fn build_model_tape(
             ders: model.dynamics.len(),
         });
     }
-    let layout = |names: &mut dyn Iterator<Item = (String, usize)>| {
-        let mut offset = 0;
-        names
-            .map(|(name, len)| {
-                let l = VarLayout { name, offset, len };
-                offset += len;
-                l
-            })
-            .collect::<Vec<_>>()
-    };
-    let states = layout(&mut model.states.iter().map(|v| (v.name.clone(), v.shape.len())));
-    let controls = layout(
-        &mut model
-            .controls
-            .iter()
-            .map(|v| (v.name.clone(), v.shape.len())),
-    );
-    let params = layout(&mut inputs.iter().map(|i| (i.name.clone(), i.value.data.len())));
+    let (states, controls, params) = variable_layouts(model, inputs);
     let total = |l: &[VarLayout]| l.last().map_or(0, |l| l.offset + l.len);
     let mut lower = Lowering {
         arena,
@@ -170,29 +177,7 @@ pub fn build_margin_tape(
     fixed: &HashMap<ExprId, Vec<f64>>,
 ) -> Result<runtime::tape::Tape, TapeError> {
     let model = &mission.model;
-    let layout = |names: &mut dyn Iterator<Item = (String, usize)>| {
-        let mut offset = 0;
-        names
-            .map(|(name, len)| {
-                let l = VarLayout { name, offset, len };
-                offset += len;
-                l
-            })
-            .collect::<Vec<_>>()
-    };
-    let states = layout(&mut model.states.iter().map(|v| (v.name.clone(), v.shape.len())));
-    let controls = layout(
-        &mut model
-            .controls
-            .iter()
-            .map(|v| (v.name.clone(), v.shape.len())),
-    );
-    let params = layout(
-        &mut mission
-            .inputs
-            .iter()
-            .map(|i| (i.name.clone(), i.value.data.len())),
-    );
+    let (states, controls, params) = variable_layouts(model, &mission.inputs);
     let total = |l: &[VarLayout]| l.last().map_or(0, |l| l.offset + l.len);
     let mut lower = Lowering {
         arena: &mission.exprs,
