@@ -38,6 +38,23 @@ pub(crate) fn closer_of(open: u8) -> u8 {
     }
 }
 
+/// The end (exclusive) of the string literal whose opening quote is at `open`: after its
+/// closing quote, or at the end of the line or text when it has none (strings are one line;
+/// `\\` escapes the next character).
+pub fn string_end(bytes: &[u8], open: usize) -> usize {
+    let mut i = open + 1;
+    while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
+        if bytes[i] == b'\\' && i + 1 < bytes.len() && bytes[i + 1] != b'\n' {
+            i += 1;
+        }
+        i += 1;
+    }
+    if i < bytes.len() && bytes[i] == b'"' {
+        i += 1;
+    }
+    i
+}
+
 pub(crate) fn scan(src: &str, max_depth: usize) -> Scan {
     let bytes = src.as_bytes();
     let mut out = Scan::default();
@@ -45,18 +62,7 @@ pub(crate) fn scan(src: &str, max_depth: usize) -> Scan {
     let mut i = 0;
     while i < bytes.len() {
         match bytes[i] {
-            b'"' => {
-                i += 1;
-                while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
-                    if bytes[i] == b'\\' && i + 1 < bytes.len() && bytes[i + 1] != b'\n' {
-                        i += 1;
-                    }
-                    i += 1;
-                }
-                if i < bytes.len() && bytes[i] == b'"' {
-                    i += 1;
-                }
-            }
+            b'"' => i = string_end(bytes, i),
             b'/' if bytes.get(i + 1) == Some(&b'/') => {
                 let start = i;
                 while i < bytes.len() && bytes[i] != b'\n' {

@@ -55,6 +55,7 @@ mod codes;
 pub mod diagnostic;
 pub mod format;
 mod lex;
+pub use lex::string_end;
 pub mod parse;
 pub mod span;
 mod syntax_error;

@@ -170,16 +170,7 @@ fn lexical(text: &str) -> Vec<Token> {
                 push(start, end, Kind::Comment);
             }
             b'"' => {
-                i += 1;
-                while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
-                    if bytes[i] == b'\\' && i + 1 < bytes.len() && bytes[i + 1] != b'\n' {
-                        i += 1;
-                    }
-                    i += 1;
-                }
-                if i < bytes.len() && bytes[i] == b'"' {
-                    i += 1;
-                }
+                i = dsl::string_end(bytes, i);
                 push(start, i, Kind::String);
             }
             c if c.is_ascii_digit() => {
