@@ -657,59 +657,10 @@ pub struct Input {
     pub span: Span,
 }
 
-/// Where a constraint holds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum At {
-    /// `initial { … }`: at the first node only.
-    Initial,
-    /// `final { … }`: at the last node only.
-    Final,
-    /// `subject to { … }`: at every node inside the window (`during`, default 0%..100%).
-    /// A constraint whose expressions use only `initial`/`final`/`integral`/`tf` holds once.
-    Path(Window),
-}
-
-/// A time window in normalized time or seconds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Window {
-    pub start: TimePoint,
-    pub end: TimePoint,
-}
-
-impl Window {
-    pub const WHOLE: Window = Window {
-        start: TimePoint::Fraction(0.0),
-        end: TimePoint::Fraction(1.0),
-    };
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TimePoint {
-    /// A fraction of the horizon (`40 %` is 0.4).
-    Fraction(f64),
-    /// Seconds since start.
-    Seconds(f64),
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Relation {
-    Eq,
-    /// `<=` (and `<`, which is the same on a discretized problem)
-    Le,
-    /// `>=` (and `>`)
-    Ge,
-}
-
-impl Relation {
-    /// The relation with its sides swapped: `a <= b` is `b >= a`.
-    pub fn flipped(self) -> Relation {
-        match self {
-            Relation::Eq => Relation::Eq,
-            Relation::Le => Relation::Ge,
-            Relation::Ge => Relation::Le,
-        }
-    }
-}
+/// Windows, relations and senses are runtime data too (an emitted solver's row templates hold
+/// them).
+pub use runtime::lossless::rows::{At, Relation, Sense};
+pub use runtime::lossless::step::{TimePoint, Window};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum ConstraintExpr {
@@ -735,12 +686,6 @@ pub struct Constraint {
     pub span: Span,
     /// When inlined from a `def` (e.g. the prelude's `glide_slope`): the comparison inside it.
     pub inlined_from: Option<Span>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sense {
-    Minimize,
-    Maximize,
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -17,7 +17,7 @@ use runtime::sensitivity::{ProgramDerivative, Sensitivity};
 use runtime::{Settings, Solver};
 
 use crate::convexify::lossless::lossless;
-use crate::discretize::{node_count, Scheme};
+use crate::discretize::node_count;
 use crate::ir::{Mission, Tensor};
 use crate::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure, PER_NODE};
 
@@ -65,7 +65,7 @@ pub fn fuel_sensitivity(
         );
     }
     let options = Options {
-        scheme: Scheme::from_ir(m0.horizon.method),
+        scheme: crate::discretize::scheme(m0.horizon.method),
         scaling: false,
         lower_bound: LowerBound::Taylor,
     };
@@ -80,7 +80,7 @@ pub fn fuel_sensitivity(
     let mut solver = Solver::new(&filled.program, &settings).map_err(|e| e.to_string())?;
     let mut solution = solver.solve();
     let z_of = |x: &[f64]| -> Vec<f64> {
-        (0..structure.nodes)
+        (0..structure.nodes())
             .map(|k| x.get(k * PER_NODE + 6).copied().unwrap_or(f64::NAN))
             .collect()
     };
@@ -102,7 +102,7 @@ pub fn fuel_sensitivity(
         ));
     }
     let x = filled.unscale(&solution.x);
-    let last = (structure.nodes - 1) * PER_NODE + 6;
+    let last = (structure.nodes() - 1) * PER_NODE + 6;
     let z_n = x[last];
     let m_wet = |lp: &crate::convexify::lossless::LosslessProblem, inputs: &[Tensor]| {
         lp.params(inputs).map(|p| p.m_wet)

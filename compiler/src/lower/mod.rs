@@ -1,116 +1,28 @@
 //! Lowering of a lossless problem to a `runtime::ConeProgram`: structure once, fill from inputs.
 //!
-//! [`Structure::build`] fixes everything that depends only on the mission and the node count
-//! (dimensions, the sparsity pattern of A with explicit zeros, the cones, the row → constraint
-//! table). [`fill`] writes the values for one `tf`, one set of inputs and one lexicographic
-//! stage into a program of that structure, so a re-solve is `Solver::update` (values only).
-//! Both run the same emission code ([`Emitter`]); the build records the pattern, a fill
-//! replays the triplets in the same order and scatters them through `runtime::Pattern`.
-//!
-//! The thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` are written as an inner (restriction) or outer
-//! (relaxation) approximation ([`Approximation`], values only), the lower bound as a
-//! second-order cone or an exponential cone ([`LowerBound`], part of the structure).
-//!
-//! Variables, node-major: `[r(3), v(3), z, u(3), σ]` at every node, then auxiliary epigraph
-//! variables. Variables are scaled (`x_phys = offset + scale · x`): positions by ‖r0‖,
-//! velocities by ‖v0‖, `u` and `σ` by ρ2/m_wet, `z` shifted by ln m_wet; each cone block is
-//! then divided by its largest coefficient.
+//! The emission engine is runtime's (`runtime::lossless::rows`: cone classes and their layout,
+//! row and variable scaling, the thrust and mass-band rows, the dynamics rows, goals and stage
+//! bounds), shared with emitted solvers. This module is the compiler's side of its seam
+//! ([`runtime::lossless::rows::LosslessMission`]): [`IrMission`] hands over the row templates
+//! ([`template`]) and, per fill, the parameters and the constraints' forms by evaluating the IR
+//! (`LosslessProblem::env`'s `lin`/`form`, `eval`); and the row table with the mission's spans
+//! ([`RowTag`]) for reports.
 
 use dsl::Span;
-use runtime::{Cone, ConeProgram, CscMatrix, Pattern, RowOrigin, TripletBuilder};
-
-use crate::convexify::deps::Deps;
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::convexify::linear::{Form, Lin, NodeSel, Slot, VarRef};
-use crate::convexify::lossless::{
-    mass_band, outer_quadratic_weight, Goal, Item, ItemKind, LosslessProblem, MassBand, Params,
+use runtime::lossless::rows::{
+    self, Boundary, GoalKind, GoalTemplate, ItemTemplate, LosslessMission, MassNode,
+    PointMassStates, Side, Template,
 };
-use crate::discretize::{in_window, node_time, Scheme, Step};
-use crate::ir::{At, Node, Relation, Sense, Tensor};
+use runtime::lossless::Request;
 
-/// Variables per node: r(3), v(3), z, u(3), σ.
-pub const PER_NODE: usize = 11;
+use crate::convexify::endpoint::{eval_at, Nodes};
+use crate::convexify::linear::{Form, Lin, NodeSel};
+use crate::convexify::lossless::{Goal, ItemKind, LosslessProblem, Params};
+use crate::ir::{At, Node, Relation, Tensor};
 
-pub fn slot_offset(s: Slot) -> usize {
-    match s {
-        Slot::R(i) => i as usize,
-        Slot::V(i) => 3 + i as usize,
-        Slot::Z => 6,
-        Slot::U(i) => 7 + i as usize,
-        Slot::Sigma => 10,
-    }
-}
-
-/// What a row tag stands for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TagKind {
-    /// A user constraint (index into `Mission::constraints`).
-    Constraint(usize),
-    /// The discretized `der` equation of a state (index into `Model::states`).
-    Dynamics(usize),
-    /// `‖u‖ ≤ σ` (the lossless relaxation).
-    Relaxation,
-    /// The mass band ([`MassBand`]: A&P 2007 Eq. 34 for the discrete rows, and `z ≥ ln m_dry`
-    /// under a final mass bound).
-    MassBounds,
-    /// The epigraph of lexicographic stage `j`'s objective.
-    Objective(usize),
-    /// Stage `j`'s optimum kept (within its tolerance) in later stages.
-    StageBound(usize),
-}
-
-/// One entry of the row table: `RowOrigin.tag` indexes `Structure::tags`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RowTag {
-    pub kind: TagKind,
-    pub span: Span,
-    pub name: String,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum LowerError {
-    /// A parameter could not be evaluated or is out of range (message in words).
-    Parameter(String),
-    /// A constraint could not be written for these inputs (e.g. its curvature changed sign).
-    Constraint {
-        constraint: usize,
-        message: String,
-    },
-    Sparse(String),
-}
-
-impl std::fmt::Display for LowerError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            LowerError::Parameter(m) => write!(f, "{m}"),
-            LowerError::Constraint { message, .. } => write!(f, "{message}"),
-            LowerError::Sparse(m) => write!(f, "internal sparse assembly error: {m}"),
-        }
-    }
-}
-
-/// Options of the lowering that are not in the mission.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Options {
-    pub scheme: Scheme,
-    /// Scale variables from the units and boundary values (see the module docs).
-    pub scaling: bool,
-    /// How the lower thrust bound `σ ≥ ρ1 e^{−z}` is written (part of the structure).
-    pub lower_bound: LowerBound,
-}
-
-/// The form of the lower thrust bound `σ ≥ ρ1 e^{−z}` (a convex set: σ above a convex function).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LowerBound {
-    /// A second-order cone: the quadratic `ρ1 e^{−z_c}[1 − δ + c δ²/2]`, δ = z − z_c, about the
-    /// bottom `z_c` of the mass band (A&P 2007 Eq. 36 with c = 1: above the exponential on the
-    /// band, a restriction; the outer approximation takes the c ≤ 1 that puts it below).
-    Taylor,
-    /// Exact: `(ρ1/m_wet)(ln m_wet − z), ρ1/m_wet, σ` in Clarabel's exponential cone
-    /// `{(x, y, w): y e^{x/y} ≤ w}`, i.e. `ρ1 e^{−z} ≤ σ`.
-    Exponential,
-}
-
+pub use runtime::lossless::rows::{
+    slot_offset, Filled, LowerBound, LowerError, Options, TagKind, PER_NODE,
+};
 /// Which approximation of the nonconvex thrust bounds a fill writes: the inner one (a
 /// restriction: the tangent of `ρ2 e^{−z}` at `centre[k]`, the lower bound exact or the
 /// second-order Taylor form, the mass band rows of A&P 2007 Eq. 34 discrete
@@ -120,28 +32,21 @@ pub enum LowerBound {
 /// user's problem meets). Defined in runtime, whose lossless engine asks for them.
 pub use runtime::lossless::Approximation;
 
-/// The fixed part of a lowered problem for one node count.
-#[derive(Debug, Clone)]
-pub struct Structure {
-    pub nodes: usize,
-    pub n: usize,
-    pub m: usize,
-    pub options: Options,
-    pub tags: Vec<RowTag>,
-    pub stages: usize,
-    pattern: Pattern,
-    a: CscMatrix,
-    cones: Vec<Cone>,
-    row_origin: Vec<RowOrigin>,
+/// One entry of the row table: `RowOrigin.tag` indexes `Structure::tags`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowTag {
+    pub kind: TagKind,
+    pub span: Span,
+    pub name: String,
 }
 
-/// Values for one fill: the whole program plus the variable scaling to undo.
+/// The fixed part of a lowered problem for one node count: runtime's structure, the row
+/// templates it was built from and the row table.
 #[derive(Debug, Clone)]
-pub struct Filled {
-    pub program: ConeProgram,
-    pub scale: Vec<f64>,
-    pub offset: Vec<f64>,
-    pub params: Params,
+pub struct Structure {
+    pub rows: rows::Structure,
+    pub tags: Vec<RowTag>,
+    template: Template,
 }
 
 /// What varies between fills.
@@ -162,17 +67,201 @@ pub struct FillArgs<'a> {
     pub approximation: Approximation<'a>,
 }
 
-fn tag_index(lp: &LosslessProblem, kind: TagKind) -> u32 {
-    let c = lp.mission.constraints.len();
-    let s = lp.mission.model.states.len();
-    (match kind {
-        TagKind::Constraint(i) => i,
-        TagKind::Dynamics(i) => c + i,
-        TagKind::Relaxation => c + s,
-        TagKind::MassBounds => c + s + 1,
-        TagKind::Objective(j) => c + s + 2 + 2 * j,
-        TagKind::StageBound(j) => c + s + 3 + 2 * j,
-    }) as u32
+impl<'a> FillArgs<'a> {
+    /// What runtime's engine needs of these arguments (the inputs go to the [`IrMission`]).
+    pub fn request(&self) -> Request<'a> {
+        Request {
+            tf: self.tf,
+            stage: self.stage,
+            bounds: self.bounds,
+            relax_final_mass: self.relax_final_mass,
+            approximation: self.approximation,
+        }
+    }
+}
+
+/// The row templates of a lossless problem: its items and goals as plain data.
+pub fn template(lp: &LosslessProblem) -> Template {
+    let ms = &lp.mission;
+    let dep = |e: crate::ir::ExprId| lp.deps.get(e.0 as usize).copied().unwrap_or_default();
+    let items = lp
+        .items
+        .iter()
+        .map(|it| ItemTemplate {
+            constraint: it.constraint,
+            kind: it.kind,
+            rel: it.rel,
+            at: it.at,
+            once: it.once,
+            time_dependent: dep(it.lhs).time || dep(it.rhs).time,
+            mass_node: match ms.exprs.node(it.lhs) {
+                Node::Final(_) => MassNode::Final,
+                Node::Initial(_) => MassNode::Initial,
+                _ => MassNode::Current,
+            },
+        })
+        .collect();
+    let goals = lp
+        .goals
+        .iter()
+        .map(|g| match *g {
+            Goal::FinalMass { sense, .. } => GoalTemplate {
+                kind: GoalKind::FinalMass,
+                sense,
+            },
+            Goal::Conic { sense, .. } => GoalTemplate {
+                kind: GoalKind::Conic,
+                sense,
+            },
+        })
+        .collect();
+    Template {
+        constraints: ms.constraints.len(),
+        states: ms.model.states.len(),
+        point_mass: PointMassStates {
+            r: lp.pm.r,
+            v: lp.pm.v,
+            m: lp.pm.m,
+        },
+        thrust_constraint: lp.thrust_constraint,
+        items,
+        goals,
+    }
+}
+
+/// The compiler's side of the seam: a lossless problem at one set of inputs, read from the IR.
+pub struct IrMission<'a> {
+    pub lp: &'a LosslessProblem,
+    pub inputs: &'a [Tensor],
+    pub template: &'a Template,
+}
+
+impl IrMission<'_> {
+    fn scalar_at_inputs(&self, e: crate::ir::ExprId) -> Option<f64> {
+        crate::eval::eval(
+            &self.lp.mission.exprs,
+            e,
+            &crate::eval::Point {
+                inputs: self.inputs,
+                ..crate::eval::Point::EMPTY
+            },
+        )
+        .ok()
+        .and_then(|t| t.data.first().copied())
+    }
+
+    fn side(
+        &self,
+        item: usize,
+        side: Side,
+    ) -> Option<(&crate::convexify::lossless::Item, crate::ir::ExprId)> {
+        let it = self.lp.items.get(item)?;
+        Some((
+            it,
+            match side {
+                Side::Lhs => it.lhs,
+                Side::Rhs => it.rhs,
+            },
+        ))
+    }
+}
+
+impl LosslessMission for IrMission<'_> {
+    fn template(&self) -> &Template {
+        self.template
+    }
+
+    fn params(&self) -> Option<Params> {
+        self.lp.params(self.inputs)
+    }
+
+    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        let lp = self.lp;
+        let state = match state {
+            Boundary::Position => lp.pm.r,
+            Boundary::Velocity => lp.pm.v,
+        };
+        lp.items
+            .iter()
+            .filter(|it| it.at == At::Initial && it.rel == Relation::Eq)
+            .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
+            .find_map(|it| {
+                crate::eval::eval(
+                    &lp.mission.exprs,
+                    it.rhs,
+                    &crate::eval::Point {
+                        inputs: self.inputs,
+                        ..crate::eval::Point::EMPTY
+                    },
+                )
+                .ok()
+            })
+            .map(|t| t.data)
+    }
+
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
+        let (it, e) = self.side(item, side)?;
+        let env = self
+            .lp
+            .env(self.inputs, t, tf, it.kind == ItemKind::ThrustHomogeneous);
+        env.lin(e, NodeSel::Current).ok()
+    }
+
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {
+        let (it, e) = self.side(item, side)?;
+        let env = self
+            .lp
+            .env(self.inputs, t, tf, it.kind == ItemKind::ThrustHomogeneous);
+        env.form(e, NodeSel::Current).ok()
+    }
+
+    fn mass_bound(&self, item: usize) -> Option<f64> {
+        self.scalar_at_inputs(self.lp.items.get(item)?.rhs)
+    }
+
+    fn final_mass_floor(&self) -> Option<f64> {
+        self.lp.final_mass_floor(self.inputs)
+    }
+
+    fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64> {
+        let value = match self.lp.goals.get(goal)? {
+            Goal::FinalMass { value, .. } => *value,
+            Goal::Conic { .. } => return None,
+        };
+        let ms = &self.lp.mission;
+        let zeros = |shape: crate::ir::Shape| Tensor {
+            shape,
+            data: vec![0.0; shape.len()],
+        };
+        let mut states: Vec<Tensor> = ms.model.states.iter().map(|s| zeros(s.shape)).collect();
+        let controls: Vec<Tensor> = ms.model.controls.iter().map(|s| zeros(s.shape)).collect();
+        states[self.lp.pm.m] = Tensor::scalar(m_wet);
+        let first = states.clone();
+        states[self.lp.pm.m] = Tensor::scalar(m_final);
+        let st = [first, states];
+        let ct = [controls.clone(), controls];
+        let nodes = Nodes {
+            states: &st,
+            controls: &ct,
+            times: &[0.0, tf],
+            tf,
+            inputs: self.inputs,
+        };
+        eval_at(&ms.exprs, &self.lp.deps, value, &nodes, 1)
+            .ok()
+            .and_then(|t| t.data.first().copied())
+    }
+
+    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
+        let value = match self.lp.goals.get(goal)? {
+            Goal::Conic { value, .. } => *value,
+            Goal::FinalMass { .. } => return None,
+        };
+        self.lp
+            .env(self.inputs, tf, tf, false)
+            .form(value, NodeSel::Last)
+            .ok()
+    }
 }
 
 fn tag_table(lp: &LosslessProblem) -> Vec<RowTag> {
@@ -263,946 +352,12 @@ pub fn window_text(w: crate::ir::Window) -> String {
     format!("{} .. {}", p(w.start), p(w.end))
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Zero,
-    Nonneg,
-    Soc,
-    /// Three rows in Clarabel's exponential cone.
-    Exp,
-}
-
-/// A row `Σ coef · x_phys + constant` that must lie in the block's cone.
-struct Row {
-    terms: Vec<(usize, f64)>,
-    constant: f64,
-}
-
-/// Rows of one cone class (zero, nonnegative, second-order, exponential), numbered within the
-/// class.
-#[derive(Default)]
-struct Class {
-    rows: usize,
-    trip: Vec<(usize, usize, f64)>,
-    b: Vec<f64>,
-    origin: Vec<RowOrigin>,
-    socs: Vec<usize>,
-}
-
-struct Emitter<'a> {
-    lp: &'a LosslessProblem,
-    deps: &'a [Deps],
-    nodes: usize,
-    /// Blocks are collected per cone class and laid out as one zero cone, one nonnegative
-    /// cone, then the second-order cones, then the exponential cones: Clarabel's per-iteration
-    /// work grows with the number of cones, and hundreds of 1–3-row cones cost more than the
-    /// rows themselves.
-    classes: [Class; 4],
-    trip: TripletBuilder,
-    b: Vec<f64>,
-    cones: Vec<Cone>,
-    origin: Vec<RowOrigin>,
-    q: Vec<f64>,
-    scale: Vec<f64>,
-    offset: Vec<f64>,
-    rows: usize,
-}
-
-impl Emitter<'_> {
-    fn col(&self, v: VarRef, k: usize) -> usize {
-        let node = match v.node {
-            NodeSel::Current => k,
-            NodeSel::First => 0,
-            NodeSel::Last => self.nodes - 1,
-        };
-        node * PER_NODE + slot_offset(v.slot)
-    }
-
-    fn row(&self, l: &Lin, k: usize) -> Row {
-        let mut terms: Vec<(usize, f64)> =
-            l.terms.iter().map(|(v, c)| (self.col(*v, k), *c)).collect();
-        terms.sort_by_key(|t| t.0);
-        let mut merged: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
-        for (c, v) in terms {
-            match merged.last_mut() {
-                Some(last) if last.0 == c => last.1 += v,
-                _ => merged.push((c, v)),
-            }
-        }
-        Row {
-            terms: merged,
-            constant: l.constant,
-        }
-    }
-
-    fn aux(&mut self, scale: f64) -> usize {
-        self.scale.push(scale);
-        self.offset.push(0.0);
-        self.q.push(0.0);
-        self.scale.len() - 1
-    }
-
-    /// Appends one cone block. `active = false` (or an identically zero block) writes a
-    /// trivially satisfied block with the same pattern: zero coefficients, `s` strictly inside.
-    fn block(&mut self, kind: Kind, rows: &[Row], origin: RowOrigin, active: bool) {
-        if rows.is_empty() {
-            return;
-        }
-        let mut vals: Vec<Vec<f64>> = Vec::with_capacity(rows.len());
-        let mut bs = Vec::with_capacity(rows.len());
-        let mut biggest = 0.0f64;
-        for r in rows {
-            let mut b = r.constant;
-            let mut v = Vec::with_capacity(r.terms.len());
-            for &(c, k) in &r.terms {
-                let a = -k * self.scale[c];
-                b += k * self.offset[c];
-                biggest = biggest.max(a.abs());
-                v.push(a);
-            }
-            vals.push(v);
-            bs.push(b);
-        }
-        let zero = biggest == 0.0 && bs.iter().all(|b| *b == 0.0);
-        let f = if biggest > 0.0 { 1.0 / biggest } else { 1.0 };
-        let off = !active || zero;
-        let ci = match kind {
-            Kind::Zero => 0,
-            Kind::Nonneg => 1,
-            Kind::Soc => 2,
-            Kind::Exp => 3,
-        };
-        let class = &mut self.classes[ci];
-        for (i, r) in rows.iter().enumerate() {
-            for (j, &(c, _)) in r.terms.iter().enumerate() {
-                let v = if off { 0.0 } else { vals[i][j] * f };
-                class.trip.push((class.rows + i, c, v));
-            }
-            let b = if off {
-                match kind {
-                    Kind::Zero => 0.0,
-                    Kind::Nonneg => 1.0,
-                    Kind::Soc => {
-                        if i == 0 {
-                            1.0
-                        } else {
-                            0.0
-                        }
-                    }
-                    // (0, 1, 2): 1·e^0 < 2, inside the exponential cone.
-                    Kind::Exp => i as f64,
-                }
-            } else {
-                bs[i] * f
-            };
-            class.b.push(b);
-            class.origin.push(origin);
-        }
-        let n = rows.len();
-        if kind == Kind::Soc {
-            class.socs.push(n);
-        }
-        class.rows += n;
-    }
-
-    /// Lays the classes out in A: zero rows, nonnegative rows, second-order blocks, exponential
-    /// blocks.
-    fn finish(&mut self) {
-        let mut offset = 0;
-        let n = self.scale.len();
-        let nnz: usize = self.classes.iter().map(|c| c.trip.len()).sum();
-        self.trip = TripletBuilder::with_capacity(0, n, nnz);
-        for (ci, class) in self.classes.iter().enumerate() {
-            for &(r, c, v) in &class.trip {
-                self.trip.push(offset + r, c, v);
-            }
-            self.b.extend_from_slice(&class.b);
-            self.origin.extend_from_slice(&class.origin);
-            match ci {
-                0 if class.rows > 0 => self.cones.push(Cone::Zero(class.rows)),
-                1 if class.rows > 0 => self.cones.push(Cone::Nonnegative(class.rows)),
-                2 => self
-                    .cones
-                    .extend(class.socs.iter().map(|&d| Cone::SecondOrder(d))),
-                3 => self
-                    .cones
-                    .extend(std::iter::repeat_n(Cone::Exponential, class.rows / 3)),
-                _ => {}
-            }
-            offset += class.rows;
-        }
-        self.rows = offset;
-        self.trip.resize(self.rows, n);
-    }
-
-    fn constraint_err(&self, item: &Item, what: &str) -> LowerError {
-        LowerError::Constraint {
-            constraint: item.constraint,
-            message: format!(
-                "constraint {} cannot be lowered: {what}",
-                item.constraint + 1
-            ),
-        }
-    }
-
-    fn item(&mut self, item: &Item, args: &FillArgs, p: &Params) -> Result<(), LowerError> {
-        let last = self.nodes - 1;
-        let tag = tag_index(self.lp, TagKind::Constraint(item.constraint));
-        let mut nodes: Vec<(usize, u32, bool)> = Vec::new();
-        match item.at {
-            At::Initial => nodes.push((0, 0, true)),
-            At::Final => nodes.push((last, last as u32, true)),
-            At::Path(_) if item.once => nodes.push((last, RowOrigin::NO_NODE, true)),
-            At::Path(w) => {
-                for k in 0..self.nodes {
-                    nodes.push((k, k as u32, in_window(w, k, self.nodes, args.tf)));
-                }
-            }
-        }
-        // Forms in relative node selectors do not depend on the node unless `t`/`tau` appear:
-        // build them once per fill.
-        let dep = |e: crate::ir::ExprId| self.deps.get(e.0 as usize).copied().unwrap_or_default();
-        let time_dependent = dep(item.lhs).time || dep(item.rhs).time;
-        let mut cached_lin: Option<Vec<Lin>> = None;
-        let mut cached_form: Option<Form> = None;
-        for (k, node, active) in nodes {
-            let origin = RowOrigin { tag, node };
-            let t = node_time(k, self.nodes, args.tf);
-            let thrust_mode = item.kind == ItemKind::ThrustHomogeneous;
-            let env = self.lp.env(args.inputs, t, args.tf, thrust_mode);
-            match item.kind {
-                ItemKind::Affine | ItemKind::ThrustHomogeneous => {
-                    let kind = if item.rel == Relation::Eq {
-                        Kind::Zero
-                    } else {
-                        Kind::Nonneg
-                    };
-                    if cached_lin.is_none() || time_dependent {
-                        let a = env
-                            .lin(item.lhs, NodeSel::Current)
-                            .map_err(|_| self.constraint_err(item, "not affine"))?;
-                        let b = env
-                            .lin(item.rhs, NodeSel::Current)
-                            .map_err(|_| self.constraint_err(item, "not affine"))?;
-                        let (hi, lo) = match item.rel {
-                            Relation::Eq | Relation::Ge => (&a, &b),
-                            Relation::Le => (&b, &a),
-                        };
-                        let len = hi.len().max(lo.len());
-                        let pick = |x: &Vec<Lin>, i: usize| {
-                            if x.len() == 1 {
-                                x[0].clone()
-                            } else {
-                                x[i].clone()
-                            }
-                        };
-                        cached_lin = Some(
-                            (0..len)
-                                .map(|i| pick(hi, i).add(&pick(lo, i), -1.0))
-                                .collect(),
-                        );
-                    }
-                    let rows: Vec<Row> = cached_lin
-                        .as_ref()
-                        .map(|ls| ls.iter().map(|l| self.row(l, k)).collect())
-                        .unwrap_or_default();
-                    self.block(kind, &rows, origin, active);
-                }
-                ItemKind::Conic => {
-                    if cached_form.is_none() || time_dependent {
-                        let fa = env
-                            .form(item.lhs, NodeSel::Current)
-                            .map_err(|_| self.constraint_err(item, "not a cone"))?;
-                        let fb = env
-                            .form(item.rhs, NodeSel::Current)
-                            .map_err(|_| self.constraint_err(item, "not a cone"))?;
-                        // d ≤ 0 with d convex.
-                        let d: Form = match item.rel {
-                            Relation::Le => fa.plus(fb, -1.0),
-                            Relation::Ge => fb.plus(fa, -1.0),
-                            Relation::Eq => {
-                                return Err(self
-                                    .constraint_err(item, "an equality with norms is not convex"))
-                            }
-                        };
-                        if !d.is_convex() {
-                            return Err(self.constraint_err(
-                                item,
-                                "its curvature changed with these inputs (a negative weight on a norm)",
-                            ));
-                        }
-                        cached_form = Some(d);
-                    }
-                    let Some(d) = cached_form.take() else {
-                        continue;
-                    };
-                    self.conic_le0(&d, k, origin, active);
-                    cached_form = Some(d);
-                }
-                ItemKind::MassBound => {
-                    let arena = &self.lp.mission.exprs;
-                    let node_k = match arena.node(item.lhs) {
-                        Node::Final(_) => last,
-                        Node::Initial(_) => 0,
-                        _ => k,
-                    };
-                    let c = crate::eval::eval(
-                        arena,
-                        item.rhs,
-                        &crate::eval::Point {
-                            inputs: args.inputs,
-                            ..crate::eval::Point::EMPTY
-                        },
-                    )
-                    .ok()
-                    .and_then(|t| t.data.first().copied())
-                    .ok_or_else(|| self.constraint_err(item, "the mass bound is not a constant"))?;
-                    let z = node_k * PER_NODE + 6;
-                    let lnc = c.max(1e-300).ln();
-                    let relaxed =
-                        args.relax_final_mass && item.rel == Relation::Ge && node_k == last;
-                    let trivially_true = (c <= 0.0 && item.rel == Relation::Ge) || relaxed;
-                    let row = match item.rel {
-                        Relation::Eq | Relation::Ge => Row {
-                            terms: vec![(z, 1.0)],
-                            constant: -lnc,
-                        },
-                        Relation::Le => Row {
-                            terms: vec![(z, -1.0)],
-                            constant: lnc,
-                        },
-                    };
-                    let kind = if item.rel == Relation::Eq {
-                        Kind::Zero
-                    } else {
-                        Kind::Nonneg
-                    };
-                    let origin = RowOrigin {
-                        tag,
-                        node: node_k as u32,
-                    };
-                    self.block(kind, &[row], origin, active && !trivially_true);
-                }
-            }
-        }
-        let _ = p;
-        Ok(())
-    }
-
-    /// `d.affine + Σ cᵢ‖Aᵢ‖ ≤ 0` with `cᵢ ≥ 0`: one SOC for a single norm, else epigraphs.
-    fn conic_le0(&mut self, d: &Form, k: usize, origin: RowOrigin, active: bool) {
-        match d.norms.len() {
-            0 => {
-                let r = self.row(&d.affine.clone().scale(-1.0), k);
-                self.block(Kind::Nonneg, &[r], origin, active);
-            }
-            1 => {
-                let (c, a) = &d.norms[0];
-                let mut rows = vec![self.row(&d.affine.clone().scale(-1.0), k)];
-                for l in a {
-                    rows.push(self.row(&l.clone().scale(*c), k));
-                }
-                self.block(Kind::Soc, &rows, origin, active);
-            }
-            _ => {
-                let mut total = self.row(&d.affine.clone().scale(-1.0), k);
-                for (c, a) in &d.norms {
-                    let t = self.norm_epigraph(a, k, origin, active);
-                    total.terms.push((t, -c));
-                }
-                self.block(Kind::Nonneg, &[total], origin, active);
-            }
-        }
-    }
-
-    /// A new epigraph variable `t ≥ ‖A‖` (one SOC block), scaled like the first variable of
-    /// `A`; returns its column.
-    fn norm_epigraph(&mut self, a: &[Lin], k: usize, origin: RowOrigin, active: bool) -> usize {
-        let s = a
-            .iter()
-            .flat_map(|l| l.terms.first())
-            .map(|(v, _)| self.scale[self.col(*v, k)])
-            .next()
-            .unwrap_or(1.0);
-        let t = self.aux(s);
-        let mut rows = vec![Row {
-            terms: vec![(t, 1.0)],
-            constant: 0.0,
-        }];
-        for l in a {
-            rows.push(self.row(l, k));
-        }
-        self.block(Kind::Soc, &rows, origin, active);
-        t
-    }
-
-    /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36, as approximated by
-    /// `nb`) and the relaxation `‖u‖ ≤ σ`.
-    fn thrust_rows(&mut self, k: usize, p: &Params, nb: &NodeBounds) {
-        let relax = tag_index(self.lp, TagKind::Relaxation);
-        let bounds = tag_index(self.lp, TagKind::Constraint(self.lp.thrust_constraint));
-        let mass = tag_index(self.lp, TagKind::MassBounds);
-        let base = k * PER_NODE;
-        let (z, sigma) = (base + 6, base + 10);
-        let node = k as u32;
-        let mut rows = vec![Row {
-            terms: vec![(sigma, 1.0)],
-            constant: 0.0,
-        }];
-        for i in 0..3 {
-            rows.push(Row {
-                terms: vec![(base + 7 + i, 1.0)],
-                constant: 0.0,
-            });
-        }
-        self.block(Kind::Soc, &rows, RowOrigin { tag: relax, node }, true);
-        let origin = RowOrigin { tag: bounds, node };
-        match nb.lower {
-            LowerRows::Taylor { centre, weight } => {
-                // σ ≥ μ1(1 − δ + c δ²/2), δ = z − z_c: with y = σ − μ1(1 − δ), w = y/S and
-                // κ = c μ1/S, (√κ δ)² ≤ 2w ⇔ ‖(2√κ δ, 2w − 1)‖ ≤ 2w + 1.
-                let mu1 = p.rho1 * (-centre).exp();
-                let s = (p.rho2 / p.m_wet).max(1e-12);
-                let kappa = (weight * mu1 / s).max(0.0);
-                let w = |b: f64| Row {
-                    // 2w + b with 2w = 2(σ + μ1 z − μ1(1 + z_c))/S
-                    terms: vec![(sigma, 2.0 / s), (z, 2.0 * mu1 / s)],
-                    constant: -2.0 * mu1 * (1.0 + centre) / s + b,
-                };
-                let delta = Row {
-                    terms: vec![(z, 2.0 * kappa.sqrt())],
-                    constant: -2.0 * kappa.sqrt() * centre,
-                };
-                self.block(Kind::Soc, &[w(1.0), delta, w(-1.0)], origin, true);
-            }
-            LowerRows::Exponential => {
-                // (y0 (ln m_wet − z), y0, σ) ∈ K_exp with y0 = ρ1/m_wet: y0 e^{ln m_wet − z} ≤ σ.
-                let y0 = p.rho1 / p.m_wet;
-                let rows = [
-                    Row {
-                        terms: vec![(z, -y0)],
-                        constant: y0 * p.m_wet.ln(),
-                    },
-                    Row {
-                        terms: Vec::new(),
-                        constant: y0,
-                    },
-                    Row {
-                        terms: vec![(sigma, 1.0)],
-                        constant: 0.0,
-                    },
-                ];
-                self.block(Kind::Exp, &rows, origin, true);
-            }
-        }
-        // Upper bound, linear: σ ≤ v + slope (z − z_c) (a tangent or a secant of ρ2 e^{−z}).
-        let (upper, on) = match nb.upper {
-            Some(l) => (l, true),
-            None => (
-                UpperLine {
-                    centre: 0.0,
-                    value: 1.0,
-                    slope: 0.0,
-                },
-                false,
-            ),
-        };
-        let row = Row {
-            terms: vec![(sigma, -1.0), (z, upper.slope)],
-            constant: upper.value - upper.slope * upper.centre,
-        };
-        self.block(Kind::Nonneg, &[row], origin, on);
-        if k > 0 {
-            let origin = RowOrigin { tag: mass, node };
-            let lo = Row {
-                terms: vec![(z, 1.0)],
-                constant: -nb.band_lo.unwrap_or(0.0),
-            };
-            self.block(Kind::Nonneg, &[lo], origin, nb.band_lo.is_some());
-            let hi = Row {
-                terms: vec![(z, -1.0)],
-                constant: nb.band_hi,
-            };
-            self.block(Kind::Nonneg, &[hi], origin, true);
-        }
-    }
-
-    fn dynamics(&mut self, k: usize, st: &Step, p: &Params) {
-        let pm = self.lp.pm;
-        let (a, b) = (k * PER_NODE, (k + 1) * PER_NODE);
-        let node = k as u32;
-        let mut rows = Vec::with_capacity(3);
-        for i in 0..3 {
-            rows.push(Row {
-                terms: vec![
-                    (b + i, 1.0),
-                    (a + i, -1.0),
-                    (a + 3 + i, -st.pv),
-                    (b + 3 + i, -st.pv1),
-                    (a + 7 + i, -st.pu),
-                    (b + 7 + i, -st.pu1),
-                ],
-                constant: -st.pg * p.g[i],
-            });
-        }
-        let tag = tag_index(self.lp, TagKind::Dynamics(pm.r));
-        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
-        let mut rows = Vec::with_capacity(3);
-        for i in 0..3 {
-            rows.push(Row {
-                terms: vec![
-                    (b + 3 + i, 1.0),
-                    (a + 3 + i, -1.0),
-                    (a + 7 + i, -st.qu),
-                    (b + 7 + i, -st.qu1),
-                ],
-                constant: -st.qg * p.g[i],
-            });
-        }
-        let tag = tag_index(self.lp, TagKind::Dynamics(pm.v));
-        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
-        let row = Row {
-            terms: vec![
-                (b + 6, 1.0),
-                (a + 6, -1.0),
-                (a + 10, p.alpha * st.ws),
-                (b + 10, p.alpha * st.ws1),
-            ],
-            constant: 0.0,
-        };
-        let tag = tag_index(self.lp, TagKind::Dynamics(pm.m));
-        self.block(Kind::Zero, &[row], RowOrigin { tag, node }, true);
-    }
-
-    /// Objective (stage `args.stage`) and stage-bound rows of every stage.
-    fn goals(&mut self, args: &FillArgs, p: &Params) -> Result<(), LowerError> {
-        let last = self.nodes - 1;
-        let z_n = last * PER_NODE + 6;
-        for (j, goal) in self.lp.goals.iter().enumerate() {
-            let otag = tag_index(self.lp, TagKind::Objective(j));
-            let btag = tag_index(self.lp, TagKind::StageBound(j));
-            let current = j == args.stage;
-            let bound = args.bounds.get(j).copied().filter(|_| j < args.stage);
-            match *goal {
-                Goal::FinalMass { sense, value } => {
-                    let (c0, cf) = self.mass_affine(value, args, p)?;
-                    let s = if sense == Sense::Minimize { 1.0 } else { -1.0 };
-                    if current {
-                        // minimize s·cf·m_N ⇔ minimize sign(s·cf)·z_N (e^z is increasing).
-                        self.q[z_n] += (s * cf).signum();
-                    }
-                    // Kept: s(c0 + cf m) ≤ s B.
-                    let (row, active) = match bound {
-                        Some(bnd) => {
-                            let ratio = (bnd - c0) / cf;
-                            if s * cf < 0.0 {
-                                (
-                                    Row {
-                                        terms: vec![(z_n, 1.0)],
-                                        constant: -ratio.max(1e-300).ln(),
-                                    },
-                                    ratio > 0.0,
-                                )
-                            } else {
-                                (
-                                    Row {
-                                        terms: vec![(z_n, -1.0)],
-                                        constant: ratio.max(1e-300).ln(),
-                                    },
-                                    true,
-                                )
-                            }
-                        }
-                        None => (
-                            Row {
-                                terms: vec![(z_n, 1.0)],
-                                constant: 0.0,
-                            },
-                            false,
-                        ),
-                    };
-                    self.block(
-                        Kind::Nonneg,
-                        &[row],
-                        RowOrigin {
-                            tag: btag,
-                            node: RowOrigin::NO_NODE,
-                        },
-                        active,
-                    );
-                    let _ = otag;
-                }
-                Goal::Conic { sense, value } => {
-                    let env = self.lp.env(args.inputs, args.tf, args.tf, false);
-                    let mut f = env.form(value, NodeSel::Last).map_err(|_| {
-                        LowerError::Parameter(format!(
-                            "objective {} is not a cone expression",
-                            j + 1
-                        ))
-                    })?;
-                    if sense == Sense::Maximize {
-                        f = f.scale(-1.0);
-                    }
-                    if !f.is_convex() {
-                        return Err(LowerError::Parameter(format!(
-                            "objective {} changed curvature with these inputs",
-                            j + 1
-                        )));
-                    }
-                    // Epigraph variables tᵢ ≥ ‖Aᵢ‖; objective = affine + Σ cᵢ tᵢ.
-                    let mut total = self.row(&f.affine, last);
-                    for (c, a) in &f.norms {
-                        let origin = RowOrigin {
-                            tag: otag,
-                            node: RowOrigin::NO_NODE,
-                        };
-                        let t = self.norm_epigraph(a, last, origin, true);
-                        total.terms.push((t, *c));
-                    }
-                    if current {
-                        for &(col, c) in &total.terms {
-                            self.q[col] += c * self.scale[col];
-                        }
-                    }
-                    // Kept: objective ≤ B (in the minimized sign).
-                    let sgn = if sense == Sense::Minimize { 1.0 } else { -1.0 };
-                    let kept = Row {
-                        terms: total.terms.iter().map(|&(c, k)| (c, -k)).collect(),
-                        constant: bound.map_or(0.0, |b| sgn * b) - total.constant,
-                    };
-                    self.block(
-                        Kind::Nonneg,
-                        &[kept],
-                        RowOrigin {
-                            tag: btag,
-                            node: RowOrigin::NO_NODE,
-                        },
-                        bound.is_some(),
-                    );
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// `value = c0 + cf · final(m)` with `initial(m) = m_wet`.
-    fn mass_affine(
-        &self,
-        value: crate::ir::ExprId,
-        args: &FillArgs,
-        p: &Params,
-    ) -> Result<(f64, f64), LowerError> {
-        let ms = &self.lp.mission;
-        let at = |mf: f64| -> Result<f64, LowerError> {
-            let mut states: Vec<Tensor> = ms
-                .model
-                .states
-                .iter()
-                .map(|s| Tensor {
-                    shape: s.shape,
-                    data: vec![0.0; s.shape.len()],
-                })
-                .collect();
-            let controls: Vec<Tensor> = ms
-                .model
-                .controls
-                .iter()
-                .map(|s| Tensor {
-                    shape: s.shape,
-                    data: vec![0.0; s.shape.len()],
-                })
-                .collect();
-            states[self.lp.pm.m] = Tensor::scalar(p.m_wet);
-            let first = states.clone();
-            states[self.lp.pm.m] = Tensor::scalar(mf);
-            let st = [first, states];
-            let ct = [controls.clone(), controls];
-            let nodes = Nodes {
-                states: &st,
-                controls: &ct,
-                times: &[0.0, args.tf],
-                tf: args.tf,
-                inputs: args.inputs,
-            };
-            eval_at(&ms.exprs, self.deps, value, &nodes, 1)
-                .ok()
-                .and_then(|t| t.data.first().copied())
-                .ok_or_else(|| {
-                    LowerError::Parameter("the mass objective cannot be evaluated".into())
-                })
-        };
-        let c0 = at(0.0)?;
-        let cf = at(1.0)? - c0;
-        if cf == 0.0 {
-            return Err(LowerError::Parameter(
-                "the objective does not depend on the final mass".into(),
-            ));
-        }
-        Ok((c0, cf))
-    }
-}
-
-/// The lower thrust bound's rows at one node.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum LowerRows {
-    /// `σ ≥ ρ1 e^{−z_c}(1 − δ + c δ²/2)`, δ = z − z_c.
-    Taylor {
-        centre: f64,
-        weight: f64,
-    },
-    Exponential,
-}
-
-/// `σ ≤ value + slope · (z − centre)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct UpperLine {
-    centre: f64,
-    value: f64,
-    slope: f64,
-}
-
-/// What the thrust and mass-band rows of one node say.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct NodeBounds {
-    lower: LowerRows,
-    /// `None`: no upper bound (row written inactive).
-    upper: Option<UpperLine>,
-    /// `z ≥ band_lo` (`None`: row inactive) and `z ≤ band_hi`.
-    band_lo: Option<f64>,
-    band_hi: f64,
-}
-
-/// The tangent of `ρ2 e^{−z}` at `c`: below the convex function everywhere.
-fn tangent(rho2: f64, c: f64) -> UpperLine {
-    let v = rho2 * (-c).exp();
-    UpperLine {
-        centre: c,
-        value: v,
-        slope: -v,
-    }
-}
-
-/// The secant of `ρ2 e^{−z}` over `[a, b]`: above the convex function on the interval.
-fn secant(rho2: f64, a: f64, b: f64) -> UpperLine {
-    let v = rho2 * (-a).exp();
-    let w = (b - a).max(0.0);
-    let slope = if w > 0.0 { v * (-w).exp_m1() / w } else { -v };
-    UpperLine {
-        centre: a,
-        value: v,
-        slope,
-    }
-}
-
-/// The rows of node `k` for the fill's [`Approximation`] (see there and [`MassBand`]).
-fn node_bounds(
-    p: &Params,
-    band: &MassBand,
-    floor: Option<f64>,
-    k: usize,
-    t: f64,
-    args: &FillArgs,
-    form: LowerBound,
-) -> NodeBounds {
-    let hi = band.hi[k];
-    let lower = |centre: f64, weight: f64| match form {
-        LowerBound::Taylor => LowerRows::Taylor { centre, weight },
-        LowerBound::Exponential => LowerRows::Exponential,
-    };
-    // The final mass bound keeps every z_k ≥ ln m_dry (z never increases), unless the search
-    // has left that bound out.
-    let kept_floor = floor.filter(|_| !args.relax_final_mass);
-    match args.approximation {
-        Approximation::Inner { centre } => {
-            // Without a band (the mass could be used up) the inner problem keeps A&P's
-            // continuous bound, kept above a tiny mass so that ln is defined.
-            let base = band.lo[k]
-                .unwrap_or_else(|| (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet).ln())
-                .min(hi);
-            // The quadratic and the default tangent about the lowest mass the solution can
-            // have; under a relaxed final mass bound any solution kept meets it at every node.
-            let bottom = floor.map_or(base, |f| base.max(f)).min(hi);
-            let row_lo = kept_floor.map_or(base, |f| base.max(f)).min(hi);
-            let c = centre
-                .and_then(|c| c.get(k).copied())
-                .filter(|c| c.is_finite())
-                .unwrap_or(bottom);
-            NodeBounds {
-                lower: lower(bottom, 1.0),
-                upper: Some(tangent(p.rho2, c)),
-                band_lo: Some(row_lo),
-                band_hi: hi,
-            }
-        }
-        Approximation::Outer => {
-            let lo = match (band.lo[k], kept_floor) {
-                (Some(b), Some(f)) => Some(b.max(f)),
-                (None, Some(f)) => Some(f),
-                (b, None) => b,
-            }
-            .map(|l| l.min(hi));
-            match lo {
-                Some(lo) => NodeBounds {
-                    lower: lower(lo, outer_quadratic_weight(hi - lo)),
-                    upper: Some(secant(p.rho2, lo, hi)),
-                    band_lo: Some(lo),
-                    band_hi: hi,
-                },
-                // No lower mass bound: the tangent of ρ1 e^{−z} at the top of the band is
-                // below it everywhere, and nothing bounds σ from above.
-                None => NodeBounds {
-                    lower: lower(hi, 0.0),
-                    upper: None,
-                    band_lo: None,
-                    band_hi: hi,
-                },
-            }
-        }
-    }
-}
-
-/// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
-/// tf searches): 1 → 941, 3 → 933, 10 → 876, 30 → 943; see docs/performance.md.
-const Z_SCALE: f64 = 10.0;
-
-/// The variable scaling for these inputs (see the module docs).
-fn scaling(
-    lp: &LosslessProblem,
-    nodes: usize,
-    p: &Params,
-    inputs: &[Tensor],
-    on: bool,
-) -> (Vec<f64>, Vec<f64>) {
-    let n = nodes * PER_NODE;
-    if !on {
-        return (vec![1.0; n], vec![0.0; n]);
-    }
-    // ‖r0‖ and ‖v0‖ from the initial conditions `r = …`, `v = …`.
-    let boundary = |state: usize| -> f64 {
-        lp.items
-            .iter()
-            .filter(|it| it.at == At::Initial && it.rel == Relation::Eq)
-            .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
-            .find_map(|it| {
-                crate::eval::eval(
-                    &lp.mission.exprs,
-                    it.rhs,
-                    &crate::eval::Point {
-                        inputs,
-                        ..crate::eval::Point::EMPTY
-                    },
-                )
-                .ok()
-            })
-            .map(|t| t.data.iter().map(|x| x * x).sum::<f64>().sqrt())
-            .filter(|x| *x > 0.0 && x.is_finite())
-            .unwrap_or(1.0)
-    };
-    let sr = boundary(lp.pm.r);
-    let sv = boundary(lp.pm.v);
-    let su = (p.rho2 / p.m_wet).max(1e-12);
-    let zref = p.m_wet.ln();
-    let mut scale = Vec::with_capacity(n);
-    let mut offset = Vec::with_capacity(n);
-    for _ in 0..nodes {
-        for s in [sr, sr, sr, sv, sv, sv, Z_SCALE, su, su, su, su] {
-            scale.push(s);
-        }
-        offset.extend([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zref, 0.0, 0.0, 0.0, 0.0]);
-    }
-    (scale, offset)
-}
-
-/// Runs the emission for `nodes` nodes.
-fn emit<'a>(
-    lp: &'a LosslessProblem,
-    nodes: usize,
-    options: Options,
-    args: &FillArgs,
-) -> Result<(Emitter<'a>, Params), LowerError> {
-    let p = lp.params(args.inputs).ok_or_else(|| LowerError::Parameter("the model parameters (gravity, alpha, thrust bounds, wet mass) must be constants or inputs".into()))?;
-    if !(p.alpha > 0.0 && p.rho1 >= 0.0 && p.rho2 > p.rho1 && p.m_wet > 0.0) {
-        return Err(LowerError::Parameter(format!(
-            "lossless needs alpha > 0, 0 <= rho1 < rho2 and a positive wet mass (alpha = {}, rho1 = {} N, rho2 = {} N, m_wet = {} kg)",
-            p.alpha, p.rho1, p.rho2, p.m_wet
-        )));
-    }
-    let (scale, offset) = scaling(lp, nodes, &p, args.inputs, options.scaling);
-    let n0 = nodes * PER_NODE;
-    let mut e = Emitter {
-        lp,
-        deps: &lp.deps,
-        nodes,
-        classes: Default::default(),
-        trip: TripletBuilder::new(0, n0),
-        b: Vec::new(),
-        cones: Vec::new(),
-        origin: Vec::new(),
-        q: vec![0.0; n0],
-        scale,
-        offset,
-        rows: 0,
-    };
-    let dt = if nodes > 1 {
-        args.tf / (nodes - 1) as f64
-    } else {
-        args.tf
-    };
-    let step = Step::new(options.scheme, dt);
-    for k in 0..nodes - 1 {
-        e.dynamics(k, &step, &p);
-    }
-    if options.scheme == Scheme::Zoh {
-        // Under ZOH the last node's control acts on no interval: hold it (u_N = u_{N−1},
-        // σ_N = σ_{N−1}) so that it is the control actually flown at touchdown.
-        let (a, b) = ((nodes - 2) * PER_NODE, (nodes - 1) * PER_NODE);
-        let rows: Vec<Row> = (7..11)
-            .map(|i| Row {
-                terms: vec![(b + i, 1.0), (a + i, -1.0)],
-                constant: 0.0,
-            })
-            .collect();
-        let tag = tag_index(lp, TagKind::Relaxation);
-        e.block(
-            Kind::Zero,
-            &rows,
-            RowOrigin {
-                tag,
-                node: (nodes - 1) as u32,
-            },
-            true,
-        );
-    }
-    for it in &lp.items {
-        e.item(it, args, &p)?;
-    }
-    let band = mass_band(&p, step.ws, step.ws1, nodes);
-    let floor = lp.final_mass_floor(args.inputs);
-    for k in 0..nodes {
-        let nb = node_bounds(
-            &p,
-            &band,
-            floor,
-            k,
-            node_time(k, nodes, args.tf),
-            args,
-            options.lower_bound,
-        );
-        e.thrust_rows(k, &p, &nb);
-    }
-    e.goals(args, &p)?;
-    // Normalize the objective.
-    let big = e.q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if big > 0.0 {
-        for x in &mut e.q {
-            *x /= big;
-        }
-    }
-    e.finish();
-    Ok((e, p))
-}
-
 impl Structure {
+    /// The node count it was built for.
+    pub fn nodes(&self) -> usize {
+        self.rows.nodes
+    }
+
     /// The structure for `nodes` nodes; `args` gives representative values (any tf > 0).
     pub fn build(
         lp: &LosslessProblem,
@@ -1220,41 +375,28 @@ impl Structure {
         options: Options,
         args: &FillArgs,
     ) -> Result<(Structure, Filled), LowerError> {
-        let nodes = nodes.max(2);
-        let (e, params) = emit(lp, nodes, options, args)?;
-        let (a, pattern) = e
-            .trip
-            .build()
-            .map_err(|err| LowerError::Sparse(err.to_string()))?;
-        let n = e.scale.len();
-        let program = ConeProgram {
-            n,
-            p: CscMatrix::zeros(n, n),
-            q: e.q,
-            a: a.clone(),
-            b: e.b,
-            cones: e.cones.clone(),
-            row_origin: e.origin.clone(),
+        let template = template(lp);
+        let mission = IrMission {
+            lp,
+            inputs: args.inputs,
+            template: &template,
         };
+        let (rows, filled) =
+            rows::Structure::build_filled(&mission, nodes, options, &args.request())?;
         let structure = Structure {
-            nodes,
-            n,
-            m: e.rows,
-            options,
+            rows,
             tags: tag_table(lp),
-            stages: lp.goals.len(),
-            pattern,
-            a,
-            cones: e.cones,
-            row_origin: e.origin,
-        };
-        let filled = Filled {
-            program,
-            scale: e.scale,
-            offset: e.offset,
-            params,
+            template,
         };
         Ok((structure, filled))
+    }
+
+    fn mission<'a>(&'a self, lp: &'a LosslessProblem, inputs: &'a [Tensor]) -> IrMission<'a> {
+        IrMission {
+            lp,
+            inputs,
+            template: &self.template,
+        }
     }
 }
 
@@ -1265,59 +407,10 @@ pub fn fill_into(
     args: &FillArgs,
     out: &mut Filled,
 ) -> Result<(), LowerError> {
-    let (e, params) = emit(lp, s.nodes, s.options, args)?;
-    if e.rows != s.m || e.scale.len() != s.n || out.program.a.nzval.len() != s.a.nzval.len() {
-        return Err(LowerError::Sparse(
-            "the fill does not match the structure".into(),
-        ));
-    }
-    s.pattern
-        .refill(e.trip.values(), &mut out.program.a.nzval)
-        .map_err(|err| LowerError::Sparse(err.to_string()))?;
-    out.program.b = e.b;
-    out.program.q = e.q;
-    out.scale = e.scale;
-    out.offset = e.offset;
-    out.params = params;
-    Ok(())
+    rows::fill_into(&s.rows, &s.mission(lp, args.inputs), &args.request(), out)
 }
 
 /// The values of the program for one fill (see [`FillArgs`]).
 pub fn fill(s: &Structure, lp: &LosslessProblem, args: &FillArgs) -> Result<Filled, LowerError> {
-    let (e, params) = emit(lp, s.nodes, s.options, args)?;
-    if e.rows != s.m || e.scale.len() != s.n || e.cones != s.cones {
-        return Err(LowerError::Sparse(
-            "the fill does not match the structure".into(),
-        ));
-    }
-    let mut a = s.a.clone();
-    s.pattern
-        .refill(e.trip.values(), &mut a.nzval)
-        .map_err(|err| LowerError::Sparse(err.to_string()))?;
-    let n = e.scale.len();
-    let program = ConeProgram {
-        n,
-        p: CscMatrix::zeros(n, n),
-        q: e.q,
-        a,
-        b: e.b,
-        cones: s.cones.clone(),
-        row_origin: s.row_origin.clone(),
-    };
-    Ok(Filled {
-        program,
-        scale: e.scale,
-        offset: e.offset,
-        params,
-    })
-}
-
-impl Filled {
-    /// Physical value of every variable from a solver iterate.
-    pub fn unscale(&self, x: &[f64]) -> Vec<f64> {
-        x.iter()
-            .zip(self.scale.iter().zip(&self.offset))
-            .map(|(x, (s, o))| o + s * x)
-            .collect()
-    }
+    rows::fill(&s.rows, &s.mission(lp, args.inputs), &args.request())
 }

@@ -279,7 +279,7 @@ impl runtime::lossless::Fill for LosslessFill<'_> {
     }
 
     fn structure_nodes(s: &Structure) -> usize {
-        s.nodes
+        s.nodes()
     }
 
     fn build(&self, nodes: usize, r: &Request) -> Result<(Structure, Filled), Failure> {
@@ -628,7 +628,7 @@ pub fn solve(
     }
     let scheme = opts
         .scheme
-        .unwrap_or_else(|| Scheme::from_ir(mission.horizon.method));
+        .unwrap_or_else(|| crate::discretize::scheme(mission.horizon.method));
     let tf_max = match mission.horizon.time {
         TimeOfFlight::Fixed(tf) => tf,
         TimeOfFlight::Search { lo, hi } => physical_bounds(&lp, inputs)

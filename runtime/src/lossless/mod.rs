@@ -6,9 +6,18 @@
 //! the re-centring of the inner tangent at the chosen tf.
 //!
 //! What depends on the mission (the node count of a tf, the program's structure and values, the
-//! variables' scaling) comes through [`Fill`]: the compiler implements it by lowering its IR
-//! (`compiler::lower`), and an emitted solver crate is meant to implement it with generated
-//! code, so that both run this same driver (ARCHITECTURE.md, "Emitted solvers").
+//! variables' scaling) comes through [`Fill`]. The program itself is written by [`rows`], the
+//! lowering's emission engine, from what a [`rows::LosslessMission`] hands over: row templates
+//! as data and, per fill, the parameters and the constraints' affine and conic forms
+//! ([`linear`]). The compiler implements that seam by evaluating its IR (`compiler::lower`); an
+//! emitted solver crate is meant to implement it with generated code, so that both run this
+//! same engine (ARCHITECTURE.md, "Emitted solvers"). [`band`] holds the mass band and the
+//! thrust bounds' arithmetic, [`step`] the time grid and the discretized dynamics.
+
+pub mod band;
+pub mod linear;
+pub mod rows;
+pub mod step;
 
 use std::time::Instant;
 

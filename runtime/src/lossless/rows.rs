@@ -1,0 +1,1303 @@
+//! The lossless lowering's emission engine: a mission's row templates and forms → one
+//! fixed-structure `ConeProgram`, structure once, fill from inputs.
+//!
+//! Everything here is mission-independent; what depends on the mission comes through
+//! [`LosslessMission`] (the seam: the compiler implements it by evaluating its IR, an emitted
+//! solver crate by calling generated code, so that both fill the same program from the same
+//! engine; ARCHITECTURE.md, "Emitted solvers").
+//!
+//! [`Structure::build_filled`] fixes everything that depends only on the mission and the node
+//! count (dimensions, the sparsity pattern of A with explicit zeros, the cones, the row origins)
+//! and gives its first fill; [`fill_into`] writes the values for one `tf`, one set of inputs and
+//! one lexicographic stage into a program of that structure, so a re-solve is
+//! `Solver::update` (values only). Both run the same emission code (`Emitter`); the build
+//! records the pattern, a fill replays the triplets in the same order and scatters them through
+//! `Pattern`.
+//!
+//! The thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` are written as an inner (restriction) or outer
+//! (relaxation) approximation ([`Approximation`], values only), the lower bound as a
+//! second-order cone or an exponential cone ([`LowerBound`], part of the structure).
+//!
+//! Variables, node-major: `[r(3), v(3), z, u(3), σ]` at every node, then auxiliary epigraph
+//! variables. Variables are scaled (`x_phys = offset + scale · x`): positions by ‖r0‖,
+//! velocities by ‖v0‖, `u` and `σ` by ρ2/m_wet, `z` shifted by ln m_wet; each cone block is
+//! then divided by its largest coefficient.
+
+use super::band::{mass_band, outer_quadratic_weight, MassBand, Params};
+use super::linear::{Form, Lin, NodeSel, Slot, VarRef};
+use super::step::{in_window, node_time, Scheme, Step, Window};
+use super::{Approximation, Request};
+use crate::{Cone, ConeProgram, CscMatrix, Pattern, RowOrigin, TripletBuilder};
+
+/// Variables per node: r(3), v(3), z, u(3), σ.
+pub const PER_NODE: usize = 11;
+
+pub fn slot_offset(s: Slot) -> usize {
+    match s {
+        Slot::R(i) => i as usize,
+        Slot::V(i) => 3 + i as usize,
+        Slot::Z => 6,
+        Slot::U(i) => 7 + i as usize,
+        Slot::Sigma => 10,
+    }
+}
+
+/// `lhs rel rhs` of a constraint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Relation {
+    Eq,
+    /// `<=` (and `<`, which is the same on a discretized problem)
+    Le,
+    /// `>=` (and `>`)
+    Ge,
+}
+
+impl Relation {
+    /// The relation with its sides swapped: `a <= b` is `b >= a`.
+    pub fn flipped(self) -> Relation {
+        match self {
+            Relation::Eq => Relation::Eq,
+            Relation::Le => Relation::Ge,
+            Relation::Ge => Relation::Le,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sense {
+    Minimize,
+    Maximize,
+}
+
+/// What a row tag stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TagKind {
+    /// A user constraint (index into `Mission::constraints`).
+    Constraint(usize),
+    /// The discretized `der` equation of a state (index into `Model::states`).
+    Dynamics(usize),
+    /// `‖u‖ ≤ σ` (the lossless relaxation).
+    Relaxation,
+    /// The mass band ([`MassBand`]: A&P 2007 Eq. 34 for the discrete rows, and `z ≥ ln m_dry`
+    /// under a final mass bound).
+    MassBounds,
+    /// The epigraph of lexicographic stage `j`'s objective.
+    Objective(usize),
+    /// Stage `j`'s optimum kept (within its tolerance) in later stages.
+    StageBound(usize),
+}
+
+/// What a user constraint item becomes in the lossless variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ItemKind {
+    /// Affine in `r`, `v` (element-wise rows).
+    Affine,
+    /// A scalar convex (or concave ≥) constraint with norms: second-order cones.
+    Conic,
+    /// Positively homogeneous in `T`: divided by `m`, `T ↦ u`, `‖T‖ ↦ σ` (pointing, final
+    /// thrust direction; Açıkmeşe, Carson & Blackmore 2013 Eq. 19). Rows as for `Affine`.
+    ThrustHomogeneous,
+    /// A bound on the mass: `z rel ln(bound)`.
+    MassBound,
+}
+
+/// Where a constraint holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum At {
+    /// `initial { … }`: at the first node only.
+    Initial,
+    /// `final { … }`: at the last node only.
+    Final,
+    /// `subject to { … }`: at every node inside the window (`during`, default 0%..100%).
+    /// A constraint whose expressions use only `initial`/`final`/`integral`/`tf` holds once.
+    Path(Window),
+}
+
+/// Which node's `z` a mass bound bounds (`final(m) >= …` inside a path constraint is the last).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MassNode {
+    Initial,
+    Final,
+    Current,
+}
+
+/// One piece `lhs rel rhs` of a user constraint, as plain data: which rows it writes where.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ItemTemplate {
+    /// The user constraint it comes from (its row tag, [`TagKind::Constraint`]).
+    pub constraint: usize,
+    pub kind: ItemKind,
+    pub rel: Relation,
+    pub at: At,
+    /// Holds once (built only from `initial`/`final`/`tf`), not at every node of the window.
+    pub once: bool,
+    /// Its forms depend on the node's time (`t`/`tau` appear): asked for at every node, else
+    /// once per fill.
+    pub time_dependent: bool,
+    /// For a [`ItemKind::MassBound`]: the node it bounds.
+    pub mass_node: MassNode,
+}
+
+/// What a lexicographic stage's objective is in the lossless variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalKind {
+    /// `value = c0 + cf · final(m)`: monotone in `z_N`, optimized through `z_N` exactly (A&P 2007
+    /// Eq. 41: maximize `z(tf)`).
+    FinalMass,
+    /// A convex (minimize) or concave (maximize) expression of `r`, `v` at the ends: epigraph.
+    Conic,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GoalTemplate {
+    pub kind: GoalKind,
+    pub sense: Sense,
+}
+
+/// The point-mass states' indices in the mission's model (the dynamics rows' tags).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PointMassStates {
+    pub r: usize,
+    pub v: usize,
+    pub m: usize,
+}
+
+/// The mission's row templates: which items and goals, their kinds, node sets and tags. Plain
+/// data, handed over once ([`LosslessMission::template`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Template {
+    /// Number of user constraints and of model states (the layout of the row tags).
+    pub constraints: usize,
+    pub states: usize,
+    pub point_mass: PointMassStates,
+    /// The user constraint `norm(T) in ρ1 .. ρ2`.
+    pub thrust_constraint: usize,
+    pub items: Vec<ItemTemplate>,
+    pub goals: Vec<GoalTemplate>,
+}
+
+impl Template {
+    /// The row tag (`RowOrigin::tag`) of a kind: user constraints first, then the dynamics of
+    /// every state, the relaxation, the mass band, and per stage its objective and its bound.
+    pub fn tag(&self, kind: TagKind) -> u32 {
+        let (c, s) = (self.constraints, self.states);
+        (match kind {
+            TagKind::Constraint(i) => i,
+            TagKind::Dynamics(i) => c + i,
+            TagKind::Relaxation => c + s,
+            TagKind::MassBounds => c + s + 1,
+            TagKind::Objective(j) => c + s + 2 + 2 * j,
+            TagKind::StageBound(j) => c + s + 3 + 2 * j,
+        }) as u32
+    }
+}
+
+/// A side of a constraint item.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    Lhs,
+    Rhs,
+}
+
+/// A point-mass state with a fixed initial value (the variable scaling's reference).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Boundary {
+    Position,
+    Velocity,
+}
+
+/// The mission-specific part of the lowering, for one set of inputs (held by the implementor):
+/// the seam between this engine and the compiler's IR or an emitted crate's generated code.
+/// Every value comes from the mission's own expressions; `None` says an expression could not be
+/// evaluated or is not of the form its template says (the engine reports which).
+pub trait LosslessMission {
+    /// The row templates (the same for every fill).
+    fn template(&self) -> &Template;
+    /// ρ1, ρ2, m_wet, α and g at these inputs.
+    fn params(&self) -> Option<Params>;
+    /// The fixed initial value of `r` or `v` (`initial { r = … }`), if there is one.
+    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>>;
+    /// One side of an affine (or thrust-homogeneous) item at node time `t`, element-wise.
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>>;
+    /// One side of a conic item at node time `t`.
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form>;
+    /// The constant bound of a mass item (kg).
+    fn mass_bound(&self, item: usize) -> Option<f64>;
+    /// `ln` of the largest positive lower bound on the final mass.
+    fn final_mass_floor(&self) -> Option<f64>;
+    /// A [`GoalKind::FinalMass`] goal's value with `initial(m) = m_wet`, `final(m) = m_final`
+    /// and every other state and control zero.
+    fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64>;
+    /// A [`GoalKind::Conic`] goal's form (at the last node, `t = tf`).
+    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form>;
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum LowerError {
+    /// A parameter could not be evaluated or is out of range (message in words).
+    Parameter(String),
+    /// A constraint could not be written for these inputs (e.g. its curvature changed sign).
+    Constraint {
+        constraint: usize,
+        message: String,
+    },
+    Sparse(String),
+}
+
+impl std::fmt::Display for LowerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LowerError::Parameter(m) => write!(f, "{m}"),
+            LowerError::Constraint { message, .. } => write!(f, "{message}"),
+            LowerError::Sparse(m) => write!(f, "internal sparse assembly error: {m}"),
+        }
+    }
+}
+
+/// Options of the lowering that are not in the mission.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    pub scheme: Scheme,
+    /// Scale variables from the units and boundary values (see the module docs).
+    pub scaling: bool,
+    /// How the lower thrust bound `σ ≥ ρ1 e^{−z}` is written (part of the structure).
+    pub lower_bound: LowerBound,
+}
+
+/// The form of the lower thrust bound `σ ≥ ρ1 e^{−z}` (a convex set: σ above a convex function).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LowerBound {
+    /// A second-order cone: the quadratic `ρ1 e^{−z_c}[1 − δ + c δ²/2]`, δ = z − z_c, about the
+    /// bottom `z_c` of the mass band (A&P 2007 Eq. 36 with c = 1: above the exponential on the
+    /// band, a restriction; the outer approximation takes the c ≤ 1 that puts it below).
+    Taylor,
+    /// Exact: `(ρ1/m_wet)(ln m_wet − z), ρ1/m_wet, σ` in Clarabel's exponential cone
+    /// `{(x, y, w): y e^{x/y} ≤ w}`, i.e. `ρ1 e^{−z} ≤ σ`.
+    Exponential,
+}
+
+/// The fixed part of a lowered problem for one node count.
+#[derive(Debug, Clone)]
+pub struct Structure {
+    pub nodes: usize,
+    pub n: usize,
+    pub m: usize,
+    pub options: Options,
+    pub stages: usize,
+    pattern: Pattern,
+    a: CscMatrix,
+    cones: Vec<Cone>,
+    row_origin: Vec<RowOrigin>,
+}
+
+/// Values for one fill: the whole program plus the variable scaling to undo.
+#[derive(Debug, Clone)]
+pub struct Filled {
+    pub program: ConeProgram,
+    pub scale: Vec<f64>,
+    pub offset: Vec<f64>,
+    pub params: Params,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Zero,
+    Nonneg,
+    Soc,
+    /// Three rows in Clarabel's exponential cone.
+    Exp,
+}
+
+/// A row `Σ coef · x_phys + constant` that must lie in the block's cone.
+struct Row {
+    terms: Vec<(usize, f64)>,
+    constant: f64,
+}
+
+/// Rows of one cone class (zero, nonnegative, second-order, exponential), numbered within the
+/// class.
+#[derive(Default)]
+struct Class {
+    rows: usize,
+    trip: Vec<(usize, usize, f64)>,
+    b: Vec<f64>,
+    origin: Vec<RowOrigin>,
+    socs: Vec<usize>,
+}
+
+struct Emitter<'a, M: LosslessMission + ?Sized> {
+    mission: &'a M,
+    template: &'a Template,
+    nodes: usize,
+    /// Blocks are collected per cone class and laid out as one zero cone, one nonnegative
+    /// cone, then the second-order cones, then the exponential cones: Clarabel's per-iteration
+    /// work grows with the number of cones, and hundreds of 1–3-row cones cost more than the
+    /// rows themselves.
+    classes: [Class; 4],
+    trip: TripletBuilder,
+    b: Vec<f64>,
+    cones: Vec<Cone>,
+    origin: Vec<RowOrigin>,
+    q: Vec<f64>,
+    scale: Vec<f64>,
+    offset: Vec<f64>,
+    rows: usize,
+}
+
+impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
+    fn col(&self, v: VarRef, k: usize) -> usize {
+        let node = match v.node {
+            NodeSel::Current => k,
+            NodeSel::First => 0,
+            NodeSel::Last => self.nodes - 1,
+        };
+        node * PER_NODE + slot_offset(v.slot)
+    }
+
+    fn row(&self, l: &Lin, k: usize) -> Row {
+        let mut terms: Vec<(usize, f64)> =
+            l.terms.iter().map(|(v, c)| (self.col(*v, k), *c)).collect();
+        terms.sort_by_key(|t| t.0);
+        let mut merged: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
+        for (c, v) in terms {
+            match merged.last_mut() {
+                Some(last) if last.0 == c => last.1 += v,
+                _ => merged.push((c, v)),
+            }
+        }
+        Row {
+            terms: merged,
+            constant: l.constant,
+        }
+    }
+
+    fn aux(&mut self, scale: f64) -> usize {
+        self.scale.push(scale);
+        self.offset.push(0.0);
+        self.q.push(0.0);
+        self.scale.len() - 1
+    }
+
+    /// Appends one cone block. `active = false` (or an identically zero block) writes a
+    /// trivially satisfied block with the same pattern: zero coefficients, `s` strictly inside.
+    fn block(&mut self, kind: Kind, rows: &[Row], origin: RowOrigin, active: bool) {
+        if rows.is_empty() {
+            return;
+        }
+        let mut vals: Vec<Vec<f64>> = Vec::with_capacity(rows.len());
+        let mut bs = Vec::with_capacity(rows.len());
+        let mut biggest = 0.0f64;
+        for r in rows {
+            let mut b = r.constant;
+            let mut v = Vec::with_capacity(r.terms.len());
+            for &(c, k) in &r.terms {
+                let a = -k * self.scale[c];
+                b += k * self.offset[c];
+                biggest = biggest.max(a.abs());
+                v.push(a);
+            }
+            vals.push(v);
+            bs.push(b);
+        }
+        let zero = biggest == 0.0 && bs.iter().all(|b| *b == 0.0);
+        let f = if biggest > 0.0 { 1.0 / biggest } else { 1.0 };
+        let off = !active || zero;
+        let ci = match kind {
+            Kind::Zero => 0,
+            Kind::Nonneg => 1,
+            Kind::Soc => 2,
+            Kind::Exp => 3,
+        };
+        let class = &mut self.classes[ci];
+        for (i, r) in rows.iter().enumerate() {
+            for (j, &(c, _)) in r.terms.iter().enumerate() {
+                let v = if off { 0.0 } else { vals[i][j] * f };
+                class.trip.push((class.rows + i, c, v));
+            }
+            let b = if off {
+                match kind {
+                    Kind::Zero => 0.0,
+                    Kind::Nonneg => 1.0,
+                    Kind::Soc => {
+                        if i == 0 {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    }
+                    // (0, 1, 2): 1·e^0 < 2, inside the exponential cone.
+                    Kind::Exp => i as f64,
+                }
+            } else {
+                bs[i] * f
+            };
+            class.b.push(b);
+            class.origin.push(origin);
+        }
+        let n = rows.len();
+        if kind == Kind::Soc {
+            class.socs.push(n);
+        }
+        class.rows += n;
+    }
+
+    /// Lays the classes out in A: zero rows, nonnegative rows, second-order blocks, exponential
+    /// blocks.
+    fn finish(&mut self) {
+        let mut offset = 0;
+        let n = self.scale.len();
+        let nnz: usize = self.classes.iter().map(|c| c.trip.len()).sum();
+        self.trip = TripletBuilder::with_capacity(0, n, nnz);
+        for (ci, class) in self.classes.iter().enumerate() {
+            for &(r, c, v) in &class.trip {
+                self.trip.push(offset + r, c, v);
+            }
+            self.b.extend_from_slice(&class.b);
+            self.origin.extend_from_slice(&class.origin);
+            match ci {
+                0 if class.rows > 0 => self.cones.push(Cone::Zero(class.rows)),
+                1 if class.rows > 0 => self.cones.push(Cone::Nonnegative(class.rows)),
+                2 => self
+                    .cones
+                    .extend(class.socs.iter().map(|&d| Cone::SecondOrder(d))),
+                3 => self
+                    .cones
+                    .extend(std::iter::repeat_n(Cone::Exponential, class.rows / 3)),
+                _ => {}
+            }
+            offset += class.rows;
+        }
+        self.rows = offset;
+        self.trip.resize(self.rows, n);
+    }
+
+    fn constraint_err(&self, item: &ItemTemplate, what: &str) -> LowerError {
+        LowerError::Constraint {
+            constraint: item.constraint,
+            message: format!(
+                "constraint {} cannot be lowered: {what}",
+                item.constraint + 1
+            ),
+        }
+    }
+
+    fn item(&mut self, index: usize, item: &ItemTemplate, r: &Request) -> Result<(), LowerError> {
+        let last = self.nodes - 1;
+        let tag = self.template.tag(TagKind::Constraint(item.constraint));
+        let mut nodes: Vec<(usize, u32, bool)> = Vec::new();
+        match item.at {
+            At::Initial => nodes.push((0, 0, true)),
+            At::Final => nodes.push((last, last as u32, true)),
+            At::Path(_) if item.once => nodes.push((last, RowOrigin::NO_NODE, true)),
+            At::Path(w) => {
+                for k in 0..self.nodes {
+                    nodes.push((k, k as u32, in_window(w, k, self.nodes, r.tf)));
+                }
+            }
+        }
+        // Forms in relative node selectors do not depend on the node unless `t`/`tau` appear:
+        // asked for once per fill.
+        let mut cached_lin: Option<Vec<Lin>> = None;
+        let mut cached_form: Option<Form> = None;
+        for (k, node, active) in nodes {
+            let origin = RowOrigin { tag, node };
+            let t = node_time(k, self.nodes, r.tf);
+            match item.kind {
+                ItemKind::Affine | ItemKind::ThrustHomogeneous => {
+                    let kind = if item.rel == Relation::Eq {
+                        Kind::Zero
+                    } else {
+                        Kind::Nonneg
+                    };
+                    if cached_lin.is_none() || item.time_dependent {
+                        let a = self
+                            .mission
+                            .lin(index, Side::Lhs, t, r.tf)
+                            .ok_or_else(|| self.constraint_err(item, "not affine"))?;
+                        let b = self
+                            .mission
+                            .lin(index, Side::Rhs, t, r.tf)
+                            .ok_or_else(|| self.constraint_err(item, "not affine"))?;
+                        let (hi, lo) = match item.rel {
+                            Relation::Eq | Relation::Ge => (&a, &b),
+                            Relation::Le => (&b, &a),
+                        };
+                        let len = hi.len().max(lo.len());
+                        // A scalar side broadcasts over the other's elements.
+                        let pick = |x: &Vec<Lin>, i: usize| {
+                            x.get(if x.len() == 1 { 0 } else { i })
+                                .cloned()
+                                .unwrap_or_default()
+                        };
+                        cached_lin = Some(
+                            (0..len)
+                                .map(|i| pick(hi, i).add(&pick(lo, i), -1.0))
+                                .collect(),
+                        );
+                    }
+                    let rows: Vec<Row> = cached_lin
+                        .as_ref()
+                        .map(|ls| ls.iter().map(|l| self.row(l, k)).collect())
+                        .unwrap_or_default();
+                    self.block(kind, &rows, origin, active);
+                }
+                ItemKind::Conic => {
+                    if cached_form.is_none() || item.time_dependent {
+                        let fa = self
+                            .mission
+                            .form(index, Side::Lhs, t, r.tf)
+                            .ok_or_else(|| self.constraint_err(item, "not a cone"))?;
+                        let fb = self
+                            .mission
+                            .form(index, Side::Rhs, t, r.tf)
+                            .ok_or_else(|| self.constraint_err(item, "not a cone"))?;
+                        // d ≤ 0 with d convex.
+                        let d: Form = match item.rel {
+                            Relation::Le => fa.plus(fb, -1.0),
+                            Relation::Ge => fb.plus(fa, -1.0),
+                            Relation::Eq => {
+                                return Err(self
+                                    .constraint_err(item, "an equality with norms is not convex"))
+                            }
+                        };
+                        if !d.is_convex() {
+                            return Err(self.constraint_err(
+                                item,
+                                "its curvature changed with these inputs (a negative weight on a norm)",
+                            ));
+                        }
+                        cached_form = Some(d);
+                    }
+                    let Some(d) = cached_form.take() else {
+                        continue;
+                    };
+                    self.conic_le0(&d, k, origin, active);
+                    cached_form = Some(d);
+                }
+                ItemKind::MassBound => {
+                    let node_k = match item.mass_node {
+                        MassNode::Final => last,
+                        MassNode::Initial => 0,
+                        MassNode::Current => k,
+                    };
+                    let c = self.mission.mass_bound(index).ok_or_else(|| {
+                        self.constraint_err(item, "the mass bound is not a constant")
+                    })?;
+                    let z = node_k * PER_NODE + 6;
+                    let lnc = c.max(1e-300).ln();
+                    let relaxed = r.relax_final_mass && item.rel == Relation::Ge && node_k == last;
+                    let trivially_true = (c <= 0.0 && item.rel == Relation::Ge) || relaxed;
+                    let row = match item.rel {
+                        Relation::Eq | Relation::Ge => Row {
+                            terms: vec![(z, 1.0)],
+                            constant: -lnc,
+                        },
+                        Relation::Le => Row {
+                            terms: vec![(z, -1.0)],
+                            constant: lnc,
+                        },
+                    };
+                    let kind = if item.rel == Relation::Eq {
+                        Kind::Zero
+                    } else {
+                        Kind::Nonneg
+                    };
+                    let origin = RowOrigin {
+                        tag,
+                        node: node_k as u32,
+                    };
+                    self.block(kind, &[row], origin, active && !trivially_true);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `d.affine + Σ cᵢ‖Aᵢ‖ ≤ 0` with `cᵢ ≥ 0`: one SOC for a single norm, else epigraphs.
+    fn conic_le0(&mut self, d: &Form, k: usize, origin: RowOrigin, active: bool) {
+        match d.norms.len() {
+            0 => {
+                let r = self.row(&d.affine.clone().scale(-1.0), k);
+                self.block(Kind::Nonneg, &[r], origin, active);
+            }
+            1 => {
+                let (c, a) = &d.norms[0];
+                let mut rows = vec![self.row(&d.affine.clone().scale(-1.0), k)];
+                for l in a {
+                    rows.push(self.row(&l.clone().scale(*c), k));
+                }
+                self.block(Kind::Soc, &rows, origin, active);
+            }
+            _ => {
+                let mut total = self.row(&d.affine.clone().scale(-1.0), k);
+                for (c, a) in &d.norms {
+                    let t = self.norm_epigraph(a, k, origin, active);
+                    total.terms.push((t, -c));
+                }
+                self.block(Kind::Nonneg, &[total], origin, active);
+            }
+        }
+    }
+
+    /// A new epigraph variable `t ≥ ‖A‖` (one SOC block), scaled like the first variable of
+    /// `A`; returns its column.
+    fn norm_epigraph(&mut self, a: &[Lin], k: usize, origin: RowOrigin, active: bool) -> usize {
+        let s = a
+            .iter()
+            .flat_map(|l| l.terms.first())
+            .map(|(v, _)| self.scale[self.col(*v, k)])
+            .next()
+            .unwrap_or(1.0);
+        let t = self.aux(s);
+        let mut rows = vec![Row {
+            terms: vec![(t, 1.0)],
+            constant: 0.0,
+        }];
+        for l in a {
+            rows.push(self.row(l, k));
+        }
+        self.block(Kind::Soc, &rows, origin, active);
+        t
+    }
+
+    /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36, as approximated by
+    /// `nb`) and the relaxation `‖u‖ ≤ σ`.
+    fn thrust_rows(&mut self, k: usize, p: &Params, nb: &NodeBounds) {
+        let relax = self.template.tag(TagKind::Relaxation);
+        let bounds = self
+            .template
+            .tag(TagKind::Constraint(self.template.thrust_constraint));
+        let mass = self.template.tag(TagKind::MassBounds);
+        let base = k * PER_NODE;
+        let (z, sigma) = (base + 6, base + 10);
+        let node = k as u32;
+        let mut rows = vec![Row {
+            terms: vec![(sigma, 1.0)],
+            constant: 0.0,
+        }];
+        for i in 0..3 {
+            rows.push(Row {
+                terms: vec![(base + 7 + i, 1.0)],
+                constant: 0.0,
+            });
+        }
+        self.block(Kind::Soc, &rows, RowOrigin { tag: relax, node }, true);
+        let origin = RowOrigin { tag: bounds, node };
+        match nb.lower {
+            LowerRows::Taylor { centre, weight } => {
+                // σ ≥ μ1(1 − δ + c δ²/2), δ = z − z_c: with y = σ − μ1(1 − δ), w = y/S and
+                // κ = c μ1/S, (√κ δ)² ≤ 2w ⇔ ‖(2√κ δ, 2w − 1)‖ ≤ 2w + 1.
+                let mu1 = p.rho1 * (-centre).exp();
+                let s = (p.rho2 / p.m_wet).max(1e-12);
+                let kappa = (weight * mu1 / s).max(0.0);
+                let w = |b: f64| Row {
+                    // 2w + b with 2w = 2(σ + μ1 z − μ1(1 + z_c))/S
+                    terms: vec![(sigma, 2.0 / s), (z, 2.0 * mu1 / s)],
+                    constant: -2.0 * mu1 * (1.0 + centre) / s + b,
+                };
+                let delta = Row {
+                    terms: vec![(z, 2.0 * kappa.sqrt())],
+                    constant: -2.0 * kappa.sqrt() * centre,
+                };
+                self.block(Kind::Soc, &[w(1.0), delta, w(-1.0)], origin, true);
+            }
+            LowerRows::Exponential => {
+                // (y0 (ln m_wet − z), y0, σ) ∈ K_exp with y0 = ρ1/m_wet: y0 e^{ln m_wet − z} ≤ σ.
+                let y0 = p.rho1 / p.m_wet;
+                let rows = [
+                    Row {
+                        terms: vec![(z, -y0)],
+                        constant: y0 * p.m_wet.ln(),
+                    },
+                    Row {
+                        terms: Vec::new(),
+                        constant: y0,
+                    },
+                    Row {
+                        terms: vec![(sigma, 1.0)],
+                        constant: 0.0,
+                    },
+                ];
+                self.block(Kind::Exp, &rows, origin, true);
+            }
+        }
+        // Upper bound, linear: σ ≤ v + slope (z − z_c) (a tangent or a secant of ρ2 e^{−z}).
+        let (upper, on) = match nb.upper {
+            Some(l) => (l, true),
+            None => (
+                UpperLine {
+                    centre: 0.0,
+                    value: 1.0,
+                    slope: 0.0,
+                },
+                false,
+            ),
+        };
+        let row = Row {
+            terms: vec![(sigma, -1.0), (z, upper.slope)],
+            constant: upper.value - upper.slope * upper.centre,
+        };
+        self.block(Kind::Nonneg, &[row], origin, on);
+        if k > 0 {
+            let origin = RowOrigin { tag: mass, node };
+            let lo = Row {
+                terms: vec![(z, 1.0)],
+                constant: -nb.band_lo.unwrap_or(0.0),
+            };
+            self.block(Kind::Nonneg, &[lo], origin, nb.band_lo.is_some());
+            let hi = Row {
+                terms: vec![(z, -1.0)],
+                constant: nb.band_hi,
+            };
+            self.block(Kind::Nonneg, &[hi], origin, true);
+        }
+    }
+
+    fn dynamics(&mut self, k: usize, st: &Step, p: &Params) {
+        let pm = self.template.point_mass;
+        let (a, b) = (k * PER_NODE, (k + 1) * PER_NODE);
+        let node = k as u32;
+        let mut rows = Vec::with_capacity(3);
+        for i in 0..3 {
+            rows.push(Row {
+                terms: vec![
+                    (b + i, 1.0),
+                    (a + i, -1.0),
+                    (a + 3 + i, -st.pv),
+                    (b + 3 + i, -st.pv1),
+                    (a + 7 + i, -st.pu),
+                    (b + 7 + i, -st.pu1),
+                ],
+                constant: -st.pg * p.g[i],
+            });
+        }
+        let tag = self.template.tag(TagKind::Dynamics(pm.r));
+        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
+        let mut rows = Vec::with_capacity(3);
+        for i in 0..3 {
+            rows.push(Row {
+                terms: vec![
+                    (b + 3 + i, 1.0),
+                    (a + 3 + i, -1.0),
+                    (a + 7 + i, -st.qu),
+                    (b + 7 + i, -st.qu1),
+                ],
+                constant: -st.qg * p.g[i],
+            });
+        }
+        let tag = self.template.tag(TagKind::Dynamics(pm.v));
+        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
+        let row = Row {
+            terms: vec![
+                (b + 6, 1.0),
+                (a + 6, -1.0),
+                (a + 10, p.alpha * st.ws),
+                (b + 10, p.alpha * st.ws1),
+            ],
+            constant: 0.0,
+        };
+        let tag = self.template.tag(TagKind::Dynamics(pm.m));
+        self.block(Kind::Zero, &[row], RowOrigin { tag, node }, true);
+    }
+
+    /// Objective (stage `r.stage`) and stage-bound rows of every stage.
+    fn goals(&mut self, r: &Request, p: &Params) -> Result<(), LowerError> {
+        let last = self.nodes - 1;
+        let z_n = last * PER_NODE + 6;
+        for (j, goal) in self.template.goals.iter().enumerate() {
+            let otag = self.template.tag(TagKind::Objective(j));
+            let btag = self.template.tag(TagKind::StageBound(j));
+            let current = j == r.stage;
+            let sense = goal.sense;
+            let bound = r.bounds.get(j).copied().filter(|_| j < r.stage);
+            match goal.kind {
+                GoalKind::FinalMass => {
+                    let (c0, cf) = self.mass_affine(j, r, p)?;
+                    let s = if sense == Sense::Minimize { 1.0 } else { -1.0 };
+                    if current {
+                        // minimize s·cf·m_N ⇔ minimize sign(s·cf)·z_N (e^z is increasing).
+                        self.q[z_n] += (s * cf).signum();
+                    }
+                    // Kept: s(c0 + cf m) ≤ s B.
+                    let (row, active) = match bound {
+                        Some(bnd) => {
+                            let ratio = (bnd - c0) / cf;
+                            if s * cf < 0.0 {
+                                (
+                                    Row {
+                                        terms: vec![(z_n, 1.0)],
+                                        constant: -ratio.max(1e-300).ln(),
+                                    },
+                                    ratio > 0.0,
+                                )
+                            } else {
+                                (
+                                    Row {
+                                        terms: vec![(z_n, -1.0)],
+                                        constant: ratio.max(1e-300).ln(),
+                                    },
+                                    true,
+                                )
+                            }
+                        }
+                        None => (
+                            Row {
+                                terms: vec![(z_n, 1.0)],
+                                constant: 0.0,
+                            },
+                            false,
+                        ),
+                    };
+                    self.block(
+                        Kind::Nonneg,
+                        &[row],
+                        RowOrigin {
+                            tag: btag,
+                            node: RowOrigin::NO_NODE,
+                        },
+                        active,
+                    );
+                    let _ = otag;
+                }
+                GoalKind::Conic => {
+                    let mut f = self.mission.goal_form(j, r.tf).ok_or_else(|| {
+                        LowerError::Parameter(format!(
+                            "objective {} is not a cone expression",
+                            j + 1
+                        ))
+                    })?;
+                    if sense == Sense::Maximize {
+                        f = f.scale(-1.0);
+                    }
+                    if !f.is_convex() {
+                        return Err(LowerError::Parameter(format!(
+                            "objective {} changed curvature with these inputs",
+                            j + 1
+                        )));
+                    }
+                    // Epigraph variables tᵢ ≥ ‖Aᵢ‖; objective = affine + Σ cᵢ tᵢ.
+                    let mut total = self.row(&f.affine, last);
+                    for (c, a) in &f.norms {
+                        let origin = RowOrigin {
+                            tag: otag,
+                            node: RowOrigin::NO_NODE,
+                        };
+                        let t = self.norm_epigraph(a, last, origin, true);
+                        total.terms.push((t, *c));
+                    }
+                    if current {
+                        for &(col, c) in &total.terms {
+                            self.q[col] += c * self.scale[col];
+                        }
+                    }
+                    // Kept: objective ≤ B (in the minimized sign).
+                    let sgn = if sense == Sense::Minimize { 1.0 } else { -1.0 };
+                    let kept = Row {
+                        terms: total.terms.iter().map(|&(c, k)| (c, -k)).collect(),
+                        constant: bound.map_or(0.0, |b| sgn * b) - total.constant,
+                    };
+                    self.block(
+                        Kind::Nonneg,
+                        &[kept],
+                        RowOrigin {
+                            tag: btag,
+                            node: RowOrigin::NO_NODE,
+                        },
+                        bound.is_some(),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `value = c0 + cf · final(m)` with `initial(m) = m_wet`.
+    fn mass_affine(&self, goal: usize, r: &Request, p: &Params) -> Result<(f64, f64), LowerError> {
+        let at = |mf: f64| -> Result<f64, LowerError> {
+            self.mission
+                .goal_at_final_mass(goal, p.m_wet, mf, r.tf)
+                .ok_or_else(|| {
+                    LowerError::Parameter("the mass objective cannot be evaluated".into())
+                })
+        };
+        let c0 = at(0.0)?;
+        let cf = at(1.0)? - c0;
+        if cf == 0.0 {
+            return Err(LowerError::Parameter(
+                "the objective does not depend on the final mass".into(),
+            ));
+        }
+        Ok((c0, cf))
+    }
+}
+
+/// The lower thrust bound's rows at one node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LowerRows {
+    /// `σ ≥ ρ1 e^{−z_c}(1 − δ + c δ²/2)`, δ = z − z_c.
+    Taylor {
+        centre: f64,
+        weight: f64,
+    },
+    Exponential,
+}
+
+/// `σ ≤ value + slope · (z − centre)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct UpperLine {
+    centre: f64,
+    value: f64,
+    slope: f64,
+}
+
+/// What the thrust and mass-band rows of one node say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct NodeBounds {
+    lower: LowerRows,
+    /// `None`: no upper bound (row written inactive).
+    upper: Option<UpperLine>,
+    /// `z ≥ band_lo` (`None`: row inactive) and `z ≤ band_hi`.
+    band_lo: Option<f64>,
+    band_hi: f64,
+}
+
+/// The tangent of `ρ2 e^{−z}` at `c`: below the convex function everywhere.
+fn tangent(rho2: f64, c: f64) -> UpperLine {
+    let v = rho2 * (-c).exp();
+    UpperLine {
+        centre: c,
+        value: v,
+        slope: -v,
+    }
+}
+
+/// The secant of `ρ2 e^{−z}` over `[a, b]`: above the convex function on the interval.
+fn secant(rho2: f64, a: f64, b: f64) -> UpperLine {
+    let v = rho2 * (-a).exp();
+    let w = (b - a).max(0.0);
+    let slope = if w > 0.0 { v * (-w).exp_m1() / w } else { -v };
+    UpperLine {
+        centre: a,
+        value: v,
+        slope,
+    }
+}
+
+/// The rows of node `k` for the fill's [`Approximation`] (see there and [`MassBand`]).
+fn node_bounds(
+    p: &Params,
+    band: &MassBand,
+    floor: Option<f64>,
+    k: usize,
+    t: f64,
+    r: &Request,
+    form: LowerBound,
+) -> NodeBounds {
+    let hi = band.hi[k];
+    let lower = |centre: f64, weight: f64| match form {
+        LowerBound::Taylor => LowerRows::Taylor { centre, weight },
+        LowerBound::Exponential => LowerRows::Exponential,
+    };
+    // The final mass bound keeps every z_k ≥ ln m_dry (z never increases), unless the search
+    // has left that bound out.
+    let kept_floor = floor.filter(|_| !r.relax_final_mass);
+    match r.approximation {
+        Approximation::Inner { centre } => {
+            // Without a band (the mass could be used up) the inner problem keeps A&P's
+            // continuous bound, kept above a tiny mass so that ln is defined.
+            let base = band.lo[k]
+                .unwrap_or_else(|| (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet).ln())
+                .min(hi);
+            // The quadratic and the default tangent about the lowest mass the solution can
+            // have; under a relaxed final mass bound any solution kept meets it at every node.
+            let bottom = floor.map_or(base, |f| base.max(f)).min(hi);
+            let row_lo = kept_floor.map_or(base, |f| base.max(f)).min(hi);
+            let c = centre
+                .and_then(|c| c.get(k).copied())
+                .filter(|c| c.is_finite())
+                .unwrap_or(bottom);
+            NodeBounds {
+                lower: lower(bottom, 1.0),
+                upper: Some(tangent(p.rho2, c)),
+                band_lo: Some(row_lo),
+                band_hi: hi,
+            }
+        }
+        Approximation::Outer => {
+            let lo = match (band.lo[k], kept_floor) {
+                (Some(b), Some(f)) => Some(b.max(f)),
+                (None, Some(f)) => Some(f),
+                (b, None) => b,
+            }
+            .map(|l| l.min(hi));
+            match lo {
+                Some(lo) => NodeBounds {
+                    lower: lower(lo, outer_quadratic_weight(hi - lo)),
+                    upper: Some(secant(p.rho2, lo, hi)),
+                    band_lo: Some(lo),
+                    band_hi: hi,
+                },
+                // No lower mass bound: the tangent of ρ1 e^{−z} at the top of the band is
+                // below it everywhere, and nothing bounds σ from above.
+                None => NodeBounds {
+                    lower: lower(hi, 0.0),
+                    upper: None,
+                    band_lo: None,
+                    band_hi: hi,
+                },
+            }
+        }
+    }
+}
+
+/// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
+/// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
+/// tf searches): 1 → 941, 3 → 933, 10 → 876, 30 → 943; see docs/performance.md.
+const Z_SCALE: f64 = 10.0;
+
+/// The variable scaling for these inputs (see the module docs).
+fn scaling<M: LosslessMission + ?Sized>(
+    mission: &M,
+    nodes: usize,
+    p: &Params,
+    on: bool,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = nodes * PER_NODE;
+    if !on {
+        return (vec![1.0; n], vec![0.0; n]);
+    }
+    // ‖r0‖ and ‖v0‖ from the initial conditions `r = …`, `v = …`.
+    let boundary = |state: Boundary| -> f64 {
+        mission
+            .initial_value(state)
+            .map(|x| x.iter().map(|x| x * x).sum::<f64>().sqrt())
+            .filter(|x| *x > 0.0 && x.is_finite())
+            .unwrap_or(1.0)
+    };
+    let sr = boundary(Boundary::Position);
+    let sv = boundary(Boundary::Velocity);
+    let su = (p.rho2 / p.m_wet).max(1e-12);
+    let zref = p.m_wet.ln();
+    let mut scale = Vec::with_capacity(n);
+    let mut offset = Vec::with_capacity(n);
+    for _ in 0..nodes {
+        for s in [sr, sr, sr, sv, sv, sv, Z_SCALE, su, su, su, su] {
+            scale.push(s);
+        }
+        offset.extend([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zref, 0.0, 0.0, 0.0, 0.0]);
+    }
+    (scale, offset)
+}
+
+/// Runs the emission for `nodes` nodes.
+fn emit<'a, M: LosslessMission + ?Sized>(
+    mission: &'a M,
+    nodes: usize,
+    options: Options,
+    r: &Request,
+) -> Result<(Emitter<'a, M>, Params), LowerError> {
+    let template = mission.template();
+    let p = mission.params().ok_or_else(|| LowerError::Parameter("the model parameters (gravity, alpha, thrust bounds, wet mass) must be constants or inputs".into()))?;
+    if !(p.alpha > 0.0 && p.rho1 >= 0.0 && p.rho2 > p.rho1 && p.m_wet > 0.0) {
+        return Err(LowerError::Parameter(format!(
+            "lossless needs alpha > 0, 0 <= rho1 < rho2 and a positive wet mass (alpha = {}, rho1 = {} N, rho2 = {} N, m_wet = {} kg)",
+            p.alpha, p.rho1, p.rho2, p.m_wet
+        )));
+    }
+    let (scale, offset) = scaling(mission, nodes, &p, options.scaling);
+    let n0 = nodes * PER_NODE;
+    let mut e = Emitter {
+        mission,
+        template,
+        nodes,
+        classes: Default::default(),
+        trip: TripletBuilder::new(0, n0),
+        b: Vec::new(),
+        cones: Vec::new(),
+        origin: Vec::new(),
+        q: vec![0.0; n0],
+        scale,
+        offset,
+        rows: 0,
+    };
+    let dt = if nodes > 1 {
+        r.tf / (nodes - 1) as f64
+    } else {
+        r.tf
+    };
+    let step = Step::new(options.scheme, dt);
+    for k in 0..nodes - 1 {
+        e.dynamics(k, &step, &p);
+    }
+    if options.scheme == Scheme::Zoh {
+        // Under ZOH the last node's control acts on no interval: hold it (u_N = u_{N−1},
+        // σ_N = σ_{N−1}) so that it is the control actually flown at touchdown.
+        let (a, b) = ((nodes - 2) * PER_NODE, (nodes - 1) * PER_NODE);
+        let rows: Vec<Row> = (7..11)
+            .map(|i| Row {
+                terms: vec![(b + i, 1.0), (a + i, -1.0)],
+                constant: 0.0,
+            })
+            .collect();
+        let tag = template.tag(TagKind::Relaxation);
+        e.block(
+            Kind::Zero,
+            &rows,
+            RowOrigin {
+                tag,
+                node: (nodes - 1) as u32,
+            },
+            true,
+        );
+    }
+    for (i, it) in template.items.iter().enumerate() {
+        e.item(i, it, r)?;
+    }
+    let band = mass_band(&p, step.ws, step.ws1, nodes);
+    let floor = mission.final_mass_floor();
+    for k in 0..nodes {
+        let nb = node_bounds(
+            &p,
+            &band,
+            floor,
+            k,
+            node_time(k, nodes, r.tf),
+            r,
+            options.lower_bound,
+        );
+        e.thrust_rows(k, &p, &nb);
+    }
+    e.goals(r, &p)?;
+    // Normalize the objective.
+    let big = e.q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if big > 0.0 {
+        for x in &mut e.q {
+            *x /= big;
+        }
+    }
+    e.finish();
+    Ok((e, p))
+}
+
+impl Structure {
+    /// The structure for `nodes` nodes; `r` gives representative values (any tf > 0).
+    pub fn build<M: LosslessMission + ?Sized>(
+        mission: &M,
+        nodes: usize,
+        options: Options,
+        r: &Request,
+    ) -> Result<Structure, LowerError> {
+        Ok(Structure::build_filled(mission, nodes, options, r)?.0)
+    }
+
+    /// The structure and its first fill from one emission (what a new node count costs).
+    pub fn build_filled<M: LosslessMission + ?Sized>(
+        mission: &M,
+        nodes: usize,
+        options: Options,
+        r: &Request,
+    ) -> Result<(Structure, Filled), LowerError> {
+        let nodes = nodes.max(2);
+        let (e, params) = emit(mission, nodes, options, r)?;
+        let (a, pattern) = e
+            .trip
+            .build()
+            .map_err(|err| LowerError::Sparse(err.to_string()))?;
+        let n = e.scale.len();
+        let program = ConeProgram {
+            n,
+            p: CscMatrix::zeros(n, n),
+            q: e.q,
+            a: a.clone(),
+            b: e.b,
+            cones: e.cones.clone(),
+            row_origin: e.origin.clone(),
+        };
+        let structure = Structure {
+            nodes,
+            n,
+            m: e.rows,
+            options,
+            stages: mission.template().goals.len(),
+            pattern,
+            a,
+            cones: e.cones,
+            row_origin: e.origin,
+        };
+        let filled = Filled {
+            program,
+            scale: e.scale,
+            offset: e.offset,
+            params,
+        };
+        Ok((structure, filled))
+    }
+}
+
+/// Refills `out` (a program of structure `s`) in place for new arguments: values only.
+pub fn fill_into<M: LosslessMission + ?Sized>(
+    s: &Structure,
+    mission: &M,
+    r: &Request,
+    out: &mut Filled,
+) -> Result<(), LowerError> {
+    let (e, params) = emit(mission, s.nodes, s.options, r)?;
+    if e.rows != s.m || e.scale.len() != s.n || out.program.a.nzval.len() != s.a.nzval.len() {
+        return Err(LowerError::Sparse(
+            "the fill does not match the structure".into(),
+        ));
+    }
+    s.pattern
+        .refill(e.trip.values(), &mut out.program.a.nzval)
+        .map_err(|err| LowerError::Sparse(err.to_string()))?;
+    out.program.b = e.b;
+    out.program.q = e.q;
+    out.scale = e.scale;
+    out.offset = e.offset;
+    out.params = params;
+    Ok(())
+}
+
+/// The values of the program for one fill (see [`Request`]).
+pub fn fill<M: LosslessMission + ?Sized>(
+    s: &Structure,
+    mission: &M,
+    r: &Request,
+) -> Result<Filled, LowerError> {
+    let (e, params) = emit(mission, s.nodes, s.options, r)?;
+    if e.rows != s.m || e.scale.len() != s.n || e.cones != s.cones {
+        return Err(LowerError::Sparse(
+            "the fill does not match the structure".into(),
+        ));
+    }
+    let mut a = s.a.clone();
+    s.pattern
+        .refill(e.trip.values(), &mut a.nzval)
+        .map_err(|err| LowerError::Sparse(err.to_string()))?;
+    let n = e.scale.len();
+    let program = ConeProgram {
+        n,
+        p: CscMatrix::zeros(n, n),
+        q: e.q,
+        a,
+        b: e.b,
+        cones: s.cones.clone(),
+        row_origin: s.row_origin.clone(),
+    };
+    Ok(Filled {
+        program,
+        scale: e.scale,
+        offset: e.offset,
+        params,
+    })
+}
+
+impl Filled {
+    /// Physical value of every variable from a solver iterate.
+    pub fn unscale(&self, x: &[f64]) -> Vec<f64> {
+        x.iter()
+            .zip(self.scale.iter().zip(&self.offset))
+            .map(|(x, (s, o))| o + s * x)
+            .collect()
+    }
+}
