@@ -1,0 +1,366 @@
+//! The lossless emission engine (`runtime::lossless::rows`) driven by a hand-written mission,
+//! without the compiler: the seam an emitted crate implements. Açıkmeşe & Ploen (2007) Fig. 7
+//! (4° glide slope) at tf = 78 s, dt = 1 s, checked against the independent solution of
+//! ../shared/refs/cases.md (398.22 kg at 78 s) and against the mission's own constraints at
+//! the nodes.
+
+use runtime::lossless::band::Params;
+use runtime::lossless::linear::{Form, Lin, NodeSel, Slot, VarRef};
+use runtime::lossless::rows::{
+    self, At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission,
+    LowerBound, LowerError, MassNode, Options, PointMassStates, Relation, Sense, Side, Template,
+    PER_NODE,
+};
+use runtime::lossless::step::{Scheme, Window};
+use runtime::lossless::{Engine, Fill, Request, Verdict};
+use runtime::{ConeProgram, Settings};
+
+// refs/cases.md, A&P 2007: Mars, x up.
+const G: f64 = 3.7114;
+const M_WET: f64 = 1905.0;
+const M_DRY: f64 = 1505.0;
+const R0: [f64; 3] = [1500.0, 0.0, 2000.0];
+const V0: [f64; 3] = [-75.0, 0.0, 100.0];
+const GLIDE_SLOPE_DEG: f64 = 4.0;
+
+fn cant() -> f64 {
+    27f64.to_radians().cos()
+}
+fn rho1() -> f64 {
+    6.0 * 0.3 * 3100.0 * cant()
+}
+fn rho2() -> f64 {
+    6.0 * 0.8 * 3100.0 * cant()
+}
+fn alpha() -> f64 {
+    1.0 / (225.0 * 9.807 * cant())
+}
+
+fn var(slot: Slot, node: NodeSel) -> Lin {
+    Lin::var(VarRef { slot, node })
+}
+
+/// The constraints of Fig. 7, as the compiler would number them.
+const INITIAL_R: usize = 0;
+const INITIAL_V: usize = 1;
+const INITIAL_M: usize = 2;
+const FINAL_R: usize = 3;
+const FINAL_V: usize = 4;
+const FINAL_M: usize = 5;
+const THRUST: usize = 6;
+const GLIDE: usize = 7;
+
+struct Fig7 {
+    template: Template,
+}
+
+impl Fig7 {
+    fn new() -> Fig7 {
+        let item = |constraint, kind, rel, at| ItemTemplate {
+            constraint,
+            kind,
+            rel,
+            at,
+            once: false,
+            time_dependent: false,
+            mass_node: MassNode::Current,
+        };
+        let items = vec![
+            item(INITIAL_R, ItemKind::Affine, Relation::Eq, At::Initial),
+            item(INITIAL_V, ItemKind::Affine, Relation::Eq, At::Initial),
+            item(INITIAL_M, ItemKind::MassBound, Relation::Eq, At::Initial),
+            item(FINAL_R, ItemKind::Affine, Relation::Eq, At::Final),
+            item(FINAL_V, ItemKind::Affine, Relation::Eq, At::Final),
+            item(FINAL_M, ItemKind::MassBound, Relation::Ge, At::Final),
+            item(
+                GLIDE,
+                ItemKind::Conic,
+                Relation::Ge,
+                At::Path(Window::WHOLE),
+            ),
+        ];
+        Fig7 {
+            template: Template {
+                constraints: 8,
+                states: 3,
+                point_mass: PointMassStates { r: 0, v: 1, m: 2 },
+                thrust_constraint: THRUST,
+                items,
+                goals: vec![GoalTemplate {
+                    kind: GoalKind::FinalMass,
+                    sense: Sense::Minimize,
+                }],
+            },
+        }
+    }
+}
+
+impl LosslessMission for Fig7 {
+    fn template(&self) -> &Template {
+        &self.template
+    }
+
+    fn params(&self) -> Option<Params> {
+        Some(Params {
+            g: [-G, 0.0, 0.0],
+            alpha: alpha(),
+            rho1: rho1(),
+            rho2: rho2(),
+            m_wet: M_WET,
+        })
+    }
+
+    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        Some(match state {
+            Boundary::Position => R0.to_vec(),
+            Boundary::Velocity => V0.to_vec(),
+        })
+    }
+
+    fn lin(&self, item: usize, side: Side, _t: f64, _tf: f64) -> Option<Vec<Lin>> {
+        let c = self.template.items.get(item)?.constraint;
+        let vec3 = |slot: fn(u8) -> Slot| (0..3).map(|i| var(slot(i), NodeSel::Current)).collect();
+        let constants = |x: [f64; 3]| x.iter().map(|&x| Lin::constant(x)).collect();
+        Some(match (c, side) {
+            (INITIAL_R | FINAL_R, Side::Lhs) => vec3(Slot::R),
+            (INITIAL_V | FINAL_V, Side::Lhs) => vec3(Slot::V),
+            (INITIAL_R, Side::Rhs) => constants(R0),
+            (INITIAL_V, Side::Rhs) => constants(V0),
+            (FINAL_R | FINAL_V, Side::Rhs) => constants([0.0; 3]),
+            _ => return None,
+        })
+    }
+
+    /// `altitude(r − final(r)) >= tan(4°) · norm(horizontal(r − final(r)))` (the prelude's
+    /// `glide_slope`).
+    fn form(&self, item: usize, side: Side, _t: f64, _tf: f64) -> Option<Form> {
+        if self.template.items.get(item)?.constraint != GLIDE {
+            return None;
+        }
+        let relative =
+            |i: u8| var(Slot::R(i), NodeSel::Current).add(&var(Slot::R(i), NodeSel::Last), -1.0);
+        Some(match side {
+            Side::Lhs => Form::affine(relative(0)),
+            Side::Rhs => Form {
+                affine: Lin::constant(0.0),
+                norms: vec![(
+                    GLIDE_SLOPE_DEG.to_radians().tan(),
+                    vec![relative(1), relative(2)],
+                )],
+            },
+        })
+    }
+
+    fn mass_bound(&self, item: usize) -> Option<f64> {
+        match self.template.items.get(item)?.constraint {
+            INITIAL_M => Some(M_WET),
+            FINAL_M => Some(M_DRY),
+            _ => None,
+        }
+    }
+
+    fn final_mass_floor(&self) -> Option<f64> {
+        Some(M_DRY.ln())
+    }
+
+    /// fuel = initial(m) − final(m).
+    fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, _tf: f64) -> Option<f64> {
+        (goal == 0).then_some(m_wet - m_final)
+    }
+
+    fn goal_form(&self, _goal: usize, _tf: f64) -> Option<Form> {
+        None
+    }
+}
+
+/// What the compiler's `solve::LosslessFill` does for its IR, for this mission: a grid of
+/// `step = 1 s`.
+struct RowsFill<'a> {
+    mission: &'a Fig7,
+    options: Options,
+}
+
+impl Fill for RowsFill<'_> {
+    type Structure = rows::Structure;
+    type Filled = rows::Filled;
+    type Extra = Params;
+    type Error = LowerError;
+
+    fn nodes(&self, tf: f64) -> usize {
+        tf.round() as usize + 1
+    }
+    fn structure_nodes(s: &rows::Structure) -> usize {
+        s.nodes
+    }
+    fn build(
+        &self,
+        nodes: usize,
+        r: &Request,
+    ) -> Result<(rows::Structure, rows::Filled), LowerError> {
+        rows::Structure::build_filled(self.mission, nodes, self.options, r)
+    }
+    fn refill(
+        &self,
+        s: &rows::Structure,
+        r: &Request,
+        out: &mut rows::Filled,
+    ) -> Result<(), LowerError> {
+        rows::fill_into(s, self.mission, r, out)
+    }
+    fn program(f: &rows::Filled) -> &ConeProgram {
+        &f.program
+    }
+    fn extra(f: &rows::Filled) -> Params {
+        f.params
+    }
+    fn unscale(f: &rows::Filled, x: &[f64]) -> Vec<f64> {
+        f.unscale(x)
+    }
+    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
+        (0..nodes).map(|k| x[k * PER_NODE + 6]).collect()
+    }
+    fn solver_error(&self, what: String) -> LowerError {
+        LowerError::Sparse(what)
+    }
+}
+
+fn at(x: &[f64], k: usize, offset: usize) -> f64 {
+    x[k * PER_NODE + offset]
+}
+
+#[test]
+fn fig7_through_the_seam_meets_the_independent_fuel_and_its_own_constraints() {
+    let mission = Fig7::new();
+    let fill = RowsFill {
+        mission: &mission,
+        options: Options {
+            scheme: Scheme::Trapezoid,
+            scaling: true,
+            lower_bound: LowerBound::Taylor,
+        },
+    };
+    let settings = Settings {
+        iterative_refinement_enable: false,
+        ..Settings::default()
+    };
+    let mut engine = Engine::new(fill, settings, 0.0);
+    let tf = 78.0;
+    let nodes = 79;
+    let first = engine.evaluate(tf, 0, &[], false).expect("fills");
+    assert_eq!(first.verdict, Verdict::Solved, "{:?}", first.status);
+    let fuel = |x: &[f64]| M_WET - at(x, nodes - 1, 6).exp();
+    let (run, recentring, outer) = engine
+        .refine(tf, 0, &[], first, |r| Some(fuel(&r.x)))
+        .expect("fills");
+    assert!(run.status.has_solution());
+    assert!(recentring.settled, "{recentring:?}");
+    assert_eq!(engine.rebuilds, 1, "one structure for one node count");
+    let x = &run.x;
+    let used = fuel(x);
+
+    // refs/cases.md: an independent solution at dt = 1 s uses 398.22 kg at 78 s; the
+    // trapezoid's −Δt²/12 term (discretize's docs) and the solvers' tolerances move it by
+    // about 0.1 kg, so 0.2 kg (0.05 %).
+    assert!((used - 398.22).abs() < 0.2, "fuel {used} kg");
+    // The relaxation (outer approximation) bounds the fuel from below.
+    let outer_fuel = fuel(&outer.x);
+    assert!(outer_fuel <= used + 1e-6, "outer {outer_fuel} vs {used}");
+    // Regression guard (a self-value, not a reference): the compiler's in-process solve of
+    // missions/acikmese2007_fig7.descent, which fills through this same engine, reported
+    // 398.1276583909805 kg at 78 s before the engine moved into runtime.
+    assert!(
+        (used - 398.1276583909805).abs() < 1e-6 * 398.0,
+        "regression guard: {used}"
+    );
+
+    // The mission's own constraints at the nodes, on the physical variables.
+    let tan = GLIDE_SLOPE_DEG.to_radians().tan();
+    for k in 0..nodes {
+        let m = at(x, k, 6).exp();
+        let u: Vec<f64> = (7..10).map(|i| at(x, k, i)).collect();
+        let sigma = at(x, k, 10);
+        let thrust = m * u.iter().map(|u| u * u).sum::<f64>().sqrt();
+        // Lossless: ‖u‖ = σ, and ρ1 ≤ ‖T‖ ≤ ρ2, to the solver's tolerance.
+        assert!(
+            (sigma * m - thrust).abs() <= 1e-4 * rho2(),
+            "{k}: relaxation"
+        );
+        assert!(
+            thrust >= rho1() * (1.0 - 1e-4) && thrust <= rho2() * (1.0 + 1e-4),
+            "{k}: thrust {thrust} N"
+        );
+        assert!(
+            (M_DRY * (1.0 - 1e-9)..=M_WET * (1.0 + 1e-9)).contains(&m),
+            "{k}: mass {m}"
+        );
+        let (h, d) = (at(x, k, 0), at(x, k, 1).hypot(at(x, k, 2)));
+        assert!(
+            h >= tan * d - 1e-4,
+            "{k}: glide slope, altitude {h} m at {d} m"
+        );
+    }
+    for i in 0..3 {
+        assert!((at(x, 0, i) - R0[i]).abs() < 1e-5);
+        assert!((at(x, 0, 3 + i) - V0[i]).abs() < 1e-5);
+        assert!(at(x, nodes - 1, i).abs() < 1e-5);
+        assert!(at(x, nodes - 1, 3 + i).abs() < 1e-5);
+    }
+    assert!((at(x, 0, 6).exp() - M_WET).abs() < 1e-6);
+}
+
+#[test]
+fn a_form_the_mission_cannot_give_is_a_constraint_error_not_a_panic() {
+    struct Broken(Fig7);
+    impl LosslessMission for Broken {
+        fn template(&self) -> &Template {
+            self.0.template()
+        }
+        fn params(&self) -> Option<Params> {
+            self.0.params()
+        }
+        fn initial_value(&self, s: Boundary) -> Option<Vec<f64>> {
+            self.0.initial_value(s)
+        }
+        fn lin(&self, _: usize, _: Side, _: f64, _: f64) -> Option<Vec<Lin>> {
+            None
+        }
+        fn form(&self, i: usize, s: Side, t: f64, tf: f64) -> Option<Form> {
+            self.0.form(i, s, t, tf)
+        }
+        fn mass_bound(&self, i: usize) -> Option<f64> {
+            self.0.mass_bound(i)
+        }
+        fn final_mass_floor(&self) -> Option<f64> {
+            self.0.final_mass_floor()
+        }
+        fn goal_at_final_mass(&self, g: usize, a: f64, b: f64, tf: f64) -> Option<f64> {
+            self.0.goal_at_final_mass(g, a, b, tf)
+        }
+        fn goal_form(&self, g: usize, tf: f64) -> Option<Form> {
+            self.0.goal_form(g, tf)
+        }
+    }
+    let m = Broken(Fig7::new());
+    let options = Options {
+        scheme: Scheme::Trapezoid,
+        scaling: true,
+        lower_bound: LowerBound::Taylor,
+    };
+    let r = Request {
+        tf: 78.0,
+        stage: 0,
+        bounds: &[],
+        relax_final_mass: false,
+        approximation: runtime::lossless::Approximation::Inner { centre: None },
+    };
+    match rows::Structure::build_filled(&m, 79, options, &r) {
+        Err(LowerError::Constraint {
+            constraint,
+            message,
+        }) => {
+            assert_eq!(constraint, INITIAL_R);
+            assert!(message.contains("not affine"), "{message}");
+        }
+        other => panic!("expected a constraint error, got {:?}", other.map(|_| ())),
+    }
+}
