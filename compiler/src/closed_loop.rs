@@ -21,6 +21,9 @@ use runtime::{ReportStatus, Trajectory};
 use crate::ir::{self, Mission, Tensor};
 use crate::successive::plot::{self, Roles};
 
+mod planner;
+pub use planner::FixedStructure;
+
 /// A solved guidance: the reference a simulation flies.
 #[derive(Debug, Clone)]
 pub struct Guidance {
@@ -67,6 +70,84 @@ pub fn guidance(mission: &Mission, inputs: &[Tensor]) -> Result<Guidance, Guidan
                 .map_or_else(|| "failed".to_string(), |r| status_word(r.status)),
             diagnostics: failure.diagnostics(),
             solve_s: start.elapsed().as_secs_f64(),
+        }),
+    }
+}
+
+/// A tf search started near a known optimum: the campaign's nominal guidance (solved once)
+/// gives every run the same bracket `tf ± half_width` inside the mission's own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TfHint {
+    pub tf: f64,
+    pub half_width: f64,
+}
+
+impl TfHint {
+    /// Around `tf`, ±10 % of it but at least ±5 grid steps (so that a dispersion moving the
+    /// optimum by a few steps stays inside).
+    pub fn around(mission: &Mission, tf: f64) -> TfHint {
+        let step = match mission.horizon.grid {
+            ir::Grid::Step(h) => h,
+            ir::Grid::Nodes(_) => 0.0,
+        };
+        TfHint {
+            tf,
+            half_width: (0.1 * tf).max(5.0 * step),
+        }
+    }
+}
+
+/// [`guidance`] with the tf search of `time = search(a .. b)` narrowed to `hint`'s bracket
+/// (within the mission's), falling back to the mission's whole bracket when the narrowed
+/// search finds no solution or ends at a narrowed edge (the optimum may then lie outside).
+/// The golden-section search assumes fuel(tf) unimodal on the bracket, so an optimum strictly
+/// inside the narrowed bracket is the one the whole search finds; it costs about 9 solves
+/// instead of 14 on Fig. 7 (docs/performance.md). Any other horizon: [`guidance`].
+pub fn guidance_near(
+    mission: &Mission,
+    inputs: &[Tensor],
+    hint: Option<TfHint>,
+) -> Result<Guidance, GuidanceFailure> {
+    let start = Instant::now();
+    let ir::TimeOfFlight::Search { lo, hi } = mission.horizon.time else {
+        return guidance(mission, inputs);
+    };
+    let Some(hint) = hint.filter(|h| h.tf.is_finite() && h.half_width > 0.0) else {
+        return guidance(mission, inputs);
+    };
+    let (a, b) = (
+        lo.max(hint.tf - hint.half_width),
+        hi.min(hint.tf + hint.half_width),
+    );
+    if a >= b || (a <= lo && b >= hi) {
+        return guidance(mission, inputs);
+    }
+    // How close to a narrowed edge an optimum must be to count as on it: half a step of the
+    // integer search, twice the continuous search's quarter second.
+    let edge = match mission.horizon.grid {
+        ir::Grid::Step(h) => 0.5 * h,
+        ir::Grid::Nodes(_) => 0.5,
+    };
+    let mut narrow = mission.clone();
+    narrow.horizon.time = ir::TimeOfFlight::Search { lo: a, hi: b };
+    if let Ok(g) = guidance(&narrow, inputs) {
+        let tf = g.trajectory.t.last().copied().unwrap_or(f64::NAN);
+        let at_edge = (a > lo && tf <= a + edge) || (b < hi && tf >= b - edge);
+        if tf.is_finite() && !at_edge {
+            return Ok(Guidance {
+                solve_s: start.elapsed().as_secs_f64(),
+                ..g
+            });
+        }
+    }
+    match guidance(mission, inputs) {
+        Ok(g) => Ok(Guidance {
+            solve_s: start.elapsed().as_secs_f64(),
+            ..g
+        }),
+        Err(f) => Err(GuidanceFailure {
+            solve_s: start.elapsed().as_secs_f64(),
+            ..f
         }),
     }
 }
@@ -232,6 +313,9 @@ pub struct FlyOptions<'a> {
     /// The checked sources: margins of `def` constraints are named after the `def`
     /// (`glide_slope`); without them `constraint_<n>`.
     pub sources: Option<&'a crate::SourceMap>,
+    /// Which times the flown trajectory keeps (`None`: the simulator's default, every
+    /// controller update); a campaign keeps only the endpoints.
+    pub recording: Option<sim::Recording>,
 }
 
 /// [`fly`] with options.
@@ -318,11 +402,14 @@ pub fn fly_with(
     let mut truth = TapeTruth::new(&ttape, params(truth_mission))?;
     let (limits, angle) = thrust_limits(mission, inputs)?;
     let mut planner = match simulation.replan {
-        Some(_) => Some(MissionPlanner::new(mission, inputs, gravity)?),
+        Some(_) => Some(MissionPlanner::new(mission, inputs, gravity)?.with_fixed_structure(tr)),
         None => None,
     };
     let mut s = Simulation::new(&mut truth, tlayout, x0, reference);
     s.settings = settings(simulation, limits)?;
+    if let Some(r) = options.recording {
+        s.settings.recording = r;
+    }
     if tlayout_is_body(&troles) {
         s.settings.attitude.max_gimbal = angle;
     }
@@ -571,11 +658,11 @@ impl sim::Margins for PathMargins {
 /// navigated state at each re-plan, and whose horizon is the time left — fixed `time = tf`
 /// becomes the reference's remaining time; `time = search(a .. b)` searches
 /// [max(a − t, remaining/2), min(b − t, 2·remaining)] (the landing may move, within the
-/// mission's own window); every re-plan is one [`crate::solve_ir`] (the same solve path as the
-/// first guidance: lossless or successive, `auto`'s fallback included). The initial state is
-/// data (inputs), not a rebuilt mission, but each re-plan is a fresh solve: its node count
-/// follows the remaining horizon on a `step` grid, so the lowered structure is built per
-/// re-plan rather than refilled (docs/campaigns.md).
+/// mission's own window). A lossless mission with one objective re-plans through one
+/// [`FixedStructure`] for the whole run ([`MissionPlanner::with_fixed_structure`]: the
+/// guidance's node count, every re-plan a refill of the same structure and Clarabel solver);
+/// anything else (successive convexification, lexicographic goals, `time = free`) re-plans
+/// through the whole solve path ([`crate::solve_ir`]), a fresh structure each time.
 pub struct MissionPlanner {
     mission: Mission,
     inputs: Vec<Tensor>,
@@ -585,6 +672,8 @@ pub struct MissionPlanner {
     time: ir::TimeOfFlight,
     columns: ReferenceColumns,
     gravity: [f64; 3],
+    /// The run's one structure, when the mission is one [`FixedStructure`] solves.
+    fixed: Option<FixedStructure>,
 }
 
 impl MissionPlanner {
@@ -652,7 +741,48 @@ impl MissionPlanner {
                 thrust: mission.model.controls[thrust].name.clone(),
             },
             gravity,
+            fixed: None,
         })
+    }
+
+    /// Re-plans through one fixed structure on `guidance`'s node count (its initial state
+    /// and final time choose the lower thrust bound's form), when the mission is one
+    /// [`FixedStructure::new`] takes; otherwise unchanged.
+    pub fn with_fixed_structure(mut self, guidance: &Trajectory) -> MissionPlanner {
+        let first = |name: &str, n: usize| -> Option<Vec<f64>> {
+            let names = if n == 1 {
+                vec![name.to_string()]
+            } else {
+                runtime::trajectory::vector_suffixes(n)
+                    .iter()
+                    .map(|s| format!("{name}.{s}"))
+                    .collect()
+            };
+            names
+                .iter()
+                .map(|c| guidance.column(c)?.values.first().copied())
+                .collect()
+        };
+        let start = [
+            first(&self.columns.position, 3),
+            first(&self.columns.velocity, 3),
+            first(&self.columns.mass, 1),
+        ];
+        let mut inputs = self.inputs.clone();
+        for (slot, value) in self.slots.iter().zip(start) {
+            if let (Some(k), Some(v)) = (*slot, value) {
+                inputs[k].data = v;
+            }
+        }
+        let tf = guidance.t.last().copied().unwrap_or(0.0);
+        self.fixed = FixedStructure::new(&self.mission, &inputs, guidance.t.len(), tf);
+        self
+    }
+
+    /// Structures built by the fixed-structure re-planner (`None`: it re-plans through the
+    /// whole solve).
+    pub fn structure_builds(&self) -> Option<u32> {
+        self.fixed.as_ref().map(FixedStructure::builds)
     }
 
     /// The horizon of a re-plan at `t` with `remaining` seconds of the reference left.
@@ -724,6 +854,13 @@ impl sim::Planner for MissionPlanner {
             }
         }
         self.mission.horizon.time = self.horizon(request.t, request.remaining);
+        if let Some(fixed) = self.fixed.as_mut() {
+            let d = fixed
+                .solve(&self.inputs, self.mission.horizon.time)
+                .map_err(|e| sim::PlanError(format!("re-plan at t = {:.2} s: {e}", request.t)))?;
+            return Reference::new(d.t, &d.r, &d.v, &d.m, &d.thrust, self.gravity, Hold::Foh)
+                .map_err(|e| sim::PlanError(format!("re-plan at t = {:.2} s: {e}", request.t)));
+        }
         let solved = crate::solve_ir(&self.mission, &self.inputs, &crate::Options::default())
             .map_err(|f| {
                 let status = f
@@ -740,6 +877,10 @@ impl sim::Planner for MissionPlanner {
         }
         Reference::from_trajectory(&solved.trajectory(), &self.columns, self.gravity, Hold::Foh)
             .map_err(|e| sim::PlanError(format!("re-plan at t = {:.2} s: {e}", request.t)))
+    }
+
+    fn structure_builds(&self) -> Option<u64> {
+        MissionPlanner::structure_builds(self).map(u64::from)
     }
 }
 

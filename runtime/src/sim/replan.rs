@@ -3,8 +3,9 @@
 //! The loop calls a [`Planner`] every [`ReplanSettings::every`] seconds (at the first
 //! controller update at or after each multiple of `every` from the start) while at least
 //! [`ReplanSettings::min_remaining`] seconds of the current reference remain. The compiler's
-//! planner re-solves its fixed-structure problem through data updates (initial state and
-//! horizon), never rebuilding it. A successful re-plan replaces the reference (shifted to the
+//! planner re-solves a lossless mission through one fixed structure by data updates (initial
+//! state and horizon), and says how many structures it built ([`Planner::structure_builds`],
+//! reported in [`super::ReplanStats::structure_builds`]). A successful re-plan replaces the reference (shifted to the
 //! re-plan time) and resets the controller's integral; a failed one keeps the last reference
 //! and is counted ([`super::ReplanStats`]).
 
@@ -83,6 +84,12 @@ pub trait Planner {
     /// A new reference from the request's navigated state, **with its times from 0 at that
     /// state** (as a solve gives them); the loop shifts it to `request.t`.
     fn replan(&mut self, request: &ReplanRequest<'_>) -> Result<Reference, PlanError>;
+
+    /// How many problem structures (lowered program and solver setup) the planner has built so
+    /// far, if it keeps count: a planner that re-solves through data updates builds one.
+    fn structure_builds(&self) -> Option<u64> {
+        None
+    }
 }
 
 impl<F> Planner for F

@@ -77,6 +77,10 @@ pub struct ReplanStats {
     pub attempts: usize,
     pub failures: usize,
     pub records: Vec<ReplanRecord>,
+    /// Problem structures the planner built over the run ([`super::Planner::structure_builds`];
+    /// `None` when it does not say): 1 for a planner that refills one fixed structure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structure_builds: Option<u64>,
 }
 
 impl ReplanStats {

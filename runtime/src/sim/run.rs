@@ -607,6 +607,7 @@ pub fn simulate<R: Rng + ?Sized>(sim: Simulation<'_>, rng: &mut R) -> Result<Sim
         up,
     };
     let trajectory = recorder.finish(&states, &controls, &layout, &margin_names)?;
+    replans.structure_builds = planner.as_deref().and_then(|p| p.structure_builds());
     Ok(SimResult {
         trajectory,
         columns,
