@@ -162,11 +162,25 @@ pub fn run(args: Args) -> u8 {
     }
 
     let sources: &compiler::SourceMap = sources;
+    // The nominal guidance, solved once: every run's tf search starts in a bracket around its
+    // optimum (`closed_loop::guidance_near`; the same bracket for every run, so a record does
+    // not depend on which runs ran before it, on `--jobs` or on the shard).
+    let inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let hint = closed_loop::guidance(mission, &inputs)
+        .ok()
+        .and_then(|g| g.trajectory.t.last().copied())
+        .map(|tf| closed_loop::TfHint::around(mission, tf));
     let one_run = |_run: u64, stream: &mut Stream| -> Record {
         let draws = draw_all(&dispersions, stream);
-        let mut record = fly_run(
-            &args.file, sources, campaign, mission, simulation, &draws, stream,
-        );
+        let context = RunContext {
+            file: &args.file,
+            sources,
+            campaign,
+            mission,
+            simulation,
+            hint,
+        };
+        let mut record = fly_run(&context, &draws, stream);
         record.draws = draws;
         record
     };
@@ -258,16 +272,31 @@ pub fn run(args: Args) -> u8 {
     }
 }
 
+/// What every run of a campaign shares.
+struct RunContext<'a> {
+    file: &'a Path,
+    sources: &'a compiler::SourceMap,
+    campaign: &'a ir::Campaign,
+    mission: &'a ir::Mission,
+    simulation: &'a ir::Simulation,
+    /// Where the tf search starts (the nominal guidance's optimum).
+    hint: Option<closed_loop::TfHint>,
+}
+
 /// One run: apply the draws, solve, fly, record.
 fn fly_run(
-    file: &Path,
-    sources: &compiler::SourceMap,
-    campaign: &ir::Campaign,
-    mission: &ir::Mission,
-    simulation: &ir::Simulation,
+    context: &RunContext<'_>,
     draws: &BTreeMap<String, Vec<f64>>,
     stream: &mut Stream,
 ) -> Record {
+    let &RunContext {
+        file,
+        sources,
+        campaign,
+        mission,
+        simulation,
+        hint,
+    } = context;
     let value = |d: &ir::Dispersed| draws.get(&d.name).cloned().unwrap_or_default();
     let fields: Vec<(String, String, Vec<f64>)> = campaign
         .disperse
@@ -315,11 +344,13 @@ fn fly_run(
             }
         }
     }
-    let guidance = closed_loop::guidance(mission, &inputs);
+    let guidance = closed_loop::guidance_near(mission, &inputs, hint);
     let flight = guidance.as_ref().ok().map(|g| {
         let start = Instant::now();
         let options = closed_loop::FlyOptions {
             sources: Some(sources),
+            // The record keeps numbers only: no flown trajectory.
+            recording: Some(runtime::sim::Recording::Endpoints),
             ..closed_loop::FlyOptions::default()
         };
         let r = closed_loop::fly_with(mission, &inputs, simulation, g, &options, stream);
