@@ -101,7 +101,7 @@ impl TfHint {
 /// (within the mission's), falling back to the mission's whole bracket when the narrowed
 /// search finds no solution or ends at a narrowed edge (the optimum may then lie outside).
 /// The golden-section search assumes fuel(tf) unimodal on the bracket, so an optimum strictly
-/// inside the narrowed bracket is the one the whole search finds; it costs about 9 solves
+/// inside the narrowed bracket is the one the whole search finds; it costs 8 solves
 /// instead of 14 on Fig. 7 (docs/performance.md). Any other horizon: [`guidance`].
 pub fn guidance_near(
     mission: &Mission,
@@ -986,6 +986,10 @@ pub fn record_of(
             "replan_failures".into(),
             serde_json::Value::from(r.replans.failures),
         );
+        if let Some(builds) = r.replans.structure_builds {
+            rec.extra
+                .insert("replan_builds".into(), serde_json::Value::from(builds));
+        }
         // The re-plans' solves are guidance solves too (docs/campaigns.md: `timing.solve_s`).
         let replan_s = r.replans.solve_ms().iter().sum::<f64>() / 1e3;
         rec.timing.solve_s = rec.timing.solve_s.map(|s| s + replan_s);
