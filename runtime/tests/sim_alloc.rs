@@ -66,7 +66,11 @@ fn allocations_until(end: f64) -> u64 {
     let n = |mean, sd| Distribution::Normal { mean, sd };
     let errors = ErrorModel::new(vec![
         ErrorSpec::each(ErrorTarget::ThrustScale, n(1.05, 0.01), Occurrence::PerRun),
-        ErrorSpec::each(ErrorTarget::ThrustNoise, n(100.0, 25.0), Occurrence::PerStep),
+        ErrorSpec::each(
+            ErrorTarget::ThrustNoise,
+            n(100.0, 25.0),
+            Occurrence::PerStep,
+        ),
         ErrorSpec::each(ErrorTarget::NavPosition, n(0.0, 1.0), Occurrence::PerStep),
         ErrorSpec::each(ErrorTarget::NavVelocity, n(0.0, 0.5), Occurrence::PerStep),
         ErrorSpec::each(ErrorTarget::NavMass, n(0.0, 0.5), Occurrence::PerStep),
@@ -87,7 +91,11 @@ fn allocations_until(end: f64) -> u64 {
     let before = ALLOCATIONS.with(Cell::get);
     let r = sim::simulate(s, &mut rng).unwrap();
     let after = ALLOCATIONS.with(Cell::get);
-    assert!((r.final_time - end).abs() < 1e-6, "flew to {}", r.final_time);
+    assert!(
+        (r.final_time - end).abs() < 1e-6,
+        "flew to {}",
+        r.final_time
+    );
     after - before
 }
 
@@ -97,5 +105,8 @@ fn no_allocation_per_step() {
     let short = allocations_until(20.0);
     let long = allocations_until(40.0);
     assert!(short > 0, "the counter counts");
-    assert_eq!(long, short, "allocations: {short} over 20 s, {long} over 40 s");
+    assert_eq!(
+        long, short,
+        "allocations: {short} over 20 s, {long} over 40 s"
+    );
 }
