@@ -207,7 +207,7 @@ impl FixedStructure {
     /// trajectory, or why there is none in words (`infeasible` only when every tf tried was
     /// proven infeasible by a checked certificate).
     pub fn solve(&mut self, inputs: &[Tensor], time: TimeOfFlight) -> Result<NodeData, String> {
-        self.engine.fill.inputs.clone_from_slice(inputs);
+        inputs.clone_into(&mut self.engine.fill.inputs);
         let nodes = self.engine.fill.nodes;
         let sign = self.sign;
         let mut best: Option<(f64, f64, Run<()>)> = None; // (signed value, tf, run)
