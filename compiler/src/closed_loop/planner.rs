@@ -28,7 +28,7 @@ use runtime::lossless::{Engine, Fill, Request, Run, Verdict};
 use runtime::{ConeProgram, Hold, Settings};
 
 use crate::convexify::lossless::{lossless, LosslessProblem};
-use crate::discretize::{node_time, Scheme};
+use crate::discretize::node_time;
 use crate::ir::{Grid, Mission, Sense, Tensor, TimeOfFlight};
 use crate::lower::{self, FillArgs, Filled, Structure, PER_NODE};
 use crate::solution::CheckOptions;
@@ -70,7 +70,7 @@ impl Fill for PlannerFill {
     }
 
     fn structure_nodes(s: &Structure) -> usize {
-        s.nodes
+        s.nodes()
     }
 
     fn build(&self, nodes: usize, r: &Request) -> Result<(Structure, Filled), String> {
@@ -171,7 +171,7 @@ impl FixedStructure {
         for (k, v) in &mission.solver.entries {
             settings.apply(k, *v).ok()?;
         }
-        let scheme = Scheme::from_ir(mission.horizon.method);
+        let scheme = crate::discretize::scheme(mission.horizon.method);
         // Part of the structure: chosen once (either form is a restriction of the user's
         // bound; the exact exponential cone when the Taylor form's excess is too large).
         let (lower_bound, _) =
