@@ -1051,3 +1051,123 @@ body Mars {
     assert_eq!(find("gravity").as_deref(), Some("property"), "{tokens:?}");
     assert_eq!(c.stop(), 0);
 }
+
+/// The hover text at `needle` #0 (+ `into` bytes) of an open document.
+fn hover_text(c: &mut Client, uri: &str, text: &str, needle: &str, into: usize) -> String {
+    let at = nth_offset(text, needle, 0) + into;
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": uri }, "position": position(text, at) }),
+    );
+    r["result"]["contents"]["value"]
+        .as_str()
+        .unwrap_or_else(|| panic!("a hover at `{needle}`: {r}"))
+        .to_string()
+}
+
+/// Hover on a constraint shows its curvature and what the convexification makes of it, as the
+/// check's analysis decided. Expected by hand from the papers: under lossless (Açıkmeşe &
+/// Ploen 2007) `norm(T) in ρ1 .. ρ2` is nonconvex (its lower bound) and becomes the relaxed
+/// thrust bound, the glide slope is a second-order cone, a final mass bound a bound on
+/// z = ln m; under successive (Szmuk 2016) `norm(T) <= Gamma` is a cone kept exactly and the
+/// pointing bound `altitude(T) >= cos(15°) Γ` is affine.
+#[test]
+fn hover_on_a_constraint_shows_curvature_and_convexification() {
+    let quick_path = workspace().join("missions/quickstart.descent");
+    let quick_text = std::fs::read_to_string(&quick_path).expect("quickstart");
+    let quick = uri(&quick_path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &quick_text);
+    assert_eq!(c.diagnostics(&quick), Vec::<Value>::new());
+
+    // On the comparison's `in` (no name there): the constraint alone.
+    let thrust = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "norm(T) in Lander",
+        "norm(T) i".len(),
+    );
+    assert!(thrust.starts_with("**constraint**: nonconvex"), "{thrust}");
+    assert!(
+        thrust.contains("a convex expression bounded from below"),
+        "{thrust}"
+    );
+    assert!(thrust.contains("lossless bound"), "{thrust}");
+    assert!(thrust.contains("ρ1·e^(−z) ≤ σ ≤ ρ2·e^(−z)"), "{thrust}");
+    assert!(
+        thrust.contains("lossless convexification (as the file says)"),
+        "{thrust}"
+    );
+    // On a name inside it: the name's hover, then the constraint's.
+    let on_name = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "norm(T) in Lander",
+        "norm(".len(),
+    );
+    assert!(on_name.contains("control T: vec3[N]"), "{on_name}");
+    assert!(
+        on_name.contains("**convexified**: lossless bound"),
+        "{on_name}"
+    );
+    // A prelude `def` call: the call site is the constraint.
+    let glide = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "glide_slope(r, 4 deg)",
+        "glide_slope(r, 4 d".len(),
+    );
+    assert!(glide.contains("**constraint**: convex"), "{glide}");
+    assert!(glide.contains("kept as a cone"), "{glide}");
+    let mass = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "m >= Lander.dry_mass",
+        "m >".len(),
+    );
+    assert!(mass.contains("**constraint**: affine"), "{mass}");
+    assert!(mass.contains("bound on z = ln m"), "{mass}");
+    // Outside every constraint and name: nothing.
+    let blank = nth_offset(&quick_text, "    subject to {", 0) + 1;
+    let none = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&quick_text, blank) }),
+    );
+    assert_eq!(none["result"], Value::Null, "{none}");
+
+    let drag_path = workspace().join("missions/szmuk2016_drag.descent");
+    let drag_text = std::fs::read_to_string(&drag_path).expect("drag");
+    let drag = uri(&drag_path);
+    c.open(&drag, &drag_text);
+    assert_eq!(c.diagnostics(&drag), Vec::<Value>::new());
+    let cone = hover_text(
+        &mut c,
+        &drag,
+        &drag_text,
+        "norm(T) <= Gamma",
+        "norm(T) <".len(),
+    );
+    assert!(cone.contains("**constraint**: convex"), "{cone}");
+    assert!(
+        cone.contains("kept as a cone (exact at every iterate)"),
+        "{cone}"
+    );
+    assert!(
+        cone.contains("successive convexification (as the file says)"),
+        "{cone}"
+    );
+    let pointing = hover_text(
+        &mut c,
+        &drag,
+        &drag_text,
+        "altitude(T) >= cos",
+        "altitude(T) >".len(),
+    );
+    assert!(pointing.contains("**constraint**: affine"), "{pointing}");
+    assert_eq!(c.stop(), 0);
+}

@@ -45,7 +45,7 @@ use crate::source::{FileLoader, SourceMap};
 pub use expr::BUILTIN_FUNCTIONS;
 pub(crate) use expr::{Cx, Lowered, Val};
 pub use index::{FieldSymbol, Index, ItemSymbol, Value};
-pub use presolve::{analyze, analyze_mission, method_words, Analysis};
+pub use presolve::{analyze, analyze_mission, method_words, Analysis, ConstraintPlan, Convexified};
 pub use resolve::{normalize, BUILTIN_VALUES};
 
 /// Everything one check produced.

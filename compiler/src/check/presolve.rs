@@ -17,9 +17,10 @@
 //! The analysis runs on the mission's default inputs. `descent solve` does not run it: it
 //! calls [`super::check`] and then `solve`, whose own recognition is this analysis (run once).
 
-use dsl::Diagnostic;
+use dsl::{Diagnostic, Span};
 
 use super::CheckResult;
+use crate::convexify::{Curvature, Curvatures, ItemKind, LosslessProblem};
 use crate::ir::{self, Tensor};
 use crate::successive::method::{choose, MethodChoice};
 
@@ -29,6 +30,63 @@ pub struct Analysis {
     pub choice: MethodChoice,
     /// The errors `solve` would stop with before solving (none when it would solve).
     pub diagnostics: Vec<Diagnostic>,
+    /// What each user constraint becomes, in `Mission::constraints` order; empty when the
+    /// recognition or formulation failed (the diagnostics say why).
+    pub constraints: Vec<ConstraintPlan>,
+}
+
+/// One user constraint as the convexification takes it (for editors: hover on a constraint).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstraintPlan {
+    /// The constraint as written (for a `def` call: the call site).
+    pub span: Span,
+    /// Its curvature in the physical variables: `Ok(Affine)` or `Ok(Convex)` for a convex
+    /// set, `Err(why)` when it is not (then only a change of variables or a linearization
+    /// makes it tractable).
+    pub curvature: Result<Curvature, String>,
+    pub convexified: Convexified,
+}
+
+/// How a constraint enters the convex subproblem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Convexified {
+    /// Lossless: the thrust bounds `ρ1 ≤ ‖T‖ ≤ ρ2`, relaxed with the slack σ ≥ ‖u‖ and
+    /// `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` (Açıkmeşe & Ploen 2007, Eqs. 17–20, 34).
+    LosslessBound,
+    /// Lossless: affine in position and velocity, kept as linear rows.
+    LosslessAffine,
+    /// Lossless: second-order cones in position and velocity.
+    LosslessCone,
+    /// Lossless: homogeneous in the thrust, divided by the mass (`T ↦ u`, `‖T‖ ↦ σ`;
+    /// Açıkmeşe, Carson & Blackmore 2013, Eq. 19).
+    LosslessThrustHomogeneous,
+    /// Lossless: a bound on the mass, written on `z = ln m`.
+    LosslessMassBound,
+    /// Successive: affine terms and positively weighted norms, kept exactly as a cone.
+    SuccessiveCone,
+    /// Successive: linearized about each iterate, with a virtual-control buffer.
+    SuccessiveLinearized,
+}
+
+impl Convexified {
+    /// The plan in words, for hovers and reports.
+    pub fn words(self) -> &'static str {
+        match self {
+            Convexified::LosslessBound => {
+                "lossless bound: the thrust bounds are relaxed with the slack σ ≥ ‖T/m‖ and kept as ρ1·e^(−z) ≤ σ ≤ ρ2·e^(−z), z = ln m (Açıkmeşe & Ploen 2007, Eqs. 17–20); the relaxation is tight at the optimum"
+            }
+            Convexified::LosslessAffine => "kept as linear rows (affine in position and velocity)",
+            Convexified::LosslessCone => "kept as a cone (second-order cones in position and velocity)",
+            Convexified::LosslessThrustHomogeneous => {
+                "kept as a cone after dividing by the mass: T ↦ u = T/m, ‖T‖ ↦ σ (Açıkmeşe, Carson & Blackmore 2013, Eq. 19)"
+            }
+            Convexified::LosslessMassBound => "kept as a bound on z = ln m",
+            Convexified::SuccessiveCone => "kept as a cone (exact at every iterate)",
+            Convexified::SuccessiveLinearized => {
+                "linearized about each iterate, with a virtual-control buffer"
+            }
+        }
+    }
 }
 
 /// The name of a method in sentences.
@@ -43,18 +101,18 @@ pub fn method_words(method: runtime::Method) -> &'static str {
 pub fn analyze_mission(mission: &ir::Mission, inputs: &[Tensor]) -> Analysis {
     let (choice, recognized) = choose(mission);
     let mut diagnostics = solver_settings(mission);
+    let mut constraints = Vec::new();
     match choice.method {
         runtime::Method::Lossless => {
-            let recognized = recognized.unwrap_or_else(|| crate::convexify::lossless(mission));
-            if let Err(d) = recognized {
-                diagnostics.extend(d);
+            match recognized.unwrap_or_else(|| crate::convexify::lossless(mission)) {
+                Ok(problem) => constraints = lossless_plans(&problem, inputs),
+                Err(d) => diagnostics.extend(d),
             }
         }
-        runtime::Method::Successive => {
-            if let Err(d) = crate::successive::formulate(mission, inputs, None) {
-                diagnostics.extend(d);
-            }
-        }
+        runtime::Method::Successive => match crate::successive::formulate(mission, inputs, None) {
+            Ok(f) => constraints = successive_plans(mission, &f.form, inputs),
+            Err(d) => diagnostics.extend(d),
+        },
     }
     let how = if choice.explicit {
         "as the file says".to_string()
@@ -72,7 +130,73 @@ pub fn analyze_mission(mission: &ir::Mission, inputs: &[Tensor]) -> Analysis {
     Analysis {
         choice,
         diagnostics,
+        constraints,
     }
+}
+
+/// The curvature verdicts of a mission's constraints, in order.
+fn curvatures(mission: &ir::Mission, inputs: &[Tensor]) -> Vec<Result<Curvature, String>> {
+    let mut curv = Curvatures::new(&mission.exprs, inputs);
+    mission
+        .constraints
+        .iter()
+        .map(|c| curv.constraint(&c.expr).map_err(|o| o.what))
+        .collect()
+}
+
+/// What the lossless recognition made of each constraint: the thrust bounds, or the kind of
+/// its pieces (the first piece's, the pieces of `… in lo .. hi` being of one kind).
+fn lossless_plans(problem: &LosslessProblem, inputs: &[Tensor]) -> Vec<ConstraintPlan> {
+    let mission = &problem.mission;
+    curvatures(mission, inputs)
+        .into_iter()
+        .zip(&mission.constraints)
+        .enumerate()
+        .filter_map(|(i, (curvature, c))| {
+            let convexified = if i == problem.thrust_constraint {
+                Convexified::LosslessBound
+            } else {
+                match problem.items.iter().find(|it| it.constraint == i)?.kind {
+                    ItemKind::Affine => Convexified::LosslessAffine,
+                    ItemKind::Conic => Convexified::LosslessCone,
+                    ItemKind::ThrustHomogeneous => Convexified::LosslessThrustHomogeneous,
+                    ItemKind::MassBound => Convexified::LosslessMassBound,
+                }
+            };
+            Some(ConstraintPlan {
+                span: c.span,
+                curvature,
+                convexified,
+            })
+        })
+        .collect()
+}
+
+/// What the successive formulation made of each constraint: exact when every row of it is.
+fn successive_plans(
+    mission: &ir::Mission,
+    form: &crate::successive::problem::Formulation,
+    inputs: &[Tensor],
+) -> Vec<ConstraintPlan> {
+    curvatures(mission, inputs)
+        .into_iter()
+        .zip(&mission.constraints)
+        .enumerate()
+        .filter_map(|(i, (curvature, c))| {
+            let mut rows = form.rows.iter().filter(|r| r.constraint == i).peekable();
+            rows.peek()?;
+            let convexified = if rows.all(|r| r.exact) {
+                Convexified::SuccessiveCone
+            } else {
+                Convexified::SuccessiveLinearized
+            };
+            Some(ConstraintPlan {
+                span: c.span,
+                curvature,
+                convexified,
+            })
+        })
+        .collect()
 }
 
 /// The `solver { … }` entries the solver rejects (E0211): the check knows the names, the

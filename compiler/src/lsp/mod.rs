@@ -24,7 +24,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
-use compiler::check::CheckResult;
+use compiler::check::{Analysis, CheckResult};
 use compiler::{DiskLoader, FileLoader, LoadError};
 use lsp_server::{ErrorCode, Message, Notification, Request, RequestId, Response};
 use lsp_types::Uri;
@@ -76,6 +76,9 @@ struct Document {
     version: i32,
     /// The check of this text.
     result: CheckResult,
+    /// What `solve` would decide about each of its missions ([`compiler::check::analyze`]):
+    /// the method and what each constraint becomes, for hovers on constraints.
+    analyses: Vec<Analysis>,
 }
 
 /// Open documents from memory, every other file from disk.
@@ -339,6 +342,7 @@ impl<W: Write> Server<W> {
                 text,
                 version,
                 result: placeholder,
+                analyses: Vec::new(),
             },
         );
         self.recheck_all();
@@ -352,9 +356,10 @@ impl<W: Write> Server<W> {
             };
             let mut result = compiler::check::check(&doc.path, &Overlay { docs: &self.docs });
             // What `solve` would reject before solving (E04xx, E05xx), as `descent check` does.
-            compiler::check::analyze(&mut result);
+            let analyses = compiler::check::analyze(&mut result);
             if let Some(doc) = self.docs.get_mut(key) {
                 doc.result = result;
+                doc.analyses = analyses;
             }
         }
         for key in &keys {

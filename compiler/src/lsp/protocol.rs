@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use compiler::check::CheckResult;
+use compiler::check::{Analysis, CheckResult, ConstraintPlan};
 use dsl::{FileId, Severity, Span};
 use lsp_types as lsp;
 
@@ -158,17 +158,60 @@ pub fn hover(
     let Some(offset) = offset else {
         return Ok(None);
     };
-    let a = FileAnalysis::new(&d.result, root_file(d));
-    let Some(r) = a.at(offset) else {
+    let root = root_file(d);
+    let a = FileAnalysis::new(&d.result, root);
+    let name = a.at(offset);
+    let constraint = constraint_at(d, root, offset);
+    let mut value = name.map(|r| a.hover(&r.target)).unwrap_or_default();
+    if let Some((plan, analysis)) = constraint {
+        if !value.is_empty() {
+            value.push_str("\n\n---\n\n");
+        }
+        value.push_str(&constraint_hover(plan, analysis));
+    }
+    let Some(span) = name.map(|r| r.span).or(constraint.map(|(p, _)| p.span)) else {
         return Ok(None);
     };
     Ok(Some(lsp::Hover {
         contents: lsp::HoverContents::Markup(lsp::MarkupContent {
             kind: lsp::MarkupKind::Markdown,
-            value: a.hover(&r.target),
+            value,
         }),
-        range: range_in(&d.result, r.span),
+        range: range_in(&d.result, span),
     }))
+}
+
+/// The innermost constraint of the document's missions around byte `offset`, with the
+/// analysis of its mission (from the last check: `check::analyze`).
+fn constraint_at(
+    d: &Document,
+    root: FileId,
+    offset: usize,
+) -> Option<(&ConstraintPlan, &Analysis)> {
+    let offset = offset as u32;
+    d.analyses
+        .iter()
+        .flat_map(|a| a.constraints.iter().map(move |c| (c, a)))
+        .filter(|(c, _)| c.span.file == root && c.span.start <= offset && offset <= c.span.end)
+        .min_by_key(|(c, _)| c.span.len())
+}
+
+/// A constraint's curvature, how it is convexified and by which method.
+fn constraint_hover(plan: &ConstraintPlan, analysis: &Analysis) -> String {
+    let curvature = match &plan.curvature {
+        Ok(c) => format!("{} (a convex set in the physical variables)", c.word()),
+        Err(why) => format!("nonconvex in the physical variables: {why}"),
+    };
+    let how = if analysis.choice.explicit {
+        "as the file says".to_string()
+    } else {
+        format!("`convexify auto`: {}", analysis.choice.reason)
+    };
+    format!(
+        "**constraint**: {curvature}\n\n**convexified**: {}\n\nsolved by {} ({how})",
+        plan.convexified.words(),
+        compiler::check::method_words(analysis.choice.method),
+    )
 }
 
 pub fn definition(
