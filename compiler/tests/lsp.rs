@@ -745,10 +745,11 @@ fn completion_of_units_and_setting_keys() {
     assert!(names.contains(&"r0".to_string()), "{names:?}");
     assert!(!names.contains(&"kg".to_string()), "{names:?}");
 
-    // Keys: the horizon's (docs/language.md, `horizon`), also while the line does not parse.
+    // Keys: the horizon's (docs/language.md, `horizon`), also while the line does not parse,
+    // but those already written in the block (`step`, `time`, below the cursor).
     let horizon = nth_offset(&text, "        no\n", 0) + "        no".len();
     let keys = complete(horizon);
-    assert_eq!(sorted(&keys), ["method", "nodes", "step", "time"], "{keys}");
+    assert_eq!(sorted(&keys), ["method", "nodes"], "{keys}");
     assert_eq!(keys[0]["detail"], "horizon setting");
     let successive = nth_offset(&text, "convexify successive {\n        ", 0)
         + "convexify successive {\n        ".len();
@@ -758,13 +759,8 @@ fn completion_of_units_and_setting_keys() {
     );
     let solver = nth_offset(&text, "        tol\n", 0) + "        tol".len();
     let keys = sorted(&complete(solver));
-    for key in [
-        "max_iter",
-        "time_limit",
-        "tol_gap_abs",
-        "tol_feas",
-        "verbose",
-    ] {
+    assert!(!keys.contains(&"max_iter".to_string()), "written: {keys:?}");
+    for key in ["time_limit", "tol_gap_abs", "tol_feas", "verbose"] {
         assert!(keys.contains(&key.to_string()), "{key} in {keys:?}");
     }
     assert!(!keys.contains(&"step".to_string()), "{keys:?}");
@@ -1169,5 +1165,45 @@ fn hover_on_a_constraint_shows_curvature_and_convexification() {
         "altitude(T) >".len(),
     );
     assert!(pointing.contains("**constraint**: affine"), "{pointing}");
+    assert_eq!(c.stop(), 0);
+}
+
+/// Inside `model name(`: the model's declared params with their types and units (prelude,
+/// LANGUAGE.md §4), but those already written in the call, before or after the cursor.
+#[test]
+fn completion_of_model_params() {
+    let path = workspace().join("missions/quickstart.descent");
+    let original = std::fs::read_to_string(&path).expect("quickstart");
+    let call = "model point_mass(g = Mars.gravity, alpha = Lander.alpha)";
+    assert!(original.contains(call));
+    let text = original.replacen(call, "model point_mass(g = Mars.gravity, )", 1)
+        + "\nmission Other {\n    model rigid_body(\n        J = [[1, 0, 0], [0, 1, 0], [0, 0, 1]] kg*m^2,\n    ";
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    let mut complete = |offset: usize| -> Value {
+        let r = c.request(
+            "textDocument/completion",
+            json!({ "textDocument": { "uri": quick }, "position": position(&text, offset) }),
+        );
+        r["result"].clone()
+    };
+    let after_comma = nth_offset(&text, "Mars.gravity, )", 0) + "Mars.gravity, ".len();
+    let items = complete(after_comma);
+    assert_eq!(labels(&items), ["alpha"], "{items}");
+    assert_eq!(items[0]["detail"], "param scalar[s/m]", "{items}");
+    // Right after the `(`: `g` is written after the cursor.
+    let open = nth_offset(&text, "point_mass(", 0) + "point_mass(".len();
+    assert_eq!(labels(&complete(open)), ["alpha"]);
+    // A call over several lines, unclosed at the end of the file.
+    let mut rigid = labels(&complete(text.len()));
+    rigid.sort();
+    assert_eq!(rigid, ["alpha", "g", "r_T"], "J is written");
+    // A value, not a param's place: names in scope.
+    let value = nth_offset(&text, "g = Mars.gravity", 0) + "g = ".len();
+    let names = labels(&complete(value));
+    assert!(names.contains(&"Mars".to_string()), "{names:?}");
+    assert!(!names.contains(&"r_T".to_string()), "{names:?}");
     assert_eq!(c.stop(), 0);
 }

@@ -224,14 +224,19 @@ impl<'a> FileAnalysis<'a> {
                 })
                 .collect();
         }
-        if let Some(block) = settings_block(&before[..word_start]) {
+        if let Some((model, open)) = model_call(&before[..word_start]) {
+            return self.model_params(model, &written_names(text, open, '(', ')', offset));
+        }
+        if let Some((block, open)) = settings_block(&before[..word_start]) {
             let keys = Index::setting_keys(block).unwrap_or_default();
             let detail = match block {
                 "successive" => "convexify successive setting".to_string(),
                 b => format!("{b} setting"),
             };
+            let written = written_names(text, open, '{', '}', offset);
             return keys
                 .into_iter()
+                .filter(|k| !written.iter().any(|w| w == k))
                 .map(|k| Completion {
                     label: k.to_string(),
                     kind: CompletionKind::Key,
@@ -312,6 +317,41 @@ impl<'a> FileAnalysis<'a> {
             });
         }
         out
+    }
+
+    /// The params of the model `name` in scope, with their types and units, but those in
+    /// `written`.
+    fn model_params(&self, name: &str, written: &[String]) -> Vec<Completion> {
+        let index = &self.result.index;
+        let Some(item) = index
+            .lookup(self.file, name)
+            .and_then(|s| item_ast(index, s))
+        else {
+            return Vec::new();
+        };
+        let ItemKind::Model { stmts, .. } = kind_of(&item.kind) else {
+            return Vec::new();
+        };
+        stmts
+            .iter()
+            .filter_map(|st| match &st.kind {
+                ModelStmtKind::Param { name, ty, default } => {
+                    if written.contains(&name.name) {
+                        return None;
+                    }
+                    let mut detail = format!("param {}", type_text(ty));
+                    if let Some(d) = default {
+                        detail.push_str(&format!(" = {}", dsl::format_expr(d)));
+                    }
+                    Some(Completion {
+                        label: name.name.clone(),
+                        kind: CompletionKind::Field,
+                        detail: Some(detail),
+                    })
+                }
+                _ => None,
+            })
+            .collect()
     }
 
     /// The locals of the item around `offset`.
@@ -427,36 +467,114 @@ fn strip_exponent(s: &str) -> &str {
 }
 
 /// The settings block whose key is being typed at the end of `before` (`"horizon"`,
-/// `"successive"` for `convexify successive`, `"solver"`): the word starts its line (or
-/// follows the block's `{`), and the innermost unclosed `{` before it ends that block's
-/// header. Read from the text, so that it works while the line does not parse yet.
-fn settings_block(before: &str) -> Option<&'static str> {
+/// `"successive"` for `convexify successive`, `"solver"`) and the offset of its `{`: the word
+/// starts its line (or follows the block's `{`), and the innermost unclosed `{` before it ends
+/// that block's header. Read from the text, so that it works while the line does not parse
+/// yet.
+fn settings_block(before: &str) -> Option<(&'static str, usize)> {
     let line = &before[before.rfind('\n').map_or(0, |i| i + 1)..];
     let prefix = line.trim();
     if !(prefix.is_empty() || prefix.ends_with('{')) {
         return None;
     }
+    let (i, header) = unclosed(before, '{', '}')?;
+    let header: Vec<&str> = header.split_whitespace().collect();
+    let block = match header.as_slice() {
+        [.., "horizon"] => "horizon",
+        [.., "convexify", "successive"] => "successive",
+        [.., "solver"] => "solver",
+        _ => return None,
+    };
+    Some((block, i))
+}
+
+/// The model whose params are being written at the end of `before` (`model point_mass(g = …,
+/// |`) and the offset of its `(`: the innermost unclosed `(` follows `model name` at the start
+/// of its line, and the word starts an argument (right after the `(` or a `,`).
+fn model_call(before: &str) -> Option<(&str, usize)> {
+    if !(before.trim_end().ends_with('(') || before.trim_end().ends_with(',')) {
+        return None;
+    }
+    let (i, header) = unclosed(before, '(', ')')?;
+    match header.split_whitespace().collect::<Vec<_>>().as_slice() {
+        ["model", name] => Some((name, i)),
+        _ => None,
+    }
+}
+
+/// The innermost unclosed `open` of `before` (comments skipped): its offset and the text of
+/// its line before it.
+fn unclosed(before: &str, open: char, close: char) -> Option<(usize, &str)> {
     let mut depth = 0usize;
-    for line in before.split('\n').rev() {
+    let mut line_end = before.len();
+    for line in before[..line_end].rsplit('\n') {
+        let line_start = line_end - line.len();
         let code = line.split("//").next().unwrap_or("");
         for (i, c) in code.char_indices().rev() {
-            match c {
-                '}' => depth += 1,
-                '{' if depth > 0 => depth -= 1,
-                '{' => {
-                    let header: Vec<&str> = code[..i].split_whitespace().collect();
-                    return match header.as_slice() {
-                        [.., "horizon"] => Some("horizon"),
-                        [.., "convexify", "successive"] => Some("successive"),
-                        [.., "solver"] => Some("solver"),
-                        _ => None,
-                    };
-                }
-                _ => {}
+            if c == close {
+                depth += 1;
+            } else if c == open && depth > 0 {
+                depth -= 1;
+            } else if c == open {
+                return Some((line_start + i, &code[..i]));
             }
         }
+        line_end = line_start.saturating_sub(1);
     }
     None
+}
+
+/// The names already given a value (`name =`) at the top level of the bracket opened at
+/// `open` of `text` (up to its closing bracket or the end), but the word being typed at
+/// `cursor`: the keys of a settings block or the params of a model call written so far,
+/// before or after the cursor.
+fn written_names(text: &str, open: usize, lo: char, hi: char, cursor: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut depth = 0usize;
+    let mut name: Option<(usize, usize)> = None; // the last name at depth 1 and its start
+    let body = text.get(open..).unwrap_or("");
+    let mut chars = body.char_indices().peekable();
+    while let Some((i, c)) = chars.next() {
+        if c == '/' && chars.peek().is_some_and(|(_, n)| *n == '/') {
+            while chars.peek().is_some_and(|(_, n)| *n != '\n') {
+                chars.next();
+            }
+            continue;
+        }
+        if c == lo || c == '(' || c == '[' || c == '{' {
+            depth += 1;
+        } else if c == hi || c == ')' || c == ']' || c == '}' {
+            depth = depth.saturating_sub(1);
+            if depth == 0 {
+                break;
+            }
+        } else if depth == 1 && is_name_char(c) {
+            let start = i;
+            let mut end = i + c.len_utf8();
+            while let Some((j, n)) = chars.peek().copied() {
+                if !is_name_char(n) {
+                    break;
+                }
+                end = j + n.len_utf8();
+                chars.next();
+            }
+            name = Some((start, end));
+            continue;
+        } else if depth == 1 && c == '=' {
+            let is_comparison = chars.peek().is_some_and(|(_, n)| *n == '=');
+            if let Some((s, e)) = name.take() {
+                let typed = open + s < cursor && cursor <= open + e;
+                if !is_comparison && !typed {
+                    out.push(body[s..e].to_string());
+                }
+            }
+            continue;
+        }
+        if !c.is_whitespace() {
+            name = None;
+        }
+    }
+    out
 }
 
 fn is_name_char(c: char) -> bool {
