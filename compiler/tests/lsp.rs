@@ -649,7 +649,9 @@ fn references_across_imports_fields_and_locals() {
     assert_eq!(found, expected);
 
     // A mission input: its definition and its one use (`r = r0`); `r` itself, a state of the
-    // prelude's `point_mass`, is found at its uses in the mission, never inside the prelude.
+    // prelude's `point_mass`, is found at its uses in the mission and in the prelude's
+    // read-only copy at its definition and its `der r` (the prelude's other `r`s are
+    // `rigid_body`'s and a `def` parameter's).
     let quick = workspace().join("missions/quickstart.descent");
     let qtext = std::fs::read_to_string(&quick).expect("quickstart");
     c.open(&uri(&quick), &qtext);
@@ -662,8 +664,27 @@ fn references_across_imports_fields_and_locals() {
     assert_eq!(found, expected);
     let r_use = nth_offset(&qtext, "r = r0", 0);
     let found = locations(&references(&mut c, &quick, &qtext, r_use, true));
+    let (in_prelude, found): (Vec<_>, Vec<_>) = found.into_iter().partition(|l| l.0 != uri(&quick));
+    let prelude =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/prelude.descent"))
+            .expect("prelude");
+    let at = |needle: &str, into: usize| {
+        let o = nth_offset(&prelude, needle, 0) + into;
+        (position(&prelude, o), position(&prelude, o + 1))
+    };
+    let in_prelude: Vec<(Value, Value)> = in_prelude
+        .into_iter()
+        .map(|l| {
+            assert!(l.0.ends_with("/prelude.descent"), "{l:?}");
+            (l.1, l.2)
+        })
+        .collect();
+    assert_eq!(
+        in_prelude,
+        [at("state r: vec3[m]", 6), at("der r = v", 4)],
+        "in the prelude"
+    );
     assert!(!found.is_empty());
-    assert!(found.iter().all(|l| l.0 == uri(&quick)), "{found:?}");
     assert!(
         found.contains(&(
             uri(&quick),
@@ -811,6 +832,10 @@ fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
         .env("DESCENT_BIN", env!("CARGO_BIN_EXE_descent"))
         .env("DESCENT_FILE", &file)
         .env("DESCENT_OUT", &out)
+        .env(
+            "DESCENT_FIG7",
+            workspace().join("missions/acikmese2007_fig7.descent"),
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .spawn()
@@ -847,6 +872,96 @@ fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
         hover.len() == 1 && hover[0].contains("thrust_max: scalar [N] = 13258.2 N"),
         "{results}"
     );
+    // Go to definition on a prelude `def`: its read-only copy, at the definition.
+    assert_eq!(get("prelude_file"), ["prelude.descent"], "{results}");
+    let line = get("prelude_line");
+    assert!(
+        line.len() == 1 && line[0].starts_with("def glide_slope("),
+        "{results}"
+    );
+    assert_eq!(get("prelude_readonly"), ["true"], "{results}");
+    // Go to definition on `MSL` in Fig. 7: missions/lib/mars.descent, at `vehicle MSL`.
+    let mars = workspace().join("missions/lib/mars.descent");
+    assert_eq!(
+        get("msl_file"),
+        [mars.to_str().expect("UTF-8")],
+        "{results}"
+    );
+    let line = get("msl_line");
+    assert!(
+        line.len() == 1 && line[0].starts_with("vehicle MSL"),
+        "{results}"
+    );
+}
+
+/// Definition on a prelude name opens its read-only copy (a `file:` in the temporary
+/// directory), whose text is the prelude's (`descent prelude`, read here from the source);
+/// opened, the copy has no diagnostics (its items are the prelude's, not redefinitions) and
+/// its names hover.
+#[test]
+fn definition_on_a_prelude_name_opens_a_read_only_copy() {
+    let path = workspace().join("missions/quickstart.descent");
+    let text = std::fs::read_to_string(&path).expect("quickstart");
+    let prelude_text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/prelude.descent"))
+            .expect("prelude");
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    let mut definition = |needle: &str, into: usize| -> Value {
+        let at = nth_offset(&text, needle, 0) + into;
+        let r = c.request(
+            "textDocument/definition",
+            json!({ "textDocument": { "uri": quick }, "position": position(&text, at) }),
+        );
+        r["result"].clone()
+    };
+    let glide = definition("glide_slope(r, 4 deg)", 3);
+    let model = definition("model point_mass(", "model po".len());
+    let copy_uri = glide["uri"].as_str().expect("a location").to_string();
+    assert!(copy_uri.ends_with("/prelude.descent"), "{glide}");
+    assert_eq!(model["uri"], copy_uri, "{model}");
+    let copy = PathBuf::from(copy_uri.strip_prefix("file://").expect("a file: URI"));
+    assert_eq!(
+        std::fs::read_to_string(&copy).expect("the copy"),
+        prelude_text
+    );
+    assert!(
+        std::fs::metadata(&copy)
+            .expect("metadata")
+            .permissions()
+            .readonly(),
+        "the copy is read-only"
+    );
+    let def = nth_offset(&prelude_text, "def glide_slope", 0) + "def ".len();
+    assert_eq!(glide["range"]["start"], position(&prelude_text, def));
+    let m = nth_offset(&prelude_text, "model point_mass", 0) + "model ".len();
+    assert_eq!(model["range"]["start"], position(&prelude_text, m));
+
+    // The client opens it: no diagnostics, and hover and definition work inside it.
+    c.open(&copy_uri, &prelude_text);
+    assert_eq!(c.diagnostics(&copy_uri), Vec::<Value>::new());
+    let use_of_a = nth_offset(&prelude_text, "der v = a", 0) + "der v = ".len();
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": copy_uri }, "position": position(&prelude_text, use_of_a) }),
+    );
+    let shown = hover["result"]["contents"]["value"]
+        .as_str()
+        .expect("hover");
+    assert!(shown.contains("let a"), "{shown}");
+    let inner = c.request(
+        "textDocument/definition",
+        json!({ "textDocument": { "uri": copy_uri }, "position": position(&prelude_text, use_of_a) }),
+    );
+    let let_a = nth_offset(&prelude_text, "let a = T / m + g", 0) + "let ".len();
+    assert_eq!(inner["result"]["uri"], copy_uri, "{inner}");
+    assert_eq!(
+        inner["result"]["range"]["start"],
+        position(&prelude_text, let_a)
+    );
+    assert_eq!(c.stop(), 0);
 }
 
 /// The semantic tokens of an open document, decoded from the protocol's relative encoding

@@ -15,6 +15,7 @@
 //! and a handler that panics anyway an `InternalError`.
 
 mod analysis;
+mod prelude;
 mod protocol;
 mod text;
 mod tokens;

@@ -56,8 +56,11 @@ fn doc<'d>(docs: &'d BTreeMap<String, Document>, uri: &lsp::Uri) -> Result<&'d D
         .ok_or_else(|| format!("`{}` is not open", uri.as_str()))
 }
 
-/// The file of the check that is the document itself.
+/// The file of the check that is the document itself (the prelude for its read-only copy).
 fn root_file(doc: &Document) -> FileId {
+    if super::prelude::is_prelude(&doc.path) {
+        return FileId(0);
+    }
     doc.result
         .sources
         .files
@@ -69,13 +72,13 @@ fn root_file(doc: &Document) -> FileId {
 }
 
 /// The URI of a file of a check: the document's own for its root, `file:` for files on disk,
-/// `None` for the prelude.
+/// the read-only copy for the prelude ([`super::prelude`]).
 fn file_uri(doc: &Document, file: FileId) -> Option<lsp::Uri> {
     if file == root_file(doc) {
         return Some(doc.uri.clone());
     }
     if file.0 == 0 {
-        return None;
+        return path_to_uri(super::prelude::path()?);
     }
     path_to_uri(&doc.result.sources.files.get(file.0 as usize)?.path)
 }
@@ -85,10 +88,18 @@ fn range_in(result: &CheckResult, span: Span) -> Option<lsp::Range> {
     Some(LineIndex::new(&f.text).range(span.range()))
 }
 
-/// Every diagnostic of a document's check by the URI of its file (the prelude's left out).
+/// Every diagnostic of a document's check by the URI of its file (the prelude's left out, and
+/// all of them for the prelude's read-only copy: checked as a file of its own, each of its
+/// items would redefine the prelude's).
 pub fn diagnostics_by_file(doc: &Document) -> BTreeMap<String, Vec<lsp::Diagnostic>> {
     let mut out: BTreeMap<String, Vec<lsp::Diagnostic>> = BTreeMap::new();
+    if root_file(doc).0 == 0 {
+        return out;
+    }
     for d in &doc.result.diagnostics {
+        if d.primary.span.file.0 == 0 {
+            continue;
+        }
         let Some(uri) = file_uri(doc, d.primary.span.file) else {
             continue;
         };
@@ -227,7 +238,7 @@ pub fn definition(
         return Ok(None);
     };
     let (Some(uri), Some(range)) = (file_uri(d, span.file), range_in(&d.result, span)) else {
-        return Ok(None); // the prelude has no file to show
+        return Ok(None); // the prelude's copy could not be written
     };
     Ok(Some(lsp::GotoDefinitionResponse::Scalar(lsp::Location {
         uri,
@@ -236,8 +247,8 @@ pub fn definition(
 }
 
 /// Every use of the name at the position, in the document and the files it imports, with
-/// its definition when the client asks for it; uses inside the prelude are left out (it has
-/// no file to show).
+/// its definition when the client asks for it; uses inside the prelude are in its read-only
+/// copy.
 pub fn references(
     docs: &BTreeMap<String, Document>,
     p: lsp::ReferenceParams,

@@ -1,6 +1,7 @@
 -- Neovim's built-in LSP client (0.7+) against `descent lsp`, run headless by tests/lsp.rs.
 -- Environment: DESCENT_BIN (the binary), DESCENT_FILE (a copy of quickstart.descent),
--- DESCENT_OUT (where the results go, one `key<TAB>value` line each).
+-- DESCENT_OUT (where the results go, one `key<TAB>value` line each), DESCENT_FIG7
+-- (missions/acikmese2007_fig7.descent, opened as is, not changed).
 local bin, file, out_path = os.getenv('DESCENT_BIN'), os.getenv('DESCENT_FILE'), os.getenv('DESCENT_OUT')
 local lines = {}
 local function emit(key, value) table.insert(lines, key .. '\t' .. tostring(value):gsub('\n', '\\n')) end
@@ -64,5 +65,48 @@ local hover = vim.lsp.buf_request_sync(buf, 'textDocument/hover', {
 }, 10000)
 for _, r in pairs(hover or {}) do
   if r.result then emit('hover', r.result.contents.value) end
+end
+
+-- The definition of `glide_slope` (a prelude `def`): jump to it as `gd` would, in a
+-- buffer Neovim marks read-only.
+local function definition(b, line, character)
+  local r = vim.lsp.buf_request_sync(b, 'textDocument/definition', {
+    textDocument = { uri = vim.uri_from_bufnr(b) },
+    position = { line = line, character = character },
+  }, 10000)
+  for _, x in pairs(r or {}) do
+    if x.result then return x.result[1] or x.result end
+  end
+end
+text = vim.api.nvim_buf_get_lines(buf, 0, -1, false)
+for i, l in ipairs(text) do
+  local c = l:find('glide_slope(', 1, true)
+  if c then
+    local loc = definition(buf, i - 1, c)
+    if not loc then emit('error', 'no definition of glide_slope'); return finish() end
+    vim.lsp.util.jump_to_location(loc, 'utf-16')
+    local here = vim.api.nvim_get_current_line()
+    emit('prelude_file', vim.fn.fnamemodify(vim.api.nvim_buf_get_name(0), ':t'))
+    emit('prelude_line', here)
+    emit('prelude_readonly', tostring(vim.bo.readonly))
+    break
+  end
+end
+
+-- Definition of `MSL` in Fig. 7 lands in missions/lib/mars.descent.
+vim.cmd('edit ' .. os.getenv('DESCENT_FIG7'))
+local fig7 = vim.api.nvim_get_current_buf()
+vim.lsp.buf_attach_client(fig7, id)
+text = vim.api.nvim_buf_get_lines(fig7, 0, -1, false)
+for i, l in ipairs(text) do
+  local c = l:find('MSL.', 1, true)
+  if c then
+    local loc = definition(fig7, i - 1, c)
+    if not loc then emit('error', 'no definition of MSL'); return finish() end
+    vim.lsp.util.jump_to_location(loc, 'utf-16')
+    emit('msl_file', vim.api.nvim_buf_get_name(0))
+    emit('msl_line', vim.api.nvim_get_current_line())
+    break
+  end
 end
 finish()
