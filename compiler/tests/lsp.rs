@@ -1101,7 +1101,11 @@ mission Small { // 𝑥 then the model's names
     expect("norm", 0, "function", &["defaultLibrary"]);
     expect("T)", 0, "parameter", &[]); // a control
     expect("fuel", 0, "variable", &[]); // an output
-                                        // Nothing inside a comment is a name: `then` in the comment is no keyword.
+    expect("kg", 0, "unit", &[]); // after a literal
+    let per = at(nth_offset(text, "m/s^2", 0) + "m/".len()); // each symbol its own token
+    assert_eq!((per.2, per.3.as_str()), (1, "unit"), "{per:?}");
+    expect("initial", 0, "keyword", &[]); // `initial {`: a contextual keyword
+                                          // Nothing inside a comment is a name: `then` in the comment is no keyword.
     let then = at(nth_offset(text, "// 𝑥 then", 0));
     assert_eq!(then.3, "comment");
     assert_eq!(
