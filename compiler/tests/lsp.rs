@@ -1326,3 +1326,117 @@ fn completion_of_model_params() {
     assert!(!names.contains(&"r_T".to_string()), "{names:?}");
     assert_eq!(c.stop(), 0);
 }
+
+/// Bad input never stops the server: besides the malformed bodies, unknown methods and far
+/// positions of `an_editing_session_on_quickstart` and the file deleted while open of
+/// `definitions_and_diagnostics_across_imports`, a message without `Content-Length` (only it
+/// is lost), a body that is JSON but no message (an array: JSON-RPC batches are not LSP), bad
+/// notification params, changes and closes of documents that are not open, out-of-range
+/// positions and ranges on every position request, a position inside a surrogate pair, and a
+/// document that is no `file:`.
+#[test]
+fn bad_input_never_stops_the_server() {
+    let path = workspace().join("missions/quickstart.descent");
+    let text = std::fs::read_to_string(&path).expect("quickstart");
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    assert_eq!(c.diagnostics(&quick), Vec::<Value>::new());
+
+    // A header without `Content-Length`: an error for it, the next message is answered.
+    let lost = json!({ "jsonrpc": "2.0", "id": 77, "method": "shutdown" }).to_string();
+    c.stdin
+        .write_all(format!("X-Other: 1\r\n\r\n{lost}").as_bytes())
+        .expect("write");
+    let no_length = c.response(Value::Null);
+    assert_eq!(no_length["error"]["code"], -32700, "{no_length}");
+    let alive = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&text, 0) }),
+    );
+    assert!(alive.get("error").is_none(), "{alive}");
+    // JSON that is no message.
+    c.send_raw(b"[1, 2, 3]");
+    let batch = c.response(Value::Null);
+    assert_eq!(batch["error"]["code"], -32600, "{batch}");
+
+    // Notifications with bad params, for documents that are not open: logged, no answer.
+    c.notify("textDocument/didOpen", json!({ "textDocument": 3 }));
+    c.notify(
+        "textDocument/didChange",
+        json!({ "textDocument": { "uri": "file:///nowhere/a.descent", "version": 2 },
+                "contentChanges": [{ "text": "const a = 1 m\n" }] }),
+    );
+    let _ = c.diagnostics("file:///nowhere/a.descent");
+    c.notify(
+        "textDocument/didClose",
+        json!({ "textDocument": { "uri": "file:///nowhere/never-opened.descent" } }),
+    );
+    c.notify("textDocument/didChange", json!({ "contentChanges": "x" }));
+
+    // Out-of-range positions and ranges: a null result (or an empty list), never an error.
+    let far = json!({ "line": 100000, "character": 3 });
+    let at_far = json!({ "textDocument": { "uri": quick }, "position": far });
+    for method in [
+        "textDocument/hover",
+        "textDocument/definition",
+        "textDocument/completion",
+    ] {
+        let r = c.request(method, at_far.clone());
+        assert_eq!(r["result"], Value::Null, "{method}: {r}");
+    }
+    let r = c.request(
+        "textDocument/references",
+        json!({ "textDocument": { "uri": quick }, "position": far,
+                "context": { "includeDeclaration": true } }),
+    );
+    assert_eq!(r["result"], Value::Null, "{r}");
+    let r = c.request(
+        "textDocument/codeAction",
+        json!({ "textDocument": { "uri": quick },
+                "range": { "start": far, "end": { "line": 200000, "character": 0 } },
+                "context": { "diagnostics": [] } }),
+    );
+    assert_eq!(r["result"], Value::Null, "{r}");
+    // A negative line is no position at all: invalid params.
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": { "line": -1, "character": 0 } }),
+    );
+    assert_eq!(r["error"]["code"], -32602, "{r}");
+
+    // A position between the two UTF-16 units of `𝑥`, in a document that is no `file:`.
+    let untitled = "untitled:Untitled-1";
+    let odd = "/// 𝑥 marks the spot\nconst a = 1 m\nconst b = 2 * c\n";
+    c.open(untitled, odd);
+    let diags = c.diagnostics(untitled);
+    assert!(
+        diags.iter().any(|d| d["code"] == "E0202"),
+        "`c` is undefined: {diags:?}"
+    );
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": untitled }, "position": { "line": 0, "character": 5 } }),
+    );
+    assert!(r.get("error").is_none(), "{r}");
+    let tokens = c.request(
+        "textDocument/semanticTokens/full",
+        json!({ "textDocument": { "uri": untitled } }),
+    );
+    assert!(tokens["result"]["data"].is_array(), "{tokens}");
+
+    // Still answering.
+    let at = nth_offset(&text, "Lander.thrust_max", 0) + "Lander.".len() + 3;
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&text, at) }),
+    );
+    assert!(
+        hover["result"]["contents"]["value"]
+            .as_str()
+            .is_some_and(|v| v.contains("13258.2 N")),
+        "{hover}"
+    );
+    assert_eq!(c.stop(), 0);
+}

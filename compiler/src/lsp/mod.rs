@@ -152,12 +152,9 @@ impl<W: Write> Server<W> {
     fn handle(&mut self, incoming: Incoming) -> Option<u8> {
         let message = match incoming {
             Incoming::Message(m) => m,
-            Incoming::Malformed { reason, id } => {
+            Incoming::Malformed { reason, id, code } => {
                 log(&format!("malformed message: {reason}"));
-                let (code, id) = match id {
-                    Some(id) => (ErrorCode::InvalidRequest, id),
-                    None => (ErrorCode::ParseError, serde_json::Value::Null),
-                };
+                let id = id.unwrap_or(serde_json::Value::Null);
                 let reply = serde_json::json!({
                     "jsonrpc": "2.0",
                     "id": id,
@@ -324,8 +321,15 @@ impl<W: Write> Server<W> {
     }
 
     /// Stores a document's new text, then checks every open document again (one may import
-    /// another) and publishes their diagnostics.
+    /// another) and publishes their diagnostics. The previous check stays until the new one
+    /// replaces it (freed after publishing, in [`Server::recheck_all`]).
     fn set_text(&mut self, uri: Uri, text: String, version: i32) {
+        if let Some(doc) = self.docs.get_mut(uri.as_str()) {
+            doc.text = text;
+            doc.version = version;
+            self.recheck_all();
+            return;
+        }
         let path = text::uri_to_path(&uri)
             .map(|p| compiler::check::normalize(&p))
             .unwrap_or_else(|| PathBuf::from(uri.as_str()));
@@ -351,6 +355,7 @@ impl<W: Write> Server<W> {
 
     fn recheck_all(&mut self) {
         let keys: Vec<String> = self.docs.keys().cloned().collect();
+        let mut retired = Vec::with_capacity(keys.len());
         for key in &keys {
             let Some(doc) = self.docs.get(key) else {
                 continue;
@@ -359,13 +364,18 @@ impl<W: Write> Server<W> {
             // What `solve` would reject before solving (E04xx, E05xx), as `descent check` does.
             let analyses = compiler::check::analyze(&mut result);
             if let Some(doc) = self.docs.get_mut(key) {
-                doc.result = result;
+                let old = std::mem::replace(&mut doc.result, result);
                 doc.analyses = analyses;
+                retired.push(old);
             }
         }
         for key in &keys {
             self.publish_for(key);
         }
+        // Freeing the previous checks (every tree, item and expression of every file) costs a
+        // tenth of a re-check: done after the diagnostics are out, not before
+        // (docs/performance.md, "Language server").
+        drop(retired);
     }
 
     /// Publishes the diagnostics of one document's check: its own, and those of the files it

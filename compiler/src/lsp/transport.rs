@@ -6,7 +6,7 @@
 
 use std::io::{self, BufRead, Write};
 
-use lsp_server::Message;
+use lsp_server::{ErrorCode, Message};
 
 /// Largest message body read (64 MiB): a bigger `Content-Length` is refused, not allocated.
 const MAX_BODY: usize = 64 << 20;
@@ -19,6 +19,9 @@ pub enum Incoming {
     Malformed {
         reason: String,
         id: Option<serde_json::Value>,
+        /// `ParseError` for a frame or body that is not JSON, `InvalidRequest` for JSON that
+        /// is no message (JSON-RPC 2.0, §5.1).
+        code: ErrorCode,
     },
 }
 
@@ -28,19 +31,33 @@ pub fn read(r: &mut impl BufRead) -> io::Result<Option<Incoming>> {
     let mut length: Option<Result<usize, String>> = None;
     let mut line = String::new();
     let mut bad_header = None;
+    // Whether any header line was read (a block of headers without `Content-Length` is
+    // reported, not skipped).
+    let mut headers = false;
     loop {
         line.clear();
         if r.read_line(&mut line)? == 0 {
             return Ok(None);
         }
-        let header = line.trim_end_matches(['\r', '\n']);
+        let mut header = line.trim_end_matches(['\r', '\n']);
+        // Resynchronize after a message without a usable header: its body (read as a header
+        // line, for it ends with no newline) runs into the next message's `Content-Length`.
+        if let Some(at) = header
+            .to_ascii_lowercase()
+            .find("content-length:")
+            .filter(|at| *at > 0)
+        {
+            header = &header[at..];
+            bad_header = None;
+        }
         if header.is_empty() {
-            if length.is_none() && bad_header.is_none() {
+            if !headers {
                 // Blank lines between messages.
                 continue;
             }
             break;
         }
+        headers = true;
         match header.split_once(':') {
             Some((name, value)) if name.trim().eq_ignore_ascii_case("content-length") => {
                 length = Some(
@@ -73,7 +90,11 @@ pub fn read(r: &mut impl BufRead) -> io::Result<Option<Incoming>> {
 }
 
 fn malformed(reason: String) -> Incoming {
-    Incoming::Malformed { reason, id: None }
+    Incoming::Malformed {
+        reason,
+        id: None,
+        code: ErrorCode::ParseError,
+    }
 }
 
 /// A body as a message, or why it is not one.
@@ -90,6 +111,7 @@ fn parse(body: &[u8]) -> Incoming {
         return Incoming::Malformed {
             reason: "not a JSON-RPC message: no `method`, `result` or `error`".to_string(),
             id,
+            code: ErrorCode::InvalidRequest,
         };
     }
     match serde_json::from_value::<Message>(value) {
@@ -97,6 +119,7 @@ fn parse(body: &[u8]) -> Incoming {
         Err(e) => Incoming::Malformed {
             reason: format!("not a JSON-RPC message: {e}"),
             id,
+            code: ErrorCode::InvalidRequest,
         },
     }
 }
@@ -133,10 +156,10 @@ mod tests {
             got.push(m);
         }
         assert!(
-            matches!(&got[0], Incoming::Malformed { id: None, reason } if reason.starts_with("not JSON"))
+            matches!(&got[0], Incoming::Malformed { id: None, reason, code: ErrorCode::ParseError } if reason.starts_with("not JSON"))
         );
         assert!(
-            matches!(&got[1], Incoming::Malformed { id: Some(id), .. } if id == &serde_json::json!(7))
+            matches!(&got[1], Incoming::Malformed { id: Some(id), code: ErrorCode::InvalidRequest, .. } if id == &serde_json::json!(7))
         );
         assert!(
             matches!(&got[2], Incoming::Message(Message::Notification(n)) if n.method == "initialized")
@@ -150,5 +173,27 @@ mod tests {
             Incoming::Message(Message::Notification(_))
         ));
         assert_eq!(got.len(), 5);
+    }
+
+    #[test]
+    fn a_message_without_content_length_loses_only_itself() {
+        let good = r#"{"jsonrpc":"2.0","method":"initialized","params":{}}"#;
+        let text = format!("X-Other: 1\r\n\r\n{good}{}{}", frame(good), frame(good));
+        let mut r = io::Cursor::new(text.into_bytes());
+        let mut got = Vec::new();
+        while let Some(m) = read(&mut r).unwrap() {
+            got.push(m);
+        }
+        assert!(
+            matches!(&got[0], Incoming::Malformed { reason, .. } if reason.contains("no Content-Length")),
+            "{got:?}"
+        );
+        assert!(
+            got[1..]
+                .iter()
+                .all(|m| matches!(m, Incoming::Message(Message::Notification(_)))),
+            "{got:?}"
+        );
+        assert_eq!(got.len(), 3, "{got:?}");
     }
 }
