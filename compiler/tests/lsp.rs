@@ -649,7 +649,9 @@ fn references_across_imports_fields_and_locals() {
     assert_eq!(found, expected);
 
     // A mission input: its definition and its one use (`r = r0`); `r` itself, a state of the
-    // prelude's `point_mass`, is found at its uses in the mission, never inside the prelude.
+    // prelude's `point_mass`, is found at its uses in the mission and in the prelude's
+    // read-only copy at its definition and its `der r` (the prelude's other `r`s are
+    // `rigid_body`'s and a `def` parameter's).
     let quick = workspace().join("missions/quickstart.descent");
     let qtext = std::fs::read_to_string(&quick).expect("quickstart");
     c.open(&uri(&quick), &qtext);
@@ -662,8 +664,27 @@ fn references_across_imports_fields_and_locals() {
     assert_eq!(found, expected);
     let r_use = nth_offset(&qtext, "r = r0", 0);
     let found = locations(&references(&mut c, &quick, &qtext, r_use, true));
+    let (in_prelude, found): (Vec<_>, Vec<_>) = found.into_iter().partition(|l| l.0 != uri(&quick));
+    let prelude =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/prelude.descent"))
+            .expect("prelude");
+    let at = |needle: &str, into: usize| {
+        let o = nth_offset(&prelude, needle, 0) + into;
+        (position(&prelude, o), position(&prelude, o + 1))
+    };
+    let in_prelude: Vec<(Value, Value)> = in_prelude
+        .into_iter()
+        .map(|l| {
+            assert!(l.0.ends_with("/prelude.descent"), "{l:?}");
+            (l.1, l.2)
+        })
+        .collect();
+    assert_eq!(
+        in_prelude,
+        [at("state r: vec3[m]", 6), at("der r = v", 4)],
+        "in the prelude"
+    );
     assert!(!found.is_empty());
-    assert!(found.iter().all(|l| l.0 == uri(&quick)), "{found:?}");
     assert!(
         found.contains(&(
             uri(&quick),
@@ -745,10 +766,11 @@ fn completion_of_units_and_setting_keys() {
     assert!(names.contains(&"r0".to_string()), "{names:?}");
     assert!(!names.contains(&"kg".to_string()), "{names:?}");
 
-    // Keys: the horizon's (docs/language.md, `horizon`), also while the line does not parse.
+    // Keys: the horizon's (docs/language.md, `horizon`), also while the line does not parse,
+    // but those already written in the block (`step`, `time`, below the cursor).
     let horizon = nth_offset(&text, "        no\n", 0) + "        no".len();
     let keys = complete(horizon);
-    assert_eq!(sorted(&keys), ["method", "nodes", "step", "time"], "{keys}");
+    assert_eq!(sorted(&keys), ["method", "nodes"], "{keys}");
     assert_eq!(keys[0]["detail"], "horizon setting");
     let successive = nth_offset(&text, "convexify successive {\n        ", 0)
         + "convexify successive {\n        ".len();
@@ -758,13 +780,8 @@ fn completion_of_units_and_setting_keys() {
     );
     let solver = nth_offset(&text, "        tol\n", 0) + "        tol".len();
     let keys = sorted(&complete(solver));
-    for key in [
-        "max_iter",
-        "time_limit",
-        "tol_gap_abs",
-        "tol_feas",
-        "verbose",
-    ] {
+    assert!(!keys.contains(&"max_iter".to_string()), "written: {keys:?}");
+    for key in ["time_limit", "tol_gap_abs", "tol_feas", "verbose"] {
         assert!(keys.contains(&key.to_string()), "{key} in {keys:?}");
     }
     assert!(!keys.contains(&"step".to_string()), "{keys:?}");
@@ -815,6 +832,10 @@ fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
         .env("DESCENT_BIN", env!("CARGO_BIN_EXE_descent"))
         .env("DESCENT_FILE", &file)
         .env("DESCENT_OUT", &out)
+        .env(
+            "DESCENT_FIG7",
+            workspace().join("missions/acikmese2007_fig7.descent"),
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .spawn()
@@ -851,6 +872,96 @@ fn neovim_headless_sees_diagnostics_a_quick_fix_and_a_hover() {
         hover.len() == 1 && hover[0].contains("thrust_max: scalar [N] = 13258.2 N"),
         "{results}"
     );
+    // Go to definition on a prelude `def`: its read-only copy, at the definition.
+    assert_eq!(get("prelude_file"), ["prelude.descent"], "{results}");
+    let line = get("prelude_line");
+    assert!(
+        line.len() == 1 && line[0].starts_with("def glide_slope("),
+        "{results}"
+    );
+    assert_eq!(get("prelude_readonly"), ["true"], "{results}");
+    // Go to definition on `MSL` in Fig. 7: missions/lib/mars.descent, at `vehicle MSL`.
+    let mars = workspace().join("missions/lib/mars.descent");
+    assert_eq!(
+        get("msl_file"),
+        [mars.to_str().expect("UTF-8")],
+        "{results}"
+    );
+    let line = get("msl_line");
+    assert!(
+        line.len() == 1 && line[0].starts_with("vehicle MSL"),
+        "{results}"
+    );
+}
+
+/// Definition on a prelude name opens its read-only copy (a `file:` in the temporary
+/// directory), whose text is the prelude's (`descent prelude`, read here from the source);
+/// opened, the copy has no diagnostics (its items are the prelude's, not redefinitions) and
+/// its names hover.
+#[test]
+fn definition_on_a_prelude_name_opens_a_read_only_copy() {
+    let path = workspace().join("missions/quickstart.descent");
+    let text = std::fs::read_to_string(&path).expect("quickstart");
+    let prelude_text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/prelude.descent"))
+            .expect("prelude");
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    let mut definition = |needle: &str, into: usize| -> Value {
+        let at = nth_offset(&text, needle, 0) + into;
+        let r = c.request(
+            "textDocument/definition",
+            json!({ "textDocument": { "uri": quick }, "position": position(&text, at) }),
+        );
+        r["result"].clone()
+    };
+    let glide = definition("glide_slope(r, 4 deg)", 3);
+    let model = definition("model point_mass(", "model po".len());
+    let copy_uri = glide["uri"].as_str().expect("a location").to_string();
+    assert!(copy_uri.ends_with("/prelude.descent"), "{glide}");
+    assert_eq!(model["uri"], copy_uri, "{model}");
+    let copy = PathBuf::from(copy_uri.strip_prefix("file://").expect("a file: URI"));
+    assert_eq!(
+        std::fs::read_to_string(&copy).expect("the copy"),
+        prelude_text
+    );
+    assert!(
+        std::fs::metadata(&copy)
+            .expect("metadata")
+            .permissions()
+            .readonly(),
+        "the copy is read-only"
+    );
+    let def = nth_offset(&prelude_text, "def glide_slope", 0) + "def ".len();
+    assert_eq!(glide["range"]["start"], position(&prelude_text, def));
+    let m = nth_offset(&prelude_text, "model point_mass", 0) + "model ".len();
+    assert_eq!(model["range"]["start"], position(&prelude_text, m));
+
+    // The client opens it: no diagnostics, and hover and definition work inside it.
+    c.open(&copy_uri, &prelude_text);
+    assert_eq!(c.diagnostics(&copy_uri), Vec::<Value>::new());
+    let use_of_a = nth_offset(&prelude_text, "der v = a", 0) + "der v = ".len();
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": copy_uri }, "position": position(&prelude_text, use_of_a) }),
+    );
+    let shown = hover["result"]["contents"]["value"]
+        .as_str()
+        .expect("hover");
+    assert!(shown.contains("let a"), "{shown}");
+    let inner = c.request(
+        "textDocument/definition",
+        json!({ "textDocument": { "uri": copy_uri }, "position": position(&prelude_text, use_of_a) }),
+    );
+    let let_a = nth_offset(&prelude_text, "let a = T / m + g", 0) + "let ".len();
+    assert_eq!(inner["result"]["uri"], copy_uri, "{inner}");
+    assert_eq!(
+        inner["result"]["range"]["start"],
+        position(&prelude_text, let_a)
+    );
+    assert_eq!(c.stop(), 0);
 }
 
 /// The semantic tokens of an open document, decoded from the protocol's relative encoding
@@ -990,7 +1101,11 @@ mission Small { // 𝑥 then the model's names
     expect("norm", 0, "function", &["defaultLibrary"]);
     expect("T)", 0, "parameter", &[]); // a control
     expect("fuel", 0, "variable", &[]); // an output
-                                        // Nothing inside a comment is a name: `then` in the comment is no keyword.
+    expect("kg", 0, "unit", &[]); // after a literal
+    let per = at(nth_offset(text, "m/s^2", 0) + "m/".len()); // each symbol its own token
+    assert_eq!((per.2, per.3.as_str()), (1, "unit"), "{per:?}");
+    expect("initial", 0, "keyword", &[]); // `initial {`: a contextual keyword
+                                          // Nothing inside a comment is a name: `then` in the comment is no keyword.
     let then = at(nth_offset(text, "// 𝑥 then", 0));
     assert_eq!(then.3, "comment");
     assert_eq!(
@@ -1049,5 +1164,279 @@ body Mars {
     assert_eq!(find("1505").as_deref(), Some("number"));
     assert_eq!(find("Mars").as_deref(), Some("type"), "{tokens:?}");
     assert_eq!(find("gravity").as_deref(), Some("property"), "{tokens:?}");
+    assert_eq!(c.stop(), 0);
+}
+
+/// The hover text at `needle` #0 (+ `into` bytes) of an open document.
+fn hover_text(c: &mut Client, uri: &str, text: &str, needle: &str, into: usize) -> String {
+    let at = nth_offset(text, needle, 0) + into;
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": uri }, "position": position(text, at) }),
+    );
+    r["result"]["contents"]["value"]
+        .as_str()
+        .unwrap_or_else(|| panic!("a hover at `{needle}`: {r}"))
+        .to_string()
+}
+
+/// Hover on a constraint shows its curvature and what the convexification makes of it, as the
+/// check's analysis decided. Expected by hand from the papers: under lossless (Açıkmeşe &
+/// Ploen 2007) `norm(T) in ρ1 .. ρ2` is nonconvex (its lower bound) and becomes the relaxed
+/// thrust bound, the glide slope is a second-order cone, a final mass bound a bound on
+/// z = ln m; under successive (Szmuk 2016) `norm(T) <= Gamma` is a cone kept exactly and the
+/// pointing bound `altitude(T) >= cos(15°) Γ` is affine.
+#[test]
+fn hover_on_a_constraint_shows_curvature_and_convexification() {
+    let quick_path = workspace().join("missions/quickstart.descent");
+    let quick_text = std::fs::read_to_string(&quick_path).expect("quickstart");
+    let quick = uri(&quick_path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &quick_text);
+    assert_eq!(c.diagnostics(&quick), Vec::<Value>::new());
+
+    // On the comparison's `in` (no name there): the constraint alone.
+    let thrust = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "norm(T) in Lander",
+        "norm(T) i".len(),
+    );
+    assert!(thrust.starts_with("**constraint**: nonconvex"), "{thrust}");
+    assert!(
+        thrust.contains("a convex expression bounded from below"),
+        "{thrust}"
+    );
+    assert!(thrust.contains("lossless bound"), "{thrust}");
+    assert!(thrust.contains("ρ1·e^(−z) ≤ σ ≤ ρ2·e^(−z)"), "{thrust}");
+    assert!(
+        thrust.contains("lossless convexification (as the file says)"),
+        "{thrust}"
+    );
+    // On a name inside it: the name's hover, then the constraint's.
+    let on_name = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "norm(T) in Lander",
+        "norm(".len(),
+    );
+    assert!(on_name.contains("control T: vec3[N]"), "{on_name}");
+    assert!(
+        on_name.contains("**convexified**: lossless bound"),
+        "{on_name}"
+    );
+    // A prelude `def` call: the call site is the constraint.
+    let glide = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "glide_slope(r, 4 deg)",
+        "glide_slope(r, 4 d".len(),
+    );
+    assert!(glide.contains("**constraint**: convex"), "{glide}");
+    assert!(glide.contains("kept as a cone"), "{glide}");
+    let mass = hover_text(
+        &mut c,
+        &quick,
+        &quick_text,
+        "m >= Lander.dry_mass",
+        "m >".len(),
+    );
+    assert!(mass.contains("**constraint**: affine"), "{mass}");
+    assert!(mass.contains("bound on z = ln m"), "{mass}");
+    // Outside every constraint and name: nothing.
+    let blank = nth_offset(&quick_text, "    subject to {", 0) + 1;
+    let none = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&quick_text, blank) }),
+    );
+    assert_eq!(none["result"], Value::Null, "{none}");
+
+    let drag_path = workspace().join("missions/szmuk2016_drag.descent");
+    let drag_text = std::fs::read_to_string(&drag_path).expect("drag");
+    let drag = uri(&drag_path);
+    c.open(&drag, &drag_text);
+    assert_eq!(c.diagnostics(&drag), Vec::<Value>::new());
+    let cone = hover_text(
+        &mut c,
+        &drag,
+        &drag_text,
+        "norm(T) <= Gamma",
+        "norm(T) <".len(),
+    );
+    assert!(cone.contains("**constraint**: convex"), "{cone}");
+    assert!(
+        cone.contains("kept as a cone (exact at every iterate)"),
+        "{cone}"
+    );
+    assert!(
+        cone.contains("successive convexification (as the file says)"),
+        "{cone}"
+    );
+    let pointing = hover_text(
+        &mut c,
+        &drag,
+        &drag_text,
+        "altitude(T) >= cos",
+        "altitude(T) >".len(),
+    );
+    assert!(pointing.contains("**constraint**: affine"), "{pointing}");
+    assert_eq!(c.stop(), 0);
+}
+
+/// Inside `model name(`: the model's declared params with their types and units (prelude,
+/// LANGUAGE.md §4), but those already written in the call, before or after the cursor.
+#[test]
+fn completion_of_model_params() {
+    let path = workspace().join("missions/quickstart.descent");
+    let original = std::fs::read_to_string(&path).expect("quickstart");
+    let call = "model point_mass(g = Mars.gravity, alpha = Lander.alpha)";
+    assert!(original.contains(call));
+    let text = original.replacen(call, "model point_mass(g = Mars.gravity, )", 1)
+        + "\nmission Other {\n    model rigid_body(\n        J = [[1, 0, 0], [0, 1, 0], [0, 0, 1]] kg*m^2,\n    ";
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    let mut complete = |offset: usize| -> Value {
+        let r = c.request(
+            "textDocument/completion",
+            json!({ "textDocument": { "uri": quick }, "position": position(&text, offset) }),
+        );
+        r["result"].clone()
+    };
+    let after_comma = nth_offset(&text, "Mars.gravity, )", 0) + "Mars.gravity, ".len();
+    let items = complete(after_comma);
+    assert_eq!(labels(&items), ["alpha"], "{items}");
+    assert_eq!(items[0]["detail"], "param scalar[s/m]", "{items}");
+    // Right after the `(`: `g` is written after the cursor.
+    let open = nth_offset(&text, "point_mass(", 0) + "point_mass(".len();
+    assert_eq!(labels(&complete(open)), ["alpha"]);
+    // A call over several lines, unclosed at the end of the file.
+    let mut rigid = labels(&complete(text.len()));
+    rigid.sort();
+    assert_eq!(rigid, ["alpha", "g", "r_T"], "J is written");
+    // A value, not a param's place: names in scope.
+    let value = nth_offset(&text, "g = Mars.gravity", 0) + "g = ".len();
+    let names = labels(&complete(value));
+    assert!(names.contains(&"Mars".to_string()), "{names:?}");
+    assert!(!names.contains(&"r_T".to_string()), "{names:?}");
+    assert_eq!(c.stop(), 0);
+}
+
+/// Bad input never stops the server: besides the malformed bodies, unknown methods and far
+/// positions of `an_editing_session_on_quickstart` and the file deleted while open of
+/// `definitions_and_diagnostics_across_imports`, a message without `Content-Length` (only it
+/// is lost), a body that is JSON but no message (an array: JSON-RPC batches are not LSP), bad
+/// notification params, changes and closes of documents that are not open, out-of-range
+/// positions and ranges on every position request, a position inside a surrogate pair, and a
+/// document that is no `file:`.
+#[test]
+fn bad_input_never_stops_the_server() {
+    let path = workspace().join("missions/quickstart.descent");
+    let text = std::fs::read_to_string(&path).expect("quickstart");
+    let quick = uri(&path);
+    let mut c = Client::start();
+    c.initialize();
+    c.open(&quick, &text);
+    assert_eq!(c.diagnostics(&quick), Vec::<Value>::new());
+
+    // A header without `Content-Length`: an error for it, the next message is answered.
+    let lost = json!({ "jsonrpc": "2.0", "id": 77, "method": "shutdown" }).to_string();
+    c.stdin
+        .write_all(format!("X-Other: 1\r\n\r\n{lost}").as_bytes())
+        .expect("write");
+    let no_length = c.response(Value::Null);
+    assert_eq!(no_length["error"]["code"], -32700, "{no_length}");
+    let alive = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&text, 0) }),
+    );
+    assert!(alive.get("error").is_none(), "{alive}");
+    // JSON that is no message.
+    c.send_raw(b"[1, 2, 3]");
+    let batch = c.response(Value::Null);
+    assert_eq!(batch["error"]["code"], -32600, "{batch}");
+
+    // Notifications with bad params, for documents that are not open: logged, no answer.
+    c.notify("textDocument/didOpen", json!({ "textDocument": 3 }));
+    c.notify(
+        "textDocument/didChange",
+        json!({ "textDocument": { "uri": "file:///nowhere/a.descent", "version": 2 },
+                "contentChanges": [{ "text": "const a = 1 m\n" }] }),
+    );
+    let _ = c.diagnostics("file:///nowhere/a.descent");
+    c.notify(
+        "textDocument/didClose",
+        json!({ "textDocument": { "uri": "file:///nowhere/never-opened.descent" } }),
+    );
+    c.notify("textDocument/didChange", json!({ "contentChanges": "x" }));
+
+    // Out-of-range positions and ranges: a null result (or an empty list), never an error.
+    let far = json!({ "line": 100000, "character": 3 });
+    let at_far = json!({ "textDocument": { "uri": quick }, "position": far });
+    for method in [
+        "textDocument/hover",
+        "textDocument/definition",
+        "textDocument/completion",
+    ] {
+        let r = c.request(method, at_far.clone());
+        assert_eq!(r["result"], Value::Null, "{method}: {r}");
+    }
+    let r = c.request(
+        "textDocument/references",
+        json!({ "textDocument": { "uri": quick }, "position": far,
+                "context": { "includeDeclaration": true } }),
+    );
+    assert_eq!(r["result"], Value::Null, "{r}");
+    let r = c.request(
+        "textDocument/codeAction",
+        json!({ "textDocument": { "uri": quick },
+                "range": { "start": far, "end": { "line": 200000, "character": 0 } },
+                "context": { "diagnostics": [] } }),
+    );
+    assert_eq!(r["result"], Value::Null, "{r}");
+    // A negative line is no position at all: invalid params.
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": { "line": -1, "character": 0 } }),
+    );
+    assert_eq!(r["error"]["code"], -32602, "{r}");
+
+    // A position between the two UTF-16 units of `𝑥`, in a document that is no `file:`.
+    let untitled = "untitled:Untitled-1";
+    let odd = "/// 𝑥 marks the spot\nconst a = 1 m\nconst b = 2 * c\n";
+    c.open(untitled, odd);
+    let diags = c.diagnostics(untitled);
+    assert!(
+        diags.iter().any(|d| d["code"] == "E0202"),
+        "`c` is undefined: {diags:?}"
+    );
+    let r = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": untitled }, "position": { "line": 0, "character": 5 } }),
+    );
+    assert!(r.get("error").is_none(), "{r}");
+    let tokens = c.request(
+        "textDocument/semanticTokens/full",
+        json!({ "textDocument": { "uri": untitled } }),
+    );
+    assert!(tokens["result"]["data"].is_array(), "{tokens}");
+
+    // Still answering.
+    let at = nth_offset(&text, "Lander.thrust_max", 0) + "Lander.".len() + 3;
+    let hover = c.request(
+        "textDocument/hover",
+        json!({ "textDocument": { "uri": quick }, "position": position(&text, at) }),
+    );
+    assert!(
+        hover["result"]["contents"]["value"]
+            .as_str()
+            .is_some_and(|v| v.contains("13258.2 N")),
+        "{hover}"
+    );
     assert_eq!(c.stop(), 0);
 }

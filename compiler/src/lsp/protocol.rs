@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use compiler::check::CheckResult;
+use compiler::check::{Analysis, CheckResult, ConstraintPlan};
 use dsl::{FileId, Severity, Span};
 use lsp_types as lsp;
 
@@ -56,8 +56,11 @@ fn doc<'d>(docs: &'d BTreeMap<String, Document>, uri: &lsp::Uri) -> Result<&'d D
         .ok_or_else(|| format!("`{}` is not open", uri.as_str()))
 }
 
-/// The file of the check that is the document itself.
+/// The file of the check that is the document itself (the prelude for its read-only copy).
 fn root_file(doc: &Document) -> FileId {
+    if super::prelude::is_prelude(&doc.path) {
+        return FileId(0);
+    }
     doc.result
         .sources
         .files
@@ -69,13 +72,13 @@ fn root_file(doc: &Document) -> FileId {
 }
 
 /// The URI of a file of a check: the document's own for its root, `file:` for files on disk,
-/// `None` for the prelude.
+/// the read-only copy for the prelude ([`super::prelude`]).
 fn file_uri(doc: &Document, file: FileId) -> Option<lsp::Uri> {
     if file == root_file(doc) {
         return Some(doc.uri.clone());
     }
     if file.0 == 0 {
-        return None;
+        return path_to_uri(super::prelude::path()?);
     }
     path_to_uri(&doc.result.sources.files.get(file.0 as usize)?.path)
 }
@@ -85,10 +88,18 @@ fn range_in(result: &CheckResult, span: Span) -> Option<lsp::Range> {
     Some(LineIndex::new(&f.text).range(span.range()))
 }
 
-/// Every diagnostic of a document's check by the URI of its file (the prelude's left out).
+/// Every diagnostic of a document's check by the URI of its file (the prelude's left out, and
+/// all of them for the prelude's read-only copy: checked as a file of its own, each of its
+/// items would redefine the prelude's).
 pub fn diagnostics_by_file(doc: &Document) -> BTreeMap<String, Vec<lsp::Diagnostic>> {
     let mut out: BTreeMap<String, Vec<lsp::Diagnostic>> = BTreeMap::new();
+    if root_file(doc).0 == 0 {
+        return out;
+    }
     for d in &doc.result.diagnostics {
+        if d.primary.span.file.0 == 0 {
+            continue;
+        }
         let Some(uri) = file_uri(doc, d.primary.span.file) else {
             continue;
         };
@@ -158,17 +169,60 @@ pub fn hover(
     let Some(offset) = offset else {
         return Ok(None);
     };
-    let a = FileAnalysis::new(&d.result, root_file(d));
-    let Some(r) = a.at(offset) else {
+    let root = root_file(d);
+    let a = FileAnalysis::new(&d.result, root);
+    let name = a.at(offset);
+    let constraint = constraint_at(d, root, offset);
+    let mut value = name.map(|r| a.hover(&r.target)).unwrap_or_default();
+    if let Some((plan, analysis)) = constraint {
+        if !value.is_empty() {
+            value.push_str("\n\n---\n\n");
+        }
+        value.push_str(&constraint_hover(plan, analysis));
+    }
+    let Some(span) = name.map(|r| r.span).or(constraint.map(|(p, _)| p.span)) else {
         return Ok(None);
     };
     Ok(Some(lsp::Hover {
         contents: lsp::HoverContents::Markup(lsp::MarkupContent {
             kind: lsp::MarkupKind::Markdown,
-            value: a.hover(&r.target),
+            value,
         }),
-        range: range_in(&d.result, r.span),
+        range: range_in(&d.result, span),
     }))
+}
+
+/// The innermost constraint of the document's missions around byte `offset`, with the
+/// analysis of its mission (from the last check: `check::analyze`).
+fn constraint_at(
+    d: &Document,
+    root: FileId,
+    offset: usize,
+) -> Option<(&ConstraintPlan, &Analysis)> {
+    let offset = offset as u32;
+    d.analyses
+        .iter()
+        .flat_map(|a| a.constraints.iter().map(move |c| (c, a)))
+        .filter(|(c, _)| c.span.file == root && c.span.start <= offset && offset <= c.span.end)
+        .min_by_key(|(c, _)| c.span.len())
+}
+
+/// A constraint's curvature, how it is convexified and by which method.
+fn constraint_hover(plan: &ConstraintPlan, analysis: &Analysis) -> String {
+    let curvature = match &plan.curvature {
+        Ok(c) => format!("{} (a convex set in the physical variables)", c.word()),
+        Err(why) => format!("nonconvex in the physical variables: {why}"),
+    };
+    let how = if analysis.choice.explicit {
+        "as the file says".to_string()
+    } else {
+        format!("`convexify auto`: {}", analysis.choice.reason)
+    };
+    format!(
+        "**constraint**: {curvature}\n\n**convexified**: {}\n\nsolved by {} ({how})",
+        plan.convexified.words(),
+        compiler::check::method_words(analysis.choice.method),
+    )
 }
 
 pub fn definition(
@@ -184,7 +238,7 @@ pub fn definition(
         return Ok(None);
     };
     let (Some(uri), Some(range)) = (file_uri(d, span.file), range_in(&d.result, span)) else {
-        return Ok(None); // the prelude has no file to show
+        return Ok(None); // the prelude's copy could not be written
     };
     Ok(Some(lsp::GotoDefinitionResponse::Scalar(lsp::Location {
         uri,
@@ -193,8 +247,8 @@ pub fn definition(
 }
 
 /// Every use of the name at the position, in the document and the files it imports, with
-/// its definition when the client asks for it; uses inside the prelude are left out (it has
-/// no file to show).
+/// its definition when the client asks for it; uses inside the prelude are in its read-only
+/// copy.
 pub fn references(
     docs: &BTreeMap<String, Document>,
     p: lsp::ReferenceParams,
