@@ -97,6 +97,10 @@ test('vsce packages the extension into a .vsix with the client and its dependenc
   const manifest = JSON.parse(await zipText(out, 'extension/package.json'));
   assert.equal(manifest.name, 'descent');
   assert.equal(manifest.contributes.languages[0].id, 'descent');
+  // `descent lsp` sends one custom semantic token type (compiler/src/lsp/tokens.rs): declared,
+  // with a TextMate scope so that themes without semantic colours still colour units.
+  assert.deepEqual(manifest.contributes.semanticTokenTypes.map((t) => t.id), ['unit']);
+  assert.deepEqual(manifest.contributes.semanticTokenScopes[0].scopes.unit, ['keyword.other.unit.descent']);
   const named = [manifest.main, manifest.contributes.languages[0].configuration, manifest.contributes.grammars[0].path];
   for (const file of named) {
     assert.ok(entries.includes(path.posix.join('extension', file)), `${file} (named by package.json) is not in the .vsix`);
