@@ -498,6 +498,7 @@ fn main() {
     let settings = FohSettings {
         hold: Hold::FirstOrder,
         substeps: 10,
+        ..FohSettings::default()
     };
     let dynamics = scratch_rt::SixDof::default();
     let mut disc = Discretizer::with_dynamics(dynamics, nodes, settings).expect("discretizer");
@@ -573,6 +574,7 @@ fn main() {
     let settings = FohSettings {
         hold: Hold::FirstOrder,
         substeps: 10,
+        ..FohSettings::default()
     };
     let mut disc = Discretizer::new(&prepared.dynamics, sub.nodes, settings).expect("discretizer");
     let mut expected = Vec::new();

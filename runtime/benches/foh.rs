@@ -121,7 +121,10 @@ fn bench(c: &mut Criterion) {
     let (x, u) = reference();
     let sigma = 3.0;
     for (name, hold) in [("foh", Hold::FirstOrder), ("zoh", Hold::ZeroOrder)] {
-        let settings = FohSettings { hold, substeps: 10 };
+        let settings = FohSettings {
+            hold,
+            ..FohSettings::default()
+        };
         let mut disc = Discretizer::new(&tape, NODES, settings).expect("discretizer");
         c.bench_function(&format!("rigid_body_14_states_K50_rk4x10_{name}"), |bn| {
             bn.iter(|| {

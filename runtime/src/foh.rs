@@ -23,6 +23,13 @@
 //!   `P(τ_k) = 0`: no matrix inverse per stage. State, Φ and the integrals share one RK4
 //!   integration, so the identity above holds to rounding at the reference (the defect of the
 //!   affine model vanishes there), and the matrices are the exact Jacobians of the RK4 map.
+//! - Stiff intervals (Titan's dense air damps the parafoil's body rates at up to −70 /s): each
+//!   interval is integrated with [`FohSettings::substeps`] RK4 steps and, to estimate the error,
+//!   with half as many; the Richardson estimate `‖Y_n − Y_{n/2}‖ / (2⁴ − 1)` (Hairer, Nørsett &
+//!   Wanner 1993, §II.4, step doubling) over the state and the sensitivities, entry by entry
+//!   against `tolerance · (1 + |y|)`, either accepts `Y_n` — bit for bit the fixed-step result —
+//!   or the count doubles (until [`FohSettings::max_substeps`], then [`FohError::Stiff`]). The
+//!   count is chosen per interval and per call ([`DiscreteDynamics::substeps`]).
 //! - Fixed final time: σ = tf is a constant; use `S_k σ + z_k` as the affine term
 //!   ([`DiscreteDynamics::affine_fixed_time`]).
 //!
@@ -43,12 +50,18 @@ pub enum Hold {
     ZeroOrder,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FohSettings {
     /// Default [`Hold::FirstOrder`].
     pub hold: Hold,
-    /// RK4 steps per interval. Default 10.
+    /// RK4 steps per interval when they meet `tolerance` (the fewest tried). Default 10.
     pub substeps: usize,
+    /// The most RK4 steps an interval may take (`substeps` doubled until the error estimate
+    /// is met). Default 2560 (`substeps` · 2⁸).
+    pub max_substeps: usize,
+    /// Error estimate per entry of the interval's end state and sensitivities, relative to
+    /// `1 + |value|`. Default 1e-6. `f64::INFINITY`: always `substeps` steps, no estimate.
+    pub tolerance: f64,
 }
 
 impl Default for FohSettings {
@@ -56,6 +69,8 @@ impl Default for FohSettings {
         FohSettings {
             hold: Hold::FirstOrder,
             substeps: 10,
+            max_substeps: 2560,
+            tolerance: 1e-6,
         }
     }
 }
@@ -64,7 +79,7 @@ impl Default for FohSettings {
 pub enum FohError {
     /// Fewer than two nodes.
     TooFewNodes(usize),
-    /// `substeps == 0`.
+    /// `substeps == 0` or `max_substeps < substeps`.
     NoSubsteps,
     /// A reference vector of the wrong length.
     Dimension {
@@ -72,16 +87,28 @@ pub enum FohError {
         expected: usize,
         got: usize,
     },
-    /// The integration produced NaN or ±∞ on this interval (e.g. the reference leaves the
-    /// model's domain: zero mass, ln of a negative number).
+    /// The integration produced NaN or ±∞ on this interval at every step count up to the
+    /// limit (e.g. the reference leaves the model's domain: zero mass, ln of a negative
+    /// number).
     NonFinite { interval: usize },
+    /// The interval's error estimate still exceeded the tolerance at `substeps` (the limit):
+    /// dynamics too stiff for the grid, or a trajectory far outside where the model is smooth.
+    Stiff {
+        interval: usize,
+        substeps: usize,
+        /// The last error estimate relative to the tolerance (> 1).
+        error_ratio: f64,
+    },
 }
 
 impl fmt::Display for FohError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             FohError::TooFewNodes(k) => write!(f, "discretization needs at least 2 nodes, got {k}"),
-            FohError::NoSubsteps => write!(f, "discretization needs at least one RK4 substep"),
+            FohError::NoSubsteps => write!(
+                f,
+                "discretization needs at least one RK4 substep, and max_substeps ≥ substeps"
+            ),
             FohError::Dimension {
                 what,
                 expected,
@@ -93,6 +120,17 @@ impl fmt::Display for FohError {
                     "discretization diverged (NaN or ∞) on interval {interval}"
                 )
             }
+            FohError::Stiff {
+                interval,
+                substeps,
+                error_ratio,
+            } => write!(
+                f,
+                "discretization of interval {interval} still misses its error tolerance by a \
+                 factor {error_ratio:.1e} at {substeps} RK4 substeps (the limit): the dynamics \
+                 are too stiff for the grid, or the trajectory leaves where the model is smooth \
+                 (more nodes help)"
+            ),
         }
     }
 }
@@ -112,6 +150,7 @@ pub struct DiscreteDynamics {
     s: Vec<f64>,
     z: Vec<f64>,
     x_next: Vec<f64>,
+    substeps: Vec<usize>,
 }
 
 impl DiscreteDynamics {
@@ -126,7 +165,13 @@ impl DiscreteDynamics {
             s: vec![0.0; intervals * n_x],
             z: vec![0.0; intervals * n_x],
             x_next: vec![0.0; intervals * n_x],
+            substeps: vec![0; intervals],
         }
+    }
+
+    /// The RK4 steps interval `k` took (the error estimate chooses them).
+    pub fn substeps(&self, k: usize) -> usize {
+        self.substeps[k]
     }
 
     pub fn n_x(&self) -> usize {
@@ -228,9 +273,15 @@ pub struct Discretizer<D = TapeDynamics> {
     f_values: Vec<f64>,
     /// Output of [`Discretizer::propagate`]: (K − 1)·n_x.
     propagated: Vec<f64>,
+    /// Per interval, the RK4 step count of the last [`Discretizer::discretize`] (0 before):
+    /// where propagations start, so that about the reference the propagation and the affine
+    /// model follow the same RK4 map, and where the next discretization starts looking.
+    floor: Vec<usize>,
     u: Vec<f64>,
     y: Vec<f64>,
     y_stage: Vec<f64>,
+    /// The interval's result at the previous (half) step count, for the error estimate.
+    y_coarse: Vec<f64>,
     k_stage: Vec<f64>,
     k_sum: Vec<f64>,
     result: DiscreteDynamics,
@@ -238,6 +289,7 @@ pub struct Discretizer<D = TapeDynamics> {
 
 /// Borrowed inputs of one interval's right-hand side.
 struct Interval<'a> {
+    index: usize,
     u_k: &'a [f64],
     u_next: &'a [f64],
     p: &'a [f64],
@@ -267,7 +319,7 @@ impl<D: Dynamics> Discretizer<D> {
         if nodes < 2 {
             return Err(FohError::TooFewNodes(nodes));
         }
-        if settings.substeps == 0 {
+        if settings.substeps == 0 || settings.max_substeps < settings.substeps {
             return Err(FohError::NoSubsteps);
         }
         let (n, m) = (dynamics.n_x(), dynamics.n_u());
@@ -302,9 +354,11 @@ impl<D: Dynamics> Discretizer<D> {
             f_values: vec![0.0; n],
             dynamics,
             propagated: vec![0.0; (nodes - 1) * n],
+            floor: vec![0; nodes - 1],
             u: vec![0.0; m],
             y: vec![0.0; len],
             y_stage: vec![0.0; len],
+            y_coarse: vec![0.0; len],
             k_stage: vec![0.0; len],
             k_sum: vec![0.0; len],
             result: DiscreteDynamics::new(n, m, nodes - 1),
@@ -329,7 +383,9 @@ impl<D: Dynamics> Discretizer<D> {
     }
 
     /// Propagates each interval nonlinearly from the node state `x_k` with the held controls
-    /// (same RK4 steps as [`Discretizer::discretize`], `f` only): row k of the result is the
+    /// (the same RK4 steps as [`Discretizer::discretize`], `f` only; per interval at least as
+    /// many as the last discretization took, more where the state's own error estimate asks
+    /// for them, so that at the reference `propagate` reproduces `x_next`): row k of the result is the
     /// state reached at node k + 1, so `result − x_{k+1}` is the dynamics defect of a candidate
     /// trajectory (the SCvx nonlinear cost). Allocation-free; about n_x + 1 times cheaper than
     /// `discretize`.
@@ -343,9 +399,9 @@ impl<D: Dynamics> Discretizer<D> {
         let (n, m, k_nodes) = (self.dynamics.n_x(), self.dynamics.n_u(), self.nodes);
         self.check_lengths(x, u, p)?;
         let dtau = 1.0 / (k_nodes - 1) as f64;
-        let h = dtau / self.settings.substeps as f64;
         for k in 0..k_nodes - 1 {
             let iv = Interval {
+                index: k,
                 u_k: &u[k * m..(k + 1) * m],
                 u_next: &u[(k + 1) * m..(k + 2) * m],
                 p,
@@ -353,14 +409,8 @@ impl<D: Dynamics> Discretizer<D> {
                 tau_k: k as f64 * dtau,
                 dtau,
             };
-            self.y[..n].copy_from_slice(&x[k * n..(k + 1) * n]);
-            for step in 0..self.settings.substeps {
-                let tau = iv.tau_k + step as f64 * h;
-                self.rk4_state_step(&iv, tau, h);
-            }
-            if !self.y[..n].iter().all(|v| v.is_finite()) {
-                return Err(FohError::NonFinite { interval: k });
-            }
+            let first = self.floor[k].max(self.settings.substeps);
+            self.integrate(&iv, &x[k * n..(k + 1) * n], Part::State, first)?;
             self.propagated[k * n..(k + 1) * n].copy_from_slice(&self.y[..n]);
         }
         Ok(&self.propagated)
@@ -396,11 +446,11 @@ impl<D: Dynamics> Discretizer<D> {
         let (n, m, k_nodes) = (self.dynamics.n_x(), self.dynamics.n_u(), self.nodes);
         self.check_lengths(x, u, p)?;
         let dtau = 1.0 / (k_nodes - 1) as f64;
-        let h = dtau / self.settings.substeps as f64;
         let cols = self.cols;
         let held = cols - n - 2;
         for k in 0..k_nodes - 1 {
             let iv = Interval {
+                index: k,
                 u_k: &u[k * m..(k + 1) * m],
                 u_next: &u[(k + 1) * m..(k + 2) * m],
                 p,
@@ -408,20 +458,12 @@ impl<D: Dynamics> Discretizer<D> {
                 tau_k: k as f64 * dtau,
                 dtau,
             };
-            // y = [x | P], P(τ_k) = [I | 0 …].
-            self.y[..n].copy_from_slice(&x[k * n..(k + 1) * n]);
-            self.y[n..].fill(0.0);
-            for i in 0..n {
-                self.y[n + i * cols + i] = 1.0;
-            }
-            for step in 0..self.settings.substeps {
-                let tau = iv.tau_k + step as f64 * h;
-                self.rk4_step(&iv, tau, h);
-            }
-            if !self.y.iter().all(|v| v.is_finite()) {
-                return Err(FohError::NonFinite { interval: k });
-            }
+            // Half the last count, so that the count can fall again as the reference settles.
+            let first = (self.floor[k] / 2).max(self.settings.substeps);
+            let substeps = self.integrate(&iv, &x[k * n..(k + 1) * n], Part::Joint, first)?;
+            self.floor[k] = substeps;
             let r = &mut self.result;
+            r.substeps[k] = substeps;
             let (nn, nm) = (n * n, n * m);
             r.x_next[k * n..(k + 1) * n].copy_from_slice(&self.y[..n]);
             for i in 0..n {
@@ -439,6 +481,94 @@ impl<D: Dynamics> Discretizer<D> {
             }
         }
         Ok(&self.result)
+    }
+
+    /// Integrates interval `iv` from the node state `x0` (and `P = [I | 0 …]` for the joint
+    /// system) into `y`, doubling the RK4 step count from `first` until the step-doubling
+    /// error estimate meets the tolerance (module docs); returns the count taken. The first
+    /// count's result is kept, bit for bit, when it already meets it.
+    fn integrate(
+        &mut self,
+        iv: &Interval,
+        x0: &[f64],
+        part: Part,
+        first: usize,
+    ) -> Result<usize, FohError> {
+        let len = match part {
+            Part::State => x0.len(),
+            Part::Joint => self.y.len(),
+        };
+        let tolerance = self.settings.tolerance;
+        let adaptive = tolerance.is_finite();
+        let mut count = first;
+        // The estimate compares a count with half of it: start from half the first count
+        // when it divides, else the first count only seeds the estimate of its double.
+        let mut coarse = false;
+        if adaptive && count % 2 == 0 {
+            self.run_substeps(iv, x0, part, count / 2);
+            coarse = self.y[..len].iter().all(|v| v.is_finite());
+            self.y_coarse[..len].copy_from_slice(&self.y[..len]);
+        }
+        loop {
+            self.run_substeps(iv, x0, part, count);
+            let finite = self.y[..len].iter().all(|v| v.is_finite());
+            if !adaptive {
+                return if finite {
+                    Ok(count)
+                } else {
+                    Err(FohError::NonFinite { interval: iv.index })
+                };
+            }
+            // Richardson: the error of the finer RK4 result is (Y_n − Y_{n/2}) / (2⁴ − 1).
+            let ratio = if finite && coarse {
+                self.y[..len]
+                    .iter()
+                    .zip(&self.y_coarse[..len])
+                    .map(|(f, c)| (f - c).abs() / 15.0 / (tolerance * (1.0 + f.abs())))
+                    .fold(0.0, f64::max)
+            } else {
+                f64::INFINITY
+            };
+            if ratio <= 1.0 {
+                return Ok(count);
+            }
+            if count * 2 > self.settings.max_substeps {
+                return Err(if finite && coarse {
+                    FohError::Stiff {
+                        interval: iv.index,
+                        substeps: count,
+                        error_ratio: ratio,
+                    }
+                } else {
+                    FohError::NonFinite { interval: iv.index }
+                });
+            }
+            coarse = finite;
+            self.y_coarse[..len].copy_from_slice(&self.y[..len]);
+            count *= 2;
+        }
+    }
+
+    /// `count` RK4 steps across the interval from `x0` (and the identity sensitivities).
+    fn run_substeps(&mut self, iv: &Interval, x0: &[f64], part: Part, count: usize) {
+        let n = x0.len();
+        self.y[..n].copy_from_slice(x0);
+        if part == Part::Joint {
+            // y = [x | P], P(τ_k) = [I | 0 …].
+            let cols = self.cols;
+            self.y[n..].fill(0.0);
+            for i in 0..n {
+                self.y[n + i * cols + i] = 1.0;
+            }
+        }
+        let h = iv.dtau / count as f64;
+        for step in 0..count {
+            let tau = iv.tau_k + step as f64 * h;
+            match part {
+                Part::State => self.rk4_state_step(iv, tau, h),
+                Part::Joint => self.rk4_step(iv, tau, h),
+            }
+        }
     }
 
     /// One classical RK4 step of the joint system from `τ` to `τ + h`, in place on `y`.
@@ -571,6 +701,14 @@ impl<D: Dynamics> Discretizer<D> {
     }
 }
 
+/// What [`Discretizer::integrate`] integrates: the state alone (propagation) or the state
+/// with its sensitivities (discretization).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Part {
+    State,
+    Joint,
+}
+
 #[derive(Clone, Copy)]
 enum Stage {
     Current,
@@ -635,6 +773,7 @@ mod tests {
         let settings = FohSettings {
             hold: Hold::ZeroOrder,
             substeps: 3,
+            ..FohSettings::default()
         };
         let mut disc = Discretizer::new(&d, 3, settings).unwrap();
         let r = disc
@@ -850,7 +989,11 @@ mod tests {
         let nodes = 6;
         let r = reference(nodes);
         for hold in [Hold::FirstOrder, Hold::ZeroOrder] {
-            let settings = FohSettings { hold, substeps: 7 };
+            let settings = FohSettings {
+                hold,
+                substeps: 7,
+                ..FohSettings::default()
+            };
             let mut disc = Discretizer::new(&d, nodes, settings).unwrap();
             let full = disc
                 .discretize(&r.x, &r.u, r.sigma, &PARAMS)
@@ -921,6 +1064,99 @@ mod tests {
         }
         let pa = by_tape.propagate(&x, &u, 3.5, &[]).expect("tape").to_vec();
         assert_eq!(pa, by_hand.propagate(&x, &u, 3.5, &[]).expect("hand"));
+    }
+
+    /// ẋ = −λ x: the fast body-rate mode of the Titan parafoil (λ up to 70 /s).
+    fn decay() -> DynamicsTape {
+        let mut b = TapeBuilder::new(1, 0, 1);
+        let x = b.state(0);
+        let lambda = b.param(0);
+        let rate = b.mul(lambda, x);
+        let rate = b.neg(rate);
+        b.dynamics(&[rate]).unwrap()
+    }
+
+    /// At 50 nodes over 72 s, 10 RK4 steps per interval are unstable for λ = 70 /s (h λ = 10,
+    /// past RK4's 2.79) and at λ = 3 /s miss 1e-6 (1.6e-5); the error estimate takes more and
+    /// matches the closed forms `A = e^(−λ σ Δτ)` and `S = ∂A/∂σ · x_k = −λ Δτ A x_k` within
+    /// twice the tolerance 1e-6 (the Richardson estimate is asymptotic).
+    #[test]
+    fn stiff_intervals_take_more_substeps_and_stay_accurate() {
+        let (nodes, sigma) = (50, 72.0);
+        let d = decay();
+        let x: Vec<f64> = (0..nodes).map(|k| 1.0 + 0.01 * k as f64).collect();
+        let dtau = 1.0 / (nodes - 1) as f64;
+        for lambda in [70.0, 3.0] {
+            let mut disc = Discretizer::new(&d, nodes, FohSettings::default()).unwrap();
+            let r = disc.discretize(&x, &[], sigma, &[lambda]).unwrap().clone();
+            let a = (-lambda * sigma * dtau).exp();
+            let tol = 2e-6;
+            for k in 0..nodes - 1 {
+                assert!(
+                    r.substeps(k) > 10,
+                    "λ {lambda}, interval {k}: {}",
+                    r.substeps(k)
+                );
+                assert!(
+                    (r.a(k)[0] - a).abs() <= tol * (1.0 + a),
+                    "{} vs {a}",
+                    r.a(k)[0]
+                );
+                let s = -lambda * dtau * a * x[k];
+                assert!((r.s(k)[0] - s).abs() <= tol * (1.0 + s.abs()));
+                assert!((r.x_next(k)[0] - a * x[k]).abs() <= tol * (1.0 + a * x[k]));
+            }
+            let prop = disc.propagate(&x, &[], sigma, &[lambda]).unwrap();
+            for k in 0..nodes - 1 {
+                assert!((prop[k] - a * x[k]).abs() <= tol * (1.0 + a * x[k]));
+            }
+        }
+        let lambda = 70.0;
+        // Without the estimate the fixed 10 steps amplify: |R(−10.3)| ≈ 300 per step.
+        let fixed = FohSettings {
+            tolerance: f64::INFINITY,
+            ..FohSettings::default()
+        };
+        let mut disc = Discretizer::new(&d, nodes, fixed).unwrap();
+        let r = disc.discretize(&x, &[], sigma, &[lambda]).unwrap();
+        assert!(r.a(0)[0] > 1e10, "{}", r.a(0)[0]);
+        // Past the limit: a clear error, not a wrong matrix.
+        let capped = FohSettings {
+            max_substeps: 40,
+            ..FohSettings::default()
+        };
+        let mut disc = Discretizer::new(&d, nodes, capped).unwrap();
+        let err = disc.discretize(&x, &[], sigma, &[lambda]).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                FohError::Stiff {
+                    interval: 0,
+                    substeps: 40,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("40 RK4 substeps"), "{err}");
+    }
+
+    /// Where the first count meets the estimate, the result is the fixed-step one bit for bit.
+    #[test]
+    fn a_smooth_model_keeps_the_fixed_step_bits() {
+        let d = planar_lander();
+        let nodes = 8;
+        let r = reference(nodes);
+        let fixed = FohSettings {
+            tolerance: f64::INFINITY,
+            ..FohSettings::default()
+        };
+        let mut a = Discretizer::new(&d, nodes, FohSettings::default()).unwrap();
+        let mut b = Discretizer::new(&d, nodes, fixed).unwrap();
+        let ra = a.discretize(&r.x, &r.u, r.sigma, &PARAMS).unwrap().clone();
+        let rb = b.discretize(&r.x, &r.u, r.sigma, &PARAMS).unwrap();
+        assert_eq!(&ra, rb);
+        assert!((0..nodes - 1).all(|k| ra.substeps(k) == 10));
     }
 
     #[test]

@@ -299,8 +299,15 @@ impl Subproblem {
         settings: Settings,
     ) -> Result<Subproblem, String> {
         let nodes = form.nodes;
-        let disc = Discretizer::new(dynamics, nodes, FohSettings { hold, substeps: 10 })
-            .map_err(|e| e.to_string())?;
+        let disc = Discretizer::new(
+            dynamics,
+            nodes,
+            FohSettings {
+                hold,
+                ..FohSettings::default()
+            },
+        )
+        .map_err(|e| e.to_string())?;
         let (n, m) = (dynamics.n_x(), dynamics.n_u());
         // Scales: the largest magnitude of each block over the initial reference (1 if zero).
         let block_scale = |vals: &[f64], width: usize, blocks: &[runtime::tape::VarLayout]| {
