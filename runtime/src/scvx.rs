@@ -279,6 +279,8 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
     let mut total_iterations = 0u32;
     let mut scale = 1.0;
     let mut stale = true; // the reference changed since the last discretization
+                          // The last accepted step may still be undone (its discretization has not succeeded yet).
+    let mut undoable = false;
     let fail = |why: String, records: Vec<IterationRecord>, it: u32, p: &mut P, any: bool| {
         if any {
             p.restore_best();
@@ -318,10 +320,33 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         let t0 = Instant::now();
         if stale {
             if let Err(e) = problem.discretize() {
-                return fail(e, records, total_iterations, problem, any);
+                // The last accepted step led where the sensitivities cannot be integrated (a
+                // stiff or diverging interval): reject it like a step that worsens the merit
+                // and re-solve from the previous reference with a stiffer trust region.
+                if !undoable {
+                    return fail(e, records, total_iterations, problem, any);
+                }
+                problem.reject();
+                if let Some(last) = records.last_mut() {
+                    last.rejected = true;
+                }
+                scale = (scale * 4.0).min(SCALE_MAX);
+                problem.set_trust_scale(scale);
+                if let Err(e) = problem.discretize() {
+                    return fail(e, records, total_iterations, problem, any);
+                }
             }
             stale = false;
+            // The discretization may have chosen new RK4 step counts (runtime::foh), which
+            // the propagations now start from: the reference's merit in the same arithmetic
+            // as its candidates'. Where the counts did not change this is the same number.
+            match problem.reference_merit() {
+                Ok(m) => merit_ref = m,
+                Err(e) => return fail(e, records, total_iterations, problem, any),
+            }
+            objective_ref = problem.merit_parts().0;
         }
+        undoable = false;
         let discretize_ms = ms(t0);
         let t1 = Instant::now();
         if let Err(e) = problem.refill() {
@@ -365,7 +390,8 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
             && defect <= settings.flat_tolerance
             && (objective - objective_ref).abs()
                 <= settings.flat_tolerance * objective_ref.abs().max(f64::MIN_POSITIVE);
-        let converged = info.virtual_control <= settings.virtual_tolerance
+        let converged = merit.is_finite()
+            && info.virtual_control <= settings.virtual_tolerance
             && (step <= settings.step_tolerance || flat);
         let actual = merit_ref - merit;
         let predicted = alpha * full_predicted;
@@ -401,6 +427,7 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
             continue;
         }
         stale = true;
+        undoable = true;
         merit_ref = merit;
         objective_ref = objective;
         // A converged reference is the answer even if an earlier one had a lower merit.
@@ -746,6 +773,98 @@ mod tests {
             out.status
         );
         assert_eq!(out.records.len(), 1 + STALL_WINDOW);
+    }
+
+    /// Below trust scale 4 the step jumps to x = 100, where the dynamics diverge
+    /// (`propagation`: the merit is +∞ there and at every fraction of the step;
+    /// otherwise the merit is better there, but the sensitivities cannot be integrated);
+    /// at scale 4, or from 1, it lands on 1.
+    struct Diverging {
+        x: f64,
+        previous: f64,
+        candidate: f64,
+        scale: f64,
+        in_propagation: bool,
+    }
+
+    impl Diverging {
+        fn merit(&self) -> f64 {
+            if self.x > 5.0 {
+                // The model even promises an improvement there.
+                if self.in_propagation {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            } else {
+                (1.0 - self.x).abs() * 1e-3
+            }
+        }
+    }
+
+    impl Subproblem for Diverging {
+        fn discretize(&mut self) -> Result<(), String> {
+            if self.x > 5.0 {
+                return Err("discretization diverged".into());
+            }
+            Ok(())
+        }
+        fn refill(&mut self) -> Result<(), String> {
+            Ok(())
+        }
+        fn solve(&mut self) -> Result<StepInfo, String> {
+            self.candidate = if self.scale < 4.0 && self.x != 1.0 {
+                100.0
+            } else {
+                1.0
+            };
+            Ok(StepInfo {
+                step: (self.candidate - self.x).abs(),
+                ..StepInfo::default()
+            })
+        }
+        fn reference_merit(&mut self) -> Result<f64, String> {
+            Ok(self.merit())
+        }
+        fn accept(&mut self) -> Result<f64, String> {
+            self.previous = self.x;
+            self.x = self.candidate;
+            Ok(self.merit())
+        }
+        fn shorten(&mut self, alpha: f64) -> Result<f64, String> {
+            self.x = self.previous + alpha * (self.candidate - self.previous);
+            Ok(self.merit())
+        }
+        fn merit_parts(&self) -> (f64, f64) {
+            (self.merit(), 0.0)
+        }
+        fn reject(&mut self) {
+            self.x = self.previous;
+        }
+        fn set_trust_scale(&mut self, scale: f64) {
+            self.scale = scale;
+        }
+        fn keep_best(&mut self) {}
+        fn restore_best(&mut self) {}
+    }
+
+    #[test]
+    fn a_step_that_diverges_is_rejected_not_fatal() {
+        for in_propagation in [true, false] {
+            let mut p = Diverging {
+                x: 0.0,
+                previous: 0.0,
+                candidate: 0.0,
+                scale: 1.0,
+                in_propagation,
+            };
+            let out = run(&mut p, &ScvxSettings::default());
+            assert_eq!(out.status, ScvxStatus::Converged, "{in_propagation}");
+            assert!(out.records[0].rejected, "{in_propagation}");
+            assert_eq!(out.records[1].trust_scale, 4.0);
+            assert!(!out.records[1].rejected);
+            assert_eq!(p.x, 1.0);
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@
 //! (same triplets in the same order, only values change) and calls `Solver::update`; the
 //! structure is never rebuilt inside the loop.
 
-use runtime::foh::{Discretizer, FohSettings, Hold};
+use runtime::foh::{Discretizer, FohError, FohSettings, Hold};
 use runtime::scvx::StepInfo;
 use runtime::{Cone, ConeProgram, Pattern, RowOrigin, Settings, Solver, TripletBuilder};
 
@@ -957,12 +957,9 @@ impl Subproblem {
         &self.program
     }
 
-    fn defect_l1(&mut self, x: &[f64], u: &[f64], sigma: f64) -> Result<f64, String> {
+    fn defect_l1(&mut self, x: &[f64], u: &[f64], sigma: f64) -> Result<f64, FohError> {
         let n = self.n;
-        let prop = self
-            .disc
-            .propagate(x, u, sigma, &self.params)
-            .map_err(|e| e.to_string())?;
+        let prop = self.disc.propagate(x, u, sigma, &self.params)?;
         let mut d = 0.0;
         for k in 0..self.nodes - 1 {
             for i in 0..n {
@@ -970,6 +967,30 @@ impl Subproblem {
             }
         }
         Ok(d)
+    }
+
+    /// The merit of the current reference (objective + w_ν · scaled ℓ1 true defect).
+    fn merit_of_reference(&mut self) -> Result<f64, FohError> {
+        let (x, u, s) = (self.x.clone(), self.u.clone(), self.sigma);
+        let defect = self.defect_l1(&x, &u, s)?;
+        let objective = self.objective_value() / self.obj_scale;
+        self.merit_parts = (objective, defect);
+        self.merit = objective + self.weights.virtual_control * defect;
+        Ok(self.merit)
+    }
+
+    /// The merit of a candidate (after `accept` or `shorten`): a step whose propagation
+    /// diverges (NaN or ∞, or stiffer than the substep limit) has merit +∞, so the loop
+    /// shortens or rejects it like a step that worsens the merit, instead of ending.
+    fn candidate_merit(&mut self) -> Result<f64, String> {
+        match self.merit_of_reference() {
+            Err(FohError::NonFinite { .. } | FohError::Stiff { .. }) => {
+                self.merit_parts = (self.objective_value() / self.obj_scale, f64::INFINITY);
+                self.merit = f64::INFINITY;
+                Ok(self.merit)
+            }
+            other => other.map_err(|e| e.to_string()),
+        }
     }
 
     /// The reference's largest node defect `‖x_{k+1} − φ(x_k, u)‖∞` (physical).
@@ -1072,12 +1093,7 @@ impl runtime::Subproblem for Subproblem {
     }
 
     fn reference_merit(&mut self) -> Result<f64, String> {
-        let (x, u, s) = (self.x.clone(), self.u.clone(), self.sigma);
-        let defect = self.defect_l1(&x, &u, s)?;
-        let objective = self.objective_value() / self.obj_scale;
-        self.merit_parts = (objective, defect);
-        self.merit = objective + self.weights.virtual_control * defect;
-        Ok(self.merit)
+        self.merit_of_reference().map_err(|e| e.to_string())
     }
 
     fn accept(&mut self) -> Result<f64, String> {
@@ -1088,7 +1104,7 @@ impl runtime::Subproblem for Subproblem {
         self.full.1.clone_from(&self.u);
         self.full.2 = self.sigma;
         self.eval_pieces();
-        self.reference_merit()
+        self.candidate_merit()
     }
 
     fn shorten(&mut self, alpha: f64) -> Result<f64, String> {
@@ -1102,7 +1118,7 @@ impl runtime::Subproblem for Subproblem {
         blend(&mut self.u, &self.cand_u, &self.full.1);
         self.sigma = self.cand_sigma + alpha * (self.full.2 - self.cand_sigma);
         self.eval_pieces();
-        self.reference_merit()
+        self.candidate_merit()
     }
 
     fn merit_parts(&self) -> (f64, f64) {
