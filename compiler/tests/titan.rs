@@ -543,3 +543,109 @@ fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
         .1;
     assert!(c_mass > 1.4 && c_mass < 200.0, "C {c_mass}");
 }
+
+/// `titan_6dof.descent` · `Example` at its 50 nodes (issue 12 item 5 asks for ≤ 30
+/// iterations with the default settings; the file allows 40, see its header): `optimal` with every constraint held at the nodes (relative 1e-5),
+/// and the solved brakes, interpolated linearly between nodes (FOH) and flown open loop from r0,
+/// v0 by an RK4 written here on the model's compiled `der` equations (step 2 ms, below the
+/// 1/70 s of the fastest body-rate mode), land within 1 m of the target (the solver's r(tf) = 0)
+/// with ω within 1e-2 rad/s of 0. At the nodes: ‖q‖ = 1 (1e-5), the tilt within 45°, the
+/// body rates within 60°/s, both brake lines in 0..1, and the canopy heading at tf into the wind
+/// (196.70°, the direction of −W, to 0.1°).
+#[test]
+fn six_dof_example_converges_at_fifty_nodes_and_lands() {
+    let m = load("titan_6dof.descent", "Example");
+    let s =
+        solve_successive(&m, &inputs(&m), &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
+    let details = s.successive().expect("successive details");
+    assert_eq!(details.status, ScvxStatus::Converged);
+    assert!(common::assert_honest_successive(&s, 1e-5), "optimal");
+    assert_eq!(s.nodes, 50);
+    for k in 0..s.nodes {
+        let q = s.state("q", k).expect("q");
+        let w = s.state("w", k).expect("w");
+        let (ds, da) = (
+            s.control("ds", k).expect("ds")[0],
+            s.control("da", k).expect("da")[0],
+        );
+        let qn = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        assert!((qn - 1.0).abs() < 1e-5, "node {k}: ‖q‖ {qn}");
+        // The body z axis' angle from up: its inertial z component is 1 − 2(q1² + q2²).
+        let up = (1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])) / (qn * qn);
+        assert!(up >= 45f64.to_radians().cos() - 1e-6, "node {k}: tilt {up}");
+        let rate = w.iter().map(|c| c * c).sum::<f64>().sqrt();
+        assert!(rate <= 60f64.to_radians() + 1e-6, "node {k}: ‖ω‖ {rate}");
+        for line in [ds + 0.5 * da, ds - 0.5 * da] {
+            assert!(
+                (-1e-6..=1.0 + 1e-6).contains(&line),
+                "node {k}: line {line}"
+            );
+        }
+    }
+    let last = s.nodes - 1;
+    let q = s.state("q", last).expect("q");
+    // The canopy's forward (body x) axis in the inertial frame: first column of R(q).
+    let fwd = [
+        1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]),
+        2.0 * (q[1] * q[2] + q[0] * q[3]),
+    ];
+    let heading = fwd[0].atan2(fwd[1]).to_degrees().rem_euclid(360.0);
+    let into_wind = (-WIND[0]).atan2(-WIND[1]).to_degrees().rem_euclid(360.0);
+    assert!(
+        (heading - into_wind).abs() < 0.1,
+        "heading {heading}° vs {into_wind}°"
+    );
+
+    // Open-loop flight of the solved brakes.
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let tape = build_dynamics_tape(&m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = inputs(&m).iter().flat_map(|i| i.data.clone()).collect();
+    let brakes = |k: usize| {
+        [
+            s.control("ds", k).expect("ds")[0],
+            s.control("da", k).expect("da")[0],
+        ]
+    };
+    let mut x: Vec<f64> = ["r", "v", "q", "w"]
+        .iter()
+        .flat_map(|name| s.state(name, 0).expect("state").to_vec())
+        .collect();
+    let n = x.len();
+    let dt_node = s.tf / last as f64;
+    let sub = (dt_node / 0.002).ceil() as usize;
+    let h = dt_node / sub as f64;
+    for k in 0..last {
+        let (u0, u1) = (brakes(k), brakes(k + 1));
+        for i in 0..sub {
+            let mut f = |x: &[f64], lp: f64| -> Vec<f64> {
+                let u = [u0[0] + lp * (u1[0] - u0[0]), u0[1] + lp * (u1[1] - u0[1])];
+                ev.eval(&tape, x, &u, &p, (k as f64 + lp) * dt_node);
+                ev.f().to_vec()
+            };
+            let (l0, l1) = (i as f64 / sub as f64, (i as f64 + 0.5) / sub as f64);
+            let l2 = (i + 1) as f64 / sub as f64;
+            let at = |k: &[f64], c: f64| -> Vec<f64> { (0..n).map(|j| x[j] + c * k[j]).collect() };
+            let k1 = f(&x, l0);
+            let k2 = f(&at(&k1, h / 2.0), l1);
+            let k3 = f(&at(&k2, h / 2.0), l1);
+            let k4 = f(&at(&k3, h), l2);
+            for j in 0..n {
+                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+    }
+    let miss = x[..3].iter().map(|c| c * c).sum::<f64>().sqrt();
+    let rate = x[10..13].iter().map(|c| c * c).sum::<f64>().sqrt();
+    eprintln!(
+        "titan_6dof: tf {:.3} s, effort {:.4}, {} iterations, open-loop miss {miss:.3e} m, \
+         ω(tf) {rate:.2e} rad/s, heading {heading:.2}°, {:.0} ms",
+        s.tf,
+        s.objective[0],
+        details.records.len(),
+        s.timing.total
+    );
+    assert!(miss < 1.0, "open-loop miss {miss} m");
+    assert!(rate < 1e-2, "open-loop ω(tf) {rate}");
+}
