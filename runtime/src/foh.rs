@@ -504,7 +504,7 @@ impl<D: Dynamics> Discretizer<D> {
         // The estimate compares a count with half of it: start from half the first count
         // when it divides, else the first count only seeds the estimate of its double.
         let mut coarse = false;
-        if adaptive && count % 2 == 0 {
+        if adaptive && count.is_multiple_of(2) {
             self.run_substeps(iv, x0, part, count / 2);
             coarse = self.y[..len].iter().all(|v| v.is_finite());
             self.y_coarse[..len].copy_from_slice(&self.y[..len]);
@@ -1091,7 +1091,7 @@ mod tests {
             let r = disc.discretize(&x, &[], sigma, &[lambda]).unwrap().clone();
             let a = (-lambda * sigma * dtau).exp();
             let tol = 2e-6;
-            for k in 0..nodes - 1 {
+            for (k, &x_k) in x[..nodes - 1].iter().enumerate() {
                 assert!(
                     r.substeps(k) > 10,
                     "λ {lambda}, interval {k}: {}",
@@ -1102,13 +1102,13 @@ mod tests {
                     "{} vs {a}",
                     r.a(k)[0]
                 );
-                let s = -lambda * dtau * a * x[k];
+                let s = -lambda * dtau * a * x_k;
                 assert!((r.s(k)[0] - s).abs() <= tol * (1.0 + s.abs()));
-                assert!((r.x_next(k)[0] - a * x[k]).abs() <= tol * (1.0 + a * x[k]));
+                assert!((r.x_next(k)[0] - a * x_k).abs() <= tol * (1.0 + a * x_k));
             }
             let prop = disc.propagate(&x, &[], sigma, &[lambda]).unwrap();
-            for k in 0..nodes - 1 {
-                assert!((prop[k] - a * x[k]).abs() <= tol * (1.0 + a * x[k]));
+            for (p, x_k) in prop.iter().zip(&x) {
+                assert!((p - a * x_k).abs() <= tol * (1.0 + a * x_k));
             }
         }
         let lambda = 70.0;
