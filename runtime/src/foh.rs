@@ -91,7 +91,8 @@ pub enum FohError {
     /// limit (e.g. the reference leaves the model's domain: zero mass, ln of a negative
     /// number).
     NonFinite { interval: usize },
-    /// The interval's error estimate still exceeded the tolerance at `substeps` (the limit):
+    /// The interval's error estimate still exceeded the tolerance at `substeps` (the limit),
+    /// by more than a slowly falling estimate across a jump of the right-hand side would:
     /// dynamics too stiff for the grid, or a trajectory far outside where the model is smooth.
     Stiff {
         interval: usize,
@@ -504,6 +505,7 @@ impl<D: Dynamics> Discretizer<D> {
         // The estimate compares a count with half of it: start from half the first count
         // when it divides, else the first count only seeds the estimate of its double.
         let mut coarse = false;
+        let mut previous_ratio = f64::INFINITY;
         if adaptive && count.is_multiple_of(2) {
             self.run_substeps(iv, x0, part, count / 2);
             coarse = self.y[..len].iter().all(|v| v.is_finite());
@@ -533,6 +535,12 @@ impl<D: Dynamics> Discretizer<D> {
                 return Ok(count);
             }
             if count * 2 > self.settings.max_substeps {
+                // A right-hand side that jumps inside the interval (a held table) converges
+                // at first order only: at the limit, an estimate within SLOW_CONVERGENCE of
+                // the tolerance and still falling is that, not instability.
+                if ratio <= SLOW_CONVERGENCE && ratio < previous_ratio {
+                    return Ok(count);
+                }
                 return Err(if finite && coarse {
                     FohError::Stiff {
                         interval: iv.index,
@@ -544,6 +552,7 @@ impl<D: Dynamics> Discretizer<D> {
                 });
             }
             coarse = finite;
+            previous_ratio = ratio;
             self.y_coarse[..len].copy_from_slice(&self.y[..len]);
             count *= 2;
         }
@@ -700,6 +709,10 @@ impl<D: Dynamics> Discretizer<D> {
         }
     }
 }
+
+/// At the substep limit, an error estimate up to this multiple of the tolerance is accepted
+/// when it is still falling (first-order convergence across a jump of the right-hand side).
+const SLOW_CONVERGENCE: f64 = 1e3;
 
 /// What [`Discretizer::integrate`] integrates: the state alone (propagation) or the state
 /// with its sensitivities (discretization).
