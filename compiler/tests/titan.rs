@@ -512,21 +512,7 @@ fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
     text.push_str(
         "    initial { x = [0, 0] m   u = [1, 0] m/s }\n    minimize 0\n    horizon { nodes = 3   time = 1 s }\n    convexify successive\n}\n",
     );
-    let dir = common::missions_dir().canonicalize().expect("missions/");
-    let path = dir.join("values.descent");
-    let lib = dir.join("lib/titan.descent");
-    let loader = compiler::source::MemoryLoader::default()
-        .with(path.clone(), &text)
-        .with(
-            lib.clone(),
-            std::fs::read_to_string(&lib).expect("titan.descent"),
-        );
-    let r = compiler::check::check(&path, &loader);
-    let m = r
-        .program
-        .unwrap_or_else(|| panic!("{:#?}", r.diagnostics))
-        .missions
-        .remove(0);
+    let m = load_titan_inline(&text);
     for (i, (name, want)) in expected.iter().enumerate() {
         let got = m.inputs[i].value.data[0];
         assert!(
@@ -542,4 +528,330 @@ fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
         .expect("C")
         .1;
     assert!(c_mass > 1.4 && c_mass < 200.0, "C {c_mass}");
+}
+
+/// A mission text beside `missions/` (in memory) importing the Titan library, checked.
+fn load_titan_inline(text: &str) -> compiler::ir::Mission {
+    let dir = common::missions_dir().canonicalize().expect("missions/");
+    let path = dir.join("inline.descent");
+    let lib = dir.join("lib/titan.descent");
+    let loader = compiler::source::MemoryLoader::default()
+        .with(path.clone(), text)
+        .with(
+            lib.clone(),
+            std::fs::read_to_string(&lib).expect("titan.descent"),
+        );
+    let r = compiler::check::check(&path, &loader);
+    r.program
+        .unwrap_or_else(|| panic!("{:#?}", r.diagnostics))
+        .missions
+        .remove(0)
+}
+
+/// Hamilton product of scalar-first quaternions.
+fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}
+
+/// The 6-DoF state (r, v, q, w) at the trim glide and the reduced Jacobian there.
+struct Linearization {
+    /// Full state at trim, 13 entries.
+    x: Vec<f64>,
+    /// ∂ẏ/∂y for y = (v inertial, θ body-axis attitude error, w): 9 × 9, row-major.
+    a: nalgebra::DMatrix<f64>,
+}
+
+/// The reduced Jacobian of the 6-DoF model at `x` from the full one `a_full` (13 × 13,
+/// row-major): the position held (the density at its altitude frozen), the attitude by a
+/// body-axis error q = q* ⊗ [1, θ/2], so ∂q/∂θ = ½ L(q*) [0; I] and θ̇ = 2 vec(q*⁻¹ ⊗ q̇)
+/// (exact to first order where ω* = 0, as at a straight glide).
+fn reduce(x: &[f64], a_full: &[f64]) -> nalgebra::DMatrix<f64> {
+    let q = [x[6], x[7], x[8], x[9]];
+    let conj = [q[0], -q[1], -q[2], -q[3]];
+    // Columns of ∂x/∂y and rows of ∂y/∂ẋ, as maps between index sets.
+    let mut to_full = nalgebra::DMatrix::<f64>::zeros(13, 9);
+    let mut from_full = nalgebra::DMatrix::<f64>::zeros(9, 13);
+    for i in 0..3 {
+        to_full[(3 + i, i)] = 1.0;
+        from_full[(i, 3 + i)] = 1.0;
+        to_full[(10 + i, 6 + i)] = 1.0;
+        from_full[(6 + i, 10 + i)] = 1.0;
+        let mut e = [0.0; 4];
+        e[1 + i] = 0.5;
+        let dq = quat_mul(q, e);
+        for (j, d) in dq.iter().enumerate() {
+            to_full[(6 + j, 3 + i)] = *d;
+        }
+        for j in 0..4 {
+            let mut unit = [0.0; 4];
+            unit[j] = 1.0;
+            from_full[(3 + i, 6 + j)] = 2.0 * quat_mul(conj, unit)[1 + i];
+        }
+    }
+    let a = nalgebra::DMatrix::from_row_slice(13, 13, a_full);
+    from_full * a * to_full
+}
+
+/// The unpowered straight trim glide (δs = δa = 0, no wind) of `parafoil_6dof` at altitude
+/// `h`, heading east: propagated by RK4 to a steady glide from a disturbed state, turned to
+/// heading 0 (a yaw rotation of v and q, an exact symmetry without wind), the position set to
+/// [0, 0, h], then Newton on the reduced state (v, θ, w) with the tape's Jacobian, solved by
+/// SVD (the heading is neutral: the Jacobian is singular along it) until ‖ẏ‖ < 1e-11.
+/// The propagation only supplies Newton's start: the trim is the Newton root.
+fn six_dof_trim(m: &compiler::ir::Mission, h: f64) -> Linearization {
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let half = 5f64.to_radians();
+    let x0 = [
+        0.0,
+        0.0,
+        h + 300.0,
+        6.0,
+        0.0,
+        -2.0,
+        half.cos(),
+        half.sin(),
+        0.0,
+        0.0,
+        0.2,
+        0.1,
+        -0.1,
+    ];
+    let settled = propagate_model(m, &x0, &[0.0, 0.0], 100.0, 0.01);
+    let mut x = settled.last().expect("a state").clone();
+    let heading = x[4].atan2(x[3]);
+    let yaw = [(-heading / 2.0).cos(), 0.0, 0.0, (-heading / 2.0).sin()];
+    let q = quat_mul(yaw, [x[6], x[7], x[8], x[9]]);
+    let (c, s) = (heading.cos(), heading.sin());
+    let v = [c * x[3] + s * x[4], -s * x[3] + c * x[4], x[5]];
+    // The lateral remnants of the propagation (roll 1e-10, rates 1e-15) set to zero: a
+    // wings-level state, which Newton's minimum-norm steps keep wings-level.
+    let n = q[0].hypot(q[2]);
+    x[..3].copy_from_slice(&[0.0, 0.0, h]);
+    x[3..6].copy_from_slice(&[v[0], 0.0, v[2]]);
+    x[6..10].copy_from_slice(&[q[0] / n, 0.0, q[2] / n, 0.0]);
+    x[10] = 0.0;
+    x[12] = 0.0;
+
+    let tape = build_dynamics_tape(m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = inputs(m).iter().flat_map(|i| i.data.clone()).collect();
+    let residual = |f: &[f64], x: &[f64]| -> nalgebra::DVector<f64> {
+        let q = [x[6], x[7], x[8], x[9]];
+        let dq = quat_mul([q[0], -q[1], -q[2], -q[3]], [f[6], f[7], f[8], f[9]]);
+        nalgebra::DVector::from_vec(vec![
+            f[3],
+            f[4],
+            f[5],
+            2.0 * dq[1],
+            2.0 * dq[2],
+            2.0 * dq[3],
+            f[10],
+            f[11],
+            f[12],
+        ])
+    };
+    for _ in 0..50 {
+        ev.eval(&tape, &x, &[0.0, 0.0], &p, 0.0);
+        let g = residual(ev.f(), &x);
+        if g.norm() < 1e-11 {
+            break;
+        }
+        let j = reduce(&x, ev.a());
+        let step = j.svd(true, true).solve(&(-g), 1e-9).expect("SVD solve");
+        for i in 0..3 {
+            x[3 + i] += step[i];
+            x[10 + i] += step[6 + i];
+        }
+        let q = quat_mul(
+            [x[6], x[7], x[8], x[9]],
+            [1.0, step[3] / 2.0, step[4] / 2.0, step[5] / 2.0],
+        );
+        let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        for (j, c) in q.iter().enumerate() {
+            x[6 + j] = c / n;
+        }
+    }
+    ev.eval(&tape, &x, &[0.0, 0.0], &p, 0.0);
+    let g = residual(ev.f(), &x);
+    assert!(g.norm() < 1e-9, "trim residual {}", g.norm());
+
+    // The tape's Jacobian against a central difference of its values (step 1e-6).
+    let a_tape = ev.a().to_vec();
+    let scale = a_tape.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+    for j in 0..13 {
+        let mut xp = x.clone();
+        let mut xm = x.clone();
+        xp[j] += 1e-6;
+        xm[j] -= 1e-6;
+        ev.eval(&tape, &xp, &[0.0, 0.0], &p, 0.0);
+        let fp = ev.f().to_vec();
+        ev.eval(&tape, &xm, &[0.0, 0.0], &p, 0.0);
+        let fm = ev.f().to_vec();
+        for i in 0..13 {
+            let fd = (fp[i] - fm[i]) / 2e-6;
+            assert!(
+                (fd - a_tape[i * 13 + j]).abs() <= 1e-6 * scale,
+                "∂f{i}/∂x{j}: tape {} vs central difference {fd}",
+                a_tape[i * 13 + j]
+            );
+        }
+    }
+    Linearization {
+        a: reduce(&x, &a_tape),
+        x,
+    }
+}
+
+/// The 6-DoF parafoil (`parafoil_6dof`, δs = δa = 0, no wind) linearized at its straight
+/// trim glide at the surface (ρ0 = 5.43 kg/m³, the density the apparent masses use) and at
+/// 1.5 km: the tape's Jacobian (checked against a central difference in [`six_dof_trim`]) reduced
+/// to y = (v, θ, ω) with the position held, eigenvalues by nalgebra's real Schur form.
+///
+/// - Symmetry: the longitudinal (v_east, v_up, θ_y, ω_y) and lateral (v_north, θ_x, θ_z,
+///   ω_x, ω_z) blocks do not couple at a wings-level glide (to 1e-9 of the largest entry).
+/// - One neutral mode (|λ| < 1e-9, lateral): the heading (rotating v and q about up is an exact
+///   symmetry without wind); the position modes (east, north neutral; the altitude's slow drift
+///   of the density) are held out of y. Every other mode is stable, Re λ < −0.1 /s.
+/// - The rate dampings are what refs/titan.md's force and moment model gives by hand at the
+///   trim's airspeed V and canopy α, within 1 %: roll ∂ṗ/∂p = [½ρVS·(b²/2)·C_lp +
+///   ½ρVS·b·h·C_lβ − h²·½ρVS·(C_D + |C_Yβ|)] / J_x, the last term the canopy's drag and side
+///   force at its arm h = 2.82 m above the centre of mass (J_x = I_xx + I_A + B h²); yaw
+///   ∂ṙ/∂r = ½ρVS·(b²/2)·C_nr / (I_zz + I_C). This is the account of why ours are several times
+///   Quadrelli's Table 5 (missions/README.md, Titan section).
+#[test]
+fn six_dof_linearized_modes_are_stable() {
+    let m = load_titan_inline(
+        "import \"lib/titan.descent\"\nmission Still {\n    model parafoil_6dof(wind_factor = 0)\n    initial { r = [0, 0, 100] m   v = [4, 0, -3] m/s   q = [1, 0, 0, 0]   w = [0, 0, 0] rad/s }\n    minimize 0\n    horizon { nodes = 3   time = 1 s }\n    convexify successive\n}\n",
+    );
+    let names = ["v_e", "v_n", "v_u", "θx", "θy", "θz", "ωx", "ωy", "ωz"];
+    let lon = [0usize, 2, 4, 7];
+    let lat = [1usize, 3, 5, 6, 8];
+    for h in [0.0, 1500.0] {
+        let lin = six_dof_trim(&m, h);
+        let a = &lin.a;
+        let scale = a.amax();
+        for &i in &lon {
+            for &j in &lat {
+                assert!(
+                    a[(i, j)].abs() < 1e-9 * scale && a[(j, i)].abs() < 1e-9 * scale,
+                    "h {h}: {} and {} couple",
+                    names[i],
+                    names[j]
+                );
+            }
+        }
+        let block =
+            |ix: &[usize]| nalgebra::DMatrix::from_fn(ix.len(), ix.len(), |i, j| a[(ix[i], ix[j])]);
+        let mut neutral = 0;
+        for (part, ix) in [("longitudinal", &lon[..]), ("lateral", &lat[..])] {
+            let mut modes: Vec<_> = block(ix).complex_eigenvalues().iter().copied().collect();
+            modes.sort_by(|x, y| x.re.total_cmp(&y.re));
+            for l in &modes {
+                if l.norm() < 1e-9 {
+                    assert_eq!(part, "lateral", "h {h}: a neutral longitudinal mode");
+                    neutral += 1;
+                } else {
+                    assert!(l.re < -0.1, "h {h}: {part} mode {l} not stable");
+                }
+                // The mode's make-up: |eigenvector| over the block's states.
+                let shape = eigen_shape(&block(ix), *l);
+                let share: Vec<String> = ix
+                    .iter()
+                    .zip(&shape)
+                    .filter(|(_, s)| **s > 0.1)
+                    .map(|(i, s)| format!("{} {s:.2}", names[*i]))
+                    .collect();
+                eprintln!(
+                    "h {h:4} m {part:12}: λ = {:9.4} {:+8.4}i  ({})",
+                    l.re,
+                    l.im,
+                    share.join(", ")
+                );
+            }
+        }
+        assert_eq!(neutral, 1, "h {h}: one neutral mode, the heading");
+
+        // Rate dampings by hand at the trim's air-relative state (no wind: v is v_A).
+        let x = &lin.x;
+        let (q0, q2) = (x[6], x[8]);
+        let pitch = 2.0 * q2.atan2(q0);
+        let vb = [
+            pitch.cos() * x[3] - pitch.sin() * x[5],
+            pitch.sin() * x[3] + pitch.cos() * x[5],
+        ];
+        let speed = vb[0].hypot(vb[1]);
+        let alpha_canopy = (-vb[1]).atan2(vb[0]) - 12f64.to_radians();
+        let cd_canopy = 1.3 * (0.25 + 0.12 * alpha_canopy * alpha_canopy);
+        let rho = RHO0 * (-h / H).exp();
+        let k = 0.5 * rho * speed * AREA;
+        let (b, c) = (3.07, 1.02);
+        let arm = 2.84 - 1.4 * 2.84 / MASS;
+        let rho_am = RHO0;
+        let (ar, ts, as_, t) = (b / c, 0.075 / c, 0.164 / b, 0.075);
+        let b_mass = 0.267
+            * rho_am
+            * (1.0 + 2.0 * (as_ * as_ / (ts * ts)) * ar * ar * (1.0 - ts * ts))
+            * t
+            * t
+            * c;
+        let i_a = 0.055 * rho_am * ar / (1.0 + ar) * c * c * b * b * b;
+        let i_c = 0.0555 * rho_am * (1.0 + 8.0 * as_ * as_) * t * t * b * b * b;
+        let payload_z = 1.4 * 2.84 / MASS;
+        let ixx =
+            200.0 * 0.25 / 6.0 + 1.4 * (arm * arm + b * b / 12.0) + 200.0 * payload_z * payload_z;
+        let izz = 200.0 * 0.25 / 6.0 + 1.4 * (b * b + c * c) / 12.0;
+        let jx = ixx + i_a + b_mass * arm * arm;
+        let roll_clp = k * b * b / 2.0 * -0.84 / jx;
+        let roll_clb = k * b * arm * -0.036 / jx;
+        let roll_arm = -arm * arm * k * (cd_canopy + 0.23) / jx;
+        let roll = roll_clp + roll_clb + roll_arm;
+        let yaw = k * b * b / 2.0 * -0.27 / (izz + i_c);
+        eprintln!(
+            "h {h} m: V {speed:.3} m/s, canopy α {:.2}°, J_x {jx:.2} kg·m²; roll damping {:.3} /s \
+             (tape) = C_lp {roll_clp:.3} + canopy force at the arm {roll_arm:.3} + C_lβ \
+             {roll_clb:.3} = {roll:.3} by hand; yaw {:.3} (tape) vs C_nr {yaw:.3}",
+            alpha_canopy.to_degrees(),
+            a[(6, 6)],
+            a[(8, 8)]
+        );
+        assert!(
+            (a[(6, 6)] / roll - 1.0).abs() < 0.01,
+            "roll damping {} vs {roll}",
+            a[(6, 6)]
+        );
+        assert!(
+            (a[(8, 8)] / yaw - 1.0).abs() < 0.01,
+            "yaw damping {} vs {yaw}",
+            a[(8, 8)]
+        );
+    }
+}
+
+/// |eigenvector| of `a` for eigenvalue `l`, normalized to the largest entry 1: the null vector of
+/// the real 2n × 2n form [[A − Re λ, Im λ], [−Im λ, A − Re λ]] (by SVD), magnitudes combined.
+fn eigen_shape(a: &nalgebra::DMatrix<f64>, l: nalgebra::Complex<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    let mut m = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        for j in 0..n {
+            let d = a[(i, j)] - if i == j { l.re } else { 0.0 };
+            m[(i, j)] = d;
+            m[(n + i, n + j)] = d;
+        }
+        m[(i, n + i)] = l.im;
+        m[(n + i, i)] = -l.im;
+    }
+    let svd = m.svd(false, true);
+    let v_t = svd.v_t.expect("V");
+    let smallest = svd.singular_values.imin();
+    let z = v_t.row(smallest);
+    let mag: Vec<f64> = (0..n).map(|i| z[i].hypot(z[n + i])).collect();
+    let top = mag.iter().fold(0.0_f64, |m, x| m.max(*x));
+    mag.iter().map(|x| x / top).collect()
 }
