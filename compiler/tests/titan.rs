@@ -855,3 +855,99 @@ fn eigen_shape(a: &nalgebra::DMatrix<f64>, l: nalgebra::Complex<f64>) -> Vec<f64
     let top = mag.iter().fold(0.0_f64, |m, x| m.max(*x));
     mag.iter().map(|x| x / top).collect()
 }
+
+/// `--plot` of the Titan missions (issue 12 item 3), SVG text parsed for the panels: the
+/// kinematic model (a 2-vector position) is drawn at the altitude of its closed-form law
+/// (checked by hand at every node to 1e-9 m), with the wind arrows (the table's 1.04 m/s), its
+/// heading (ending into the wind, −163.3° = 196.7°, to 0.1°), turn rate and control panels;
+/// G-COLD's wind case has α, γ and heading panels (β ≡ 0 in the 3-DoF model is a constant,
+/// not a node-wise output) with α's bounds from the constraints
+/// (−10°, 45°) and the wind at every node the table's [0.3, 1.0, 0] m/s; the ideal case
+/// (wind_factor = 0) draws no wind arrows.
+#[test]
+fn titan_plots_show_ground_track_wind_and_angle_panels() {
+    let dir = std::env::temp_dir().join(format!("descent-titan-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let cases: [(&str, &str, &[&str]); 3] = [
+        (
+            "parafoil_kinematic.descent",
+            "Banded",
+            &[
+                "Side view",
+                "Top view",
+                "purple: wind, up to 1.04 m/s",
+                "Ground speed",
+                "altitude_now",
+                "heading [deg]",
+                "turn_rate",
+                "Control ‖a‖",
+            ],
+        ),
+        (
+            "titan_gcold.descent",
+            "Wind",
+            &[
+                "purple: wind, up to 1.04 m/s",
+                "Thrust magnitude",
+                "angle_of_attack [deg]",
+                "flight_path_angle [deg]",
+                "heading [deg]",
+                "glide slope",
+            ],
+        ),
+        (
+            "titan_gcold.descent",
+            "Ideal",
+            &["Top view (arrows: thrust", "angle_of_attack [deg]"],
+        ),
+    ];
+    for (file, name, words) in cases {
+        let m = load(file, name);
+        let s = solve_successive(&m, &inputs(&m), &Default::default())
+            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let path = dir.join(format!("{name}.svg"));
+        s.plot(&path).expect("plot");
+        let svg = std::fs::read_to_string(&path).expect("svg");
+        for w in words {
+            assert!(svg.contains(w), "{file} {name}: no `{w}` in the SVG");
+        }
+        let fig = s.plot_data().expect("figure");
+        let panel = |c: &str| {
+            fig.panels
+                .iter()
+                .find(|p| p.caption == c)
+                .unwrap_or_else(|| panic!("{name}: no panel {c}"))
+        };
+        match name {
+            "Banded" => {
+                for (k, p) in fig.position.iter().enumerate() {
+                    let want = altitude(183.0, s.t[k]);
+                    assert!((p[2] - want).abs() < 1e-9, "node {k}: h {} vs {want}", p[2]);
+                }
+                let last = *panel("heading").values.last().expect("heading");
+                let into = (-WIND[0]).atan2(-WIND[1]).to_degrees();
+                assert!(
+                    (last - into).abs() < 0.1,
+                    "final heading {last}° vs {into}°"
+                );
+                assert!(fig.wind.iter().all(|w| *w == [WIND[0], WIND[1], 0.0]));
+            }
+            "Wind" => {
+                let lims: Vec<f64> = panel("angle_of_attack")
+                    .limits
+                    .iter()
+                    .map(|l| l.1)
+                    .collect();
+                assert_eq!(lims.len(), 2, "{:?}", panel("angle_of_attack").limits);
+                assert!((lims[0] + 10.0).abs() < 1e-9 && (lims[1] - 45.0).abs() < 1e-9);
+                assert!(fig.wind.iter().all(|w| *w == [WIND[0], WIND[1], 0.0]));
+            }
+            _ => assert!(fig.wind.iter().all(|w| *w == [0.0; 3])),
+        }
+        eprintln!(
+            "{name}: {:?}",
+            fig.panels.iter().map(|p| &p.caption).collect::<Vec<_>>()
+        );
+    }
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}

@@ -2,7 +2,8 @@
 //! drawn to scale — the side view (downrange vs altitude) and the top view (the two horizontal
 //! axes) — with the inertial thrust vector drawn as an arrow at the nodes, then a grid of
 //! time-history panels (throttle, tilt, gimbal, angular rate, mass, speed: whatever the caller
-//! hands over), each with its limits as dashed lines.
+//! hands over), each with its limits as dashed lines. When the caller hands over the wind at
+//! the nodes, the top view draws it too, as arrows of their own colour and scale.
 //!
 //! Data only: positions and thrust in the inertial frame of the mission (`up` is the index of
 //! the altitude axis), panel values already in their display units (degrees for angles). The
@@ -17,8 +18,12 @@ use std::path::Path;
 
 /// Thrust arrows (inertial T, pointing opposite to the exhaust).
 const ARROW: RGBColor = RGBColor(44, 160, 44);
-/// At most this many arrows per view (every k-th node, always the last).
+/// Wind arrows (the velocity of the air, where it blows to).
+const WIND: RGBColor = RGBColor(148, 103, 189);
+/// At most this many thrust arrows per view (every k-th node, always the last).
 const MAX_ARROWS: usize = 26;
+/// At most this many wind arrows (the wind changes slowly; fewer keep the track readable).
+const MAX_WIND_ARROWS: usize = 13;
 /// The longest arrow, as a fraction of the side view's larger extent.
 const ARROW_FRACTION: f64 = 0.12;
 
@@ -36,6 +41,9 @@ pub struct TrajectoryFigure {
     pub position: Vec<[f64; 3]>,
     /// Inertial thrust at each node (empty: no arrows).
     pub thrust: Vec<[f64; 3]>,
+    /// Inertial wind velocity at each node (empty: no wind arrows), in the length unit per
+    /// time unit; drawn in the top view, its strongest at the thrust arrows' longest length.
+    pub wind: Vec<[f64; 3]>,
     /// Index of the altitude axis (the mission's `frame up`).
     pub up: usize,
     /// Time-history panels, drawn three to a row after the two views.
@@ -127,12 +135,14 @@ struct View {
     points: Vec<(f64, f64)>,
     /// (tail, tip) of each arrow.
     arrows: Vec<((f64, f64), (f64, f64))>,
+    /// (tail, tip) of each wind arrow.
+    wind: Vec<((f64, f64), (f64, f64))>,
     /// Cone edges from (apex, slope, label).
     cones: Vec<((f64, f64), f64, String)>,
 }
 
 /// The two horizontal axes (in index order) for the altitude axis `up`.
-pub(crate) fn horizontal_axes(up: usize) -> [usize; 2] {
+pub fn horizontal_axes(up: usize) -> [usize; 2] {
     match up {
         0 => [1, 2],
         1 => [0, 2],
@@ -188,42 +198,62 @@ fn views(fig: &TrajectoryFigure) -> [View; 2] {
         };
         r(|p| p.0).max(r(|p| p.1))
     };
-    let t_max = fig
-        .thrust
-        .iter()
-        .map(|t| dot(*t, *t).sqrt())
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    let span = extent(&side).max(extent(&top));
-    let scale = if t_max > 0.0 && span > 0.0 {
-        ARROW_FRACTION * span / t_max
-    } else {
-        0.0
+    let largest = |vs: &[[f64; 3]]| {
+        vs.iter()
+            .map(|t| dot(*t, *t).sqrt())
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max)
     };
-    let n = fig.position.len().min(fig.thrust.len());
-    let stride = n.div_ceil(MAX_ARROWS).max(1);
-    let nodes: Vec<usize> = (0..n).filter(|k| k % stride == 0 || *k + 1 == n).collect();
-    let arrows = |proj: &dyn Fn([f64; 3]) -> (f64, f64)| -> Vec<((f64, f64), (f64, f64))> {
-        nodes
-            .iter()
-            .filter_map(|&k| {
+    let span = extent(&side).max(extent(&top));
+    let scale_for = |vs: &[[f64; 3]]| {
+        let most = largest(vs);
+        if most > 0.0 && span > 0.0 {
+            ARROW_FRACTION * span / most
+        } else {
+            0.0
+        }
+    };
+    // At most `most` arrows of each kind: every k-th node and the last.
+    let arrows = |vs: &[[f64; 3]], most: usize, proj: &dyn Fn([f64; 3]) -> (f64, f64)| {
+        let scale = scale_for(vs);
+        let n = fig.position.len().min(vs.len());
+        let stride = n.div_ceil(most).max(1);
+        (0..n)
+            .filter(|k| k % stride == 0 || *k + 1 == n)
+            .filter_map(|k| {
                 let p = fig.position[k];
-                let t = fig.thrust[k];
-                let tip = [0, 1, 2].map(|i| p[i] + scale * t[i]);
+                let tip = [0, 1, 2].map(|i| p[i] + scale * vs[k][i]);
                 let (a, b) = (proj(p), proj(tip));
                 let ok = [a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite());
                 (ok && scale > 0.0).then_some((a, b))
             })
-            .collect()
+            .collect::<Vec<_>>()
     };
     let lu = &fig.length_unit;
+    let side_caption = if fig.thrust.is_empty() {
+        "Side view (orange: start, red: end)"
+    } else {
+        "Side view (arrows: thrust; orange: start, red: end)"
+    };
+    let top_caption = if largest(&fig.wind) > 0.0 {
+        format!(
+            "Top view (green: thrust; purple: wind, up to {:.2} {lu}/{}; orange: start, red: end)",
+            largest(&fig.wind),
+            fig.time_unit
+        )
+    } else if fig.thrust.is_empty() {
+        "Top view (orange: start, red: end)".into()
+    } else {
+        "Top view (arrows: thrust; orange: start, red: end)".into()
+    };
     [
         View {
-            caption: "Side view (arrows: thrust; orange: start, red: end)".into(),
+            caption: side_caption.into(),
             x_desc: format!("downrange [{lu}]"),
             y_desc: format!("altitude {} [{lu}]", AXIS_NAMES[up]),
             points: side,
-            arrows: arrows(&side_of),
+            arrows: arrows(&fig.thrust, MAX_ARROWS, &side_of),
+            wind: Vec::new(),
             cones: fig
                 .glide_slopes
                 .iter()
@@ -234,11 +264,12 @@ fn views(fig: &TrajectoryFigure) -> [View; 2] {
                 .collect(),
         },
         View {
-            caption: "Top view (arrows: thrust; orange: start, red: end)".into(),
+            caption: top_caption,
             x_desc: format!("{} [{lu}]", AXIS_NAMES[h1]),
             y_desc: format!("{} [{lu}]", AXIS_NAMES[h2]),
             points: top,
-            arrows: arrows(&top_of),
+            arrows: arrows(&fig.thrust, MAX_ARROWS, &top_of),
+            wind: arrows(&fig.wind, MAX_WIND_ARROWS, &top_of),
             cones: Vec::new(),
         },
     ]
@@ -276,10 +307,12 @@ where
         .copied()
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
-    let all = pts
-        .iter()
-        .copied()
-        .chain(view.arrows.iter().flat_map(|a| [a.0, a.1]));
+    let all = pts.iter().copied().chain(
+        view.arrows
+            .iter()
+            .chain(&view.wind)
+            .flat_map(|a| [a.0, a.1]),
+    );
     let (xs, ys): (Vec<f64>, Vec<f64>) = all.unzip();
     let (w, h) = area.dim_in_pixel();
     let pw = (w.saturating_sub(2 * MARGIN + Y_LABEL)).max(1) as f64;
@@ -345,7 +378,8 @@ where
         .map_err(draw_err)?;
     // Arrow heads: two barbs of 30 % of the arrow's length, ±25° off its direction (the axes
     // have the same scale, so the angle is the drawn one).
-    for &(a, b) in &view.arrows {
+    let arrows = view.arrows.iter().map(|a| (a, ARROW));
+    for (&(a, b), colour) in arrows.chain(view.wind.iter().map(|a| (a, WIND))) {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let mut segs = vec![vec![a, b]];
         if dx != 0.0 || dy != 0.0 {
@@ -358,7 +392,7 @@ where
         chart
             .draw_series(
                 segs.into_iter()
-                    .map(|s| PathElement::new(s, ARROW.stroke_width(2))),
+                    .map(|s| PathElement::new(s, colour.stroke_width(2))),
             )
             .map_err(draw_err)?;
     }
@@ -385,11 +419,13 @@ pub fn plot_trajectory(path: &Path, fig: &TrajectoryFigure) -> Result<(), PlotEr
             fig.position.len()
         )));
     }
-    if !fig.thrust.is_empty() && fig.thrust.len() != n {
-        return Err(PlotError::Data(format!(
-            "thrust has {} nodes, t has {n}",
-            fig.thrust.len()
-        )));
+    for (what, vs) in [("thrust", &fig.thrust), ("wind", &fig.wind)] {
+        if !vs.is_empty() && vs.len() != n {
+            return Err(PlotError::Data(format!(
+                "{what} has {} nodes, t has {n}",
+                vs.len()
+            )));
+        }
     }
     for p in &fig.panels {
         if p.values.len() != n {
@@ -507,6 +543,7 @@ mod tests {
             length_unit: "UL".into(),
             position: s.iter().map(|s| [4.0 * s, 4.0 * s * s, 0.0]).collect(),
             thrust: s.iter().map(|s| [2.0 + s, -s, 0.1]).collect(),
+            wind: Vec::new(),
             up: 0,
             glide_slopes: vec![GlideSlope {
                 apex: [0.0; 3],
@@ -564,6 +601,48 @@ mod tests {
         assert!(matches!(plot_trajectory(&p, &f), Err(PlotError::Data(_))));
         let missing = Path::new("/nonexistent-descent-dir/x.svg");
         assert!(plot_trajectory(missing, &sample()).is_err());
+    }
+
+    /// Wind arrows only in the top view, along the wind's horizontal part, the strongest as
+    /// long as the longest thrust arrow would be (ARROW_FRACTION of the larger extent, 4 UL);
+    /// the caption names the strongest wind; a wind of the wrong length is an error.
+    #[test]
+    fn wind_arrows_are_drawn_in_the_top_view() {
+        let mut f = sample();
+        f.wind = f.t.iter().map(|t| [5.0, 0.3 + 0.1 * t, -0.4]).collect();
+        let [side, top] = views(&f);
+        assert!(side.wind.is_empty());
+        // Every second node of 21 (at most 13 wind arrows), the last included.
+        assert_eq!(top.wind.len(), 11);
+        let longest = top
+            .wind
+            .iter()
+            .map(|(a, b)| ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt())
+            .fold(0.0, f64::max);
+        // Up 0: the top view is (y, z) = (0.3 + 0.1 t, −0.4) of a largest ‖W‖ at t = 3.
+        let strongest = (25.0_f64 + 0.6 * 0.6 + 0.16).sqrt();
+        let want = ARROW_FRACTION * 4.0 * (0.36_f64 + 0.16).sqrt() / strongest;
+        assert!((longest - want).abs() < 1e-12, "{longest} vs {want}");
+        for (a, b) in &top.wind {
+            assert!(b.1 < a.1, "the wind's z is negative");
+        }
+        assert!(
+            top.caption.contains("wind, up to 5.05 UL/UT"),
+            "{}",
+            top.caption
+        );
+        let dir = std::env::temp_dir().join(format!("descent-plot-wind-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("wind.svg");
+        plot_trajectory(&path, &f).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.contains("purple: wind"));
+        std::fs::remove_dir_all(&dir).unwrap();
+        f.wind.pop();
+        assert!(matches!(
+            plot_trajectory(&path, &f),
+            Err(PlotError::Data(_))
+        ));
     }
 
     #[test]
