@@ -4,7 +4,12 @@
 //! iterations after a one-time 13–18 s compile; 27 ms discretization + 88 ms Clarabel per
 //! iteration).
 //!
-//! `cargo bench -p descent --bench successive`
+//! The Titan parafoil (issue 12 item 5): the kinematic glide (`parafoil_kinematic` · `Banded`,
+//! Leeman et al. 2021, N = 31) whole — mission text checked, then SCvx with the post-solve
+//! checks, what `descent solve` does — against the issue's target (< 100 ms; a CVXPY + Clarabel
+//! implementation spends ≈ 100 ms in the solver alone), split per phase; and G-COLD's wind case.
+//!
+//! `cargo bench -p descent --bench successive` (`-- titan` for the Titan groups alone)
 
 use std::path::Path;
 
@@ -97,5 +102,55 @@ fn bench_spatial(c: &mut Criterion) {
     report("3-D", &solve(&m, &x, &opts).expect("solves"));
 }
 
-criterion_group!(benches, bench, bench_spatial);
+/// Checks the mission file and solves it as `descent solve` does (post-solve checks on).
+fn whole(file: &str, name: &str) -> compiler::Solution {
+    let m = load(file, name);
+    solve(&m, &inputs(&m), &Options::default()).expect("solves")
+}
+
+fn bench_titan(c: &mut Criterion) {
+    let mut g = c.benchmark_group("titan");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_secs(1));
+    g.measurement_time(std::time::Duration::from_secs(5));
+    let file = "parafoil_kinematic.descent";
+    g.bench_function("kinematic_banded/whole (check + SCvx + checks)", |b| {
+        b.iter(|| whole(file, "Banded"))
+    });
+    g.bench_function("kinematic_banded/check", |b| {
+        b.iter(|| load(file, "Banded"))
+    });
+    let m = load(file, "Banded");
+    let x = inputs(&m);
+    let bare = Options {
+        checks: false,
+        ..Options::default()
+    };
+    g.bench_function("kinematic_banded/scvx (no checks)", |b| {
+        b.iter(|| solve(&m, &x, &bare).expect("solves"))
+    });
+    g.bench_function("kinematic_banded/prepare (tapes, first subproblem)", |b| {
+        b.iter(|| prepare(&m, &x, &bare).expect("prepares"))
+    });
+    let mut p = prepare(&m, &x, &bare).expect("prepares");
+    let sp = &mut p.subproblem;
+    g.bench_function("kinematic_banded/iteration/discretize", |b| {
+        b.iter(|| sp.discretize().expect("discretizes"))
+    });
+    g.bench_function("kinematic_banded/iteration/lower_refill", |b| {
+        b.iter(|| sp.refill().expect("refills"))
+    });
+    g.bench_function("kinematic_banded/iteration/convex_solve", |b| {
+        b.iter(|| sp.solve().expect("solves"))
+    });
+    g.bench_function("gcold_wind/whole (check + SCvx + checks)", |b| {
+        b.iter(|| whole("titan_gcold.descent", "Wind"))
+    });
+    g.finish();
+    report("kinematic Banded", &solve(&m, &x, &bare).expect("solves"));
+    let w = whole("titan_gcold.descent", "Wind");
+    report("G-COLD Wind", &w);
+}
+
+criterion_group!(benches, bench, bench_spatial, bench_titan);
 criterion_main!(benches);
