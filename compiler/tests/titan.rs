@@ -968,7 +968,10 @@ fn gale_against_the_into_wind_landing_is_not_claimed_solved() {
     // The bound by hand: the most southward drift the airspeed allows falls short.
     let tf = 2.0 * H * (1.0 - (-183.0 / (2.0 * H)).exp()) / surface_polar().1;
     let fastest = polar_speed(183.0, 0.0);
-    assert!(tf * (6.0 - fastest) > 7.0 + 100.0, "the gale wins by > 100 m");
+    assert!(
+        tf * (6.0 - fastest) > 7.0 + 100.0,
+        "the gale wins by > 100 m"
+    );
     match compiler::successive::solve(&m, &inputs(&m), &Default::default()) {
         Ok(s) => {
             assert_ne!(s.status, runtime::ReportStatus::Optimal);
