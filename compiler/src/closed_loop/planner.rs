@@ -221,7 +221,13 @@ impl FixedStructure {
         // As the whole solve: a minimum-fuel search leaves the final mass bounds out (they only
         // bound the objective) and the optimum must meet them, checked below.
         let dry = lp.final_mass_bounds(inputs);
-        let relax = !dry.is_empty() && wants_more_final_mass(mission, lp, inputs);
+        let relax = !dry.is_empty()
+            && crate::solve::wants_more_final_mass(
+                lp,
+                &crate::convexify::deps::all(&lp.mission.exprs),
+                0,
+                inputs,
+            );
         let engine = &mut self.engine;
         let mut eval = |tf: f64| -> Option<f64> {
             if error.is_some() {
@@ -336,36 +342,6 @@ impl FixedStructure {
             return Err("inaccurate: a constraint does not hold at the nodes".into());
         }
         Ok(d)
-    }
-}
-
-/// The objective improves with a larger final mass (minimum fuel): probed at two final
-/// masses, as the whole solve decides it.
-fn wants_more_final_mass(mission: &Mission, lp: &LosslessProblem, inputs: &[Tensor]) -> bool {
-    let Some(crate::convexify::lossless::Goal::FinalMass { sense, .. }) = lp.goals.first() else {
-        return false;
-    };
-    let Some(p) = lp.params(inputs) else {
-        return false;
-    };
-    let probe = |mf: f64| {
-        let d = NodeData {
-            t: vec![0.0, 1.0],
-            r: vec![[0.0; 3]; 2],
-            v: vec![[0.0; 3]; 2],
-            m: vec![p.m_wet, mf],
-            thrust: vec![[0.0; 3]; 2],
-            u: vec![[0.0; 3]; 2],
-            sigma: vec![0.0; 2],
-        };
-        objective(mission, lp, inputs, &d, 1.0)
-    };
-    match (probe(p.m_wet), probe(0.5 * p.m_wet)) {
-        (Some(a), Some(b)) => match sense {
-            Sense::Minimize => a < b,
-            Sense::Maximize => a > b,
-        },
-        _ => false,
     }
 }
 

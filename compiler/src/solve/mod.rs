@@ -434,8 +434,8 @@ fn final_mass_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Vec<f64> {
     lp.final_mass_bounds(inputs)
 }
 
-/// Stage `j` improves with a larger final mass (minimum fuel).
-fn wants_more_final_mass(
+/// Stage `j` improves with a larger final mass (minimum fuel): probed at two final masses.
+pub(crate) fn wants_more_final_mass(
     lp: &LosslessProblem,
     dps: &[deps::Deps],
     j: usize,
