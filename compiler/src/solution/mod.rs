@@ -24,7 +24,7 @@ pub use checks::{
 
 use crate::convexify::deps;
 use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::ir::{Mission, OutputKind, Shape, Tensor, Var};
+use crate::ir::{ExprId, Mission, OutputKind, Shape, Tensor, Var};
 
 /// One lexicographic stage of a solve.
 #[derive(Debug, Clone, PartialEq)]
@@ -347,25 +347,14 @@ impl Solution {
             }
         }
         // Node-wise outputs.
-        let states = checks::tensors(&model.states, &self.x, n);
-        let controls = checks::tensors(&model.controls, &self.u, n);
-        let nodes = Nodes {
-            states: &states,
-            controls: &controls,
-            times: &self.t[..n],
-            tf: self.tf,
-            inputs: &self.inputs,
-        };
-        let dps = deps::all(&ms.exprs);
         for o in model
             .outputs
             .iter()
             .filter(|o| o.kind == OutputKind::Nodewise)
         {
-            let vals: Option<Vec<Tensor>> = (0..n)
-                .map(|k| eval_at(&ms.exprs, &dps, o.value, &nodes, k).ok())
-                .collect();
-            let Some(vals) = vals else { continue };
+            let Some(vals) = self.at_nodes(o.value) else {
+                continue;
+            };
             let len = vals.first().map_or(0, |v| v.data.len());
             if len == 0 || vals.iter().any(|v| v.data.len() != len) {
                 continue;
@@ -374,6 +363,26 @@ impl Solution {
             push(&o.name, o.dim, len, &flat);
         }
         tr
+    }
+
+    /// `e` (an expression of the mission's arena) at every node; `None` where it does not
+    /// evaluate at some node (the trajectory's outputs, the plot's panels).
+    pub(crate) fn at_nodes(&self, e: ExprId) -> Option<Vec<Tensor>> {
+        let ms = &*self.mission_ir;
+        let n = self.nodes.min(self.t.len());
+        let states = checks::tensors(&ms.model.states, &self.x, n);
+        let controls = checks::tensors(&ms.model.controls, &self.u, n);
+        let nodes = Nodes {
+            states: &states,
+            controls: &controls,
+            times: &self.t[..n],
+            tf: self.tf,
+            inputs: &self.inputs,
+        };
+        let dps = deps::all(&ms.exprs);
+        (0..n)
+            .map(|k| eval_at(&ms.exprs, &dps, e, &nodes, k).ok())
+            .collect()
     }
 
     /// A short human summary (what `descent solve` prints without `--json`).

@@ -186,26 +186,6 @@ struct Extras {
 }
 
 impl Solution {
-    /// `e` (an expression of the mission's arena) at every node; `None` where it does not
-    /// evaluate at some node.
-    fn at_nodes(&self, e: ExprId) -> Option<Vec<Tensor>> {
-        let ms = &*self.mission_ir;
-        let n = self.nodes.min(self.t.len());
-        let states = super::checks::tensors(&ms.model.states, &self.x, n);
-        let controls = super::checks::tensors(&ms.model.controls, &self.u, n);
-        let nodes = Nodes {
-            states: &states,
-            controls: &controls,
-            times: &self.t[..n],
-            tf: self.tf,
-            inputs: &self.inputs,
-        };
-        let dps = deps::all(&ms.exprs);
-        (0..n)
-            .map(|k| eval_at(&ms.exprs, &dps, e, &nodes, k).ok())
-            .collect()
-    }
-
     /// Output, control and wind panels; `thrust` is the control already drawn as thrust.
     fn extras(&self, thrust: Option<usize>, up: usize) -> Extras {
         let ms = &*self.mission_ir;
