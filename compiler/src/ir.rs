@@ -12,8 +12,6 @@
 //! Architecture invariant: the IR has no spans inside the DAG; constraints, objectives, variables
 //! and outputs carry the spans that diagnostics and the row map need.
 
-use std::collections::HashMap;
-use std::hash::BuildHasherDefault;
 use std::sync::Arc;
 
 use dsl::Span;
@@ -208,39 +206,10 @@ pub struct ExprData {
 #[derive(Debug, Clone, Default)]
 pub struct ExprArena {
     nodes: Vec<ExprData>,
-    index: HashMap<NodeKey, ExprId, BuildHasherDefault<NodeHasher>>,
-}
-
-/// The hasher of [`ExprArena`]'s index: keys are short lists of words (ids, op codes, bit
-/// patterns), which SipHash made the checker's largest cost (18 % of a 1,000-line check,
-/// docs/performance.md "Language server"). One multiply and rotate per word (the Fx hash of
-/// rustc, Bernstein-style); the keys come from the file being checked, not from an adversary.
-#[derive(Debug, Clone, Copy, Default)]
-struct NodeHasher(u64);
-
-impl std::hash::Hasher for NodeHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.write_u64(u64::from(*b));
-        }
-    }
-
-    fn write_u8(&mut self, x: u8) {
-        self.write_u64(u64::from(x));
-    }
-
-    fn write_usize(&mut self, x: usize) {
-        self.write_u64(x as u64);
-    }
-
-    fn write_u64(&mut self, x: u64) {
-        const K: u64 = 0x517c_c1b7_2722_0a95;
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(K);
-    }
+    /// Hash-consing index. Fx hash (rustc-hash): the keys are short lists of words (ids, op
+    /// codes, bit patterns) from the file being checked, not from an adversary, and SipHash
+    /// was 18 % of a 1,000-line check (docs/performance.md "Language server").
+    index: rustc_hash::FxHashMap<NodeKey, ExprId>,
 }
 
 /// Hash key of a node: constants compare by bit pattern and dimension so that hash-consing is
