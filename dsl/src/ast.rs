@@ -586,6 +586,28 @@ pub struct UnitExpr {
     pub span: Span,
 }
 
+/// The unit as the formatter writes it: `[(m, 1), (s, -2)]` → `m/s^2`; a negative power on the
+/// first factor is written `m^-1`.
+impl std::fmt::Display for UnitExpr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, factor) in self.factors.iter().enumerate() {
+            let e = i64::from(factor.exponent);
+            let (op, shown) = if i == 0 {
+                ("", e)
+            } else if e < 0 {
+                ("/", -e)
+            } else {
+                ("*", e)
+            };
+            write!(f, "{op}{}", factor.symbol)?;
+            if shown != 1 {
+                write!(f, "^{shown}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnitFactor {
     /// The unit's symbol as written: `m`, `kN`, `deg`, `%`.

@@ -276,7 +276,7 @@ impl Fmt<'_> {
             } => {
                 let mut header = format!("table {}({}: ", name.name, arg.name.name);
                 match &arg.unit {
-                    Some(u) => header.push_str(&unit_text(u)),
+                    Some(u) => header.push_str(&u.to_string()),
                     None => header.push('1'),
                 }
                 for o in options {
@@ -626,37 +626,15 @@ fn type_text(t: &TypeExpr) -> String {
     };
     if let Some(u) = &t.unit {
         s.push('[');
-        s.push_str(&unit_text(u));
+        s.push_str(&u.to_string());
         s.push(']');
-    }
-    s
-}
-
-/// `[(m, 1), (s, -2)]` → `m/s^2`; a negative power on the first factor is written `m^-1`.
-pub fn unit_text(u: &UnitExpr) -> String {
-    let mut s = String::new();
-    for (i, f) in u.factors.iter().enumerate() {
-        let e = i64::from(f.exponent);
-        let (op, shown) = if i == 0 {
-            ("", e)
-        } else if e < 0 && e != i64::from(i32::MIN) {
-            ("/", -e)
-        } else {
-            ("*", e)
-        };
-        s.push_str(op);
-        s.push_str(&f.symbol);
-        if shown != 1 {
-            s.push('^');
-            s.push_str(&shown.to_string());
-        }
     }
     s
 }
 
 fn with_unit(out: &mut String, unit: &Option<UnitExpr>) {
     if let Some(u) = unit {
-        let text = unit_text(u);
+        let text = u.to_string();
         if text != "%" {
             out.push(' ');
         }

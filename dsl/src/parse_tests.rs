@@ -1,7 +1,6 @@
 //! Unit tests of the parser: every construct of LANGUAGE.md v1, spans, doc comments, comments.
 
 use super::*;
-use crate::format::unit_text;
 
 const F: FileId = FileId(0);
 
@@ -9,13 +8,13 @@ const F: FileId = FileId(0);
 fn sx(e: &Expr) -> String {
     match &e.kind {
         ExprKind::Number { text, unit, .. } => match unit {
-            Some(u) => format!("{text}<{}>", unit_text(u)),
+            Some(u) => format!("{text}<{u}>"),
             None => text.clone(),
         },
         ExprKind::Vector { elems, unit } => {
             let inner: Vec<String> = elems.iter().map(sx).collect();
             match unit {
-                Some(u) => format!("[{}]<{}>", inner.join(" "), unit_text(u)),
+                Some(u) => format!("[{}]<{u}>", inner.join(" ")),
                 None => format!("[{}]", inner.join(" ")),
             }
         }
@@ -512,7 +511,10 @@ fn model_statements_and_types() {
         panic!()
     };
     assert_eq!(ty.kind, TypeKind::Mat3);
-    assert_eq!(ty.unit.as_ref().map(unit_text).as_deref(), Some("kg*m^2"));
+    assert_eq!(
+        ty.unit.as_ref().map(|u| u.to_string()).as_deref(),
+        Some("kg*m^2")
+    );
     assert_eq!(text(src, ty.span), "mat3[kg*m^2]");
     assert_eq!(
         default.as_ref().map(sx).as_deref(),
