@@ -30,7 +30,6 @@ pub mod check;
 pub mod ir;
 pub mod prelude;
 pub mod source;
-pub(crate) mod units;
 
 pub use source::{
     DiskLoader, FileLoader, LoadError, MemoryLoader, SourceFile, SourceMap, MAX_SOURCE_BYTES,

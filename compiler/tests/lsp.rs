@@ -1215,6 +1215,12 @@ fn hover_on_a_constraint_shows_curvature_and_convexification() {
         thrust.contains("lossless convexification (as the file says)"),
         "{thrust}"
     );
+    // On the built-in `norm` itself: its signature and unit rule from the manual's §5.
+    let norm = hover_text(&mut c, &quick, &quick_text, "norm(T) in Lander", 1);
+    assert!(
+        norm.contains("built-in function: norm(v) → scalar: Euclidean norm (dim of v)"),
+        "{norm}"
+    );
     // On a name inside it: the name's hover, then the constraint's.
     let on_name = hover_text(
         &mut c,

@@ -15,9 +15,9 @@ use dsl::{Diagnostic, Span};
 use runtime::campaign::{DistSpec, Quantity};
 use runtime::sim::{self, ErrorSpec, ErrorTarget, Occurrence};
 
+use super::units;
 use super::{suggest, Checker, Cx, ItemTag};
 use crate::ir::{self, Dim, Shape, Tensor};
-use crate::units;
 
 const TIME: Dim = Dim {
     length: 0,
@@ -117,7 +117,7 @@ impl Checker<'_> {
                         self.items[id].span,
                         format!("`{}` is {}", name.name, self.items[id].kind.word()),
                     );
-                } else if let Some(s) = self.suggest_in(root, &name.name, |k| k == want, &[]) {
+                } else if let Some(s) = self.suggest_in(root, &name.name, |k| k == want, []) {
                     d = d.with_help(format!("did you mean `{s}`?"));
                 }
                 self.err(d);
@@ -532,7 +532,7 @@ impl Checker<'_> {
                         format!("`{}` is {}", model.name, self.items[it].kind.word()),
                     );
                 } else if let Some(s) =
-                    self.suggest_in(root, &model.name, |k| k == ItemTag::Model, &[])
+                    self.suggest_in(root, &model.name, |k| k == ItemTag::Model, [])
                 {
                     d = d.with_help(format!("did you mean `{s}`?"));
                 }

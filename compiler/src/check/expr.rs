@@ -19,10 +19,11 @@
 use dsl::ast::{self, BinOp, Expr, ExprKind};
 use dsl::{Diagnostic, Span};
 
+use super::units;
 use crate::eval;
 use crate::ir::{BinaryOp, ConstraintExpr, Dim, ExprId, Node, Relation, Shape, Tensor, UnaryOp};
-use crate::units;
 
+use super::builtins::{builtin, builtin_names, Builtin, Rule};
 use super::resolve::BUILTIN_VALUES;
 use super::{shape_name, suggest, Checker, ItemId, ItemTag, MAX_ELEMENTS};
 
@@ -85,50 +86,6 @@ impl Cx {
             .map(|(_, v)| *v)
     }
 }
-
-/// Built-in functions and how many arguments they take (min, max).
-pub(crate) fn builtin(name: &str) -> Option<(usize, usize)> {
-    Some(match name {
-        "norm" | "exp" | "ln" | "sqrt" | "abs" | "sin" | "cos" | "tan" | "asin" | "acos"
-        | "inv" | "transpose" | "skew" | "dcm" | "omega" | "altitude" | "horizontal"
-        | "initial" | "final" | "integral" | "rate" => (1, 1),
-        "dot" | "cross" | "atan2" | "rotate" => (2, 2),
-        "min" | "max" => (2, usize::MAX),
-        "diag" => (1, usize::MAX),
-        _ => return None,
-    })
-}
-
-pub const BUILTIN_FUNCTIONS: &[&str] = &[
-    "norm",
-    "dot",
-    "cross",
-    "exp",
-    "ln",
-    "sqrt",
-    "abs",
-    "sin",
-    "cos",
-    "tan",
-    "asin",
-    "acos",
-    "atan2",
-    "min",
-    "max",
-    "diag",
-    "inv",
-    "transpose",
-    "skew",
-    "rotate",
-    "dcm",
-    "omega",
-    "altitude",
-    "horizontal",
-    "initial",
-    "final",
-    "integral",
-    "rate",
-];
 
 const TIME: Dim = Dim {
     length: 0,
@@ -1117,8 +1074,8 @@ impl Checker<'_> {
 
     fn call(&mut self, cx: &Cx, func: &ast::Ident, args: &[ast::Arg], span: Span) -> Lowered {
         let name = func.name.as_str();
-        if let Some(arity) = builtin(name) {
-            return self.call_builtin(cx, func, arity, args, span);
+        if let Some(b) = builtin(name) {
+            return self.call_builtin(cx, b, args, span);
         }
         if cx.local(name).is_none() {
             if let Some(item) = self.lookup_item(cx.file, name) {
@@ -1149,7 +1106,7 @@ impl Checker<'_> {
                 "`{name}(…)` is only valid as `time = {name}(…)` in `horizon {{ … }}`"
             ));
         } else if let Some(s) =
-            self.suggest_in(cx.file, name, |k| k == ItemTag::Def, BUILTIN_FUNCTIONS)
+            self.suggest_in(cx.file, name, |k| k == ItemTag::Def, builtin_names())
         {
             d = d.with_help(format!("did you mean `{s}`?"));
         }
@@ -1157,15 +1114,8 @@ impl Checker<'_> {
         Lowered::Poison
     }
 
-    fn call_builtin(
-        &mut self,
-        cx: &Cx,
-        func: &ast::Ident,
-        (min, max): (usize, usize),
-        args: &[ast::Arg],
-        span: Span,
-    ) -> Lowered {
-        let name = func.name.as_str();
+    fn call_builtin(&mut self, cx: &Cx, b: &Builtin, args: &[ast::Arg], span: Span) -> Lowered {
+        let (name, (min, max)) = (b.name, b.args);
         if let Some(a) = args.iter().find(|a| a.name.is_some()) {
             let d = Diagnostic::error(
                 "E0207",
@@ -1205,7 +1155,7 @@ impl Checker<'_> {
             return Lowered::Poison;
         };
         let spans: Vec<Span> = args.iter().map(|a| a.value.span).collect();
-        match self.builtin_apply(cx, name, &vals, &spans, span) {
+        match self.builtin_apply(cx, b, &vals, &spans, span) {
             Some(v) => Lowered::Val(v),
             None => Lowered::Poison,
         }
@@ -1243,26 +1193,57 @@ impl Checker<'_> {
         None
     }
 
+    /// Types and lowers a call of the built-in `b` on checked arguments `v` (spans `s`), by its
+    /// [`Rule`] (check/builtins.rs): scalar functions, vector products and rotations, constant
+    /// matrices, and functions of the trajectory.
     fn builtin_apply(
         &mut self,
         cx: &Cx,
-        name: &str,
+        b: &Builtin,
         v: &[Val],
         s: &[Span],
         span: Span,
     ) -> Option<Val> {
-        let un = |op| Node::Unary(op, v[0].id);
+        match b.rule {
+            Rule::Norm
+            | Rule::Abs
+            | Rule::Sqrt
+            | Rule::Dimensionless(_)
+            | Rule::Atan2
+            | Rule::Extremum(_) => self.apply_scalar_function(b, v, s, span),
+            Rule::Dot | Rule::Cross | Rule::Rotate | Rule::Dcm | Rule::Omega | Rule::Skew => {
+                self.apply_vector_function(b, v, s, span)
+            }
+            Rule::Inv | Rule::Transpose | Rule::Diag => self.apply_matrix_function(b, v, s, span),
+            Rule::Altitude
+            | Rule::Horizontal
+            | Rule::Initial
+            | Rule::Final
+            | Rule::Integral
+            | Rule::Rate => self.apply_trajectory_function(cx, b, v, s, span),
+        }
+    }
+
+    /// `norm`, `abs`, `sqrt`, the transcendental functions, `atan2`, `min`, `max`.
+    fn apply_scalar_function(
+        &mut self,
+        b: &Builtin,
+        v: &[Val],
+        s: &[Span],
+        span: Span,
+    ) -> Option<Val> {
+        let name = b.name;
         let a = v[0];
-        let vec3 = |x: &Val| x.shape == Shape::Vector(3);
-        Some(match name {
-            "norm" => {
+        let un = |op| Node::Unary(op, a.id);
+        Some(match b.rule {
+            Rule::Norm => {
                 if let Shape::Matrix(..) = a.shape {
                     return self.wrong_arg(name, "a vector", &a, s[0]);
                 }
                 self.val(un(UnaryOp::Norm), Shape::Scalar, a.dim, a.bare)
             }
-            "abs" => self.val(un(UnaryOp::Abs), a.shape, a.dim, a.bare),
-            "sqrt" => {
+            Rule::Abs => self.val(un(UnaryOp::Abs), a.shape, a.dim, a.bare),
+            Rule::Sqrt => {
                 let dim = match a.dim.sqrt() {
                     Some(d) => d,
                     None if !self.dims_on => a.dim,
@@ -1279,22 +1260,13 @@ impl Checker<'_> {
                 };
                 self.val(un(UnaryOp::Sqrt), a.shape, dim, a.bare)
             }
-            "exp" | "ln" | "sin" | "cos" | "tan" | "asin" | "acos" => {
+            Rule::Dimensionless(op) => {
                 if !self.dimensionless(&a, name, s[0]) {
                     return None;
                 }
-                let op = match name {
-                    "exp" => UnaryOp::Exp,
-                    "ln" => UnaryOp::Ln,
-                    "sin" => UnaryOp::Sin,
-                    "cos" => UnaryOp::Cos,
-                    "tan" => UnaryOp::Tan,
-                    "asin" => UnaryOp::Asin,
-                    _ => UnaryOp::Acos,
-                };
                 self.val(un(op), a.shape, Dim::NONE, a.bare)
             }
-            "atan2" => {
+            Rule::Atan2 => {
                 let b = v[1];
                 if a.shape != Shape::Scalar || b.shape != Shape::Scalar {
                     let bad = if a.shape != Shape::Scalar {
@@ -1312,12 +1284,7 @@ impl Checker<'_> {
                     a.bare && b.bare,
                 )
             }
-            "min" | "max" => {
-                let op = if name == "min" {
-                    BinaryOp::Min
-                } else {
-                    BinaryOp::Max
-                };
+            Rule::Extremum(op) => {
                 let mut acc = a;
                 for (b, sb) in v[1..].iter().zip(&s[1..]) {
                     if b.shape != acc.shape {
@@ -1334,7 +1301,24 @@ impl Checker<'_> {
                 }
                 acc
             }
-            "dot" => {
+            _ => return None,
+        })
+    }
+
+    /// `dot`, `cross`, `rotate`, `dcm`, `omega`, `skew`.
+    fn apply_vector_function(
+        &mut self,
+        b: &Builtin,
+        v: &[Val],
+        s: &[Span],
+        span: Span,
+    ) -> Option<Val> {
+        let name = b.name;
+        let a = v[0];
+        let un = |op| Node::Unary(op, a.id);
+        let vec3 = |x: &Val| x.shape == Shape::Vector(3);
+        Some(match b.rule {
+            Rule::Dot => {
                 let b = v[1];
                 if !matches!(a.shape, Shape::Vector(_)) {
                     return self.wrong_arg(name, "vectors", &a, s[0]);
@@ -1355,7 +1339,7 @@ impl Checker<'_> {
                     a.bare && b.bare,
                 )
             }
-            "cross" => {
+            Rule::Cross => {
                 let b = v[1];
                 for (x, sx) in [(&a, s[0]), (&b, s[1])] {
                     if !vec3(x) {
@@ -1370,7 +1354,7 @@ impl Checker<'_> {
                     a.bare && b.bare,
                 )
             }
-            "rotate" => {
+            Rule::Rotate => {
                 let b = v[1];
                 if a.shape != Shape::Vector(4) {
                     return self.wrong_arg(name, "a quat as its first argument", &a, s[0]);
@@ -1388,113 +1372,142 @@ impl Checker<'_> {
                     false,
                 )
             }
-            "dcm" => {
+            Rule::Dcm => {
                 if a.shape != Shape::Vector(4) {
                     return self.wrong_arg(name, "a quat", &a, s[0]);
                 }
                 self.val(un(UnaryOp::Dcm), Shape::Matrix(3, 3), Dim::NONE, false)
             }
-            "omega" => {
+            Rule::Omega => {
                 if !vec3(&a) {
                     return self.wrong_arg(name, "a vec3 of body rates", &a, s[0]);
                 }
                 self.val(un(UnaryOp::Omega), Shape::Matrix(4, 4), a.dim, false)
             }
-            "skew" => {
+            Rule::Skew => {
                 if !vec3(&a) {
                     return self.wrong_arg(name, "a vec3", &a, s[0]);
                 }
                 self.val(un(UnaryOp::Skew), Shape::Matrix(3, 3), a.dim, a.bare)
             }
-            "inv" | "transpose" => {
-                let Shape::Matrix(r, c) = a.shape else {
-                    return self.wrong_arg(name, "a matrix", &a, s[0]);
-                };
-                if name == "inv" && r != c {
-                    return self.wrong_arg(name, "a square matrix", &a, s[0]);
-                }
-                if !self.is_parametric(a.id) {
-                    let d = Diagnostic::error(
-                        "E0312",
-                        format!("`{name}` of a matrix that is not constant"),
-                        s[0],
-                    )
-                    .with_label("depends on the trajectory")
-                    .with_note(format!(
-                        "`{name}` applies to constants, params and inputs only"
-                    ));
-                    self.err(d);
-                    return None;
-                }
-                if name == "inv" {
-                    let dim = self.dim_op(Dim::NONE.per(a.dim), span)?;
-                    let v = self.val(un(UnaryOp::Inv), a.shape, dim, false);
-                    if self.const_of(&a).is_some() && self.const_of(&v).is_none() {
-                        let d = Diagnostic::error("E0312", "`inv` of a singular matrix", s[0])
-                            .with_label("this matrix has no inverse");
-                        self.err(d);
-                        return None;
+            _ => return None,
+        })
+    }
+
+    /// `inv` and `transpose` of constant matrices (E0312 otherwise), `diag`.
+    fn apply_matrix_function(
+        &mut self,
+        b: &Builtin,
+        v: &[Val],
+        s: &[Span],
+        span: Span,
+    ) -> Option<Val> {
+        let name = b.name;
+        let a = v[0];
+        if b.rule == Rule::Diag {
+            return self.diag(v, s, span);
+        }
+        let Shape::Matrix(r, c) = a.shape else {
+            return self.wrong_arg(name, "a matrix", &a, s[0]);
+        };
+        if b.rule == Rule::Inv && r != c {
+            return self.wrong_arg(name, "a square matrix", &a, s[0]);
+        }
+        if !self.is_parametric(a.id) {
+            let d = Diagnostic::error(
+                "E0312",
+                format!("`{name}` of a matrix that is not constant"),
+                s[0],
+            )
+            .with_label("depends on the trajectory")
+            .with_note(format!(
+                "`{name}` applies to constants, params and inputs only"
+            ));
+            self.err(d);
+            return None;
+        }
+        if b.rule == Rule::Transpose {
+            let node = Node::Unary(UnaryOp::Transpose, a.id);
+            return Some(self.val(node, Shape::Matrix(c, r), a.dim, a.bare));
+        }
+        let dim = self.dim_op(Dim::NONE.per(a.dim), span)?;
+        let inverse = self.val(Node::Unary(UnaryOp::Inv, a.id), a.shape, dim, false);
+        if self.const_of(&a).is_some() && self.const_of(&inverse).is_none() {
+            let d = Diagnostic::error("E0312", "`inv` of a singular matrix", s[0])
+                .with_label("this matrix has no inverse");
+            self.err(d);
+            return None;
+        }
+        Some(inverse)
+    }
+
+    /// `diag(a, b, c, …)`: scalars of one dimension (bare zeros match any) on the diagonal.
+    fn diag(&mut self, v: &[Val], s: &[Span], span: Span) -> Option<Val> {
+        let n = v.len();
+        if n.saturating_mul(n) > MAX_ELEMENTS {
+            self.err(too_large(Shape::Matrix(n, n), span));
+            return None;
+        }
+        let mut dim = None;
+        for (x, sx) in v.iter().zip(s) {
+            if x.shape != Shape::Scalar {
+                return self.wrong_arg("diag", "scalars", x, *sx);
+            }
+            if !self.is_bare_zero(x) {
+                match dim {
+                    None => dim = Some((*x, *sx)),
+                    Some((d0, s0)) => {
+                        self.same_dim(&d0, x, "diag", span, s0, *sx)?;
                     }
-                    v
-                } else {
-                    self.val(un(UnaryOp::Transpose), Shape::Matrix(c, r), a.dim, a.bare)
                 }
             }
-            "diag" => {
-                let n = v.len();
-                if n.saturating_mul(n) > MAX_ELEMENTS {
-                    self.err(too_large(Shape::Matrix(n, n), span));
-                    return None;
-                }
-                let mut dim = None;
-                for (x, sx) in v.iter().zip(s) {
-                    if x.shape != Shape::Scalar {
-                        return self.wrong_arg(name, "scalars", x, *sx);
-                    }
-                    if !self.is_bare_zero(x) {
-                        match dim {
-                            None => dim = Some((*x, *sx)),
-                            Some((d0, s0)) => {
-                                self.same_dim(&d0, x, name, span, s0, *sx)?;
-                            }
-                        }
-                    }
-                }
-                let dim = dim.map(|(x, _)| x.dim).unwrap_or(Dim::NONE);
-                let bare = v.iter().all(|x| x.bare);
-                let zero = self.konst(Tensor::scalar(0.0), dim, bare);
-                let mut rows = Vec::new();
-                for (i, x) in v.iter().enumerate() {
-                    let items = (0..n)
-                        .map(|j| if i == j { x.id } else { zero.id })
-                        .collect();
-                    rows.push(self.mk(Node::Stack(items), Shape::Vector(n), dim));
-                }
-                self.val(Node::Stack(rows), Shape::Matrix(n, n), dim, bare)
-            }
-            "altitude" | "horizontal" => {
-                let up = match cx.up {
-                    Some(up) => up,
-                    None => self.needs_mission(name, span)?,
-                };
-                if !vec3(&a) {
+        }
+        let dim = dim.map(|(x, _)| x.dim).unwrap_or(Dim::NONE);
+        let bare = v.iter().all(|x| x.bare);
+        let zero = self.konst(Tensor::scalar(0.0), dim, bare);
+        let mut rows = Vec::new();
+        for (i, x) in v.iter().enumerate() {
+            let items = (0..n)
+                .map(|j| if i == j { x.id } else { zero.id })
+                .collect();
+            rows.push(self.mk(Node::Stack(items), Shape::Vector(n), dim));
+        }
+        Some(self.val(Node::Stack(rows), Shape::Matrix(n, n), dim, bare))
+    }
+
+    /// `altitude`, `horizontal` (by the mission's `frame up`), `initial`, `final`, `integral`,
+    /// `rate`: known inside a mission only (E0315).
+    fn apply_trajectory_function(
+        &mut self,
+        cx: &Cx,
+        b: &Builtin,
+        v: &[Val],
+        s: &[Span],
+        span: Span,
+    ) -> Option<Val> {
+        let name = b.name;
+        let a = v[0];
+        let up = match cx.up {
+            Some(up) => up,
+            None => self.needs_mission(name, span)?,
+        };
+        Some(match b.rule {
+            Rule::Altitude | Rule::Horizontal => {
+                if a.shape != Shape::Vector(3) {
                     return self.wrong_arg(name, "a vec3", &a, s[0]);
                 }
-                let ix = if name == "altitude" {
+                let ix = if b.rule == Rule::Altitude {
                     vec![up]
                 } else {
                     (0..3).filter(|&i| i != up).collect()
                 };
                 self.select(a, ix)
             }
-            "initial" | "final" => {
-                if cx.up.is_none() {
-                    self.needs_mission(name, span)?;
-                }
+            Rule::Initial | Rule::Final => {
                 if self.const_of(&a).is_some() {
                     return Some(a);
                 }
-                let node = if name == "initial" {
+                let node = if b.rule == Rule::Initial {
                     Node::Initial(a.id)
                 } else {
                     Node::Final(a.id)
@@ -1503,17 +1516,13 @@ impl Checker<'_> {
                 r.quat = a.quat;
                 r
             }
-            "integral" | "rate" => {
-                if cx.up.is_none() {
-                    self.needs_mission(name, span)?;
-                }
-                if name == "integral" {
-                    let dim = self.dim_op(a.dim.times(TIME), span)?;
-                    self.val(Node::Integral(a.id), a.shape, dim, false)
-                } else {
-                    let dim = self.dim_op(a.dim.per(TIME), span)?;
-                    self.val(Node::Rate(a.id), a.shape, dim, false)
-                }
+            Rule::Integral => {
+                let dim = self.dim_op(a.dim.times(TIME), span)?;
+                self.val(Node::Integral(a.id), a.shape, dim, false)
+            }
+            Rule::Rate => {
+                let dim = self.dim_op(a.dim.per(TIME), span)?;
+                self.val(Node::Rate(a.id), a.shape, dim, false)
             }
             _ => return None,
         })

@@ -78,7 +78,7 @@ impl Index {
 
     /// Every unit of the unit table as (symbol, what it measures, SI factor, dimension).
     pub fn units() -> impl Iterator<Item = (&'static str, &'static str, f64, ir::Dim)> {
-        crate::units::UNITS
+        super::units::UNITS
             .iter()
             .map(|u| (u.symbol, u.quantity, u.factor, u.dim))
     }

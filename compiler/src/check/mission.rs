@@ -12,8 +12,8 @@
 use dsl::ast::{self, ConstraintKind, ExprKind, ItemKind, MissionStmtKind};
 use dsl::{Diagnostic, Span};
 
+use super::units;
 use crate::ir::{self, At, Constraint, Dim, ExprArena, Node, Shape, TimePoint, Window};
-use crate::units;
 
 use super::expr::ConsPart;
 use super::resolve::BUILTIN_VALUES;
@@ -165,7 +165,7 @@ impl Checker<'_> {
                             format!("`{}` is {}", m.name, self.items[it].kind.word()),
                         );
                     } else if let Some(s) =
-                        self.suggest_in(file, &m.name, |k| k == ItemTag::Model, &[])
+                        self.suggest_in(file, &m.name, |k| k == ItemTag::Model, [])
                     {
                         d = d.with_help(format!("did you mean `{s}`?"));
                     }
@@ -460,7 +460,7 @@ impl Checker<'_> {
         name: &ast::Ident,
     ) -> bool {
         let n = name.name.as_str();
-        if BUILTIN_VALUES.contains(&n) || super::expr::builtin(n).is_some() {
+        if BUILTIN_VALUES.contains(&n) || super::builtins::builtin(n).is_some() {
             let d = Diagnostic::error(
                 "E0201",
                 format!("`{n}` is a built-in name and cannot be redefined"),

@@ -21,6 +21,7 @@
 //! expression is *poison* and produces no further diagnostics (no cascades). Diagnostics are
 //! deduplicated (a `def` called twice reports an error in its body once).
 
+mod builtins;
 mod closed_loop;
 mod expr;
 mod index;
@@ -31,6 +32,7 @@ mod presolve;
 mod resolve;
 mod settings;
 mod table;
+mod units;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -42,7 +44,7 @@ use dsl::{Diagnostic, Span};
 use crate::ir;
 use crate::source::{FileLoader, SourceMap};
 
-pub use expr::BUILTIN_FUNCTIONS;
+pub use builtins::{builtin, builtin_names, Builtin, BUILTINS};
 pub(crate) use expr::{Cx, Lowered, Val};
 pub use index::{FieldSymbol, Index, ItemSymbol, Value};
 pub use presolve::{analyze, analyze_mission, method_words, Analysis, ConstraintPlan, Convexified};

@@ -8,8 +8,8 @@
 use dsl::ast::{self, ItemKind, ModelStmtKind, TypeExpr, TypeKind};
 use dsl::{Diagnostic, Span};
 
+use super::units;
 use crate::ir::{self, Dim, ExprArena, ExprId, Node, OutputKind, Shape};
-use crate::units;
 
 use super::{shape_name, suggest, Checker, Cx, ItemId, Val, MAX_ELEMENTS};
 

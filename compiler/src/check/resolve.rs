@@ -383,7 +383,7 @@ impl Checker<'_> {
         kind: ItemTag,
     ) -> Option<ItemId> {
         if BUILTIN_VALUES.contains(&name.name.as_str())
-            || super::expr::builtin(&name.name).is_some()
+            || super::builtins::builtin(&name.name).is_some()
         {
             let d = Diagnostic::error(
                 "E0201",
@@ -438,12 +438,12 @@ impl Checker<'_> {
     }
 
     /// "did you mean" over the items of `file` (filtered by `want`) and `extra` names.
-    pub fn suggest_in(
+    pub fn suggest_in<'a>(
         &self,
         file: usize,
         name: &str,
         want: impl Fn(ItemTag) -> bool,
-        extra: &[&str],
+        extra: impl IntoIterator<Item = &'a str>,
     ) -> Option<String> {
         let items = self
             .files
@@ -457,7 +457,7 @@ impl Checker<'_> {
             })
             .unwrap_or_default();
         let mut all: Vec<&str> = items;
-        all.extend_from_slice(extra);
+        all.extend(extra.into_iter().map(|e| -> &str { e }));
         all.sort_unstable();
         suggest(name, all).map(str::to_string)
     }
@@ -483,7 +483,7 @@ impl Checker<'_> {
         if !exact.is_empty() {
             return Some(exact.join("` or `"));
         }
-        if let Some(s) = self.suggest_in(file, name, want, extra) {
+        if let Some(s) = self.suggest_in(file, name, want, extra.iter().copied()) {
             return Some(s);
         }
         let s = suggest(name, fields.iter().map(|(_, f)| f.as_str()))?;

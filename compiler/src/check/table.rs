@@ -25,8 +25,8 @@ use dsl::ast::{self, ExprKind, ItemKind};
 use dsl::{Diagnostic, Span};
 use runtime::table::Hold;
 
+use super::units;
 use crate::ir::{Dim, Node, Shape, Table};
-use crate::units;
 
 use super::expr::{Lowered, Val};
 use super::{shape_name, Checker, Cx, Eval, ItemId};

@@ -85,8 +85,7 @@ pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
             return Err(Diagnostic::error("E0105", "unit out of range", unit.span)
                 .with_label("its size in SI units does not fit a 64-bit float")
                 .with_note(format!(
-                    "`{}` in SI units overflows a 64-bit float, or underflows to zero",
-                    unit_text(unit)
+                    "`{unit}` in SI units overflows a 64-bit float, or underflows to zero"
                 )));
         }
         dim = u
@@ -96,22 +95,6 @@ pub fn eval_unit(unit: &UnitExpr) -> Result<(f64, Dim), Diagnostic> {
             .ok_or_else(|| exponent_out_of_range(f.span))?;
     }
     Ok((factor, dim))
-}
-
-/// A unit expression as written (`km^120`).
-fn unit_text(unit: &UnitExpr) -> String {
-    let mut out = String::new();
-    for (i, f) in unit.factors.iter().enumerate() {
-        if i > 0 {
-            out.push(if f.exponent < 0 { '/' } else { '*' });
-        }
-        out.push_str(&f.symbol);
-        let e = if i > 0 { f.exponent.abs() } else { f.exponent };
-        if e != 1 {
-            out.push_str(&format!("^{e}"));
-        }
-    }
-    out
 }
 
 /// E0105 for a dimension whose exponent passes ±[`MAX_EXPONENT`].
@@ -130,7 +113,7 @@ fn unknown_unit(symbol: &str, span: Span) -> Diagnostic {
     let d = Diagnostic::error("E0304", format!("unknown unit `{symbol}`"), span)
         .with_label("not a unit")
         .with_note(format!("known units: {}", names.join(" ")));
-    match crate::check::suggest(symbol, names.iter().copied()) {
+    match super::suggest(symbol, names.iter().copied()) {
         Some(s) => d.with_help(format!("did you mean `{s}`?")),
         None => d,
     }

@@ -6,7 +6,7 @@
 //! names; a def's parameters; a record's earlier fields), then the file's scope (its items,
 //! its imports', the prelude's), then the built-ins.
 
-use compiler::check::{CheckResult, Index, ItemSymbol, Value, BUILTIN_FUNCTIONS, BUILTIN_VALUES};
+use compiler::check::{builtin, CheckResult, Index, ItemSymbol, Value, BUILTINS, BUILTIN_VALUES};
 use compiler::ir::{Dim, Shape};
 use dsl::ast::{self, ExprKind, ItemKind, MissionStmtKind, ModelStmtKind};
 use dsl::{FileId, Span};
@@ -173,7 +173,7 @@ impl<'a> FileAnalysis<'a> {
                 };
                 (code, String::new(), l.doc.clone())
             }
-            Target::Builtin(name) => (name.clone(), builtin_doc(name).to_string(), None),
+            Target::Builtin(name) => (name.clone(), builtin_doc(name), None),
         };
         let mut out = format!("```descent\n{code}\n```");
         if !about.is_empty() {
@@ -306,14 +306,14 @@ impl<'a> FileAnalysis<'a> {
             push(Completion {
                 label: name.to_string(),
                 kind: CompletionKind::Constant,
-                detail: Some(builtin_doc(name).to_string()),
+                detail: Some(builtin_doc(name)),
             });
         }
-        for name in BUILTIN_FUNCTIONS {
+        for b in BUILTINS {
             push(Completion {
-                label: name.to_string(),
+                label: b.name.to_string(),
                 kind: CompletionKind::Function,
-                detail: Some("built-in function".to_string()),
+                detail: Some(b.summary()),
             });
         }
         out
@@ -653,24 +653,9 @@ fn type_text(ty: &ast::TypeExpr) -> String {
         ast::TypeKind::Mat3 => "mat3".to_string(),
     };
     match &ty.unit {
-        Some(u) => format!("{kind}[{}]", unit_text(u)),
+        Some(u) => format!("{kind}[{u}]"),
         None => kind,
     }
-}
-
-fn unit_text(u: &ast::UnitExpr) -> String {
-    let mut out = String::new();
-    for (i, f) in u.factors.iter().enumerate() {
-        if i > 0 {
-            out.push(if f.exponent < 0 { '/' } else { '*' });
-        }
-        out.push_str(&f.symbol);
-        let e = if i > 0 { f.exponent.abs() } else { f.exponent };
-        if e != 1 {
-            out.push_str(&format!("^{e}"));
-        }
-    }
-    out
 }
 
 /// `scalar [N] = 13258.2 N`, `vec3 [m/s^2] = [0, 0, -3.7114] m/s^2`, `scalar = 6`.
@@ -758,13 +743,17 @@ pub fn unit_name(d: Dim) -> Option<String> {
     )
 }
 
-fn builtin_doc(name: &str) -> &'static str {
+/// A built-in value's meaning, or a built-in function's signature and rule (check/builtins.rs).
+fn builtin_doc(name: &str) -> String {
     match name {
-        "t" => "built-in: the time since the start of the mission [s]",
-        "tf" => "built-in: the final time (the horizon's length) [s]",
-        "tau" => "built-in: the normalized time t / tf, from 0 to 1",
-        "up" => "built-in: the unit vector of the altitude axis (`frame up = …`)",
-        _ => "built-in function",
+        "t" => "built-in: the time since the start of the mission [s]".to_string(),
+        "tf" => "built-in: the final time (the horizon's length) [s]".to_string(),
+        "tau" => "built-in: the normalized time t / tf, from 0 to 1".to_string(),
+        "up" => "built-in: the unit vector of the altitude axis (`frame up = …`)".to_string(),
+        _ => match builtin(name) {
+            Some(b) => format!("built-in function: {}", b.summary()),
+            None => "built-in function".to_string(),
+        },
     }
 }
 
@@ -796,7 +785,7 @@ impl Walker<'_> {
         if let Some(t) = self.item_target(name) {
             return Some(t);
         }
-        (BUILTIN_VALUES.contains(&name) || BUILTIN_FUNCTIONS.contains(&name))
+        (BUILTIN_VALUES.contains(&name) || builtin(name).is_some())
             .then(|| Target::Builtin(name.to_string()))
     }
 

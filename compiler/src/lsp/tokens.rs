@@ -12,7 +12,7 @@
 //! Positions are delta-encoded in UTF-16 columns, tokens sorted and non-overlapping, each on
 //! one line (LSP 3.17, "Semantic Tokens": `data` is five integers per token).
 
-use compiler::check::BUILTIN_FUNCTIONS;
+use compiler::check::builtin;
 use dsl::FileId;
 use lsp_types as lsp;
 
@@ -131,9 +131,7 @@ fn classify(a: &FileAnalysis, target: &Target) -> (Kind, u32) {
             "field" => (Kind::Property, READONLY),
             _ => (Kind::Variable, 0), // input, let, output
         },
-        Target::Builtin(name) if BUILTIN_FUNCTIONS.contains(&name.as_str()) => {
-            (Kind::Function, DEFAULT_LIBRARY)
-        }
+        Target::Builtin(name) if builtin(name).is_some() => (Kind::Function, DEFAULT_LIBRARY),
         Target::Builtin(_) => (Kind::Variable, READONLY | DEFAULT_LIBRARY),
     }
 }
