@@ -1,5 +1,5 @@
 //! The descent runtime: cone programs, the Clarabel glue, guidance solve drivers (tf search,
-//! lexicographic stages, SCvx), trajectories, propagation and plots, and (feature
+//! lexicographic stages, SCvx), trajectories, propagation, plots (feature `plot`), and (feature
 //! `closed-loop`, on by default) the closed-loop simulator [`sim`], Monte Carlo [`campaign`] and
 //! [`sensitivity`].
 //!
@@ -20,9 +20,11 @@ pub mod cone;
 pub mod dynamics;
 pub mod foh;
 pub mod lossless;
+#[cfg(feature = "plot")]
 pub mod plot;
 #[cfg(feature = "closed-loop")]
 pub mod plot_campaign;
+#[cfg(feature = "plot")]
 pub mod plot_successive;
 pub mod propagate;
 pub mod scvx;
@@ -42,9 +44,11 @@ pub use certificate::{
     CertificateOptions, FarkasCheck, NodeRange, RowScale, TagBlame,
 };
 pub use cone::{Cone, ConeProgram, CscMatrix, RowOrigin};
+#[cfg(feature = "plot")]
 pub use plot::{
     plot_descent, DescentSeries, GlideSlopeLine, Overlays, PlotError, Polyline, SeriesColumns,
 };
+#[cfg(feature = "plot")]
 pub use plot_successive::{plot_trajectory, GlideSlope, TimePanel, TrajectoryFigure};
 pub use propagate::{propagate, Hold, PropagateError, PropagateOptions, Propagation, Shooting};
 pub use scvx::{IterationRecord, ScvxOutcome, ScvxSettings, ScvxStatus, StepInfo, Subproblem};
