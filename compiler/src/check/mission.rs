@@ -16,6 +16,7 @@ use super::units;
 use crate::ir::{self, At, Constraint, Dim, ExprArena, Node, Shape, TimePoint, Window};
 
 use super::expr::ConsPart;
+use super::model::ModelInstance;
 use super::resolve::BUILTIN_VALUES;
 use super::{shape_name, Checker, Cx, ItemId, ItemTag, Lowered, Val};
 
@@ -24,6 +25,19 @@ const TIME: Dim = Dim {
     mass: 0,
     time: 1,
 };
+
+/// A mission's statements after frame, inputs and model (see `Checker::mission_body`).
+struct MissionBody {
+    constraints: Vec<Constraint>,
+    objectives: Vec<ir::Objective>,
+    objective_at: Option<Span>,
+    /// The `horizon` block, and the horizon it gives with the span of its `time` field.
+    horizon_at: Option<Span>,
+    horizon: Option<(ir::Horizon, Span)>,
+    convexify: Option<(ir::Convexify, Span)>,
+    solver: ir::SolverSettings,
+    guess: Vec<(String, ir::ExprId, Span)>,
+}
 
 impl Checker<'_> {
     pub fn check_mission(&mut self, file: usize, index: usize) -> Option<ir::Mission> {
@@ -37,7 +51,42 @@ impl Checker<'_> {
         self.mute = 0;
         let before = self.error_count();
 
-        // frame
+        let up = self.mission_frame(stmts);
+        let mut cx = Cx {
+            file,
+            locals: Vec::new(),
+            up: Some(up),
+            poison: Vec::new(),
+        };
+        let inputs = self.mission_inputs(&mut cx, stmts);
+        let model = self.mission_model(&mut cx, name, stmts, &inputs);
+        let body = self.mission_body(&cx, stmts, model.as_ref());
+        self.mission_complete(name, &body);
+        if self.error_count() > before {
+            return None;
+        }
+        let model = model?;
+        let (horizon, _) = body.horizon?;
+        Some(ir::Mission {
+            name: name.name.clone(),
+            doc: item.doc.clone(),
+            span: item.span,
+            exprs: std::mem::take(&mut self.arena),
+            model: model.model,
+            up,
+            inputs,
+            constraints: body.constraints,
+            objectives: body.objectives,
+            horizon,
+            convexify: body.convexify.map(|c| c.0).unwrap_or(ir::Convexify::Auto),
+            solver: body.solver,
+            guess: body.guess,
+            nondimensional: self.files[file].nondim,
+        })
+    }
+
+    /// `frame up = x|y|z` (default z): the index of the altitude axis.
+    fn mission_frame(&mut self, stmts: &[ast::MissionStmt]) -> usize {
         let mut up = 2;
         let mut frame_at: Option<Span> = None;
         for st in stmts {
@@ -74,14 +123,12 @@ impl Checker<'_> {
                 }
             }
         }
-        let mut cx = Cx {
-            file,
-            locals: Vec::new(),
-            up: Some(up),
-            poison: Vec::new(),
-        };
+        up
+    }
 
-        // inputs
+    /// The mission's `input`s, each a constant, bound in `cx` as `Node::Input`s.
+    fn mission_inputs(&mut self, cx: &mut Cx, stmts: &[ast::MissionStmt]) -> Vec<ir::Input> {
+        let file = cx.file;
         let mut inputs: Vec<ir::Input> = Vec::new();
         for st in stmts {
             let MissionStmtKind::Input { name: iname, value } = &st.kind else {
@@ -119,7 +166,19 @@ impl Checker<'_> {
             });
         }
 
-        // the model line
+        inputs
+    }
+
+    /// The `model NAME(…)` line: its instance (params bound, possibly to inputs), whose names
+    /// are bound in `cx` (E0201 where an input has one of them).
+    fn mission_model(
+        &mut self,
+        cx: &mut Cx,
+        name: &ast::Ident,
+        stmts: &[ast::MissionStmt],
+        inputs: &[ir::Input],
+    ) -> Option<ModelInstance> {
+        let file = cx.file;
         let mut model_line: Option<(&ast::Ident, &Vec<ast::Arg>, Span)> = None;
         for st in stmts {
             if let MissionStmtKind::Model { name: m, args } = &st.kind {
@@ -147,7 +206,7 @@ impl Checker<'_> {
             Some((m, args, span)) => match self.lookup_item(file, &m.name) {
                 Some(it) if self.items[it].kind == ItemTag::Model => {
                     model_item = Some(it);
-                    if let Some(bound) = self.bind_model(&cx, it, args, span) {
+                    if let Some(bound) = self.bind_model(cx, it, args, span) {
                         if !self.bad_models.get(&it).copied().unwrap_or(true) {
                             self.mute += 1;
                             model = self.instantiate(it, bound);
@@ -205,7 +264,18 @@ impl Checker<'_> {
             }
         }
 
-        // the rest, in source order
+        model
+    }
+
+    /// Everything but frame, inputs and model, in source order: conditions, constraints,
+    /// objectives and settings (each setting block at most once).
+    fn mission_body(
+        &mut self,
+        cx: &Cx,
+        stmts: &[ast::MissionStmt],
+        model: Option<&ModelInstance>,
+    ) -> MissionBody {
+        let file = cx.file;
         let mut constraints = Vec::new();
         let mut objectives: Vec<ir::Objective> = Vec::new();
         let mut horizon: Option<(ir::Horizon, Span)> = None;
@@ -320,6 +390,29 @@ impl Checker<'_> {
                 | MissionStmtKind::Input { .. } => {}
             }
         }
+        MissionBody {
+            constraints,
+            objectives,
+            objective_at,
+            horizon_at,
+            horizon,
+            convexify,
+            solver,
+            guess,
+        }
+    }
+
+    /// What needs the whole mission: the time mode against the method, integrals in
+    /// constraints, and the objective and horizon every mission must have (E0215).
+    fn mission_complete(&mut self, name: &ast::Ident, body: &MissionBody) {
+        let MissionBody {
+            constraints,
+            horizon,
+            horizon_at,
+            convexify,
+            objective_at,
+            ..
+        } = body;
         if let (Some((h, time_at)), Some((c, convexify_at))) = (&horizon, &convexify) {
             self.time_matches_method(h, *time_at, c, *convexify_at);
         }
@@ -344,27 +437,6 @@ impl Checker<'_> {
             .with_help("add e.g. `horizon { step = 1 s  time = search(20 s .. 150 s) }`");
             self.err(d);
         }
-        if self.error_count() > before {
-            return None;
-        }
-        let model = model?;
-        let (horizon, _) = horizon?;
-        Some(ir::Mission {
-            name: name.name.clone(),
-            doc: item.doc.clone(),
-            span: item.span,
-            exprs: std::mem::take(&mut self.arena),
-            model: model.model,
-            up,
-            inputs,
-            constraints,
-            objectives,
-            horizon,
-            convexify: convexify.map(|c| c.0).unwrap_or(ir::Convexify::Auto),
-            solver,
-            guess,
-            nondimensional: self.files[file].nondim,
-        })
     }
 
     /// E0506: `time = search(…)` is a golden-section search over lossless solves, `time =
