@@ -134,7 +134,7 @@ impl Checker<'_> {
             let MissionStmtKind::Input { name: iname, value } = &st.kind else {
                 continue;
             };
-            if !self.unique_in_mission(&cx, stmts, iname) {
+            if !self.unique_in_mission(cx, stmts, iname) {
                 continue;
             }
             if self.input_uses_model(file, stmts, iname, value) {
@@ -298,7 +298,7 @@ impl Checker<'_> {
                         ast::BoundaryAt::Final => At::Final,
                     };
                     for c in conditions {
-                        match self.lower(&cx, c) {
+                        match self.lower(cx, c) {
                             Lowered::Cons(parts) => push_parts(&mut constraints, parts, at),
                             Lowered::Val(_) => self.not_a_constraint(c.span, "condition"),
                             Lowered::Poison => {}
@@ -309,7 +309,7 @@ impl Checker<'_> {
                     if model.is_none() {
                         continue;
                     }
-                    self.constraint_block(&cx, cs, Window::WHOLE, &mut constraints);
+                    self.constraint_block(cx, cs, Window::WHOLE, &mut constraints);
                 }
                 MissionStmtKind::Objective {
                     then_,
@@ -339,7 +339,7 @@ impl Checker<'_> {
                     if model.is_none() {
                         continue;
                     }
-                    if let Some(o) = self.objective(&cx, *sense, value, st.span) {
+                    if let Some(o) = self.objective(cx, *sense, value, st.span) {
                         objectives.push(o);
                     }
                 }
@@ -382,7 +382,7 @@ impl Checker<'_> {
                     }
                     guess_at = Some(st.span);
                     if let Some(inst) = &model {
-                        guess = self.guess(&cx, &inst.model, fields);
+                        guess = self.guess(cx, &inst.model, fields);
                     }
                 }
                 MissionStmtKind::Model { .. }
@@ -416,7 +416,7 @@ impl Checker<'_> {
         if let (Some((h, time_at)), Some((c, convexify_at))) = (&horizon, &convexify) {
             self.time_matches_method(h, *time_at, c, *convexify_at);
         }
-        self.integrals_in_constraints(&constraints);
+        self.integrals_in_constraints(constraints);
         if objective_at.is_none() {
             let d = Diagnostic::error(
                 "E0215",
