@@ -1,10 +1,10 @@
-//! The time grid of a mission: node counts from its `grid` and node ranges of its windows. The
+//! The time grid of a mission: node ranges of its windows. Node counts from its `grid`, the
 //! discretization of the lossless dynamics itself ([`Step`], [`Scheme`]) and the grid's times
 //! are runtime's (`runtime::lossless::step`), shared with emitted solvers.
 
-use crate::ir::{Discretization, Grid, Window};
+use crate::ir::{Discretization, Window};
 
-pub use runtime::lossless::step::{in_window, node_time, seconds, Scheme, Step};
+pub use runtime::lossless::step::{in_window, node_count, node_time, seconds, Scheme, Step};
 
 /// The scheme a mission's `discretization` names (trapezoid by default).
 pub fn scheme(d: Option<Discretization>) -> Scheme {
@@ -12,19 +12,6 @@ pub fn scheme(d: Option<Discretization>) -> Scheme {
         None | Some(Discretization::Trapezoid) => Scheme::Trapezoid,
         Some(Discretization::Foh) => Scheme::Foh,
         Some(Discretization::Zoh) => Scheme::Zoh,
-    }
-}
-
-/// Number of nodes for a time of flight: `step` gives N = round(tf / step) intervals (at least
-/// one), `nodes` is fixed.
-pub fn node_count(grid: Grid, tf: f64) -> usize {
-    match grid {
-        Grid::Step(step) if step > 0.0 && tf.is_finite() => {
-            // Saturating: the checker caps the grid (E0311), this only never wraps.
-            ((tf / step).round().max(1.0) as usize).saturating_add(1)
-        }
-        Grid::Step(_) => 2,
-        Grid::Nodes(n) => n.max(2),
     }
 }
 
@@ -37,7 +24,7 @@ pub fn window_nodes(w: Window, nodes: usize, tf: f64) -> Option<(usize, usize)> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ir::TimePoint;
+    use crate::ir::{Grid, TimePoint};
 
     #[test]
     fn step_grid_and_windows() {

@@ -706,13 +706,8 @@ pub struct Horizon {
     pub span: Span,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Grid {
-    /// `step = 1 s`: the number of intervals follows tf (N = round(tf / step)).
-    Step(f64),
-    /// `nodes = 60`: fixed number of nodes; the step follows tf.
-    Nodes(usize),
-}
+/// `step = 1 s` or `nodes = 60` (runtime's, shared with emitted solvers).
+pub use runtime::lossless::step::Grid;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TimeOfFlight {

@@ -11,9 +11,9 @@ use runtime::lossless::rows::{
     LowerBound, LowerError, MassNode, Options, PointMassStates, Relation, Sense, Side, Template,
     PER_NODE,
 };
-use runtime::lossless::step::{Scheme, Window};
-use runtime::lossless::{Engine, Fill, Request, Verdict};
-use runtime::{ConeProgram, Settings};
+use runtime::lossless::step::{Grid, Scheme, Window};
+use runtime::lossless::{Engine, MissionFill, Request, Verdict};
+use runtime::Settings;
 
 // refs/cases.md, A&P 2007: Mars, x up.
 const G: f64 = 3.7114;
@@ -173,57 +173,6 @@ impl LosslessMission for Fig7 {
     }
 }
 
-/// What the compiler's `solve::LosslessFill` does for its IR, for this mission: a grid of
-/// `step = 1 s`.
-struct RowsFill<'a> {
-    mission: &'a Fig7,
-    options: Options,
-}
-
-impl Fill for RowsFill<'_> {
-    type Structure = rows::Structure;
-    type Filled = rows::Filled;
-    type Extra = Params;
-    type Error = LowerError;
-
-    fn nodes(&self, tf: f64) -> usize {
-        tf.round() as usize + 1
-    }
-    fn structure_nodes(s: &rows::Structure) -> usize {
-        s.nodes
-    }
-    fn build(
-        &self,
-        nodes: usize,
-        r: &Request,
-    ) -> Result<(rows::Structure, rows::Filled), LowerError> {
-        rows::Structure::build_filled(self.mission, nodes, self.options, r)
-    }
-    fn refill(
-        &self,
-        s: &rows::Structure,
-        r: &Request,
-        out: &mut rows::Filled,
-    ) -> Result<(), LowerError> {
-        rows::fill_into(s, self.mission, r, out)
-    }
-    fn program(f: &rows::Filled) -> &ConeProgram {
-        &f.program
-    }
-    fn extra(f: &rows::Filled) -> Params {
-        f.params
-    }
-    fn unscale(f: &rows::Filled, x: &[f64]) -> Vec<f64> {
-        f.unscale(x)
-    }
-    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
-        (0..nodes).map(|k| x[k * PER_NODE + 6]).collect()
-    }
-    fn solver_error(&self, what: String) -> LowerError {
-        LowerError::Sparse(what)
-    }
-}
-
 fn at(x: &[f64], k: usize, offset: usize) -> f64 {
     x[k * PER_NODE + offset]
 }
@@ -231,14 +180,16 @@ fn at(x: &[f64], k: usize, offset: usize) -> f64 {
 #[test]
 fn fig7_through_the_seam_meets_the_independent_fuel_and_its_own_constraints() {
     let mission = Fig7::new();
-    let fill = RowsFill {
-        mission: &mission,
-        options: Options {
+    // The fill the compiler and emitted crates use, on a grid of `step = 1 s`.
+    let fill = MissionFill::new(
+        &mission,
+        Grid::Step(1.0),
+        Options {
             scheme: Scheme::Trapezoid,
             scaling: true,
             lower_bound: LowerBound::Taylor,
         },
-    };
+    );
     let settings = Settings {
         iterative_refinement_enable: false,
         ..Settings::default()

@@ -4,12 +4,11 @@
 //! ([`choose_lower_bound`]) → tf search (golden section, runtime) → for each tf: the inner
 //! approximation (a restriction of the thrust bounds), and when it has no solution the outer
 //! one (a relaxation: a checked certificate proves the tf infeasible, a solution moves the
-//! inner tangent onto its mass profile) — each solve a [`fill`](crate::lower::fill) +
-//! `Solver::update`, rebuilding the [`Structure`] and the solver only when the node count
-//! changes → at the chosen tf, the outer bound and the tangent re-centred on the solution
-//! until it settles ([`Recentring`]) — the per-tf part is `runtime::lossless::Engine`, with
-//! this module's `LosslessFill` (the lowering) as its mission — → lexicographic stages → back
-//! to physical variables
+//! inner tangent onto its mass profile) — each solve a fill + `Solver::update`, rebuilding
+//! the structure and the solver only when the node count changes → at the chosen tf, the outer
+//! bound and the tangent re-centred on the solution until it settles ([`Recentring`]) — the
+//! per-tf part is `runtime::lossless::Engine` over `runtime::lossless::MissionFill`, with the
+//! IR as its mission ([`IrMission`]) — → lexicographic stages → back to physical variables
 //! (`m = e^z`, `T = u·m`) → post-solve checks, which decide the status: relaxation tightness,
 //! the user's constraints at the nodes (on the physical trajectory), and an RK4 propagation of
 //! the model's own `der` equations under the piecewise-linear thrust (E0606 when one fails).
@@ -37,8 +36,7 @@ use crate::convexify::lossless::{
 use crate::discretize::{node_count, node_time, Scheme};
 use crate::ir::{At, Dim, Grid, Mission, Node, Relation, Sense, Tensor, TimeOfFlight};
 use crate::lower::{
-    fill_into, Approximation, FillArgs, Filled, LowerBound, LowerError, Options, Structure,
-    TagKind, PER_NODE,
+    Approximation, FillArgs, IrMission, LowerBound, LowerError, Options, TagKind, PER_NODE,
 };
 
 pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
@@ -237,90 +235,28 @@ impl Failure {
     }
 }
 
+use runtime::lossless::{MissionFill, Verdict};
 pub use runtime::lossless::{
     Recentring, PROOF_BOX, RECENTRE_LIMIT, RECENTRE_SHIFT, RETRY_REGULARIZATION,
     RETRY_STEP_FRACTION,
 };
-use runtime::lossless::{Request, Verdict};
 
 /// One solve at one tf (runtime's engine), keeping the lowering's parameters.
 type Run = runtime::lossless::Run<crate::convexify::lossless::Params>;
-type Engine<'a> = runtime::lossless::Engine<LosslessFill<'a>>;
+/// Runtime's engine over the seam, with the IR as its mission (`crate::lower::IrMission`).
+type Engine<'a> = runtime::lossless::Engine<MissionFill<IrMission<'a>>>;
 
-/// The compiler's side of runtime's lossless engine: the IR lowered (`crate::lower`) for the
-/// mission's inputs.
-struct LosslessFill<'a> {
-    lp: &'a LosslessProblem,
-    inputs: &'a [Tensor],
-    options: Options,
-}
-
-impl LosslessFill<'_> {
-    fn args<'r>(&'r self, r: &Request<'r>) -> FillArgs<'r> {
-        FillArgs {
-            tf: r.tf,
-            inputs: self.inputs,
-            stage: r.stage,
-            bounds: r.bounds,
-            relax_final_mass: r.relax_final_mass,
-            approximation: r.approximation,
-        }
+/// A lowering or solver-setup error of the engine as the compiler's diagnostics: E0603 when
+/// Clarabel refused the program, else E0505 on the constraint it names.
+fn engine_failure(lp: &LosslessProblem, e: LowerError) -> Failure {
+    match e {
+        LowerError::Solver(what) => Failure::Input(vec![Diagnostic::error(
+            "E0603",
+            format!("the solver could not be set up: {what}"),
+            lp.mission.span,
+        )]),
+        e => Failure::Input(vec![lower_diag(lp, &e)]),
     }
-}
-
-impl runtime::lossless::Fill for LosslessFill<'_> {
-    type Structure = Structure;
-    type Filled = Filled;
-    type Extra = crate::convexify::lossless::Params;
-    type Error = Failure;
-
-    fn nodes(&self, tf: f64) -> usize {
-        node_count(self.lp.mission.horizon.grid, tf)
-    }
-
-    fn structure_nodes(s: &Structure) -> usize {
-        s.nodes()
-    }
-
-    fn build(&self, nodes: usize, r: &Request) -> Result<(Structure, Filled), Failure> {
-        Structure::build_filled(self.lp, nodes, self.options, &self.args(r))
-            .map_err(|e| Failure::Input(vec![lower_diag(self.lp, &e)]))
-    }
-
-    fn refill(&self, s: &Structure, r: &Request, out: &mut Filled) -> Result<(), Failure> {
-        fill_into(s, self.lp, &self.args(r), out)
-            .map_err(|e| Failure::Input(vec![lower_diag(self.lp, &e)]))
-    }
-
-    fn program(f: &Filled) -> &runtime::ConeProgram {
-        &f.program
-    }
-
-    fn extra(f: &Filled) -> Self::Extra {
-        f.params
-    }
-
-    fn unscale(f: &Filled, x: &[f64]) -> Vec<f64> {
-        f.unscale(x)
-    }
-
-    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
-        (0..nodes)
-            .map(|k| x.get(k * PER_NODE + 6).copied().unwrap_or(f64::NAN))
-            .collect()
-    }
-
-    fn solver_error(&self, what: String) -> Failure {
-        solver_diag(self.lp, &what)
-    }
-}
-
-fn solver_diag(lp: &LosslessProblem, what: &str) -> Failure {
-    Failure::Input(vec![Diagnostic::error(
-        "E0603",
-        format!("the solver could not be set up: {what}"),
-        lp.mission.span,
-    )])
 }
 
 fn lower_diag(lp: &LosslessProblem, e: &LowerError) -> Diagnostic {
@@ -643,16 +579,21 @@ pub fn solve(
         ),
         None => choose_lower_bound(&lp, inputs, tf_max, mission.horizon.grid, scheme),
     };
+    let template = crate::lower::template(&lp);
     let mut engine = Engine::new(
-        LosslessFill {
-            lp: &lp,
-            inputs,
-            options: Options {
+        MissionFill::new(
+            IrMission {
+                lp: &lp,
+                inputs,
+                template: &template,
+            },
+            mission.horizon.grid,
+            Options {
                 scheme,
                 scaling: opts.scaling,
                 lower_bound,
             },
-        },
+        ),
         settings,
         start.elapsed().as_secs_f64(),
     );
@@ -682,8 +623,8 @@ pub fn solve(
             }
             let run = match engine.evaluate(tf, stage, &bounds, relax) {
                 Ok(r) => r,
-                Err(f) => {
-                    fatal = Some(f);
+                Err(e) => {
+                    fatal = Some(engine_failure(&lp, e));
                     return None;
                 }
             };
@@ -793,7 +734,9 @@ pub fn solve(
                 if m_n.is_nan() || dry.iter().any(|&c| m_n < c * (1.0 - 1e-7)) {
                     let tf = *tf;
                     best = None;
-                    let r = engine.evaluate(tf, stage, &bounds, false)?;
+                    let r = engine
+                        .evaluate(tf, stage, &bounds, false)
+                        .map_err(|e| engine_failure(&lp, e))?;
                     match r.verdict {
                         Verdict::Solved => {
                             let v = goal_value(
@@ -829,7 +772,9 @@ pub fn solve(
                 goal_value(&lp, &dps, stage, &node_data(&r.x, nodes, tf), tf, inputs)
                     .map(|v| sign * v)
             };
-            let (run, info, outer) = engine.refine(tf, stage, &bounds, run, value)?;
+            let (run, info, outer) = engine
+                .refine(tf, stage, &bounds, run, value)
+                .map_err(|e| engine_failure(&lp, e))?;
             let v = goal_value(&lp, &dps, stage, &node_data(&run.x, nodes, tf), tf, inputs)
                 .unwrap_or(v);
             recentring = info;
@@ -1064,7 +1009,7 @@ fn no_solution(
                 engine.fill.options,
                 &FillArgs {
                     tf,
-                    inputs: engine.fill.inputs,
+                    inputs: engine.fill.mission.inputs,
                     stage,
                     bounds: &[],
                     relax_final_mass: false,

@@ -106,6 +106,85 @@ pub trait Fill {
     fn solver_error(&self, what: String) -> Self::Error;
 }
 
+/// [`Fill`] over the seam: any [`rows::LosslessMission`] lowered by [`rows`] on its time grid,
+/// the fill that the compiler's in-process solve (`compiler::lower::IrMission`), the tests'
+/// hand-written missions and emitted solver crates share. The node count of a tf comes from
+/// `grid` ([`step::node_count`]); the structure is [`rows::Structure`] (built once per node
+/// count), each fill [`rows::fill_into`] (values only). Errors are [`rows::LowerError`]s (the
+/// caller maps them to its own diagnostics: a [`rows::LowerError::Constraint`] names the
+/// constraint, a [`rows::LowerError::Solver`] is Clarabel refusing the program).
+#[derive(Debug, Clone)]
+pub struct MissionFill<M> {
+    pub mission: M,
+    pub grid: step::Grid,
+    pub options: rows::Options,
+}
+
+impl<M: rows::LosslessMission> MissionFill<M> {
+    pub fn new(mission: M, grid: step::Grid, options: rows::Options) -> MissionFill<M> {
+        MissionFill {
+            mission,
+            grid,
+            options,
+        }
+    }
+}
+
+impl<M: rows::LosslessMission> Fill for MissionFill<M> {
+    type Structure = rows::Structure;
+    type Filled = rows::Filled;
+    /// The lossless parameters (g, α, ρ1, ρ2, m_wet) of the fill's inputs.
+    type Extra = band::Params;
+    type Error = rows::LowerError;
+
+    fn nodes(&self, tf: f64) -> usize {
+        step::node_count(self.grid, tf)
+    }
+
+    fn structure_nodes(s: &rows::Structure) -> usize {
+        s.nodes
+    }
+
+    fn build(
+        &self,
+        nodes: usize,
+        r: &Request,
+    ) -> Result<(rows::Structure, rows::Filled), rows::LowerError> {
+        rows::Structure::build_filled(&self.mission, nodes, self.options, r)
+    }
+
+    fn refill(
+        &self,
+        s: &rows::Structure,
+        r: &Request,
+        out: &mut rows::Filled,
+    ) -> Result<(), rows::LowerError> {
+        rows::fill_into(s, &self.mission, r, out)
+    }
+
+    fn program(f: &rows::Filled) -> &ConeProgram {
+        &f.program
+    }
+
+    fn extra(f: &rows::Filled) -> band::Params {
+        f.params
+    }
+
+    fn unscale(f: &rows::Filled, x: &[f64]) -> Vec<f64> {
+        f.unscale(x)
+    }
+
+    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
+        (0..nodes)
+            .map(|k| x.get(k * rows::PER_NODE + 6).copied().unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    fn solver_error(&self, what: String) -> rows::LowerError {
+        rows::LowerError::Solver(what)
+    }
+}
+
 /// What one solve at one tf established.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {

@@ -232,6 +232,37 @@ pub trait LosslessMission {
     fn goal_form(&self, goal: usize, tf: f64) -> Option<Form>;
 }
 
+/// A mission behind a reference is the mission (so that a fill or a driver may borrow it).
+impl<M: LosslessMission + ?Sized> LosslessMission for &M {
+    fn template(&self) -> &Template {
+        (**self).template()
+    }
+    fn params(&self) -> Option<Params> {
+        (**self).params()
+    }
+    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        (**self).initial_value(state)
+    }
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
+        (**self).lin(item, side, t, tf)
+    }
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {
+        (**self).form(item, side, t, tf)
+    }
+    fn mass_bound(&self, item: usize) -> Option<f64> {
+        (**self).mass_bound(item)
+    }
+    fn final_mass_floor(&self) -> Option<f64> {
+        (**self).final_mass_floor()
+    }
+    fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64> {
+        (**self).goal_at_final_mass(goal, m_wet, m_final, tf)
+    }
+    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
+        (**self).goal_form(goal, tf)
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub enum LowerError {
     /// A parameter could not be evaluated or is out of range (message in words).
@@ -242,6 +273,8 @@ pub enum LowerError {
         message: String,
     },
     Sparse(String),
+    /// The cone solver could not be set up or updated with the filled program.
+    Solver(String),
 }
 
 impl std::fmt::Display for LowerError {
@@ -250,6 +283,7 @@ impl std::fmt::Display for LowerError {
             LowerError::Parameter(m) => write!(f, "{m}"),
             LowerError::Constraint { message, .. } => write!(f, "{message}"),
             LowerError::Sparse(m) => write!(f, "internal sparse assembly error: {m}"),
+            LowerError::Solver(m) => write!(f, "the solver could not be set up: {m}"),
         }
     }
 }

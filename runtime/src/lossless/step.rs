@@ -54,6 +54,28 @@ pub enum TimePoint {
     Seconds(f64),
 }
 
+/// The time grid of a mission.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Grid {
+    /// `step = 1 s`: the number of intervals follows tf (N = round(tf / step)).
+    Step(f64),
+    /// `nodes = 60`: fixed number of nodes; the step follows tf.
+    Nodes(usize),
+}
+
+/// Number of nodes for a time of flight: `step` gives N = round(tf / step) intervals (at least
+/// one), `nodes` is fixed (at least two).
+pub fn node_count(grid: Grid, tf: f64) -> usize {
+    match grid {
+        Grid::Step(step) if step > 0.0 && tf.is_finite() => {
+            // Saturating: the checker caps the grid (E0311), this only never wraps.
+            ((tf / step).round().max(1.0) as usize).saturating_add(1)
+        }
+        Grid::Step(_) => 2,
+        Grid::Nodes(n) => n.max(2),
+    }
+}
+
 /// A discretization scheme with the sign convention of the trapezoid's position term.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Scheme {
