@@ -9,6 +9,7 @@
 //! ([`RowTag`]) for reports.
 
 use dsl::Span;
+use runtime::lossless::drive::NodeData;
 use runtime::lossless::rows::{
     self, Boundary, GoalKind, GoalTemplate, ItemTemplate, LosslessMission, MassNode,
     PointMassStates, Side, Template,
@@ -150,6 +151,32 @@ impl IrMission<'_> {
         .and_then(|t| t.data.first().copied())
     }
 
+    /// The value of a point-mass state fixed by an `initial`/`final` condition
+    /// `state = constant`.
+    fn fixed_state(&self, state: Boundary, at: At) -> Option<Vec<f64>> {
+        let lp = self.lp;
+        let state = match state {
+            Boundary::Position => lp.pm.r,
+            Boundary::Velocity => lp.pm.v,
+        };
+        lp.items
+            .iter()
+            .filter(|it| it.at == at && it.rel == Relation::Eq)
+            .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
+            .find_map(|it| {
+                crate::eval::eval(
+                    &lp.mission.exprs,
+                    it.rhs,
+                    &crate::eval::Point {
+                        inputs: self.inputs,
+                        ..crate::eval::Point::EMPTY
+                    },
+                )
+                .ok()
+            })
+            .map(|t| t.data)
+    }
+
     fn side(
         &self,
         item: usize,
@@ -176,27 +203,41 @@ impl LosslessMission for IrMission<'_> {
     }
 
     fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        self.fixed_state(state, At::Initial)
+    }
+
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        self.fixed_state(state, At::Final)
+    }
+
+    fn final_mass_bounds(&self) -> Vec<f64> {
+        self.lp.final_mass_bounds(self.inputs)
+    }
+
+    fn goal_value(&self, goal: usize, d: &NodeData, tf: f64) -> Option<f64> {
         let lp = self.lp;
-        let state = match state {
-            Boundary::Position => lp.pm.r,
-            Boundary::Velocity => lp.pm.v,
+        let value = match lp.goals.get(goal)? {
+            Goal::FinalMass { value, .. } | Goal::Conic { value, .. } => *value,
         };
-        lp.items
-            .iter()
-            .filter(|it| it.at == At::Initial && it.rel == Relation::Eq)
-            .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
-            .find_map(|it| {
-                crate::eval::eval(
-                    &lp.mission.exprs,
-                    it.rhs,
-                    &crate::eval::Point {
-                        inputs: self.inputs,
-                        ..crate::eval::Point::EMPTY
-                    },
-                )
-                .ok()
-            })
-            .map(|t| t.data)
+        let (st, ct) = model_values(lp, d);
+        let nodes = Nodes {
+            states: &st,
+            controls: &ct,
+            times: &d.t,
+            tf,
+            inputs: self.inputs,
+        };
+        eval_at(
+            &lp.mission.exprs,
+            &lp.deps,
+            value,
+            &nodes,
+            d.t.len().checked_sub(1)?,
+        )
+        .ok()?
+        .data
+        .first()
+        .copied()
     }
 
     fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
@@ -262,6 +303,40 @@ impl LosslessMission for IrMission<'_> {
             .form(value, NodeSel::Last)
             .ok()
     }
+}
+
+/// States and controls of the mission's model at every node of a lossless trajectory, in model
+/// order (`r`, `v`, `m`, `T` in their slots, every other state and control zero).
+pub fn model_values(lp: &LosslessProblem, d: &NodeData) -> (Vec<Vec<Tensor>>, Vec<Vec<Tensor>>) {
+    let model = &lp.mission.model;
+    let pm = lp.pm;
+    let mut states = Vec::with_capacity(d.t.len());
+    let mut controls = Vec::with_capacity(d.t.len());
+    for k in 0..d.t.len() {
+        let mut s: Vec<Tensor> = model
+            .states
+            .iter()
+            .map(|v| Tensor {
+                shape: v.shape,
+                data: vec![0.0; v.shape.len()],
+            })
+            .collect();
+        s[pm.r] = Tensor::vector(d.r[k].to_vec());
+        s[pm.v] = Tensor::vector(d.v[k].to_vec());
+        s[pm.m] = Tensor::scalar(d.m[k]);
+        let mut c: Vec<Tensor> = model
+            .controls
+            .iter()
+            .map(|v| Tensor {
+                shape: v.shape,
+                data: vec![0.0; v.shape.len()],
+            })
+            .collect();
+        c[pm.thrust] = Tensor::vector(d.thrust[k].to_vec());
+        states.push(s);
+        controls.push(c);
+    }
+    (states, controls)
 }
 
 fn tag_table(lp: &LosslessProblem) -> Vec<RowTag> {

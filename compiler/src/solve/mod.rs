@@ -1,18 +1,19 @@
-//! The mission solve driver under lossless convexification.
+//! The mission solve under lossless convexification.
 //!
-//! `solve` = [`lossless`](crate::convexify::lossless()) → the lower thrust bound's form
-//! ([`choose_lower_bound`]) → tf search (golden section, runtime) → for each tf: the inner
-//! approximation (a restriction of the thrust bounds), and when it has no solution the outer
-//! one (a relaxation: a checked certificate proves the tf infeasible, a solution moves the
-//! inner tangent onto its mass profile) — each solve a fill + `Solver::update`, rebuilding
-//! the structure and the solver only when the node count changes → at the chosen tf, the outer
-//! bound and the tangent re-centred on the solution until it settles ([`Recentring`]) — the
-//! per-tf part is `runtime::lossless::Engine` over `runtime::lossless::MissionFill`, with the
-//! IR as its mission ([`IrMission`]) — → lexicographic stages → back to physical variables
-//! (`m = e^z`, `T = u·m`) → post-solve checks, which decide the status: relaxation tightness,
-//! the user's constraints at the nodes (on the physical trajectory), and an RK4 propagation of
-//! the model's own `der` equations under the piecewise-linear thrust (E0606 when one fails).
-//! docs/language.md §9.2 states what each status means.
+//! `solve` = [`lossless`](crate::convexify::lossless()) → the mission's settings as
+//! `runtime::lossless::drive::DriveSettings` → runtime's driver
+//! (`runtime::lossless::drive::solve`, the same code an emitted solver runs) over the IR as its
+//! mission ([`IrMission`]): the tf bracket narrowed by [`physical_bounds`], the lower thrust
+//! bound's form ([`choose_lower_bound`]), the tf search, for each tf the inner approximation and
+//! when it has no solution the outer one (a checked certificate proves the tf infeasible), the
+//! final mass bounds checked at a minimum-fuel optimum, the tangent re-centred at the chosen tf,
+//! lexicographic stages, the inversion `m = e^z`, `T = u·m` → here: the driver's errors as
+//! diagnostics (E0505, E0603, E0604, and from its `NoSolution` E0601 with the certificate's
+//! blame on the mission's spans, E0605, E0603), the trajectory in model order, the IR's
+//! objectives and outputs, and the post-solve checks, which decide the status: relaxation
+//! tightness, the user's constraints at the nodes (on the physical trajectory), and an RK4
+//! propagation of the model's own `der` equations under the piecewise-linear thrust (E0606 when
+//! one fails). docs/language.md §9.2 states what each status means.
 
 mod checks;
 #[cfg(test)]
@@ -24,20 +25,14 @@ use std::time::Instant;
 
 use dsl::Diagnostic;
 use runtime::{
-    minimize_continuous, minimize_integer, FinalValue, Iterations, MaxViolation, Method, Named,
-    ReportStatus, SearchError, Settings, SolveReport, Status, TimingMs,
+    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, Settings, SolveReport,
+    Status, TimingMs,
 };
 
-use crate::convexify::deps;
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::convexify::lossless::{
-    lossless, mass_band, taylor_excess, Goal, ItemKind, LosslessProblem,
-};
+use crate::convexify::lossless::{lossless, Goal, ItemKind, LosslessProblem};
 use crate::discretize::{node_count, node_time, Scheme};
-use crate::ir::{At, Dim, Grid, Mission, Node, Relation, Sense, Tensor, TimeOfFlight};
-use crate::lower::{
-    Approximation, FillArgs, IrMission, LowerBound, LowerError, Options, TagKind, PER_NODE,
-};
+use crate::ir::{At, Dim, Grid, Mission, Node, Relation, Tensor, TimeOfFlight};
+use crate::lower::{Approximation, FillArgs, IrMission, LowerBound, LowerError, TagKind};
 
 pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
 pub use checks::TIGHTNESS_TOLERANCE;
@@ -79,32 +74,9 @@ impl Default for SolveOptions {
     }
 }
 
-/// The discrete solution in physical variables.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct NodeData {
-    pub t: Vec<f64>,
-    pub r: Vec<[f64; 3]>,
-    pub v: Vec<[f64; 3]>,
-    pub m: Vec<f64>,
-    /// Thrust `T = u·m`, N.
-    pub thrust: Vec<[f64; 3]>,
-    /// `u = T/m`, m/s².
-    pub u: Vec<[f64; 3]>,
-    /// The slack σ ≥ ‖u‖, m/s².
-    pub sigma: Vec<f64>,
-}
-
-/// One lexicographic stage's tf search.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StageResult {
-    pub tf: f64,
-    pub nodes: usize,
-    pub value: f64,
-    /// Every tf tried and the stage objective there (`None`: infeasible or failed).
-    pub history: Vec<(f64, Option<f64>)>,
-    /// Interior-point iterations and solves of this stage.
-    pub iterations: Iterations,
-}
+/// The discrete solution in physical variables, and one lexicographic stage's tf search
+/// (runtime's: the driver's result).
+pub use runtime::lossless::drive::{NodeData, StageResult};
 
 /// What only the lossless method knows of a solution (in [`crate::Solution::details`]).
 #[derive(Debug, Clone)]
@@ -235,7 +207,9 @@ impl Failure {
     }
 }
 
-use runtime::lossless::{MissionFill, Verdict};
+/// The largest restriction of the Taylor lower bound that is accepted (runtime's).
+pub use runtime::lossless::drive::TAYLOR_TOLERANCE;
+use runtime::lossless::drive::{self, DriveError, DriveOutcome, DriveSettings, NoSolution, Time};
 pub use runtime::lossless::{
     Recentring, PROOF_BOX, RECENTRE_LIMIT, RECENTRE_SHIFT, RETRY_REGULARIZATION,
     RETRY_STEP_FRACTION,
@@ -243,8 +217,6 @@ pub use runtime::lossless::{
 
 /// One solve at one tf (runtime's engine), keeping the lowering's parameters.
 type Run = runtime::lossless::Run<crate::convexify::lossless::Params>;
-/// Runtime's engine over the seam, with the IR as its mission (`crate::lower::IrMission`).
-type Engine<'a> = runtime::lossless::Engine<MissionFill<IrMission<'a>>>;
 
 /// A lowering or solver-setup error of the engine as the compiler's diagnostics: E0603 when
 /// Clarabel refused the program, else E0505 on the constraint it names.
@@ -275,218 +247,41 @@ fn lower_diag(lp: &LosslessProblem, e: &LowerError) -> Diagnostic {
     )
 }
 
-/// The physical node data of a solver iterate (unscaled `x`).
-fn node_data(x: &[f64], nodes: usize, tf: f64) -> NodeData {
-    let mut d = NodeData::default();
-    for k in 0..nodes {
-        let b = k * PER_NODE;
-        let get = |i: usize| x.get(b + i).copied().unwrap_or(f64::NAN);
-        let m = get(6).exp();
-        let u = [get(7), get(8), get(9)];
-        d.t.push(node_time(k, nodes, tf));
-        d.r.push([get(0), get(1), get(2)]);
-        d.v.push([get(3), get(4), get(5)]);
-        d.m.push(m);
-        d.u.push(u);
-        d.thrust.push([u[0] * m, u[1] * m, u[2] * m]);
-        d.sigma.push(get(10));
-    }
-    d
-}
-
-/// States and controls of the mission's model at every node, in model order.
-fn model_values(lp: &LosslessProblem, d: &NodeData) -> (Vec<Vec<Tensor>>, Vec<Vec<Tensor>>) {
-    let model = &lp.mission.model;
-    let pm = lp.pm;
-    let mut states = Vec::with_capacity(d.t.len());
-    let mut controls = Vec::with_capacity(d.t.len());
-    for k in 0..d.t.len() {
-        let mut s: Vec<Tensor> = model
-            .states
-            .iter()
-            .map(|v| Tensor {
-                shape: v.shape,
-                data: vec![0.0; v.shape.len()],
-            })
-            .collect();
-        s[pm.r] = Tensor::vector(d.r[k].to_vec());
-        s[pm.v] = Tensor::vector(d.v[k].to_vec());
-        s[pm.m] = Tensor::scalar(d.m[k]);
-        let mut c: Vec<Tensor> = model
-            .controls
-            .iter()
-            .map(|v| Tensor {
-                shape: v.shape,
-                data: vec![0.0; v.shape.len()],
-            })
-            .collect();
-        c[pm.thrust] = Tensor::vector(d.thrust[k].to_vec());
-        states.push(s);
-        controls.push(c);
-    }
-    (states, controls)
-}
-
-/// Physical value of stage `j`'s objective on a node trajectory.
-fn goal_value(
-    lp: &LosslessProblem,
-    dps: &[deps::Deps],
-    j: usize,
-    d: &NodeData,
-    tf: f64,
-    inputs: &[Tensor],
-) -> Option<f64> {
-    let value = match lp.goals.get(j)? {
-        Goal::FinalMass { value, .. } | Goal::Conic { value, .. } => *value,
-    };
-    let (st, ct) = model_values(lp, d);
-    let nodes = Nodes {
-        states: &st,
-        controls: &ct,
-        times: &d.t,
-        tf,
+/// The compiler's side of the seam for a lossless problem at `inputs`, with `template` its row
+/// templates ([`crate::lower::template`]).
+fn ir_mission<'a>(
+    lp: &'a LosslessProblem,
+    inputs: &'a [Tensor],
+    template: &'a runtime::lossless::rows::Template,
+) -> IrMission<'a> {
+    IrMission {
+        lp,
         inputs,
-    };
-    eval_at(
-        &lp.mission.exprs,
-        dps,
-        value,
-        &nodes,
-        d.t.len().checked_sub(1)?,
-    )
-    .ok()?
-    .data
-    .first()
-    .copied()
-}
-
-fn goal_sense(g: &Goal) -> Sense {
-    match g {
-        Goal::FinalMass { sense, .. } | Goal::Conic { sense, .. } => *sense,
+        template,
     }
 }
 
-fn final_mass_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Vec<f64> {
-    lp.final_mass_bounds(inputs)
-}
-
-/// Stage `j` improves with a larger final mass (minimum fuel): probed at two final masses.
+/// Stage `j` improves with a larger final mass (minimum fuel): probed at two final masses
+/// (runtime's [`drive::wants_more_final_mass`] on the IR).
 pub(crate) fn wants_more_final_mass(
     lp: &LosslessProblem,
-    dps: &[deps::Deps],
+    _dps: &[crate::convexify::deps::Deps],
     j: usize,
     inputs: &[Tensor],
 ) -> bool {
-    let Some(Goal::FinalMass { sense, .. }) = lp.goals.get(j) else {
-        return false;
-    };
-    let Some(p) = lp.params(inputs) else {
-        return false;
-    };
-    let probe = |mf: f64| {
-        let d = NodeData {
-            t: vec![0.0, 1.0],
-            r: vec![[0.0; 3]; 2],
-            v: vec![[0.0; 3]; 2],
-            m: vec![p.m_wet, mf],
-            thrust: vec![[0.0; 3]; 2],
-            u: vec![[0.0; 3]; 2],
-            sigma: vec![0.0; 2],
-        };
-        goal_value(lp, dps, j, &d, 1.0, inputs)
-    };
-    match (probe(p.m_wet), probe(0.5 * p.m_wet)) {
-        (Some(a), Some(b)) => {
-            if *sense == Sense::Minimize {
-                a < b
-            } else {
-                a > b
-            }
-        }
-        _ => false,
-    }
+    let template = crate::lower::template(lp);
+    drive::wants_more_final_mass(&ir_mission(lp, inputs, &template), j)
 }
 
-/// The value of a state fixed by an `initial`/`final` condition `state = constant`.
-fn fixed_state(lp: &LosslessProblem, state: usize, at: At, inputs: &[Tensor]) -> Option<Vec<f64>> {
-    let pt = crate::eval::Point {
-        inputs,
-        ..crate::eval::Point::EMPTY
-    };
-    lp.items
-        .iter()
-        .filter(|it| it.at == at && it.rel == Relation::Eq)
-        .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
-        .find_map(|it| crate::eval::eval(&lp.mission.exprs, it.rhs, &pt).ok())
-        .map(|t| t.data)
-}
-
-/// Necessary bounds on tf, to narrow the search bracket.
-///
-/// Thesis Eq. 5.41 (after Açıkmeşe & Ploen 2007): t_min = (m_wet − m_dry)‖v0‖/ρ2,
-/// t_max = (m_wet − m_dry)/(α ρ1). Tighter, from the velocity budget: the thrust must supply
-/// Δv(tf) = ‖v_f − v0 − g tf‖ ≤ ∫‖u‖ dt = (1/α) ln(m0/m(tf)) (Tsiolkovsky), and
-/// m(tf) ≥ m_dry gives Δv(tf) ≤ ln(m_wet/m_dry)/α (an upper bound on tf), while
-/// ‖u‖ ≤ ρ2/m(t) with m(t) ≥ m_wet − α ρ2 t gives Δv(tf) ≤ −ln(1 − α ρ2 tf/m_wet)/α (a lower
-/// bound). Both hold for every feasible trajectory, whatever the other constraints.
+/// Necessary bounds on tf, to narrow the search bracket (runtime's
+/// [`drive::physical_bounds`]: Açıkmeşe & Ploen 2007's and the velocity budget's).
 pub fn physical_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Option<(f64, f64)> {
-    let p = lp.params(inputs)?;
-    let m_dry = final_mass_bounds(lp, inputs)
-        .into_iter()
-        .fold(f64::NAN, f64::max);
-    let v0 = fixed_state(lp, lp.pm.v, At::Initial, inputs)?;
-    let fuel = p.m_wet - m_dry;
-    if !(fuel > 0.0 && p.rho2 > 0.0 && p.alpha > 0.0) {
-        return None;
-    }
-    let norm0 = v0.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let mut t_min = fuel * norm0 / p.rho2;
-    let mut t_max = if p.rho1 > 0.0 {
-        fuel / (p.alpha * p.rho1)
-    } else {
-        f64::INFINITY
-    };
-    if let (Some(vf), true) = (fixed_state(lp, lp.pm.v, At::Final, inputs), v0.len() == 3) {
-        if vf.len() == 3 && t_max.is_finite() {
-            let dv = |tf: f64| {
-                (0..3)
-                    .map(|i| (vf[i] - v0[i] - p.g[i] * tf).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            };
-            let reach = |tf: f64| {
-                let left = 1.0 - p.alpha * p.rho2 * tf / p.m_wet;
-                if left <= 0.0 {
-                    f64::INFINITY
-                } else {
-                    -left.ln() / p.alpha
-                }
-            };
-            let budget = (p.m_wet / m_dry).ln() / p.alpha;
-            let ok = |tf: f64| dv(tf) <= reach(tf) && dv(tf) <= budget;
-            // Δv is convex in tf and both right-hand sides are monotone: the set is an
-            // interval; scan it at 0.01 s (cheap arithmetic).
-            let h = 0.01;
-            let n = ((t_max - t_min) / h).ceil().min(1e7) as usize;
-            let ts = (0..=n).map(|k| t_min + k as f64 * h);
-            let feasible: Vec<f64> = ts.filter(|&t| ok(t)).collect();
-            if let (Some(&a), Some(&b)) = (feasible.first(), feasible.last()) {
-                t_min = (a - h).max(t_min);
-                t_max = (b + h).min(t_max);
-            }
-        }
-    }
-    Some((t_min, t_max))
+    let template = crate::lower::template(lp);
+    drive::physical_bounds(&ir_mission(lp, inputs, &template))
 }
 
-/// The second-order Taylor lower bound is used when it raises the minimum thrust by at most
-/// this fraction anywhere in the mass band ([`lower_bound_excess`]); otherwise the lower bound
-/// is the exact exponential cone. See docs/performance.md for the measured costs.
-pub const TAYLOR_TOLERANCE: f64 = 1e-3;
-
-/// How much the second-order Taylor lower bound `ρ1 e^{−z_c}(1 − δ + δ²/2)` (A&P 2007 Eq. 36)
-/// raises the minimum thrust at worst: the largest [`taylor_excess`] over the nodes at `tf` of
-/// the mass band above its bottom (`ln m_dry` when a final mass bound is kept). 0 when ρ1 = 0.
+/// The worst restriction of the second-order Taylor lower bound over the mass band at `tf`
+/// (runtime's [`drive::lower_bound_excess`]).
 pub fn lower_bound_excess(
     lp: &LosslessProblem,
     inputs: &[Tensor],
@@ -494,34 +289,13 @@ pub fn lower_bound_excess(
     grid: Grid,
     scheme: Scheme,
 ) -> f64 {
-    let Some(p) = lp.params(inputs) else {
-        return f64::INFINITY;
-    };
-    if p.rho1 <= 0.0 {
-        return 0.0;
-    }
-    if !(tf.is_finite() && tf > 0.0 && p.m_wet > 0.0) {
-        return f64::INFINITY;
-    }
-    let nodes = node_count(grid, tf).max(2);
-    let step = crate::discretize::Step::new(scheme, tf / (nodes - 1) as f64);
-    let band = mass_band(&p, step.ws, step.ws1, nodes);
-    let floor = lp.final_mass_floor(inputs);
-    (0..nodes)
-        .map(|k| {
-            let t = node_time(k, nodes, tf);
-            let hi = band.hi[k];
-            let base = band.lo[k]
-                .unwrap_or_else(|| (p.m_wet - p.alpha * p.rho2 * t).max(1e-6 * p.m_wet).ln());
-            let bottom = floor.map_or(base, |f| base.max(f)).min(hi);
-            taylor_excess(hi - bottom)
-        })
-        .fold(0.0, f64::max)
+    let template = crate::lower::template(lp);
+    drive::lower_bound_excess(&ir_mission(lp, inputs, &template), tf, grid, scheme)
 }
 
-/// The lower thrust bound's form for a mission: the second-order cone while its restriction
-/// stays within [`TAYLOR_TOLERANCE`] at the longest tf the solve may try, else the exponential
-/// cone; and that worst-case restriction.
+/// The lower thrust bound's form for a mission and its worst-case restriction (runtime's
+/// [`drive::choose_lower_bound`]: the second-order cone within [`TAYLOR_TOLERANCE`], else the
+/// exponential cone).
 pub fn choose_lower_bound(
     lp: &LosslessProblem,
     inputs: &[Tensor],
@@ -529,13 +303,8 @@ pub fn choose_lower_bound(
     grid: Grid,
     scheme: Scheme,
 ) -> (LowerBound, f64) {
-    let excess = lower_bound_excess(lp, inputs, tf_max, grid, scheme);
-    let form = if excess <= TAYLOR_TOLERANCE {
-        LowerBound::Taylor
-    } else {
-        LowerBound::Exponential
-    };
-    (form, excess)
+    let template = crate::lower::template(lp);
+    drive::choose_lower_bound(&ir_mission(lp, inputs, &template), tf_max, grid, scheme)
 }
 
 /// Solves a checked mission with lossless convexification.
@@ -565,275 +334,76 @@ pub fn solve(
     let scheme = opts
         .scheme
         .unwrap_or_else(|| crate::discretize::scheme(mission.horizon.method));
-    let tf_max = match mission.horizon.time {
-        TimeOfFlight::Fixed(tf) => tf,
-        TimeOfFlight::Search { lo, hi } => physical_bounds(&lp, inputs)
-            .filter(|&(a, b)| a.max(lo) <= b.min(hi))
-            .map_or(hi, |(_, b)| b.min(hi)),
-        TimeOfFlight::Free { guess, .. } => guess,
+    let time = match mission.horizon.time {
+        TimeOfFlight::Fixed(tf) => Time::Fixed(tf),
+        TimeOfFlight::Search { lo, hi } => Time::Search { lo, hi },
+        // `lossless` refuses a free final time (E0506).
+        TimeOfFlight::Free { .. } => {
+            return Err(Failure::Input(vec![Diagnostic::error(
+                "E0506",
+                "`time = free(…)` needs `convexify successive`",
+                mission.horizon.span,
+            )]))
+        }
     };
-    let (lower_bound, taylor_excess) = match opts.lower_bound {
-        Some(form) => (
-            form,
-            lower_bound_excess(&lp, inputs, tf_max, mission.horizon.grid, scheme),
-        ),
-        None => choose_lower_bound(&lp, inputs, tf_max, mission.horizon.grid, scheme),
+    let drive_settings = DriveSettings {
+        time,
+        grid: mission.horizon.grid,
+        scheme,
+        scaling: opts.scaling,
+        lower_bound: opts.lower_bound,
+        stage_tolerance: opts.stage_tolerance,
+        recentre: opts.recentre,
+        solver: settings,
     };
     let template = crate::lower::template(&lp);
-    let mut engine = Engine::new(
-        MissionFill::new(
-            IrMission {
-                lp: &lp,
+    let ir = ir_mission(&lp, inputs, &template);
+    let setup = start.elapsed().as_secs_f64();
+    let outcome = match drive::solve(&ir, &drive_settings) {
+        Ok(o) => o,
+        Err(DriveError::Lower(e)) => return Err(engine_failure(&lp, e)),
+        Err(DriveError::BadBracket(m)) => {
+            return Err(Failure::Input(vec![Diagnostic::error(
+                "E0604",
+                format!("bad tf search bracket: {m}"),
+                mission.horizon.span,
+            )]))
+        }
+        Err(DriveError::NoObjective) => {
+            return Err(Failure::Input(vec![Diagnostic::error(
+                "E0215",
+                "mission without an objective",
+                mission.span,
+            )]))
+        }
+        Err(DriveError::NoSolution(unsolved)) => {
+            let timing = TimingMs {
+                compile: (setup + unsolved.counters.compile) * 1e3,
+                solve: unsolved.counters.solve * 1e3,
+                total: start.elapsed().as_secs_f64() * 1e3,
+            };
+            return Err(no_solution(
+                &lp,
                 inputs,
-                template: &template,
-            },
-            mission.horizon.grid,
-            Options {
-                scheme,
-                scaling: opts.scaling,
-                lower_bound,
-            },
-        ),
-        settings,
-        start.elapsed().as_secs_f64(),
-    );
-    let dps = deps::all(&lp.mission.exprs);
-    let stages = lp.goals.len().max(1);
-    let mut bounds: Vec<f64> = Vec::new();
-    let mut results: Vec<StageResult> = Vec::new();
-    let mut best_run: Option<(f64, Run)> = None;
-    let mut recentring = Recentring::default();
-    let mut outer_objective = None;
-    for stage in 0..stages {
-        let stage_start = (engine.iterations, engine.solves);
-        let mut best: Option<(f64, f64, Run)> = None; // (value, tf, run)
-        let mut first_infeasible: Option<(f64, Run)> = None;
-        let mut first_inconclusive: Option<(f64, Run)> = None;
-        let mut last_failed: Option<(f64, Run)> = None;
-        let mut fatal: Option<Failure> = None;
-        // The top of the tf bracket when the fuel budget narrowed it (for E0601).
-        let mut cut: Option<f64> = None;
-        let sense = lp.goals.get(stage).map_or(Sense::Minimize, goal_sense);
-        let sign = if sense == Sense::Minimize { 1.0 } else { -1.0 };
-        let dry = final_mass_bounds(&lp, inputs);
-        let relax = !dry.is_empty() && wants_more_final_mass(&lp, &dps, stage, inputs);
-        let mut eval_tf = |tf: f64, engine: &mut Engine| -> Option<f64> {
-            if fatal.is_some() {
-                return None;
-            }
-            let run = match engine.evaluate(tf, stage, &bounds, relax) {
-                Ok(r) => r,
-                Err(e) => {
-                    fatal = Some(engine_failure(&lp, e));
-                    return None;
-                }
-            };
-            match run.verdict {
-                Verdict::Solved => {
-                    let nodes = node_count(lp.mission.horizon.grid, tf);
-                    let d = node_data(&run.x, nodes, tf);
-                    let v = goal_value(&lp, &dps, stage, &d, tf, inputs)?;
-                    if best.as_ref().is_none_or(|b| sign * v < sign * b.0) {
-                        best = Some((v, tf, run));
-                    }
-                    Some(sign * v)
-                }
-                Verdict::Infeasible => {
-                    if first_infeasible.is_none() {
-                        first_infeasible = Some((tf, run));
-                    }
-                    None
-                }
-                Verdict::Inconclusive => {
-                    if first_inconclusive.is_none() {
-                        first_inconclusive = Some((tf, run));
-                    }
-                    None
-                }
-                Verdict::Failed => {
-                    last_failed = Some((tf, run));
-                    None
-                }
-            }
-        };
-        let history: Vec<(f64, Option<f64>)> = match mission.horizon.time {
-            TimeOfFlight::Fixed(tf) => {
-                let v = eval_tf(tf, &mut engine);
-                vec![(tf, v)]
-            }
-            TimeOfFlight::Search { lo, hi } => {
-                let (mut a, mut b) = (lo, hi);
-                if let Some((tmin, tmax)) = physical_bounds(&lp, inputs) {
-                    // Only narrow the bracket; an empty intersection keeps the user's bracket.
-                    if tmin.max(lo) <= tmax.min(hi) {
-                        a = tmin.max(lo);
-                        b = tmax.min(hi);
-                        if b < hi {
-                            cut = Some(b);
-                        }
-                    }
-                }
-                match mission.horizon.grid {
-                    Grid::Step(step) => {
-                        let na = (a / step - 1e-9).ceil() as i64;
-                        let nb = (b / step + 1e-9).floor() as i64;
-                        let r = minimize_integer(na.max(1), nb.max(na.max(1)), |n| {
-                            eval_tf(n as f64 * step, &mut engine)
-                        });
-                        match r {
-                            Ok(r) => r
-                                .history
-                                .into_iter()
-                                .map(|(n, v)| (n as f64 * step, v))
-                                .collect(),
-                            Err(SearchError::NoFeasible { history, .. }) => history
-                                .into_iter()
-                                .map(|(n, v)| (n as f64 * step, v))
-                                .collect(),
-                            Err(SearchError::BadBracket(m)) => {
-                                return Err(Failure::Input(vec![Diagnostic::error(
-                                    "E0604",
-                                    format!("bad tf search bracket: {m}"),
-                                    mission.horizon.span,
-                                )]))
-                            }
-                        }
-                    }
-                    Grid::Nodes(_) => {
-                        // The fuel is flat in tf near the optimum (refs/cases.md): a quarter second is plenty.
-                        let tol = 0.25;
-                        match minimize_continuous(a, b, tol, |tf| eval_tf(tf, &mut engine)) {
-                            Ok(r) => r.history,
-                            Err(SearchError::NoFeasible { history, .. }) => history,
-                            Err(SearchError::BadBracket(m)) => {
-                                return Err(Failure::Input(vec![Diagnostic::error(
-                                    "E0604",
-                                    format!("bad tf search bracket: {m}"),
-                                    mission.horizon.span,
-                                )]))
-                            }
-                        }
-                    }
-                }
-            }
-            TimeOfFlight::Free { .. } => Vec::new(),
-        };
-        if let Some(f) = fatal {
-            return Err(f);
+                &drive_settings.solver,
+                *unsolved,
+                timing,
+            ));
         }
-        // The final mass bounds were left out of the search (see `FillArgs::relax_final_mass`):
-        // the optimum must meet them, or no tf can.
-        if relax {
-            if let Some((_, tf, run)) = &best {
-                let nodes = node_count(lp.mission.horizon.grid, *tf);
-                let m_n = node_data(&run.x, nodes, *tf)
-                    .m
-                    .last()
-                    .copied()
-                    .unwrap_or(f64::NAN);
-                if m_n.is_nan() || dry.iter().any(|&c| m_n < c * (1.0 - 1e-7)) {
-                    let tf = *tf;
-                    best = None;
-                    let r = engine
-                        .evaluate(tf, stage, &bounds, false)
-                        .map_err(|e| engine_failure(&lp, e))?;
-                    match r.verdict {
-                        Verdict::Solved => {
-                            let v = goal_value(
-                                &lp,
-                                &dps,
-                                stage,
-                                &node_data(&r.x, nodes, tf),
-                                tf,
-                                inputs,
-                            )
-                            .unwrap_or(f64::NAN);
-                            best = Some((v, tf, r));
-                        }
-                        Verdict::Infeasible => {
-                            // The other tf tried were judged with the bound left out: only
-                            // this one's proof stands.
-                            first_infeasible = Some((tf, r));
-                            first_inconclusive = None;
-                            last_failed = None;
-                        }
-                        Verdict::Inconclusive => first_inconclusive = Some((tf, r)),
-                        Verdict::Failed => last_failed = Some((tf, r)),
-                    }
-                }
-            }
-        }
-        // At the chosen tf: the outer approximation (a bound from the other side, and a mass
-        // profile to put the tangent on), then the tangent moved onto the solution until it
-        // settles.
-        if let Some((v, tf, run)) = best.take_if(|_| opts.recentre) {
-            let nodes = node_count(lp.mission.horizon.grid, tf);
-            let value = |r: &Run| {
-                goal_value(&lp, &dps, stage, &node_data(&r.x, nodes, tf), tf, inputs)
-                    .map(|v| sign * v)
-            };
-            let (run, info, outer) = engine
-                .refine(tf, stage, &bounds, run, value)
-                .map_err(|e| engine_failure(&lp, e))?;
-            let v = goal_value(&lp, &dps, stage, &node_data(&run.x, nodes, tf), tf, inputs)
-                .unwrap_or(v);
-            recentring = info;
-            let relaxed = node_data(&outer.x, nodes, tf);
-            outer_objective = outer
-                .status
-                .has_solution()
-                .then(|| goal_value(&lp, &dps, stage, &relaxed, tf, inputs))
-                .flatten();
-            best = Some((v, tf, run));
-        }
-        match best {
-            Some((v, tf, run)) => {
-                let nodes = node_count(lp.mission.horizon.grid, tf);
-                results.push(StageResult {
-                    tf,
-                    nodes,
-                    value: v,
-                    history,
-                    iterations: Iterations {
-                        solver: engine.iterations - stage_start.0,
-                        outer: engine.solves - stage_start.1,
-                    },
-                });
-                let tol = opts.stage_tolerance * v.abs().max(1.0);
-                bounds.push(v + sign * tol);
-                best_run = Some((tf, run));
-            }
-            None => {
-                let timing = TimingMs {
-                    compile: engine.compile * 1e3,
-                    solve: engine.solve * 1e3,
-                    total: start.elapsed().as_secs_f64() * 1e3,
-                };
-                return Err(no_solution(
-                    &lp,
-                    stage,
-                    history,
-                    Unsolved {
-                        infeasible: first_infeasible,
-                        inconclusive: first_inconclusive,
-                        failed: last_failed,
-                    },
-                    &engine,
-                    timing,
-                    cut,
-                ));
-            }
-        }
-    }
-    let Some((tf, run)) = best_run else {
-        return Err(Failure::Input(vec![Diagnostic::error(
-            "E0215",
-            "mission without an objective",
-            mission.span,
-        )]));
     };
-    let nodes = node_count(lp.mission.horizon.grid, tf);
-    let data = node_data(&run.x, nodes, tf);
+    let DriveOutcome {
+        tf,
+        nodes,
+        data,
+        run,
+        stages: results,
+        bounds,
+        lower_bound,
+        taylor_excess,
+        recentring,
+        outer_objective,
+        counters,
+    } = outcome;
     // The inversion: (z, u, σ) → m = e^z, T = u·m, in the model's order.
     let (x, u) = model_order(&lp, &data);
     let (objective, outputs) = crate::solution::evaluate(mission, inputs, &data.t, &x, &u, tf);
@@ -890,8 +460,8 @@ pub fn solve(
         })
         .collect();
     let timing = TimingMs {
-        compile: engine.compile * 1e3,
-        solve: engine.solve * 1e3,
+        compile: (setup + counters.compile) * 1e3,
+        solve: counters.solve * 1e3,
         total: start.elapsed().as_secs_f64() * 1e3,
     };
     Ok(Solution {
@@ -909,8 +479,8 @@ pub fn solve(
         stages,
         outputs,
         iterations: Iterations {
-            solver: engine.iterations,
-            outer: engine.solves,
+            solver: counters.iterations,
+            outer: counters.solves,
         },
         timing,
         checks,
@@ -925,9 +495,9 @@ pub fn solve(
             taylor_excess,
             recentring,
             outer_objective,
-            solves: engine.solves,
-            retries: engine.retries,
-            rebuilds: engine.rebuilds,
+            solves: counters.solves,
+            retries: counters.retries,
+            rebuilds: counters.rebuilds,
             last_iterations: run.iterations,
             params: run.extra,
             lp: Box::new(lp.clone()),
@@ -940,7 +510,7 @@ pub fn solve(
 /// States and controls of a lossless node trajectory in the model's order, node-major (the
 /// inversion of the change of variables: the physical `r`, `v`, `m = e^z`, `T = u·m`).
 pub(crate) fn model_order(lp: &LosslessProblem, d: &NodeData) -> (Vec<f64>, Vec<f64>) {
-    let (states, controls) = model_values(lp, d);
+    let (states, controls) = crate::lower::model_values(lp, d);
     let flat = |v: &[Vec<Tensor>]| {
         v.iter()
             .flat_map(|row| row.iter().flat_map(|t| t.data.iter().copied()))
@@ -949,18 +519,25 @@ pub(crate) fn model_order(lp: &LosslessProblem, d: &NodeData) -> (Vec<f64>, Vec<
     (flat(&states), flat(&controls))
 }
 
-/// E0601 (infeasible at every tf tried) or E0603 (solver failures).
-#[allow(clippy::too_many_arguments)]
+/// E0601 (infeasible at every tf tried), E0605 (inconclusive) or E0603 (solver failures).
 fn no_solution(
     lp: &LosslessProblem,
-    stage: usize,
-    history: Vec<(f64, Option<f64>)>,
-    unsolved: Unsolved,
-    engine: &Engine,
+    inputs: &[Tensor],
+    settings: &Settings,
+    unsolved: NoSolution,
     timing: TimingMs,
-    cut: Option<f64>,
 ) -> Failure {
     let ms = &lp.mission;
+    let NoSolution {
+        stage,
+        history,
+        infeasible,
+        inconclusive,
+        failed,
+        cut,
+        options,
+        counters,
+    } = unsolved;
     let tried = tried_text(&history);
     let mut report = SolveReport {
         mission: ms.name.clone(),
@@ -972,8 +549,8 @@ fn no_solution(
         outputs: Named::new(),
         final_state: Named::new(),
         iterations: Iterations {
-            solver: engine.iterations,
-            outer: engine.solves,
+            solver: counters.iterations,
+            outer: counters.solves,
         },
         timing_ms: timing,
         max_violation: MaxViolation::unknown(),
@@ -982,11 +559,6 @@ fn no_solution(
         stages: Vec::new(),
     };
     // Infeasible only when every tf tried was proven so.
-    let Unsolved {
-        infeasible,
-        inconclusive,
-        failed,
-    } = unsolved;
     let infeasible = infeasible.filter(|_| inconclusive.is_none() && failed.is_none());
     if let (None, Some((tf, run))) = (&infeasible, inconclusive) {
         return inconclusive_failure(lp, tf, run, &tried, report);
@@ -1006,10 +578,10 @@ fn no_solution(
             let structure_tags = crate::lower::Structure::build(
                 lp,
                 nodes,
-                engine.fill.options,
+                options,
                 &FillArgs {
                     tf,
-                    inputs: engine.fill.mission.inputs,
+                    inputs,
                     stage,
                     bounds: &[],
                     relax_final_mass: false,
@@ -1020,7 +592,7 @@ fn no_solution(
             .unwrap_or_default();
             let empty = runtime::ConeProgram::default();
             let program = run.program.as_ref().unwrap_or(&empty);
-            let z = runtime::minimal_certificate(program, &engine.settings)
+            let z = runtime::minimal_certificate(program, settings)
                 .ok()
                 .flatten()
                 .unwrap_or_else(|| run.z.clone());
@@ -1114,7 +686,7 @@ fn no_solution(
                     "if the target is out of reach, minimize the landing error instead: `minimize norm(horizontal(final(r)))` with `final { altitude(r) = 0 m }`, then `then minimize fuel` (Blackmore, Açıkmeşe & Scharf 2010)",
                 );
             }
-            let data = node_data(&run.x, nodes, tf);
+            let data = NodeData::from_lossless(&run.x, nodes, tf);
             report.nodes = data.t.len();
             Failure::Infeasible {
                 diagnostic: Box::new(d),
@@ -1125,7 +697,7 @@ fn no_solution(
             let (status, best) = match &failed {
                 Some((tf, run)) => (
                     Some(run.status),
-                    Some(Box::new(node_data(
+                    Some(Box::new(NodeData::from_lossless(
                         &run.x,
                         node_count(ms.horizon.grid, *tf),
                         *tf,
@@ -1154,13 +726,6 @@ fn no_solution(
     }
 }
 
-/// The tf that could not be solved, by what the solves there established.
-struct Unsolved {
-    infeasible: Option<(f64, Run)>,
-    inconclusive: Option<(f64, Run)>,
-    failed: Option<(f64, Run)>,
-}
-
 /// E0605: the inner approximation found no solution at `tf` and the outer one did not prove
 /// that none exists.
 fn inconclusive_failure(
@@ -1175,7 +740,7 @@ fn inconclusive_failure(
     let relaxed = run
         .status
         .has_solution()
-        .then(|| Box::new(node_data(&run.x, nodes, tf)));
+        .then(|| Box::new(NodeData::from_lossless(&run.x, nodes, tf)));
     report.status = ReportStatus::Failed;
     report.tf = tf;
     if let Some(b) = &relaxed {

@@ -11,10 +11,13 @@
 //! as data and, per fill, the parameters and the constraints' affine and conic forms
 //! ([`linear`]). The compiler implements that seam by evaluating its IR (`compiler::lower`); an
 //! emitted solver crate is meant to implement it with generated code, so that both run this
-//! same engine (ARCHITECTURE.md, "Emitted solvers"). [`band`] holds the mass band and the
-//! thrust bounds' arithmetic, [`step`] the time grid and the discretized dynamics.
+//! same engine (ARCHITECTURE.md, "Emitted solvers"). [`MissionFill`] is that [`Fill`] for any
+//! mission; [`drive`] is the whole solve over it (tf search, lexicographic stages, the
+//! inversion `m = e^z`, `T = u·m`). [`band`] holds the mass band and the thrust bounds'
+//! arithmetic, [`step`] the time grid and the discretized dynamics.
 
 pub mod band;
+pub mod drive;
 pub mod linear;
 pub mod rows;
 pub mod step;
@@ -266,6 +269,12 @@ impl<F: Fill> Engine<F> {
         }
     }
 
+    /// Drops the cached structure and solver: the next solve builds them anew (after the
+    /// fill's options or the solver's settings changed).
+    pub fn clear(&mut self) {
+        self.cache = None;
+    }
+
     /// One solve: refilled when the node count is the cached structure's, else built anew.
     pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
@@ -417,6 +426,19 @@ impl<F: Fill> Engine<F> {
         start: Run<F::Extra>,
         value: impl Fn(&Run<F::Extra>) -> Option<f64>,
     ) -> Result<(Run<F::Extra>, Recentring, Run<F::Extra>), F::Error> {
+        self.refine_with(tf, stage, bounds, start, |_, r| value(r))
+    }
+
+    /// [`Engine::refine`] with an objective that reads the fill (the mission it holds).
+    #[allow(clippy::type_complexity)]
+    pub fn refine_with(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&F, &Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring, Run<F::Extra>), F::Error> {
         let outer = self.run(&Request {
             tf,
             stage,
@@ -424,7 +446,7 @@ impl<F: Fill> Engine<F> {
             relax_final_mass: false,
             approximation: Approximation::Outer,
         })?;
-        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
+        let (run, info) = self.recentre_with(tf, stage, bounds, start, value)?;
         Ok((run, info, outer))
     }
 
@@ -441,9 +463,21 @@ impl<F: Fill> Engine<F> {
         start: Run<F::Extra>,
         value: impl Fn(&Run<F::Extra>) -> Option<f64>,
     ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
+        self.recentre_with(tf, stage, bounds, start, |_, r| value(r))
+    }
+
+    /// [`Engine::recentre`] with an objective that reads the fill (the mission it holds).
+    pub fn recentre_with(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&F, &Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
         let nodes = self.fill.nodes(tf);
         let mut best = start;
-        let mut best_value = value(&best);
+        let mut best_value = value(&self.fill, &best);
         let mut info = Recentring::default();
         while info.solves < RECENTRE_LIMIT {
             let centre = self.fill.mass_profile(&best.x, nodes);
@@ -460,7 +494,7 @@ impl<F: Fill> Engine<F> {
             if !next.status.has_solution() {
                 break;
             }
-            let v = value(&next);
+            let v = value(&self.fill, &next);
 
             // Monotone up to the solver's tolerance; a worse value ends the procedure.
             let worse = match (v, best_value) {

@@ -24,6 +24,7 @@
 //! then divided by its largest coefficient.
 
 use super::band::{mass_band, outer_quadratic_weight, MassBand, Params};
+use super::drive::NodeData;
 use super::linear::{Form, Lin, NodeSel, Slot, VarRef};
 use super::step::{in_window, node_time, Scheme, Step, Window};
 use super::{Approximation, Request};
@@ -230,6 +231,14 @@ pub trait LosslessMission {
     fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64>;
     /// A [`GoalKind::Conic`] goal's form (at the last node, `t = tf`).
     fn goal_form(&self, goal: usize, tf: f64) -> Option<Form>;
+    /// The fixed final value of `r` or `v` (`final { v = … }`), if there is one (the tf
+    /// bracket's necessary conditions, [`super::drive::physical_bounds`]).
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>>;
+    /// The constant lower bounds on the final mass (`final { m >= m_dry }`), kg.
+    fn final_mass_bounds(&self) -> Vec<f64>;
+    /// The physical value of goal `goal` (a lexicographic stage's objective, in the user's
+    /// units) on a node trajectory over `[0, tf]`.
+    fn goal_value(&self, goal: usize, nodes: &NodeData, tf: f64) -> Option<f64>;
 }
 
 /// A mission behind a reference is the mission (so that a fill or a driver may borrow it).
@@ -260,6 +269,15 @@ impl<M: LosslessMission + ?Sized> LosslessMission for &M {
     }
     fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
         (**self).goal_form(goal, tf)
+    }
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        (**self).final_value(state)
+    }
+    fn final_mass_bounds(&self) -> Vec<f64> {
+        (**self).final_mass_bounds()
+    }
+    fn goal_value(&self, goal: usize, nodes: &NodeData, tf: f64) -> Option<f64> {
+        (**self).goal_value(goal, nodes, tf)
     }
 }
 
