@@ -11,10 +11,13 @@
 //! as data and, per fill, the parameters and the constraints' affine and conic forms
 //! ([`linear`]). The compiler implements that seam by evaluating its IR (`compiler::lower`); an
 //! emitted solver crate is meant to implement it with generated code, so that both run this
-//! same engine (ARCHITECTURE.md, "Emitted solvers"). [`band`] holds the mass band and the
-//! thrust bounds' arithmetic, [`step`] the time grid and the discretized dynamics.
+//! same engine (ARCHITECTURE.md, "Emitted solvers"). [`MissionFill`] is that [`Fill`] for any
+//! mission; [`drive`] is the whole solve over it (tf search, lexicographic stages, the
+//! inversion `m = e^z`, `T = u·m`). [`band`] holds the mass band and the thrust bounds'
+//! arithmetic, [`step`] the time grid and the discretized dynamics.
 
 pub mod band;
+pub mod drive;
 pub mod linear;
 pub mod rows;
 pub mod step;
@@ -106,6 +109,85 @@ pub trait Fill {
     fn solver_error(&self, what: String) -> Self::Error;
 }
 
+/// [`Fill`] over the seam: any [`rows::LosslessMission`] lowered by [`rows`] on its time grid,
+/// the fill that the compiler's in-process solve (`compiler::lower::IrMission`), the tests'
+/// hand-written missions and emitted solver crates share. The node count of a tf comes from
+/// `grid` ([`step::node_count`]); the structure is [`rows::Structure`] (built once per node
+/// count), each fill [`rows::fill_into`] (values only). Errors are [`rows::LowerError`]s (the
+/// caller maps them to its own diagnostics: a [`rows::LowerError::Constraint`] names the
+/// constraint, a [`rows::LowerError::Solver`] is Clarabel refusing the program).
+#[derive(Debug, Clone)]
+pub struct MissionFill<M> {
+    pub mission: M,
+    pub grid: step::Grid,
+    pub options: rows::Options,
+}
+
+impl<M: rows::LosslessMission> MissionFill<M> {
+    pub fn new(mission: M, grid: step::Grid, options: rows::Options) -> MissionFill<M> {
+        MissionFill {
+            mission,
+            grid,
+            options,
+        }
+    }
+}
+
+impl<M: rows::LosslessMission> Fill for MissionFill<M> {
+    type Structure = rows::Structure;
+    type Filled = rows::Filled;
+    /// The lossless parameters (g, α, ρ1, ρ2, m_wet) of the fill's inputs.
+    type Extra = band::Params;
+    type Error = rows::LowerError;
+
+    fn nodes(&self, tf: f64) -> usize {
+        step::node_count(self.grid, tf)
+    }
+
+    fn structure_nodes(s: &rows::Structure) -> usize {
+        s.nodes
+    }
+
+    fn build(
+        &self,
+        nodes: usize,
+        r: &Request,
+    ) -> Result<(rows::Structure, rows::Filled), rows::LowerError> {
+        rows::Structure::build_filled(&self.mission, nodes, self.options, r)
+    }
+
+    fn refill(
+        &self,
+        s: &rows::Structure,
+        r: &Request,
+        out: &mut rows::Filled,
+    ) -> Result<(), rows::LowerError> {
+        rows::fill_into(s, &self.mission, r, out)
+    }
+
+    fn program(f: &rows::Filled) -> &ConeProgram {
+        &f.program
+    }
+
+    fn extra(f: &rows::Filled) -> band::Params {
+        f.params
+    }
+
+    fn unscale(f: &rows::Filled, x: &[f64]) -> Vec<f64> {
+        f.unscale(x)
+    }
+
+    fn mass_profile(&self, x: &[f64], nodes: usize) -> Vec<f64> {
+        (0..nodes)
+            .map(|k| x.get(k * rows::PER_NODE + 6).copied().unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    fn solver_error(&self, what: String) -> rows::LowerError {
+        rows::LowerError::Solver(what)
+    }
+}
+
 /// What one solve at one tf established.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {
@@ -185,6 +267,12 @@ impl<F: Fill> Engine<F> {
             rebuilds: 0,
             retries: 0,
         }
+    }
+
+    /// Drops the cached structure and solver: the next solve builds them anew (after the
+    /// fill's options or the solver's settings changed).
+    pub fn clear(&mut self) {
+        self.cache = None;
     }
 
     /// One solve: refilled when the node count is the cached structure's, else built anew.
@@ -338,6 +426,19 @@ impl<F: Fill> Engine<F> {
         start: Run<F::Extra>,
         value: impl Fn(&Run<F::Extra>) -> Option<f64>,
     ) -> Result<(Run<F::Extra>, Recentring, Run<F::Extra>), F::Error> {
+        self.refine_with(tf, stage, bounds, start, |_, r| value(r))
+    }
+
+    /// [`Engine::refine`] with an objective that reads the fill (the mission it holds).
+    #[allow(clippy::type_complexity)]
+    pub fn refine_with(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&F, &Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring, Run<F::Extra>), F::Error> {
         let outer = self.run(&Request {
             tf,
             stage,
@@ -345,7 +446,7 @@ impl<F: Fill> Engine<F> {
             relax_final_mass: false,
             approximation: Approximation::Outer,
         })?;
-        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
+        let (run, info) = self.recentre_with(tf, stage, bounds, start, value)?;
         Ok((run, info, outer))
     }
 
@@ -362,9 +463,21 @@ impl<F: Fill> Engine<F> {
         start: Run<F::Extra>,
         value: impl Fn(&Run<F::Extra>) -> Option<f64>,
     ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
+        self.recentre_with(tf, stage, bounds, start, |_, r| value(r))
+    }
+
+    /// [`Engine::recentre`] with an objective that reads the fill (the mission it holds).
+    pub fn recentre_with(
+        &mut self,
+        tf: f64,
+        stage: usize,
+        bounds: &[f64],
+        start: Run<F::Extra>,
+        value: impl Fn(&F, &Run<F::Extra>) -> Option<f64>,
+    ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
         let nodes = self.fill.nodes(tf);
         let mut best = start;
-        let mut best_value = value(&best);
+        let mut best_value = value(&self.fill, &best);
         let mut info = Recentring::default();
         while info.solves < RECENTRE_LIMIT {
             let centre = self.fill.mass_profile(&best.x, nodes);
@@ -381,7 +494,7 @@ impl<F: Fill> Engine<F> {
             if !next.status.has_solution() {
                 break;
             }
-            let v = value(&next);
+            let v = value(&self.fill, &next);
 
             // Monotone up to the solver's tolerance; a worse value ends the procedure.
             let worse = match (v, best_value) {

@@ -24,6 +24,7 @@
 //! then divided by its largest coefficient.
 
 use super::band::{mass_band, outer_quadratic_weight, MassBand, Params};
+use super::drive::NodeData;
 use super::linear::{Form, Lin, NodeSel, Slot, VarRef};
 use super::step::{in_window, node_time, Scheme, Step, Window};
 use super::{Approximation, Request};
@@ -230,6 +231,54 @@ pub trait LosslessMission {
     fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64>;
     /// A [`GoalKind::Conic`] goal's form (at the last node, `t = tf`).
     fn goal_form(&self, goal: usize, tf: f64) -> Option<Form>;
+    /// The fixed final value of `r` or `v` (`final { v = … }`), if there is one (the tf
+    /// bracket's necessary conditions, [`super::drive::physical_bounds`]).
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>>;
+    /// The constant lower bounds on the final mass (`final { m >= m_dry }`), kg.
+    fn final_mass_bounds(&self) -> Vec<f64>;
+    /// The physical value of goal `goal` (a lexicographic stage's objective, in the user's
+    /// units) on a node trajectory over `[0, tf]`.
+    fn goal_value(&self, goal: usize, nodes: &NodeData, tf: f64) -> Option<f64>;
+}
+
+/// A mission behind a reference is the mission (so that a fill or a driver may borrow it).
+impl<M: LosslessMission + ?Sized> LosslessMission for &M {
+    fn template(&self) -> &Template {
+        (**self).template()
+    }
+    fn params(&self) -> Option<Params> {
+        (**self).params()
+    }
+    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        (**self).initial_value(state)
+    }
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
+        (**self).lin(item, side, t, tf)
+    }
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {
+        (**self).form(item, side, t, tf)
+    }
+    fn mass_bound(&self, item: usize) -> Option<f64> {
+        (**self).mass_bound(item)
+    }
+    fn final_mass_floor(&self) -> Option<f64> {
+        (**self).final_mass_floor()
+    }
+    fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64> {
+        (**self).goal_at_final_mass(goal, m_wet, m_final, tf)
+    }
+    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
+        (**self).goal_form(goal, tf)
+    }
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {
+        (**self).final_value(state)
+    }
+    fn final_mass_bounds(&self) -> Vec<f64> {
+        (**self).final_mass_bounds()
+    }
+    fn goal_value(&self, goal: usize, nodes: &NodeData, tf: f64) -> Option<f64> {
+        (**self).goal_value(goal, nodes, tf)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -242,6 +291,8 @@ pub enum LowerError {
         message: String,
     },
     Sparse(String),
+    /// The cone solver could not be set up or updated with the filled program.
+    Solver(String),
 }
 
 impl std::fmt::Display for LowerError {
@@ -250,6 +301,7 @@ impl std::fmt::Display for LowerError {
             LowerError::Parameter(m) => write!(f, "{m}"),
             LowerError::Constraint { message, .. } => write!(f, "{message}"),
             LowerError::Sparse(m) => write!(f, "internal sparse assembly error: {m}"),
+            LowerError::Solver(m) => write!(f, "the solver could not be set up: {m}"),
         }
     }
 }
