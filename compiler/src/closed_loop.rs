@@ -260,6 +260,21 @@ fn row(trajectory: &Trajectory, names: &[String], k: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The positions of a guidance trajectory (the model's position state, found by its
+/// structural role), one per node; `None` when the model has no 3-vector position in it.
+pub fn positions(mission: &Mission, trajectory: &Trajectory) -> Option<Vec<[f64; 3]>> {
+    let roles = roles_of(mission).ok()?;
+    let names = columns(trajectory, mission.model.states.get(roles.position)?)?;
+    (names.len() == 3).then(|| {
+        (0..trajectory.nodes())
+            .map(|k| {
+                let r = row(trajectory, &names, k);
+                [r[0], r[1], r[2]]
+            })
+            .collect()
+    })
+}
+
 /// The thrust bounds the controller clips to: those of the mission's constraints.
 pub fn thrust_limits(
     mission: &Mission,
@@ -964,8 +979,21 @@ pub fn record_of(
         simulate_s: flight.map(|(_, s)| s),
         total_s: Some(solve_s + flight.map_or(0.0, |(_, s)| s)),
     };
-    if guidance.is_err() {
-        rec.solver_failures = 1;
+    match guidance {
+        Ok(g) => {
+            // The reference's time of flight (a `time = search` finds it per run).
+            if let Some(tf) = g
+                .trajectory
+                .t
+                .last()
+                .copied()
+                .and_then(serde_json::Number::from_f64)
+            {
+                rec.extra
+                    .insert("guidance_tf".into(), serde_json::Value::Number(tf));
+            }
+        }
+        Err(_) => rec.solver_failures = 1,
     }
     let Some((Ok(r), _)) = flight else {
         if let Some((Err(e), _)) = flight {

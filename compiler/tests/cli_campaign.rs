@@ -176,6 +176,16 @@ fn shards_merged_and_any_job_count_give_the_same_summary() {
     let s = summary(&whole);
     assert_eq!(s, summary(&one), "--jobs 1 vs --jobs 2");
     assert_eq!(s, summary(&merged), "shards merged vs unsharded");
+    // The plots too, the trajectory fan among them: drawn from the records' side views and
+    // the manifest's reference, the same bytes from the merged shards.
+    for plot in ["fuel.svg", "miss.svg", "touchdown.svg", "fan.svg"] {
+        let read = |d: &Path| std::fs::read(d.join(plot)).unwrap_or_else(|e| panic!("{plot}: {e}"));
+        assert!(read(&whole) == read(&one), "{plot}: --jobs 1 vs --jobs 2");
+        assert!(
+            read(&whole) == read(&merged),
+            "{plot}: shards merged vs unsharded"
+        );
+    }
 
     // The records are the campaign's: 6 runs, each with its draws; the dispersed thrust
     // bound is around its nominal (2 % σ: within 10 % for 6 draws).
@@ -199,15 +209,26 @@ fn shards_merged_and_any_job_count_give_the_same_summary() {
         }
         assert_eq!(r["status"], "optimal", "{r}");
         flown += 1;
+        // 6 runs: every run is one of the fan's (every ⌈6/50⌉-th) and keeps its side view,
+        // downrange along the nominal's start (2000 m along z, up = x) against altitude: from
+        // the dispersed r0 (σ 5 m) down to the ground, at most 60 points.
+        let view = r["side_view"].as_array().expect("a side view");
+        assert!(view.len() > 10 && view.len() <= 60, "{}", view.len());
+        let point = |i: usize| [0, 1].map(|j| view[i][j].as_f64().unwrap());
+        let (first, last) = (point(0), point(view.len() - 1));
+        assert!(
+            (first[0] - 2000.0).abs() < 25.0 && (first[1] - 1500.0).abs() < 25.0,
+            "{first:?}"
+        );
+        assert!(last[1].abs() < 1.0 && last[0].abs() < 50.0, "{last:?}");
         // A flown run: fuel near the nominal's ~400 kg, a landing within tens of metres.
         let fuel = r["fuel"].as_f64().unwrap();
         assert!(fuel > 300.0 && fuel < 500.0, "{fuel}");
         assert!(r["miss"]["radial"].as_f64().unwrap() < 50.0, "{r}");
     }
     assert!(flown >= 3, "{flown} of 6 flown");
-    for plot in ["fuel.svg", "miss.svg", "touchdown.svg"] {
-        assert!(whole.join(plot).is_file(), "{plot}");
-    }
+    let fan = std::fs::read_to_string(whole.join("fan.svg")).unwrap();
+    assert!(fan.contains(&format!("({flown} runs)")) && fan.contains("reference"));
 
     // Resume of a finished directory runs nothing and keeps the summary.
     let again = campaign(&file, &whole, &["--resume"]);

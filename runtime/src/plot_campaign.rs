@@ -16,6 +16,7 @@ use std::path::Path;
 pub const FUEL_SVG: &str = "fuel.svg";
 pub const MISS_SVG: &str = "miss.svg";
 pub const TOUCHDOWN_SVG: &str = "touchdown.svg";
+pub const FAN_SVG: &str = "fan.svg";
 
 const TARGET: RGBColor = RGBColor(44, 160, 44);
 
@@ -283,12 +284,16 @@ pub fn plot_fan(path: &Path, fan: &TrajectoryFan) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// The three summary plots into `dir` ([`FUEL_SVG`], [`MISS_SVG`], [`TOUCHDOWN_SVG`]); a plot
-/// whose quantity no record has is skipped. Returns the files written.
+/// The summary plots into `dir` ([`FUEL_SVG`], [`MISS_SVG`], [`TOUCHDOWN_SVG`], and
+/// [`FAN_SVG`]: the side views the records keep, in record order, over `fan_reference`, the
+/// manifest's); a plot whose quantity no record has is skipped. Returns the files written.
+/// Records in run order and the same manifest give the same bytes (a merge of shards draws
+/// what the unsharded campaign drew).
 pub fn plot_campaign(
     dir: &Path,
     summary: &Summary,
     records: &[Record],
+    fan_reference: Option<&[[f64; 2]]>,
 ) -> Result<Vec<std::path::PathBuf>, PlotError> {
     let mut written = Vec::new();
     let title = |what: &str| format!("{} — {what} ({} runs)", summary.campaign, summary.n);
@@ -342,6 +347,20 @@ pub fn plot_campaign(
         }
         let p = dir.join(TOUCHDOWN_SVG);
         plot_touchdown(&p, &title("touchdown"), &points, &ellipses)?;
+        written.push(p);
+    }
+    let pairs = |l: &[[f64; 2]]| l.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>();
+    let fan = TrajectoryFan {
+        title: format!("{} — flown side views", summary.campaign),
+        runs: records
+            .iter()
+            .filter_map(|r| r.side_view.as_deref().map(pairs))
+            .collect(),
+        reference: fan_reference.map(pairs),
+    };
+    if !fan.runs.is_empty() {
+        let p = dir.join(FAN_SVG);
+        plot_fan(&p, &fan)?;
         written.push(p);
     }
     Ok(written)

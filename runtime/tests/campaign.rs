@@ -453,11 +453,29 @@ fn plots_of_a_campaign() {
     use runtime::plot_campaign::*;
     let tmp = TempDir::new("plots");
     let m = manifest(300);
-    let out = run_dir(&tmp.0, &m, 2);
+    let mut out = run_dir(&tmp.0, &m, 2);
     let summary = Summary::compute(&m, &out.records);
-    let written = plot_campaign(&tmp.0, &summary, &out.records).unwrap();
+    // Without side views in the records: no fan.
+    let written = plot_campaign(&tmp.0, &summary, &out.records, None).unwrap();
     assert_eq!(written.len(), 3);
+    // The fan's runs (every 6th of 300) keep a side view: the fan draws those 50 over the
+    // reference.
+    for r in &mut out.records {
+        if runtime::campaign::fan::in_fan(r.run, 300) {
+            let x0 = 2000.0 + r.run as f64;
+            r.side_view = Some(
+                (0..=20)
+                    .map(|k| [x0 * (1.0 - k as f64 / 20.0), 75.0 * (20 - k) as f64])
+                    .collect(),
+            );
+        }
+    }
+    let reference: Vec<[f64; 2]> = vec![[2000.0, 1500.0], [0.0, 0.0]];
+    let written = plot_campaign(&tmp.0, &summary, &out.records, Some(&reference)).unwrap();
+    assert_eq!(written.len(), 4);
     let read = |name: &str| std::fs::read_to_string(tmp.join(name)).unwrap();
+    let drawn = read(FAN_SVG);
+    assert!(drawn.contains("flown side views (50 runs)") && drawn.contains("reference"));
     let fuel = read(FUEL_SVG);
     assert!(fuel.starts_with("<svg") && fuel.contains("capacity 400.0 kg"));
     assert!(read(MISS_SVG).contains("CEP50"));

@@ -18,6 +18,7 @@ use std::time::Instant;
 use compiler::closed_loop;
 use compiler::ir::{self, DisperseTarget};
 use compiler::DiskLoader;
+use runtime::campaign::fan::{self, SideView};
 use runtime::campaign::{
     self, draw_all, CampaignError, Dispersion, Manifest, OpenMode, Progress, Record, RunOptions,
     Shard, Stream,
@@ -166,11 +167,21 @@ pub fn run(args: Args) -> u8 {
     // optimum (`closed_loop::guidance_near`; the same bracket for every run, so a record does
     // not depend on which runs ran before it, on `--jobs` or on the shard).
     let inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let hint = closed_loop::guidance(mission, &inputs)
-        .ok()
+    let nominal = closed_loop::guidance(mission, &inputs).ok();
+    let hint = nominal
+        .as_ref()
         .and_then(|g| g.trajectory.t.last().copied())
         .map(|tf| closed_loop::TfHint::around(mission, tf));
-    let one_run = |_run: u64, stream: &mut Stream| -> Record {
+    // The trajectory fan: every run projects its flown path on the nominal's side view, which
+    // the manifest keeps (the same for every shard, so a merge draws the same fan).
+    let nominal_path = nominal
+        .as_ref()
+        .and_then(|g| closed_loop::positions(mission, &g.trajectory))
+        .unwrap_or_default();
+    let side_view = SideView::of_reference(&nominal_path, mission.up);
+    manifest.fan_reference = (!nominal_path.is_empty())
+        .then(|| side_view.downsampled(&nominal_path, fan::SIDE_VIEW_POINTS));
+    let one_run = |run: u64, stream: &mut Stream| -> Record {
         let draws = draw_all(&dispersions, stream);
         let context = RunContext {
             file: &args.file,
@@ -179,6 +190,7 @@ pub fn run(args: Args) -> u8 {
             mission,
             simulation,
             hint,
+            side_view: fan::in_fan(run, runs).then_some(side_view),
         };
         let mut record = fly_run(&context, &draws, stream);
         record.draws = draws;
@@ -243,7 +255,12 @@ pub fn run(args: Args) -> u8 {
     if let Some(bar) = &bar {
         bar.finish();
     }
-    if let Err(e) = runtime::plot_campaign::plot_campaign(&args.out, &summary, &outcome.records) {
+    if let Err(e) = runtime::plot_campaign::plot_campaign(
+        &args.out,
+        &summary,
+        &outcome.records,
+        manifest.fan_reference.as_deref(),
+    ) {
         print_error(format!("plots: {e}"));
     }
     if outcome.cancelled {
@@ -281,6 +298,8 @@ struct RunContext<'a> {
     simulation: &'a ir::Simulation,
     /// Where the tf search starts (the nominal guidance's optimum).
     hint: Option<closed_loop::TfHint>,
+    /// The run is one of the fan's: its record keeps its flown path in this side view.
+    side_view: Option<SideView>,
 }
 
 /// One run: apply the draws, solve, fly, record.
@@ -296,6 +315,7 @@ fn fly_run(
         mission,
         simulation,
         hint,
+        side_view,
     } = context;
     let value = |d: &ir::Dispersed| draws.get(&d.name).cloned().unwrap_or_default();
     let fields: Vec<(String, String, Vec<f64>)> = campaign
@@ -349,19 +369,29 @@ fn fly_run(
         let start = Instant::now();
         let options = closed_loop::FlyOptions {
             sources: Some(sources),
-            // The record keeps numbers only: no flown trajectory.
-            recording: Some(runtime::sim::Recording::Endpoints),
+            // The record keeps numbers only, and a fan run its side view: the flown path at
+            // the controller updates, downsampled.
+            recording: Some(match side_view {
+                Some(_) => runtime::sim::Recording::Control,
+                None => runtime::sim::Recording::Endpoints,
+            }),
             ..closed_loop::FlyOptions::default()
         };
         let r = closed_loop::fly_with(mission, &inputs, simulation, g, &options, stream);
         (r, start.elapsed().as_secs_f64())
     });
-    closed_loop::record_of(
+    let mut record = closed_loop::record_of(
         campaign,
         simulation,
         &guidance,
         flight.as_ref().map(|(r, s)| (r, *s)),
-    )
+    );
+    if let (Some(view), Some((Ok(r), _))) = (side_view, &flight) {
+        record.side_view = r
+            .positions()
+            .map(|p| view.downsampled(&p, fan::SIDE_VIEW_POINTS));
+    }
+    record
 }
 
 pub fn merge(args: MergeArgs) -> u8 {
@@ -374,7 +404,12 @@ pub fn merge(args: MergeArgs) -> u8 {
         Err(e @ CampaignError::AlreadyExists { .. }) => return cli_error(e),
         Err(e) => return cli_error(e),
     };
-    if let Err(e) = runtime::plot_campaign::plot_campaign(&args.out, &summary, &merged.records) {
+    if let Err(e) = runtime::plot_campaign::plot_campaign(
+        &args.out,
+        &summary,
+        &merged.records,
+        merged.manifest.fan_reference.as_deref(),
+    ) {
         print_error(format!("plots: {e}"));
     }
     let text = format!(

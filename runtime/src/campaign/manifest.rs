@@ -50,6 +50,11 @@ pub struct Manifest {
     /// CLI overrides, …): compared like the other fields.
     #[serde(default)]
     pub extra: BTreeMap<String, serde_json::Value>,
+    /// The nominal reference's side view (downrange, altitude), m, that the trajectory fan
+    /// draws under the runs' (`fan::SideView`): computed before the runs, the same for every
+    /// shard, compared like the other fields.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fan_reference: Option<Vec<[f64; 2]>>,
 }
 
 impl Manifest {
@@ -66,6 +71,7 @@ impl Manifest {
             shard: Shard::WHOLE,
             summary: SummaryOptions::default(),
             extra: BTreeMap::new(),
+            fan_reference: None,
         }
     }
 
@@ -105,7 +111,7 @@ impl Manifest {
         with_shard: bool,
         path: &Path,
     ) -> Result<(), CampaignError> {
-        let fields: [(&'static str, String, String); 8] = [
+        let fields: [(&'static str, String, String); 9] = [
             ("format", self.format.clone(), other.format.clone()),
             ("campaign", self.campaign.clone(), other.campaign.clone()),
             (
@@ -118,6 +124,11 @@ impl Manifest {
             ("runs", self.runs.to_string(), other.runs.to_string()),
             ("summary options", json(&self.summary), json(&other.summary)),
             ("extra", json(&self.extra), json(&other.extra)),
+            (
+                "fan reference",
+                json(&self.fan_reference),
+                json(&other.fan_reference),
+            ),
         ];
         let shard = with_shard.then(|| ("shard", self.shard.to_string(), other.shard.to_string()));
         for (field, expected, found) in fields.into_iter().chain(shard) {

@@ -13,7 +13,8 @@
 //!      │   records.jsonl appended + flushed per run; resume runs only the missing ones
 //!      ▼
 //!   write_summaries(dir, &manifest, &records, Some(execution))   summary.json + timing.json
-//!   plot_campaign::…                                               SVGs
+//!   plot_campaign::…                                               SVGs (the fan from the
+//!                                  side views of the runs `fan::in_fan` picks, in their records)
 //!   merge(&[dirs]) ──► write_merged(out, &merged)                  same summary.json bytes
 //! ```
 //!
@@ -29,6 +30,7 @@
 
 mod dist;
 mod error;
+pub mod fan;
 mod manifest;
 mod merge;
 mod record;

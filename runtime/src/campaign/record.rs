@@ -7,7 +7,7 @@
 //! {"run":17,"seed":1,"status":"optimal","success":true,"draws":{"r0":[2012.5,-3.1,1497.0]},
 //!  "fuel":398.7,"miss":{"radial":1.9,"axes":[1.2,-1.5]},"touchdown_speed":0.31,"tilt":0.02,
 //!  "margins":{"glide_slope":0.4},"solver_failures":0,
-//!  "timing":{"solve_s":0.011,"simulate_s":0.12,"total_s":0.14},"extra":{}}
+//!  "timing":{"solve_s":0.011,"simulate_s":0.12,"total_s":0.14},"side_view":null,"extra":{}}
 //! ```
 //!
 //! Everything but `timing` is a function of (seed, run index) and the campaign: that is what
@@ -100,6 +100,11 @@ pub struct Record {
     pub solver_failures: u32,
     #[serde(default)]
     pub timing: RunTiming,
+    /// The flown path's side view, (downrange, altitude) in m, at most
+    /// [`super::fan::SIDE_VIEW_POINTS`] points: kept only by the runs of the trajectory fan
+    /// ([`super::fan::in_fan`]), so that a merge of shards draws the same fan.
+    #[serde(default)]
+    pub side_view: Option<Vec<[f64; 2]>>,
     /// Free-form fields (re-plan counts, iterations, anything the caller wants kept).
     #[serde(default)]
     pub extra: BTreeMap<String, serde_json::Value>,
@@ -122,6 +127,7 @@ impl Record {
             margins: BTreeMap::new(),
             solver_failures: 0,
             timing: RunTiming::default(),
+            side_view: None,
             extra: BTreeMap::new(),
         }
     }
@@ -143,6 +149,9 @@ impl Record {
         }
         if self.miss.is_some_and(|m| !m.is_finite()) {
             self.miss = None;
+        }
+        if let Some(points) = &mut self.side_view {
+            points.retain(|p| p.iter().all(|c| c.is_finite()));
         }
         let t = &mut self.timing;
         for v in [&mut t.solve_s, &mut t.simulate_s, &mut t.total_s] {
@@ -203,6 +212,7 @@ mod tests {
         r.tilt = Some(std::f64::consts::PI / 7.0);
         r.margins.insert("glide_slope".into(), 0.4);
         r.timing.solve_s = Some(0.011);
+        r.side_view = Some(vec![[2000.0, 1500.0], [0.1 + 0.2, 1e-300]]);
         r.extra.insert("replans".into(), 3.into());
         r
     }
@@ -230,8 +240,10 @@ mod tests {
         let mut r = sample();
         r.fuel = Some(f64::NAN);
         r.margins.insert("tilt".into(), f64::INFINITY);
+        r.side_view = Some(vec![[1.0, f64::NAN], [2.0, 3.0]]);
         r.normalize();
         assert_eq!(r.fuel, None);
+        assert_eq!(r.side_view, Some(vec![[2.0, 3.0]]));
         let line = r.to_line().unwrap();
         assert!(line.contains("\"tilt\":null"), "{line}");
         let back: Record = serde_json::from_str(&line).unwrap();

@@ -152,3 +152,20 @@ pub struct SimResult {
     /// The per-run draws, in the order of the error model's per-run specs.
     pub draws: Vec<DrawRecord>,
 }
+
+impl SimResult {
+    /// The flown positions (the `columns.position` block, mission frame, m), one per recorded
+    /// time; `None` when the trajectory has no such columns.
+    pub fn positions(&self) -> Option<Vec<[f64; 3]>> {
+        let base = &self.columns.position;
+        let [x, y, z] = ["x", "y", "z"].map(|s| self.trajectory.column(&format!("{base}.{s}")));
+        let (x, y, z) = (&x?.values, &y?.values, &z?.values);
+        Some(
+            x.iter()
+                .zip(y)
+                .zip(z)
+                .map(|((&a, &b), &c)| [a, b, c])
+                .collect(),
+        )
+    }
+}
