@@ -11,7 +11,9 @@
 //! central difference of two refills of the same structure at ε = ±h (exact for data affine in
 //! the parameter, as r0 and v0 enter; O(h²) otherwise), with the tangent held. The tf is held
 //! too: under a tf search the total derivative equals this one only where the optimum over tf
-//! is smooth and interior (the envelope theorem); `d tf / dε` is not computed.
+//! is smooth and interior (the envelope theorem); `d tf / dε` is not computed: on a `step` grid
+//! tf* is piecewise constant in ε, and on a `nodes` grid −F_tε / F_tt could not be checked
+//! against the sweep, whose tf search stops at ±0.25 s (docs/campaigns.md).
 
 use runtime::sensitivity::{ProgramDerivative, Sensitivity};
 use runtime::{Settings, Solver};
