@@ -70,7 +70,10 @@ fn the_narrowed_search_finds_the_whole_searchs_optimum() {
                 assert_eq!(a.status, b.status, "r0 × {scale}");
                 let (fa, fb) = (fuel(a), fuel(b));
                 // Clarabel's default tolerances (1e-8) on a ≈ 400 kg cost: 1e-5 relative.
-                assert!((fa - fb).abs() <= 1e-5 * fa, "r0 × {scale}: {fa} vs {fb} kg");
+                assert!(
+                    (fa - fb).abs() <= 1e-5 * fa,
+                    "r0 × {scale}: {fa} vs {fb} kg"
+                );
                 moved += usize::from(tf(a) != hint.tf);
             }
             (Err(a), Err(b)) => assert_eq!(a.status, b.status, "r0 × {scale}"),
@@ -81,7 +84,10 @@ fn the_narrowed_search_finds_the_whole_searchs_optimum() {
             ),
         }
     }
-    assert!(moved >= 1, "some case moves the optimum off the nominal's tf");
+    assert!(
+        moved >= 1,
+        "some case moves the optimum off the nominal's tf"
+    );
     // A hint 20 s off: the narrowed optimum is on its edge, the whole bracket decides.
     let far = TfHint {
         tf: tf(&whole) + 20.0,
