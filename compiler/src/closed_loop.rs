@@ -83,24 +83,21 @@ pub struct TfHint {
 }
 
 impl TfHint {
-    /// Around `tf`: ±[`HINT_STEPS`] grid steps on a `step` grid (tf = N·step, the integer
-    /// search: 7 points, about 5 evaluations), ±10 % of tf on a `nodes` grid (the continuous
-    /// search). A dispersion that moves the optimum to a narrowed edge costs the whole search
-    /// again ([`guidance_near`]), never a different answer.
+    /// Around `tf`, ±10 % of it but at least ±5 grid steps. Narrower is not cheaper across
+    /// §7.1.1's cases: ±3 steps cut `LowerThrust`'s CPU by 18 % (tf* = 78 s in every run) but a
+    /// 5 % higher ρ2 moves the optimum to 70–75 s, onto the narrowed edge, and every such run
+    /// then paid the whole search as well: `UpperThrust` 2.5× slower (docs/performance.md).
     pub fn around(mission: &Mission, tf: f64) -> TfHint {
-        let half_width = match mission.horizon.grid {
-            ir::Grid::Step(h) => HINT_STEPS * h,
-            ir::Grid::Nodes(_) => 0.1 * tf,
+        let step = match mission.horizon.grid {
+            ir::Grid::Step(h) => h,
+            ir::Grid::Nodes(_) => 0.0,
         };
-        TfHint { tf, half_width }
+        TfHint {
+            tf,
+            half_width: (0.1 * tf).max(5.0 * step),
+        }
     }
 }
-
-/// Grid steps either side of the nominal optimum a campaign run's integer tf search starts
-/// with. The one-at-a-time dispersions of Mazouz (2019) §7.1.1 move Fig. 7's optimum by at most
-/// two steps (docs/campaigns.md: 78 s in every `LowerThrust` run, 76–78 s in
-/// `InitialVelocity`'s), so ±3 keeps it strictly inside.
-pub const HINT_STEPS: f64 = 3.0;
 
 /// [`guidance`] with the tf search of `time = search(a .. b)` narrowed to `hint`'s bracket
 /// (within the mission's), falling back to the mission's whole bracket when the narrowed

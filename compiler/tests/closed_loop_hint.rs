@@ -51,11 +51,11 @@ fn the_narrowed_search_finds_the_whole_searchs_optimum() {
     let nominal: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
     let whole = closed_loop::guidance(mission, &nominal).expect("the nominal solves");
     let hint = TfHint::around(mission, tf(&whole));
-    // A `step` grid: ± 3 steps of 2 s.
-    assert_eq!(hint.half_width, closed_loop::HINT_STEPS * 2.0);
-    // r0 scaled: the nominal, and +5 … +20 % (feasible, the optimum a step or two earlier —
-    // thesis Table 7.3's direction), one far enough to leave the narrowed bracket, and −20 %
-    // (infeasible within the fuel: no solution either way).
+    // ± max(10 % of tf*, 5 steps of 2 s).
+    assert_eq!(hint.half_width, (0.1 * tf(&whole)).max(10.0));
+    // r0 scaled: the nominal, +5 … +20 % (feasible, the optimum a step or two earlier —
+    // thesis Table 7.3's direction) and −20 % (infeasible within the fuel: no solution either
+    // way).
     let mut moved = 0;
     for scale in [1.0, 1.05, 1.1, 1.2, 0.8] {
         let mut inputs = nominal.clone();
