@@ -195,8 +195,8 @@ fn emit_diagnostics(result: &compiler::check::CheckResult) -> Vec<Diagnostic> {
     let Some(mission) = result.program.as_ref().and_then(|p| p.missions.first()) else {
         return Vec::new();
     };
-    let options = compiler::emit::EmitOptions { crate_name: None };
-    compiler::emit::emit(mission, &options)
+    let options = compiler::emit::EmitOptions::default();
+    compiler::emit::emit(mission, &result.sources, &options)
         .err()
         .into_iter()
         .collect()

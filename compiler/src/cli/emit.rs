@@ -56,8 +56,9 @@ pub fn run(args: Args) -> u8 {
     }
     let options = EmitOptions {
         crate_name: args.name.clone(),
+        ..EmitOptions::default()
     };
-    let krate = match emit(mission, &options) {
+    let krate = match emit(mission, &result.sources, &options) {
         Ok(c) => c,
         Err(d) => {
             print_diagnostics(&result.sources, &[d]);

@@ -129,6 +129,18 @@ struct Gen<'a> {
     /// `let` lines in order: (local, value).
     lets: Vec<(String, String)>,
     next: usize,
+    sigma: Option<Sigma>,
+}
+
+/// `norm(T)` read as a variable of its own: the lossless slack `σ` of a thrust-homogeneous
+/// constraint (`T ↦ u`, `‖T‖ ↦ σ`, Açıkmeşe & Ploen 2007 Eq. 20), which the generated function
+/// reads from the controls slice at `slot` (past the model's controls).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sigma {
+    /// The thrust control's index in the model.
+    pub control: usize,
+    /// Where `σ` sits in the controls slice.
+    pub slot: usize,
 }
 
 impl Gen<'_> {
@@ -254,6 +266,11 @@ impl Gen<'_> {
             let t = eval_const(self.arena, id)
                 .ok_or_else(|| Self::err(id, "`inv` of a matrix that is not constant"))?;
             return Ok(t.data.iter().map(|&x| literal(x)).collect());
+        }
+        if let (UnaryOp::Norm, Some(sigma)) = (op, self.sigma) {
+            if matches!(self.arena.node(a_id), Node::Control(i) if *i == sigma.control) {
+                return Ok(vec![format!("x.{}.c[{}]", self.at.field(), sigma.slot)]);
+            }
         }
         let a = self.entries(a_id)?;
         Ok(match op {
@@ -513,6 +530,18 @@ pub fn function(
     doc: &str,
     roots: &[ExprId],
 ) -> Result<String, ExprCodeError> {
+    function_with(mission, layout, name, doc, roots, None)
+}
+
+/// [`function`], with `norm(T)` read as `σ` when `sigma` says so ([`Sigma`]).
+pub fn function_with(
+    mission: &Mission,
+    layout: &Layout,
+    name: &str,
+    doc: &str,
+    roots: &[ExprId],
+    sigma: Option<Sigma>,
+) -> Result<String, ExprCodeError> {
     let mut g = Gen {
         arena: &mission.exprs,
         layout,
@@ -520,6 +549,7 @@ pub fn function(
         at: At::Now,
         lets: Vec::new(),
         next: 0,
+        sigma,
     };
     let mut outs = Vec::new();
     for &r in roots {

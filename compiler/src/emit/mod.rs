@@ -13,24 +13,64 @@
 //! ARCHITECTURE.md ("Emitted solvers") gives the split the emitter is built towards.
 
 pub mod expr;
+mod krate;
+pub mod lossless;
+mod support;
 pub mod tape_code;
 
 use std::path::PathBuf;
 
-use dsl::Diagnostic;
+use dsl::{Diagnostic, Span};
+use runtime::lossless::step::Scheme;
 use runtime::Method;
 
-use crate::ir::Mission;
+pub use krate::CLARABEL_VERSION;
+
+use crate::convexify::lossless::{default_inputs, lossless};
+use crate::ir::{Mission, TimeOfFlight};
+use crate::solve::{choose_lower_bound, physical_bounds};
 use crate::successive::method::choose_method;
+use crate::SourceMap;
 
 /// The name of the file that marks a directory as a previous emit (see [`marker`]).
 pub const MARKER: &str = ".descent-emit";
+
+/// How an emitted crate depends on `descent-runtime`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RuntimeDep {
+    /// The runtime crate of a checkout of this workspace (its directory).
+    Path(PathBuf),
+    /// The published crate of this version.
+    Version(String),
+}
+
+impl RuntimeDep {
+    /// By path when this compiler runs from a checkout of its workspace (the runtime's
+    /// sources are where they were built from), else by this compiler's version.
+    pub fn here() -> RuntimeDep {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../runtime");
+        match dir.join("Cargo.toml").canonicalize() {
+            Ok(toml) => RuntimeDep::Path(toml.parent().map_or(dir, PathBuf::from)),
+            Err(_) => RuntimeDep::Version(env!("CARGO_PKG_VERSION").to_string()),
+        }
+    }
+}
 
 /// Options of one emit that are not in the mission.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EmitOptions {
     /// The crate's name (default: the mission's name in snake case, `-solver` appended).
     pub crate_name: Option<String>,
+    pub runtime: RuntimeDep,
+}
+
+impl Default for EmitOptions {
+    fn default() -> EmitOptions {
+        EmitOptions {
+            crate_name: None,
+            runtime: RuntimeDep::here(),
+        }
+    }
 }
 
 /// One file of an emitted crate, relative to its root.
@@ -72,37 +112,161 @@ pub fn default_crate_name(mission: &str) -> String {
     format!("{}-solver", out.trim_matches('-'))
 }
 
-/// The crate for `mission`, or why it cannot be emitted (E0701 on the mission's name).
-#[allow(clippy::result_large_err)] // Diagnostic is the shared error type
-pub fn emit(mission: &Mission, _options: &EmitOptions) -> Result<Crate, Diagnostic> {
-    let choice = choose_method(mission);
-    let reason = match choice.method {
-        Method::Lossless => {
-            "its lossless solve (the fill of the cone program from the inputs, the tf search, \
-             the inner and outer approximations, the re-centring and the post-solve checks) \
-             is not yet shared with `runtime`, where an emitted crate would run it"
-        }
-        Method::Successive => {
-            "successive convexification is not emitted yet (it needs the model's dynamics and \
-             Jacobians as straight-line Rust and the SCvx loop in `runtime`)"
-        }
+/// The file name (no directories) of the file a span is in.
+fn file_name(sources: &SourceMap, span: Span) -> String {
+    sources.files.get(span.file.0 as usize).map_or_else(
+        || "<unknown>".to_string(),
+        |f| {
+            std::path::Path::new(&f.name)
+                .file_name()
+                .map_or_else(|| f.name.clone(), |n| n.to_string_lossy().into_owned())
+        },
+    )
+}
+
+/// `quickstart.descent:22 glide_slope(r, 4 deg)`: where a span starts and its first line.
+fn span_text(sources: &SourceMap, span: Span) -> String {
+    let name = file_name(sources, span);
+    let Some(f) = sources.files.get(span.file.0 as usize) else {
+        return name;
     };
-    Err(Diagnostic::error(
+    let start = (span.start as usize).min(f.text.len());
+    let end = (span.end as usize).clamp(start, f.text.len());
+    let line = f.text.get(..start).map_or(0, |b| b.matches('\n').count()) + 1;
+    let text: String = f
+        .text
+        .get(start..end)
+        .unwrap_or("")
+        .lines()
+        .next()
+        .unwrap_or("")
+        .chars()
+        .filter(|c| !c.is_control())
+        .take(80)
+        .collect();
+    format!("{name}:{line} {}", text.trim())
+}
+
+fn e0701(mission: &Mission, span: Span, label: &str, note: String) -> Diagnostic {
+    Diagnostic::error(
         "E0701",
         format!(
-            "mission `{}` cannot be emitted as a solver crate in this build",
+            "mission `{}` cannot be emitted as a solver crate",
             mission.name
         ),
-        mission.span,
+        span,
     )
-    .with_label(match choice.method {
-        Method::Lossless => "solved by lossless convexification",
-        Method::Successive => "solved by successive convexification",
-    })
-    .with_note(format!("{reason}; {}", choice.reason))
+    .with_label(label)
+    .with_note(note)
     .with_help(
         "solve it in process with `descent solve`, or through the library (`compiler::solve`)",
-    ))
+    )
+}
+
+fn scheme_code(s: Scheme) -> String {
+    match s {
+        Scheme::Trapezoid => "Scheme::Trapezoid".into(),
+        Scheme::TrapezoidSign(c) => format!("Scheme::TrapezoidSign({})", expr::literal(c)),
+        Scheme::Foh => "Scheme::Foh".into(),
+        Scheme::Zoh => "Scheme::Zoh".into(),
+    }
+}
+
+/// The crate for `mission` (of a checked program whose sources are `sources`), or why it
+/// cannot be emitted: E0701 on the mission's name or on the construct the generator does
+/// not write.
+#[allow(clippy::result_large_err)] // Diagnostic is the shared error type
+pub fn emit(
+    mission: &Mission,
+    sources: &SourceMap,
+    options: &EmitOptions,
+) -> Result<Crate, Diagnostic> {
+    let choice = choose_method(mission);
+    if choice.method == Method::Successive {
+        return Err(e0701(
+            mission,
+            mission.span,
+            "solved by successive convexification",
+            format!(
+                "successive convexification is not emitted yet (its subproblem and the SCvx \
+                 loop are not in `runtime`); {}",
+                choice.reason
+            ),
+        ));
+    }
+    let lp = match lossless(mission) {
+        Ok(lp) => lp,
+        Err(mut d) if !d.is_empty() => return Err(d.remove(0)),
+        Err(_) => {
+            return Err(e0701(
+                mission,
+                mission.span,
+                "not recognized as lossless",
+                "the lossless recognition failed".into(),
+            ))
+        }
+    };
+    let template = crate::lower::template(&lp);
+    let generated = lossless::generate(&lp, &template, &|s| span_text(sources, s))
+        .map_err(|u| {
+            e0701(
+                mission,
+                u.span,
+                "not generated",
+                format!(
+                    "{} is not written as straight-line Rust yet (an emitted crate has no \
+                     interpreter to fall back on)",
+                    u.what
+                ),
+            )
+        })?;
+    // Settings as the solve applies them: a bad one is the check's error already.
+    let mut probe = runtime::Settings::default();
+    for (k, v) in &mission.solver.entries {
+        if let Err(e) = probe.apply(k, *v) {
+            return Err(Diagnostic::error("E0211", e.to_string(), mission.span));
+        }
+    }
+    let scheme = crate::discretize::scheme(mission.horizon.method);
+    let inputs = default_inputs(mission);
+    let tf_max = match mission.horizon.time {
+        TimeOfFlight::Fixed(tf) => tf,
+        TimeOfFlight::Search { lo, hi } => physical_bounds(&lp, &inputs)
+            .filter(|&(a, b)| a.max(lo) <= b.min(hi))
+            .map_or(hi, |(_, b)| b.min(hi)),
+        TimeOfFlight::Free { guess, .. } => guess,
+    };
+    let (lower_bound, _) =
+        choose_lower_bound(&lp, &inputs, tf_max, mission.horizon.grid, scheme);
+    let name = options
+        .crate_name
+        .clone()
+        .unwrap_or_else(|| default_crate_name(&mission.name));
+    let file = file_name(sources, mission.span);
+    let parts = krate::Parts {
+        mission,
+        crate_name: &name,
+        file_name: &file,
+        runtime: &options.runtime,
+        template: &template,
+        generated: &generated,
+        span_text: &|s| span_text(sources, s),
+        scheme: scheme_code(scheme),
+        lower_bound,
+        settings: &mission.solver.entries,
+        max_entries: generated.max_entries,
+    };
+    let files = vec![
+        File {
+            path: "Cargo.toml".into(),
+            text: krate::cargo_toml(&parts),
+        },
+        File {
+            path: "src/lib.rs".into(),
+            text: krate::lib_rs(&parts),
+        },
+    ];
+    Ok(Crate { name, files })
 }
 
 #[cfg(test)]
