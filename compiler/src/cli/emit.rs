@@ -59,7 +59,7 @@ pub fn run(args: Args) -> u8 {
         ..EmitOptions::default()
     };
     let krate = match emit(mission, &result.sources, &options) {
-        Ok(c) => c,
+        Ok(c) => formatted(c),
         Err(d) => {
             print_diagnostics(&result.sources, &[d]);
             return EXIT_SOLVER;
@@ -72,6 +72,40 @@ pub fn run(args: Args) -> u8 {
             EXIT_SOLVER
         }
     }
+}
+
+/// The crate with its Rust files through `rustfmt` when it is installed (the generator writes
+/// them nearly formatted; a file rustfmt cannot take is kept as generated).
+fn formatted(mut krate: Crate) -> Crate {
+    for f in &mut krate.files {
+        if f.path.extension().is_some_and(|e| e == "rs") {
+            if let Some(text) = rustfmt(&f.text) {
+                f.text = text;
+            }
+        }
+    }
+    krate
+}
+
+fn rustfmt(text: &str) -> Option<String> {
+    use std::io::Write as _;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(std::env::var_os("RUSTFMT").unwrap_or_else(|| "rustfmt".into()))
+        .args(["--edition", "2021", "--emit", "stdout", "--quiet"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .ok()?;
+    let mut stdin = child.stdin.take()?;
+    let input = text.to_string();
+    // Written from a thread so that a large file cannot block on a full stdout pipe.
+    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+    let out = child.wait_with_output().ok()?;
+    writer.join().ok()?.ok()?;
+    (out.status.success() && !out.stdout.is_empty())
+        .then(|| String::from_utf8(out.stdout).ok())
+        .flatten()
 }
 
 /// May the crate be written to `out`? Yes when it does not exist, is an empty directory, or

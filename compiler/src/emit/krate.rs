@@ -4,8 +4,6 @@
 
 use std::fmt::Write as _;
 
-use runtime::lossless::rows::{LowerBound, Template};
-
 use super::expr::{literal, POINT};
 use super::lossless::{Generated, SpanText};
 use super::support::PROBE;
@@ -22,11 +20,9 @@ pub struct Parts<'a> {
     pub crate_name: &'a str,
     pub file_name: &'a str,
     pub runtime: &'a RuntimeDep,
-    pub template: &'a Template,
     pub generated: &'a Generated,
     pub span_text: SpanText<'a>,
     pub scheme: String,
-    pub lower_bound: LowerBound,
     /// Solver settings of the file, `(name, value)`, checked by the compiler.
     pub settings: &'a [(String, f64)],
     /// The largest number of entries a generated function writes.
@@ -124,6 +120,8 @@ fn inputs_code(p: &Parts) -> String {
     let mut defaults = String::new();
     let mut flat = String::new();
     let mut names = String::new();
+    let mut from_flat = String::new();
+    let mut at = 0;
     for input in &ms.inputs {
         let f = field(&input.name);
         let _ = writeln!(
@@ -150,6 +148,20 @@ fn inputs_code(p: &Parts) -> String {
         );
         let n = input.value.shape.len();
         let _ = writeln!(names, "            (\"{}\", {n}),", input.name);
+        let entry = |k: usize| format!("values[{}]", at + k);
+        let value = match input.value.shape {
+            Shape::Scalar => entry(0),
+            Shape::Vector(n) => format!("[{}]", (0..n).map(entry).collect::<Vec<_>>().join(", ")),
+            Shape::Matrix(r, c) => format!(
+                "[{}]",
+                (0..r)
+                    .map(|i| format!("[{}]", (0..c).map(|j| entry(i * c + j)).collect::<Vec<_>>().join(", ")))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        let _ = writeln!(from_flat, "            {f}: {value},");
+        at += n;
     }
     let matrix = ms
         .inputs
@@ -175,7 +187,7 @@ fn inputs_code(p: &Parts) -> String {
          pub struct Inputs {{\n{fields}}}\n\n\
          impl Default for Inputs {{\n    fn default() -> Inputs {{\n        Inputs {{\n{defaults}        }}\n    }}\n}}\n\n\
          {flat_helper}\
-         impl Inputs {{\n    /// Flat, in declaration order; a value that is not a finite number is an error.\n    fn flat(&self) -> Result<[f64; N_P], Error> {{\n{flat_body}    }}\n}}\n",
+         impl Inputs {{\n    /// Flat, in declaration order; a value that is not a finite number is an error.\n    fn flat(&self) -> Result<[f64; N_P], Error> {{\n{flat_body}    }}\n\n    /// The inputs from their entries, flat in declaration order (each row-major): `None`\n    /// unless there are [`N_P`] of them.\n    pub fn from_flat(values: &[f64]) -> Option<Inputs> {{\n        if values.len() != N_P {{\n            return None;\n        }}\n        Some(Inputs {{\n{from_flat}        }})\n    }}\n}}\n",
         file = p.file_name
     )
 }
@@ -222,11 +234,14 @@ pub fn lib_rs(p: &Parts) -> String {
     );
     s.push_str(
         "use runtime::lossless::band::Params;\n\
+         use runtime::lossless::drive::{self, DriveError, DriveSettings, NodeData, Time};\n\
          use runtime::lossless::linear::{Form, Lin, NodeSel, Slot, VarRef};\n\
-         use runtime::lossless::rows::{\n    At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission, LowerBound,\n    LowerError, MassNode, Options, PointMassStates, Relation, Sense, Side, Template, PER_NODE,\n};\n\
-         use runtime::lossless::step::{node_time, Grid, Scheme, TimePoint, Window};\n\
-         use runtime::lossless::{Engine, MissionFill, Verdict};\n\
-         use runtime::{ReportStatus, Settings, Status};\n\n",
+         #[allow(unused_imports)] // which of these a mission's templates name varies\n\
+         use runtime::lossless::rows::{\n    At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission, LowerBound,\n    MassNode, Options, PointMassStates, Relation, Sense, Side, Template,\n};\n\
+         #[allow(unused_imports)]\n\
+         use runtime::lossless::step::{Grid, Scheme, TimePoint, Window};\n\
+         use runtime::lossless::{Engine, MissionFill};\n\
+         use runtime::{ReportStatus, Status};\n\n",
     );
     s.push_str(POINT);
     s.push('\n');
@@ -237,33 +252,19 @@ pub fn lib_rs(p: &Parts) -> String {
     for (k, v) in p.settings {
         let _ = writeln!(
             settings,
-            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.apply({k:?}, {});",
+            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.solver.apply({k:?}, {});",
             literal(*v)
         );
     }
-    let lower = match p.lower_bound {
-        LowerBound::Taylor => "LowerBound::Taylor",
-        LowerBound::Exponential => "LowerBound::Exponential",
-    };
     let _ = write!(
         s,
-        r#"/// The time grid (`horizon {{ step | nodes }}`) and the time of flight (`time = …`).
+        r#"/// The time grid (`horizon {{ step | nodes }}`), the time of flight (`time = …`) and the
+/// discretization.
 const GRID: Grid = {grid};
 const TIME: Time = {time};
-/// The discretization and the form of the lower thrust bound.
-const OPTIONS: Options = Options {{
-    scheme: {scheme},
-    scaling: true,
-    lower_bound: {lower},
-}};
+const SCHEME: Scheme = {scheme};
 /// The largest number of entries a generated function writes.
 const MAX_ENTRIES: usize = {max_entries};
-
-enum Time {{
-    Fixed(f64),
-    #[allow(dead_code)]
-    Search {{ lo: f64, hi: f64 }},
-}}
 
 /// Why a solve gave no solution.
 #[derive(Debug, Clone, PartialEq)]
@@ -277,10 +278,18 @@ pub enum Error {{
     /// The inputs put a parameter or a constraint out of its range (a thrust bound or a mass
     /// that is not positive, say): the lowering's message.
     Lower(String),
-    /// The time of flight is proven infeasible at these inputs.
-    Infeasible {{ tf: f64 }},
-    /// No solution, and no proof that there is none (the solver's status).
-    NoSolution {{ tf: f64, status: Status }},
+    /// The tf search bracket is unusable.
+    BadBracket(String),
+    /// Every tf tried in `stage` (0-based) is proven infeasible: a checked certificate of the
+    /// relaxation, so the mission has no solution there.
+    Infeasible {{ stage: usize, tried: Vec<f64> }},
+    /// No solution in `stage`, and no proof that there is none (the solver's status at the
+    /// last tf it failed on, if it failed).
+    NoSolution {{
+        stage: usize,
+        tried: Vec<f64>,
+        status: Option<Status>,
+    }},
 }}
 
 impl std::fmt::Display for Error {{
@@ -290,30 +299,62 @@ impl std::fmt::Display for Error {{
                 write!(f, "input `{{name}}` entry {{index}} is {{value}}, not a finite number")
             }}
             Error::Lower(m) => write!(f, "{{m}}"),
-            Error::Infeasible {{ tf }} => write!(f, "infeasible at tf = {{tf}} s"),
-            Error::NoSolution {{ tf, status }} => {{
-                write!(f, "no solution at tf = {{tf}} s (solver: {{status:?}})")
-            }}
+            Error::BadBracket(m) => write!(f, "bad tf search bracket: {{m}}"),
+            Error::Infeasible {{ stage, tried }} => write!(
+                f,
+                "stage {{}}: infeasible at every tf tried ({{}})",
+                stage + 1,
+                tried.len()
+            ),
+            Error::NoSolution {{ stage, tried, status }} => write!(
+                f,
+                "stage {{}}: no solution found and none proven impossible ({{}} tf tried, solver: {{status:?}})",
+                stage + 1,
+                tried.len()
+            ),
         }}
     }}
 }}
 
 impl std::error::Error for Error {{}}
 
-impl From<LowerError> for Error {{
-    fn from(e: LowerError) -> Error {{
-        Error::Lower(e.to_string())
+impl From<DriveError> for Error {{
+    fn from(e: DriveError) -> Error {{
+        match e {{
+            DriveError::Lower(e) => Error::Lower(e.to_string()),
+            DriveError::BadBracket(m) => Error::BadBracket(m),
+            DriveError::NoObjective => Error::Lower("the mission has no objective".into()),
+            DriveError::NoSolution(n) => {{
+                let tried = n.history.iter().map(|h| h.0).collect();
+                if n.proven_infeasible() {{
+                    Error::Infeasible {{
+                        stage: n.stage,
+                        tried,
+                    }}
+                }} else {{
+                    Error::NoSolution {{
+                        stage: n.stage,
+                        tried,
+                        status: n.failed.as_ref().map(|f| f.1.status),
+                    }}
+                }}
+            }}
+        }}
     }}
 }}
 
 /// A solution in SI: the fields of `descent solve --json` and its trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {{
+    /// What the solve established: `optimal` is the cone solver's optimum of the inner
+    /// approximation, a restriction of the mission's thrust bounds, so the mission's
+    /// constraints hold at the nodes to the solver's tolerance (`descent solve` also
+    /// propagates the dynamics between the nodes, which this crate does not).
     pub status: ReportStatus,
     /// Time of flight, s.
     pub tf: f64,
     pub nodes: usize,
-    /// Each lexicographic stage's objective, in the objective's units.
+    /// Each lexicographic stage's objective, in the objective's units (SI).
     pub objective: Vec<f64>,
     /// Mass at the last node, kg.
     pub final_mass: f64,
@@ -335,10 +376,11 @@ pub struct Mission {{
     p: [f64; N_P],
 }}
 
-/// The solver: the engine with the program's structure and Clarabel's solver kept per node
-/// count; a solve refills values only.
+/// The solver: runtime's engine, with the program's structure and Clarabel's solver kept per
+/// node count, and the driver's settings.
 pub struct Solver {{
     engine: Engine<MissionFill<Mission>>,
+    settings: DriveSettings,
 }}
 
 impl Default for Solver {{
@@ -348,73 +390,218 @@ impl Default for Solver {{
 }}
 
 impl Solver {{
-    /// The solver at the file's inputs and solver settings (nothing solved yet).
+    /// The solver at the file's inputs and solver settings (the structure of a node count is
+    /// built at the first solve that needs it, and kept).
     pub fn new() -> Solver {{
-        let mut settings = Settings {{
-            iterative_refinement_enable: false,
-            ..Settings::default()
-        }};
-{settings}        let p = Inputs::default().flat().unwrap_or([0.0; N_P]);
-        let mission = Mission {{
+        let mut settings = DriveSettings::new(TIME, GRID);
+        settings.scheme = SCHEME;
+{settings}        let mission = Mission {{
             template: template(),
-            p,
+            p: Inputs::default().flat().unwrap_or([0.0; N_P]),
         }};
-        Solver {{
-            engine: Engine::new(MissionFill::new(mission, GRID, OPTIONS), settings, 0.0),
-        }}
+        let options = Options {{
+            scheme: SCHEME,
+            scaling: settings.scaling,
+            lower_bound: LowerBound::Taylor,
+        }};
+        let engine = Engine::new(
+            MissionFill::new(mission, GRID, options),
+            settings.solver.clone(),
+            0.0,
+        );
+        Solver {{ engine, settings }}
     }}
 
-    /// Solves the mission at `inputs`.
+    /// Solves the mission at `inputs`: runtime's lossless driver (`drive::solve_in`: the tf
+    /// search, the lexicographic stages, the inner and outer approximations, the inversion),
+    /// the program refilled in place whenever a node count was solved before.
     pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {{
         self.engine.fill.mission.p = inputs.flat()?;
-        let (iterations, solves) = (self.engine.iterations, self.engine.solves);
-        let mut solution = match TIME {{
-            Time::Fixed(tf) => self.solve_at(tf)?,
-            Time::Search {{ lo, hi }} => self.search(lo, hi)?,
-        }};
-        solution.iterations = self.engine.iterations - iterations;
-        solution.solves = self.engine.solves - solves;
-        Ok(solution)
+        let out = drive::solve_in(&mut self.engine, &self.settings)?;
+        let mission = &self.engine.fill.mission;
+        let (tf, nodes) = (out.tf, out.nodes);
+        let mut x = Vec::with_capacity(nodes * N_X);
+        let mut u = Vec::with_capacity(nodes * N_U);
+        for k in 0..nodes {{
+            let (s, c) = model_node(&out.data, k);
+            x.extend_from_slice(&s);
+            u.extend_from_slice(&c);
+        }}
+        Ok(Solution {{
+            status: ReportStatus::from(out.run.status),
+            tf,
+            nodes,
+            objective: (0..GOALS.len().max(1))
+                .map(|j| mission.goal_value(j, &out.data, tf).unwrap_or(f64::NAN))
+                .collect(),
+            final_mass: out.data.m.last().copied().unwrap_or(f64::NAN),
+            t: out.data.t,
+            x,
+            u,
+            iterations: out.counters.iterations,
+            solves: out.counters.solves,
+        }})
     }}
+}}
+
 "#,
         scheme = p.scheme,
         max_entries = p.max_entries.max(1),
     );
-    s.push_str(DRIVE);
-    s.push_str("}\n\n");
     s.push_str(PROBE);
     s.push('\n');
     s.push_str(&p.generated.code);
     s
 }
 
-/// The solve at one tf and the solution's inversion (`m = e^z`, `T = u·m`).
-const DRIVE: &str = r#"
-    /// Everything one tf establishes (runtime's `Engine::evaluate`), then at a solution the
-    /// outer bound and the re-centred tangent (`Engine::refine`), as `descent solve` does at
-    /// its chosen tf.
-    fn solve_at(&mut self, tf: f64) -> Result<Solution, Error> {
-        let nodes = runtime::lossless::step::node_count(GRID, tf);
-        let first = self.engine.evaluate(tf, 0, &[], false)?;
-        match first.verdict {
-            Verdict::Solved => {}
-            Verdict::Infeasible => return Err(Error::Infeasible { tf }),
-            _ => {
-                return Err(Error::NoSolution {
-                    tf,
-                    status: first.status,
-                })
-            }
-        }
-        let p = self.engine.fill.mission.p;
-        let value = |r: &runtime::lossless::Run<Params>| signed_objective(&r.x, nodes, tf, 0, &p);
-        let (run, _, _) = self.engine.refine(tf, 0, &[], first, value)?;
-        Ok(solution(&run.x, run.status, nodes, tf, &p))
-    }
+/// What `descent solve` gave at the file's inputs when the crate was emitted: the emitted
+/// tests' expectation (the in-process solve reads the IR, the crate its generated code).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Recorded {
+    Solved {
+        tf: f64,
+        nodes: usize,
+        objective: Vec<f64>,
+    },
+    Infeasible,
+    NoSolution,
+    /// The inputs do not make a program (a parameter out of range).
+    Input,
+}
 
-    /// The tf search is runtime's driver's (not in this build): the lower end of the bracket.
-    fn search(&mut self, lo: f64, hi: f64) -> Result<Solution, Error> {
-        let _ = hi;
-        self.solve_at(lo)
+/// The crate's name as a Rust path (`fig7-solver` → `fig7_solver`).
+pub fn ident(name: &str) -> String {
+    name.replace('-', "_")
+}
+
+fn list(xs: &[f64]) -> String {
+    xs.iter().map(|&x| literal(x)).collect::<Vec<_>>().join(", ")
+}
+
+pub fn readme(p: &Parts) -> String {
+    let ms = p.mission;
+    let mut s = format!(
+        "# {name}\n\nA standalone solver of the mission `{mission}` of `{file}`, emitted by `descent emit`\n(emit again rather than edit). It depends on `descent-runtime` and `clarabel` only: no\nparser, checker or compiler at run time.\n\n",
+        name = p.crate_name,
+        mission = ms.name,
+        file = p.file_name
+    );
+    if let Some(doc) = &ms.doc {
+        let _ = writeln!(s, "{}\n", doc.trim());
     }
-"#;
+    s.push_str("## What it solves\n\n");
+    for o in &ms.objectives {
+        let _ = writeln!(s, "- objective: `{}`", (p.span_text)(o.span));
+    }
+    for c in &ms.constraints {
+        let _ = writeln!(s, "- constraint: `{}`", (p.span_text)(c.span));
+    }
+    let time = match ms.horizon.time {
+        TimeOfFlight::Fixed(tf) => format!("fixed at {tf} s"),
+        TimeOfFlight::Search { lo, hi } => {
+            format!("searched in [{lo} s, {hi} s] (golden section)")
+        }
+        TimeOfFlight::Free { guess, .. } => format!("free (guess {guess} s)"),
+    };
+    let grid = match ms.horizon.grid {
+        Grid::Step(step) => format!("a node every {step} s"),
+        Grid::Nodes(n) => format!("{n} nodes"),
+    };
+    let _ = writeln!(
+        s,
+        "\nBy lossless convexification (Açıkmeşe & Ploen 2007): the time of flight {time}, {grid};\n\
+         each solve is `descent-runtime`'s lossless driver, the code `descent solve` runs, over\n\
+         this crate's generated functions (the mission's expressions as straight-line Rust).\n"
+    );
+    s.push_str("## Inputs (SI)\n\n| field | unit | default |\n|---|---|---|\n");
+    for input in &ms.inputs {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | `{}` |",
+            field(&input.name),
+            unit(input.dim),
+            input_value(input.value.shape, &input.value.data).replace("_f64", "")
+        );
+    }
+    if ms.inputs.is_empty() {
+        s.push_str("| (none) | | |\n");
+    }
+    let krate = ident(p.crate_name);
+    let _ = writeln!(
+        s,
+        "\n## Use\n\n```rust\nlet mut solver = {krate}::Solver::new(); // once: the structure is kept\nlet inputs = {krate}::Inputs::default(); // the file's values; set fields to change them\nmatch solver.solve(&inputs) {{\n    Ok(s) => println!(\"tf {{}} s, objective {{:?}}, final mass {{}} kg\", s.tf, s.objective, s.final_mass),\n    Err(e) => eprintln!(\"no solution: {{e}}\"),\n}}\n```\n\n\
+         `Solution` holds the status, tf, each stage's objective, the final mass and the\n\
+         trajectory (`t`, states `x` and controls `u` node-major, in the model's declaration\n\
+         order, SI). A re-solve refills the cone program's values in place (one structure per\n\
+         node count). `Error` says why there is no solution: an input that is not a finite\n\
+         number, inputs that put a parameter out of its range, a proven infeasible time of\n\
+         flight, or no solution without a proof.\n\n\
+         `cargo test` checks the solve at the file's inputs against `descent solve`'s answer\n\
+         recorded at emit time.\n"
+    );
+    s
+}
+
+pub fn tests_rs(p: &Parts, recorded: &Recorded) -> String {
+    let krate = ident(p.crate_name);
+    let mut s = format!(
+        "//! The emitted solver at the file's inputs against what `descent solve` (the compiler's\n\
+         //! in-process solve, which reads the IR where this crate runs generated code) gave when\n\
+         //! the crate was emitted, and its bad-input path.\n\n\
+         use {krate}::{{Error, Inputs, Solver}};\n\n"
+    );
+    match recorded {
+        Recorded::Solved {
+            tf,
+            nodes,
+            objective,
+        } => {
+            let _ = writeln!(
+                s,
+                "#[test]\nfn solves_the_files_inputs_as_descent_solve_did() {{\n    let mut solver = Solver::new();\n    let s = solver.solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: tf {tf} s, {nodes} nodes, objective {objective:?}. The same\n    // driver on the same program: 1e-8 relative (the equivalence harness's tolerance).\n    assert_eq!(s.nodes, {nodes});\n    assert!((s.tf - {tf_lit}).abs() <= 1e-9 * {tf_lit}, \"tf {{}}\", s.tf);\n    let want = [{want}];\n    assert_eq!(s.objective.len(), want.len());\n    for (got, want) in s.objective.iter().zip(want) {{\n        assert!(\n            (got - want).abs() <= 1e-8 * want.abs().max(1.0),\n            \"objective {{got}} vs {{want}}\"\n        );\n    }}\n    // A re-solve refills the same program: the same answer.\n    let again = solver.solve(&Inputs::default()).expect(\"a solution\");\n    assert_eq!(again.tf, s.tf);\n    for (a, b) in again.objective.iter().zip(&s.objective) {{\n        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), \"{{a}} vs {{b}}\");\n    }}\n}}\n",
+                tf_lit = literal(*tf),
+                want = list(objective),
+            );
+        }
+        Recorded::Infeasible => s.push_str(
+            "#[test]\nfn is_infeasible_at_the_files_inputs_as_descent_solve_said() {\n    let mut solver = Solver::new();\n    let r = solver.solve(&Inputs::default());\n    assert!(matches!(r, Err(Error::Infeasible { .. })), \"{r:?}\");\n}\n",
+        ),
+        Recorded::NoSolution => s.push_str(
+            "#[test]\nfn finds_no_solution_at_the_files_inputs_as_descent_solve_did() {\n    let mut solver = Solver::new();\n    let r = solver.solve(&Inputs::default());\n    assert!(matches!(r, Err(Error::NoSolution { .. })), \"{r:?}\");\n}\n",
+        ),
+        Recorded::Input => s.push_str(
+            "#[test]\nfn refuses_the_files_inputs_as_descent_solve_did() {\n    let mut solver = Solver::new();\n    let r = solver.solve(&Inputs::default());\n    assert!(matches!(r, Err(Error::Lower(_))), \"{r:?}\");\n}\n",
+        ),
+    }
+    if let Some(input) = p.mission.inputs.first() {
+        let f = field(&input.name);
+        let target = match input.value.shape {
+            Shape::Scalar => format!("inputs.{f}"),
+            Shape::Vector(_) => format!("inputs.{f}[0]"),
+            Shape::Matrix(..) => format!("inputs.{f}[0][0]"),
+        };
+        let _ = writeln!(
+            s,
+            "\n#[test]\nfn an_input_that_is_not_a_number_is_an_error_not_a_panic() {{\n    let mut solver = Solver::new();\n    let mut inputs = Inputs::default();\n    {target} = f64::NAN;\n    match solver.solve(&inputs) {{\n        Err(Error::Input {{ name, index, .. }}) => {{\n            assert_eq!(name, {name:?});\n            assert_eq!(index, 0);\n        }}\n        other => panic!(\"expected an input error, got {{other:?}}\"),\n    }}\n}}",
+            name = input.name
+        );
+    }
+    s
+}
+
+/// `examples/solve_lines.rs`: one solve per line of stdin (the inputs' entries, flat), one
+/// result line each, on one solver (re-solves refill it): the equivalence harness's side of
+/// the crate, and a template for batch use.
+pub fn solve_lines_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    format!(
+        "//! One solve per line of stdin: the inputs' entries, flat in declaration order\n\
+         //! (whitespace-separated numbers). One line per solve on stdout: `solved STATUS TF NODES\n\
+         //! | objective… | x… | u…`, `infeasible`, `no_solution`, `error MESSAGE` or `bad_line`,\n\
+         //! numbers as Rust prints them (they read back exactly). All solves share one solver.\n\n\
+         use std::io::{{BufRead, Write}};\n\n\
+         use {krate}::{{Error, Inputs, Solver}};\n\n\
+         fn join(xs: &[f64]) -> String {{\n    xs.iter().map(|x| format!(\"{{x:?}}\")).collect::<Vec<_>>().join(\" \")\n}}\n\n\
+         fn main() {{\n    let mut solver = Solver::new();\n    let stdout = std::io::stdout();\n    let mut out = stdout.lock();\n    for line in std::io::stdin().lock().lines() {{\n        let Ok(line) = line else {{ break }};\n        let values: Result<Vec<f64>, _> = line.split_whitespace().map(str::parse).collect();\n        let Some(inputs) = values.ok().and_then(|v| Inputs::from_flat(&v)) else {{\n            let _ = writeln!(out, \"bad_line\");\n            continue;\n        }};\n        let text = match solver.solve(&inputs) {{\n            Ok(s) => format!(\n                \"solved {{:?}} {{:?}} {{}} | {{}} | {{}} | {{}}\",\n                s.status,\n                s.tf,\n                s.nodes,\n                join(&s.objective),\n                join(&s.x),\n                join(&s.u)\n            ),\n            Err(Error::Infeasible {{ .. }}) => \"infeasible\".to_string(),\n            Err(Error::NoSolution {{ .. }}) => \"no_solution\".to_string(),\n            Err(e) => format!(\"error {{e}}\"),\n        }};\n        if writeln!(out, \"{{text}}\").is_err() {{\n            break;\n        }}\n    }}\n}}\n"
+    )
+}

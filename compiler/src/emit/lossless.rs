@@ -194,11 +194,11 @@ impl Gen<'_> {
             "V{}_{}{}",
             e.0,
             match sel {
-                NodeSel::Current => "now",
-                NodeSel::First => "first",
-                NodeSel::Last => "last",
+                NodeSel::Current => "NOW",
+                NodeSel::First => "FIRST",
+                NodeSel::Last => "LAST",
             },
-            if thrust_as_u { "_u" } else { "" }
+            if thrust_as_u { "_U" } else { "" }
         );
         self.var_index
             .insert((e, sel, thrust_as_u), self.vars.len());
@@ -403,7 +403,7 @@ pub fn generate(
     let _ = writeln!(code, "pub const N_U: usize = {n_controls};");
     let _ = writeln!(
         code,
-        "/// Entries of the inputs, flat (the generated functions' `p`).\nconst N_P: usize = {n_inputs};"
+        "/// Entries of the inputs, flat in declaration order (the generated functions' `p`).\npub const N_P: usize = {n_inputs};"
     );
     let _ = writeln!(
         code,
@@ -486,24 +486,27 @@ pub fn generate(
         "        let alpha = -({alpha});\n        Some(Params {{ g, alpha, rho1: {rho1}, rho2: {rho2}, m_wet: {m_wet} }})\n"
     );
 
-    // initial_value(): the first `initial { r = … }` / `v = …`.
-    let mut initial = String::new();
-    for (state, boundary) in [(lp.pm.r, "Position"), (lp.pm.v, "Velocity")] {
-        let found = lp.items.iter().find(|it| {
-            it.at == At::Initial
-                && it.rel == Relation::Eq
-                && matches!(ms.exprs.node(it.lhs), Node::State(i) if *i == state)
-        });
-        let value = match found {
-            Some(it) => {
-                let f = g.leaf(it.rhs, false)?;
-                let n = entries(ms, &[it.rhs]);
-                format!("at_inputs::<{n}>({f}, p).map(|x| x.to_vec())")
-            }
-            None => "None".into(),
-        };
-        let _ = writeln!(initial, "            Boundary::{boundary} => {value},");
+    // initial_value(), final_value(): the first `initial { r = … }` / `final { v = … }`.
+    let mut fixed = [String::new(), String::new()];
+    for (slot, at) in [At::Initial, At::Final].into_iter().enumerate() {
+        for (state, boundary) in [(lp.pm.r, "Position"), (lp.pm.v, "Velocity")] {
+            let found = lp.items.iter().find(|it| {
+                it.at == at
+                    && it.rel == Relation::Eq
+                    && matches!(ms.exprs.node(it.lhs), Node::State(i) if *i == state)
+            });
+            let value = match found {
+                Some(it) => {
+                    let f = g.leaf(it.rhs, false)?;
+                    let n = entries(ms, &[it.rhs]);
+                    format!("at_inputs::<{n}>({f}, p).map(|x| x.to_vec())")
+                }
+                None => "None".into(),
+            };
+            let _ = writeln!(fixed[slot], "            Boundary::{boundary} => {value},");
+        }
     }
+    let [initial, final_values] = fixed;
 
     // lin(), form(), mass_bound().
     let mut lin_arms = String::new();
@@ -556,12 +559,10 @@ pub fn generate(
             floor_count += 1;
         }
     }
-    let mut floor = format!(
-        "        let p = &self.p[..];\n        let bounds: [Option<f64>; {floor_count}] = [\n{floor_items}"
+    let final_mass_array = format!(
+        "impl Mission {{\n    /// Each constant lower bound on the final mass (`final {{ m >= m_dry }}`), kg.\n    fn final_mass_array(&self) -> [Option<f64>; {floor_count}] {{\n        let p = &self.p[..];\n        let _ = p;\n        [\n{floor_items}        ]\n    }}\n}}\n"
     );
-    floor.push_str(
-        "        ];\n        bounds\n            .into_iter()\n            .flatten()\n            .filter(|m| *m > 0.0 && m.is_finite())\n            .fold(None, |a: Option<f64>, m| Some(a.map_or(m, |a| a.max(m))))\n            .map(f64::ln)\n",
-    );
+    let floor = "        self.final_mass_array()\n            .into_iter()\n            .flatten()\n            .filter(|m| *m > 0.0 && m.is_finite())\n            .fold(None, |a: Option<f64>, m| Some(a.map_or(m, |a| a.max(m))))\n            .map(f64::ln)\n";
 
     // goal_at_final_mass(), goal_form().
     let mut goal_mass = String::new();
@@ -587,26 +588,29 @@ pub fn generate(
         }
     }
 
-    // Everything else the solution needs: each stage's value on a trajectory.
+    // goal_value(): each stage's value on a trajectory.
     let mut objectives = String::new();
-    for (j, o) in ms.objectives.iter().enumerate() {
-        let f = g.leaf(o.value, false)?;
+    for (j, goal) in lp.goals.iter().enumerate() {
+        let (Goal::FinalMass { value, .. } | Goal::Conic { value, .. }) = *goal;
+        let f = g.leaf(value, false)?;
+        let span = ms.objectives.get(j).map_or(ms.span, |o| o.span);
         let _ = writeln!(
             objectives,
             "    // stage {}: {}\n    {f},",
             j + 1,
-            span_text(o.span)
+            span_text(span)
         );
     }
 
     code.push_str(&helpers);
+    code.push_str(&final_mass_array);
     for (name, list) in &g.vars {
         let _ = writeln!(code, "const {name}: &[&[VarRef]] = {list};");
     }
     code.push('\n');
     let _ = writeln!(
         code,
-        "/// Each stage's objective as a generated function (evaluated at the last node).\n\
+        "/// Each stage's objective as a generated function (at the last node of a trajectory).\n\
          const OBJECTIVES: &[Leaf] = &[\n{objectives}];\n"
     );
 
@@ -666,6 +670,20 @@ pub fn generate(
 
     fn final_mass_floor(&self) -> Option<f64> {{
 {floor}    }}
+
+    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {{
+        let p = &self.p[..];
+        match state {{
+{final_values}        }}
+    }}
+
+    fn final_mass_bounds(&self) -> Vec<f64> {{
+        self.final_mass_array().into_iter().flatten().collect()
+    }}
+
+    fn goal_value(&self, goal: usize, nodes: &NodeData, tf: f64) -> Option<f64> {{
+        on_trajectory(*OBJECTIVES.get(goal)?, nodes, tf, &self.p)
+    }}
 
     fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64> {{
         {goal_mass_body}

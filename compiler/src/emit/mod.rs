@@ -26,9 +26,8 @@ use runtime::Method;
 
 pub use krate::CLARABEL_VERSION;
 
-use crate::convexify::lossless::{default_inputs, lossless};
-use crate::ir::{Mission, TimeOfFlight};
-use crate::solve::{choose_lower_bound, physical_bounds};
+use crate::convexify::lossless::lossless;
+use crate::ir::Mission;
 use crate::successive::method::choose_method;
 use crate::SourceMap;
 
@@ -163,6 +162,21 @@ fn e0701(mission: &Mission, span: Span, label: &str, note: String) -> Diagnostic
     )
 }
 
+/// `descent solve` at the file's inputs: what the emitted crate's tests expect.
+fn record(mission: &Mission) -> krate::Recorded {
+    let inputs = crate::convexify::lossless::default_inputs(mission);
+    match crate::solve_ir(mission, &inputs, &crate::Options::default()) {
+        Ok(s) => krate::Recorded::Solved {
+            tf: s.tf,
+            nodes: s.nodes,
+            objective: s.objective,
+        },
+        Err(crate::SolveError::Infeasible { .. }) => krate::Recorded::Infeasible,
+        Err(crate::SolveError::Input(_)) => krate::Recorded::Input,
+        Err(_) => krate::Recorded::NoSolution,
+    }
+}
+
 fn scheme_code(s: Scheme) -> String {
     match s {
         Scheme::Trapezoid => "Scheme::Trapezoid".into(),
@@ -228,16 +242,6 @@ pub fn emit(
         }
     }
     let scheme = crate::discretize::scheme(mission.horizon.method);
-    let inputs = default_inputs(mission);
-    let tf_max = match mission.horizon.time {
-        TimeOfFlight::Fixed(tf) => tf,
-        TimeOfFlight::Search { lo, hi } => physical_bounds(&lp, &inputs)
-            .filter(|&(a, b)| a.max(lo) <= b.min(hi))
-            .map_or(hi, |(_, b)| b.min(hi)),
-        TimeOfFlight::Free { guess, .. } => guess,
-    };
-    let (lower_bound, _) =
-        choose_lower_bound(&lp, &inputs, tf_max, mission.horizon.grid, scheme);
     let name = options
         .crate_name
         .clone()
@@ -248,14 +252,13 @@ pub fn emit(
         crate_name: &name,
         file_name: &file,
         runtime: &options.runtime,
-        template: &template,
         generated: &generated,
         span_text: &|s| span_text(sources, s),
         scheme: scheme_code(scheme),
-        lower_bound,
         settings: &mission.solver.entries,
         max_entries: generated.max_entries,
     };
+    let recorded = record(mission);
     let files = vec![
         File {
             path: "Cargo.toml".into(),
@@ -264,6 +267,18 @@ pub fn emit(
         File {
             path: "src/lib.rs".into(),
             text: krate::lib_rs(&parts),
+        },
+        File {
+            path: "README.md".into(),
+            text: krate::readme(&parts),
+        },
+        File {
+            path: "tests/solve.rs".into(),
+            text: krate::tests_rs(&parts, &recorded),
+        },
+        File {
+            path: "examples/solve_lines.rs".into(),
+            text: krate::solve_lines_rs(&parts),
         },
     ];
     Ok(Crate { name, files })

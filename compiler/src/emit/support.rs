@@ -68,6 +68,7 @@ impl Nodes {
     }
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 /// The entries of an affine function as `Lin`s over the variables `vars[i]` of each entry:
 /// the value at zero is the constant, the change at each variable's unit vector its
 /// coefficient (the function is affine in them: exact up to rounding). `None` when a value is
@@ -107,6 +108,7 @@ fn probe_lin(
     Some(out)
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 /// A scalar with no variable in it, at the node `sel` (a constant factor of a cone form).
 fn probe_constant(f: Leaf, sel: NodeSel, t: f64, tf: f64, p: &[f64]) -> Option<f64> {
     let mut out = [0.0; 1];
@@ -114,14 +116,17 @@ fn probe_constant(f: Leaf, sel: NodeSel, t: f64, tf: f64, p: &[f64]) -> Option<f
     out[0].is_finite().then_some(out[0])
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 fn nonzero(k: f64) -> Option<f64> {
     (k != 0.0).then_some(k)
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 fn form_affine(l: Vec<Lin>) -> Form {
     Form::affine(l.into_iter().next().unwrap_or_default())
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 fn form_norm(l: Vec<Lin>) -> Form {
     Form {
         affine: Lin::default(),
@@ -136,10 +141,12 @@ fn at_inputs<const N: usize>(f: Leaf, p: &[f64]) -> Option<[f64; N]> {
     Some(out)
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 fn at_inputs_scalar(f: Leaf, p: &[f64]) -> Option<f64> {
     at_inputs::<1>(f, p).map(|x| x[0])
 }
 
+#[allow(dead_code)] // not every mission's seam calls it
 /// A final-mass goal's value with `initial(m) = m_wet`, `final(m) = m_final`, everything else
 /// zero, at the last node.
 fn at_final_mass(f: Leaf, m_wet: f64, m_final: f64, tf: f64, p: &[f64]) -> Option<f64> {
@@ -151,81 +158,46 @@ fn at_final_mass(f: Leaf, m_wet: f64, m_final: f64, tf: f64, p: &[f64]) -> Optio
     Some(out[0])
 }
 
-/// The model's states and controls at every node (node-major, declaration order) from a
-/// solve's physical variables: `m = e^z`, `T = u·m`.
-fn trajectory(x: &[f64], nodes: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut states = vec![0.0; nodes * N_X];
-    let mut controls = vec![0.0; nodes * N_U];
-    for k in 0..nodes {
-        let at = |i: usize| x.get(k * PER_NODE + i).copied().unwrap_or(f64::NAN);
-        let m = at(6).exp();
-        let s = &mut states[k * N_X..(k + 1) * N_X];
-        for i in 0..3 {
-            s[R + i] = at(i);
-            s[V + i] = at(3 + i);
-        }
-        s[M] = m;
-        let c = &mut controls[k * N_U..(k + 1) * N_U];
-        for i in 0..3 {
-            c[T + i] = at(7 + i) * m;
-        }
-    }
-    (states, controls)
+/// The model's states and controls of one node of a trajectory, in declaration order.
+fn model_node(d: &NodeData, k: usize) -> ([f64; N_X], [f64; N_U]) {
+    let mut s = [0.0; N_X];
+    let mut c = [0.0; N_U];
+    let r = d.r.get(k).copied().unwrap_or([f64::NAN; 3]);
+    let v = d.v.get(k).copied().unwrap_or([f64::NAN; 3]);
+    let thrust = d.thrust.get(k).copied().unwrap_or([f64::NAN; 3]);
+    s[R..R + 3].copy_from_slice(&r);
+    s[V..V + 3].copy_from_slice(&v);
+    c[T..T + 3].copy_from_slice(&thrust);
+    s[M] = d.m.get(k).copied().unwrap_or(f64::NAN);
+    (s, c)
 }
 
-/// Stage `j`'s objective on a trajectory (at its last node; `None` past the stages).
-fn objective_on(states: &[f64], controls: &[f64], nodes: usize, tf: f64, j: usize, p: &[f64]) -> Option<f64> {
-    let f = OBJECTIVES.get(j)?;
-    let last = nodes.checked_sub(1)?;
-    let node = |k: usize, t: f64| Node {
-        s: &states[k * N_X..(k + 1) * N_X],
-        c: &controls[k * N_U..(k + 1) * N_U],
-        t,
+/// A generated function at the last node of a trajectory (`initial`/`final` at its ends).
+fn on_trajectory(f: Leaf, d: &NodeData, tf: f64, p: &[f64]) -> Option<f64> {
+    let last = d.t.len().checked_sub(1)?;
+    let (s0, c0) = model_node(d, 0);
+    let (s1, c1) = model_node(d, last);
+    let first = Node {
+        s: &s0,
+        c: &c0,
+        t: d.t[0],
     };
-    let x = Point {
-        now: node(last, tf),
-        first: node(0, 0.0),
-        last: node(last, tf),
-        p,
-        tf,
+    let now = Node {
+        s: &s1,
+        c: &c1,
+        t: d.t[last],
     };
     let mut out = [0.0; 1];
-    f(&x, &mut out);
+    f(
+        &Point {
+            now,
+            first,
+            last: now,
+            p,
+            tf,
+        },
+        &mut out,
+    );
     Some(out[0])
-}
-
-/// Stage `j`'s objective on a solve's physical variables, signed so that smaller is better.
-fn signed_objective(x: &[f64], nodes: usize, tf: f64, j: usize, p: &[f64]) -> Option<f64> {
-    let (s, c) = trajectory(x, nodes);
-    let sign = match GOALS.get(j)?.sense {
-        Sense::Minimize => 1.0,
-        Sense::Maximize => -1.0,
-    };
-    objective_on(&s, &c, nodes, tf, j, p).map(|v| sign * v)
-}
-
-/// The solution of a solve's physical variables.
-fn solution(x: &[f64], status: Status, nodes: usize, tf: f64, p: &[f64]) -> Solution {
-    let (states, controls) = trajectory(x, nodes);
-    let objective = (0..OBJECTIVES.len())
-        .map(|j| objective_on(&states, &controls, nodes, tf, j, p).unwrap_or(f64::NAN))
-        .collect();
-    let final_mass = nodes
-        .checked_sub(1)
-        .and_then(|k| states.get(k * N_X + M))
-        .copied()
-        .unwrap_or(f64::NAN);
-    Solution {
-        status: ReportStatus::from(status),
-        tf,
-        nodes,
-        objective,
-        final_mass,
-        t: (0..nodes).map(|k| node_time(k, nodes, tf)).collect(),
-        x: states,
-        u: controls,
-        iterations: 0,
-        solves: 0,
-    }
 }
 "#;
