@@ -1194,19 +1194,23 @@ mission M {
         title: "the mission cannot be emitted as a solver crate",
         explanation: "\
 `descent emit` writes a standalone Rust crate that solves the mission at run time from its \
-inputs, and must give the answer `descent solve` gives at any inputs. A mission whose method the \
-emitter cannot yet reproduce exactly is refused with this error and nothing is written: in this \
-build that is every mission, since the lossless solve (the cone program's fill from the inputs, \
-the tf search, the inner and outer approximations of the thrust bounds, the re-centring and the \
-post-solve checks) is not yet shared with `runtime`, where an emitted crate would run it, and \
-successive convexification needs the model's dynamics and Jacobians as straight-line code. The \
-note says which method the mission is solved with and why.
+inputs, and must give the answer `descent solve` gives at any inputs. A mission the emitter \
+cannot reproduce exactly is refused with this error and nothing is written: a mission solved by \
+successive convexification (its subproblem and the SCvx loop are not in `runtime` yet), or a \
+lossless mission whose constraint or objective uses a construct that is not written as \
+straight-line Rust yet (a table call, `integral`, `rate`); the error points at the constraint \
+and the note names the construct. docs/emit.md says what an emitted crate holds.
 
-Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust).",
+Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust), or write \
+the constraint without the construct (a table of `t` as piecewise-linear bounds over windows, \
+say).",
         example: "\
-mission Fig7 {                               // error: cannot be emitted in this build
-    model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)
+table Floor(t: s) -> scalar[m] { 0 s => 0 m  100 s => 0 m }
+mission Fig7 {
     …
+    subject to {
+        altitude(r) >= Floor(t)                  // error: a table call is not generated yet
+    }
     convexify lossless
 }
 ",

@@ -2,8 +2,8 @@
 //! crate. The file is checked and the mission selected (their diagnostics, nothing written),
 //! the output directory vetted ([`vet_out`]: a non-empty directory is refused unless it holds a
 //! previous emit of the same mission), and the crate that `compiler::emit::emit` gives is
-//! written ([`write_crate`]). In this build `emit` gives E0701 for every mission (see
-//! `compiler::emit`): nothing is written.
+//! written ([`write_crate`]), its Rust files through `rustfmt` when it is installed. A mission
+//! `compiler::emit::emit` refuses (E0701) writes nothing.
 
 use std::path::{Path, PathBuf};
 

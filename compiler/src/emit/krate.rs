@@ -260,9 +260,9 @@ pub fn lib_rs(p: &Parts) -> String {
         s,
         r#"/// The time grid (`horizon {{ step | nodes }}`), the time of flight (`time = …`) and the
 /// discretization.
-const GRID: Grid = {grid};
-const TIME: Time = {time};
-const SCHEME: Scheme = {scheme};
+pub const GRID: Grid = {grid};
+pub const TIME: Time = {time};
+pub const SCHEME: Scheme = {scheme};
 /// The largest number of entries a generated function writes.
 const MAX_ENTRIES: usize = {max_entries};
 
@@ -370,10 +370,19 @@ pub struct Solution {{
 }}
 
 /// The mission at one set of inputs: what runtime's lossless engine reads through the seam
-/// (`runtime::lossless::rows::LosslessMission`).
+/// (`runtime::lossless::rows::LosslessMission`), for driving the engine directly.
 pub struct Mission {{
     template: Template,
     p: [f64; N_P],
+}}
+
+impl Mission {{
+    pub fn new(inputs: &Inputs) -> Result<Mission, Error> {{
+        Ok(Mission {{
+            template: template(),
+            p: inputs.flat()?,
+        }})
+    }}
 }}
 
 /// The solver: runtime's engine, with the program's structure and Clarabel's solver kept per
@@ -603,5 +612,112 @@ pub fn solve_lines_rs(p: &Parts) -> String {
          use {krate}::{{Error, Inputs, Solver}};\n\n\
          fn join(xs: &[f64]) -> String {{\n    xs.iter().map(|x| format!(\"{{x:?}}\")).collect::<Vec<_>>().join(\" \")\n}}\n\n\
          fn main() {{\n    let mut solver = Solver::new();\n    let stdout = std::io::stdout();\n    let mut out = stdout.lock();\n    for line in std::io::stdin().lock().lines() {{\n        let Ok(line) = line else {{ break }};\n        let values: Result<Vec<f64>, _> = line.split_whitespace().map(str::parse).collect();\n        let Some(inputs) = values.ok().and_then(|v| Inputs::from_flat(&v)) else {{\n            let _ = writeln!(out, \"bad_line\");\n            continue;\n        }};\n        let text = match solver.solve(&inputs) {{\n            Ok(s) => format!(\n                \"solved {{:?}} {{:?}} {{}} | {{}} | {{}} | {{}}\",\n                s.status,\n                s.tf,\n                s.nodes,\n                join(&s.objective),\n                join(&s.x),\n                join(&s.u)\n            ),\n            Err(Error::Infeasible {{ .. }}) => \"infeasible\".to_string(),\n            Err(Error::NoSolution {{ .. }}) => \"no_solution\".to_string(),\n            Err(e) => format!(\"error {{e}}\"),\n        }};\n        if writeln!(out, \"{{text}}\").is_err() {{\n            break;\n        }}\n    }}\n}}\n"
+    )
+}
+
+/// `tests/alloc.rs`: what a refill allocates, counted.
+pub fn alloc_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let second = match p.mission.inputs.first().map(|i| (field(&i.name), i.value.shape)) {
+        Some((f, Shape::Scalar)) => format!("other.{f} *= 1.01;"),
+        Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
+        Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
+        None => String::new(),
+    };
+    format!(
+        r#"//! What a refill allocates, counted by a global allocator: the structure (pattern, cones) is
+//! built once per node count, and a refill at new inputs writes values into the program in
+//! place (`rows::fill_into`, then `Solver::update` in the engine). The refill is not free of
+//! allocations: the seam hands its forms over as owned `Vec<Lin>`/`Form`s and runtime's row
+//! emitter collects each fill's rows before scattering them into the fixed pattern. This test
+//! pins what does hold: the count does not depend on the inputs' values (no growth, no
+//! rebuild), and the program's structure is untouched.
+
+use std::alloc::{{GlobalAlloc, Layout, System}};
+use std::sync::atomic::{{AtomicUsize, Ordering}};
+
+use runtime::lossless::rows::{{self, LowerBound, Options}};
+use runtime::lossless::step::node_count;
+use runtime::lossless::{{Approximation, Request}};
+use {krate}::{{Inputs, Mission, GRID, SCHEME}};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {{
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe {{ System.alloc(layout) }}
+    }}
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
+        unsafe {{ System.dealloc(ptr, layout) }}
+    }}
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe {{ System.realloc(ptr, layout, new_size) }}
+    }}
+}}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<T>(f: impl FnOnce() -> T) -> (T, usize) {{
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let out = f();
+    (out, ALLOCATIONS.load(Ordering::Relaxed) - before)
+}}
+
+#[test]
+fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_the_values() {{
+    let tf = match {krate}::TIME {{
+        runtime::lossless::drive::Time::Fixed(tf) => tf,
+        runtime::lossless::drive::Time::Search {{ lo, hi }} => 0.5 * (lo + hi),
+    }};
+    let nodes = node_count(GRID, tf);
+    let options = Options {{
+        scheme: SCHEME,
+        scaling: true,
+        lower_bound: LowerBound::Taylor,
+    }};
+    let request = Request {{
+        tf,
+        stage: 0,
+        bounds: &[],
+        relax_final_mass: false,
+        approximation: Approximation::Inner {{ centre: None }},
+    }};
+    let first = Mission::new(&Inputs::default()).expect("the file's inputs");
+    let (structure, mut filled) =
+        rows::Structure::build_filled(&first, nodes, options, &request).expect("a program");
+    let pattern = (
+        filled.program.a.colptr.clone(),
+        filled.program.a.rowval.clone(),
+        filled.program.cones.clone(),
+    );
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {second}
+    let second = Mission::new(&other).expect("inputs");
+    let (r, at_defaults) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
+    r.expect("refills");
+    let (r, at_other) = counted(|| rows::fill_into(&structure, &second, &request, &mut filled));
+    r.expect("refills");
+    let (r, again) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
+    r.expect("refills");
+    eprintln!("allocations per refill: {{at_defaults}} (the file's inputs), {{at_other}} (others), {{again}}");
+    assert_eq!(at_defaults, at_other, "a refill allocates the same at any values");
+    assert_eq!(at_defaults, again);
+    assert_eq!(
+        (
+            filled.program.a.colptr.clone(),
+            filled.program.a.rowval.clone(),
+            filled.program.cones.clone()
+        ),
+        pattern,
+        "values only: the structure is the one built"
+    );
+}}
+"#
     )
 }

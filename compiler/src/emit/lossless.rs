@@ -73,6 +73,9 @@ struct Gen<'a> {
     vars: Vec<(String, String)>,
     var_index: HashMap<(ExprId, NodeSel, bool), usize>,
     span_of: &'a dyn Fn(ExprId) -> Span,
+    /// The constraint or objective being written (what an [`Unsupported`] points at when the
+    /// expression is not one of their sides).
+    context: Option<Span>,
 }
 
 fn sel_code(s: NodeSel) -> &'static str {
@@ -120,8 +123,12 @@ impl Gen<'_> {
     fn err(&self, e: ExprCodeError) -> Unsupported {
         Unsupported {
             what: e.what,
-            span: (self.span_of)(e.node),
+            span: self.span(e.node),
         }
+    }
+
+    fn span(&self, e: ExprId) -> Span {
+        self.context.unwrap_or_else(|| (self.span_of)(e))
     }
 
     /// The generated function of `e` (written once), by name.
@@ -173,7 +180,7 @@ impl Gen<'_> {
             .lin(e, sel)
             .map_err(|why| Unsupported {
                 what: format!("an expression that is not affine in the lossless variables ({why:?})"),
-                span: (self.span_of)(e),
+                span: self.span(e),
             })?;
         let mut code = String::from("&[");
         for l in &lins {
@@ -238,12 +245,12 @@ impl Gen<'_> {
             }
             return Err(Unsupported {
                 what: "a vector where a scalar cone form is needed".into(),
-                span: (self.span_of)(e),
+                span: self.span(e),
             });
         }
         let not = |g: &Self| Unsupported {
             what: "an expression that is not an affine function plus weighted norms".into(),
-            span: (g.span_of)(e),
+            span: g.span(e),
         };
         Ok(match self.lp.mission.exprs.node(e).clone() {
             Node::Unary(UnaryOp::Neg, a) => format!("{}.scale(-1.0)", self.form_code(a, sel)?),
@@ -310,7 +317,7 @@ impl Gen<'_> {
         };
         let unsupported = Unsupported {
             what: "a mass rate that is not a constant times `norm(T)`".into(),
-            span: (self.span_of)(e),
+            span: self.span(e),
         };
         Ok(match *self.lp.mission.exprs.node(e) {
             Node::Unary(UnaryOp::Neg, a) => format!("-({})", self.coefficient_code(a, target)?),
@@ -376,6 +383,7 @@ pub fn generate(
         vars: Vec::new(),
         var_index: HashMap::new(),
         span_of: &span_of,
+        context: None,
     };
 
     let mut code = String::new();
@@ -418,10 +426,10 @@ pub fn generate(
 
     // The row templates.
     let mut items = String::new();
-    for (index, it) in template.items.iter().enumerate() {
+    for it in &template.items {
         let c = ms.constraints.get(it.constraint);
         let span = c.map_or(ms.span, |c| c.span);
-        let _ = writeln!(items, "    // {index}: {}", span_text(span));
+        let _ = writeln!(items, "    // {}", span_text(span));
         let _ = writeln!(
             items,
             "    ItemTemplate {{ constraint: {}, kind: ItemKind::{:?}, rel: Relation::{:?}, at: {}, once: {}, time_dependent: {}, mass_node: MassNode::{:?} }},",
@@ -515,6 +523,7 @@ pub fn generate(
     // One function per conic side, mass bound and goal form (their `?`s need a body).
     let mut helpers = String::new();
     for (index, it) in lp.items.iter().enumerate() {
+        g.context = ms.constraints.get(it.constraint).map(|c| c.span);
         match it.kind {
             ItemKind::Affine | ItemKind::ThrustHomogeneous => {
                 let u = it.kind == ItemKind::ThrustHomogeneous;
@@ -547,6 +556,7 @@ pub fn generate(
     }
 
     // final_mass_floor(): `LosslessProblem::final_mass_bounds`, the largest positive one.
+    g.context = None;
     let mut floor_items = String::new();
     let mut floor_count = 0;
     for it in &lp.items {
@@ -568,6 +578,7 @@ pub fn generate(
     let mut goal_mass = String::new();
     let mut goal_forms = String::new();
     for (j, goal) in lp.goals.iter().enumerate() {
+        g.context = ms.objectives.get(j).map(|o| o.span);
         match *goal {
             Goal::FinalMass { value, .. } => {
                 let f = g.leaf(value, false)?;
@@ -591,6 +602,7 @@ pub fn generate(
     // goal_value(): each stage's value on a trajectory.
     let mut objectives = String::new();
     for (j, goal) in lp.goals.iter().enumerate() {
+        g.context = ms.objectives.get(j).map(|o| o.span);
         let (Goal::FinalMass { value, .. } | Goal::Conic { value, .. }) = *goal;
         let f = g.leaf(value, false)?;
         let span = ms.objectives.get(j).map_or(ms.span, |o| o.span);
@@ -604,6 +616,7 @@ pub fn generate(
 
     code.push_str(&helpers);
     code.push_str(&final_mass_array);
+    g.context = None;
     for (name, list) in &g.vars {
         let _ = writeln!(code, "const {name}: &[&[VarRef]] = {list};");
     }

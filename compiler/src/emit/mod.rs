@@ -5,12 +5,14 @@
 //! them. `expr.rs` writes IR expressions as straight-line Rust: the values an emitted crate
 //! computes where the compiler evaluates the IR.
 //!
-//! This build emits no crate yet: the lossless fill and drive that an emitted crate and the
-//! in-process solve must share (so that both give the same answer at any inputs) are not in
-//! `runtime`, so every mission gets E0701 with the reason, and nothing is written. `tape_code.rs`
+//! A lossless mission becomes a crate whose solve is runtime's lossless driver over a generated
+//! `impl LosslessMission` (`lossless.rs`, with `support.rs`'s probing; `krate.rs` writes the
+//! files): the in-process solve and the crate share everything but where the mission's numbers
+//! come from. A successive mission, or a lossless one with a construct `expr.rs` does not
+//! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
 //! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
 //! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver.
-//! ARCHITECTURE.md ("Emitted solvers") gives the split the emitter is built towards.
+//! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 pub mod expr;
 mod krate;
@@ -44,9 +46,13 @@ pub enum RuntimeDep {
 }
 
 impl RuntimeDep {
-    /// By path when this compiler runs from a checkout of its workspace (the runtime's
-    /// sources are where they were built from), else by this compiler's version.
+    /// `DESCENT_RUNTIME_DIR` when set (a runtime checkout of one's own), else by path when
+    /// this compiler runs from a checkout of its workspace (the runtime's sources are where
+    /// they were built from), else by this compiler's version.
     pub fn here() -> RuntimeDep {
+        if let Some(dir) = std::env::var_os("DESCENT_RUNTIME_DIR") {
+            return RuntimeDep::Path(PathBuf::from(dir));
+        }
         let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../runtime");
         match dir.join("Cargo.toml").canonicalize() {
             Ok(toml) => RuntimeDep::Path(toml.parent().map_or(dir, PathBuf::from)),
@@ -275,6 +281,10 @@ pub fn emit(
         File {
             path: "tests/solve.rs".into(),
             text: krate::tests_rs(&parts, &recorded),
+        },
+        File {
+            path: "tests/alloc.rs".into(),
+            text: krate::alloc_rs(&parts),
         },
         File {
             path: "examples/solve_lines.rs".into(),

@@ -1,0 +1,516 @@
+//! `descent emit` end to end: the crates it writes build and solve, their answers are the
+//! in-process solve's at random inputs (the equivalence harness of issue 10), and its bad-input
+//! paths write nothing.
+//!
+//! Emitted crates build with `cargo --offline --release` into one shared target directory,
+//! `target/emit` of this workspace (CI builds `descent-runtime` and Clarabel there once for
+//! every crate), with this workspace's `Cargo.lock` so that they resolve the same versions.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::Mutex;
+
+use compiler::ir::{Dim, Mission, Tensor};
+
+/// Held from a cargo build in the shared target directory to the last use of what it built:
+/// every emitted crate's example is `target/emit/release/examples/solve_lines`.
+static SHARED_TARGET: Mutex<()> = Mutex::new(());
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("descent-emit-crate-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn descent(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .expect("descent runs")
+}
+
+fn cargo(dir: &Path, args: &[&str]) -> Output {
+    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(args)
+        .current_dir(dir)
+        .env("CARGO_TARGET_DIR", workspace().join("target/emit"))
+        .stdin(Stdio::null())
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo {args:?} in {}:\n{}\n{}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Emits `mission` of `file` into `dir`, with the workspace's lock file beside it.
+fn emit(file: &str, mission: &str, dir: &Path) {
+    let out = descent(&[
+        "emit",
+        file,
+        "--mission",
+        mission,
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "emit {file} {mission}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::copy(workspace().join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();
+}
+
+fn listing(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
+    let dir = temp("quickstart");
+    emit("missions/quickstart.descent", "Fig7", &dir);
+    for f in [
+        "Cargo.toml",
+        "src/lib.rs",
+        "README.md",
+        "tests/solve.rs",
+        "examples/solve_lines.rs",
+        ".descent-emit",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} written");
+    }
+    let toml = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+    let deps: Vec<&str> = toml
+        .split("[dependencies]")
+        .nth(1)
+        .unwrap()
+        .lines()
+        .take_while(|l| !l.starts_with('['))
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .collect();
+    assert_eq!(deps.len(), 2, "{deps:?}");
+    assert!(deps[0].starts_with("descent-runtime = { path = "), "{deps:?}");
+    assert!(deps[1].starts_with("clarabel = "), "{deps:?}");
+    // The workspace's Clarabel, so that the crate and runtime share one.
+    let root = std::fs::read_to_string(workspace().join("Cargo.toml")).unwrap();
+    assert!(
+        root.contains(&format!(
+            "clarabel = \"{}\"",
+            compiler::emit::CLARABEL_VERSION
+        )),
+        "the emitted Clarabel version is the workspace's"
+    );
+    let lib = std::fs::read_to_string(dir.join("src/lib.rs")).unwrap();
+    assert!(
+        lib.contains("// quickstart.descent:47 glide_slope(r, 4 deg)"),
+        "constraints are commented with their spans"
+    );
+    assert!(lib.contains("pub r0: [f64; 3],") && lib.contains("pub v0: [f64; 3],"));
+    let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    assert!(readme.contains("| `r0` | m |") && readme.contains("| `v0` | m/s |"));
+
+    // refs/cases.md, Açıkmeşe & Ploen 2007 Fig. 7: an independent solution at dt = 1 s uses
+    // 398.22 kg at 78 s; the trapezoid's −Δt²/12 term and the solvers' tolerances move it by
+    // about 0.1 kg, so 0.2 kg (0.05 %), as runtime/tests/lossless_rows.rs.
+    std::fs::write(
+        dir.join("tests/reference.rs"),
+        "use fig7_solver::{Inputs, Solver};\n\n\
+         #[test]\n\
+         fn fig7_meets_the_independent_solution() {\n    \
+             let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    \
+             assert_eq!(s.tf, 78.0);\n    \
+             assert!((s.objective[0] - 398.22).abs() < 0.2, \"fuel {}\", s.objective[0]);\n    \
+             assert!((1905.0 - s.final_mass - s.objective[0]).abs() < 1e-9);\n\
+         }\n",
+    )
+    .unwrap();
+    let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+    let out = cargo(&dir, &["test", "--offline", "--release"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let passed: usize = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("test result: ok. "))
+        .filter_map(|l| l.split(' ').next()?.parse::<usize>().ok())
+        .sum();
+    assert!(passed >= 3, "emitted tests passed: {passed}\n{text}");
+    // Clippy-clean (CI's lint), where clippy is installed.
+    let has_clippy = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(["clippy", "--version"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if has_clippy {
+        cargo(
+            &dir,
+            &[
+                "clippy",
+                "--offline",
+                "--release",
+                "--all-targets",
+                "--",
+                "-D",
+                "warnings",
+            ],
+        );
+    }
+    drop(guard);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_emit_writes_nothing_it_should_not() {
+    let dir = temp("bad");
+    // A non-empty directory that holds no previous emit is refused, and left as it was.
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let before = listing(&dir);
+    let out = descent(&[
+        "emit",
+        "missions/quickstart.descent",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("holds no previous emit"));
+    assert_eq!(listing(&dir), before, "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    // A previous emit of the same mission is overwritten.
+    let out = descent(&[
+        "emit",
+        "missions/quickstart.descent",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let lib = dir.join("src/lib.rs");
+    let first = std::fs::read_to_string(&lib).unwrap();
+    std::fs::write(&lib, "// edited\n").unwrap();
+    let out = descent(&[
+        "emit",
+        "missions/quickstart.descent",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert_eq!(std::fs::read_to_string(&lib).unwrap(), first);
+    // ... but not by another mission.
+    let out = descent(&[
+        "emit",
+        "missions/acikmese2007_fig5.descent",
+        "--mission",
+        "Fig5",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("another mission"));
+    assert_eq!(std::fs::read_to_string(&lib).unwrap(), first);
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    // A mission that does not check: its diagnostics, nothing written.
+    let src = temp("broken.descent");
+    std::fs::write(
+        &src,
+        "mission M {\n    model point_mass(g = [0, 0, -3.7] m/s^2, alpha = 5e-4 s/m)\n    minimize fuel +\n}\n",
+    )
+    .unwrap();
+    let out = descent(&["emit", src.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
+    assert!(!dir.exists(), "nothing written");
+    // A mission that cannot be emitted (successive): E0701, nothing written.
+    let out = descent(&[
+        "emit",
+        "missions/szmuk2016_drag.descent",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("E0701"));
+    assert!(!dir.exists(), "nothing written");
+    let _ = std::fs::remove_file(&src);
+}
+
+/// A small deterministic generator (64-bit LCG, top bits): draws only need to be spread.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [1 − w, 1 + w].
+    fn factor(&mut self, w: f64) -> f64 {
+        1.0 + w * (2.0 * self.next() - 1.0)
+    }
+}
+
+const LENGTH: Dim = Dim {
+    length: 1,
+    mass: 0,
+    time: 0,
+};
+const VELOCITY: Dim = Dim {
+    length: 1,
+    mass: 0,
+    time: -1,
+};
+const MASS: Dim = Dim {
+    length: 0,
+    mass: 1,
+    time: 0,
+};
+
+/// The issue's draw around the file's values: positions and velocities ±20 %, masses ±5 %
+/// (each entry its own factor); inputs of other units are kept.
+fn draw(mission: &Mission, g: &mut Lcg) -> Vec<Tensor> {
+    mission
+        .inputs
+        .iter()
+        .map(|i| {
+            let w = match i.dim {
+                d if d == LENGTH || d == VELOCITY => 0.2,
+                d if d == MASS => 0.05,
+                _ => 0.0,
+            };
+            Tensor {
+                shape: i.value.shape,
+                data: i.value.data.iter().map(|x| x * g.factor(w)).collect(),
+            }
+        })
+        .collect()
+}
+
+/// What one side said about one draw.
+#[derive(Debug, Clone, PartialEq)]
+enum Outcome {
+    Solved {
+        status: String,
+        tf: f64,
+        nodes: usize,
+        objective: Vec<f64>,
+        x: Vec<f64>,
+        u: Vec<f64>,
+    },
+    Infeasible,
+    NoSolution,
+    Error(String),
+}
+
+fn parse_line(line: &str) -> Outcome {
+    let nums = |s: &str| -> Vec<f64> {
+        s.split_whitespace()
+            .map(|w| w.parse().expect("a number"))
+            .collect()
+    };
+    if let Some(rest) = line.strip_prefix("solved ") {
+        let parts: Vec<&str> = rest.split(" | ").collect();
+        assert_eq!(parts.len(), 4, "{line}");
+        let head: Vec<&str> = parts[0].split_whitespace().collect();
+        Outcome::Solved {
+            status: head[0].to_lowercase(),
+            tf: head[1].parse().unwrap(),
+            nodes: head[2].parse().unwrap(),
+            objective: nums(parts[1]),
+            x: nums(parts[2]),
+            u: nums(parts[3]),
+        }
+    } else if line == "infeasible" {
+        Outcome::Infeasible
+    } else if line == "no_solution" {
+        Outcome::NoSolution
+    } else {
+        Outcome::Error(line.to_string())
+    }
+}
+
+fn in_process(mission: &Mission, inputs: &[Tensor]) -> Outcome {
+    match compiler::solve_ir(mission, inputs, &compiler::Options::default()) {
+        Ok(s) => {
+            // The driver's status (the emitted crate's claim): the solver's status of the final
+            // solve; the compiler's post-solve checks are not in the emitted crate.
+            let status = match &s.details {
+                compiler::solution::Details::Lossless(d) => {
+                    format!("{:?}", runtime::ReportStatus::from(d.solver_status)).to_lowercase()
+                }
+                _ => panic!("a lossless solve"),
+            };
+            Outcome::Solved {
+                status,
+                tf: s.tf,
+                nodes: s.nodes,
+                objective: s.objective,
+                x: s.x,
+                u: s.u,
+            }
+        }
+        Err(compiler::SolveError::Infeasible { .. }) => Outcome::Infeasible,
+        Err(compiler::SolveError::Input(d)) => Outcome::Error(format!("{:?}", d[0].code)),
+        Err(compiler::SolveError::Failed { .. }) => Outcome::NoSolution,
+    }
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1.0)
+}
+
+/// Issue 10 item 4: every shipped lossless mission, emitted, against `compiler::solve` at
+/// seeded random inputs around the file's values: the same status, objective within 1e-8
+/// relative, trajectories within 1e-6 (relative to max(1, |value|), SI); infeasible draws
+/// must agree too. 100 draws for the quickstart (the issue's count); 10 for each other
+/// mission, to keep the test within CI time (about 0.5 s a draw for both solves on a loaded
+/// two-core machine, 15 more missions).
+#[test]
+fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
+    let root = workspace();
+    let mut missions: Vec<(String, String)> = Vec::new();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root.join("missions"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "descent"))
+        .collect();
+    files.sort();
+    let mut programs = BTreeMap::new();
+    for f in &files {
+        let program = compiler::check_file(f).unwrap_or_else(|d| panic!("{}: {d}", f.display()));
+        let rel = f.strip_prefix(&root).unwrap().to_string_lossy().into_owned();
+        for m in program.missions() {
+            if m.method.method == runtime::Method::Lossless {
+                missions.push((rel.clone(), m.ir.name.clone()));
+            }
+        }
+        programs.insert(rel, program);
+    }
+    assert!(missions.len() >= 10, "{missions:?}");
+
+    let mut g = Lcg(0x5eed_0010_e417);
+    let mut compared = 0;
+    let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+    for (file, name) in &missions {
+        let mission = programs[file].mission(name).unwrap().ir.clone();
+        let dir = temp(&format!("eq-{}-{name}", file.replace(['/', '.'], "_")));
+        emit(file, name, &dir);
+        let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+        cargo(&dir, &["build", "--offline", "--release", "--example", "solve_lines"]);
+        let draws = if file.ends_with("quickstart.descent") {
+            100
+        } else {
+            10
+        };
+        let sets: Vec<Vec<Tensor>> = (0..draws).map(|_| draw(&mission, &mut g)).collect();
+        let stdin: String = sets
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .flat_map(|t| t.data.iter().map(|x| format!("{x:?}")))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+                    + "\n"
+            })
+            .collect();
+        let exe = root.join("target/emit/release/examples/solve_lines");
+        let mut child = Command::new(&exe)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("the example runs");
+        {
+            use std::io::Write as _;
+            child
+                .stdin
+                .take()
+                .unwrap()
+                .write_all(stdin.as_bytes())
+                .unwrap();
+        }
+        let out = child.wait_with_output().unwrap();
+        drop(guard);
+        assert!(out.status.success());
+        let text = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), draws, "{name}: one line per draw");
+        for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
+            let emitted = parse_line(line);
+            let expected = in_process(&mission, inputs);
+            let what = format!("{file} {name} draw {k} ({inputs:?})");
+            match (&emitted, &expected) {
+                (
+                    Outcome::Solved {
+                        status,
+                        tf,
+                        nodes,
+                        objective,
+                        x,
+                        u,
+                    },
+                    Outcome::Solved {
+                        status: s2,
+                        tf: tf2,
+                        nodes: n2,
+                        objective: o2,
+                        x: x2,
+                        u: u2,
+                    },
+                ) => {
+                    assert_eq!(status, s2, "{what}: status");
+                    assert_eq!(nodes, n2, "{what}: nodes");
+                    assert!(close(*tf, *tf2, 1e-12), "{what}: tf {tf} vs {tf2}");
+                    assert_eq!(objective.len(), o2.len(), "{what}");
+                    for (a, b) in objective.iter().zip(o2) {
+                        assert!(close(*a, *b, 1e-8), "{what}: objective {a} vs {b}");
+                    }
+                    assert_eq!(x.len(), x2.len(), "{what}: states");
+                    assert_eq!(u.len(), u2.len(), "{what}: controls");
+                    for (i, (a, b)) in x.iter().zip(x2).enumerate() {
+                        assert!(close(*a, *b, 1e-6), "{what}: x[{i}] {a} vs {b}");
+                    }
+                    for (i, (a, b)) in u.iter().zip(u2).enumerate() {
+                        assert!(close(*a, *b, 1e-6), "{what}: u[{i}] {a} vs {b}");
+                    }
+                    *kinds.entry("solved").or_default() += 1;
+                }
+                (Outcome::Infeasible, Outcome::Infeasible) => {
+                    *kinds.entry("infeasible").or_default() += 1
+                }
+                (Outcome::NoSolution, Outcome::NoSolution) => {
+                    *kinds.entry("no solution").or_default() += 1
+                }
+                (Outcome::Error(_), Outcome::Error(_)) => *kinds.entry("error").or_default() += 1,
+                _ => panic!("{what}: emitted {emitted:?}\nin process {expected:?}"),
+            }
+            compared += 1;
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    eprintln!("{compared} draws over {} missions: {kinds:?}", missions.len());
+    assert!(kinds.get("solved").copied().unwrap_or(0) >= compared / 2);
+}
