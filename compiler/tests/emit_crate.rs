@@ -115,7 +115,10 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
         .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
         .collect();
     assert_eq!(deps.len(), 2, "{deps:?}");
-    assert!(deps[0].starts_with("descent-runtime = { path = "), "{deps:?}");
+    assert!(
+        deps[0].starts_with("descent-runtime = { path = "),
+        "{deps:?}"
+    );
     assert!(deps[1].starts_with("clarabel = "), "{deps:?}");
     // The workspace's Clarabel, so that the crate and runtime share one.
     let root = std::fs::read_to_string(workspace().join("Cargo.toml")).unwrap();
@@ -137,7 +140,8 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
 
     // refs/cases.md, Açıkmeşe & Ploen 2007 Fig. 7: an independent solution at dt = 1 s uses
     // 398.22 kg at 78 s; the trapezoid's −Δt²/12 term and the solvers' tolerances move it by
-    // about 0.1 kg, so 0.2 kg (0.05 %), as runtime/tests/lossless_rows.rs.
+    // about 0.1 kg, so 0.2 kg (0.05 %), as runtime/tests/lossless_rows.rs. Fuel is the initial
+    // mass (1905 kg, held at node 0 to the solver's tolerance, 1e-5 kg) less the final.
     std::fs::write(
         dir.join("tests/reference.rs"),
         "use fig7_solver::{Inputs, Solver};\n\n\
@@ -146,7 +150,7 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
              let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    \
              assert_eq!(s.tf, 78.0);\n    \
              assert!((s.objective[0] - 398.22).abs() < 0.2, \"fuel {}\", s.objective[0]);\n    \
-             assert!((1905.0 - s.final_mass - s.objective[0]).abs() < 1e-9);\n\
+             assert!((1905.0 - s.final_mass - s.objective[0]).abs() < 1e-5);\n\
          }\n",
     )
     .unwrap();
@@ -240,7 +244,12 @@ fn an_emit_writes_nothing_it_should_not() {
         "mission M {\n    model point_mass(g = [0, 0, -3.7] m/s^2, alpha = 5e-4 s/m)\n    minimize fuel +\n}\n",
     )
     .unwrap();
-    let out = descent(&["emit", src.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let out = descent(&[
+        "emit",
+        src.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
     assert!(!dir.exists(), "nothing written");
@@ -402,7 +411,11 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
     let mut programs = BTreeMap::new();
     for f in &files {
         let program = compiler::check_file(f).unwrap_or_else(|d| panic!("{}: {d}", f.display()));
-        let rel = f.strip_prefix(&root).unwrap().to_string_lossy().into_owned();
+        let rel = f
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
         for m in program.missions() {
             if m.method.method == runtime::Method::Lossless {
                 missions.push((rel.clone(), m.ir.name.clone()));
@@ -420,7 +433,16 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         let dir = temp(&format!("eq-{}-{name}", file.replace(['/', '.'], "_")));
         emit(file, name, &dir);
         let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
-        cargo(&dir, &["build", "--offline", "--release", "--example", "solve_lines"]);
+        cargo(
+            &dir,
+            &[
+                "build",
+                "--offline",
+                "--release",
+                "--example",
+                "solve_lines",
+            ],
+        );
         let draws = if file.ends_with("quickstart.descent") {
             100
         } else {
@@ -511,6 +533,9 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
-    eprintln!("{compared} draws over {} missions: {kinds:?}", missions.len());
+    eprintln!(
+        "{compared} draws over {} missions: {kinds:?}",
+        missions.len()
+    );
     assert!(kinds.get("solved").copied().unwrap_or(0) >= compared / 2);
 }

@@ -94,9 +94,9 @@ fn field(name: &str) -> String {
     const KEYWORDS: &[&str] = &[
         "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn",
         "for", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref",
-        "return", "static", "struct", "trait", "true", "type", "unsafe", "use", "where",
-        "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
-        "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+        "return", "static", "struct", "trait", "true", "type", "unsafe", "use", "where", "while",
+        "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro", "override",
+        "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
     ];
     if KEYWORDS.contains(&name) {
         format!("r#{name}")
@@ -155,7 +155,13 @@ fn inputs_code(p: &Parts) -> String {
             Shape::Matrix(r, c) => format!(
                 "[{}]",
                 (0..r)
-                    .map(|i| format!("[{}]", (0..c).map(|j| entry(i * c + j)).collect::<Vec<_>>().join(", ")))
+                    .map(|i| format!(
+                        "[{}]",
+                        (0..c)
+                            .map(|j| entry(i * c + j))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
@@ -200,7 +206,11 @@ fn time_code(ms: &Mission) -> (String, String) {
     let time = match ms.horizon.time {
         TimeOfFlight::Fixed(tf) => format!("Time::Fixed({})", literal(tf)),
         TimeOfFlight::Search { lo, hi } => {
-            format!("Time::Search {{ lo: {}, hi: {} }}", literal(lo), literal(hi))
+            format!(
+                "Time::Search {{ lo: {}, hi: {} }}",
+                literal(lo),
+                literal(hi)
+            )
         }
         TimeOfFlight::Free { guess, .. } => format!("Time::Fixed({})", literal(guess)),
     };
@@ -484,7 +494,10 @@ pub fn ident(name: &str) -> String {
 }
 
 fn list(xs: &[f64]) -> String {
-    xs.iter().map(|&x| literal(x)).collect::<Vec<_>>().join(", ")
+    xs.iter()
+        .map(|&x| literal(x))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 pub fn readme(p: &Parts) -> String {
@@ -618,7 +631,12 @@ pub fn solve_lines_rs(p: &Parts) -> String {
 /// `tests/alloc.rs`: what a refill allocates, counted.
 pub fn alloc_rs(p: &Parts) -> String {
     let krate = ident(p.crate_name);
-    let second = match p.mission.inputs.first().map(|i| (field(&i.name), i.value.shape)) {
+    let second = match p
+        .mission
+        .inputs
+        .first()
+        .map(|i| (field(&i.name), i.value.shape))
+    {
         Some((f, Shape::Scalar)) => format!("other.{f} *= 1.01;"),
         Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
         Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),

@@ -25,10 +25,8 @@ use std::fmt::Write as _;
 
 use dsl::Span;
 use runtime::lossless::linear::{NodeSel, Slot, VarRef};
+use runtime::lossless::rows::{At, ItemKind, Relation, Template};
 use runtime::lossless::step::{TimePoint, Window};
-use runtime::lossless::rows::{
-    At, ItemKind, Relation, Template,
-};
 
 use super::expr::{entries, function_with, literal, ExprCodeError, Layout, Sigma};
 use crate::convexify::deps::Deps;
@@ -179,7 +177,9 @@ impl Gen<'_> {
             .env(thrust_as_u)
             .lin(e, sel)
             .map_err(|why| Unsupported {
-                what: format!("an expression that is not affine in the lossless variables ({why:?})"),
+                what: format!(
+                    "an expression that is not affine in the lossless variables ({why:?})"
+                ),
                 span: self.span(e),
             })?;
         let mut code = String::from("&[");
@@ -535,7 +535,11 @@ pub fn generate(
                 );
             }
             ItemKind::Conic => {
-                let span = span_text(ms.constraints.get(it.constraint).map_or(ms.span, |c| c.span));
+                let span = span_text(
+                    ms.constraints
+                        .get(it.constraint)
+                        .map_or(ms.span, |c| c.span),
+                );
                 for (side, e) in [("lhs", it.lhs), ("rhs", it.rhs)] {
                     let form = g.form_code(e, NodeSel::Current)?;
                     let _ = writeln!(
@@ -550,7 +554,10 @@ pub fn generate(
             }
             ItemKind::MassBound => {
                 let f = g.leaf(it.rhs, false)?;
-                let _ = writeln!(mass_arms, "            {index} => at_inputs::<1>({f}, p).map(|x| x[0]),");
+                let _ = writeln!(
+                    mass_arms,
+                    "            {index} => at_inputs::<1>({f}, p).map(|x| x[0]),"
+                );
             }
         }
     }
@@ -565,7 +572,10 @@ pub fn generate(
             && (it.at == At::Final || matches!(ms.exprs.node(it.lhs), Node::Final(_)));
         if final_bound {
             let f = g.leaf(it.rhs, false)?;
-            let _ = writeln!(floor_items, "            at_inputs::<1>({f}, p).map(|x| x[0]),");
+            let _ = writeln!(
+                floor_items,
+                "            at_inputs::<1>({f}, p).map(|x| x[0]),"
+            );
             floor_count += 1;
         }
     }
@@ -636,8 +646,16 @@ pub fn generate(
     };
     let lin_body = wrap(&lin_arms, "let _ = (item, side, t, tf);\n        None");
     let form_body = wrap(&form_arms, "let _ = (item, side, t, tf);\n        None");
-    let lin_p = if lin_arms.is_empty() { "" } else { "let p = &self.p[..];\n        " };
-    let form_p = if form_arms.is_empty() { "" } else { "let p = &self.p[..];\n        " };
+    let lin_p = if lin_arms.is_empty() {
+        ""
+    } else {
+        "let p = &self.p[..];\n        "
+    };
+    let form_p = if form_arms.is_empty() {
+        ""
+    } else {
+        "let p = &self.p[..];\n        "
+    };
     let mass_body = if mass_arms.is_empty() {
         "let _ = item;\n        None".to_string()
     } else {

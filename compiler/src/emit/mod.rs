@@ -227,15 +227,15 @@ pub fn emit(
         }
     };
     let template = crate::lower::template(&lp);
-    let generated = lossless::generate(&lp, &template, &|s| span_text(sources, s))
-        .map_err(|u| {
+    let generated =
+        lossless::generate(&lp, &template, &|s| span_text(sources, s)).map_err(|u| {
             e0701(
                 mission,
                 u.span,
                 "not generated",
                 format!(
-                    "{} is not written as straight-line Rust yet (an emitted crate has no \
-                     interpreter to fall back on)",
+                    "{}: an emitted crate computes the mission's expressions as straight-line \
+                     Rust, with no interpreter to fall back on",
                     u.what
                 ),
             )
