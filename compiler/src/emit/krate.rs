@@ -717,6 +717,8 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
     let mut other = Inputs::default();
     {second}
     let second = Mission::new(&other).expect("inputs");
+    // A first refill warms up what is allocated once (the test harness's own buffers).
+    rows::fill_into(&structure, &first, &request, &mut filled).expect("refills");
     let (r, at_defaults) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
     r.expect("refills");
     let (r, at_other) = counted(|| rows::fill_into(&structure, &second, &request, &mut filled));
