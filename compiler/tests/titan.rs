@@ -530,8 +530,8 @@ fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
     assert!(c_mass > 1.4 && c_mass < 200.0, "C {c_mass}");
 }
 
-/// `titan_6dof.descent` · `Example` at its 50 nodes (issue 12 item 5 asks for ≤ 30
-/// iterations with the default settings; the file allows 40, see its header): `optimal` with every constraint held at the nodes (relative 1e-5),
+/// `titan_6dof.descent` · `Example` at its 50 nodes with the default settings, in at most 30
+/// iterations (issue 12 item 5): `optimal` with every constraint held at the nodes (relative 1e-5),
 /// and the solved brakes, interpolated linearly between nodes (FOH) and flown open loop from r0,
 /// v0 by an RK4 written here on the model's compiled `der` equations (step 2 ms, below the
 /// 1/70 s of the fastest body-rate mode), land within 1 m of the target (the solver's r(tf) = 0)
@@ -547,6 +547,7 @@ fn six_dof_example_converges_at_fifty_nodes_and_lands() {
     assert_eq!(details.status, ScvxStatus::Converged);
     assert!(common::assert_honest_successive(&s, 1e-5), "optimal");
     assert_eq!(s.nodes, 50);
+    assert!(details.records.len() <= 30, "{} iterations", details.records.len());
     for k in 0..s.nodes {
         let q = s.state("q", k).expect("q");
         let w = s.state("w", k).expect("w");

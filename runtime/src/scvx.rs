@@ -29,9 +29,10 @@ pub struct ScvxSettings {
     pub virtual_tolerance: f64,
     /// … and the step ≤ this, or the objective is flat (see `flat_tolerance`).
     pub step_tolerance: f64,
-    /// The flat-objective stop: near the base trust-region weight, the accepted step changed
-    /// the objective by at most this (relative) and left a true dynamics defect (scaled ℓ1)
-    /// of at most this.
+    /// The flat-objective stop: the accepted step changed the objective by at most this
+    /// (relative) and left a true dynamics defect (scaled ℓ1) of at most this; near the base
+    /// trust-region weight that ends the loop, under a stiffer one a probe at the base weight
+    /// decides (see [`run`]).
     pub flat_tolerance: f64,
 }
 
@@ -189,10 +190,11 @@ const RATIO_TEST_SIGNIFICANT: f64 = 1e-6;
 /// the merit falls by at least this fraction of α times the decrease the convex model
 /// predicts for the full step.
 const ARMIJO: f64 = 0.25;
-/// The flat-objective stop needs the trust-region weight within this factor of its base:
-/// much stiffer, the step is small because it is held back, not because the objective is
-/// stationary (trust scales of 1e5 gave false stops at tf 4.58 on the Szmuk 3-D case; the
-/// genuine flat tails of Fig. 7 and the 6-DoF cases run at 8–64).
+/// The flat-objective stop trusts a flat step at a trust-region weight within this factor of
+/// its base. Much stiffer, the step may be small because it is held back, not because the
+/// objective is stationary (trust scales of 1e5 gave false stops at tf 4.58 on the Szmuk 3-D
+/// case; the genuine flat tails of Fig. 7 and the 6-DoF cases run at 8–64): there the loop
+/// probes at the base weight before it stops.
 const FLAT_SCALE_MAX: f64 = 100.0;
 /// The line search runs while the reference's defect penalty (w_ν · its true defect) is at
 /// least this fraction of its objective. Near feasibility the ℓ1 merit punishes the
@@ -269,10 +271,22 @@ fn line_search<P: Subproblem>(
 /// Converged: ‖ν‖₁ ≤ `virtual_tolerance` and either the step ≤ `step_tolerance`, or the
 /// objective is flat — the accepted step changed the objective by at most `flat_tolerance`
 /// (relative), the new reference is dynamically feasible (true defect ≤ `flat_tolerance`),
-/// and the trust-region weight was within [`FLAT_SCALE_MAX`] of its base (a much stiffer
-/// trust region also makes the objective look flat). The flat stop ends the slow tail where the step keeps moving
-/// directions the objective does not see (a bang-bang switch sliding between nodes) and the
-/// ℓ1 merit halves every other step (the Maratos effect).
+/// and the trust-region weight was within [`FLAT_SCALE_MAX`] of its base. The flat stop ends
+/// the slow tail where the step keeps moving directions the objective does not see (a
+/// bang-bang switch sliding between nodes) and the ℓ1 merit halves every other step (the
+/// Maratos effect).
+///
+/// A flat step under a stiffer trust region (the tail of rejected and accepted steps whose
+/// weight doubles every pair, the 6-DoF parafoil's from iteration 24) is not trusted on its
+/// own, because a stiff region also makes the objective look flat: the next iteration is a
+/// *probe*, the subproblem about the flat reference at the base weight. If the probe's step
+/// lowers the merit by more than `flat_tolerance` (relative to the objective), the flat look
+/// was the trust region's: the step is taken and the loop goes on from the base weight.
+/// Otherwise the probe is rejected and the flat reference is converged: neither the stiff
+/// model (the flat step) nor the loose one (the probe) finds a lower merit, the reference is
+/// dynamically feasible, and ‖ν‖₁ is below tolerance — the evidence the flat stop at the base
+/// weight rests on, plus the flat step. A run held back by a stiff region is not stopped: the
+/// loose step that the stiff region withheld improves the merit.
 pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutcome {
     let mut records = Vec::new();
     let mut best_merit = f64::INFINITY;
@@ -299,6 +313,8 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
     problem.set_trust_scale(scale);
     // The best merit before each iteration, for the stagnation stop.
     let mut best_before: Vec<f64> = Vec::new();
+    // This iteration probes a flat reference at the base trust weight.
+    let mut probing = false;
     for iteration in 1..=settings.max_iterations {
         let any = best_merit.is_finite();
         if let Some(&then) = best_before
@@ -386,10 +402,10 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         let (alpha, merit) = (search.alpha, search.merit);
         let (objective, defect) = problem.merit_parts();
         let (step, state_step) = (alpha * info.step, alpha * info.state_step);
-        let flat = scale <= FLAT_SCALE_MAX
-            && defect <= settings.flat_tolerance
-            && (objective - objective_ref).abs()
-                <= settings.flat_tolerance * objective_ref.abs().max(f64::MIN_POSITIVE);
+        let flat_tolerance = settings.flat_tolerance * objective_ref.abs().max(f64::MIN_POSITIVE);
+        let flat_step = defect <= settings.flat_tolerance
+            && (objective - objective_ref).abs() <= flat_tolerance;
+        let flat = scale <= FLAT_SCALE_MAX && flat_step;
         let converged = merit.is_finite()
             && info.virtual_control <= settings.virtual_tolerance
             && (step <= settings.step_tolerance || flat);
@@ -402,7 +418,11 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         let gated = info.virtual_control <= RATIO_TEST_FEASIBLE
             && predicted > RATIO_TEST_SIGNIFICANT * merit_ref.abs().max(1.0);
         let rho = if gated { actual / predicted } else { 1.0 };
-        let rejected = !converged && (rho < RHO_REJECT || !merit.is_finite());
+        // A probe that does not lower the merit by more than the flat tolerance: the flat
+        // reference it started from is the answer.
+        let probe_failed = probing && !converged && !(merit < merit_ref - flat_tolerance);
+        probing = false;
+        let rejected = !converged && (rho < RHO_REJECT || !merit.is_finite()) || probe_failed;
         records.push(IterationRecord {
             iteration,
             cost: info.cost,
@@ -420,6 +440,14 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
             search_ms,
             solve_ms,
         });
+        if probe_failed {
+            problem.reject();
+            return ScvxOutcome {
+                status: ScvxStatus::Converged,
+                records,
+                solver_iterations: total_iterations,
+            };
+        }
         if rejected {
             problem.reject();
             scale = (scale * 4.0).min(SCALE_MAX);
@@ -441,6 +469,12 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
                 records,
                 solver_iterations: total_iterations,
             };
+        }
+        if flat_step && scale > FLAT_SCALE_MAX {
+            probing = true;
+            scale = 1.0;
+            problem.set_trust_scale(scale);
+            continue;
         }
         // A step the line search had to shorten came from a model trusted too far.
         let next = if rho < RHO_SHRINK {
@@ -864,6 +898,113 @@ mod tests {
             assert_eq!(out.records[1].trust_scale, 4.0);
             assert!(!out.records[1].rejected);
             assert_eq!(p.x, 1.0);
+        }
+    }
+
+    /// Four wrong-way steps (each rejected) stiffen the trust weight to 256; there the step
+    /// moves along a direction the objective does not see (flat, dynamically feasible). The
+    /// flat stop does not trust a step held back by a stiff trust region: it probes at the
+    /// base weight. `probe_good`: the probe lands on the minimum (the run goes on from there
+    /// and converges by the step); otherwise the probe makes the merit worse and the flat
+    /// reference is the answer.
+    struct Valley {
+        x: f64,
+        previous: f64,
+        candidate: f64,
+        scale: f64,
+        calls: usize,
+        probe_good: bool,
+    }
+
+    impl Valley {
+        fn merit_at(x: f64) -> f64 {
+            1.0 + (1.0 - x).abs()
+        }
+    }
+
+    impl Subproblem for Valley {
+        fn discretize(&mut self) -> Result<(), String> {
+            Ok(())
+        }
+        fn refill(&mut self) -> Result<(), String> {
+            Ok(())
+        }
+        fn solve(&mut self) -> Result<StepInfo, String> {
+            self.calls += 1;
+            let wrong_way = self.x - 1.0;
+            let (candidate, step) = match self.calls {
+                1..=4 => (wrong_way, 1.0),
+                5 => (self.x + 1e-8, 1.0),
+                6 if self.probe_good => (1.0, 1.0),
+                6 => (wrong_way, 1.0),
+                _ => (self.x + 0.5 * (1.0 - self.x), (0.5 * (1.0 - self.x)).abs()),
+            };
+            self.candidate = candidate;
+            Ok(StepInfo {
+                step,
+                // The model over-promises the wrong-way steps.
+                predicted: if candidate < self.x {
+                    1.0
+                } else {
+                    Valley::merit_at(candidate)
+                },
+                ..StepInfo::default()
+            })
+        }
+        fn reference_merit(&mut self) -> Result<f64, String> {
+            Ok(Valley::merit_at(self.x))
+        }
+        fn accept(&mut self) -> Result<f64, String> {
+            self.previous = self.x;
+            self.x = self.candidate;
+            Ok(Valley::merit_at(self.x))
+        }
+        fn shorten(&mut self, alpha: f64) -> Result<f64, String> {
+            self.x = self.previous + alpha * (self.candidate - self.previous);
+            Ok(Valley::merit_at(self.x))
+        }
+        fn merit_parts(&self) -> (f64, f64) {
+            (Valley::merit_at(self.x), 0.0)
+        }
+        fn reject(&mut self) {
+            self.x = self.previous;
+        }
+        fn set_trust_scale(&mut self, scale: f64) {
+            self.scale = scale;
+        }
+        fn keep_best(&mut self) {}
+        fn restore_best(&mut self) {}
+    }
+
+    #[test]
+    fn a_flat_objective_under_a_stiff_trust_region_is_probed_at_the_base_weight() {
+        for probe_good in [false, true] {
+            let mut p = Valley {
+                x: 0.0,
+                previous: 0.0,
+                candidate: 0.0,
+                scale: 1.0,
+                calls: 0,
+                probe_good,
+            };
+            let out = run(&mut p, &ScvxSettings::default());
+            assert_eq!(out.status, ScvxStatus::Converged, "{probe_good}");
+            assert!(out.records[..4].iter().all(|r| r.rejected));
+            // The flat step at trust scale 256, then the probe at the base weight.
+            assert_eq!(out.records[4].trust_scale, 256.0);
+            assert!(!out.records[4].rejected);
+            assert_eq!(out.records[5].trust_scale, 1.0);
+            if probe_good {
+                // The probe found the minimum; the run went on and stopped by the step.
+                assert!(!out.records[5].rejected);
+                assert_eq!(p.x, 1.0);
+                assert_eq!(out.records.len(), 7);
+            } else {
+                // Nothing better at the base weight either: the flat reference is the answer.
+                assert!(out.records[5].rejected);
+                assert_eq!(out.records.len(), 6);
+                assert!((p.x - 1e-8).abs() < 1e-20, "{}", p.x);
+            }
         }
     }
 
