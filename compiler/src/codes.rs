@@ -1027,7 +1027,11 @@ model empty {                   // error: no states and no controls
 The solver proved that no trajectory satisfies all constraints at once. Under lossless \
 convexification the proof is made on an outer approximation of the thrust bounds (a problem that \
 contains the mission's), at every tf tried, and its certificate is checked without trusting the \
-solver; when that is not possible the error is E0605 instead. The diagnostic names the \
+solver; when that is not possible the error is E0605 instead. Under successive \
+convexification it is proven only where the subproblem without virtual control is the \
+mission's own problem (affine dynamics, fixed tf, every constraint convex), after the loop \
+did not converge; elsewhere a mission without a solution ends `failed` or `max_iterations`. \
+The diagnostic names the \
 constraints involved (by span and node range) from the infeasibility certificate. \
 Typical causes in powered descent: the initial state is too far or too fast for the thrust and \
 fuel available (the divert is beyond the vehicle's reach), tf is too short, a glide slope that \

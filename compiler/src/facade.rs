@@ -232,6 +232,18 @@ pub fn solve_ir(
     solve_with(mission, method, inputs, options)
 }
 
+/// A successive solution proven infeasible (status `infeasible`, its E0601 among the
+/// diagnostics) is the [`SolveError::Infeasible`] a lossless one would be.
+fn proven_infeasible(s: Solution) -> Result<Solution, SolveError> {
+    match s.diagnostics.iter().find(|d| d.code == "E0601") {
+        Some(d) if s.status == runtime::ReportStatus::Infeasible => Err(SolveError::Infeasible {
+            diagnostic: Box::new(d.clone()),
+            report: Box::new(s.report()),
+        }),
+        _ => Ok(s),
+    }
+}
+
 /// [`solve_ir`] by `method` (the check's choice, so that `auto` recognizes the point mass once
 /// in the check and once in the lossless solve, not twice in the solve).
 fn solve_with(
@@ -242,12 +254,15 @@ fn solve_with(
 ) -> Result<Solution, SolveError> {
     use crate::successive;
     if method == runtime::Method::Successive {
-        return successive::solve(mission, inputs, &options.successive).map_err(SolveError::Input);
+        return successive::solve(mission, inputs, &options.successive)
+            .map_err(SolveError::Input)
+            .and_then(proven_infeasible);
     }
     let outcome = crate::solve::solve(mission, inputs, &options.lossless);
     if let Some(fb) = successive::fallback(mission, &outcome) {
         return successive::solve_fallback(&fb, inputs, &options.successive)
-            .map_err(SolveError::Input);
+            .map_err(SolveError::Input)
+            .and_then(proven_infeasible);
     }
     outcome.map_err(SolveError::from)
 }

@@ -547,7 +547,11 @@ fn six_dof_example_converges_at_fifty_nodes_and_lands() {
     assert_eq!(details.status, ScvxStatus::Converged);
     assert!(common::assert_honest_successive(&s, 1e-5), "optimal");
     assert_eq!(s.nodes, 50);
-    assert!(details.records.len() <= 30, "{} iterations", details.records.len());
+    assert!(
+        details.records.len() <= 30,
+        "{} iterations",
+        details.records.len()
+    );
     for k in 0..s.nodes {
         let q = s.state("q", k).expect("q");
         let w = s.state("w", k).expect("w");
@@ -1059,19 +1063,26 @@ fn titan_plots_show_ground_track_wind_and_angle_panels() {
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
+/// The gale mission: a glide model in a wind table `Gale` of `speed` m/s from the south.
+fn gale_text(speed: f64) -> String {
+    GALE.replace("[0, 6]", &format!("[0, {speed}]"))
+}
+
+const GALE: &str = "import \"lib/titan.descent\"\nconst h0 = 183 m\ndef polar_speed(time) = glide_speed(glide_altitude(h0, time))\ntable Gale(h: m) -> vec2[m/s] {\n    0 m => [0, 6]\n    200 m => [0, 6]\n}\nmodel gale_glide {\n    state x: vec2[m]\n    state u: vec2[m/s]\n    control a: vec2[m/s^2]\n    der x = u + Gale(glide_altitude(h0, t))\n    der u = a\n}\nmission IntoGale {\n    model gale_glide\n    initial { x = [9, -7] m   u = polar_speed(0 s) * [1, 0] }\n    final {\n        x = [0, 0] m\n        dot(u, [0, -1]) >= 0.9 * surface_glide_speed\n    }\n    minimize norm(final(x)) + 1 s * integral(norm(a))\n    subject to {\n        norm(u) <= polar_speed(t)\n        norm(a) <= 12 deg/s * polar_speed(t)\n    }\n    horizon { nodes = 31   time = glide_time(h0) }\n    convexify successive\n}\n";
+
 /// A wind table that makes the into-wind landing impossible (issue 12, bad input): a 6 m/s
 /// gale from the south, faster than the 3.9 m/s airspeed, with the touchdown heading into it.
 /// Flying south at full airspeed the whole 66.8 s still drifts 66.8 · (6 − 3.9) ≈ 140 m north,
-/// and the start is only 7 m south of the target: no trajectory lands (by hand). Today's
-/// successive convexification cannot prove that (its subproblem keeps virtual controls, so it
-/// is always feasible): it ends `failed` (W0602). The test holds only what is owed: not
-/// `optimal`. Reporting `infeasible` with the constraint named is left open (missions/README.md,
-/// Titan section); this problem is convex, so a Clarabel certificate could prove it.
+/// and the start is only 7 m south of the target: no trajectory lands (by hand, from the
+/// airspeed bound, the dynamics and the two ends). The mission is convex (affine dynamics,
+/// fixed tf, convex constraints), so the subproblem without virtual control is the mission's
+/// own problem at the nodes: successive convexification reports `infeasible` (E0601) from
+/// Clarabel's certificate and names the constraints of the hand argument. The same mission in
+/// a 2 m/s wind (slower than the airspeed) is not claimed infeasible: it solves `optimal`.
 #[test]
-fn gale_against_the_into_wind_landing_is_not_claimed_solved() {
-    let m = load_titan_inline(
-        "import \"lib/titan.descent\"\nconst h0 = 183 m\ndef polar_speed(time) = glide_speed(glide_altitude(h0, time))\ntable Gale(h: m) -> vec2[m/s] {\n    0 m => [0, 6]\n    200 m => [0, 6]\n}\nmodel gale_glide {\n    state x: vec2[m]\n    state u: vec2[m/s]\n    control a: vec2[m/s^2]\n    der x = u + Gale(glide_altitude(h0, t))\n    der u = a\n}\nmission IntoGale {\n    model gale_glide\n    initial { x = [9, -7] m   u = polar_speed(0 s) * [1, 0] }\n    final {\n        x = [0, 0] m\n        dot(u, [0, -1]) >= 0.9 * surface_glide_speed\n    }\n    minimize norm(final(x)) + 1 s * integral(norm(a))\n    subject to {\n        norm(u) <= polar_speed(t)\n        norm(a) <= 12 deg/s * polar_speed(t)\n    }\n    horizon { nodes = 31   time = glide_time(h0) }\n    convexify successive\n}\n",
-    );
+fn gale_against_the_into_wind_landing_is_infeasible_with_the_constraints_named() {
+    let text = gale_text(6.0);
+    let m = load_titan_inline(&text);
     // The bound by hand: the most southward drift the airspeed allows falls short.
     let tf = 2.0 * H * (1.0 - (-183.0 / (2.0 * H)).exp()) / surface_polar().1;
     let fastest = polar_speed(183.0, 0.0);
@@ -1079,13 +1090,41 @@ fn gale_against_the_into_wind_landing_is_not_claimed_solved() {
         tf * (6.0 - fastest) > 7.0 + 100.0,
         "the gale wins by > 100 m"
     );
-    match compiler::successive::solve(&m, &inputs(&m), &Default::default()) {
-        Ok(s) => {
-            assert_ne!(s.status, runtime::ReportStatus::Optimal);
-            let last = s.nodes - 1;
-            let x = s.state("x", last).expect("x");
-            eprintln!("gale: status {:?}, x(tf) {x:?}", s.status);
-        }
-        Err(d) => eprintln!("gale: {d:#?}"),
-    }
+    let s = compiler::successive::solve(&m, &inputs(&m), &Default::default())
+        .unwrap_or_else(|d| panic!("{d:#?}"));
+    assert_eq!(s.status, runtime::ReportStatus::Infeasible);
+    let d = s
+        .diagnostics
+        .iter()
+        .find(|d| d.code == "E0601")
+        .expect("E0601");
+    let named: Vec<&str> = d
+        .secondary
+        .iter()
+        .map(|l| &text[l.span.start as usize..l.span.end as usize])
+        .collect();
+    eprintln!("gale: {named:?} / {:?}", d.secondary);
+    // The final position (the target) and the airspeed bound are in the conflict.
+    assert!(
+        named.iter().any(|t| t.contains("x = [0, 0] m")),
+        "{named:?}"
+    );
+    assert!(
+        named
+            .iter()
+            .any(|t| t.contains("norm(u) <= polar_speed(t)")),
+        "{named:?}"
+    );
+    // Through the library facade it is the error a lossless infeasibility is.
+    let err = compiler::solve_ir(&m, &inputs(&m), &Default::default()).expect_err("infeasible");
+    assert!(
+        matches!(err, compiler::SolveError::Infeasible { .. }),
+        "{err}"
+    );
+
+    let text = gale_text(2.0);
+    let m = load_titan_inline(&text);
+    let s = compiler::successive::solve(&m, &inputs(&m), &Default::default())
+        .unwrap_or_else(|d| panic!("{d:#?}"));
+    assert_eq!(s.status, runtime::ReportStatus::Optimal);
 }

@@ -388,6 +388,15 @@ pub fn solve(
         .map(|s| s.status.clone())
         .max_by_key(status_rank)
         .unwrap_or(ScvxStatus::Converged);
+    // Not converged: where the subproblem without virtual control is the mission's own
+    // problem, Clarabel may prove that it has no solution.
+    let infeasible = (status != ScvxStatus::Converged && count == 1 && sp.linearization_is_exact())
+        .then(|| sp.infeasibility_proof().ok().flatten())
+        .flatten()
+        .map(|(program, z)| infeasible_diagnostic(mission, &program, &z, nodes, sp.sigma));
+    if let Some(d) = infeasible {
+        warnings.insert(0, d);
+    }
     let records: Vec<IterationRecord> = stages.iter().flat_map(|s| s.records.clone()).collect();
     let details = SuccessiveDetails {
         status,
@@ -449,7 +458,12 @@ fn invert(
     };
     // Converged, but a constraint or the dynamics do not hold at the nodes: not optimal
     // (DESIGN.md).
-    let status = word(&details.status, details.inaccurate || !checks.holds());
+    let proven_infeasible = diagnostics.iter().any(|d| d.code == "E0601");
+    let status = if proven_infeasible {
+        ReportStatus::Infeasible
+    } else {
+        word(&details.status, details.inaccurate || !checks.holds())
+    };
     let stages = details
         .runs
         .iter()
@@ -493,6 +507,74 @@ fn invert(
         mission_ir: Box::new(mission.clone()),
         inputs: inputs.to_vec(),
     }
+}
+
+/// E0601 for a successive mission whose subproblem without virtual control was proven
+/// infeasible ([`subproblem::Subproblem::infeasibility_proof`]): the constraints in conflict
+/// from the certificate's rows (weights `|z_i|·‖a_i‖`, [`runtime::rank_certificate`]), the
+/// user's first, the dynamics after them.
+fn infeasible_diagnostic(
+    mission: &Mission,
+    program: &runtime::ConeProgram,
+    z: &[f64],
+    nodes: usize,
+    tf: f64,
+) -> Diagnostic {
+    let mut d = Diagnostic::error(
+        "E0601",
+        format!("mission `{}` is infeasible", mission.name),
+        mission.span,
+    )
+    .with_label("no trajectory satisfies every constraint")
+    .with_note(
+        "proven on the convex subproblem without virtual control, which is the mission's own \
+         problem at the nodes: the dynamics are affine, tf is fixed and every constraint is \
+         convex, so successive convexification linearizes nothing; the infeasibility \
+         certificate was checked independently of the solver",
+    );
+    let scale = runtime::RowScale {
+        a: &program.a,
+        b: &program.b,
+    };
+    let mut blame =
+        runtime::rank_certificate(z, &program.row_origin, Some(scale), &Default::default())
+            .unwrap_or_default();
+    blame.sort_by_key(|b| b.tag < subproblem::CONSTRAINT_BASE);
+    let time = |k: u32| tf * k as f64 / (nodes - 1).max(1) as f64;
+    let mut named = 0;
+    for b in blame {
+        let where_ = match (b.nodes.first(), b.nodes.last()) {
+            (Some(a), Some(z)) if a.first == z.last => {
+                format!(" at node {} (t = {:.1} s)", a.first, time(a.first))
+            }
+            (Some(a), Some(z)) => format!(
+                " at nodes {}–{} (t = {:.1}–{:.1} s)",
+                a.first,
+                z.last,
+                time(a.first),
+                time(z.last)
+            ),
+            _ => String::new(),
+        };
+        if let Some(c) = b
+            .tag
+            .checked_sub(subproblem::CONSTRAINT_BASE)
+            .and_then(|i| mission.constraints.get(i as usize))
+        {
+            d = d.with_secondary(c.span, format!("this constraint{where_} is in conflict"));
+            named += 1;
+        } else if b.tag == subproblem::DYNAMICS && named == 0 {
+            d = d.with_secondary(
+                mission.model.span,
+                format!("the dynamics{where_} are in conflict"),
+            );
+            named += 1;
+        }
+        if named >= 6 {
+            break;
+        }
+    }
+    d
 }
 
 /// Failed is worse than stopping at the iteration limit, which is worse than converging.

@@ -81,6 +81,9 @@ pub struct Formulation {
     /// tf guess (free time) or the fixed tf.
     pub tf: f64,
     pub tf_bounds: Option<(f64, f64)>,
+    /// Every `der` is affine in the states and controls (`t`, `tf` and inputs count as
+    /// constants): the discretization's linearization is the model itself.
+    pub dynamics_affine: bool,
 }
 
 fn error(code: &'static str, message: String, span: Span) -> Diagnostic {
@@ -379,6 +382,8 @@ pub fn formulate(
                 _ => (false, None),
             };
             drop(an);
+            let mut dynamics = Analysis::new(&mission.exprs, s, cn);
+            let dynamics_affine = mission.model.dynamics.iter().all(|&e| dynamics.affine(e));
             let tape = PieceTape::build(&mut rw, mission, &pieces.ids)
                 .map_err(|e| vec![piece_error(e, mission.span)])?;
             return Ok(Formulation {
@@ -391,6 +396,7 @@ pub fn formulate(
                 free_time,
                 tf,
                 tf_bounds,
+                dynamics_affine,
             });
         }
     }

@@ -27,6 +27,10 @@ use super::problem::{Formulation, ObjectiveSpec, PTerm};
 /// step, where the objective vanishes on the initial reference (see `Subproblem::new`).
 const VIRTUAL_TO_OBJECTIVE: f64 = 0.1;
 
+/// A block of the initial reference whose largest magnitude is at most this is scaled by 1,
+/// as a zero block is (see `Subproblem::new`).
+const NEGLIGIBLE: f64 = 1e-9;
+
 /// How the step away from the reference is limited.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TrustRegion {
@@ -309,7 +313,10 @@ impl Subproblem {
         )
         .map_err(|e| e.to_string())?;
         let (n, m) = (dynamics.n_x(), dynamics.n_u());
-        // Scales: the largest magnitude of each block over the initial reference (1 if zero).
+        // Scales: the largest magnitude of each block over the initial reference (1 if below
+        // NEGLIGIBLE: the hover's Gauss–Newton leaves a control it does not need at rounding
+        // noise, 1e-21 on the gale glide, and a scale of that noise made rows of 1e21 that
+        // Clarabel could not solve).
         let block_scale = |vals: &[f64], width: usize, blocks: &[runtime::tape::VarLayout]| {
             let mut s = vec![1.0; width];
             for b in blocks {
@@ -319,7 +326,11 @@ impl Subproblem {
                         mx = mx.max(vals[k * width + b.offset + c].abs());
                     }
                 }
-                let v = if mx > 0.0 && mx.is_finite() { mx } else { 1.0 };
+                let v = if mx > NEGLIGIBLE && mx.is_finite() {
+                    mx
+                } else {
+                    1.0
+                };
                 s[b.offset..b.offset + b.len].fill(v);
             }
             s
@@ -1008,6 +1019,57 @@ impl Subproblem {
             }
         }
         Ok(d)
+    }
+
+    /// The subproblem without its virtual control is the mission's own problem at the nodes:
+    /// the dynamics are affine (their FOH discretization is the model's, whatever the
+    /// reference), tf is fixed (a free tf multiplies the dynamics by σ, a bilinear term),
+    /// every constraint is kept exactly (convex: no linearization, no buffer), there is no
+    /// earlier stage's bound, and the trust region is a penalty, not a bound.
+    pub fn linearization_is_exact(&self) -> bool {
+        self.form.dynamics_affine
+            && !self.form.free_time
+            && self.form.stage_bounds.is_empty()
+            && self.form.rows.iter().all(|r| r.exact)
+            && !matches!(self.weights.region, TrustRegion::Hard(_))
+    }
+
+    /// Phase 1 of a subproblem whose linearization is exact
+    /// ([`Subproblem::linearization_is_exact`]): the subproblem with the virtual control
+    /// taken out of the dynamics rows, no objective and no trust-region penalty. `Some` with
+    /// the program and a certificate of the conflicting rows when the program is primal
+    /// infeasible and Clarabel's certificate, checked without trusting the solver ([`runtime::check_farkas`]), excludes
+    /// every scaled trajectory within the box of the lossless proof
+    /// ([`runtime::lossless::PROOF_BOX`]: each variable within 1000 times its block's largest
+    /// magnitude on the initial reference).
+    pub fn infeasibility_proof(&self) -> Result<Option<(ConeProgram, Vec<f64>)>, String> {
+        let mut p = self.program.clone();
+        p.p.nzval.iter_mut().for_each(|v| *v = 0.0);
+        p.q.iter_mut().for_each(|v| *v = 0.0);
+        let dynamics_rows = (self.nodes - 1) * self.n;
+        for j in self.nu_off..self.nup_off {
+            for e in p.a.colptr[j]..p.a.colptr[j + 1] {
+                if p.a.rowval[e] < dynamics_rows {
+                    p.a.nzval[e] = 0.0;
+                }
+            }
+        }
+        let sol = runtime::solve_once(&p, &self.settings).map_err(|e| e.to_string())?;
+        if sol.status != runtime::Status::Infeasible {
+            return Ok(None);
+        }
+        let proven = runtime::check_farkas(&p, &sol.z)
+            .is_some_and(|c| c.radius >= runtime::lossless::PROOF_BOX * (p.n as f64).sqrt());
+        if !proven {
+            return Ok(None);
+        }
+        // The conflicting rows: a cheapest certificate (Chinneck-style, as the lossless
+        // diagnosis), else Clarabel's, which spreads over every row that could take part.
+        let z = runtime::minimal_certificate(&p, &self.settings)
+            .ok()
+            .flatten()
+            .unwrap_or(sol.z);
+        Ok(Some((p, z)))
     }
 
     /// Time grid of the reference.
