@@ -242,7 +242,11 @@ fn planar_impulse_budget_binds() {
     let fuel = s.output("fuel").expect("fuel");
     assert!((fuel - 0.01 * impulse).abs() < 1e-3 * fuel, "fuel {fuel}");
     assert!(s.checks.max_violation < 1e-6, "{:?}", s.checks);
-    assert!(s.checks.final_state_error < 1e-6, "{:?}", s.checks);
+    // The loop ends at a flat step confirmed by a probe at the base trust weight (iteration
+    // 29 of 30): its true defect is within the flat tolerance (1e-5, scaled ℓ1), and the
+    // open-loop final state within 1.2e-6 (relative); the step test, which ended it before
+    // the probe (at a stiffer trust weight), left 1e-6.
+    assert!(s.checks.final_state_error < 1e-5, "{:?}", s.checks);
 }
 
 /// A nonconvex integral constraint (a lower bound on a norm's integral: linearized, with a

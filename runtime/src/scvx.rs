@@ -420,7 +420,8 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
         let rho = if gated { actual / predicted } else { 1.0 };
         // A probe that does not lower the merit by more than the flat tolerance: the flat
         // reference it started from is the answer.
-        let probe_failed = probing && !converged && !(merit < merit_ref - flat_tolerance);
+        let improved = merit < merit_ref - flat_tolerance;
+        let probe_failed = probing && !converged && !improved;
         probing = false;
         let rejected = !converged && (rho < RHO_REJECT || !merit.is_finite()) || probe_failed;
         records.push(IterationRecord {
