@@ -13,6 +13,11 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+/// How far a later lexicographic stage may give up an earlier stage's optimum, relative to
+/// it (floored at 1 in the objective's units): stage j+1 solves with `f_j ≤ f_j* + tol`, so
+/// that it keeps a feasible interior. The default of both methods' stage loops.
+pub const STAGE_TOLERANCE: f64 = 1e-3;
+
 #[cfg(feature = "closed-loop")]
 pub mod campaign;
 pub mod certificate;

@@ -169,6 +169,25 @@ fn exponent(e: i32) -> Option<i8> {
     (e.abs() <= MAX_EXPONENT).then_some(e as i8)
 }
 
+impl Dim {
+    /// The SI unit reports and trajectory headers print: `N` for a force, nothing for a
+    /// dimensionless quantity, else the dimension as displayed (`m/s^2`, `kg`, `1/s`).
+    pub fn si_unit(self) -> String {
+        const NEWTON: Dim = Dim {
+            length: 1,
+            mass: 1,
+            time: -2,
+        };
+        if self == NEWTON {
+            "N".to_string()
+        } else if self.is_none() {
+            String::new()
+        } else {
+            self.to_string()
+        }
+    }
+}
+
 /// `m/s^2`, `kg*m^2`, `s/m`, `1/s`; `1` for dimensionless. Mass, length, time in that order.
 impl std::fmt::Display for Dim {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -209,6 +228,20 @@ impl std::fmt::Display for Dim {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What reports print (the trajectory CSV's header units).
+    #[test]
+    fn si_units_of_report_columns() {
+        let d = |length, mass, time| Dim { length, mass, time };
+        assert_eq!(d(1, 1, -2).si_unit(), "N");
+        assert_eq!(d(0, 0, 0).si_unit(), "");
+        assert_eq!(d(1, 0, -2).si_unit(), "m/s^2");
+        assert_eq!(d(0, 1, 0).si_unit(), "kg");
+        assert_eq!(d(0, 0, -1).si_unit(), "1/s");
+        assert_eq!(d(-1, 0, 1).si_unit(), "s/m");
+        assert_eq!(d(2, 1, 0).si_unit(), "kg*m^2");
+        assert_eq!(d(1, 1, -1).si_unit(), "kg*m/s");
+    }
     use dsl::ast::UnitFactor;
 
     fn unit(factors: &[(&str, i32)]) -> UnitExpr {

@@ -106,7 +106,7 @@ fn field(name: &str) -> String {
 }
 
 fn unit(d: crate::ir::Dim) -> String {
-    let u = crate::solve::unit_text(d);
+    let u = d.si_unit();
     if u.is_empty() {
         "dimensionless".into()
     } else {

@@ -24,7 +24,7 @@ pub use checks::{
 
 use crate::convexify::deps;
 use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::ir::{ExprId, Mission, OutputKind, Shape, Tensor, Var};
+use crate::ir::{Dim, ExprId, Mission, OutputKind, Shape, Tensor, Var};
 
 /// One lexicographic stage of a solve.
 #[derive(Debug, Clone, PartialEq)]
@@ -322,8 +322,8 @@ impl Solution {
         let ms = &*self.mission_ir;
         let model = &ms.model;
         let n = self.nodes.min(self.t.len());
-        let mut push = |name: &str, dim, len: usize, values: &[f64]| {
-            let unit = crate::solve::unit_text(dim);
+        let mut push = |name: &str, dim: Dim, len: usize, values: &[f64]| {
+            let unit = dim.si_unit();
             let _ = match suffixes(len) {
                 None => tr.push_column(name, unit, values.to_vec()),
                 Some(sfx) => tr.push_vector(name, &unit, &sfx, values),
@@ -421,11 +421,7 @@ impl Solution {
         if let Some(last) = self.nodes.checked_sub(1) {
             for (i, v) in self.mission_ir.model.states.iter().enumerate() {
                 if let (Shape::Scalar, Some([x])) = (v.shape, self.state_at(i, last)) {
-                    s += &format!(
-                        "  final {} = {x:.3} {}\n",
-                        v.name,
-                        crate::solve::unit_text(v.dim)
-                    );
+                    s += &format!("  final {} = {x:.3} {}\n", v.name, v.dim.si_unit());
                 }
             }
         }

@@ -41,7 +41,7 @@ pub fn e0606(
                 crate::ir::ConstraintExpr::Compare { lhs, .. } => ms.exprs.get(*lhs).dim,
                 crate::ir::ConstraintExpr::Between { value, .. } => ms.exprs.get(*value).dim,
             })
-            .map_or(String::new(), super::unit_text);
+            .map_or(String::new(), |d| d.si_unit());
         format!(
             "violated at {} node(s) ({}) by up to {} {unit} at node {} (t = {:.1} s), {:.1e} of its magnitude",
             v.nodes.len(),

@@ -31,7 +31,7 @@ use runtime::{
 
 use crate::convexify::lossless::{lossless, Goal, ItemKind, LosslessProblem};
 use crate::discretize::{node_count, node_time, Scheme};
-use crate::ir::{At, Dim, Grid, Mission, Node, Relation, Tensor, TimeOfFlight};
+use crate::ir::{At, Grid, Mission, Node, Relation, Tensor, TimeOfFlight};
 use crate::lower::{Approximation, FillArgs, IrMission, LowerBound, LowerError, TagKind};
 
 pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
@@ -66,7 +66,7 @@ impl Default for SolveOptions {
         SolveOptions {
             scheme: None,
             scaling: true,
-            stage_tolerance: 1e-3,
+            stage_tolerance: runtime::STAGE_TOLERANCE,
             checks: true,
             lower_bound: None,
             recentre: true,
@@ -808,46 +808,5 @@ fn push_final(report: &mut SolveReport, lp: &LosslessProblem, d: &NodeData) {
             FinalValue::Scalar(d.m[last])
         };
         report.final_state.push(s.name.clone(), v);
-    }
-}
-
-/// SI unit text of a dimension (`m/s^2`, `kg`, `N`).
-pub fn unit_text(d: Dim) -> String {
-    if d == (Dim {
-        length: 1,
-        mass: 1,
-        time: -2,
-    }) {
-        return "N".into();
-    }
-    let mut num = Vec::new();
-    let mut den = Vec::new();
-    for (name, e) in [("kg", d.mass), ("m", d.length), ("s", d.time)] {
-        let p = |k: i8| {
-            if k.abs() == 1 {
-                name.to_string()
-            } else {
-                format!("{name}^{}", k.abs())
-            }
-        };
-        if e > 0 {
-            num.push(p(e));
-        } else if e < 0 {
-            den.push(p(e));
-        }
-    }
-    let n = if num.is_empty() {
-        if den.is_empty() {
-            String::new()
-        } else {
-            "1".into()
-        }
-    } else {
-        num.join("*")
-    };
-    if den.is_empty() {
-        n
-    } else {
-        format!("{n}/{}", den.join("/"))
     }
 }

@@ -104,7 +104,7 @@ pub struct Options {
     /// RK4 steps per interval of the post-solve propagation.
     pub check_substeps: usize,
     /// Relative tolerance by which a later lexicographic stage may give up an earlier optimum
-    /// (the lossless default, [`crate::solve::SolveOptions::stage_tolerance`]).
+    /// ([`runtime::STAGE_TOLERANCE`], as the lossless stages).
     pub stage_tolerance: f64,
     /// Where stages 2, 3, … start (see the module docs).
     pub stage_start: StageStart,
@@ -123,7 +123,7 @@ impl Default for Options {
             tf_guess: None,
             checks: true,
             check_substeps: 40,
-            stage_tolerance: crate::solve::SolveOptions::default().stage_tolerance,
+            stage_tolerance: runtime::STAGE_TOLERANCE,
             stage_start: StageStart::Initial,
             reference: None,
         }

@@ -316,7 +316,7 @@ pub fn limits(mission: &Mission, roles: &Roles, inputs: &[Tensor]) -> Limits {
 /// A unit label: SI names, or UM/UL/UT in a `units nondimensional` file.
 pub(crate) fn unit(dim: Dim, nondimensional: bool) -> String {
     if !nondimensional {
-        let u = crate::solve::unit_text(dim);
+        let u = dim.si_unit();
         return if u.is_empty() { "-".into() } else { u };
     }
     let mut num = Vec::new();

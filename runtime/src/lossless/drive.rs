@@ -87,7 +87,7 @@ impl DriveSettings {
             scheme: Scheme::Trapezoid,
             scaling: true,
             lower_bound: None,
-            stage_tolerance: 1e-3,
+            stage_tolerance: crate::STAGE_TOLERANCE,
             recentre: true,
             solver: Settings {
                 iterative_refinement_enable: false,
