@@ -97,38 +97,47 @@ fn a_non_empty_out_without_a_previous_emit_is_refused_and_left_alone() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// Every mission of every shipped file: a lossless one emits a crate (its marker names the
+/// mission; compiler/tests/emit_crate.rs builds and runs such crates), a successive one is
+/// E0701 with the method in the message, and nothing is written.
 #[test]
-fn this_build_refuses_every_shipped_mission_with_e0701_and_writes_nothing() {
-    let out = temp("e0701");
-    let o = descent(&["emit", &quickstart(), "--out", s(&out), "--name", "q"]);
-    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert!(err.contains("error[E0701]"), "{err}");
-    assert!(err.contains("mission `Fig7`"), "{err}");
-    assert!(err.contains("lossless"), "{err}");
-    assert!(!out.exists(), "nothing written");
-    // Every mission of every shipped file, with the method in the note.
+fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
+    let out = temp("every");
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions");
-    let mut seen = 0;
+    let (mut emitted, mut refused) = (0, 0);
     for entry in std::fs::read_dir(&dir).unwrap() {
         let file = entry.unwrap().path();
         if file.extension().is_none_or(|e| e != "descent") {
             continue;
         }
+        let file_name = file.file_name().unwrap().to_str().unwrap().to_string();
         let program = compiler::check_file(&file).unwrap();
         for m in program.missions() {
             let o = descent(&["emit", s(&file), "--mission", m.name(), "--out", s(&out)]);
             let err = stderr(&o);
-            assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
-            assert!(err.contains("error[E0701]"), "{err}");
-            assert!(
-                err.contains("lossless solve")
-                    || err.contains("successive convexification is not emitted"),
-                "{err}"
-            );
-            assert!(!out.exists(), "nothing written");
-            seen += 1;
+            let lossless = m.method.method == runtime::Method::Lossless;
+            if lossless {
+                assert_eq!(o.status.code(), Some(0), "{}: {err}", m.name());
+                assert!(out.join("Cargo.toml").is_file(), "{}", m.name());
+                assert!(out.join("src/lib.rs").is_file(), "{}", m.name());
+                assert_eq!(
+                    std::fs::read_to_string(out.join(compiler::emit::MARKER)).unwrap(),
+                    compiler::emit::marker(&file_name, m.name())
+                );
+                std::fs::remove_dir_all(&out).unwrap();
+                emitted += 1;
+            } else {
+                assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
+                assert!(err.contains("error[E0701]"), "{err}");
+                assert!(
+                    err.contains("solved by successive convexification"),
+                    "{err}"
+                );
+                assert!(!out.exists(), "nothing written for {}", m.name());
+                refused += 1;
+            }
         }
     }
-    assert!(seen >= 20, "{seen} missions");
+    assert!(emitted >= 15, "{emitted} lossless missions emitted");
+    assert!(refused >= 8, "{refused} successive missions refused");
 }
