@@ -5,6 +5,7 @@
 //! exists). Without them each test prints a `skipped:` line and passes.
 //!
 //! The grammar test is also given the parser's own facts: its reserved words (`dsl::KEYWORDS`),
+//! the checker's built-in functions (`compiler::check::builtin_names`),
 //! its units (`dsl::UNITS`) and the byte span of every unit it reads in the shipped files, so
 //! the highlighter is checked against the real parser, not against itself.
 
@@ -196,6 +197,7 @@ fn language_facts() -> PathBuf {
     let facts = serde_json::json!({
         "keywords": dsl::KEYWORDS,
         "units": dsl::UNITS,
+        "builtins": compiler::check::builtin_names().collect::<Vec<_>>(),
         "files": files,
     });
     let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("vscode_language_facts.json");

@@ -6,10 +6,11 @@
 //    untested, and a new one fails here until a snippet shows it);
 // 3. every line of every shipped `.descent` file (missions/, the prelude) and of the v2 fixture
 //    tokenizes without an `invalid` scope, and every block the grammar opens is closed;
-// 4. agreement with the compiler: its built-in functions and prelude names are highlighted as
-//    such, and, when `cargo test` passes the parser's facts (DESCENT_LANGUAGE_FACTS, written by
-//    tests/tests/vscode_extension.rs), every reserved word and unit of the parser is highlighted
-//    as one, and the unit tokens of the shipped files are exactly the parser's unit spans.
+// 4. agreement with the compiler: its prelude names are highlighted as such, and, when `cargo
+//    test` passes the compiler's facts (DESCENT_LANGUAGE_FACTS, written by
+//    tests/tests/vscode_extension.rs), every built-in function of the checker, reserved word
+//    and unit of the parser is highlighted as one, and the unit tokens of the shipped files
+//    are exactly the parser's unit spans.
 'use strict';
 
 const test = require('node:test');
@@ -450,13 +451,11 @@ test('every line of every shipped .descent file tokenizes without an invalid sco
 
 // --- 4. Agreement with the compiler --------------------------------------------------------
 
-/** The names in a Rust `&[&str]` constant of a source file, or null when the file is absent. */
-function rustStrings(file, constant) {
-  if (!fs.existsSync(file)) return null;
-  const body = new RegExp(`${constant}: &\\[&str\\] = &\\[([^\\]]*)\\]`).exec(fs.readFileSync(file, 'utf8'));
-  assert.ok(body, `${constant} not found in ${file}`);
-  return [...body[1].matchAll(/"([^"]*)"/g)].map((m) => m[1]);
-}
+/** Facts from the real parser, written by the Rust test (tests/tests/vscode_extension.rs). */
+const FACTS = process.env.DESCENT_LANGUAGE_FACTS
+  ? JSON.parse(fs.readFileSync(process.env.DESCENT_LANGUAGE_FACTS, 'utf8'))
+  : null;
+const NO_FACTS = 'run through `cargo test -p descent-tests --test vscode_extension` to compare with the parser';
 
 /** The innermost scope of the first token with text `word` in `src`. */
 async function scopeOf(src, word) {
@@ -466,12 +465,10 @@ async function scopeOf(src, word) {
 }
 
 test('the compiler\'s built-in functions and the prelude\'s names are highlighted as such', async (t) => {
-  const builtins = rustStrings(path.join(REPO, 'compiler', 'src', 'check', 'expr.rs'), 'BUILTIN_FUNCTIONS');
+  if (FACTS === null) return t.skip(NO_FACTS);
+  const builtins = FACTS.builtins;
   const prelude = path.join(REPO, 'compiler', 'src', 'prelude.descent');
-  if (builtins === null || !fs.existsSync(prelude)) {
-    t.skip('the compiler sources are not beside the extension');
-    return;
-  }
+  assert.ok(fs.existsSync(prelude), `${prelude} not found`);
   assert.ok(builtins.length >= 20, `only ${builtins.length} built-ins found`);
   for (const name of builtins) {
     assert.equal(await scopeOf(`x = ${name}(y)`, name), `support.function.builtin${S}`, name);
@@ -487,11 +484,6 @@ test('the compiler\'s built-in functions and the prelude\'s names are highlighte
   t.diagnostic(`${builtins.length} built-ins, ${defs.length} prelude functions, ${consts.length} constants, ${models.length} models`);
 });
 
-/** Facts from the real parser, written by the Rust test (tests/tests/vscode_extension.rs). */
-const FACTS = process.env.DESCENT_LANGUAGE_FACTS
-  ? JSON.parse(fs.readFileSync(process.env.DESCENT_LANGUAGE_FACTS, 'utf8'))
-  : null;
-const NO_FACTS = 'run through `cargo test -p descent-tests --test vscode_extension` to compare with the parser';
 
 /**
  * A sample for each word the parser reserves (dsl::KEYWORDS), and for the words that are
