@@ -27,8 +27,8 @@ use super::deps::{self, Deps};
 use super::linear::{Env, NotAffine};
 use crate::eval::eval_fixed;
 use crate::ir::{
-    At, BinaryOp, ConstraintExpr, ExprId, Mission, Node, Relation, Sense, Shape, Tensor,
-    TimeOfFlight, UnaryOp, Window,
+    At, BinaryOp, Constraint, ConstraintExpr, ExprId, Mission, Node, Relation, Sense, Shape,
+    Tensor, TimeOfFlight, UnaryOp, Window,
 };
 
 const HINT_SUCCESSIVE: &str =
@@ -430,221 +430,33 @@ pub fn lossless(mission: &Mission) -> Result<LosslessProblem, Vec<Diagnostic>> {
     }
     let (pm, gravity, mass_rate) = recognize(mission, &d)?;
     let inputs = default_inputs(mission);
-    let mut curv = Curvatures::new(&mission.exprs, &inputs);
-    let mut errors = Vec::new();
-    let mut items = Vec::new();
-    let mut thrust: Option<(ExprId, ExprId, usize)> = None;
-    let mut wet_mass: Option<ExprId> = None;
-    let mut curvature = Vec::new();
-    let tname = mission.model.controls[pm.thrust].name.clone();
-    let mname = mission.model.states[pm.m].name.clone();
-    let dep = |e: ExprId| d[e.0 as usize];
-    let current = |e: ExprId| dep(e).current;
-
-    for (ci, c) in mission.constraints.iter().enumerate() {
-        curvature.push(curv.constraint(&c.expr).ok());
-        let sides: Vec<(ExprId, Relation, ExprId)> = match &c.expr {
-            ConstraintExpr::Compare { lhs, rel, rhs } => vec![(*lhs, *rel, *rhs)],
-            ConstraintExpr::Between { value, lo, hi } => {
-                vec![(*value, Relation::Ge, *lo), (*value, Relation::Le, *hi)]
-            }
-        };
-        let all = sides.iter().fold(Deps::default(), |acc, (l, _, r)| {
-            let (a, b) = (dep(*l), dep(*r));
-            Deps {
-                states: acc.states | a.states | b.states,
-                controls: acc.controls | a.controls | b.controls,
-                aggregate: acc.aggregate || a.aggregate || b.aggregate,
-                ..acc
-            }
-        });
-        let uses_t = all.uses_control(pm.thrust);
-        let uses_m = all.uses_state(pm.m);
-        let uses_rv = all.uses_state(pm.r) || all.uses_state(pm.v);
-        let push =
-            |items: &mut Vec<Item>, (l, rel, r): (ExprId, Relation, ExprId), kind: ItemKind| {
-                let once = matches!(c.at, At::Path(_)) && !current(l) && !current(r);
-                items.push(Item {
-                    constraint: ci,
-                    lhs: l,
-                    rel,
-                    rhs: r,
-                    at: c.at,
-                    once,
-                    kind,
-                });
-            };
-        if all.aggregate {
-            errors.push(e0505(
-                c.span,
-                "`integral`/`rate` constraints are not supported under `convexify lossless`",
-                "not expressible in the lossless variables",
-            ));
-            continue;
-        }
-        // Thrust bounds.
-        if let ConstraintExpr::Between { value, lo, hi } = &c.expr {
-            let is_norm_t = matches!(mission.exprs.node(*value), Node::Unary(UnaryOp::Norm, a)
-                if matches!(mission.exprs.node(*a), Node::Control(i) if *i == pm.thrust));
-            if is_norm_t {
-                if !(dep(*lo).is_param() && dep(*hi).is_param()) {
-                    errors.push(e0505(c.span, format!("the thrust bounds `norm({tname}) in a .. b` must be constants or inputs"), "bounds depend on the trajectory"));
-                } else if !matches!(c.at, At::Path(w) if w == Window::WHOLE) {
-                    errors.push(e0505(c.span, format!("the thrust bounds `norm({tname}) in a .. b` must hold over the whole horizon"), "a `during` window or an endpoint condition on the thrust bounds is not lossless"));
-                } else if thrust.is_some() {
-                    errors.push(e0505(
-                        c.span,
-                        "a second `norm(T) in a .. b` thrust bound",
-                        "only one thrust bound is allowed under lossless",
-                    ));
-                } else {
-                    thrust = Some((*lo, *hi, ci));
-                }
-                continue;
-            }
-        }
-        if uses_m {
-            if uses_t || uses_rv {
-                errors.push(e0505(c.span, format!("this constraint mixes the mass `{mname}` with other variables"), format!("under lossless the mass is e^z; only bounds `{mname} >= …`, `{mname} <= …`, `{mname} = …` are convex")));
-                continue;
-            }
-            let mut ok = true;
-            for s in &sides {
-                match mass_bound(mission, &d, pm.m, s.0, s.1, s.2) {
-                    Some((rel, l, r)) => {
-                        let initial_fixed = rel == Relation::Eq
-                            && (c.at == At::Initial
-                                && !matches!(mission.exprs.node(l), Node::Final(_))
-                                || matches!(mission.exprs.node(l), Node::Initial(_)));
-                        if initial_fixed {
-                            wet_mass = Some(r);
-                        }
-                        push(&mut items, (l, rel, r), ItemKind::MassBound);
-                    }
-                    None => ok = false,
-                }
-            }
-            if !ok {
-                errors.push(e0505(c.span, format!("the mass `{mname}` enters this constraint other than as a constant bound"), format!("under lossless only `{mname} >= c`, `{mname} <= c`, `{mname} = c` (c constant) can be kept")));
-            }
-            continue;
-        }
-        if uses_t {
-            if uses_rv {
-                errors.push(e0505(c.span, format!("this constraint mixes the thrust `{tname}` with the position or velocity"), format!("under lossless a constraint on `{tname}` is divided by the mass, which needs it to involve `{tname}` alone")));
-                continue;
-            }
-            // Homogeneous in T? Linearize in thrust mode and look for a constant term.
-            let env_u = LosslessEnvProbe {
-                mission,
-                pm,
-                inputs: &inputs,
-            };
-            let mut bad: Option<Diagnostic> = None;
-            for s in &sides {
-                match env_u.homogeneous(s.0, s.2) {
-                    Homog::Yes => {}
-                    Homog::ConstantTerm => {
-                        bad = Some(thrust_alone(mission, c.span, s, &tname, pm));
-                    }
-                    Homog::Nonlinear => {
-                        let o = curv.constraint(&c.expr).err();
-                        bad = Some(match o {
-                            Some(o) => nonconvex(c.span, &o.what, o.inside_norm),
-                            None => e0505(c.span, format!("this constraint on `{tname}` is not linear in `{tname}` and `norm({tname})`"), "after dividing by the mass it is not a cone in u = T/m and σ"),
-                        });
-                    }
-                }
-            }
-            match bad {
-                Some(b) => errors.push(b),
-                None => {
-                    for s in sides {
-                        push(&mut items, s, ItemKind::ThrustHomogeneous);
-                    }
-                }
-            }
-            continue;
-        }
-        // Constraints in r, v, t only: keep them if convex.
-        match curv.constraint(&c.expr) {
-            Err(o) => errors.push(nonconvex(c.span, &o.what, o.inside_norm)),
-            Ok(k) => {
-                for s in sides {
-                    let kind = if k == Curvature::Affine
-                        || (curv.of(s.0).curvature.is_affine()
-                            && curv.of(s.2).curvature.is_affine())
-                    {
-                        ItemKind::Affine
-                    } else {
-                        ItemKind::Conic
-                    };
-                    push(&mut items, s, kind);
-                }
-            }
-        }
-    }
-    let (thrust_lo, thrust_hi, thrust_constraint) = match thrust {
-        Some(t) => t,
-        None => {
-            errors.push(e0505(
-                mission.span,
-                format!("`convexify lossless` needs the thrust bounds `norm({tname}) in ρ1 .. ρ2` in `subject to`"),
-                "no thrust magnitude bounds in this mission",
-            ).with_note("lossless convexification relaxes the nonconvex lower thrust bound ρ1 ≤ ‖T‖ through the slack σ; without both bounds there is nothing to relax"));
-            (ExprId(0), ExprId(0), 0)
-        }
+    let mut sorting = Sorting {
+        mission,
+        d: &d,
+        pm,
+        inputs: &inputs,
+        curv: Curvatures::new(&mission.exprs, &inputs),
+        tname: mission.model.controls[pm.thrust].name.clone(),
+        mname: mission.model.states[pm.m].name.clone(),
+        errors: Vec::new(),
+        items: Vec::new(),
+        thrust: None,
+        wet_mass: None,
     };
-    if wet_mass.is_none() {
-        errors.push(
-            e0505(
-                mission.span,
-                format!(
-                    "`convexify lossless` needs a fixed initial mass (`initial {{ {mname} = … }}`)"
-                ),
-                "no initial mass",
-            )
-            .with_note("the Taylor expansion point z0(t) = ln(m_wet − α ρ2 t) needs the wet mass"),
-        );
+    let mut curvature = Vec::new();
+    for (ci, c) in mission.constraints.iter().enumerate() {
+        curvature.push(sorting.curv.constraint(&c.expr).ok());
+        sorting.constraint(ci, c);
     }
-    // Objectives.
-    let mut goals = Vec::new();
-    for o in &mission.objectives {
-        let dd = dep(o.value);
-        let uses_m = dd.uses_state(pm.m);
-        let uses_other = dd.uses_state(pm.r) || dd.uses_state(pm.v) || dd.uses_control(pm.thrust);
-        if dd.current || dd.aggregate {
-            errors.push(e0505(o.span, "under `convexify lossless` an objective must be built from `initial(…)`, `final(…)` and outputs of them", "this objective is not an endpoint expression"));
-            continue;
-        }
-        if let Err(off) = curv.objective(o.sense, o.value) {
-            errors.push(Diagnostic::error("E0402", format!("nonconvex objective: {}", off.what), o.span)
-                    .with_label(if o.sense == Sense::Minimize { "a minimized objective must be convex" } else { "a maximized objective must be concave" })
-                    .with_help("landing error is `norm(horizontal(final(r)))`; fuel is `initial(m) - final(m)`"));
-            continue;
-        }
-        if uses_m {
-            if uses_other || !curv.of(o.value).curvature.is_affine() {
-                errors.push(e0505(o.span, format!("an objective in the mass `{mname}` must be affine in `final({mname})` alone (like `fuel`)"), "under lossless the mass is e^z"));
-                continue;
-            }
-            goals.push(Goal::FinalMass {
-                sense: o.sense,
-                value: o.value,
-            });
-        } else if dd.uses_control(pm.thrust) {
-            errors.push(e0505(
-                o.span,
-                format!("an objective in the thrust `{tname}` is not supported under lossless"),
-                "use fuel or an endpoint expression",
-            ));
-        } else {
-            goals.push(Goal::Conic {
-                sense: o.sense,
-                value: o.value,
-            });
-        }
-    }
+    let (thrust_lo, thrust_hi, thrust_constraint) = sorting.required_thrust_bounds();
+    sorting.require_wet_mass();
+    let goals = sorting.goals();
+    let Sorting {
+        errors,
+        items,
+        wet_mass,
+        ..
+    } = sorting;
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -663,6 +475,313 @@ pub fn lossless(mission: &Mission) -> Result<LosslessProblem, Vec<Diagnostic>> {
         norm_t: norm_thrust(mission, pm.thrust).unwrap_or(ExprId(0)),
         deps: d,
     })
+}
+
+/// The sorting of a recognized point mass's constraints and objectives into lossless
+/// [`Item`]s and [`Goal`]s, collecting every reason one cannot be kept.
+struct Sorting<'a> {
+    mission: &'a Mission,
+    d: &'a [Deps],
+    pm: PointMass,
+    inputs: &'a [Tensor],
+    curv: Curvatures<'a>,
+    /// The thrust's and the mass's names in the user's model, for messages.
+    tname: String,
+    mname: String,
+    errors: Vec<Diagnostic>,
+    items: Vec<Item>,
+    /// The thrust bounds `norm(T) in lo .. hi`: (lo, hi, constraint index).
+    thrust: Option<(ExprId, ExprId, usize)>,
+    /// The fixed initial mass.
+    wet_mass: Option<ExprId>,
+}
+
+impl Sorting<'_> {
+    fn dep(&self, e: ExprId) -> Deps {
+        self.d[e.0 as usize]
+    }
+
+    /// One user constraint: the thrust bounds, a mass bound, a constraint on the thrust alone
+    /// (divided by the mass), or one in r, v and t kept if convex.
+    fn constraint(&mut self, ci: usize, c: &Constraint) {
+        let sides: Vec<(ExprId, Relation, ExprId)> = match &c.expr {
+            ConstraintExpr::Compare { lhs, rel, rhs } => vec![(*lhs, *rel, *rhs)],
+            ConstraintExpr::Between { value, lo, hi } => {
+                vec![(*value, Relation::Ge, *lo), (*value, Relation::Le, *hi)]
+            }
+        };
+        let all = sides.iter().fold(Deps::default(), |acc, (l, _, r)| {
+            let (a, b) = (self.dep(*l), self.dep(*r));
+            Deps {
+                states: acc.states | a.states | b.states,
+                controls: acc.controls | a.controls | b.controls,
+                aggregate: acc.aggregate || a.aggregate || b.aggregate,
+                ..acc
+            }
+        });
+        if all.aggregate {
+            self.errors.push(e0505(
+                c.span,
+                "`integral`/`rate` constraints are not supported under `convexify lossless`",
+                "not expressible in the lossless variables",
+            ));
+            return;
+        }
+        if self.thrust_bound(ci, c) {
+            return;
+        }
+        let pm = self.pm;
+        let uses_t = all.uses_control(pm.thrust);
+        let uses_rv = all.uses_state(pm.r) || all.uses_state(pm.v);
+        if all.uses_state(pm.m) {
+            self.mass_constraint(ci, c, &sides, uses_t || uses_rv);
+        } else if uses_t {
+            self.thrust_constraint(ci, c, &sides, uses_rv);
+        } else {
+            self.state_constraint(ci, c, &sides);
+        }
+    }
+
+    fn push(
+        &mut self,
+        ci: usize,
+        c: &Constraint,
+        side: (ExprId, Relation, ExprId),
+        kind: ItemKind,
+    ) {
+        let (lhs, rel, rhs) = side;
+        let once = matches!(c.at, At::Path(_)) && !self.dep(lhs).current && !self.dep(rhs).current;
+        self.items.push(Item {
+            constraint: ci,
+            lhs,
+            rel,
+            rhs,
+            at: c.at,
+            once,
+            kind,
+        });
+    }
+
+    /// `norm(T) in lo .. hi`: taken as the thrust bounds (true), or not one (false).
+    fn thrust_bound(&mut self, ci: usize, c: &Constraint) -> bool {
+        let ConstraintExpr::Between { value, lo, hi } = &c.expr else {
+            return false;
+        };
+        let exprs = &self.mission.exprs;
+        let is_norm_t = matches!(exprs.node(*value), Node::Unary(UnaryOp::Norm, a)
+            if matches!(exprs.node(*a), Node::Control(i) if *i == self.pm.thrust));
+        if !is_norm_t {
+            return false;
+        }
+        let tname = &self.tname;
+        if !(self.dep(*lo).is_param() && self.dep(*hi).is_param()) {
+            self.errors.push(e0505(
+                c.span,
+                format!("the thrust bounds `norm({tname}) in a .. b` must be constants or inputs"),
+                "bounds depend on the trajectory",
+            ));
+        } else if !matches!(c.at, At::Path(w) if w == Window::WHOLE) {
+            self.errors.push(e0505(
+                c.span,
+                format!(
+                    "the thrust bounds `norm({tname}) in a .. b` must hold over the whole horizon"
+                ),
+                "a `during` window or an endpoint condition on the thrust bounds is not lossless",
+            ));
+        } else if self.thrust.is_some() {
+            self.errors.push(e0505(
+                c.span,
+                "a second `norm(T) in a .. b` thrust bound",
+                "only one thrust bound is allowed under lossless",
+            ));
+        } else {
+            self.thrust = Some((*lo, *hi, ci));
+        }
+        true
+    }
+
+    /// A constraint in the mass: only constant bounds survive `m = e^z`.
+    fn mass_constraint(
+        &mut self,
+        ci: usize,
+        c: &Constraint,
+        sides: &[(ExprId, Relation, ExprId)],
+        mixed: bool,
+    ) {
+        let mname = self.mname.clone();
+        if mixed {
+            self.errors.push(e0505(c.span, format!("this constraint mixes the mass `{mname}` with other variables"), format!("under lossless the mass is e^z; only bounds `{mname} >= …`, `{mname} <= …`, `{mname} = …` are convex")));
+            return;
+        }
+        let mut ok = true;
+        for s in sides {
+            match mass_bound(self.mission, self.d, self.pm.m, s.0, s.1, s.2) {
+                Some((rel, l, r)) => {
+                    let exprs = &self.mission.exprs;
+                    let initial_fixed = rel == Relation::Eq
+                        && (c.at == At::Initial && !matches!(exprs.node(l), Node::Final(_))
+                            || matches!(exprs.node(l), Node::Initial(_)));
+                    if initial_fixed {
+                        self.wet_mass = Some(r);
+                    }
+                    self.push(ci, c, (l, rel, r), ItemKind::MassBound);
+                }
+                None => ok = false,
+            }
+        }
+        if !ok {
+            self.errors.push(e0505(c.span, format!("the mass `{mname}` enters this constraint other than as a constant bound"), format!("under lossless only `{mname} >= c`, `{mname} <= c`, `{mname} = c` (c constant) can be kept")));
+        }
+    }
+
+    /// A constraint on the thrust alone, kept when it is homogeneous in T (so that dividing
+    /// by the mass gives a cone in u = T/m and σ).
+    fn thrust_constraint(
+        &mut self,
+        ci: usize,
+        c: &Constraint,
+        sides: &[(ExprId, Relation, ExprId)],
+        uses_rv: bool,
+    ) {
+        let tname = self.tname.clone();
+        if uses_rv {
+            self.errors.push(e0505(c.span, format!("this constraint mixes the thrust `{tname}` with the position or velocity"), format!("under lossless a constraint on `{tname}` is divided by the mass, which needs it to involve `{tname}` alone")));
+            return;
+        }
+        // Homogeneous in T? Linearize in thrust mode and look for a constant term.
+        let env_u = LosslessEnvProbe {
+            mission: self.mission,
+            pm: self.pm,
+            inputs: self.inputs,
+        };
+        let mut bad: Option<Diagnostic> = None;
+        for s in sides {
+            match env_u.homogeneous(s.0, s.2) {
+                Homog::Yes => {}
+                Homog::ConstantTerm => {
+                    bad = Some(thrust_alone(self.mission, c.span, s, &tname, self.pm));
+                }
+                Homog::Nonlinear => {
+                    let o = self.curv.constraint(&c.expr).err();
+                    bad = Some(match o {
+                        Some(o) => nonconvex(c.span, &o.what, o.inside_norm),
+                        None => e0505(c.span, format!("this constraint on `{tname}` is not linear in `{tname}` and `norm({tname})`"), "after dividing by the mass it is not a cone in u = T/m and σ"),
+                    });
+                }
+            }
+        }
+        match bad {
+            Some(b) => self.errors.push(b),
+            None => {
+                for s in sides {
+                    self.push(ci, c, *s, ItemKind::ThrustHomogeneous);
+                }
+            }
+        }
+    }
+
+    /// A constraint in r, v and t only: kept if convex.
+    fn state_constraint(
+        &mut self,
+        ci: usize,
+        c: &Constraint,
+        sides: &[(ExprId, Relation, ExprId)],
+    ) {
+        match self.curv.constraint(&c.expr) {
+            Err(o) => self.errors.push(nonconvex(c.span, &o.what, o.inside_norm)),
+            Ok(k) => {
+                for s in sides {
+                    let kind = if k == Curvature::Affine
+                        || (self.curv.of(s.0).curvature.is_affine()
+                            && self.curv.of(s.2).curvature.is_affine())
+                    {
+                        ItemKind::Affine
+                    } else {
+                        ItemKind::Conic
+                    };
+                    self.push(ci, c, *s, kind);
+                }
+            }
+        }
+    }
+
+    /// The thrust bounds, which lossless convexification relaxes: an error without them.
+    fn required_thrust_bounds(&mut self) -> (ExprId, ExprId, usize) {
+        if let Some(t) = self.thrust {
+            return t;
+        }
+        let tname = &self.tname;
+        self.errors.push(e0505(
+            self.mission.span,
+            format!("`convexify lossless` needs the thrust bounds `norm({tname}) in ρ1 .. ρ2` in `subject to`"),
+            "no thrust magnitude bounds in this mission",
+        ).with_note("lossless convexification relaxes the nonconvex lower thrust bound ρ1 ≤ ‖T‖ through the slack σ; without both bounds there is nothing to relax"));
+        (ExprId(0), ExprId(0), 0)
+    }
+
+    /// The wet mass, the Taylor expansion's anchor: an error without it.
+    fn require_wet_mass(&mut self) {
+        if self.wet_mass.is_some() {
+            return;
+        }
+        let mname = &self.mname;
+        self.errors.push(
+            e0505(
+                self.mission.span,
+                format!(
+                    "`convexify lossless` needs a fixed initial mass (`initial {{ {mname} = … }}`)"
+                ),
+                "no initial mass",
+            )
+            .with_note("the Taylor expansion point z0(t) = ln(m_wet − α ρ2 t) needs the wet mass"),
+        );
+    }
+
+    /// The objectives: endpoint expressions, affine in the final mass (fuel) or conic in the
+    /// other endpoint values.
+    fn goals(&mut self) -> Vec<Goal> {
+        let (pm, mission) = (self.pm, self.mission);
+        let (tname, mname) = (self.tname.clone(), self.mname.clone());
+        let mut goals = Vec::new();
+        for o in &mission.objectives {
+            let dd = self.dep(o.value);
+            let uses_m = dd.uses_state(pm.m);
+            let uses_other =
+                dd.uses_state(pm.r) || dd.uses_state(pm.v) || dd.uses_control(pm.thrust);
+            if dd.current || dd.aggregate {
+                self.errors.push(e0505(o.span, "under `convexify lossless` an objective must be built from `initial(…)`, `final(…)` and outputs of them", "this objective is not an endpoint expression"));
+                continue;
+            }
+            if let Err(off) = self.curv.objective(o.sense, o.value) {
+                self.errors.push(Diagnostic::error("E0402", format!("nonconvex objective: {}", off.what), o.span)
+                    .with_label(if o.sense == Sense::Minimize { "a minimized objective must be convex" } else { "a maximized objective must be concave" })
+                    .with_help("landing error is `norm(horizontal(final(r)))`; fuel is `initial(m) - final(m)`"));
+                continue;
+            }
+            if uses_m {
+                if uses_other || !self.curv.of(o.value).curvature.is_affine() {
+                    self.errors.push(e0505(o.span, format!("an objective in the mass `{mname}` must be affine in `final({mname})` alone (like `fuel`)"), "under lossless the mass is e^z"));
+                    continue;
+                }
+                goals.push(Goal::FinalMass {
+                    sense: o.sense,
+                    value: o.value,
+                });
+            } else if dd.uses_control(pm.thrust) {
+                self.errors.push(e0505(
+                    o.span,
+                    format!("an objective in the thrust `{tname}` is not supported under lossless"),
+                    "use fuel or an endpoint expression",
+                ));
+            } else {
+                goals.push(Goal::Conic {
+                    sense: o.sense,
+                    value: o.value,
+                });
+            }
+        }
+        goals
+    }
 }
 
 fn norm_thrust(mission: &Mission, thrust: usize) -> Option<ExprId> {
