@@ -984,15 +984,18 @@ mission M {
     },
     CodeDoc {
         code: "E0506",
-        title: "time of flight setting does not match the convexification method",
+        title: "`time = free(…)` under `convexify lossless`",
         explanation: "\
-`time = search(a .. b)` runs a golden-section search on tf around fixed-time lossless solves \
-(Blackmore et al. 2010 show the fuel is unimodal in tf), so it needs `convexify lossless` (or \
-`auto` resolving to lossless). `time = free(guess = …)` makes tf a decision variable through \
-time dilation inside successive convexification (Szmuk 2018), so it needs `convexify \
-successive`.
+`time = free(guess = …)` makes tf a decision variable through time dilation inside successive \
+convexification (Szmuk 2018), so it needs `convexify successive` (or `auto`, which then \
+resolves to successive). Lossless convexification has no dilation: it solves at fixed tf.
 
-Fix: match the time setting to the method, or give a fixed `time = 60 s`, which works with both.",
+`time = search(a .. b)` works with both methods: a golden-section search on tf around \
+fixed-time solves, lossless (Blackmore et al. 2010 show the fuel is unimodal in tf) or \
+successive (one SCvx solve per tf, as Mazouz 2019 runs G-COLD), and a fixed `time = 60 s` \
+works with both too.
+
+Fix: write `convexify successive`, or under lossless search tf with `time = search(a .. b)`.",
         example: "\
 mission M {
     model point_mass(g = [0, 0, -3.71] m/s^2, alpha = 5e-4 s/m)

@@ -624,3 +624,111 @@ fn contradictory_constraints_fail_cleanly() {
     assert_eq!(s.report().status, runtime::ReportStatus::Failed);
     assert!(s.diagnostics.iter().any(|w| w.code == "W0602"));
 }
+
+/// `time = search(…)` under successive convexification, on a case whose optimal tf is known:
+/// the quickstart (Açıkmeşe & Ploen 2007 Fig. 7, z up; `step = 1 s`, search 20–150 s) with
+/// `convexify successive` against its lossless twin (78 s, 398.22 kg: refs/cases.md). The check
+/// and its pre-solve analysis accept it; the search's tf is within 3 s of the lossless one
+/// (the fuel is flat in tf near the optimum: 1 s moves it by about 0.1 kg) and the fuel within
+/// 0.5 % of the lossless fuel (as at fixed tf, `fig7_successive_matches_lossless`); the chosen tf
+/// is the best `optimal` one the search tried, and every tf after the first answer is
+/// warm-started.
+#[test]
+fn quickstart_tf_search_under_successive_finds_the_lossless_tf() {
+    let text = std::fs::read_to_string(missions_dir().join("quickstart.descent"))
+        .expect("mission file")
+        .replacen("convexify lossless", "convexify successive", 1);
+    let m = load_source(&text, "Fig7");
+    let analysis = compiler::check::analyze_mission(&m, &inputs(&m));
+    assert!(
+        analysis.diagnostics.is_empty(),
+        "{:#?}",
+        analysis.diagnostics
+    );
+    assert_eq!(analysis.choice.method, runtime::Method::Successive);
+    let mut lossless = m.clone();
+    lossless.convexify = compiler::ir::Convexify::Lossless;
+    let (tf_lossless, fuel_lossless, _) = common::lossless_reference(&lossless);
+    assert_eq!(tf_lossless, 78.0, "the lossless twin's tf (refs/cases.md)");
+
+    let s = run(&m, &Options::default());
+    let d = s.successive().expect("successive details");
+    eprintln!("{}", d.search_table());
+    assert!(s.is_optimal(), "{:?}\n{}", s.status, d.search_table());
+    let fuel = s.output("fuel").expect("fuel");
+    eprintln!(
+        "search: tf {} fuel {fuel}; lossless tf {tf_lossless} fuel {fuel_lossless}",
+        s.tf
+    );
+    assert!((s.tf - tf_lossless).abs() <= 3.0, "tf {}", s.tf);
+    assert!(
+        (fuel - fuel_lossless).abs() <= 0.005 * fuel_lossless,
+        "successive {fuel} vs lossless {fuel_lossless}"
+    );
+    // The search: whole steps in the bracket, each tf once, the chosen one the best optimal.
+    assert!(d.search.len() >= 5, "{}", d.search_table());
+    let mut tfs: Vec<f64> = d.search.iter().map(|t| t.tf).collect();
+    assert!(tfs
+        .iter()
+        .all(|&t| (20.0..=150.0).contains(&t) && t.fract() == 0.0));
+    tfs.sort_by(f64::total_cmp);
+    tfs.dedup();
+    assert_eq!(tfs.len(), d.search.len(), "a tf evaluated twice");
+    let best = d
+        .search
+        .iter()
+        .filter(|t| t.status == runtime::ReportStatus::Optimal)
+        .min_by(|a, b| a.objective.total_cmp(&b.objective))
+        .expect("an optimal tf");
+    assert_eq!((best.tf, best.objective), (s.tf, s.stages[0].objective));
+    // Cold until the first answer, warm from then on.
+    let first = d
+        .search
+        .iter()
+        .position(|t| t.status == runtime::ReportStatus::Optimal)
+        .expect("an answer");
+    assert!(d.search[..=first].iter().all(|t| !t.warm));
+    assert!(d.search[first + 1..].iter().all(|t| t.warm));
+    // The report sums every tf's solve and lists them.
+    let report = s.report();
+    assert_eq!(report.search.len(), d.search.len());
+    assert_eq!(
+        report.iterations.outer,
+        d.search.iter().map(|t| t.iterations.outer).sum::<u32>()
+    );
+    assert!(report.iterations.outer as usize > d.records.len());
+    assert!(s.summary().contains("tf search:"), "{}", s.summary());
+}
+
+/// A tf where the loop does not converge is no answer there, not a proof of infeasibility:
+/// the 2-D Szmuk case searched over 0.3–0.5 s (far too short to reach the target, as in
+/// `impossible_time_gives_max_iterations`) ends `max_iterations` with W0602 naming the search,
+/// never `infeasible`.
+#[test]
+fn tf_search_without_an_answer_is_not_infeasible() {
+    let text = std::fs::read_to_string(missions_dir().join("szmuk2018_6dof.descent"))
+        .expect("mission file")
+        .replacen("time = free(guess = 2)", "time = search(0.3 .. 0.5)", 1);
+    let m = load_source(&text, "Planar");
+    let s = run(
+        &m,
+        &Options {
+            iterations: Some(6),
+            ..Options::default()
+        },
+    );
+    let d = s.successive().expect("successive details");
+    assert_eq!(s.status, runtime::ReportStatus::MaxIterations);
+    assert!(d.search.len() >= 2, "{}", d.search_table());
+    assert!(d
+        .search
+        .iter()
+        .all(|t| t.status == runtime::ReportStatus::MaxIterations && !t.warm));
+    let w = s
+        .diagnostics
+        .iter()
+        .find(|w| w.code == "W0602" && w.message.contains("no tf of the search"))
+        .unwrap_or_else(|| panic!("{:#?}", s.diagnostics));
+    assert!(w.message.contains("0 proven infeasible"), "{}", w.message);
+    assert!(d.search.iter().any(|t| t.tf == s.tf));
+}

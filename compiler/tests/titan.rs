@@ -1128,3 +1128,138 @@ fn gale_against_the_into_wind_landing_is_infeasible_with_the_constraints_named()
         .unwrap_or_else(|d| panic!("{d:#?}"));
     assert_eq!(s.status, runtime::ReportStatus::Optimal);
 }
+
+/// The gale mission with its tf searched over 20–90 s: flying south at full airspeed for even
+/// the shortest tf still drifts 20 s · (6 − 3.9) m/s ≈ 42 m north against a 7 m start (by
+/// hand, as in the fixed-tf case), so no tf lands. Each tf is a convex problem (affine dynamics,
+/// fixed tf), proven infeasible from Clarabel's certificate; the search stops after
+/// `UNANSWERED_LIMIT` of them and reports E0601, saying it tried them all — through the
+/// facade the error a lossless infeasibility is.
+#[test]
+fn gale_searched_over_tf_is_proven_infeasible_at_every_tf_tried() {
+    use compiler::successive::search::UNANSWERED_LIMIT;
+    let text = gale_text(6.0).replacen("time = glide_time(h0)", "time = search(20 s .. 90 s)", 1);
+    let m = load_titan_inline(&text);
+    assert!(
+        20.0 * (6.0 - polar_speed(183.0, 0.0)) > 7.0 + 30.0,
+        "the gale wins by > 30 m at the shortest tf"
+    );
+    let opts = compiler::Options {
+        successive: compiler::successive::Options {
+            iterations: Some(10),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let err = compiler::solve_ir(&m, &inputs(&m), &opts).expect_err("infeasible");
+    let compiler::SolveError::Infeasible { diagnostic, report } = err else {
+        panic!("{err}")
+    };
+    assert_eq!(report.status, runtime::ReportStatus::Infeasible);
+    assert_eq!(report.search.len(), UNANSWERED_LIMIT, "{:?}", report.search);
+    assert!(report
+        .search
+        .iter()
+        .all(|t| t.status == runtime::ReportStatus::Infeasible && (20.0..=90.0).contains(&t.tf)));
+    assert_eq!(diagnostic.code, "E0601");
+    assert!(
+        diagnostic
+            .notes
+            .iter()
+            .any(|n| n.contains(&format!("tried {UNANSWERED_LIMIT} values"))),
+        "{:?}",
+        diagnostic.notes
+    );
+}
+
+/// The thesis's tf search (§5.2.5) through the CLI: `WindSearch` is `Wind` with
+/// `time = search(20 s .. 150 s)`, a golden-section search over fixed-tf SCvx solves. It lands
+/// softly with its constraints held, lists every tf it tried, and finds at least the effort of
+/// `Wind`'s free tf (time dilation) — less, in fact: from the straight-line reference at fixed
+/// tf the loop reaches another local optimum than the dilated loop from its 60 s guess
+/// (missions/README.md, "tf by golden-section search").
+#[test]
+fn gcold_tf_search_through_the_cli() {
+    let path = common::missions_dir().join("titan_gcold.descent");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_descent"))
+        .args([
+            "solve",
+            path.to_str().expect("path"),
+            "--mission",
+            "WindSearch",
+            "--json",
+        ])
+        .output()
+        .expect("run descent");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["status"], "optimal");
+    assert_eq!(v["method"], "successive");
+    let tf = v["tf"].as_f64().expect("tf");
+    let effort = v["objective"][0].as_f64().expect("objective");
+    for s in ["r", "v"] {
+        let f = v["final"][s].as_array().expect("final state");
+        assert!(
+            f.iter().all(|c| c.as_f64().expect("number").abs() < 1e-6),
+            "{s}: {f:?}"
+        );
+    }
+    assert!(
+        v["max_relative_violation"]["constraints"]
+            .as_f64()
+            .expect("violation")
+            <= 1e-5
+    );
+    let search = v["search"].as_array().expect("the search's tf values");
+    assert!(search.len() >= 8, "{search:?}");
+    let mut outer = 0;
+    for t in search {
+        assert!(
+            (20.0..=150.0).contains(&t["tf"].as_f64().expect("tf")),
+            "{t}"
+        );
+        outer += t["iterations"]["outer"].as_u64().expect("iterations");
+    }
+    assert_eq!(v["iterations"]["outer"].as_u64(), Some(outer));
+    let chosen = search
+        .iter()
+        .find(|t| t["tf"].as_f64() == Some(tf))
+        .expect("the chosen tf is among those tried");
+    assert_eq!(chosen["status"], "optimal");
+    // The loop's own objective at the chosen tf, and the report's (evaluated from the IR on
+    // the trajectory), agree to rounding; no optimal tf tried is better.
+    let chosen_effort = chosen["objective"].as_f64().expect("objective");
+    assert!(
+        (chosen_effort - effort).abs() <= 1e-9 * effort,
+        "{chosen_effort} vs {effort}"
+    );
+    assert!(search.iter().all(|t| t["status"] != "optimal"
+        || t["objective"].as_f64().expect("objective") >= chosen_effort));
+
+    let m = load("titan_gcold.descent", "Wind");
+    let free =
+        solve_successive(&m, &inputs(&m), &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
+    eprintln!(
+        "search: tf {tf} s, effort {effort}, {} tf values, {outer} SCvx iterations; free tf: {} s, effort {}, {} iterations",
+        search.len(),
+        free.tf,
+        free.objective[0],
+        free.iterations.outer
+    );
+    assert!(free.is_optimal());
+    assert!(
+        (tf - free.tf).abs() < 2.0,
+        "search {tf} s, free {} s",
+        free.tf
+    );
+    assert!(
+        effort <= free.objective[0],
+        "search {effort}, free {}",
+        free.objective[0]
+    );
+}

@@ -390,6 +390,24 @@ pub struct SolveReport {
     /// stage's own SCvx loop); left out of the JSON when empty (one stage).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<StageReport>,
+    /// Every tf a successive solve's `time = search(…)` tried, in evaluation order; left out
+    /// of the JSON when empty (no search, or a lossless one: its tf values are `iterations.outer`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub search: Vec<SearchReport>,
+}
+
+/// One tf of a successive solve's tf search, in [`SolveReport::search`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SearchReport {
+    #[serde(deserialize_with = "f64_or_null")]
+    pub tf: f64,
+    /// The solution's status at this tf (only `optimal` counts as an answer).
+    pub status: ReportStatus,
+    /// The first stage's objective at the end of the loop at this tf (SI).
+    #[serde(deserialize_with = "f64_or_null")]
+    pub objective: f64,
+    /// Interior-point and SCvx iterations at this tf.
+    pub iterations: Iterations,
 }
 
 impl MaxViolation {
@@ -560,7 +578,44 @@ mod tests {
                 nodes: vec![3, 4],
             }],
             stages: Vec::new(),
+            search: Vec::new(),
         }
+    }
+
+    /// `search` appears only when a successive tf search ran, and reads back (`null` for an
+    /// objective that was not evaluated).
+    #[test]
+    fn report_search_round_trip() {
+        let mut r = report();
+        r.search = vec![
+            SearchReport {
+                tf: 66.25,
+                status: ReportStatus::Optimal,
+                objective: 19.7,
+                iterations: Iterations {
+                    solver: 300,
+                    outer: 17,
+                },
+            },
+            SearchReport {
+                tf: 20.0,
+                status: ReportStatus::MaxIterations,
+                objective: f64::NAN,
+                iterations: Iterations {
+                    solver: 500,
+                    outer: 30,
+                },
+            },
+        ];
+        let text = r.to_json_string().unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["search"][0]["tf"], 66.25);
+        assert_eq!(v["search"][1]["status"], "max_iterations");
+        assert!(v["search"][1]["objective"].is_null());
+        let back: SolveReport = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.search[0], r.search[0]);
+        assert!(back.search[1].objective.is_nan());
+        assert!(!report().to_json_string().unwrap().contains("search"));
     }
 
     /// `stages` appears only when there is more than one stage, and reads back.

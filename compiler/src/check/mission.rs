@@ -439,9 +439,9 @@ impl Checker<'_> {
         }
     }
 
-    /// E0506: `time = search(…)` is a golden-section search over lossless solves, `time =
-    /// free(…)` is time dilation inside successive convexification (Szmuk 2018); under
-    /// `convexify auto` the method is chosen to fit, so only an explicit mismatch is an error.
+    /// E0506: `time = free(…)` is time dilation inside successive convexification (Szmuk
+    /// 2018), which lossless convexification does not have. (`time = search(…)` works with
+    /// both: a golden-section search over fixed-tf solves of either method.)
     fn time_matches_method(
         &mut self,
         h: &ir::Horizon,
@@ -449,28 +449,22 @@ impl Checker<'_> {
         c: &ir::Convexify,
         convexify_at: Span,
     ) {
-        let (time, needs, method) = match (&h.time, c) {
-            (ir::TimeOfFlight::Search { .. }, ir::Convexify::Successive(_)) => {
-                ("search(…)", "lossless", "successive")
-            }
-            (ir::TimeOfFlight::Free { .. }, ir::Convexify::Lossless) => {
-                ("free(…)", "successive", "lossless")
-            }
-            _ => return,
-        };
-        let help = if needs == "lossless" {
-            "write `convexify lossless` (or `auto`), or make tf a decision variable with `time = free(guess = …)`"
-        } else {
-            "write `convexify successive` (or `auto`), or search tf with `time = search(a .. b)`"
-        };
+        if !matches!(
+            (&h.time, c),
+            (ir::TimeOfFlight::Free { .. }, ir::Convexify::Lossless)
+        ) {
+            return;
+        }
         let d = Diagnostic::error(
             "E0506",
-            format!("`time = {time}` needs `convexify {needs}`, but the mission uses `convexify {method}`"),
+            "`time = free(…)` needs `convexify successive`, but the mission uses `convexify lossless`",
             time_at,
         )
-        .with_label(format!("needs `convexify {needs}`"))
-        .with_secondary(convexify_at, format!("`convexify {method}` chosen here"))
-        .with_help(help);
+        .with_label("needs `convexify successive`")
+        .with_secondary(convexify_at, "`convexify lossless` chosen here")
+        .with_help(
+            "write `convexify successive` (or `auto`), or search tf with `time = search(a .. b)`",
+        );
         self.err(d);
     }
 

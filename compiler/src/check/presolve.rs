@@ -7,7 +7,7 @@
 //!   the lossless variables ([`crate::convexify::lossless`]: E0401–E0403, E0504–E0506);
 //! - under successive, the horizon, the dynamics tape, the grid size and the formulation of
 //!   every constraint and objective ([`crate::successive::formulate`]: E0401, E0402, E0404,
-//!   E0506, E0311);
+//!   E0311; a `time = search(…)` at the top of its bracket, the most nodes it can visit);
 //! - the `solver { … }` entries as the solver takes them (E0211).
 //!
 //! No cone program is built: what is left to `solve` is what depends on a solve (E06xx, W06xx)

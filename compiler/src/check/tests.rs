@@ -1160,7 +1160,7 @@ fn units_may_follow_imports_only() {
 }
 
 #[test]
-fn e0506_time_setting_must_match_the_method() {
+fn e0506_free_time_needs_successive_a_search_fits_both() {
     let search = "time = search(5 s .. 20 s)";
     let free = "time = free(guess = 10 s)";
     let with = |time: &str, method: &str| {
@@ -1169,7 +1169,7 @@ fn e0506_time_setting_must_match_the_method() {
             &format!("minimize effort\n    convexify {method}"),
         )
     };
-    for (time, method) in [(search, "successive"), (free, "lossless")] {
+    for (time, method) in [(free, "lossless")] {
         let src = with(time, method);
         let r = check_source("t.descent", &src);
         let d = &r.diagnostics[0];
@@ -1180,8 +1180,10 @@ fn e0506_time_setting_must_match_the_method() {
             format!("convexify {method}")
         );
     }
+    // A tf search runs over fixed-tf solves of either method.
     for (time, method) in [
         (search, "lossless"),
+        (search, "successive"),
         (search, "auto"),
         (free, "successive"),
         (free, "auto"),

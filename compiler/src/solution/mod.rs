@@ -14,8 +14,8 @@ mod plot;
 
 use dsl::Diagnostic;
 use runtime::{
-    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, ReportWarning, SolveReport,
-    StageReport, TimingMs, Trajectory,
+    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, ReportWarning, SearchReport,
+    SolveReport, StageReport, TimingMs, Trajectory,
 };
 
 pub use checks::{
@@ -311,6 +311,19 @@ impl Solution {
             },
             warnings,
             stages,
+            search: match &self.details {
+                Details::Successive(d) => d
+                    .search
+                    .iter()
+                    .map(|t| SearchReport {
+                        tf: t.tf,
+                        status: t.status,
+                        objective: t.objective,
+                        iterations: t.iterations,
+                    })
+                    .collect(),
+                Details::Lossless(_) => Vec::new(),
+            },
         }
     }
 

@@ -557,6 +557,7 @@ fn no_solution(
         max_relative_violation: MaxViolation::unknown(),
         warnings: Vec::new(),
         stages: Vec::new(),
+        search: Vec::new(),
     };
     // Infeasible only when every tf tried was proven so.
     let infeasible = infeasible.filter(|_| inconclusive.is_none() && failed.is_none());

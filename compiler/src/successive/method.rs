@@ -59,13 +59,12 @@ pub(crate) fn choose(mission: &Mission) -> (MethodChoice, Recognition) {
             false,
             "the model is a point mass with mass depletion, every constraint fits the lossless variables, and `time = search(…)` searches tf over lossless solves".into(),
         ),
-        // A tf search needs lossless; say why it does not fit.
         (Err(d), true) => choice(
-            Method::Lossless,
+            Method::Successive,
             false,
             format!(
-                "`time = search(…)` needs lossless convexification, but {}",
-                first(d).map_or("it does not apply".to_string(), |(_, m)| m)
+                "lossless convexification does not apply ({}): `time = search(…)` searches tf over fixed-tf solves by successive convexification",
+                first(d).map_or("no reason given".to_string(), |(c, m)| format!("{c}: {m}"))
             ),
         ),
         (Ok(_), false) => choice(

@@ -39,6 +39,7 @@ pub mod method;
 pub mod pieces;
 pub mod plot;
 pub mod problem;
+pub mod search;
 pub mod subproblem;
 
 use std::time::Instant;
@@ -48,7 +49,7 @@ use runtime::foh::Hold;
 use runtime::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
 use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
 
-use crate::ir::{Convexify, Discretization, Mission, Tensor};
+use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
 use crate::solution::{CheckOptions, Checks, Details, Solution, Stage};
 use crate::tape_build::build_dynamics_tape;
 
@@ -111,6 +112,9 @@ pub struct Options {
     /// The initial reference (`None`: straight line, hover and `guess { … }`). Its node count
     /// must be the mission's at its tf.
     pub reference: Option<Reference>,
+    /// Under `time = search(…)`, start each tf after the first from the nearest converged tf's
+    /// trajectory ([`search`]); off: every tf from the initial reference.
+    pub search_warm_start: bool,
 }
 
 impl Default for Options {
@@ -126,6 +130,7 @@ impl Default for Options {
             stage_tolerance: runtime::STAGE_TOLERANCE,
             stage_start: StageStart::Initial,
             reference: None,
+            search_warm_start: true,
         }
     }
 }
@@ -156,6 +161,9 @@ pub struct SuccessiveDetails {
     pub size: (usize, usize, usize),
     /// Clarabel reached only its reduced tolerances on the last subproblem.
     pub inaccurate: bool,
+    /// Under `time = search(…)`, every tf tried in evaluation order (the loops above are the
+    /// chosen tf's); empty otherwise.
+    pub search: Vec<search::TfTrial>,
 }
 
 /// Most states and controls over the grid (nodes × (n_x + n_u)) of one SCvx subproblem:
@@ -322,8 +330,21 @@ pub fn prepare(
 
 /// Solves a checked mission by successive convexification. `Err` only for input errors
 /// (E04xx, E05xx) and a subproblem that cannot be set up (E0603): every solver outcome of the
-/// loop is a status of the result.
+/// loop is a status of the result. `time = search(a .. b)` is a search over fixed-tf solves
+/// ([`search`]).
 pub fn solve(
+    mission: &Mission,
+    inputs: &[Tensor],
+    opts: &Options,
+) -> Result<Solution, Vec<Diagnostic>> {
+    match mission.horizon.time {
+        TimeOfFlight::Search { lo, hi } => search::solve(mission, inputs, opts, lo, hi),
+        _ => solve_fixed(mission, inputs, opts),
+    }
+}
+
+/// [`solve`] at the horizon's own tf: fixed, or free (time dilation).
+fn solve_fixed(
     mission: &Mission,
     inputs: &[Tensor],
     opts: &Options,
@@ -404,6 +425,7 @@ pub fn solve(
         records,
         size: sp.size(),
         inaccurate: sp.last_solver_status.is_some_and(|s| s.is_inaccurate()),
+        search: Vec::new(),
     };
     Ok(invert(
         mission, inputs, &sp, nodes, opts, details, warnings, compile, solve_ms, start,
@@ -644,18 +666,53 @@ fn next_stage(
 impl SuccessiveDetails {
     /// The summary's lines on the loop.
     pub fn summary_lines(&self) -> String {
-        format!(
+        let mut s = format!(
             "  {} SCvx iterations ({}), subproblem of {} variables, {} rows\n",
             self.records.len(),
             self.status,
             self.size.0,
             self.size.1
-        )
+        );
+        if !self.search.is_empty() {
+            let answers = self
+                .search
+                .iter()
+                .filter(|t| t.status == ReportStatus::Optimal)
+                .count();
+            let iterations: u32 = self.search.iter().map(|t| t.iterations.outer).sum();
+            s += &format!(
+                "  tf search: {} tf values ({answers} optimal), {iterations} SCvx iterations in all\n",
+                self.search.len()
+            );
+        }
+        s
+    }
+
+    /// The tf search's table for `--verbose` (empty without `time = search(…)`).
+    pub fn search_table(&self) -> String {
+        if self.search.is_empty() {
+            return String::new();
+        }
+        let mut s =
+            String::from("tf search\n        tf  nodes  status          objective  SCvx  start\n");
+        for t in &self.search {
+            s += &format!(
+                "{:>10.4} {:>6}  {:<14} {:>10.6} {:>5}  {}\n",
+                t.tf,
+                t.nodes,
+                crate::solution::status_word(t.status),
+                t.objective,
+                t.iterations.outer,
+                if t.warm { "warm" } else { "initial" }
+            );
+        }
+        s
     }
 
     /// The per-iteration table for `--verbose`.
     pub fn iteration_table(&self) -> String {
-        let mut s = String::from(
+        let mut s = self.search_table();
+        s.push_str(
             "iter        cost      ‖ν‖₁      ‖Δx‖         σ     merit  trust  step  discretize ms  lower ms  solve ms  search ms\n",
         );
         let several = self.runs.len() > 1;

@@ -466,7 +466,9 @@ fn objective_split(
     }
 }
 
-/// The tf of the reference and the node count.
+/// The tf of the reference and the node count. Under `time = search(a .. b)` (each tf of the
+/// search is its own fixed-tf solve, [`super::search`]) the top of the bracket: the most nodes
+/// the search can visit, where the grid's cap binds.
 #[allow(clippy::result_large_err)]
 pub fn horizon(mission: &Mission) -> Result<(f64, usize), Diagnostic> {
     let guess_tf = mission.guess.iter().find(|g| g.0 == "tf").and_then(|g| {
@@ -475,13 +477,7 @@ pub fn horizon(mission: &Mission) -> Result<(f64, usize), Diagnostic> {
     let tf = match mission.horizon.time {
         TimeOfFlight::Fixed(tf) => tf,
         TimeOfFlight::Free { guess, .. } => guess_tf.unwrap_or(guess),
-        TimeOfFlight::Search { .. } => {
-            return Err(error(
-                "E0506",
-                "`time = search(…)` needs `convexify lossless`; successive convexification uses `time = free(guess = …)` or a fixed time".into(),
-                mission.horizon.span,
-            ))
-        }
+        TimeOfFlight::Search { hi, .. } => hi,
     };
     if !(tf.is_finite() && tf > 0.0) {
         return Err(error(
