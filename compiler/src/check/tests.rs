@@ -1169,17 +1169,12 @@ fn e0506_free_time_needs_successive_a_search_fits_both() {
             &format!("minimize effort\n    convexify {method}"),
         )
     };
-    for (time, method) in [(free, "lossless")] {
-        let src = with(time, method);
-        let r = check_source("t.descent", &src);
-        let d = &r.diagnostics[0];
-        assert_eq!(d.code, "E0506", "{:?}", r.diagnostics);
-        assert_eq!(&src[d.primary.span.range()], time);
-        assert_eq!(
-            &src[d.secondary[0].span.range()],
-            format!("convexify {method}")
-        );
-    }
+    let src = with(free, "lossless");
+    let r = check_source("t.descent", &src);
+    let d = &r.diagnostics[0];
+    assert_eq!(d.code, "E0506", "{:?}", r.diagnostics);
+    assert_eq!(&src[d.primary.span.range()], free);
+    assert_eq!(&src[d.secondary[0].span.range()], "convexify lossless");
     // A tf search runs over fixed-tf solves of either method.
     for (time, method) in [
         (search, "lossless"),
