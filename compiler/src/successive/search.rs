@@ -21,7 +21,8 @@
 //!
 //! The result is the solution at the best tf, with every tf tried ([`TfTrial`]: status,
 //! objective, SCvx iterations) in [`super::SuccessiveDetails::search`] and the report's
-//! `"search"`. Before the first answer the search solves at most [`UNANSWERED_LIMIT`] tf
+//! `"search"`. A tf whose subproblem cannot be set up (E0603) is no answer there too (status
+//! `failed`); when no tf could be, that error is the result. Before the first answer the search solves at most [`UNANSWERED_LIMIT`] tf
 //! (the rest of its scan is no answer unsolved). When no tf gave an answer the result is the
 //! least-violating solution found,
 //! with W0602 saying so; when every tf tried was proven infeasible, the first one's E0601 with
@@ -101,9 +102,12 @@ pub fn solve(
     // Every solve of the search (its tf, the solution, warm-started); an input error ends it.
     let mut solved: Vec<(f64, Solution, bool)> = Vec::new();
     let mut input_error: Option<Vec<Diagnostic>> = None;
+    // A tf whose subproblem could not be set up (E0603: its discretization failed, say) is no
+    // answer there: (evaluation number, tf, nodes, the diagnostics).
+    let mut setup_failed: Vec<(usize, f64, usize, Vec<Diagnostic>)> = Vec::new();
     let mut evaluate = |tf: f64| -> Option<f64> {
-        let unanswered =
-            solved.len() >= UNANSWERED_LIMIT && !solved.iter().any(|e| e.1.is_optimal());
+        let unanswered = solved.len() + setup_failed.len() >= UNANSWERED_LIMIT
+            && !solved.iter().any(|e| e.1.is_optimal());
         if input_error.is_some() || unanswered {
             return None;
         }
@@ -137,6 +141,10 @@ pub fn solve(
                 solved.push((tf, s, was_warm));
                 value
             }
+            Err(d) if d.iter().all(|d| d.code == "E0603") => {
+                setup_failed.push((solved.len() + setup_failed.len(), tf, nodes, d));
+                None
+            }
             Err(d) => {
                 input_error = Some(d);
                 None
@@ -169,7 +177,7 @@ pub fn solve(
             mission.horizon.span,
         )]
     })?;
-    let trials: Vec<TfTrial> = solved
+    let mut trials: Vec<TfTrial> = solved
         .iter()
         .map(|(tf, s, warm)| TfTrial {
             tf: *tf,
@@ -180,6 +188,22 @@ pub fn solve(
             warm: *warm,
         })
         .collect();
+    for (at, tf, nodes, _) in &setup_failed {
+        let trial = TfTrial {
+            tf: *tf,
+            nodes: *nodes,
+            status: ReportStatus::Failed,
+            objective: f64::NAN,
+            iterations: Iterations::default(),
+            warm: false,
+        };
+        trials.insert((*at).min(trials.len()), trial);
+    }
+    if solved.is_empty() {
+        if let Some((_, _, _, d)) = setup_failed.into_iter().next() {
+            return Err(d);
+        }
+    }
     let compile: f64 = solved.iter().map(|(_, s, _)| s.timing.compile).sum();
     let solve_ms: f64 = solved.iter().map(|(_, s, _)| s.timing.solve).sum();
     let iterations = Iterations {
