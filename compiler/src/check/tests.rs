@@ -1160,7 +1160,7 @@ fn units_may_follow_imports_only() {
 }
 
 #[test]
-fn e0506_time_setting_must_match_the_method() {
+fn e0506_free_time_needs_successive_a_search_fits_both() {
     let search = "time = search(5 s .. 20 s)";
     let free = "time = free(guess = 10 s)";
     let with = |time: &str, method: &str| {
@@ -1169,19 +1169,16 @@ fn e0506_time_setting_must_match_the_method() {
             &format!("minimize effort\n    convexify {method}"),
         )
     };
-    for (time, method) in [(search, "successive"), (free, "lossless")] {
-        let src = with(time, method);
-        let r = check_source("t.descent", &src);
-        let d = &r.diagnostics[0];
-        assert_eq!(d.code, "E0506", "{:?}", r.diagnostics);
-        assert_eq!(&src[d.primary.span.range()], time);
-        assert_eq!(
-            &src[d.secondary[0].span.range()],
-            format!("convexify {method}")
-        );
-    }
+    let src = with(free, "lossless");
+    let r = check_source("t.descent", &src);
+    let d = &r.diagnostics[0];
+    assert_eq!(d.code, "E0506", "{:?}", r.diagnostics);
+    assert_eq!(&src[d.primary.span.range()], free);
+    assert_eq!(&src[d.secondary[0].span.range()], "convexify lossless");
+    // A tf search runs over fixed-tf solves of either method.
     for (time, method) in [
         (search, "lossless"),
+        (search, "successive"),
         (search, "auto"),
         (free, "successive"),
         (free, "auto"),
