@@ -21,6 +21,7 @@ pub const STAGE_TOLERANCE: f64 = 1e-3;
 #[cfg(feature = "closed-loop")]
 pub mod campaign;
 pub mod certificate;
+pub mod checks;
 pub mod cone;
 pub mod dynamics;
 pub mod foh;

@@ -25,14 +25,14 @@
 //! re-plan.
 
 use runtime::lossless::{Engine, Fill, Request, Run, Verdict};
-use runtime::{ConeProgram, Hold, Settings};
+use runtime::{ConeProgram, Settings};
 
 use crate::convexify::lossless::{lossless, LosslessProblem};
 use crate::discretize::node_time;
 use crate::ir::{Grid, Mission, Sense, Tensor, TimeOfFlight};
 use crate::lower::{self, FillArgs, Filled, Structure, PER_NODE};
 use crate::solution::CheckOptions;
-use crate::solve::{NodeData, CHECK_SUBSTEPS, TIGHTNESS_TOLERANCE};
+use crate::solve::NodeData;
 
 /// The continuous tf search's tolerance, s (as [`crate::solve::solve`] on a `nodes` grid).
 const TF_TOLERANCE: f64 = 0.25;
@@ -310,16 +310,8 @@ impl FixedStructure {
 
     /// `d` when the relaxation is tight at every node and the user's constraints hold there.
     fn accept(&self, inputs: &[Tensor], d: NodeData, tf: f64) -> Result<NodeData, String> {
-        let loose =
-            d.u.iter()
-                .zip(&d.sigma)
-                .filter(|(u, &s)| {
-                    // The whole solve's relaxation gap (σ − ‖u‖)/σ; NaN counts as loose.
-                    let norm = u.iter().map(|c| c * c).sum::<f64>().sqrt();
-                    let gap = (s - norm) / s.abs().max(1e-12);
-                    gap.is_nan() || gap > TIGHTNESS_TOLERANCE
-                })
-                .count();
+        // The whole solve's relaxation gap (σ − ‖u‖)/σ; NaN counts as loose.
+        let loose = runtime::checks::loose_nodes(&runtime::checks::relaxation_gap(&d)).len();
         if loose > 0 {
             return Err(format!(
                 "inaccurate: the relaxation is loose at {loose} nodes"
@@ -333,10 +325,7 @@ impl FixedStructure {
             &x,
             &u,
             tf,
-            &CheckOptions {
-                hold: Hold::Foh,
-                substeps: CHECK_SUBSTEPS,
-            },
+            &CheckOptions::LOSSLESS,
         );
         if !checks.holds() {
             return Err("inaccurate: a constraint does not hold at the nodes".into());

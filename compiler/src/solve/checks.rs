@@ -7,8 +7,7 @@ use super::NodeData;
 use crate::convexify::lossless::LosslessProblem;
 use crate::solution::{Checks, Violated, DYNAMICS_TOLERANCE};
 
-/// A node is tight when `σ − ‖u‖ ≤ TIGHTNESS_TOLERANCE · σ`.
-pub const TIGHTNESS_TOLERANCE: f64 = 1e-4;
+pub use runtime::checks::TIGHTNESS_TOLERANCE;
 
 /// E0606: the lossless solution is not a trajectory of the mission: it violates the user's
 /// constraints at some nodes, or its relaxation `‖u‖ ≤ σ` is loose (there the mass follows

@@ -39,9 +39,6 @@ pub use checks::TIGHTNESS_TOLERANCE;
 
 use crate::solution::{CheckOptions, Checks, Solution};
 
-/// RK4 steps per node interval of the post-solve propagation.
-pub const CHECK_SUBSTEPS: usize = 8;
-
 /// Options of a solve that are not in the mission file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveOptions {
@@ -407,15 +404,8 @@ pub fn solve(
     // The inversion: (z, u, σ) → m = e^z, T = u·m, in the model's order.
     let (x, u) = model_order(&lp, &data);
     let (objective, outputs) = crate::solution::evaluate(mission, inputs, &data.t, &x, &u, tf);
-    let relaxation_gap: Vec<f64> = (0..nodes)
-        .map(|k| {
-            let nu = data.u[k].iter().map(|x| x * x).sum::<f64>().sqrt();
-            (data.sigma[k] - nu) / data.sigma[k].abs().max(1e-12)
-        })
-        .collect();
-    let loose_nodes: Vec<usize> = (0..nodes)
-        .filter(|&k| relaxation_gap[k] > TIGHTNESS_TOLERANCE)
-        .collect();
+    let relaxation_gap = runtime::checks::relaxation_gap(&data);
+    let loose_nodes = runtime::checks::loose_nodes(&relaxation_gap);
     let checks = if opts.checks {
         crate::solution::check(
             mission,
@@ -424,18 +414,15 @@ pub fn solve(
             &x,
             &u,
             tf,
-            &CheckOptions {
-                hold: runtime::Hold::Foh,
-                substeps: CHECK_SUBSTEPS,
-            },
+            &CheckOptions::LOSSLESS,
         )
     } else {
         Checks::default()
     };
     // The user's constraints, the relaxation's tightness and the model's own dynamics at
-    // the nodes decide the status.
+    // the nodes decide the status (an emitted crate decides it by the same runtime code).
     let mut diagnostics = Vec::new();
-    if opts.checks && !(checks.holds() && loose_nodes.is_empty()) {
+    if opts.checks && !checks.lossless_holds(&loose_nodes) {
         diagnostics.push(checks::e0606(
             &lp,
             &checks,
