@@ -365,16 +365,14 @@ fn parse_line(line: &str) -> Outcome {
 fn in_process(mission: &Mission, inputs: &[Tensor]) -> Outcome {
     match compiler::solve_ir(mission, inputs, &compiler::Options::default()) {
         Ok(s) => {
-            // The driver's status (the emitted crate's claim): the solver's status of the final
-            // solve; the compiler's post-solve checks are not in the emitted crate.
-            let status = match &s.details {
-                compiler::solution::Details::Lossless(d) => {
-                    format!("{:?}", runtime::ReportStatus::from(d.solver_status)).to_lowercase()
-                }
-                _ => panic!("a lossless solve"),
-            };
+            // The status `descent solve` reports: the post-solve checks (runtime's, which the
+            // emitted crate runs too) and the relaxation's tightness decide `inaccurate`.
+            assert!(
+                matches!(s.details, compiler::solution::Details::Lossless(_)),
+                "a lossless solve"
+            );
             Outcome::Solved {
-                status,
+                status: format!("{:?}", s.status).to_lowercase(),
                 tf: s.tf,
                 nodes: s.nodes,
                 objective: s.objective,
@@ -518,7 +516,12 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
                     for (i, (a, b)) in u.iter().zip(u2).enumerate() {
                         assert!(close(*a, *b, 1e-6), "{what}: u[{i}] {a} vs {b}");
                     }
-                    *kinds.entry("solved").or_default() += 1;
+                    let kind = if status == "inaccurate" {
+                        "inaccurate"
+                    } else {
+                        "solved"
+                    };
+                    *kinds.entry(kind).or_default() += 1;
                 }
                 (Outcome::Infeasible, Outcome::Infeasible) => {
                     *kinds.entry("infeasible").or_default() += 1
@@ -537,5 +540,72 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         "{compared} draws over {} missions: {kinds:?}",
         missions.len()
     );
-    assert!(kinds.get("solved").copied().unwrap_or(0) >= compared / 2);
+    let solved = kinds.get("solved").copied().unwrap_or(0);
+    let inaccurate = kinds.get("inaccurate").copied().unwrap_or(0);
+    assert!(solved + inaccurate >= compared / 2, "{kinds:?}");
+    // The Fig. 10 missions' relaxation is loose at every draw (a vertical descent from rest):
+    // the harness compares `inaccurate` too, not only the driver's `optimal`.
+    assert!(inaccurate >= 10, "{kinds:?}");
+}
+
+/// Açıkmeşe & Ploen 2007 Fig. 10 (missions/acikmese2007_fig10.descent): `descent solve` finds
+/// the relaxation loose where the thrust flips from down to up and says `inaccurate` (E0606).
+/// The emitted crate runs the same post-solve checks and says so too, naming the same nodes;
+/// its own tests (`tests/solve.rs`, recorded at emit) pin the status, the violated constraints
+/// and the loose nodes against `descent solve`'s.
+#[test]
+fn the_fig10_crate_reports_inaccurate_like_descent_solve() {
+    let file = "missions/acikmese2007_fig10.descent";
+    let program = compiler::check_file(workspace().join(file)).unwrap();
+    let mission = program.mission("Fig10").unwrap().ir.clone();
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let s = compiler::solve_ir(&mission, &inputs, &compiler::Options::default()).unwrap();
+    assert_eq!(s.status, runtime::ReportStatus::Inaccurate);
+    assert!(s.diagnostics.iter().any(|d| d.code == "E0606"));
+    let compiler::solution::Details::Lossless(d) = &s.details else {
+        panic!("a lossless solve")
+    };
+    assert!(
+        !d.loose_nodes.is_empty(),
+        "the relaxation is loose somewhere"
+    );
+    // The driver alone would have said optimal: the checks are what makes it inaccurate.
+    assert_eq!(
+        runtime::ReportStatus::from(d.solver_status),
+        runtime::ReportStatus::Optimal
+    );
+
+    let dir = temp("fig10");
+    emit(file, "Fig10", &dir);
+    let recorded = std::fs::read_to_string(dir.join("tests/solve.rs")).unwrap();
+    assert!(
+        recorded.contains("runtime::ReportStatus::Inaccurate"),
+        "the emitted test pins the status:\n{recorded}"
+    );
+    std::fs::write(
+        dir.join("tests/inaccurate.rs"),
+        format!(
+            "use fig10_solver::{{Inputs, Solver}};\n\n\
+             #[test]\n\
+             fn the_relaxation_is_loose_where_descent_solve_found_it() {{\n    \
+                 let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    \
+                 assert_eq!(s.status, runtime::ReportStatus::Inaccurate);\n    \
+                 assert_eq!(s.loose_nodes, {loose:?});\n    \
+                 let why = s.violations();\n    \
+                 assert!(why.iter().any(|w| w.starts_with(\"the relaxation ‖u‖ ≤ σ is loose at node(s) {loose:?}\")), \"{{why:#?}}\");\n\
+             }}\n",
+            loose = d.loose_nodes
+        ),
+    )
+    .unwrap();
+    let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+    let out = cargo(&dir, &["test", "--offline", "--release"]);
+    drop(guard);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("test the_relaxation_is_loose_where_descent_solve_found_it ... ok")
+            && text.contains("test its_status_and_what_is_violated_are_descent_solves ... ok"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -21,6 +21,8 @@ pub struct Parts<'a> {
     pub file_name: &'a str,
     pub runtime: &'a RuntimeDep,
     pub generated: &'a Generated,
+    /// The post-solve checks' generated side (`super::checks`).
+    pub checks: &'a str,
     pub span_text: SpanText<'a>,
     pub scheme: String,
     /// Solver settings of the file, `(name, value)`, checked by the compiler.
@@ -251,6 +253,7 @@ pub fn lib_rs(p: &Parts) -> String {
          #[allow(unused_imports)]\n\
          use runtime::lossless::step::{Grid, Scheme, TimePoint, Window};\n\
          use runtime::lossless::{Engine, MissionFill};\n\
+         use runtime::checks::{self, CheckOptions, CheckTemplate, Checkable, Checks};\n\
          use runtime::{ReportStatus, Status};\n\n",
     );
     s.push_str(POINT);
@@ -356,10 +359,12 @@ impl From<DriveError> for Error {{
 /// A solution in SI: the fields of `descent solve --json` and its trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {{
-    /// What the solve established: `optimal` is the cone solver's optimum of the inner
-    /// approximation, a restriction of the mission's thrust bounds, so the mission's
-    /// constraints hold at the nodes to the solver's tolerance (`descent solve` also
-    /// propagates the dynamics between the nodes, which this crate does not).
+    /// What the solve established, as `descent solve` decides it: `optimal` when the cone
+    /// solver's final solve is optimal and the post-solve [`checks`](Solution::checks) hold —
+    /// the user's constraints at the nodes in physical units, the model's `der` equations
+    /// propagated from every node (RK4, thrust linear between nodes) — and the relaxation
+    /// `‖u‖ ≤ σ` is tight at every node; `inaccurate` when one of them fails (the solution is
+    /// then no trajectory of the mission: [`Solution::violations`] says why).
     pub status: ReportStatus,
     /// Time of flight, s.
     pub tf: f64,
@@ -377,6 +382,49 @@ pub struct Solution {{
     /// Clarabel iterations and cone solves of this call.
     pub iterations: u32,
     pub solves: u32,
+    /// The post-solve checks (`runtime::checks`, the code `descent solve` runs): violated
+    /// constraints index [`CONSTRAINTS`].
+    pub checks: Checks,
+    /// The relaxation's gap `(σ − ‖u‖)/σ` at every node, and the nodes where it is loose
+    /// (beyond `runtime::checks::TIGHTNESS_TOLERANCE`: there the mass follows `−α σ m`, not the
+    /// model's `−α ‖T‖`).
+    pub relaxation_gap: Vec<f64>,
+    pub loose_nodes: Vec<usize>,
+}}
+
+impl Solution {{
+    /// Why the status is `inaccurate`, one line each (empty when the checks hold): each
+    /// violated constraint by its span text with its worst violation (SI), node and nodes, the
+    /// loose relaxation, the dynamics' residual.
+    pub fn violations(&self) -> Vec<String> {{
+        let mut out = Vec::new();
+        for v in &self.checks.violated {{
+            out.push(format!(
+                "{{}}: violated at node(s) {{:?}} by up to {{:.4e}} (SI) at node {{}}, {{:.1e}} of its magnitude",
+                CONSTRAINTS.get(v.constraint).copied().unwrap_or("a constraint"),
+                v.nodes,
+                v.worst,
+                v.worst_node,
+                v.worst_relative
+            ));
+        }}
+        if !self.loose_nodes.is_empty() {{
+            let worst = self.relaxation_gap.iter().copied().fold(0.0, f64::max);
+            out.push(format!(
+                "the relaxation ‖u‖ ≤ σ is loose at node(s) {{:?}} (gap up to {{:.1}} %)",
+                self.loose_nodes,
+                100.0 * worst
+            ));
+        }}
+        if !self.checks.dynamics_hold() {{
+            out.push(format!(
+                "the model's `der` equations, propagated from each node, miss the next one by up to {{:.1e}} of a state's magnitude (node {{}})",
+                self.checks.dynamics_relative,
+                self.checks.dynamics_worst.map_or(0, |w| w.1)
+            ));
+        }}
+        out
+    }}
 }}
 
 /// The mission at one set of inputs: what runtime's lossless engine reads through the seam
@@ -400,6 +448,7 @@ impl Mission {{
 pub struct Solver {{
     engine: Engine<MissionFill<Mission>>,
     settings: DriveSettings,
+    checks: CheckTemplate,
 }}
 
 impl Default for Solver {{
@@ -428,12 +477,18 @@ impl Solver {{
             settings.solver.clone(),
             0.0,
         );
-        Solver {{ engine, settings }}
+        Solver {{
+            engine,
+            settings,
+            checks: check_template(),
+        }}
     }}
 
     /// Solves the mission at `inputs`: runtime's lossless driver (`drive::solve_in`: the tf
     /// search, the lexicographic stages, the inner and outer approximations, the inversion),
-    /// the program refilled in place whenever a node count was solved before.
+    /// the program refilled in place whenever a node count was solved before; then runtime's
+    /// post-solve checks (`checks::run`) and the relaxation's tightness, which decide the
+    /// status as in `descent solve`.
     pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {{
         self.engine.fill.mission.p = inputs.flat()?;
         let out = drive::solve_in(&mut self.engine, &self.settings)?;
@@ -446,8 +501,26 @@ impl Solver {{
             x.extend_from_slice(&s);
             u.extend_from_slice(&c);
         }}
+        let relaxation_gap = checks::relaxation_gap(&out.data);
+        let loose_nodes = checks::loose_nodes(&relaxation_gap);
+        let on = OnTrajectory {{
+            p: &mission.p,
+            template: &self.checks,
+            trajectory: checks::Trajectory {{
+                t: &out.data.t,
+                tf,
+                x: &x,
+                u: &u,
+            }},
+        }};
+        let checks = checks::run(&on, &CheckOptions::LOSSLESS);
+        let status = if checks.lossless_holds(&loose_nodes) {{
+            ReportStatus::from(out.run.status)
+        }} else {{
+            ReportStatus::Inaccurate
+        }};
         Ok(Solution {{
-            status: ReportStatus::from(out.run.status),
+            status,
             tf,
             nodes,
             objective: (0..GOALS.len().max(1))
@@ -459,6 +532,9 @@ impl Solver {{
             u,
             iterations: out.counters.iterations,
             solves: out.counters.solves,
+            checks,
+            relaxation_gap,
+            loose_nodes,
         }})
     }}
 }}
@@ -470,6 +546,8 @@ impl Solver {{
     s.push_str(PROBE);
     s.push('\n');
     s.push_str(&p.generated.code);
+    s.push('\n');
+    s.push_str(p.checks);
     s
 }
 
@@ -478,9 +556,15 @@ impl Solver {{
 #[derive(Debug, Clone, PartialEq)]
 pub enum Recorded {
     Solved {
+        /// The status as `descent solve` decided it (`Optimal`, `Inaccurate`, …).
+        status: runtime::ReportStatus,
         tf: f64,
         nodes: usize,
         objective: Vec<f64>,
+        /// The constraints its checks found violated, and the nodes where the relaxation
+        /// is loose.
+        violated: Vec<usize>,
+        loose_nodes: Vec<usize>,
     },
     Infeasible,
     NoSolution,
@@ -533,7 +617,11 @@ pub fn readme(p: &Parts) -> String {
         s,
         "\nBy lossless convexification (Açıkmeşe & Ploen 2007): the time of flight {time}, {grid};\n\
          each solve is `descent-runtime`'s lossless driver, the code `descent solve` runs, over\n\
-         this crate's generated functions (the mission's expressions as straight-line Rust).\n"
+         this crate's generated functions (the mission's expressions as straight-line Rust).\n\n\
+         After each solve, `descent-runtime`'s post-solve checks (the ones `descent solve` runs)\n\
+         decide the status: the constraints at the nodes in physical units, the model's `der`\n\
+         equations propagated by RK4 from every node, and the relaxation's tightness. When one\n\
+         fails the status is `inaccurate` and `Solution::violations()` says what.\n"
     );
     s.push_str("## Inputs (SI)\n\n| field | unit | default |\n|---|---|---|\n");
     for input in &ms.inputs {
@@ -574,15 +662,24 @@ pub fn tests_rs(p: &Parts, recorded: &Recorded) -> String {
     );
     match recorded {
         Recorded::Solved {
+            status,
             tf,
             nodes,
             objective,
+            violated,
+            loose_nodes,
         } => {
             let _ = writeln!(
                 s,
                 "#[test]\nfn solves_the_files_inputs_as_descent_solve_did() {{\n    let mut solver = Solver::new();\n    let s = solver.solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: tf {tf} s, {nodes} nodes, objective {objective:?}. The same\n    // driver on the same program: 1e-8 relative (the equivalence harness's tolerance).\n    assert_eq!(s.nodes, {nodes});\n    assert!((s.tf - {tf_lit}).abs() <= 1e-9 * {tf_lit}, \"tf {{}}\", s.tf);\n    let want = [{want}];\n    assert_eq!(s.objective.len(), want.len());\n    for (got, want) in s.objective.iter().zip(want) {{\n        assert!(\n            (got - want).abs() <= 1e-8 * want.abs().max(1.0),\n            \"objective {{got}} vs {{want}}\"\n        );\n    }}\n    // A re-solve refills the same program: the same answer.\n    let again = solver.solve(&Inputs::default()).expect(\"a solution\");\n    assert_eq!(again.tf, s.tf);\n    for (a, b) in again.objective.iter().zip(&s.objective) {{\n        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), \"{{a}} vs {{b}}\");\n    }}\n}}\n",
                 tf_lit = literal(*tf),
                 want = list(objective),
+            );
+            let status_word = format!("{status:?}");
+            let _ = writeln!(
+                s,
+                "\n#[test]\nfn its_status_and_what_is_violated_are_descent_solves() {{\n    let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: status {word}, constraints violated {violated:?} (indices into\n    // `CONSTRAINTS`), relaxation loose at nodes {loose_nodes:?}.\n    let why = s.violations();\n    assert_eq!(s.status, runtime::ReportStatus::{status_word}, \"{{why:#?}}\");\n    let violated: Vec<usize> = s.checks.violated.iter().map(|v| v.constraint).collect();\n    let want: &[usize] = &{violated:?};\n    assert_eq!(violated, want, \"{{why:#?}}\");\n    let want: &[usize] = &{loose_nodes:?};\n    assert_eq!(s.loose_nodes, want, \"{{why:#?}}\");\n    assert_eq!(why.is_empty(), s.status != runtime::ReportStatus::Inaccurate, \"{{why:#?}}\");\n}}",
+                word = status_word.to_lowercase(),
             );
         }
         Recorded::Infeasible => s.push_str(

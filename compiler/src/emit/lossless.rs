@@ -109,7 +109,7 @@ fn window_code(w: Window) -> String {
     )
 }
 
-fn at_code(a: At) -> String {
+pub(super) fn at_code(a: At) -> String {
     match a {
         At::Initial => "At::Initial".into(),
         At::Final => "At::Final".into(),

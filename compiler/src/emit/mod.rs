@@ -14,6 +14,7 @@
 //! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
+mod checks;
 pub mod expr;
 mod krate;
 pub mod lossless;
@@ -173,8 +174,14 @@ fn record(mission: &Mission) -> krate::Recorded {
     let inputs = crate::convexify::lossless::default_inputs(mission);
     match crate::solve_ir(mission, &inputs, &crate::Options::default()) {
         Ok(s) => krate::Recorded::Solved {
+            status: s.status,
             tf: s.tf,
             nodes: s.nodes,
+            violated: s.checks.violated.iter().map(|v| v.constraint).collect(),
+            loose_nodes: match &s.details {
+                crate::solution::Details::Lossless(d) => d.loose_nodes.clone(),
+                crate::solution::Details::Successive(_) => Vec::new(),
+            },
             objective: s.objective,
         },
         Err(crate::SolveError::Infeasible { .. }) => krate::Recorded::Infeasible,
@@ -247,6 +254,18 @@ pub fn emit(
             return Err(Diagnostic::error("E0211", e.to_string(), mission.span));
         }
     }
+    let checks = checks::generate(mission, &|s| span_text(sources, s)).map_err(|u| {
+        e0701(
+            mission,
+            u.span,
+            "not generated",
+            format!(
+                "{}: an emitted crate checks its solution with the mission's expressions as \
+                 straight-line Rust, with no interpreter to fall back on",
+                u.what
+            ),
+        )
+    })?;
     let scheme = crate::discretize::scheme(mission.horizon.method);
     let name = options
         .crate_name
@@ -259,6 +278,7 @@ pub fn emit(
         file_name: &file,
         runtime: &options.runtime,
         generated: &generated,
+        checks: &checks,
         span_text: &|s| span_text(sources, s),
         scheme: scheme_code(scheme),
         settings: &mission.solver.entries,
