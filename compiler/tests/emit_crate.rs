@@ -565,10 +565,9 @@ fn the_fig10_crate_reports_inaccurate_like_descent_solve() {
     let compiler::solution::Details::Lossless(d) = &s.details else {
         panic!("a lossless solve")
     };
-    assert!(
-        !d.loose_nodes.is_empty(),
-        "the relaxation is loose somewhere"
-    );
+    // The file's own account: loose at the one node where the thrust flips from down to up
+    // (t = 13 s at step = 1 s), where the thrust then violates its lower bound.
+    assert_eq!(d.loose_nodes, vec![13]);
     // The driver alone would have said optimal: the checks are what makes it inaccurate.
     assert_eq!(
         runtime::ReportStatus::from(d.solver_status),
@@ -592,7 +591,8 @@ fn the_fig10_crate_reports_inaccurate_like_descent_solve() {
                  assert_eq!(s.status, runtime::ReportStatus::Inaccurate);\n    \
                  assert_eq!(s.loose_nodes, {loose:?});\n    \
                  let why = s.violations();\n    \
-                 assert!(why.iter().any(|w| w.starts_with(\"the relaxation ‖u‖ ≤ σ is loose at node(s) {loose:?}\")), \"{{why:#?}}\");\n\
+                 assert!(why.iter().any(|w| w.starts_with(\"the relaxation ‖u‖ ≤ σ is loose at node(s) {loose:?}\")), \"{{why:#?}}\");\n    \
+                 assert!(why.iter().any(|w| w.starts_with(\"acikmese2007_fig10.descent:38 norm(T) in MSL.thrust_min .. MSL.thrust_max: violated at node(s) [13]\")), \"{{why:#?}}\");\n\
              }}\n",
             loose = d.loose_nodes
         ),
