@@ -10,7 +10,7 @@ mod fig7_lossless;
 use fig7_lossless::*;
 use runtime::lossless::band::Params;
 use runtime::lossless::drive::NodeData;
-use runtime::lossless::linear::{Form, Lin};
+use runtime::lossless::linear::{FormBuf, Lins};
 use runtime::lossless::rows::{
     self, Boundary, LosslessMission, LowerBound, LowerError, Options, Side, Template, PER_NODE,
 };
@@ -114,14 +114,14 @@ fn a_form_the_mission_cannot_give_is_a_constraint_error_not_a_panic() {
         fn params(&self) -> Option<Params> {
             self.0.params()
         }
-        fn initial_value(&self, s: Boundary) -> Option<Vec<f64>> {
+        fn initial_value(&self, s: Boundary) -> Option<[f64; 3]> {
             self.0.initial_value(s)
         }
-        fn lin(&self, _: usize, _: Side, _: f64, _: f64) -> Option<Vec<Lin>> {
+        fn lin(&self, _: usize, _: Side, _: f64, _: f64, _: &mut Lins) -> Option<()> {
             None
         }
-        fn form(&self, i: usize, s: Side, t: f64, tf: f64) -> Option<Form> {
-            self.0.form(i, s, t, tf)
+        fn form(&self, i: usize, s: Side, t: f64, tf: f64, out: &mut FormBuf) -> Option<()> {
+            self.0.form(i, s, t, tf, out)
         }
         fn mass_bound(&self, i: usize) -> Option<f64> {
             self.0.mass_bound(i)
@@ -132,10 +132,10 @@ fn a_form_the_mission_cannot_give_is_a_constraint_error_not_a_panic() {
         fn goal_at_final_mass(&self, g: usize, a: f64, b: f64, tf: f64) -> Option<f64> {
             self.0.goal_at_final_mass(g, a, b, tf)
         }
-        fn goal_form(&self, g: usize, tf: f64) -> Option<Form> {
-            self.0.goal_form(g, tf)
+        fn goal_form(&self, g: usize, tf: f64, out: &mut FormBuf) -> Option<()> {
+            self.0.goal_form(g, tf, out)
         }
-        fn final_value(&self, s: Boundary) -> Option<Vec<f64>> {
+        fn final_value(&self, s: Boundary) -> Option<[f64; 3]> {
             self.0.final_value(s)
         }
         fn final_mass_bounds(&self) -> Vec<f64> {

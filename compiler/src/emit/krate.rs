@@ -60,6 +60,19 @@ pub fn cargo_toml(p: &Parts) -> String {
     )
 }
 
+/// The file's solver settings applied to `settings` (a `DriveSettings`), one line each.
+fn settings_code(p: &Parts) -> String {
+    let mut settings = String::new();
+    for (k, v) in p.settings {
+        let _ = writeln!(
+            settings,
+            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.solver.apply({k:?}, {});",
+            literal(*v)
+        );
+    }
+    settings
+}
+
 /// Rust's type for an input of this shape.
 fn input_type(s: Shape) -> String {
     match s {
@@ -245,7 +258,7 @@ pub fn lib_rs(p: &Parts) -> String {
     s.push_str(
         "use runtime::lossless::band::Params;\n\
          use runtime::lossless::drive::{self, DriveError, DriveSettings, NodeData, Time};\n\
-         use runtime::lossless::linear::{Form, Lin, NodeSel, Slot, VarRef};\n\
+         use runtime::lossless::linear::{FormBuf, LinSink, Lins, NodeSel, Slot, VarRef};\n\
          #[allow(unused_imports)] // which of these a mission's templates name varies\n\
          use runtime::lossless::rows::{\n    At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission, LowerBound,\n    MassNode, Options, PointMassStates, Relation, Sense, Side, Template,\n};\n\
          #[allow(unused_imports)]\n\
@@ -258,14 +271,7 @@ pub fn lib_rs(p: &Parts) -> String {
     s.push_str(&inputs_code(p));
     s.push('\n');
     let (grid, time) = time_code(ms);
-    let mut settings = String::new();
-    for (k, v) in p.settings {
-        let _ = writeln!(
-            settings,
-            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.solver.apply({k:?}, {});",
-            literal(*v)
-        );
-    }
+    let settings = settings_code(p);
     let _ = write!(
         s,
         r#"/// The time grid (`horizon {{ step | nodes }}`), the time of flight (`time = …`) and the
@@ -628,10 +634,10 @@ pub fn solve_lines_rs(p: &Parts) -> String {
     )
 }
 
-/// `tests/alloc.rs`: what a refill allocates, counted.
-pub fn alloc_rs(p: &Parts) -> String {
-    let krate = ident(p.crate_name);
-    let second = match p
+/// `other.… *= 1.01;`: the first entry of the first input moved by 1 %, a nearby set of
+/// inputs (`other` is the file's).
+fn nearby_code(p: &Parts) -> String {
+    match p
         .mission
         .inputs
         .first()
@@ -641,38 +647,46 @@ pub fn alloc_rs(p: &Parts) -> String {
         Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
         Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
         None => String::new(),
-    };
+    }
+}
+
+/// `tests/alloc.rs`: a refill allocates nothing, counted; what a whole solve allocates, shown.
+pub fn alloc_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let second = nearby_code(p);
     format!(
-        r#"//! What a refill allocates, counted by a global allocator: the structure (pattern, cones) is
-//! built once per node count, and a refill at new inputs writes values into the program in
-//! place (`rows::fill_into`, then `Solver::update` in the engine). The refill is not free of
-//! allocations: the seam hands its forms over as owned `Vec<Lin>`/`Form`s and runtime's row
-//! emitter collects each fill's rows before scattering them into the fixed pattern. This test
-//! pins what does hold: the count does not depend on the inputs' values (no growth, no
-//! rebuild), and the program's structure is untouched.
+        r#"//! What a solve allocates, counted by a global allocator on this thread. The structure
+//! (pattern, cones, the emission's storage) is built once per node count; a refill at new
+//! inputs or a new tf writes values into the program and that storage in place
+//! (`rows::fill_into`: the generated seam writes its forms into the engine's buffers), and
+//! allocates nothing. A whole `Solver::solve` does allocate: Clarabel's solve and the solution
+//! it hands back, and the driver's per-solve results (trajectories, the tf search's record).
 
 use std::alloc::{{GlobalAlloc, Layout, System}};
-use std::sync::atomic::{{AtomicUsize, Ordering}};
+use std::cell::Cell;
 
 use runtime::lossless::rows::{{self, LowerBound, Options}};
 use runtime::lossless::step::node_count;
 use runtime::lossless::{{Approximation, Request}};
-use {krate}::{{Inputs, Mission, GRID, SCHEME}};
+use {krate}::{{Inputs, Mission, Solver, GRID, SCHEME}};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {{
+    static ALLOCATIONS: Cell<u64> = const {{ Cell::new(0) }};
+}}
 
+// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
 unsafe impl GlobalAlloc for Counting {{
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe {{ System.alloc(layout) }}
     }}
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
         unsafe {{ System.dealloc(ptr, layout) }}
     }}
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe {{ System.realloc(ptr, layout, new_size) }}
     }}
 }}
@@ -680,14 +694,14 @@ unsafe impl GlobalAlloc for Counting {{
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn counted<T>(f: impl FnOnce() -> T) -> (T, usize) {{
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
+    let before = ALLOCATIONS.with(Cell::get);
     let out = f();
-    (out, ALLOCATIONS.load(Ordering::Relaxed) - before)
+    (out, ALLOCATIONS.with(Cell::get) - before)
 }}
 
 #[test]
-fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_the_values() {{
+fn a_refill_at_new_inputs_or_a_new_tf_allocates_nothing() {{
     let tf = match {krate}::TIME {{
         runtime::lossless::drive::Time::Fixed(tf) => tf,
         runtime::lossless::drive::Time::Search {{ lo, hi }} => 0.5 * (lo + hi),
@@ -698,16 +712,18 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
         scaling: true,
         lower_bound: LowerBound::Taylor,
     }};
-    let request = Request {{
+    let request = |tf: f64, approximation| Request {{
         tf,
         stage: 0,
         bounds: &[],
         relax_final_mass: false,
-        approximation: Approximation::Inner {{ centre: None }},
+        approximation,
     }};
+    let inner = Approximation::Inner {{ centre: None }};
     let first = Mission::new(&Inputs::default()).expect("the file's inputs");
-    let (structure, mut filled) =
-        rows::Structure::build_filled(&first, nodes, options, &request).expect("a program");
+    let ((structure, mut filled), built) =
+        counted(|| rows::Structure::build_filled(&first, nodes, options, &request(tf, inner)).expect("a program"));
+    assert!(built > 0, "the counter counts: a build allocates");
     let pattern = (
         filled.program.a.colptr.clone(),
         filled.program.a.rowval.clone(),
@@ -717,17 +733,16 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
     let mut other = Inputs::default();
     {second}
     let second = Mission::new(&other).expect("inputs");
-    // A first refill warms up what is allocated once (the test harness's own buffers).
-    rows::fill_into(&structure, &first, &request, &mut filled).expect("refills");
-    let (r, at_defaults) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
-    r.expect("refills");
-    let (r, at_other) = counted(|| rows::fill_into(&structure, &second, &request, &mut filled));
-    r.expect("refills");
-    let (r, again) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
-    r.expect("refills");
-    eprintln!("allocations per refill: {{at_defaults}} (the file's inputs), {{at_other}} (others), {{again}}");
-    assert_eq!(at_defaults, at_other, "a refill allocates the same at any values");
-    assert_eq!(at_defaults, again);
+    for (what, mission, r) in [
+        ("the file's inputs", &first, request(tf, inner)),
+        ("other inputs", &second, request(tf, inner)),
+        ("another tf", &first, request(tf * 1.02, inner)),
+        ("the outer approximation", &second, request(tf, Approximation::Outer)),
+    ] {{
+        let (r, allocations) = counted(|| rows::fill_into(&structure, mission, &r, &mut filled));
+        r.expect("refills");
+        assert_eq!(allocations, 0, "a refill at {{what}} allocated");
+    }}
     assert_eq!(
         (
             filled.program.a.colptr.clone(),
@@ -736,6 +751,26 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
         ),
         pattern,
         "values only: the structure is the one built"
+    );
+}}
+
+#[test]
+fn what_a_whole_solve_allocates() {{
+    // The engine keeps the structure and Clarabel's solver of one node count: a tf search on
+    // a `step` grid, where each tf has its own node count, builds them again whenever the node
+    // count changes; what else a solve allocates is Clarabel's and the driver's results.
+    let mut solver = Solver::new();
+    let (first, at_first) = counted(|| solver.solve(&Inputs::default()));
+    let first = first.expect("a solution");
+    let (again, at_again) = counted(|| solver.solve(&Inputs::default()));
+    let again = again.expect("a solution");
+    for (a, b) in again.objective.iter().zip(&first.objective) {{
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{{a}} vs {{b}}");
+    }}
+    eprintln!(
+        "allocations: first solve {{at_first}}, re-solve {{at_again}} ({{}} cone solves, {{:.1}} per cone solve)",
+        again.solves,
+        at_again as f64 / f64::from(again.solves.max(1))
     );
 }}
 "#

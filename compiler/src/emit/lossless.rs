@@ -11,8 +11,10 @@
 //!   enter each entry (the sparsity) is `Env::lin`'s, decided here at emit time, so that the
 //!   pattern is the compiler's;
 //! - a conic side repeats `Env::form`'s recursion, decided here once (which subexpression is
-//!   affine, which is a norm, which factor is constant), as code that calls the same
-//!   `Form::scale`/`plus` in the same order, with the factors from generated functions;
+//!   affine, which is a norm, which factor is constant), as straight-line code that writes the
+//!   form into the engine's [`FormBuf`](runtime::lossless::linear::FormBuf) part by part with
+//!   the arithmetic of `Form::scale`/`plus` in the same order (each part's constant a local, the
+//!   factors from generated functions), so that a fill allocates nothing;
 //! - the parameters (ρ1, ρ2, m_wet, α, g), mass bounds, the final mass floor, the initial `r`,
 //!   `v` and the goals' values are generated functions at the inputs, combined as
 //!   `LosslessProblem::params`, `coefficient` and `final_mass_floor` combine them.
@@ -213,7 +215,8 @@ impl Gen<'_> {
         Ok(name)
     }
 
-    /// `lin(eN, VN, sel, t, tf, p)`: the entries of `e` as `Lin`s.
+    /// `eN, VN, sel, t, tf, p`: what probing the entries of `e` at `sel` takes
+    /// (`probe_lin`, `form_affine`, `form_norm`).
     fn lin_code(
         &mut self,
         e: ExprId,
@@ -222,7 +225,7 @@ impl Gen<'_> {
     ) -> Result<String, Unsupported> {
         let f = self.leaf(e, thrust_as_u)?;
         let v = self.var_list(e, sel, thrust_as_u)?;
-        Ok(format!("probe_lin({f}, {v}, {}, t, tf, p)", sel_code(sel)))
+        Ok(format!("{f}, {v}, {}, t, tf, p", sel_code(sel)))
     }
 
     fn is_const_lin(&self, e: ExprId, sel: NodeSel) -> bool {
@@ -235,13 +238,24 @@ impl Gen<'_> {
         self.is_const_lin(e, sel) && self.lp.mission.exprs.shape(e).len() == 1
     }
 
-    /// Code for `Env::form(e, sel)` (an `Option<Form>` expression, `?` inside a closure), the
-    /// same recursion with its branches decided here.
-    fn form_code(&mut self, e: ExprId, sel: NodeSel) -> Result<String, Unsupported> {
+    /// Statements for `Env::form(e, sel)` written into `out` (`?` inside a function returning
+    /// `Option`), the same recursion with its branches decided here: appended to `code`; returns
+    /// the local that holds the form's constant. `n` numbers the locals.
+    fn form_code(
+        &mut self,
+        e: ExprId,
+        sel: NodeSel,
+        code: &mut String,
+        n: &mut usize,
+    ) -> Result<String, Unsupported> {
+        let i = *n;
+        *n += 1;
+        let c = format!("c{i}");
         if let Ok(l) = self.env(false).lin(e, sel) {
             if l.len() == 1 {
                 let lin = self.lin_code(e, sel, false)?;
-                return Ok(format!("form_affine({lin}?)"));
+                let _ = writeln!(code, "    let {c} = form_affine(out, {lin})?;");
+                return Ok(c);
             }
             return Err(Unsupported {
                 what: "a vector where a scalar cone form is needed".into(),
@@ -252,41 +266,79 @@ impl Gen<'_> {
             what: "an expression that is not an affine function plus weighted norms".into(),
             span: g.span(e),
         };
-        Ok(match self.lp.mission.exprs.node(e).clone() {
-            Node::Unary(UnaryOp::Neg, a) => format!("{}.scale(-1.0)", self.form_code(a, sel)?),
+        match self.lp.mission.exprs.node(e).clone() {
+            Node::Unary(UnaryOp::Neg, a) => self.scaled_code(a, sel, None, i, code, n),
             Node::Unary(UnaryOp::Norm | UnaryOp::Abs, a) => {
                 let lin = self.lin_code(a, sel, false)?;
-                format!("form_norm({lin}?)")
+                let _ = writeln!(code, "    let {c} = form_norm(out, {lin})?;");
+                Ok(c)
             }
-            Node::Binary(BinaryOp::Add, a, b) => format!(
-                "{}.plus({}, 1.0)",
-                self.form_code(a, sel)?,
-                self.form_code(b, sel)?
-            ),
-            Node::Binary(BinaryOp::Sub, a, b) => format!(
-                "{}.plus({}, -1.0)",
-                self.form_code(a, sel)?,
-                self.form_code(b, sel)?
-            ),
+            // `Form::plus(b, ±1)`: `b`'s terms and weights times ±1 after `a`'s, the constants
+            // added (`a + (−b)` is `a − b` exactly).
+            Node::Binary(op @ (BinaryOp::Add | BinaryOp::Sub), a, b) => {
+                let ca = self.form_code(a, sel, code, n)?;
+                if op == BinaryOp::Add {
+                    let cb = self.form_code(b, sel, code, n)?;
+                    let _ = writeln!(code, "    let {c} = {ca} + {cb};");
+                } else {
+                    let _ = writeln!(code, "    let m{i} = out.mark();");
+                    let cb = self.form_code(b, sel, code, n)?;
+                    let _ = writeln!(
+                        code,
+                        "    out.scale_since(m{i}, -1.0);\n    let {c} = {ca} - {cb};"
+                    );
+                }
+                Ok(c)
+            }
             Node::Binary(BinaryOp::Mul, a, b) => {
                 if self.scalar_const(a, sel) {
                     let k = self.constant_code(a, sel)?;
-                    format!("{}.scale({k})", self.form_code(b, sel)?)
+                    self.scaled_code(b, sel, Some(k), i, code, n)
                 } else if self.scalar_const(b, sel) {
                     let k = self.constant_code(b, sel)?;
-                    format!("{}.scale({k})", self.form_code(a, sel)?)
+                    self.scaled_code(a, sel, Some(k), i, code, n)
                 } else {
-                    return Err(not(self));
+                    Err(not(self))
                 }
             }
             Node::Binary(BinaryOp::Div, a, b) if self.scalar_const(b, sel) => {
                 let k = self.constant_code(b, sel)?;
-                format!("{}.scale(1.0 / nonzero({k})?)", self.form_code(a, sel)?)
+                self.scaled_code(a, sel, Some(format!("1.0 / nonzero({k})?")), i, code, n)
             }
-            Node::Initial(a) => self.form_code(a, NodeSel::First)?,
-            Node::Final(a) => self.form_code(a, NodeSel::Last)?,
-            _ => return Err(not(self)),
-        })
+            Node::Initial(a) => self.form_code(a, NodeSel::First, code, n),
+            Node::Final(a) => self.form_code(a, NodeSel::Last, code, n),
+            _ => Err(not(self)),
+        }
+    }
+
+    /// `Form::scale(k)` of what `a` writes (`k` code, `None` for −1): its terms and norm
+    /// weights times k, its constant too (`x · (−1)` is `−x` exactly); local number `i`.
+    fn scaled_code(
+        &mut self,
+        a: ExprId,
+        sel: NodeSel,
+        k: Option<String>,
+        i: usize,
+        code: &mut String,
+        n: &mut usize,
+    ) -> Result<String, Unsupported> {
+        let _ = writeln!(code, "    let m{i} = out.mark();");
+        let ca = self.form_code(a, sel, code, n)?;
+        match k {
+            Some(k) => {
+                let _ = writeln!(
+                    code,
+                    "    let k{i} = {k};\n    out.scale_since(m{i}, k{i});\n    let c{i} = {ca} * k{i};"
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    code,
+                    "    out.scale_since(m{i}, -1.0);\n    let c{i} = -{ca};"
+                );
+            }
+        }
+        Ok(format!("c{i}"))
     }
 
     /// A constant scalar of the form (its value at the node, no variable in it).
@@ -506,8 +558,13 @@ pub fn generate(
             let value = match found {
                 Some(it) => {
                     let f = g.leaf(it.rhs, false)?;
-                    let n = entries(ms, &[it.rhs]);
-                    format!("at_inputs::<{n}>({f}, p).map(|x| x.to_vec())")
+                    // `r` and `v` are 3-vectors; the compiler's `fixed_state` reads any other
+                    // length as no value.
+                    if entries(ms, &[it.rhs]) == 3 {
+                        format!("at_inputs::<3>({f}, p)")
+                    } else {
+                        "None".into()
+                    }
                 }
                 None => "None".into(),
             };
@@ -531,7 +588,7 @@ pub fn generate(
                 let rhs = g.lin_code(it.rhs, NodeSel::Current, u)?;
                 let _ = writeln!(
                     lin_arms,
-                    "            ({index}, Side::Lhs) => {lhs},\n            ({index}, Side::Rhs) => {rhs},"
+                    "            ({index}, Side::Lhs) => probe_lin({lhs}, out),\n            ({index}, Side::Rhs) => probe_lin({rhs}, out),"
                 );
             }
             ItemKind::Conic => {
@@ -541,15 +598,16 @@ pub fn generate(
                         .map_or(ms.span, |c| c.span),
                 );
                 for (side, e) in [("lhs", it.lhs), ("rhs", it.rhs)] {
-                    let form = g.form_code(e, NodeSel::Current)?;
+                    let mut body = String::new();
+                    let c = g.form_code(e, NodeSel::Current, &mut body, &mut 0)?;
                     let _ = writeln!(
                         helpers,
-                        "/// Item {index}'s {side} as a cone form: {span}\nfn item{index}_{side}(p: &[f64], t: f64, tf: f64) -> Option<Form> {{\n    Some({form})\n}}\n"
+                        "/// Item {index}'s {side} as a cone form, written into `out`: {span}\nfn item{index}_{side}(p: &[f64], t: f64, tf: f64, out: &mut FormBuf) -> Option<()> {{\n{body}    out.constant = {c};\n    Some(())\n}}\n"
                     );
                 }
                 let _ = writeln!(
                     form_arms,
-                    "            ({index}, Side::Lhs) => item{index}_lhs(p, t, tf),\n            ({index}, Side::Rhs) => item{index}_rhs(p, t, tf),"
+                    "            ({index}, Side::Lhs) => item{index}_lhs(p, t, tf, out),\n            ({index}, Side::Rhs) => item{index}_rhs(p, t, tf, out),"
                 );
             }
             ItemKind::MassBound => {
@@ -598,13 +656,14 @@ pub fn generate(
                 );
             }
             Goal::Conic { value, .. } => {
-                let form = g.form_code(value, NodeSel::Last)?;
+                let mut body = String::new();
+                let c = g.form_code(value, NodeSel::Last, &mut body, &mut 0)?;
                 let _ = writeln!(
                     helpers,
-                    "/// Stage {}'s objective as a cone form (at the last node).\nfn goal{j}(p: &[f64], t: f64, tf: f64) -> Option<Form> {{\n    Some({form})\n}}\n",
+                    "/// Stage {}'s objective as a cone form (at the last node), written into `out`.\nfn goal{j}(p: &[f64], t: f64, tf: f64, out: &mut FormBuf) -> Option<()> {{\n{body}    out.constant = {c};\n    Some(())\n}}\n",
                     j + 1
                 );
-                let _ = writeln!(goal_forms, "            {j} => goal{j}(p, tf, tf),");
+                let _ = writeln!(goal_forms, "            {j} => goal{j}(p, tf, tf, out),");
             }
         }
     }
@@ -644,8 +703,11 @@ pub fn generate(
             format!("match (item, side) {{\n{arms}            _ => None,\n        }}")
         }
     };
-    let lin_body = wrap(&lin_arms, "let _ = (item, side, t, tf);\n        None");
-    let form_body = wrap(&form_arms, "let _ = (item, side, t, tf);\n        None");
+    let lin_body = wrap(&lin_arms, "let _ = (item, side, t, tf, out);\n        None");
+    let form_body = wrap(
+        &form_arms,
+        "let _ = (item, side, t, tf, out);\n        None",
+    );
     let lin_p = if lin_arms.is_empty() {
         ""
     } else {
@@ -667,7 +729,7 @@ pub fn generate(
         format!("let p = &self.p[..];\n        match goal {{\n{goal_mass}            _ => None,\n        }}")
     };
     let goal_form_body = if goal_forms.is_empty() {
-        "let _ = (goal, tf);\n        None".to_string()
+        "let _ = (goal, tf, out);\n        None".to_string()
     } else {
         format!("let p = &self.p[..];\n        match goal {{\n{goal_forms}            _ => None,\n        }}")
     };
@@ -681,17 +743,24 @@ pub fn generate(
     fn params(&self) -> Option<Params> {{
 {params}    }}
 
-    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {{
+    fn initial_value(&self, state: Boundary) -> Option<[f64; 3]> {{
         let p = &self.p[..];
         match state {{
 {initial}        }}
     }}
 
-    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {{
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut Lins) -> Option<()> {{
         {lin_p}{lin_body}
     }}
 
-    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {{
+    fn form(
+        &self,
+        item: usize,
+        side: Side,
+        t: f64,
+        tf: f64,
+        out: &mut FormBuf,
+    ) -> Option<()> {{
         {form_p}{form_body}
     }}
 
@@ -702,7 +771,7 @@ pub fn generate(
     fn final_mass_floor(&self) -> Option<f64> {{
 {floor}    }}
 
-    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {{
+    fn final_value(&self, state: Boundary) -> Option<[f64; 3]> {{
         let p = &self.p[..];
         match state {{
 {final_values}        }}
@@ -720,7 +789,7 @@ pub fn generate(
         {goal_mass_body}
     }}
 
-    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {{
+    fn goal_form(&self, goal: usize, tf: f64, out: &mut FormBuf) -> Option<()> {{
         {goal_form_body}
     }}
 }}

@@ -69,10 +69,11 @@ impl Nodes {
 }
 
 #[allow(dead_code)] // not every mission's seam calls it
-/// The entries of an affine function as `Lin`s over the variables `vars[i]` of each entry:
-/// the value at zero is the constant, the change at each variable's unit vector its
-/// coefficient (the function is affine in them: exact up to rounding). `None` when a value is
-/// not finite (a division by zero, say): the engine reports the constraint.
+/// The entries of an affine function written into `out` (one function per entry) over the
+/// variables `vars[i]` of each entry: the value at zero is the constant, the change at each
+/// variable's unit vector its coefficient (the function is affine in them: exact up to
+/// rounding). On the stack: nothing is allocated. `None` when a value is not finite (a
+/// division by zero, say): the engine reports the constraint.
 fn probe_lin(
     f: Leaf,
     vars: &[&[VarRef]],
@@ -80,19 +81,18 @@ fn probe_lin(
     t: f64,
     tf: f64,
     p: &[f64],
-) -> Option<Vec<Lin>> {
+    out: &mut impl LinSink,
+) -> Option<()> {
     let n = vars.len();
     let mut nodes = Nodes::ZERO;
     let mut base = [0.0; MAX_ENTRIES];
     let mut probe = [0.0; MAX_ENTRIES];
     nodes.eval(f, sel, t, tf, p, &mut base[..n]);
-    let mut out = Vec::with_capacity(n);
     for (i, vs) in vars.iter().enumerate() {
         let constant = base[i];
         if !constant.is_finite() {
             return None;
         }
-        let mut terms = Vec::with_capacity(vs.len());
         for &v in vs.iter() {
             *nodes.entry(v) = 1.0;
             nodes.eval(f, sel, t, tf, p, &mut probe[..n]);
@@ -101,11 +101,11 @@ fn probe_lin(
             if !c.is_finite() {
                 return None;
             }
-            terms.push((v, c));
+            out.term(v, c);
         }
-        out.push(Lin { terms, constant });
+        out.end(constant);
     }
-    Some(out)
+    Some(())
 }
 
 #[allow(dead_code)] // not every mission's seam calls it
@@ -122,16 +122,35 @@ fn nonzero(k: f64) -> Option<f64> {
 }
 
 #[allow(dead_code)] // not every mission's seam calls it
-fn form_affine(l: Vec<Lin>) -> Form {
-    Form::affine(l.into_iter().next().unwrap_or_default())
+/// A scalar affine function as a cone form's affine part (`Form::affine`): its terms appended
+/// to `out`'s, its constant returned (the caller combines constants as `Form`'s algebra does).
+fn form_affine(
+    out: &mut FormBuf,
+    f: Leaf,
+    vars: &[&[VarRef]],
+    sel: NodeSel,
+    t: f64,
+    tf: f64,
+    p: &[f64],
+) -> Option<f64> {
+    let mut part = out.affine_part();
+    probe_lin(f, vars, sel, t, tf, p, &mut part)?;
+    Some(part.constant)
 }
 
 #[allow(dead_code)] // not every mission's seam calls it
-fn form_norm(l: Vec<Lin>) -> Form {
-    Form {
-        affine: Lin::default(),
-        norms: vec![(1.0, l)],
-    }
+/// The norm of an affine function's entries, weight 1, appended to `out` (its constant is 0).
+fn form_norm(
+    out: &mut FormBuf,
+    f: Leaf,
+    vars: &[&[VarRef]],
+    sel: NodeSel,
+    t: f64,
+    tf: f64,
+    p: &[f64],
+) -> Option<f64> {
+    out.norm(|args| probe_lin(f, vars, sel, t, tf, p, args))?;
+    Some(0.0)
 }
 
 /// A parameter's entries at the inputs (no state, control or time in it).

@@ -17,9 +17,10 @@ use runtime::lossless::rows::{
 use runtime::lossless::Request;
 
 use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::convexify::linear::{Form, Lin, NodeSel};
+use crate::convexify::linear::NodeSel;
 use crate::convexify::lossless::{Goal, ItemKind, LosslessProblem, Params};
 use crate::ir::{At, Node, Relation, Tensor};
+use runtime::lossless::linear::{FormBuf, LinSink, Lins};
 
 pub use runtime::lossless::rows::{
     slot_offset, Filled, LowerBound, LowerError, Options, TagKind, PER_NODE,
@@ -153,7 +154,7 @@ impl IrMission<'_> {
 
     /// The value of a point-mass state fixed by an `initial`/`final` condition
     /// `state = constant`.
-    fn fixed_state(&self, state: Boundary, at: At) -> Option<Vec<f64>> {
+    fn fixed_state(&self, state: Boundary, at: At) -> Option<[f64; 3]> {
         let lp = self.lp;
         let state = match state {
             Boundary::Position => lp.pm.r,
@@ -174,7 +175,7 @@ impl IrMission<'_> {
                 )
                 .ok()
             })
-            .map(|t| t.data)
+            .and_then(|t| t.data.try_into().ok())
     }
 
     fn side(
@@ -202,11 +203,11 @@ impl LosslessMission for IrMission<'_> {
         self.lp.params(self.inputs)
     }
 
-    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+    fn initial_value(&self, state: Boundary) -> Option<[f64; 3]> {
         self.fixed_state(state, At::Initial)
     }
 
-    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {
+    fn final_value(&self, state: Boundary) -> Option<[f64; 3]> {
         self.fixed_state(state, At::Final)
     }
 
@@ -240,20 +241,24 @@ impl LosslessMission for IrMission<'_> {
         .copied()
     }
 
-    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut Lins) -> Option<()> {
         let (it, e) = self.side(item, side)?;
         let env = self
             .lp
             .env(self.inputs, t, tf, it.kind == ItemKind::ThrustHomogeneous);
-        env.lin(e, NodeSel::Current).ok()
+        for l in &env.lin(e, NodeSel::Current).ok()? {
+            out.lin(l);
+        }
+        Some(())
     }
 
-    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut FormBuf) -> Option<()> {
         let (it, e) = self.side(item, side)?;
         let env = self
             .lp
             .env(self.inputs, t, tf, it.kind == ItemKind::ThrustHomogeneous);
-        env.form(e, NodeSel::Current).ok()
+        out.set(&env.form(e, NodeSel::Current).ok()?);
+        Some(())
     }
 
     fn mass_bound(&self, item: usize) -> Option<f64> {
@@ -293,15 +298,18 @@ impl LosslessMission for IrMission<'_> {
             .and_then(|t| t.data.first().copied())
     }
 
-    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
+    fn goal_form(&self, goal: usize, tf: f64, out: &mut FormBuf) -> Option<()> {
         let value = match self.lp.goals.get(goal)? {
             Goal::Conic { value, .. } => *value,
             Goal::FinalMass { .. } => return None,
         };
-        self.lp
+        let form = self
+            .lp
             .env(self.inputs, tf, tf, false)
             .form(value, NodeSel::Last)
-            .ok()
+            .ok()?;
+        out.set(&form);
+        Some(())
     }
 }
 

@@ -25,7 +25,7 @@ pub struct Params {
 /// breaks down (φ not increasing, or no finite solution: the mass could be used up) the lower
 /// bound is unknown (`None`) from that node on; where the one for ξ does, the upper bound falls
 /// back to `ln m_wet` (`z` never increases: `σ ≥ 0`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct MassBand {
     /// `ζ_k`, a lower bound on `z_k` (`None`: unknown).
     pub lo: Vec<Option<f64>>,
@@ -55,13 +55,19 @@ fn implicit_step(a1: f64, c: f64, guess: f64) -> Option<f64> {
         .then_some(y)
 }
 
-/// One recursion of [`MassBand`] at thrust `rho` over `nodes` nodes.
-fn band_sequence(p: &Params, rho: f64, w: f64, w1: f64, nodes: usize) -> Vec<Option<f64>> {
+/// One recursion of [`MassBand`] at thrust `rho` over `nodes` nodes: `each(k, z_k)` in order.
+fn band_sequence(
+    p: &Params,
+    rho: f64,
+    w: f64,
+    w1: f64,
+    nodes: usize,
+    mut each: impl FnMut(Option<f64>),
+) {
     let (a0, a1) = (p.alpha * w * rho, p.alpha * w1 * rho);
-    let mut out = Vec::with_capacity(nodes);
     let mut z = Some(p.m_wet.ln());
     for _ in 0..nodes {
-        out.push(z);
+        each(z);
         z = z.and_then(|zk| {
             let c = zk - a0 * (-zk).exp();
             let guess = zk - (a0 + a1) * (-zk).exp();
@@ -72,18 +78,27 @@ fn band_sequence(p: &Params, rho: f64, w: f64, w1: f64, nodes: usize) -> Vec<Opt
             }
         });
     }
-    out
 }
 
 /// The [`MassBand`] for the mass-row weights `w`, `w1` of one interval (uniform grid).
 pub fn mass_band(p: &Params, w: f64, w1: f64, nodes: usize) -> MassBand {
-    let lo = band_sequence(p, p.rho2, w, w1, nodes);
-    let top = p.m_wet.ln();
-    let hi = band_sequence(p, p.rho1, w, w1, nodes)
-        .into_iter()
-        .map(|z| z.map_or(top, |z| z.min(top)))
-        .collect();
-    MassBand { lo, hi }
+    let mut band = MassBand::default();
+    band.fill(p, w, w1, nodes);
+    band
+}
+
+impl MassBand {
+    /// Rewrites the band in place for new parameters (no allocation at a node count it has
+    /// held).
+    pub fn fill(&mut self, p: &Params, w: f64, w1: f64, nodes: usize) {
+        self.lo.clear();
+        self.hi.clear();
+        band_sequence(p, p.rho2, w, w1, nodes, |z| self.lo.push(z));
+        let top = p.m_wet.ln();
+        band_sequence(p, p.rho1, w, w1, nodes, |z| {
+            self.hi.push(z.map_or(top, |z| z.min(top)))
+        });
+    }
 }
 
 /// Largest relative excess of the second-order Taylor lower bound `1 − δ + δ²/2` over `e^{−δ}`

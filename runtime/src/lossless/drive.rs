@@ -288,11 +288,8 @@ pub fn physical_bounds<M: LosslessMission + ?Sized>(mission: &M) -> Option<(f64,
     } else {
         f64::INFINITY
     };
-    if let (Some(vf), true) = (
-        mission.final_value(super::rows::Boundary::Velocity),
-        v0.len() == 3,
-    ) {
-        if vf.len() == 3 && t_max.is_finite() {
+    if let Some(vf) = mission.final_value(super::rows::Boundary::Velocity) {
+        if t_max.is_finite() {
             let dv = |tf: f64| {
                 (0..3)
                     .map(|i| (vf[i] - v0[i] - p.g[i] * tf).powi(2))

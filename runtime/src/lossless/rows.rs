@@ -23,9 +23,9 @@
 //! velocities by ‖v0‖, `u` and `σ` by ρ2/m_wet, `z` shifted by ln m_wet; each cone block is
 //! then divided by its largest coefficient.
 
-use super::band::{mass_band, outer_quadratic_weight, MassBand, Params};
+use super::band::{outer_quadratic_weight, MassBand, Params};
 use super::drive::NodeData;
-use super::linear::{Form, Lin, NodeSel, Slot, VarRef};
+use super::linear::{FormBuf, LinRef, Lins, NodeSel, Slot, VarRef};
 use super::step::{in_window, node_time, Scheme, Step, Window};
 use super::{Approximation, Request};
 use crate::{Cone, ConeProgram, CscMatrix, Pattern, RowOrigin, TripletBuilder};
@@ -217,11 +217,13 @@ pub trait LosslessMission {
     /// ρ1, ρ2, m_wet, α and g at these inputs.
     fn params(&self) -> Option<Params>;
     /// The fixed initial value of `r` or `v` (`initial { r = … }`), if there is one.
-    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>>;
-    /// One side of an affine (or thrust-homogeneous) item at node time `t`, element-wise.
-    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>>;
-    /// One side of a conic item at node time `t`.
-    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form>;
+    fn initial_value(&self, state: Boundary) -> Option<[f64; 3]>;
+    /// One side of an affine (or thrust-homogeneous) item at node time `t`, element-wise: one
+    /// function per element, written into `out` (empty on entry; the engine's storage, reused
+    /// from fill to fill).
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut Lins) -> Option<()>;
+    /// One side of a conic item at node time `t`, written into `out` (empty on entry).
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut FormBuf) -> Option<()>;
     /// The constant bound of a mass item (kg).
     fn mass_bound(&self, item: usize) -> Option<f64>;
     /// `ln` of the largest positive lower bound on the final mass.
@@ -229,11 +231,12 @@ pub trait LosslessMission {
     /// A [`GoalKind::FinalMass`] goal's value with `initial(m) = m_wet`, `final(m) = m_final`
     /// and every other state and control zero.
     fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64>;
-    /// A [`GoalKind::Conic`] goal's form (at the last node, `t = tf`).
-    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form>;
+    /// A [`GoalKind::Conic`] goal's form (at the last node, `t = tf`), written into `out`
+    /// (empty on entry).
+    fn goal_form(&self, goal: usize, tf: f64, out: &mut FormBuf) -> Option<()>;
     /// The fixed final value of `r` or `v` (`final { v = … }`), if there is one (the tf
     /// bracket's necessary conditions, [`super::drive::physical_bounds`]).
-    fn final_value(&self, state: Boundary) -> Option<Vec<f64>>;
+    fn final_value(&self, state: Boundary) -> Option<[f64; 3]>;
     /// The constant lower bounds on the final mass (`final { m >= m_dry }`), kg.
     fn final_mass_bounds(&self) -> Vec<f64>;
     /// The physical value of goal `goal` (a lexicographic stage's objective, in the user's
@@ -249,14 +252,14 @@ impl<M: LosslessMission + ?Sized> LosslessMission for &M {
     fn params(&self) -> Option<Params> {
         (**self).params()
     }
-    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+    fn initial_value(&self, state: Boundary) -> Option<[f64; 3]> {
         (**self).initial_value(state)
     }
-    fn lin(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Vec<Lin>> {
-        (**self).lin(item, side, t, tf)
+    fn lin(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut Lins) -> Option<()> {
+        (**self).lin(item, side, t, tf, out)
     }
-    fn form(&self, item: usize, side: Side, t: f64, tf: f64) -> Option<Form> {
-        (**self).form(item, side, t, tf)
+    fn form(&self, item: usize, side: Side, t: f64, tf: f64, out: &mut FormBuf) -> Option<()> {
+        (**self).form(item, side, t, tf, out)
     }
     fn mass_bound(&self, item: usize) -> Option<f64> {
         (**self).mass_bound(item)
@@ -267,10 +270,10 @@ impl<M: LosslessMission + ?Sized> LosslessMission for &M {
     fn goal_at_final_mass(&self, goal: usize, m_wet: f64, m_final: f64, tf: f64) -> Option<f64> {
         (**self).goal_at_final_mass(goal, m_wet, m_final, tf)
     }
-    fn goal_form(&self, goal: usize, tf: f64) -> Option<Form> {
-        (**self).goal_form(goal, tf)
+    fn goal_form(&self, goal: usize, tf: f64, out: &mut FormBuf) -> Option<()> {
+        (**self).goal_form(goal, tf, out)
     }
-    fn final_value(&self, state: Boundary) -> Option<Vec<f64>> {
+    fn final_value(&self, state: Boundary) -> Option<[f64; 3]> {
         (**self).final_value(state)
     }
     fn final_mass_bounds(&self) -> Vec<f64> {
@@ -349,6 +352,9 @@ pub struct Filled {
     pub scale: Vec<f64>,
     pub offset: Vec<f64>,
     pub params: Params,
+    /// The emission's working storage, kept from fill to fill: a refill of the structure it
+    /// was built for writes into it and allocates nothing.
+    scratch: Scratch,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -360,15 +366,88 @@ enum Kind {
     Exp,
 }
 
-/// A row `Σ coef · x_phys + constant` that must lie in the block's cone.
-struct Row {
+/// Rows `Σ coef · x_phys + constant` of one block, one after another.
+#[derive(Debug, Clone, Default)]
+struct Rows {
     terms: Vec<(usize, f64)>,
-    constant: f64,
+    /// Per row: the end of its terms and its constant.
+    ends: Vec<(usize, f64)>,
+}
+
+impl Rows {
+    fn clear(&mut self) {
+        self.terms.clear();
+        self.ends.clear();
+    }
+
+    fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+
+    fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// Appends a row with these terms, as given.
+    fn push(&mut self, terms: &[(usize, f64)], constant: f64) {
+        self.push_iter(terms.iter().copied(), constant);
+    }
+
+    fn push_iter(&mut self, terms: impl Iterator<Item = (usize, f64)>, constant: f64) {
+        self.terms.extend(terms);
+        self.ends.push((self.terms.len(), constant));
+    }
+
+    /// Appends a row with these terms sorted by column (stably: repeated columns keep their
+    /// order) and repeated columns summed in that order.
+    fn push_merged(&mut self, terms: impl Iterator<Item = (usize, f64)>, constant: f64) {
+        let start = self.terms.len();
+        self.terms.extend(terms);
+        // Insertion sort: stable, in place (no allocation), and rows are short.
+        let t = &mut self.terms[start..];
+        for i in 1..t.len() {
+            let mut j = i;
+            while j > 0 && t[j - 1].0 > t[j].0 {
+                t.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        let mut end = start;
+        for i in start..self.terms.len() {
+            let (c, v) = self.terms[i];
+            if end > start && self.terms[end - 1].0 == c {
+                self.terms[end - 1].1 += v;
+            } else {
+                self.terms[end] = (c, v);
+                end += 1;
+            }
+        }
+        self.terms.truncate(end);
+        self.ends.push((end, constant));
+    }
+
+    /// Appends a term to the last row.
+    fn push_term(&mut self, col: usize, c: f64) {
+        if let Some(last) = self.ends.last_mut() {
+            self.terms.push((col, c));
+            last.0 = self.terms.len();
+        }
+    }
+
+    fn row(&self, i: usize) -> (&[(usize, f64)], f64) {
+        let (end, constant) = self.ends[i];
+        let start = i.checked_sub(1).map_or(0, |j| self.ends[j].0);
+        (&self.terms[start..end], constant)
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (&[(usize, f64)], f64)> {
+        (0..self.len()).map(|i| self.row(i))
+    }
 }
 
 /// Rows of one cone class (zero, nonnegative, second-order, exponential), numbered within the
 /// class.
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
 struct Class {
     rows: usize,
     trip: Vec<(usize, usize, f64)>,
@@ -377,23 +456,105 @@ struct Class {
     socs: Vec<usize>,
 }
 
+impl Class {
+    fn clear(&mut self) {
+        self.rows = 0;
+        self.trip.clear();
+        self.b.clear();
+        self.origin.clear();
+        self.socs.clear();
+    }
+}
+
+/// What one emission writes: blocks are collected per cone class and laid out as one zero
+/// cone, one nonnegative cone, then the second-order cones, then the exponential cones
+/// (Clarabel's per-iteration work grows with the number of cones, and hundreds of 1–3-row cones
+/// cost more than the rows themselves); the objective and the variables' scaling.
+#[derive(Debug, Clone, Default)]
+struct Emission {
+    classes: [Class; 4],
+    q: Vec<f64>,
+    scale: Vec<f64>,
+    offset: Vec<f64>,
+}
+
+impl Emission {
+    fn rows(&self) -> usize {
+        self.classes.iter().map(|c| c.rows).sum()
+    }
+
+    fn nnz(&self) -> usize {
+        self.classes.iter().map(|c| c.trip.len()).sum()
+    }
+
+    /// The triplets of A in the layout's order, rows numbered across the classes.
+    fn triplets(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        let mut offset = 0;
+        self.classes.iter().flat_map(move |class| {
+            let o = offset;
+            offset += class.rows;
+            class.trip.iter().map(move |&(r, c, v)| (o + r, c, v))
+        })
+    }
+
+    fn b(&self) -> impl Iterator<Item = f64> + '_ {
+        self.classes.iter().flat_map(|c| c.b.iter().copied())
+    }
+
+    fn origins(&self) -> impl Iterator<Item = RowOrigin> + '_ {
+        self.classes.iter().flat_map(|c| c.origin.iter().copied())
+    }
+
+    /// The cones of the layout, in order.
+    fn cones(&self) -> impl Iterator<Item = Cone> + '_ {
+        let [zero, nonneg, soc, exp] = &self.classes;
+        (zero.rows > 0)
+            .then_some(Cone::Zero(zero.rows))
+            .into_iter()
+            .chain((nonneg.rows > 0).then_some(Cone::Nonnegative(nonneg.rows)))
+            .chain(soc.socs.iter().map(|&d| Cone::SecondOrder(d)))
+            .chain(std::iter::repeat_n(Cone::Exponential, exp.rows / 3))
+    }
+}
+
+/// The storage an emission works in besides what it writes: one block's rows, an epigraph's,
+/// an item's sides and their difference, the mass band.
+#[derive(Debug, Clone, Default)]
+struct Work {
+    rows: Rows,
+    epigraph: Rows,
+    lhs: Lins,
+    rhs: Lins,
+    difference: Lins,
+    form_lhs: FormBuf,
+    form_rhs: FormBuf,
+    form: FormBuf,
+    band: MassBand,
+}
+
+/// Everything an emission allocates, kept by [`Filled`] so that a refill reuses it.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    emission: Emission,
+    work: Work,
+    /// A's values in the triplets' order.
+    values: Vec<f64>,
+}
+
 struct Emitter<'a, M: LosslessMission + ?Sized> {
     mission: &'a M,
     template: &'a Template,
     nodes: usize,
-    /// Blocks are collected per cone class and laid out as one zero cone, one nonnegative
-    /// cone, then the second-order cones, then the exponential cones: Clarabel's per-iteration
-    /// work grows with the number of cones, and hundreds of 1–3-row cones cost more than the
-    /// rows themselves.
-    classes: [Class; 4],
-    trip: TripletBuilder,
-    b: Vec<f64>,
-    cones: Vec<Cone>,
-    origin: Vec<RowOrigin>,
-    q: Vec<f64>,
-    scale: Vec<f64>,
-    offset: Vec<f64>,
-    rows: usize,
+    e: &'a mut Emission,
+}
+
+/// Element `i` of a side, a scalar side broadcast over the other's elements (zero past its
+/// end).
+fn broadcast(x: &Lins, i: usize) -> LinRef<'_> {
+    x.get(if x.len() == 1 { 0 } else { i }).unwrap_or(LinRef {
+        terms: &[],
+        constant: 0.0,
+    })
 }
 
 impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
@@ -406,52 +567,56 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         node * PER_NODE + slot_offset(v.slot)
     }
 
-    fn row(&self, l: &Lin, k: usize) -> Row {
-        let mut terms: Vec<(usize, f64)> =
-            l.terms.iter().map(|(v, c)| (self.col(*v, k), *c)).collect();
-        terms.sort_by_key(|t| t.0);
-        let mut merged: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
-        for (c, v) in terms {
-            match merged.last_mut() {
-                Some(last) if last.0 == c => last.1 += v,
-                _ => merged.push((c, v)),
-            }
-        }
-        Row {
-            terms: merged,
-            constant: l.constant,
-        }
+    /// Appends the row of `factor · (Σ cᵢ xᵢ + constant)` at node `k` (`Lin::scale`, then
+    /// repeated columns merged).
+    fn lin_row(
+        &self,
+        rows: &mut Rows,
+        terms: &[(VarRef, f64)],
+        constant: f64,
+        factor: f64,
+        k: usize,
+    ) {
+        // `x · 1` is `x` exactly: an unscaled row is the same to the bit.
+        rows.push_merged(
+            terms.iter().map(|&(v, c)| (self.col(v, k), c * factor)),
+            constant * factor,
+        );
     }
 
     fn aux(&mut self, scale: f64) -> usize {
-        self.scale.push(scale);
-        self.offset.push(0.0);
-        self.q.push(0.0);
-        self.scale.len() - 1
+        self.e.scale.push(scale);
+        self.e.offset.push(0.0);
+        self.e.q.push(0.0);
+        self.e.scale.len() - 1
     }
 
     /// Appends one cone block. `active = false` (or an identically zero block) writes a
     /// trivially satisfied block with the same pattern: zero coefficients, `s` strictly inside.
-    fn block(&mut self, kind: Kind, rows: &[Row], origin: RowOrigin, active: bool) {
+    fn block(&mut self, kind: Kind, rows: &Rows, origin: RowOrigin, active: bool) {
         if rows.is_empty() {
             return;
         }
-        let mut vals: Vec<Vec<f64>> = Vec::with_capacity(rows.len());
-        let mut bs = Vec::with_capacity(rows.len());
+        let Emission {
+            classes,
+            scale,
+            offset,
+            ..
+        } = &mut *self.e;
+        // The block's largest coefficient (its scaling) and whether it is identically zero;
+        // then the rows, computed again the same way, scaled.
         let mut biggest = 0.0f64;
-        for r in rows {
-            let mut b = r.constant;
-            let mut v = Vec::with_capacity(r.terms.len());
-            for &(c, k) in &r.terms {
-                let a = -k * self.scale[c];
-                b += k * self.offset[c];
+        let mut b_zero = true;
+        for (terms, constant) in rows.iter() {
+            let mut b = constant;
+            for &(c, k) in terms {
+                let a = -k * scale[c];
+                b += k * offset[c];
                 biggest = biggest.max(a.abs());
-                v.push(a);
             }
-            vals.push(v);
-            bs.push(b);
+            b_zero &= b == 0.0;
         }
-        let zero = biggest == 0.0 && bs.iter().all(|b| *b == 0.0);
+        let zero = biggest == 0.0 && b_zero;
         let f = if biggest > 0.0 { 1.0 / biggest } else { 1.0 };
         let off = !active || zero;
         let ci = match kind {
@@ -460,10 +625,13 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             Kind::Soc => 2,
             Kind::Exp => 3,
         };
-        let class = &mut self.classes[ci];
-        for (i, r) in rows.iter().enumerate() {
-            for (j, &(c, _)) in r.terms.iter().enumerate() {
-                let v = if off { 0.0 } else { vals[i][j] * f };
+        let class = &mut classes[ci];
+        for (i, (terms, constant)) in rows.iter().enumerate() {
+            let mut b = constant;
+            for &(c, k) in terms {
+                let a = -k * scale[c];
+                b += k * offset[c];
+                let v = if off { 0.0 } else { a * f };
                 class.trip.push((class.rows + i, c, v));
             }
             let b = if off {
@@ -481,7 +649,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     Kind::Exp => i as f64,
                 }
             } else {
-                bs[i] * f
+                b * f
             };
             class.b.push(b);
             class.origin.push(origin);
@@ -491,36 +659,6 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             class.socs.push(n);
         }
         class.rows += n;
-    }
-
-    /// Lays the classes out in A: zero rows, nonnegative rows, second-order blocks, exponential
-    /// blocks.
-    fn finish(&mut self) {
-        let mut offset = 0;
-        let n = self.scale.len();
-        let nnz: usize = self.classes.iter().map(|c| c.trip.len()).sum();
-        self.trip = TripletBuilder::with_capacity(0, n, nnz);
-        for (ci, class) in self.classes.iter().enumerate() {
-            for &(r, c, v) in &class.trip {
-                self.trip.push(offset + r, c, v);
-            }
-            self.b.extend_from_slice(&class.b);
-            self.origin.extend_from_slice(&class.origin);
-            match ci {
-                0 if class.rows > 0 => self.cones.push(Cone::Zero(class.rows)),
-                1 if class.rows > 0 => self.cones.push(Cone::Nonnegative(class.rows)),
-                2 => self
-                    .cones
-                    .extend(class.socs.iter().map(|&d| Cone::SecondOrder(d))),
-                3 => self
-                    .cones
-                    .extend(std::iter::repeat_n(Cone::Exponential, class.rows / 3)),
-                _ => {}
-            }
-            offset += class.rows;
-        }
-        self.rows = offset;
-        self.trip.resize(self.rows, n);
     }
 
     fn constraint_err(&self, item: &ItemTemplate, what: &str) -> LowerError {
@@ -533,25 +671,35 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         }
     }
 
-    fn item(&mut self, index: usize, item: &ItemTemplate, r: &Request) -> Result<(), LowerError> {
+    fn item(
+        &mut self,
+        w: &mut Work,
+        index: usize,
+        item: &ItemTemplate,
+        r: &Request,
+    ) -> Result<(), LowerError> {
         let last = self.nodes - 1;
         let tag = self.template.tag(TagKind::Constraint(item.constraint));
-        let mut nodes: Vec<(usize, u32, bool)> = Vec::new();
-        match item.at {
-            At::Initial => nodes.push((0, 0, true)),
-            At::Final => nodes.push((last, last as u32, true)),
-            At::Path(_) if item.once => nodes.push((last, RowOrigin::NO_NODE, true)),
-            At::Path(w) => {
-                for k in 0..self.nodes {
-                    nodes.push((k, k as u32, in_window(w, k, self.nodes, r.tf)));
-                }
-            }
-        }
+        // The nodes it holds at: (node, its row origin's node, active).
+        let (once, window) = match item.at {
+            At::Initial => (Some((0, 0)), None),
+            At::Final => (Some((last, last as u32)), None),
+            At::Path(_) if item.once => (Some((last, RowOrigin::NO_NODE)), None),
+            At::Path(w) => (None, Some(w)),
+        };
+        let count = if once.is_some() { 1 } else { self.nodes };
         // Forms in relative node selectors do not depend on the node unless `t`/`tau` appear:
         // asked for once per fill.
-        let mut cached_lin: Option<Vec<Lin>> = None;
-        let mut cached_form: Option<Form> = None;
-        for (k, node, active) in nodes {
+        let mut asked = false;
+        for i in 0..count {
+            let (k, node, active) = match once {
+                Some((k, node)) => (k, node, true),
+                None => (
+                    i,
+                    i as u32,
+                    window.is_none_or(|w| in_window(w, i, self.nodes, r.tf)),
+                ),
+            };
             let origin = RowOrigin { tag, node };
             let t = node_time(k, self.nodes, r.tf);
             match item.kind {
@@ -561,70 +709,60 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     } else {
                         Kind::Nonneg
                     };
-                    if cached_lin.is_none() || item.time_dependent {
-                        let a = self
-                            .mission
-                            .lin(index, Side::Lhs, t, r.tf)
+                    if !asked || item.time_dependent {
+                        w.lhs.clear();
+                        self.mission
+                            .lin(index, Side::Lhs, t, r.tf, &mut w.lhs)
                             .ok_or_else(|| self.constraint_err(item, "not affine"))?;
-                        let b = self
-                            .mission
-                            .lin(index, Side::Rhs, t, r.tf)
+                        w.rhs.clear();
+                        self.mission
+                            .lin(index, Side::Rhs, t, r.tf, &mut w.rhs)
                             .ok_or_else(|| self.constraint_err(item, "not affine"))?;
                         let (hi, lo) = match item.rel {
-                            Relation::Eq | Relation::Ge => (&a, &b),
-                            Relation::Le => (&b, &a),
+                            Relation::Eq | Relation::Ge => (&w.lhs, &w.rhs),
+                            Relation::Le => (&w.rhs, &w.lhs),
                         };
-                        let len = hi.len().max(lo.len());
-                        // A scalar side broadcasts over the other's elements.
-                        let pick = |x: &Vec<Lin>, i: usize| {
-                            x.get(if x.len() == 1 { 0 } else { i })
-                                .cloned()
-                                .unwrap_or_default()
-                        };
-                        cached_lin = Some(
-                            (0..len)
-                                .map(|i| pick(hi, i).add(&pick(lo, i), -1.0))
-                                .collect(),
-                        );
+                        w.difference.clear();
+                        for i in 0..hi.len().max(lo.len()) {
+                            w.difference
+                                .push_difference(broadcast(hi, i), broadcast(lo, i));
+                        }
+                        asked = true;
                     }
-                    let rows: Vec<Row> = cached_lin
-                        .as_ref()
-                        .map(|ls| ls.iter().map(|l| self.row(l, k)).collect())
-                        .unwrap_or_default();
-                    self.block(kind, &rows, origin, active);
+                    w.rows.clear();
+                    for l in w.difference.iter() {
+                        self.lin_row(&mut w.rows, l.terms, l.constant, 1.0, k);
+                    }
+                    self.block(kind, &w.rows, origin, active);
                 }
                 ItemKind::Conic => {
-                    if cached_form.is_none() || item.time_dependent {
-                        let fa = self
-                            .mission
-                            .form(index, Side::Lhs, t, r.tf)
+                    if !asked || item.time_dependent {
+                        w.form_lhs.clear();
+                        self.mission
+                            .form(index, Side::Lhs, t, r.tf, &mut w.form_lhs)
                             .ok_or_else(|| self.constraint_err(item, "not a cone"))?;
-                        let fb = self
-                            .mission
-                            .form(index, Side::Rhs, t, r.tf)
+                        w.form_rhs.clear();
+                        self.mission
+                            .form(index, Side::Rhs, t, r.tf, &mut w.form_rhs)
                             .ok_or_else(|| self.constraint_err(item, "not a cone"))?;
                         // d ≤ 0 with d convex.
-                        let d: Form = match item.rel {
-                            Relation::Le => fa.plus(fb, -1.0),
-                            Relation::Ge => fb.plus(fa, -1.0),
+                        match item.rel {
+                            Relation::Le => w.form.set_plus(&w.form_lhs, &w.form_rhs, -1.0),
+                            Relation::Ge => w.form.set_plus(&w.form_rhs, &w.form_lhs, -1.0),
                             Relation::Eq => {
                                 return Err(self
                                     .constraint_err(item, "an equality with norms is not convex"))
                             }
-                        };
-                        if !d.is_convex() {
+                        }
+                        if !w.form.is_convex() {
                             return Err(self.constraint_err(
                                 item,
                                 "its curvature changed with these inputs (a negative weight on a norm)",
                             ));
                         }
-                        cached_form = Some(d);
+                        asked = true;
                     }
-                    let Some(d) = cached_form.take() else {
-                        continue;
-                    };
-                    self.conic_le0(&d, k, origin, active);
-                    cached_form = Some(d);
+                    self.conic_le0(w, k, origin, active);
                 }
                 ItemKind::MassBound => {
                     let node_k = match item.mass_node {
@@ -639,16 +777,11 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     let lnc = c.max(1e-300).ln();
                     let relaxed = r.relax_final_mass && item.rel == Relation::Ge && node_k == last;
                     let trivially_true = (c <= 0.0 && item.rel == Relation::Ge) || relaxed;
-                    let row = match item.rel {
-                        Relation::Eq | Relation::Ge => Row {
-                            terms: vec![(z, 1.0)],
-                            constant: -lnc,
-                        },
-                        Relation::Le => Row {
-                            terms: vec![(z, -1.0)],
-                            constant: lnc,
-                        },
-                    };
+                    w.rows.clear();
+                    match item.rel {
+                        Relation::Eq | Relation::Ge => w.rows.push(&[(z, 1.0)], -lnc),
+                        Relation::Le => w.rows.push(&[(z, -1.0)], lnc),
+                    }
                     let kind = if item.rel == Relation::Eq {
                         Kind::Zero
                     } else {
@@ -658,63 +791,68 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                         tag,
                         node: node_k as u32,
                     };
-                    self.block(kind, &[row], origin, active && !trivially_true);
+                    self.block(kind, &w.rows, origin, active && !trivially_true);
                 }
             }
         }
         Ok(())
     }
 
-    /// `d.affine + Σ cᵢ‖Aᵢ‖ ≤ 0` with `cᵢ ≥ 0`: one SOC for a single norm, else epigraphs.
-    fn conic_le0(&mut self, d: &Form, k: usize, origin: RowOrigin, active: bool) {
-        match d.norms.len() {
-            0 => {
-                let r = self.row(&d.affine.clone().scale(-1.0), k);
-                self.block(Kind::Nonneg, &[r], origin, active);
-            }
+    /// `d.affine + Σ cᵢ‖Aᵢ‖ ≤ 0` with `cᵢ ≥ 0` (`d` = `w.form`): one SOC for a single norm,
+    /// else epigraphs.
+    fn conic_le0(&mut self, w: &mut Work, k: usize, origin: RowOrigin, active: bool) {
+        let d = &w.form;
+        w.rows.clear();
+        self.lin_row(&mut w.rows, &d.terms, d.constant, -1.0, k);
+        match d.norm_count() {
+            0 => self.block(Kind::Nonneg, &w.rows, origin, active),
             1 => {
-                let (c, a) = &d.norms[0];
-                let mut rows = vec![self.row(&d.affine.clone().scale(-1.0), k)];
-                for l in a {
-                    rows.push(self.row(&l.clone().scale(*c), k));
+                let c = d.weight(0);
+                for l in d.norm_args(0) {
+                    self.lin_row(&mut w.rows, l.terms, l.constant, c, k);
                 }
-                self.block(Kind::Soc, &rows, origin, active);
+                self.block(Kind::Soc, &w.rows, origin, active);
             }
-            _ => {
-                let mut total = self.row(&d.affine.clone().scale(-1.0), k);
-                for (c, a) in &d.norms {
-                    let t = self.norm_epigraph(a, k, origin, active);
-                    total.terms.push((t, -c));
+            n => {
+                for i in 0..n {
+                    let t = self.norm_epigraph(&mut w.epigraph, d, i, k, origin, active);
+                    w.rows.push_term(t, -d.weight(i));
                 }
-                self.block(Kind::Nonneg, &[total], origin, active);
+                self.block(Kind::Nonneg, &w.rows, origin, active);
             }
         }
     }
 
-    /// A new epigraph variable `t ≥ ‖A‖` (one SOC block), scaled like the first variable of
-    /// `A`; returns its column.
-    fn norm_epigraph(&mut self, a: &[Lin], k: usize, origin: RowOrigin, active: bool) -> usize {
-        let s = a
-            .iter()
+    /// A new epigraph variable `t ≥ ‖A‖` of `form`'s norm `i` (one SOC block), scaled like the
+    /// first variable of `A`; returns its column.
+    fn norm_epigraph(
+        &mut self,
+        rows: &mut Rows,
+        form: &FormBuf,
+        i: usize,
+        k: usize,
+        origin: RowOrigin,
+        active: bool,
+    ) -> usize {
+        let s = form
+            .norm_args(i)
             .flat_map(|l| l.terms.first())
-            .map(|(v, _)| self.scale[self.col(*v, k)])
+            .map(|(v, _)| self.e.scale[self.col(*v, k)])
             .next()
             .unwrap_or(1.0);
         let t = self.aux(s);
-        let mut rows = vec![Row {
-            terms: vec![(t, 1.0)],
-            constant: 0.0,
-        }];
-        for l in a {
-            rows.push(self.row(l, k));
+        rows.clear();
+        rows.push(&[(t, 1.0)], 0.0);
+        for l in form.norm_args(i) {
+            self.lin_row(rows, l.terms, l.constant, 1.0, k);
         }
-        self.block(Kind::Soc, &rows, origin, active);
+        self.block(Kind::Soc, rows, origin, active);
         t
     }
 
     /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36, as approximated by
     /// `nb`) and the relaxation `‖u‖ ≤ σ`.
-    fn thrust_rows(&mut self, k: usize, p: &Params, nb: &NodeBounds) {
+    fn thrust_rows(&mut self, rows: &mut Rows, k: usize, p: &Params, nb: &NodeBounds) {
         let relax = self.template.tag(TagKind::Relaxation);
         let bounds = self
             .template
@@ -723,18 +861,14 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         let base = k * PER_NODE;
         let (z, sigma) = (base + 6, base + 10);
         let node = k as u32;
-        let mut rows = vec![Row {
-            terms: vec![(sigma, 1.0)],
-            constant: 0.0,
-        }];
+        rows.clear();
+        rows.push(&[(sigma, 1.0)], 0.0);
         for i in 0..3 {
-            rows.push(Row {
-                terms: vec![(base + 7 + i, 1.0)],
-                constant: 0.0,
-            });
+            rows.push(&[(base + 7 + i, 1.0)], 0.0);
         }
-        self.block(Kind::Soc, &rows, RowOrigin { tag: relax, node }, true);
+        self.block(Kind::Soc, rows, RowOrigin { tag: relax, node }, true);
         let origin = RowOrigin { tag: bounds, node };
+        rows.clear();
         match nb.lower {
             LowerRows::Taylor { centre, weight } => {
                 // σ ≥ μ1(1 − δ + c δ²/2), δ = z − z_c: with y = σ − μ1(1 − δ), w = y/S and
@@ -742,35 +876,21 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 let mu1 = p.rho1 * (-centre).exp();
                 let s = (p.rho2 / p.m_wet).max(1e-12);
                 let kappa = (weight * mu1 / s).max(0.0);
-                let w = |b: f64| Row {
-                    // 2w + b with 2w = 2(σ + μ1 z − μ1(1 + z_c))/S
-                    terms: vec![(sigma, 2.0 / s), (z, 2.0 * mu1 / s)],
-                    constant: -2.0 * mu1 * (1.0 + centre) / s + b,
-                };
-                let delta = Row {
-                    terms: vec![(z, 2.0 * kappa.sqrt())],
-                    constant: -2.0 * kappa.sqrt() * centre,
-                };
-                self.block(Kind::Soc, &[w(1.0), delta, w(-1.0)], origin, true);
+                // 2w + b with 2w = 2(σ + μ1 z − μ1(1 + z_c))/S
+                let w_terms = [(sigma, 2.0 / s), (z, 2.0 * mu1 / s)];
+                let w = |b: f64| -2.0 * mu1 * (1.0 + centre) / s + b;
+                rows.push(&w_terms, w(1.0));
+                rows.push(&[(z, 2.0 * kappa.sqrt())], -2.0 * kappa.sqrt() * centre);
+                rows.push(&w_terms, w(-1.0));
+                self.block(Kind::Soc, rows, origin, true);
             }
             LowerRows::Exponential => {
                 // (y0 (ln m_wet − z), y0, σ) ∈ K_exp with y0 = ρ1/m_wet: y0 e^{ln m_wet − z} ≤ σ.
                 let y0 = p.rho1 / p.m_wet;
-                let rows = [
-                    Row {
-                        terms: vec![(z, -y0)],
-                        constant: y0 * p.m_wet.ln(),
-                    },
-                    Row {
-                        terms: Vec::new(),
-                        constant: y0,
-                    },
-                    Row {
-                        terms: vec![(sigma, 1.0)],
-                        constant: 0.0,
-                    },
-                ];
-                self.block(Kind::Exp, &rows, origin, true);
+                rows.push(&[(z, -y0)], y0 * p.m_wet.ln());
+                rows.push(&[], y0);
+                rows.push(&[(sigma, 1.0)], 0.0);
+                self.block(Kind::Exp, rows, origin, true);
             }
         }
         // Upper bound, linear: σ ≤ v + slope (z − z_c) (a tangent or a secant of ρ2 e^{−z}).
@@ -785,34 +905,31 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 false,
             ),
         };
-        let row = Row {
-            terms: vec![(sigma, -1.0), (z, upper.slope)],
-            constant: upper.value - upper.slope * upper.centre,
-        };
-        self.block(Kind::Nonneg, &[row], origin, on);
+        rows.clear();
+        rows.push(
+            &[(sigma, -1.0), (z, upper.slope)],
+            upper.value - upper.slope * upper.centre,
+        );
+        self.block(Kind::Nonneg, rows, origin, on);
         if k > 0 {
             let origin = RowOrigin { tag: mass, node };
-            let lo = Row {
-                terms: vec![(z, 1.0)],
-                constant: -nb.band_lo.unwrap_or(0.0),
-            };
-            self.block(Kind::Nonneg, &[lo], origin, nb.band_lo.is_some());
-            let hi = Row {
-                terms: vec![(z, -1.0)],
-                constant: nb.band_hi,
-            };
-            self.block(Kind::Nonneg, &[hi], origin, true);
+            rows.clear();
+            rows.push(&[(z, 1.0)], -nb.band_lo.unwrap_or(0.0));
+            self.block(Kind::Nonneg, rows, origin, nb.band_lo.is_some());
+            rows.clear();
+            rows.push(&[(z, -1.0)], nb.band_hi);
+            self.block(Kind::Nonneg, rows, origin, true);
         }
     }
 
-    fn dynamics(&mut self, k: usize, st: &Step, p: &Params) {
+    fn dynamics(&mut self, rows: &mut Rows, k: usize, st: &Step, p: &Params) {
         let pm = self.template.point_mass;
         let (a, b) = (k * PER_NODE, (k + 1) * PER_NODE);
         let node = k as u32;
-        let mut rows = Vec::with_capacity(3);
+        rows.clear();
         for i in 0..3 {
-            rows.push(Row {
-                terms: vec![
+            rows.push(
+                &[
                     (b + i, 1.0),
                     (a + i, -1.0),
                     (a + 3 + i, -st.pv),
@@ -820,40 +937,41 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     (a + 7 + i, -st.pu),
                     (b + 7 + i, -st.pu1),
                 ],
-                constant: -st.pg * p.g[i],
-            });
+                -st.pg * p.g[i],
+            );
         }
         let tag = self.template.tag(TagKind::Dynamics(pm.r));
-        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
-        let mut rows = Vec::with_capacity(3);
+        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
+        rows.clear();
         for i in 0..3 {
-            rows.push(Row {
-                terms: vec![
+            rows.push(
+                &[
                     (b + 3 + i, 1.0),
                     (a + 3 + i, -1.0),
                     (a + 7 + i, -st.qu),
                     (b + 7 + i, -st.qu1),
                 ],
-                constant: -st.qg * p.g[i],
-            });
+                -st.qg * p.g[i],
+            );
         }
         let tag = self.template.tag(TagKind::Dynamics(pm.v));
-        self.block(Kind::Zero, &rows, RowOrigin { tag, node }, true);
-        let row = Row {
-            terms: vec![
+        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
+        rows.clear();
+        rows.push(
+            &[
                 (b + 6, 1.0),
                 (a + 6, -1.0),
                 (a + 10, p.alpha * st.ws),
                 (b + 10, p.alpha * st.ws1),
             ],
-            constant: 0.0,
-        };
+            0.0,
+        );
         let tag = self.template.tag(TagKind::Dynamics(pm.m));
-        self.block(Kind::Zero, &[row], RowOrigin { tag, node }, true);
+        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
     }
 
     /// Objective (stage `r.stage`) and stage-bound rows of every stage.
-    fn goals(&mut self, r: &Request, p: &Params) -> Result<(), LowerError> {
+    fn goals(&mut self, w: &mut Work, r: &Request, p: &Params) -> Result<(), LowerError> {
         let last = self.nodes - 1;
         let z_n = last * PER_NODE + 6;
         for (j, goal) in self.template.goals.iter().enumerate() {
@@ -862,101 +980,83 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             let current = j == r.stage;
             let sense = goal.sense;
             let bound = r.bounds.get(j).copied().filter(|_| j < r.stage);
+            let kept_origin = RowOrigin {
+                tag: btag,
+                node: RowOrigin::NO_NODE,
+            };
             match goal.kind {
                 GoalKind::FinalMass => {
                     let (c0, cf) = self.mass_affine(j, r, p)?;
                     let s = if sense == Sense::Minimize { 1.0 } else { -1.0 };
                     if current {
                         // minimize s·cf·m_N ⇔ minimize sign(s·cf)·z_N (e^z is increasing).
-                        self.q[z_n] += (s * cf).signum();
+                        self.e.q[z_n] += (s * cf).signum();
                     }
                     // Kept: s(c0 + cf m) ≤ s B.
-                    let (row, active) = match bound {
+                    w.rows.clear();
+                    let active = match bound {
                         Some(bnd) => {
                             let ratio = (bnd - c0) / cf;
                             if s * cf < 0.0 {
-                                (
-                                    Row {
-                                        terms: vec![(z_n, 1.0)],
-                                        constant: -ratio.max(1e-300).ln(),
-                                    },
-                                    ratio > 0.0,
-                                )
+                                w.rows.push(&[(z_n, 1.0)], -ratio.max(1e-300).ln());
+                                ratio > 0.0
                             } else {
-                                (
-                                    Row {
-                                        terms: vec![(z_n, -1.0)],
-                                        constant: ratio.max(1e-300).ln(),
-                                    },
-                                    true,
-                                )
+                                w.rows.push(&[(z_n, -1.0)], ratio.max(1e-300).ln());
+                                true
                             }
                         }
-                        None => (
-                            Row {
-                                terms: vec![(z_n, 1.0)],
-                                constant: 0.0,
-                            },
-                            false,
-                        ),
+                        None => {
+                            w.rows.push(&[(z_n, 1.0)], 0.0);
+                            false
+                        }
                     };
-                    self.block(
-                        Kind::Nonneg,
-                        &[row],
-                        RowOrigin {
-                            tag: btag,
-                            node: RowOrigin::NO_NODE,
-                        },
-                        active,
-                    );
-                    let _ = otag;
+                    self.block(Kind::Nonneg, &w.rows, kept_origin, active);
                 }
                 GoalKind::Conic => {
-                    let mut f = self.mission.goal_form(j, r.tf).ok_or_else(|| {
-                        LowerError::Parameter(format!(
-                            "objective {} is not a cone expression",
-                            j + 1
-                        ))
-                    })?;
+                    w.form.clear();
+                    self.mission
+                        .goal_form(j, r.tf, &mut w.form)
+                        .ok_or_else(|| {
+                            LowerError::Parameter(format!(
+                                "objective {} is not a cone expression",
+                                j + 1
+                            ))
+                        })?;
                     if sense == Sense::Maximize {
-                        f = f.scale(-1.0);
+                        w.form.scale(-1.0);
                     }
-                    if !f.is_convex() {
+                    if !w.form.is_convex() {
                         return Err(LowerError::Parameter(format!(
                             "objective {} changed curvature with these inputs",
                             j + 1
                         )));
                     }
                     // Epigraph variables tᵢ ≥ ‖Aᵢ‖; objective = affine + Σ cᵢ tᵢ.
-                    let mut total = self.row(&f.affine, last);
-                    for (c, a) in &f.norms {
-                        let origin = RowOrigin {
-                            tag: otag,
-                            node: RowOrigin::NO_NODE,
-                        };
-                        let t = self.norm_epigraph(a, last, origin, true);
-                        total.terms.push((t, *c));
+                    let f = &w.form;
+                    w.rows.clear();
+                    self.lin_row(&mut w.rows, &f.terms, f.constant, 1.0, last);
+                    let origin = RowOrigin {
+                        tag: otag,
+                        node: RowOrigin::NO_NODE,
+                    };
+                    for i in 0..f.norm_count() {
+                        let t = self.norm_epigraph(&mut w.epigraph, f, i, last, origin, true);
+                        w.rows.push_term(t, f.weight(i));
                     }
+                    let (total, constant) = w.rows.row(0);
                     if current {
-                        for &(col, c) in &total.terms {
-                            self.q[col] += c * self.scale[col];
+                        for &(col, c) in total {
+                            self.e.q[col] += c * self.e.scale[col];
                         }
                     }
                     // Kept: objective ≤ B (in the minimized sign).
                     let sgn = if sense == Sense::Minimize { 1.0 } else { -1.0 };
-                    let kept = Row {
-                        terms: total.terms.iter().map(|&(c, k)| (c, -k)).collect(),
-                        constant: bound.map_or(0.0, |b| sgn * b) - total.constant,
-                    };
-                    self.block(
-                        Kind::Nonneg,
-                        &[kept],
-                        RowOrigin {
-                            tag: btag,
-                            node: RowOrigin::NO_NODE,
-                        },
-                        bound.is_some(),
+                    w.epigraph.clear();
+                    w.epigraph.push_iter(
+                        total.iter().map(|&(c, k)| (c, -k)),
+                        bound.map_or(0.0, |b| sgn * b) - constant,
                     );
+                    self.block(Kind::Nonneg, &w.epigraph, kept_origin, bound.is_some());
                 }
             }
         }
@@ -1103,20 +1203,26 @@ fn node_bounds(
 }
 
 /// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
-/// Scale of `z − ln m_wet`. Measured on the seven A&P cases (total Clarabel iterations of the
 /// tf searches): 1 → 941, 3 → 933, 10 → 876, 30 → 943; see docs/performance.md.
 const Z_SCALE: f64 = 10.0;
 
-/// The variable scaling for these inputs (see the module docs).
+/// The variable scaling for these inputs (see the module docs), written into `scale` and
+/// `offset`.
 fn scaling<M: LosslessMission + ?Sized>(
     mission: &M,
     nodes: usize,
     p: &Params,
     on: bool,
-) -> (Vec<f64>, Vec<f64>) {
+    scale: &mut Vec<f64>,
+    offset: &mut Vec<f64>,
+) {
+    scale.clear();
+    offset.clear();
     let n = nodes * PER_NODE;
     if !on {
-        return (vec![1.0; n], vec![0.0; n]);
+        scale.resize(n, 1.0);
+        offset.resize(n, 0.0);
+        return;
     }
     // ‖r0‖ and ‖v0‖ from the initial conditions `r = …`, `v = …`.
     let boundary = |state: Boundary| -> f64 {
@@ -1130,24 +1236,20 @@ fn scaling<M: LosslessMission + ?Sized>(
     let sv = boundary(Boundary::Velocity);
     let su = (p.rho2 / p.m_wet).max(1e-12);
     let zref = p.m_wet.ln();
-    let mut scale = Vec::with_capacity(n);
-    let mut offset = Vec::with_capacity(n);
     for _ in 0..nodes {
-        for s in [sr, sr, sr, sv, sv, sv, Z_SCALE, su, su, su, su] {
-            scale.push(s);
-        }
+        scale.extend([sr, sr, sr, sv, sv, sv, Z_SCALE, su, su, su, su]);
         offset.extend([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zref, 0.0, 0.0, 0.0, 0.0]);
     }
-    (scale, offset)
 }
 
-/// Runs the emission for `nodes` nodes.
-fn emit<'a, M: LosslessMission + ?Sized>(
-    mission: &'a M,
+/// Runs the emission for `nodes` nodes into `scratch` (its storage reused).
+fn emit<M: LosslessMission + ?Sized>(
+    mission: &M,
     nodes: usize,
     options: Options,
     r: &Request,
-) -> Result<(Emitter<'a, M>, Params), LowerError> {
+    scratch: &mut Scratch,
+) -> Result<Params, LowerError> {
     let template = mission.template();
     let p = mission.params().ok_or_else(|| LowerError::Parameter("the model parameters (gravity, alpha, thrust bounds, wet mass) must be constants or inputs".into()))?;
     if !(p.alpha > 0.0 && p.rho1 >= 0.0 && p.rho2 > p.rho1 && p.m_wet > 0.0) {
@@ -1156,21 +1258,29 @@ fn emit<'a, M: LosslessMission + ?Sized>(
             p.alpha, p.rho1, p.rho2, p.m_wet
         )));
     }
-    let (scale, offset) = scaling(mission, nodes, &p, options.scaling);
-    let n0 = nodes * PER_NODE;
-    let mut e = Emitter {
+    let Scratch {
+        emission: e,
+        work: w,
+        ..
+    } = scratch;
+    for c in &mut e.classes {
+        c.clear();
+    }
+    scaling(
+        mission,
+        nodes,
+        &p,
+        options.scaling,
+        &mut e.scale,
+        &mut e.offset,
+    );
+    e.q.clear();
+    e.q.resize(nodes * PER_NODE, 0.0);
+    let mut em = Emitter {
         mission,
         template,
         nodes,
-        classes: Default::default(),
-        trip: TripletBuilder::new(0, n0),
-        b: Vec::new(),
-        cones: Vec::new(),
-        origin: Vec::new(),
-        q: vec![0.0; n0],
-        scale,
-        offset,
-        rows: 0,
+        e,
     };
     let dt = if nodes > 1 {
         r.tf / (nodes - 1) as f64
@@ -1179,22 +1289,20 @@ fn emit<'a, M: LosslessMission + ?Sized>(
     };
     let step = Step::new(options.scheme, dt);
     for k in 0..nodes - 1 {
-        e.dynamics(k, &step, &p);
+        em.dynamics(&mut w.rows, k, &step, &p);
     }
     if options.scheme == Scheme::Zoh {
         // Under ZOH the last node's control acts on no interval: hold it (u_N = u_{N−1},
         // σ_N = σ_{N−1}) so that it is the control actually flown at touchdown.
         let (a, b) = ((nodes - 2) * PER_NODE, (nodes - 1) * PER_NODE);
-        let rows: Vec<Row> = (7..11)
-            .map(|i| Row {
-                terms: vec![(b + i, 1.0), (a + i, -1.0)],
-                constant: 0.0,
-            })
-            .collect();
+        w.rows.clear();
+        for i in 7..11 {
+            w.rows.push(&[(b + i, 1.0), (a + i, -1.0)], 0.0);
+        }
         let tag = template.tag(TagKind::Relaxation);
-        e.block(
+        em.block(
             Kind::Zero,
-            &rows,
+            &w.rows,
             RowOrigin {
                 tag,
                 node: (nodes - 1) as u32,
@@ -1203,32 +1311,32 @@ fn emit<'a, M: LosslessMission + ?Sized>(
         );
     }
     for (i, it) in template.items.iter().enumerate() {
-        e.item(i, it, r)?;
+        em.item(w, i, it, r)?;
     }
-    let band = mass_band(&p, step.ws, step.ws1, nodes);
+    w.band.fill(&p, step.ws, step.ws1, nodes);
     let floor = mission.final_mass_floor();
     for k in 0..nodes {
         let nb = node_bounds(
             &p,
-            &band,
+            &w.band,
             floor,
             k,
             node_time(k, nodes, r.tf),
             r,
             options.lower_bound,
         );
-        e.thrust_rows(k, &p, &nb);
+        em.thrust_rows(&mut w.rows, k, &p, &nb);
     }
-    e.goals(r, &p)?;
+    em.goals(w, r, &p)?;
     // Normalize the objective.
-    let big = e.q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let q = &mut em.e.q;
+    let big = q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     if big > 0.0 {
-        for x in &mut e.q {
+        for x in q.iter_mut() {
             *x /= big;
         }
     }
-    e.finish();
-    Ok((e, p))
+    Ok(p)
 }
 
 impl Structure {
@@ -1250,98 +1358,118 @@ impl Structure {
         r: &Request,
     ) -> Result<(Structure, Filled), LowerError> {
         let nodes = nodes.max(2);
-        let (e, params) = emit(mission, nodes, options, r)?;
-        let (a, pattern) = e
-            .trip
+        let mut scratch = Scratch::default();
+        let params = emit(mission, nodes, options, r, &mut scratch)?;
+        let e = &scratch.emission;
+        let (m, n) = (e.rows(), e.scale.len());
+        let mut trip = TripletBuilder::with_capacity(m, n, e.nnz());
+        for (i, j, v) in e.triplets() {
+            trip.push(i, j, v);
+        }
+        let (a, pattern) = trip
             .build()
             .map_err(|err| LowerError::Sparse(err.to_string()))?;
-        let n = e.scale.len();
+        let cones: Vec<Cone> = e.cones().collect();
+        let row_origin: Vec<RowOrigin> = e.origins().collect();
         let program = ConeProgram {
             n,
             p: CscMatrix::zeros(n, n),
-            q: e.q,
+            q: e.q.clone(),
             a: a.clone(),
-            b: e.b,
-            cones: e.cones.clone(),
-            row_origin: e.origin.clone(),
+            b: e.b().collect(),
+            cones: cones.clone(),
+            row_origin: row_origin.clone(),
         };
         let structure = Structure {
             nodes,
             n,
-            m: e.rows,
+            m,
             options,
             stages: mission.template().goals.len(),
             pattern,
             a,
-            cones: e.cones,
-            row_origin: e.origin,
+            cones,
+            row_origin,
         };
+        scratch.values.reserve(e.nnz());
         let filled = Filled {
             program,
-            scale: e.scale,
-            offset: e.offset,
+            scale: scratch.emission.scale.clone(),
+            offset: scratch.emission.offset.clone(),
             params,
+            scratch,
         };
         Ok((structure, filled))
     }
 }
 
-/// Refills `out` (a program of structure `s`) in place for new arguments: values only.
+/// Refills `out` (a program of structure `s`) in place for new arguments: values only, and
+/// with no allocation (the emission works in storage `out` keeps). On an error `out` is left
+/// as it was.
 pub fn fill_into<M: LosslessMission + ?Sized>(
     s: &Structure,
     mission: &M,
     r: &Request,
     out: &mut Filled,
 ) -> Result<(), LowerError> {
-    let (e, params) = emit(mission, s.nodes, s.options, r)?;
-    if e.rows != s.m || e.scale.len() != s.n || out.program.a.nzval.len() != s.a.nzval.len() {
+    let params = emit(mission, s.nodes, s.options, r, &mut out.scratch)?;
+    let Scratch {
+        emission: e,
+        values,
+        ..
+    } = &mut out.scratch;
+    if e.rows() != s.m
+        || e.scale.len() != s.n
+        || out.program.a.nzval.len() != s.a.nzval.len()
+        || !e.cones().eq(s.cones.iter().copied())
+    {
         return Err(LowerError::Sparse(
             "the fill does not match the structure".into(),
         ));
     }
+    values.clear();
+    values.extend(e.triplets().map(|(_, _, v)| v));
     s.pattern
-        .refill(e.trip.values(), &mut out.program.a.nzval)
+        .refill(values, &mut out.program.a.nzval)
         .map_err(|err| LowerError::Sparse(err.to_string()))?;
-    out.program.b = e.b;
-    out.program.q = e.q;
-    out.scale = e.scale;
-    out.offset = e.offset;
+    out.program.b.clear();
+    out.program.b.extend(e.b());
+    out.program.q.clone_from(&e.q);
+    out.scale.clone_from(&e.scale);
+    out.offset.clone_from(&e.offset);
     out.params = params;
     Ok(())
 }
 
-/// The values of the program for one fill (see [`Request`]).
+/// The values of the program for one fill (see [`Request`]), in a program of its own.
 pub fn fill<M: LosslessMission + ?Sized>(
     s: &Structure,
     mission: &M,
     r: &Request,
 ) -> Result<Filled, LowerError> {
-    let (e, params) = emit(mission, s.nodes, s.options, r)?;
-    if e.rows != s.m || e.scale.len() != s.n || e.cones != s.cones {
-        return Err(LowerError::Sparse(
-            "the fill does not match the structure".into(),
-        ));
-    }
-    let mut a = s.a.clone();
-    s.pattern
-        .refill(e.trip.values(), &mut a.nzval)
-        .map_err(|err| LowerError::Sparse(err.to_string()))?;
-    let n = e.scale.len();
-    let program = ConeProgram {
-        n,
-        p: CscMatrix::zeros(n, n),
-        q: e.q,
-        a,
-        b: e.b,
-        cones: s.cones.clone(),
-        row_origin: s.row_origin.clone(),
+    let mut out = Filled {
+        program: ConeProgram {
+            n: s.n,
+            p: CscMatrix::zeros(s.n, s.n),
+            q: Vec::new(),
+            a: s.a.clone(),
+            b: Vec::new(),
+            cones: s.cones.clone(),
+            row_origin: s.row_origin.clone(),
+        },
+        scale: Vec::new(),
+        offset: Vec::new(),
+        params: Params {
+            g: [0.0; 3],
+            alpha: 0.0,
+            rho1: 0.0,
+            rho2: 0.0,
+            m_wet: 0.0,
+        },
+        scratch: Scratch::default(),
     };
-    Ok(Filled {
-        program,
-        scale: e.scale,
-        offset: e.offset,
-        params,
-    })
+    fill_into(s, mission, r, &mut out)?;
+    Ok(out)
 }
 
 impl Filled {

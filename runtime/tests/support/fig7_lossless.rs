@@ -6,7 +6,7 @@
 
 use runtime::lossless::band::Params;
 use runtime::lossless::drive::NodeData;
-use runtime::lossless::linear::{Form, Lin, NodeSel, Slot, VarRef};
+use runtime::lossless::linear::{FormBuf, LinSink, Lins, NodeSel, Slot, VarRef};
 use runtime::lossless::rows::{
     At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission, MassNode,
     PointMassStates, Relation, Sense, Side, Template,
@@ -34,8 +34,8 @@ pub fn alpha() -> f64 {
     1.0 / (225.0 * 9.807 * cant())
 }
 
-fn var(slot: Slot, node: NodeSel) -> Lin {
-    Lin::var(VarRef { slot, node })
+fn var(slot: Slot, node: NodeSel) -> VarRef {
+    VarRef { slot, node }
 }
 
 /// The constraints of Fig. 7, as the compiler would number them.
@@ -113,45 +113,67 @@ impl LosslessMission for Fig7 {
         })
     }
 
-    fn initial_value(&self, state: Boundary) -> Option<Vec<f64>> {
+    fn initial_value(&self, state: Boundary) -> Option<[f64; 3]> {
         Some(match state {
-            Boundary::Position => self.r0.to_vec(),
-            Boundary::Velocity => self.v0.to_vec(),
+            Boundary::Position => self.r0,
+            Boundary::Velocity => self.v0,
         })
     }
 
-    fn lin(&self, item: usize, side: Side, _t: f64, _tf: f64) -> Option<Vec<Lin>> {
+    fn lin(&self, item: usize, side: Side, _t: f64, _tf: f64, out: &mut Lins) -> Option<()> {
         let c = self.template.items.get(item)?.constraint;
-        let vec3 = |slot: fn(u8) -> Slot| (0..3).map(|i| var(slot(i), NodeSel::Current)).collect();
-        let constants = |x: [f64; 3]| x.iter().map(|&x| Lin::constant(x)).collect();
-        Some(match (c, side) {
-            (INITIAL_R | FINAL_R, Side::Lhs) => vec3(Slot::R),
-            (INITIAL_V | FINAL_V, Side::Lhs) => vec3(Slot::V),
-            (INITIAL_R, Side::Rhs) => constants(self.r0),
-            (INITIAL_V, Side::Rhs) => constants(self.v0),
-            (FINAL_R | FINAL_V, Side::Rhs) => constants([0.0; 3]),
+        let vec3 = |out: &mut Lins, slot: fn(u8) -> Slot| {
+            for i in 0..3 {
+                out.term(var(slot(i), NodeSel::Current), 1.0);
+                out.end(0.0);
+            }
+        };
+        let constants = |out: &mut Lins, x: [f64; 3]| {
+            for x in x {
+                out.end(x);
+            }
+        };
+        match (c, side) {
+            (INITIAL_R | FINAL_R, Side::Lhs) => vec3(out, Slot::R),
+            (INITIAL_V | FINAL_V, Side::Lhs) => vec3(out, Slot::V),
+            (INITIAL_R, Side::Rhs) => constants(out, self.r0),
+            (INITIAL_V, Side::Rhs) => constants(out, self.v0),
+            (FINAL_R | FINAL_V, Side::Rhs) => constants(out, [0.0; 3]),
             _ => return None,
-        })
+        }
+        Some(())
     }
 
     /// `altitude(r − final(r)) >= tan(4°) · norm(horizontal(r − final(r)))` (the prelude's
     /// `glide_slope`).
-    fn form(&self, item: usize, side: Side, _t: f64, _tf: f64) -> Option<Form> {
+    fn form(&self, item: usize, side: Side, _t: f64, _tf: f64, out: &mut FormBuf) -> Option<()> {
         if self.template.items.get(item)?.constraint != GLIDE {
             return None;
         }
-        let relative =
-            |i: u8| var(Slot::R(i), NodeSel::Current).add(&var(Slot::R(i), NodeSel::Last), -1.0);
-        Some(match side {
-            Side::Lhs => Form::affine(relative(0)),
-            Side::Rhs => Form {
-                affine: Lin::constant(0.0),
-                norms: vec![(
-                    GLIDE_SLOPE_DEG.to_radians().tan(),
-                    vec![relative(1), relative(2)],
-                )],
-            },
-        })
+        let relative = |out: &mut dyn LinSink, i: u8| {
+            out.term(var(Slot::R(i), NodeSel::Current), 1.0);
+            out.term(var(Slot::R(i), NodeSel::Last), -1.0);
+            out.end(0.0);
+        };
+        match side {
+            Side::Lhs => {
+                let mut affine = out.affine_part();
+                relative(&mut affine, 0);
+                let constant = affine.constant;
+                out.constant = constant;
+            }
+            // 0 + tan(4°)·‖(relative(1), relative(2))‖
+            Side::Rhs => {
+                let m = out.mark();
+                out.norm(|args| {
+                    relative(args, 1);
+                    relative(args, 2);
+                    Some(())
+                })?;
+                out.scale_since(m, GLIDE_SLOPE_DEG.to_radians().tan());
+            }
+        }
+        Some(())
     }
 
     fn mass_bound(&self, item: usize) -> Option<f64> {
@@ -171,13 +193,13 @@ impl LosslessMission for Fig7 {
         (goal == 0).then_some(m_wet - m_final)
     }
 
-    fn goal_form(&self, _goal: usize, _tf: f64) -> Option<Form> {
+    fn goal_form(&self, _goal: usize, _tf: f64, _out: &mut FormBuf) -> Option<()> {
         None
     }
 
     /// `final { r = [0, 0, 0] m; v = [0, 0, 0] m/s }`.
-    fn final_value(&self, _state: Boundary) -> Option<Vec<f64>> {
-        Some(vec![0.0; 3])
+    fn final_value(&self, _state: Boundary) -> Option<[f64; 3]> {
+        Some([0.0; 3])
     }
 
     fn final_mass_bounds(&self) -> Vec<f64> {
