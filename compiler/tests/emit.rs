@@ -141,3 +141,40 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
     assert!(emitted >= 15, "{emitted} lossless missions emitted");
     assert!(refused >= 8, "{refused} successive missions refused");
 }
+
+#[test]
+fn bench_adds_the_resolve_bench_and_criterion_as_a_dev_dependency_only_when_asked() {
+    let plain = temp("plain");
+    let o = descent(&["emit", &quickstart(), "--out", s(&plain)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!plain.join("benches").exists(), "no bench by default");
+    let toml = std::fs::read_to_string(plain.join("Cargo.toml")).unwrap();
+    assert!(!toml.contains("criterion"), "{toml}");
+
+    let bench = temp("bench");
+    let o = descent(&["emit", &quickstart(), "--out", s(&bench), "--bench"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let code = std::fs::read_to_string(bench.join("benches/resolve.rs")).unwrap();
+    assert!(code.contains("floor: bare Clarabel solve") && code.contains("Engine::run"));
+    let toml = std::fs::read_to_string(bench.join("Cargo.toml")).unwrap();
+    let dev = toml
+        .split("[dev-dependencies]")
+        .nth(1)
+        .expect("dev-dependencies");
+    assert!(dev.trim_start().starts_with("criterion = "), "{toml}");
+    assert!(
+        toml.contains("[[bench]]\nname = \"resolve\"\nharness = false"),
+        "{toml}"
+    );
+    // The solver's own dependencies are unchanged: runtime and Clarabel.
+    let deps = toml
+        .split("[dependencies]")
+        .nth(1)
+        .unwrap()
+        .split("[dev-dependencies]")
+        .next()
+        .unwrap();
+    assert!(!deps.contains("criterion"), "{toml}");
+    let _ = std::fs::remove_dir_all(&plain);
+    let _ = std::fs::remove_dir_all(&bench);
+}

@@ -574,6 +574,13 @@ impl Solver {
         }
     }
 
+    /// Clarabel's solver itself, as set up or last updated: its bare `solve()` (no solution
+    /// copied out) is the floor a re-solve is measured against (an emitted crate's
+    /// `benches/resolve.rs`, docs/performance.md).
+    pub fn clarabel(&mut self) -> &mut cs::DefaultSolver<f64> {
+        &mut self.inner
+    }
+
     /// Number of variables.
     pub fn n(&self) -> usize {
         self.structure.n

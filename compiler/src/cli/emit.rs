@@ -1,4 +1,4 @@
-//! `descent emit FILE [--mission NAME] --out DIR [--name CRATE]`: a standalone Rust solver
+//! `descent emit FILE [--mission NAME] --out DIR [--name CRATE] [--bench]`: a standalone Rust solver
 //! crate. The file is checked and the mission selected (their diagnostics, nothing written),
 //! the output directory vetted ([`vet_out`]: a non-empty directory is refused unless it holds a
 //! previous emit of the same mission), and the crate that `compiler::emit::emit` gives is
@@ -26,6 +26,10 @@ pub struct Args {
     /// The crate's name (default: the mission's, as `fig7-solver`).
     #[arg(long, value_name = "CRATE")]
     pub name: Option<String>,
+    /// Also write `benches/resolve.rs`: criterion benches of the re-solve against a bare
+    /// Clarabel solve (adds criterion as a dev-dependency).
+    #[arg(long)]
+    pub bench: bool,
 }
 
 pub fn run(args: Args) -> u8 {
@@ -56,6 +60,7 @@ pub fn run(args: Args) -> u8 {
     }
     let options = EmitOptions {
         crate_name: args.name.clone(),
+        bench: args.bench,
         ..EmitOptions::default()
     };
     let krate = match emit(mission, &result.sources, &options) {

@@ -27,6 +27,8 @@ pub struct Parts<'a> {
     pub settings: &'a [(String, f64)],
     /// The largest number of entries a generated function writes.
     pub max_entries: usize,
+    /// Write `benches/resolve.rs` and its criterion dev-dependency (`descent emit --bench`).
+    pub bench: bool,
 }
 
 pub fn cargo_toml(p: &Parts) -> String {
@@ -51,14 +53,26 @@ pub fn cargo_toml(p: &Parts) -> String {
          [dependencies]\n\
          {runtime}\n\
          clarabel = \"{CLARABEL_VERSION}\"\n\
+         {bench}\
          \n\
          # A workspace of its own: the crate may be emitted inside another workspace's tree.\n\
          [workspace]\n",
         file = p.file_name,
         mission = p.mission.name,
         name = p.crate_name,
+        bench = if p.bench { BENCH_TOML } else { "" },
     )
 }
+
+/// `descent emit --bench`: criterion for `benches/resolve.rs` (a dev-dependency: the solver
+/// itself depends on runtime and Clarabel only), the workspace's version.
+const BENCH_TOML: &str = "\n\
+    [dev-dependencies]\n\
+    criterion = { version = \"0.5\", default-features = false, features = [\"cargo_bench_support\"] }\n\
+    \n\
+    [[bench]]\n\
+    name = \"resolve\"\n\
+    harness = false\n";
 
 /// The file's solver settings applied to `settings` (a `DriveSettings`), one line each.
 fn settings_code(p: &Parts) -> String {
@@ -773,6 +787,139 @@ fn what_a_whole_solve_allocates() {{
         at_again as f64 / f64::from(again.solves.max(1))
     );
 }}
+"#
+    )
+}
+
+/// `benches/resolve.rs` (`descent emit --bench`): the re-solve at a new input against its floor,
+/// a bare Clarabel solve of the same programs, with setup, fill and solve apart.
+pub fn bench_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let second = nearby_code(p);
+    let settings = settings_code(p);
+    format!(
+        r#"//! The re-solve at a new input against its floor (`descent emit --bench`; docs/performance.md
+//! of descent): at the optimum's tf and node count for the file's inputs, alternately at the
+//! file's inputs and at a nearby set (the first input's first entry × 1.01),
+//! - setup, paid once per node count: the structure and its first fill, Clarabel's setup;
+//! - fill: `rows::fill_into` (the generated seam's values into the program), `Solver::update`;
+//! - the floor: a bare Clarabel `solve()` of the same two programs, each on a solver set up
+//!   for it (nothing copied out);
+//! - the re-solve: `Engine::run`, what `Solver::solve` does per cone solve (fill, update,
+//!   Clarabel's solve, the solution copied out and unscaled);
+//! - and the whole `Solver::solve` (the tf search and stages: several cone solves).
+//!
+//! Run: `cargo bench --bench resolve`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use clarabel::solver::IPSolver as _;
+use criterion::{{criterion_group, criterion_main, Criterion}};
+use runtime::lossless::drive::DriveSettings;
+use runtime::lossless::rows::{{self, LowerBound, Options}};
+use runtime::lossless::{{Approximation, Engine, MissionFill, Request}};
+use runtime::Solver as ConeSolver;
+use {krate}::{{Inputs, Mission, Solver, GRID, SCHEME, TIME}};
+
+fn resolve(c: &mut Criterion) {{
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {second}
+    let inputs = [Inputs::default(), other];
+    let mut settings = DriveSettings::new(TIME, GRID);
+    settings.scheme = SCHEME;
+{settings}    let mut solver = Solver::new();
+    let at = solver.solve(&inputs[0]).expect("the file's inputs solve");
+    let (tf, nodes) = (at.tf, at.nodes);
+    let options = Options {{
+        scheme: SCHEME,
+        scaling: settings.scaling,
+        lower_bound: LowerBound::Taylor,
+    }};
+    let request = Request {{
+        tf,
+        stage: 0,
+        bounds: &[],
+        relax_final_mass: false,
+        approximation: Approximation::Inner {{ centre: None }},
+    }};
+    let missions = [
+        Mission::new(&inputs[0]).expect("inputs"),
+        Mission::new(&inputs[1]).expect("inputs"),
+    ];
+    let (structure, mut filled) =
+        rows::Structure::build_filled(&missions[0], nodes, options, &request).expect("builds");
+    let programs = [0, 1].map(|k| {{
+        rows::fill_into(&structure, &missions[k], &request, &mut filled).expect("refills");
+        filled.program.clone()
+    }});
+    let mut bare = programs
+        .clone()
+        .map(|p| ConeSolver::new(&p, &settings.solver).expect("Clarabel sets up"));
+    let iterations = bare.each_mut().map(|s| {{
+        s.clarabel().solve();
+        s.clarabel().solution.iterations
+    }});
+    eprintln!(
+        "tf {{tf}} s, {{nodes}} nodes: {{}} variables, {{}} rows; Clarabel iterations {{iterations:?}}",
+        structure.n, structure.m
+    );
+
+    let mut g = c.benchmark_group("resolve");
+    g.sample_size(20).measurement_time(Duration::from_secs(4));
+    g.bench_function("setup: structure + first fill", |b| {{
+        b.iter(|| rows::Structure::build_filled(&missions[0], nodes, options, &request))
+    }});
+    g.bench_function("setup: Clarabel", |b| {{
+        b.iter(|| ConeSolver::new(&programs[0], &settings.solver).map(|_| ()))
+    }});
+    let mut k = 0;
+    g.bench_function("fill: rows::fill_into", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            rows::fill_into(&structure, &missions[k], &request, &mut filled)
+        }})
+    }});
+    let mut cone = ConeSolver::new(&programs[0], &settings.solver).expect("Clarabel sets up");
+    g.bench_function("fill: Solver::update", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            cone.update(&programs[k])
+        }})
+    }});
+    g.bench_function("floor: bare Clarabel solve", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            bare[k].clarabel().solve();
+            black_box(bare[k].clarabel().solution.obj_val)
+        }})
+    }});
+    let mut spare = Mission::new(&inputs[1]).expect("inputs");
+    let mut engine = Engine::new(
+        MissionFill::new(Mission::new(&inputs[0]).expect("inputs"), GRID, options),
+        settings.solver.clone(),
+        0.0,
+    );
+    engine.run(&request).expect("builds and solves");
+    g.bench_function("re-solve at a new input: Engine::run", |b| {{
+        b.iter(|| {{
+            std::mem::swap(&mut engine.fill.mission, &mut spare);
+            engine.run(&request).map(|r| r.iterations)
+        }})
+    }});
+    assert_eq!(engine.rebuilds, 1, "every re-solve refilled the structure built once");
+    g.bench_function("whole Solver::solve at a new input", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            solver.solve(&inputs[k]).map(|s| s.solves)
+        }})
+    }});
+    g.finish();
+}}
+
+criterion_group!(benches, resolve);
+criterion_main!(benches);
 "#
     )
 }

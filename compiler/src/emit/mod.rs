@@ -67,6 +67,9 @@ pub struct EmitOptions {
     /// The crate's name (default: the mission's name in snake case, `-solver` appended).
     pub crate_name: Option<String>,
     pub runtime: RuntimeDep,
+    /// Add `benches/resolve.rs` (criterion, a dev-dependency): the re-solve against a bare
+    /// Clarabel solve (`descent emit --bench`; off by default).
+    pub bench: bool,
 }
 
 impl Default for EmitOptions {
@@ -74,6 +77,7 @@ impl Default for EmitOptions {
         EmitOptions {
             crate_name: None,
             runtime: RuntimeDep::here(),
+            bench: false,
         }
     }
 }
@@ -263,9 +267,10 @@ pub fn emit(
         scheme: scheme_code(scheme),
         settings: &mission.solver.entries,
         max_entries: generated.max_entries,
+        bench: options.bench,
     };
     let recorded = record(mission);
-    let files = vec![
+    let mut files = vec![
         File {
             path: "Cargo.toml".into(),
             text: krate::cargo_toml(&parts),
@@ -291,6 +296,12 @@ pub fn emit(
             text: krate::solve_lines_rs(&parts),
         },
     ];
+    if options.bench {
+        files.push(File {
+            path: "benches/resolve.rs".into(),
+            text: krate::bench_rs(&parts),
+        });
+    }
     Ok(Crate { name, files })
 }
 
