@@ -29,6 +29,8 @@ pub struct Parts<'a> {
     pub settings: &'a [(String, f64)],
     /// The largest number of entries a generated function writes.
     pub max_entries: usize,
+    /// Write `benches/resolve.rs` and its criterion dev-dependency (`descent emit --bench`).
+    pub bench: bool,
 }
 
 pub fn cargo_toml(p: &Parts) -> String {
@@ -53,13 +55,38 @@ pub fn cargo_toml(p: &Parts) -> String {
          [dependencies]\n\
          {runtime}\n\
          clarabel = \"{CLARABEL_VERSION}\"\n\
+         {bench}\
          \n\
          # A workspace of its own: the crate may be emitted inside another workspace's tree.\n\
          [workspace]\n",
         file = p.file_name,
         mission = p.mission.name,
         name = p.crate_name,
+        bench = if p.bench { BENCH_TOML } else { "" },
     )
+}
+
+/// `descent emit --bench`: criterion for `benches/resolve.rs` (a dev-dependency: the solver
+/// itself depends on runtime and Clarabel only), the workspace's version.
+const BENCH_TOML: &str = "\n\
+    [dev-dependencies]\n\
+    criterion = { version = \"0.5\", default-features = false, features = [\"cargo_bench_support\"] }\n\
+    \n\
+    [[bench]]\n\
+    name = \"resolve\"\n\
+    harness = false\n";
+
+/// The file's solver settings applied to `settings` (a `DriveSettings`), one line each.
+fn settings_code(p: &Parts) -> String {
+    let mut settings = String::new();
+    for (k, v) in p.settings {
+        let _ = writeln!(
+            settings,
+            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.solver.apply({k:?}, {});",
+            literal(*v)
+        );
+    }
+    settings
 }
 
 /// Rust's type for an input of this shape.
@@ -247,7 +274,7 @@ pub fn lib_rs(p: &Parts) -> String {
     s.push_str(
         "use runtime::lossless::band::Params;\n\
          use runtime::lossless::drive::{self, DriveError, DriveSettings, NodeData, Time};\n\
-         use runtime::lossless::linear::{Form, Lin, NodeSel, Slot, VarRef};\n\
+         use runtime::lossless::linear::{FormBuf, LinSink, Lins, NodeSel, Slot, VarRef};\n\
          #[allow(unused_imports)] // which of these a mission's templates name varies\n\
          use runtime::lossless::rows::{\n    At, Boundary, GoalKind, GoalTemplate, ItemKind, ItemTemplate, LosslessMission, LowerBound,\n    MassNode, Options, PointMassStates, Relation, Sense, Side, Template,\n};\n\
          #[allow(unused_imports)]\n\
@@ -261,14 +288,7 @@ pub fn lib_rs(p: &Parts) -> String {
     s.push_str(&inputs_code(p));
     s.push('\n');
     let (grid, time) = time_code(ms);
-    let mut settings = String::new();
-    for (k, v) in p.settings {
-        let _ = writeln!(
-            settings,
-            "        // The file's `solver {{ {k} = {v} }}` (checked by `descent emit`).\n        let _ = settings.solver.apply({k:?}, {});",
-            literal(*v)
-        );
-    }
+    let settings = settings_code(p);
     let _ = write!(
         s,
         r#"/// The time grid (`horizon {{ step | nodes }}`), the time of flight (`time = …`) and the
@@ -725,10 +745,10 @@ pub fn solve_lines_rs(p: &Parts) -> String {
     )
 }
 
-/// `tests/alloc.rs`: what a refill allocates, counted.
-pub fn alloc_rs(p: &Parts) -> String {
-    let krate = ident(p.crate_name);
-    let second = match p
+/// `other.… *= 1.01;`: the first entry of the first input moved by 1 %, a nearby set of
+/// inputs (`other` is the file's).
+fn nearby_code(p: &Parts) -> String {
+    match p
         .mission
         .inputs
         .first()
@@ -738,38 +758,46 @@ pub fn alloc_rs(p: &Parts) -> String {
         Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
         Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
         None => String::new(),
-    };
+    }
+}
+
+/// `tests/alloc.rs`: a refill allocates nothing, counted; what a whole solve allocates, shown.
+pub fn alloc_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let second = nearby_code(p);
     format!(
-        r#"//! What a refill allocates, counted by a global allocator: the structure (pattern, cones) is
-//! built once per node count, and a refill at new inputs writes values into the program in
-//! place (`rows::fill_into`, then `Solver::update` in the engine). The refill is not free of
-//! allocations: the seam hands its forms over as owned `Vec<Lin>`/`Form`s and runtime's row
-//! emitter collects each fill's rows before scattering them into the fixed pattern. This test
-//! pins what does hold: the count does not depend on the inputs' values (no growth, no
-//! rebuild), and the program's structure is untouched.
+        r#"//! What a solve allocates, counted by a global allocator on this thread. The structure
+//! (pattern, cones, the emission's storage) is built once per node count; a refill at new
+//! inputs or a new tf writes values into the program and that storage in place
+//! (`rows::fill_into`: the generated seam writes its forms into the engine's buffers), and
+//! allocates nothing. A whole `Solver::solve` does allocate: Clarabel's solve and the solution
+//! it hands back, and the driver's per-solve results (trajectories, the tf search's record).
 
 use std::alloc::{{GlobalAlloc, Layout, System}};
-use std::sync::atomic::{{AtomicUsize, Ordering}};
+use std::cell::Cell;
 
 use runtime::lossless::rows::{{self, LowerBound, Options}};
 use runtime::lossless::step::node_count;
 use runtime::lossless::{{Approximation, Request}};
-use {krate}::{{Inputs, Mission, GRID, SCHEME}};
+use {krate}::{{Inputs, Mission, Solver, GRID, SCHEME}};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {{
+    static ALLOCATIONS: Cell<u64> = const {{ Cell::new(0) }};
+}}
 
+// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
 unsafe impl GlobalAlloc for Counting {{
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe {{ System.alloc(layout) }}
     }}
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
         unsafe {{ System.dealloc(ptr, layout) }}
     }}
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe {{ System.realloc(ptr, layout, new_size) }}
     }}
 }}
@@ -777,14 +805,14 @@ unsafe impl GlobalAlloc for Counting {{
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn counted<T>(f: impl FnOnce() -> T) -> (T, usize) {{
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
+    let before = ALLOCATIONS.with(Cell::get);
     let out = f();
-    (out, ALLOCATIONS.load(Ordering::Relaxed) - before)
+    (out, ALLOCATIONS.with(Cell::get) - before)
 }}
 
 #[test]
-fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_the_values() {{
+fn a_refill_at_new_inputs_or_a_new_tf_allocates_nothing() {{
     let tf = match {krate}::TIME {{
         runtime::lossless::drive::Time::Fixed(tf) => tf,
         runtime::lossless::drive::Time::Search {{ lo, hi }} => 0.5 * (lo + hi),
@@ -795,16 +823,18 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
         scaling: true,
         lower_bound: LowerBound::Taylor,
     }};
-    let request = Request {{
+    let request = |tf: f64, approximation| Request {{
         tf,
         stage: 0,
         bounds: &[],
         relax_final_mass: false,
-        approximation: Approximation::Inner {{ centre: None }},
+        approximation,
     }};
+    let inner = Approximation::Inner {{ centre: None }};
     let first = Mission::new(&Inputs::default()).expect("the file's inputs");
-    let (structure, mut filled) =
-        rows::Structure::build_filled(&first, nodes, options, &request).expect("a program");
+    let ((structure, mut filled), built) =
+        counted(|| rows::Structure::build_filled(&first, nodes, options, &request(tf, inner)).expect("a program"));
+    assert!(built > 0, "the counter counts: a build allocates");
     let pattern = (
         filled.program.a.colptr.clone(),
         filled.program.a.rowval.clone(),
@@ -814,17 +844,16 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
     let mut other = Inputs::default();
     {second}
     let second = Mission::new(&other).expect("inputs");
-    // A first refill warms up what is allocated once (the test harness's own buffers).
-    rows::fill_into(&structure, &first, &request, &mut filled).expect("refills");
-    let (r, at_defaults) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
-    r.expect("refills");
-    let (r, at_other) = counted(|| rows::fill_into(&structure, &second, &request, &mut filled));
-    r.expect("refills");
-    let (r, again) = counted(|| rows::fill_into(&structure, &first, &request, &mut filled));
-    r.expect("refills");
-    eprintln!("allocations per refill: {{at_defaults}} (the file's inputs), {{at_other}} (others), {{again}}");
-    assert_eq!(at_defaults, at_other, "a refill allocates the same at any values");
-    assert_eq!(at_defaults, again);
+    for (what, mission, r) in [
+        ("the file's inputs", &first, request(tf, inner)),
+        ("other inputs", &second, request(tf, inner)),
+        ("another tf", &first, request(tf * 1.02, inner)),
+        ("the outer approximation", &second, request(tf, Approximation::Outer)),
+    ] {{
+        let (r, allocations) = counted(|| rows::fill_into(&structure, mission, &r, &mut filled));
+        r.expect("refills");
+        assert_eq!(allocations, 0, "a refill at {{what}} allocated");
+    }}
     assert_eq!(
         (
             filled.program.a.colptr.clone(),
@@ -835,6 +864,159 @@ fn a_refill_at_new_inputs_keeps_the_structure_and_allocates_the_same_whatever_th
         "values only: the structure is the one built"
     );
 }}
+
+#[test]
+fn what_a_whole_solve_allocates() {{
+    // The engine keeps the structure and Clarabel's solver of one node count: a tf search on
+    // a `step` grid, where each tf has its own node count, builds them again whenever the node
+    // count changes; what else a solve allocates is Clarabel's and the driver's results.
+    let mut solver = Solver::new();
+    let (first, at_first) = counted(|| solver.solve(&Inputs::default()));
+    let first = first.expect("a solution");
+    let (again, at_again) = counted(|| solver.solve(&Inputs::default()));
+    let again = again.expect("a solution");
+    for (a, b) in again.objective.iter().zip(&first.objective) {{
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{{a}} vs {{b}}");
+    }}
+    eprintln!(
+        "allocations: first solve {{at_first}}, re-solve {{at_again}} ({{}} cone solves, {{:.1}} per cone solve)",
+        again.solves,
+        at_again as f64 / f64::from(again.solves.max(1))
+    );
+}}
+"#
+    )
+}
+
+/// `benches/resolve.rs` (`descent emit --bench`): the re-solve at a new input against its floor,
+/// a bare Clarabel solve of the same programs, with setup, fill and solve apart.
+pub fn bench_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let second = nearby_code(p);
+    let settings = settings_code(p);
+    format!(
+        r#"//! The re-solve at a new input against its floor (`descent emit --bench`; docs/performance.md
+//! of descent): at the optimum's tf and node count for the file's inputs, alternately at the
+//! file's inputs and at a nearby set (the first input's first entry × 1.01),
+//! - setup, paid once per node count: the structure and its first fill, Clarabel's setup;
+//! - fill: `rows::fill_into` (the generated seam's values into the program), `Solver::update`;
+//! - the floor: a bare Clarabel `solve()` of the same two programs, each on a solver set up
+//!   for it (nothing copied out);
+//! - the re-solve: `Engine::run`, what `Solver::solve` does per cone solve (fill, update,
+//!   Clarabel's solve, the solution copied out and unscaled);
+//! - and the whole `Solver::solve` (the tf search and stages: several cone solves).
+//!
+//! Run: `cargo bench --bench resolve`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use clarabel::solver::IPSolver as _;
+use criterion::{{criterion_group, criterion_main, Criterion}};
+use runtime::lossless::drive::DriveSettings;
+use runtime::lossless::rows::{{self, LowerBound, Options}};
+use runtime::lossless::{{Approximation, Engine, MissionFill, Request}};
+use runtime::Solver as ConeSolver;
+use {krate}::{{Inputs, Mission, Solver, GRID, SCHEME, TIME}};
+
+fn resolve(c: &mut Criterion) {{
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {second}
+    let inputs = [Inputs::default(), other];
+    let mut settings = DriveSettings::new(TIME, GRID);
+    settings.scheme = SCHEME;
+{settings}    let mut solver = Solver::new();
+    let at = solver.solve(&inputs[0]).expect("the file's inputs solve");
+    let (tf, nodes) = (at.tf, at.nodes);
+    let options = Options {{
+        scheme: SCHEME,
+        scaling: settings.scaling,
+        lower_bound: LowerBound::Taylor,
+    }};
+    let request = Request {{
+        tf,
+        stage: 0,
+        bounds: &[],
+        relax_final_mass: false,
+        approximation: Approximation::Inner {{ centre: None }},
+    }};
+    let missions = [
+        Mission::new(&inputs[0]).expect("inputs"),
+        Mission::new(&inputs[1]).expect("inputs"),
+    ];
+    let (structure, mut filled) =
+        rows::Structure::build_filled(&missions[0], nodes, options, &request).expect("builds");
+    let programs = [0, 1].map(|k| {{
+        rows::fill_into(&structure, &missions[k], &request, &mut filled).expect("refills");
+        filled.program.clone()
+    }});
+    let mut bare = programs
+        .clone()
+        .map(|p| ConeSolver::new(&p, &settings.solver).expect("Clarabel sets up"));
+    let iterations = bare.each_mut().map(|s| {{
+        s.clarabel().solve();
+        s.clarabel().solution.iterations
+    }});
+    eprintln!(
+        "tf {{tf}} s, {{nodes}} nodes: {{}} variables, {{}} rows; Clarabel iterations {{iterations:?}}",
+        structure.n, structure.m
+    );
+
+    let mut g = c.benchmark_group("resolve");
+    g.sample_size(20).measurement_time(Duration::from_secs(4));
+    g.bench_function("setup: structure + first fill", |b| {{
+        b.iter(|| rows::Structure::build_filled(&missions[0], nodes, options, &request))
+    }});
+    g.bench_function("setup: Clarabel", |b| {{
+        b.iter(|| ConeSolver::new(&programs[0], &settings.solver).map(|_| ()))
+    }});
+    let mut k = 0;
+    g.bench_function("fill: rows::fill_into", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            rows::fill_into(&structure, &missions[k], &request, &mut filled)
+        }})
+    }});
+    let mut cone = ConeSolver::new(&programs[0], &settings.solver).expect("Clarabel sets up");
+    g.bench_function("fill: Solver::update", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            cone.update(&programs[k])
+        }})
+    }});
+    g.bench_function("floor: bare Clarabel solve", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            bare[k].clarabel().solve();
+            black_box(bare[k].clarabel().solution.obj_val)
+        }})
+    }});
+    let mut spare = Mission::new(&inputs[1]).expect("inputs");
+    let mut engine = Engine::new(
+        MissionFill::new(Mission::new(&inputs[0]).expect("inputs"), GRID, options),
+        settings.solver.clone(),
+        0.0,
+    );
+    engine.run(&request).expect("builds and solves");
+    g.bench_function("re-solve at a new input: Engine::run", |b| {{
+        b.iter(|| {{
+            std::mem::swap(&mut engine.fill.mission, &mut spare);
+            engine.run(&request).map(|r| r.iterations)
+        }})
+    }});
+    assert_eq!(engine.rebuilds, 1, "every re-solve refilled the structure built once");
+    g.bench_function("whole Solver::solve at a new input", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            solver.solve(&inputs[k]).map(|s| s.solves)
+        }})
+    }});
+    g.finish();
+}}
+
+criterion_group!(benches, resolve);
+criterion_main!(benches);
 "#
     )
 }
