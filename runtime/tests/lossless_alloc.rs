@@ -4,49 +4,18 @@
 //! forms into the engine's buffers). Counted by a global allocator on this thread, for the
 //! hand-written Fig. 7 mission (Açıkmeşe & Ploen 2007), the seam an emitted crate implements.
 
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
 #[path = "support/fig7_lossless.rs"]
 mod fig7_lossless;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use counting_alloc::counted;
 
 use fig7_lossless::*;
 use runtime::lossless::rows::{self, LowerBound, Options};
 use runtime::lossless::step::Scheme;
 use runtime::lossless::{Approximation, Request};
 use runtime::{Settings, Solver};
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let out = f();
-    (out, ALLOCATIONS.with(Cell::get) - before)
-}
 
 fn request(tf: f64, approximation: Approximation<'_>) -> Request<'_> {
     Request {

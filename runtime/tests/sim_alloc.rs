@@ -6,9 +6,8 @@
 #![cfg(feature = "closed-loop")]
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
 
 use common::models;
 use rand::SeedableRng;
@@ -18,32 +17,6 @@ use runtime::sim::{
     self, Distribution, ErrorModel, ErrorSpec, ErrorTarget, Occurrence, Recording, Reference,
     Simulation, TapeTruth, ThrustLimits, TruthLayout,
 };
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 const G_MARS: f64 = 3.7114;
 
@@ -88,15 +61,13 @@ fn allocations_until(end: f64) -> u64 {
     s.settings.end = Some(end);
     s.errors = errors;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = sim::simulate(s, &mut rng).unwrap();
-    let after = ALLOCATIONS.with(Cell::get);
+    let (r, allocations) = counting_alloc::counted(|| sim::simulate(s, &mut rng).unwrap());
     assert!(
         (r.final_time - end).abs() < 1e-6,
         "flew to {}",
         r.final_time
     );
-    after - before
+    allocations
 }
 
 #[test]
