@@ -1,7 +1,7 @@
 //! `descent emit` on the command line: the bad-input contract (a file that does not check gives
 //! its diagnostics and writes nothing; a non-empty `--out` without a previous emit of the same
-//! mission is refused and left as it was), and this build's refusal of every mission with
-//! E0701, exit 3, nothing written.
+//! mission is refused and left as it was), every shipped mission either emitted (lossless) or
+//! refused with E0701, exit 3, nothing written (successive), and `--bench`'s extra files.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

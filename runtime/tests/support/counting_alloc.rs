@@ -38,4 +38,3 @@ pub fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
     let out = f();
     (out, ALLOCATIONS.with(Cell::get) - before)
 }
-
