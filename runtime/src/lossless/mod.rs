@@ -446,7 +446,7 @@ impl<F: Fill> Engine<F> {
             relax_final_mass: false,
             approximation: Approximation::Outer,
         })?;
-        let (run, info) = self.recentre_with(tf, stage, bounds, start, value)?;
+        let (run, info) = self.recentre(tf, stage, bounds, start, value)?;
         Ok((run, info, outer))
     }
 
@@ -454,20 +454,9 @@ impl<F: Fill> Engine<F> {
     /// inner problem contains the previous solution (the tangent at `z*` is exact there), so
     /// the objective never gets worse, and at a settled profile the tangent is the bound itself
     /// wherever it is active (a convex-concave procedure; Lipp & Boyd 2016). Values only: the
-    /// same structure, refilled.
+    /// same structure, refilled. `value` reads the run's objective (with the fill, the mission it
+    /// holds).
     pub fn recentre(
-        &mut self,
-        tf: f64,
-        stage: usize,
-        bounds: &[f64],
-        start: Run<F::Extra>,
-        value: impl Fn(&Run<F::Extra>) -> Option<f64>,
-    ) -> Result<(Run<F::Extra>, Recentring), F::Error> {
-        self.recentre_with(tf, stage, bounds, start, |_, r| value(r))
-    }
-
-    /// [`Engine::recentre`] with an objective that reads the fill (the mission it holds).
-    pub fn recentre_with(
         &mut self,
         tf: f64,
         stage: usize,
