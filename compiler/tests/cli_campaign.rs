@@ -4,37 +4,19 @@
 //! merges of different campaigns are E0222 with nothing written. Few runs and a coarse grid
 //! keep it short.
 
+#[macro_use]
+#[path = "common/fig7_grid.rs"]
+mod fig7_grid;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Fig. 7 (with its glide slope: without it the optimum flies below the ground and the
 /// flight touches down early) on a 2 s grid, its thrust bound and initial position dispersed (a field: the file is
 /// re-checked per run; an input: set directly), flown with every error model.
-const FILE: &str = r#"
-vehicle Lander {
-    wet_mass = 1905 kg
-    dry_mass = 1505 kg
-    thrust_min = 4972 N
-    thrust_max = 13260 N
-    alpha = 5.086e-4 s/m
-}
-
-mission Fig7 {
-    frame up = x
-    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = Lander.alpha)
-    input r0 = [1500, 0, 2000] m
-    input v0 = [-75, 0, 100] m/s
-    initial { r = r0   v = v0   m = Lander.wet_mass }
-    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= Lander.dry_mass }
-    minimize fuel
-    subject to {
-        norm(T) in Lander.thrust_min .. Lander.thrust_max
-        glide_slope(r, 4 deg)
-    }
-    horizon { step = 2 s   time = search(40 s .. 110 s) }
-    convexify lossless
-}
-
+const FILE: &str = concat!(
+    fig7_on_a_2_s_grid!(),
+    r#"
 simulation Loop {
     mission Fig7
     step = 10 ms
@@ -62,7 +44,8 @@ campaign Dispersed {
     runs = 6   seed = 7   fuel_capacity = 400 kg
     disperse { Lander.thrust_min ~ normal(0 %, 2 %)   r0 ~ normal(r0, [5, 5, 5] m) }
 }
-"#;
+"#
+);
 
 fn descent(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_descent"))

@@ -5,35 +5,15 @@
 //! evaluations), also when the optimum moves, when the hint is far off (the narrowed search
 //! ends on its edge and the whole bracket is searched again) and when nothing is feasible.
 
+#[macro_use]
+#[path = "common/fig7_grid.rs"]
+mod fig7_grid;
+
 use compiler::closed_loop::{self, Guidance, TfHint};
 use compiler::ir::Tensor;
 
 /// Fig. 7 (Açıkmeşe & Ploen 2007) with its glide slope on a 2 s grid.
-const FILE: &str = r#"
-vehicle Lander {
-    wet_mass = 1905 kg
-    dry_mass = 1505 kg
-    thrust_min = 4972 N
-    thrust_max = 13260 N
-    alpha = 5.086e-4 s/m
-}
-
-mission Fig7 {
-    frame up = x
-    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = Lander.alpha)
-    input r0 = [1500, 0, 2000] m
-    input v0 = [-75, 0, 100] m/s
-    initial { r = r0   v = v0   m = Lander.wet_mass }
-    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= Lander.dry_mass }
-    minimize fuel
-    subject to {
-        norm(T) in Lander.thrust_min .. Lander.thrust_max
-        glide_slope(r, 4 deg)
-    }
-    horizon { step = 2 s   time = search(40 s .. 110 s) }
-    convexify lossless
-}
-"#;
+const FILE: &str = fig7_on_a_2_s_grid!();
 
 fn tf(g: &Guidance) -> f64 {
     *g.trajectory.t.last().expect("nodes")

@@ -2,37 +2,19 @@
 //! solved from a biased navigated initial state while the truth starts at the true one; the
 //! re-planner re-solves from the (now correct) navigated state over the remaining horizon.
 
+#[macro_use]
+#[path = "common/fig7_grid.rs"]
+mod fig7_grid;
+
 use compiler::closed_loop::{self, FlyOptions, TruthStart};
 use compiler::ir::{Grid, Tensor, TimeOfFlight};
 use runtime::campaign::{Purpose, Stream};
 
 /// Fig. 7 (Açıkmeşe & Ploen 2007) on a 2 s grid with its glide slope; two simulations that
 /// differ only in re-planning.
-const FILE: &str = r#"
-vehicle Lander {
-    wet_mass = 1905 kg
-    dry_mass = 1505 kg
-    thrust_min = 4972 N
-    thrust_max = 13260 N
-    alpha = 5.086e-4 s/m
-}
-
-mission Fig7 {
-    frame up = x
-    model point_mass(g = [-3.7114, 0, 0] m/s^2, alpha = Lander.alpha)
-    input r0 = [1500, 0, 2000] m
-    input v0 = [-75, 0, 100] m/s
-    initial { r = r0   v = v0   m = Lander.wet_mass }
-    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s   m >= Lander.dry_mass }
-    minimize fuel
-    subject to {
-        norm(T) in Lander.thrust_min .. Lander.thrust_max
-        glide_slope(r, 4 deg)
-    }
-    horizon { step = 2 s   time = search(40 s .. 110 s) }
-    convexify lossless
-}
-
+const FILE: &str = concat!(
+    fig7_on_a_2_s_grid!(),
+    r#"
 simulation Open {
     mission Fig7
     control pid { rate = 20 Hz }
@@ -43,7 +25,8 @@ simulation Replanned {
     control pid { rate = 20 Hz }
     replan { every = 10 s }
 }
-"#;
+"#
+);
 
 fn inputs_biased(mission: &compiler::ir::Mission) -> Vec<compiler::ir::Tensor> {
     // The navigated initial position the guidance is solved from is off by [0, 40, −40] m.
