@@ -18,10 +18,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use compiler::convexify::lossless;
 use compiler::discretize::Scheme;
 use compiler::ir::Tensor;
-use compiler::lower::{Approximation, FillArgs, LowerBound, Options, Structure};
+use compiler::lossless::lossless;
+use compiler::lossless::lower::{Approximation, FillArgs, LowerBound, Options, Structure};
 use criterion::{criterion_group, BenchmarkId, Criterion};
 use runtime::{ConeProgram, Settings, Solver};
 

@@ -14,10 +14,10 @@
 use std::path::Path;
 use std::time::Duration;
 
-use compiler::convexify::lossless;
 use compiler::discretize::Scheme;
 use compiler::ir::{Grid, Mission, Tensor};
-use compiler::lower::{Approximation, FillArgs, LowerBound, Options, Structure};
+use compiler::lossless::lossless;
+use compiler::lossless::lower::{Approximation, FillArgs, LowerBound, Options, Structure};
 use compiler::successive::prepare;
 use compiler::DiskLoader;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};

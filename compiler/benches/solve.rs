@@ -7,11 +7,13 @@
 
 use std::path::Path;
 
-use compiler::convexify::lossless;
 use compiler::discretize::Scheme;
 use compiler::ir::{Grid, Mission, Tensor, TimeOfFlight};
-use compiler::lower::{fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure};
-use compiler::solve::{solve, SolveOptions};
+use compiler::lossless::lossless;
+use compiler::lossless::lower::{
+    fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure,
+};
+use compiler::lossless::{solve, SolveOptions};
 use criterion::{criterion_group, criterion_main, Criterion};
 use runtime::{Settings, Solver};
 
@@ -119,7 +121,7 @@ fn benches(c: &mut Criterion) {
             fill_into(&s, &lp, &args(tf, &x), &mut filled).expect("fill")
         })
     });
-    // The driver's settings: iterative refinement off (see compiler::solve).
+    // The driver's settings: iterative refinement off (see compiler::lossless::drive).
     let driver = Settings {
         iterative_refinement_enable: false,
         ..Settings::default()

@@ -612,14 +612,14 @@ fn endpoint_value(
     let states = tensors(&mission.model.states)?;
     let controls = tensors(&mission.model.controls)?;
     let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let point = crate::eval::Point {
+    let point = crate::analysis::eval::Point {
         states: &states,
         controls: &controls,
         t: trajectory.t.get(k).copied().unwrap_or(0.0),
         tf,
         inputs: &inputs,
     };
-    crate::eval::eval(&mission.exprs, e, &point)
+    crate::analysis::eval::eval(&mission.exprs, e, &point)
         .map(|t| t.data)
         .map_err(|err| FlyError::Tape(format!("constraint margins: an endpoint value: {err:?}")))
 }

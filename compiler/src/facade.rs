@@ -134,7 +134,7 @@ impl Mission<'_> {
 /// Knobs of a solve beyond the mission file, per method.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Options {
-    pub lossless: crate::solve::SolveOptions,
+    pub lossless: crate::lossless::SolveOptions,
     pub successive: crate::successive::Options,
 }
 
@@ -192,9 +192,9 @@ impl std::fmt::Display for SolveError {
 
 impl std::error::Error for SolveError {}
 
-impl From<crate::solve::Failure> for SolveError {
-    fn from(f: crate::solve::Failure) -> SolveError {
-        use crate::solve::Failure;
+impl From<crate::lossless::Failure> for SolveError {
+    fn from(f: crate::lossless::Failure) -> SolveError {
+        use crate::lossless::Failure;
         match f {
             Failure::Input(d) => SolveError::Input(d),
             Failure::Infeasible { diagnostic, report } => {
@@ -258,7 +258,7 @@ fn solve_with(
             .map_err(SolveError::Input)
             .and_then(proven_infeasible);
     }
-    let outcome = crate::solve::solve(mission, inputs, &options.lossless);
+    let outcome = crate::lossless::solve(mission, inputs, &options.lossless);
     if let Some(fb) = successive::fallback(mission, &outcome) {
         return successive::solve_fallback(&fb, inputs, &options.successive)
             .map_err(SolveError::Input)

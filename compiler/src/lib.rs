@@ -34,17 +34,15 @@ pub mod source;
 pub use source::{
     DiskLoader, FileLoader, LoadError, MemoryLoader, SourceFile, SourceMap, MAX_SOURCE_BYTES,
 };
+pub mod analysis;
 pub mod closed_loop;
 pub mod codes;
-pub mod convexify;
 pub mod discretize;
 pub mod emit;
-pub mod eval;
-pub mod lower;
+pub mod lossless;
 pub mod render;
 pub mod sensitivity;
 pub mod solution;
-pub mod solve;
 pub mod successive;
 pub mod tape_build;
 

@@ -18,10 +18,12 @@
 use runtime::sensitivity::{ProgramDerivative, Sensitivity};
 use runtime::{Settings, Solver};
 
-use crate::convexify::lossless::lossless;
 use crate::discretize::node_count;
 use crate::ir::{Mission, Tensor};
-use crate::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure, PER_NODE};
+use crate::lossless::lower::{
+    fill, Approximation, FillArgs, LowerBound, Options, Structure, PER_NODE,
+};
+use crate::lossless::recognize::lossless;
 
 /// Re-centrings of the tangent before differentiating (the z profile settles in 2–3 on Fig. 7).
 const RECENTRINGS: usize = 4;
@@ -106,7 +108,7 @@ pub fn fuel_sensitivity(
     let x = filled.unscale(&solution.x);
     let last = (structure.nodes() - 1) * PER_NODE + 6;
     let z_n = x[last];
-    let m_wet = |lp: &crate::convexify::lossless::LosslessProblem, inputs: &[Tensor]| {
+    let m_wet = |lp: &crate::lossless::recognize::LosslessProblem, inputs: &[Tensor]| {
         lp.params(inputs).map(|p| p.m_wet)
     };
     let mw0 = m_wet(&lp0, &in0).ok_or("no wet mass")?;

@@ -17,7 +17,7 @@
 //!   subgradient 0; more generally `d√a = 0` at `a = 0`), `d|a| = 0` at `a = 0`, and the derivative
 //!   of the selected operand of `min`/`max`.
 //!
-//! The evaluation order of every flattened op follows [`crate::eval`], so `f` from the tape
+//! The evaluation order of every flattened op follows [`crate::analysis::eval`], so `f` from the tape
 //! equals the reference evaluator to rounding.
 
 use std::collections::HashMap;
@@ -25,7 +25,7 @@ use std::fmt;
 
 use runtime::tape::{DynamicsTape, Slot, TapeBuilder, VarLayout};
 
-use crate::eval::eval_const;
+use crate::analysis::eval::eval_const;
 use crate::ir::{BinaryOp, ExprArena, ExprId, Input, Mission, Model, Node, Shape, UnaryOp};
 
 /// Why the dynamics could not be lowered to a tape.
@@ -405,7 +405,7 @@ impl Lowering<'_> {
                 let [x, y, z] = three(&a).ok_or(invalid("omega needs a 3-vector"))?;
                 let zero = b.zero();
                 let (nx, ny, nz) = (b.neg(x), b.neg(y), b.neg(z));
-                // Szmuk & Açıkmeşe 2018: q̇ = ½ Ω(ω) q, q scalar first (as crate::eval::omega).
+                // Szmuk & Açıkmeşe 2018: q̇ = ½ Ω(ω) q, q scalar first (as crate::analysis::eval::omega).
                 vec![
                     zero, nx, ny, nz, //
                     x, zero, z, ny, //
@@ -498,7 +498,7 @@ fn three(a: &[Slot]) -> Option<[Slot; 3]> {
     a.try_into().ok()
 }
 
-/// Row-major `r × k` times `k × cols`, each entry summed left to right as in `crate::eval`.
+/// Row-major `r × k` times `k × cols`, each entry summed left to right as in `crate::analysis::eval`.
 fn matmul(
     b: &mut TapeBuilder,
     lhs: &[Slot],
@@ -519,7 +519,7 @@ fn matmul(
     out
 }
 
-/// The body → inertial DCM of quaternion `[w, x, y, z]`, entry by entry as `crate::eval::dcm`.
+/// The body → inertial DCM of quaternion `[w, x, y, z]`, entry by entry as `crate::analysis::eval::dcm`.
 fn dcm(b: &mut TapeBuilder, q: [Slot; 4]) -> [[Slot; 3]; 3] {
     let [w, x, y, z] = q;
     let one = b.one();

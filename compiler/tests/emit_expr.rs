@@ -13,8 +13,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use compiler::convexify::deps;
-use compiler::convexify::endpoint::{eval_at, Nodes};
+use compiler::analysis::deps;
+use compiler::analysis::endpoint::{eval_at, Nodes};
 use compiler::emit::expr::{entries, function, literal, Layout, POINT};
 use compiler::ir::{ConstraintExpr, ExprId, Mission, Node, Tensor};
 

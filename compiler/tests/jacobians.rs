@@ -1,8 +1,8 @@
-//! Dynamics tapes against the reference evaluator: `f` from the tape equals `compiler::eval` and
+//! Dynamics tapes against the reference evaluator: `f` from the tape equals `compiler::analysis::eval` and
 //! the symbolic Jacobians `A = ∂f/∂x`, `B = ∂f/∂u` match central finite differences of `eval`,
 //! at random points, for the prelude's `point_mass` and `rigid_body` and for user models.
 
-use compiler::eval::{eval, Point};
+use compiler::analysis::eval::{eval, Point};
 use compiler::ir::{
     BinaryOp, Dim, ExprArena, ExprId, Input, Model, Node, Shape, Tensor, UnaryOp, Var,
 };

@@ -2,7 +2,7 @@
 //! and independent numbers of refs/cases.md.
 
 use compiler::ir::{Mission, Tensor};
-use compiler::solve::SolveOptions;
+use compiler::lossless::SolveOptions;
 use compiler::Solution;
 
 mod common;
@@ -192,7 +192,7 @@ fn fig10_vertical_descent_from_rest_is_inaccurate_at_its_loose_node() {
     for k in 0..s.nodes {
         let t = s.lossless().unwrap().data.thrust[k];
         let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-        let slack = compiler::solve::CONSTRAINT_TOLERANCE * 13258.2;
+        let slack = compiler::lossless::CONSTRAINT_TOLERANCE * 13258.2;
         let inside = (4971.8 - slack..=13258.2 + slack).contains(&n);
         assert_eq!(inside, k != loose[0], "node {k}: {n}");
     }
@@ -448,7 +448,7 @@ fn from_text(src: &str) -> (Mission, compiler::SourceMap) {
     )
 }
 
-fn failure(src: &str) -> compiler::solve::Failure {
+fn failure(src: &str) -> compiler::lossless::Failure {
     let (m, _) = from_text(src);
     match solve(&m, &inputs(&m), &SolveOptions::default()) {
         Ok(s) => panic!("expected a failure, solved: {}", s.summary()),
@@ -470,7 +470,7 @@ fn fuel_budget_out_of_reach_is_e0601_naming_the_final_mass() {
         "1605 kg",
     );
     let f = failure(&src);
-    assert!(matches!(f, compiler::solve::Failure::Infeasible { .. }));
+    assert!(matches!(f, compiler::lossless::Failure::Infeasible { .. }));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0601");
     let named: Vec<&str> = d.secondary.iter().map(|l| &src[l.span.range()]).collect();
@@ -492,7 +492,7 @@ fn fuel_budget_out_of_reach_is_e0601_naming_the_final_mass() {
 fn a_lower_thrust_bound_alone_is_e0401_in_gnc_words() {
     let src = text("", PM, &format!("{BOUNDS}\n norm(T) >= 6000 N"), "1505 kg");
     let f = failure(&src);
-    assert!(matches!(f, compiler::solve::Failure::Input(_)));
+    assert!(matches!(f, compiler::lossless::Failure::Input(_)));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0401");
     assert_eq!(span_text(&src, d), "norm(T) >= 6000 N");
@@ -683,7 +683,7 @@ fn solver_failure_is_e0603_with_the_best_iterate() {
         "convexify lossless\n    solver { max_iter = 3 }",
     );
     let f = failure(&src);
-    assert!(matches!(f, compiler::solve::Failure::Solver { .. }));
+    assert!(matches!(f, compiler::lossless::Failure::Solver { .. }));
     let d = &f.diagnostics()[0];
     assert_eq!(d.code, "E0603");
     let report = f.report().expect("a report");

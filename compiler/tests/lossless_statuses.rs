@@ -9,8 +9,8 @@
 use std::path::{Path, PathBuf};
 
 use compiler::ir::{Mission, TimeOfFlight};
-use compiler::lower::LowerBound;
-use compiler::solve::{Failure, SolveOptions};
+use compiler::lossless::lower::LowerBound;
+use compiler::lossless::{Failure, SolveOptions};
 use compiler::Solution;
 use runtime::ReportStatus;
 
@@ -254,10 +254,10 @@ fn loose_objectives_are_inaccurate_with_the_nodes_and_the_violation() {
             .filter(|&k| {
                 let n = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
                 n(s.lossless().unwrap().data.thrust[k])
-                    < p.rho1 - compiler::solve::CONSTRAINT_TOLERANCE * p.rho2
+                    < p.rho1 - compiler::lossless::CONSTRAINT_TOLERANCE * p.rho2
                     || n(s.lossless().unwrap().data.u[k])
                         < s.lossless().unwrap().data.sigma[k]
-                            * (1.0 - compiler::solve::TIGHTNESS_TOLERANCE)
+                            * (1.0 - compiler::lossless::TIGHTNESS_TOLERANCE)
             })
             .collect();
         assert!(!bad.is_empty(), "{name}");
@@ -336,7 +336,7 @@ fn the_lower_bound_form_is_chosen_where_it_pays() {
     let fig7 = common::load("acikmese2007_fig7.descent", "Fig7");
     let s = lossless(&fig7, &SolveOptions::default()).expect("solves");
     assert_eq!(s.lossless().unwrap().lower_bound, LowerBound::Taylor);
-    assert!(s.lossless().unwrap().taylor_excess <= compiler::solve::TAYLOR_TOLERANCE);
+    assert!(s.lossless().unwrap().taylor_excess <= compiler::lossless::TAYLOR_TOLERANCE);
     let m = mission("false_infeasible.descent", "LongCoast");
     let exact = lossless(&m, &SolveOptions::default()).expect("solves");
     assert_eq!(

@@ -577,7 +577,7 @@ fn guess_block_sets_tf_and_states() {
 #[test]
 fn constraint_classification() {
     let m = load("szmuk2018_6dof.descent", "Planar");
-    let f = compiler::successive::problem::formulate(&m, &inputs(&m), 50, 2.0)
+    let f = compiler::successive::formulate::formulate(&m, &inputs(&m), 50, 2.0)
         .unwrap_or_else(|d| panic!("{d:#?}"));
     let linearized: Vec<_> = f.rows.iter().filter(|r| !r.exact).collect();
     assert_eq!(linearized.len(), 1, "only T_min is linearized");

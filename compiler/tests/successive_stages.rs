@@ -308,7 +308,7 @@ mission Budget {{
     let lossless = common::solve_lossless(
         &lossless_m,
         &inputs(&lossless_m),
-        &compiler::solve::SolveOptions::default(),
+        &compiler::lossless::SolveOptions::default(),
     )
     .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let m = load(&mission(
@@ -403,9 +403,12 @@ fn cli_reports_every_stage() {
 #[test]
 fn fig7_free_time_integral_objective_matches_lossless() {
     let m = common::load("acikmese2007_fig7.descent", "Fig7");
-    let lossless =
-        common::solve_lossless(&m, &inputs(&m), &compiler::solve::SolveOptions::default())
-            .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
+    let lossless = common::solve_lossless(
+        &m,
+        &inputs(&m),
+        &compiler::lossless::SolveOptions::default(),
+    )
+    .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let fuel_lossless = lossless.objective[0];
     let text = std::fs::read_to_string(common::missions_dir().join("acikmese2007_fig7.descent"))
         .expect("read Fig. 7");
@@ -482,9 +485,12 @@ mission MaxMass {{
     };
     let load = |text: String| common::load_inline("maxmass-inline.descent", &text, "MaxMass");
     let lm = load(text("lossless"));
-    let lossless =
-        common::solve_lossless(&lm, &inputs(&lm), &compiler::solve::SolveOptions::default())
-            .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
+    let lossless = common::solve_lossless(
+        &lm,
+        &inputs(&lm),
+        &compiler::lossless::SolveOptions::default(),
+    )
+    .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let m = load(text("successive { iterations = 100 }"));
     let s = run(&m, &Options::default());
     eprintln!("{}", s.summary());

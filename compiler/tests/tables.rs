@@ -4,7 +4,7 @@
 //! table of `t` bounding a lossless constraint, each solution checked at the nodes against the
 //! rows by hand.
 
-use compiler::eval::{eval, Point};
+use compiler::analysis::eval::{eval, Point};
 use compiler::ir::{Mission, Node, Tensor};
 use compiler::tape_build::build_dynamics_tape;
 use runtime::tape::DynamicsEval;

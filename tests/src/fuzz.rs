@@ -347,7 +347,7 @@ pub fn run_stages(path: &Path, bytes: &[u8], loader: &dyn FileLoader, stages: St
                 }
             }
         } else {
-            match compiler::solve::solve(&mission, &inputs, &Default::default()) {
+            match compiler::lossless::solve(&mission, &inputs, &Default::default()) {
                 Ok(solved) => {
                     let _ = solved.report().to_json_string();
                     let _ = solved.summary();

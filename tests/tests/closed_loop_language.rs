@@ -65,9 +65,12 @@ fn gravity(truth: &mut TapeTruth<'_>, layout: &TruthLayout, x: &[f64]) -> [f64; 
 fn fig7_model_written_in_the_language_flies_its_solution() {
     let mission = fig7();
     let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let solved =
-        compiler::solve::solve(&mission, &inputs, &compiler::solve::SolveOptions::default())
-            .expect("Fig. 7 solves");
+    let solved = compiler::lossless::solve(
+        &mission,
+        &inputs,
+        &compiler::lossless::SolveOptions::default(),
+    )
+    .expect("Fig. 7 solves");
     let trajectory = solved.trajectory();
     let tape = compiler::tape_build::build_dynamics_tape(&mission).expect("tape");
     let mut truth = TapeTruth::new(&tape, params(&mission)).expect("truth");
@@ -134,9 +137,12 @@ mission Lander6 {
 
     let mission = fig7();
     let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    let solved =
-        compiler::solve::solve(&mission, &inputs, &compiler::solve::SolveOptions::default())
-            .expect("Fig. 7 solves");
+    let solved = compiler::lossless::solve(
+        &mission,
+        &inputs,
+        &compiler::lossless::SolveOptions::default(),
+    )
+    .expect("Fig. 7 solves");
     let reference = Reference::from_trajectory(
         &solved.trajectory(),
         &ReferenceColumns::default(),

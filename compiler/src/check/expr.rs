@@ -20,7 +20,7 @@ use dsl::ast::{self, BinOp, Expr, ExprKind};
 use dsl::{Diagnostic, Span};
 
 use super::units;
-use crate::eval;
+use crate::analysis::eval;
 use crate::ir::{BinaryOp, ConstraintExpr, Dim, ExprId, Node, Relation, Shape, Tensor, UnaryOp};
 
 use super::builtins::{builtin, builtin_names, Builtin, Rule};

@@ -664,7 +664,7 @@ impl Checker<'_> {
         }) {
             return;
         }
-        let dps = crate::convexify::deps::all(&self.arena);
+        let dps = crate::analysis::deps::all(&self.arena);
         for c in constraints {
             let why = constraint_sides(&c.expr)
                 .iter()
@@ -901,7 +901,7 @@ fn constraint_sides(e: &ir::ConstraintExpr) -> Vec<ir::ExprId> {
 /// [`Checker::integrals_in_constraints`]), if it is not.
 fn misplaced_integral(
     arena: &ExprArena,
-    dps: &[crate::convexify::deps::Deps],
+    dps: &[crate::analysis::deps::Deps],
     e: ir::ExprId,
 ) -> Option<(&'static str, &'static str)> {
     use ir::{BinaryOp, UnaryOp};

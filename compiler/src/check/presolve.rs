@@ -4,7 +4,7 @@
 //! - the method (`convexify lossless`, `successive`, or what `auto` picks, and why:
 //!   [`crate::successive::choose_method`]);
 //! - under lossless, the recognition of the point mass and of every constraint and objective in
-//!   the lossless variables ([`crate::convexify::lossless`]: E0401–E0403, E0504–E0506);
+//!   the lossless variables ([`crate::lossless::recognize`]: E0401–E0403, E0504–E0506);
 //! - under successive, the horizon, the dynamics tape, the grid size and the formulation of
 //!   every constraint and objective ([`crate::successive::formulate`]: E0401, E0402, E0404,
 //!   E0311; a `time = search(…)` at the top of its bracket, the most nodes it can visit);
@@ -20,8 +20,9 @@
 use dsl::{Diagnostic, Span};
 
 use super::CheckResult;
-use crate::convexify::{Curvature, Curvatures, ItemKind, LosslessProblem};
+use crate::analysis::{Curvature, Curvatures};
 use crate::ir::{self, Tensor};
+use crate::lossless::{ItemKind, LosslessProblem};
 use crate::successive::method::{choose, MethodChoice};
 
 /// What `solve` would decide about one mission before calling the solver.
@@ -104,7 +105,7 @@ pub fn analyze_mission(mission: &ir::Mission, inputs: &[Tensor]) -> Analysis {
     let mut constraints = Vec::new();
     match choice.method {
         runtime::Method::Lossless => {
-            match recognized.unwrap_or_else(|| crate::convexify::lossless(mission)) {
+            match recognized.unwrap_or_else(|| crate::lossless::lossless(mission)) {
                 Ok(problem) => constraints = lossless_plans(&problem, inputs),
                 Err(d) => diagnostics.extend(d),
             }
@@ -175,7 +176,7 @@ fn lossless_plans(problem: &LosslessProblem, inputs: &[Tensor]) -> Vec<Constrain
 /// What the successive formulation made of each constraint: exact when every row of it is.
 fn successive_plans(
     mission: &ir::Mission,
-    form: &crate::successive::problem::Formulation,
+    form: &crate::successive::formulate::Formulation,
     inputs: &[Tensor],
 ) -> Vec<ConstraintPlan> {
     curvatures(mission, inputs)

@@ -8,15 +8,15 @@
 //! per node count would never hit. The planner keeps the guidance's node count N for every
 //! re-plan: the grid over the remaining horizon gets finer as the landing nears (never
 //! coarser than the mission's `step`), and a re-plan's tf search is the continuous one of a
-//! `nodes = N` mission (golden section to 0.25 s, as [`crate::solve::solve`] does it).
+//! `nodes = N` mission (golden section to 0.25 s, as [`crate::lossless::solve`] does it).
 //!
-//! The same steps as [`crate::solve::solve`] for one stage: each tf evaluated with
+//! The same steps as [`crate::lossless::solve`] for one stage: each tf evaluated with
 //! [`Engine::evaluate`] (the inner approximation, the outer one's certificate when infeasible;
 //! a minimum-fuel search with the final mass bounds left out, which the optimum must then
 //! meet), the chosen tf refined ([`Engine::refine`]: the outer bound, then the tangent
 //! re-centred), and the answer accepted only when the relaxation is tight and the user's
 //! constraints hold at the nodes ([`crate::solution::check`]), which is what `optimal` means
-//! there. It uses only public items of `compiler::lower`, `compiler::solve` and
+//! there. It uses only public items of `compiler::lossless::lower`, `compiler::lossless` and
 //! `runtime::lossless`; its node layout is the lowering's ([`PER_NODE`]).
 //!
 //! A re-plan can be infeasible where the whole solve on the mission's own grid is not (and the
@@ -27,17 +27,17 @@
 use runtime::lossless::{Engine, Fill, Request, Run, Verdict};
 use runtime::{ConeProgram, Settings};
 
-use crate::convexify::lossless::{lossless, LosslessProblem};
 use crate::discretize::node_time;
 use crate::ir::{Grid, Mission, Sense, Tensor, TimeOfFlight};
-use crate::lower::{self, FillArgs, Filled, Structure, PER_NODE};
+use crate::lossless::lower::{self, FillArgs, Filled, Structure, PER_NODE};
+use crate::lossless::recognize::{lossless, LosslessProblem};
+use crate::lossless::NodeData;
 use crate::solution::CheckOptions;
-use crate::solve::NodeData;
 
-/// The continuous tf search's tolerance, s (as [`crate::solve::solve`] on a `nodes` grid).
+/// The continuous tf search's tolerance, s (as [`crate::lossless::solve`] on a `nodes` grid).
 const TF_TOLERANCE: f64 = 0.25;
 
-/// The lowering of the planner's mission for the lossless engine (what `compiler::solve`'s own
+/// The lowering of the planner's mission for the lossless engine (what `compiler::lossless::solve`'s own
 /// fill does, on a fixed node count).
 struct PlannerFill {
     lp: LosslessProblem,
@@ -175,7 +175,7 @@ impl FixedStructure {
         // Part of the structure: chosen once (either form is a restriction of the user's
         // bound; the exact exponential cone when the Taylor form's excess is too large).
         let (lower_bound, _) =
-            crate::solve::choose_lower_bound(&lp, inputs, tf, mission.horizon.grid, scheme);
+            crate::lossless::choose_lower_bound(&lp, inputs, tf, mission.horizon.grid, scheme);
         let sign = match mission.objectives[0].sense {
             Sense::Minimize => 1.0,
             Sense::Maximize => -1.0,
@@ -222,9 +222,9 @@ impl FixedStructure {
         // bound the objective) and the optimum must meet them, checked below.
         let dry = lp.final_mass_bounds(inputs);
         let relax = !dry.is_empty()
-            && crate::solve::wants_more_final_mass(
+            && crate::lossless::wants_more_final_mass(
                 lp,
-                &crate::convexify::deps::all(&lp.mission.exprs),
+                &crate::analysis::deps::all(&lp.mission.exprs),
                 0,
                 inputs,
             );
@@ -317,7 +317,7 @@ impl FixedStructure {
                 "inaccurate: the relaxation is loose at {loose} nodes"
             ));
         }
-        let (x, u) = crate::solve::model_order(&self.lp, &d);
+        let (x, u) = crate::lossless::model_order(&self.lp, &d);
         let checks = crate::solution::check(
             &self.mission,
             inputs,
@@ -342,7 +342,7 @@ fn objective(
     d: &NodeData,
     tf: f64,
 ) -> Option<f64> {
-    let (x, u) = crate::solve::model_order(lp, d);
+    let (x, u) = crate::lossless::model_order(lp, d);
     let (objectives, _) = crate::solution::evaluate(mission, inputs, &d.t, &x, &u, tf);
     objectives.first().copied().filter(|v| v.is_finite())
 }

@@ -1,5 +1,5 @@
 //! IR expressions → straight-line Rust: the code an emitted solver crate runs where the
-//! compiler evaluates the IR (`crate::eval`), with no interpreter at run time.
+//! compiler evaluates the IR (`crate::analysis::eval`), with no interpreter at run time.
 //!
 //! A generated function reads a [`POINT`]: the model's states and controls at the current,
 //! first and last node and the mission's inputs as flat SI slices (each variable's entries
@@ -19,7 +19,7 @@
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
-use crate::eval::eval_const;
+use crate::analysis::eval::eval_const;
 use crate::ir::{BinaryOp, ExprArena, ExprId, Mission, Node, Shape, UnaryOp};
 
 /// Where each variable's entries start in the flat slices a generated function reads.

@@ -31,10 +31,10 @@ use runtime::lossless::rows::{At, ItemKind, Relation, Template};
 use runtime::lossless::step::{TimePoint, Window};
 
 use super::expr::{entries, function_with, literal, ExprCodeError, Layout, Sigma};
-use crate::convexify::deps::Deps;
-use crate::convexify::linear::Env;
-use crate::convexify::lossless::{Goal, LosslessProblem};
+use crate::analysis::deps::Deps;
 use crate::ir::{BinaryOp, ExprId, Node, Tensor, UnaryOp};
+use crate::lossless::linear::Env;
+use crate::lossless::recognize::{Goal, LosslessProblem};
 
 /// What the generator cannot write, and where.
 #[derive(Debug, Clone, PartialEq)]
@@ -428,7 +428,7 @@ pub fn generate(
     let mut g = Gen {
         lp,
         layout: layout.clone(),
-        inputs: crate::convexify::lossless::default_inputs(ms),
+        inputs: crate::lossless::recognize::default_inputs(ms),
         sigma,
         leaves: Vec::new(),
         leaf_index: HashMap::new(),

@@ -29,8 +29,8 @@ use runtime::Method;
 
 pub use krate::CLARABEL_VERSION;
 
-use crate::convexify::lossless::lossless;
 use crate::ir::Mission;
+use crate::lossless::recognize::lossless;
 use crate::successive::method::choose_method;
 use crate::SourceMap;
 
@@ -175,7 +175,7 @@ fn e0701(mission: &Mission, span: Span, label: &str, note: String) -> Diagnostic
 
 /// `descent solve` at the file's inputs: what the emitted crate's tests expect.
 fn record(mission: &Mission) -> krate::Recorded {
-    let inputs = crate::convexify::lossless::default_inputs(mission);
+    let inputs = crate::lossless::recognize::default_inputs(mission);
     match crate::solve_ir(mission, &inputs, &crate::Options::default()) {
         Ok(s) => krate::Recorded::Solved {
             status: s.status,
@@ -237,7 +237,7 @@ pub fn emit(
             ))
         }
     };
-    let template = crate::lower::template(&lp);
+    let template = crate::lossless::lower::template(&lp);
     let generated =
         lossless::generate(&lp, &template, &|s| span_text(sources, s)).map_err(|u| {
             e0701(

@@ -19,9 +19,9 @@ pub use runtime::checks::{
     CheckOptions, Checks, Violated, ABSOLUTE_FLOOR, CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE,
 };
 
-use crate::convexify::deps::{self, Deps};
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::eval::{eval, Point as EvalPoint};
+use crate::analysis::deps::{self, Deps};
+use crate::analysis::endpoint::{eval_at, Nodes};
+use crate::analysis::eval::{eval, Point as EvalPoint};
 use crate::ir::{At, ConstraintExpr, ExprId, Mission, Relation, Tensor, Var};
 
 /// A trajectory in model order: what the checks read.

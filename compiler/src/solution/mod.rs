@@ -2,7 +2,7 @@
 //!
 //! Each method inverts its lowering next to the lowering that made its variables (like a
 //! CVXPY reduction's `invert`): lossless maps (z, u, σ) back (`m = e^z`, `T = u·m`,
-//! [`crate::solve`]), successive convexification unscales its scaled variables
+//! [`crate::lossless`]), successive convexification unscales its scaled variables
 //! ([`crate::successive`]). Both fill a [`Solution`]: node times, states and controls in model
 //! order and physical units, the objective of every lexicographic stage, the scalar outputs, the
 //! post-solve [`checks`] (one layer for both methods), the status they decide, and what the
@@ -22,8 +22,8 @@ pub use checks::{
     CheckOptions, Checks, Violated, ABSOLUTE_FLOOR, CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE,
 };
 
-use crate::convexify::deps;
-use crate::convexify::endpoint::{eval_at, Nodes};
+use crate::analysis::deps;
+use crate::analysis::endpoint::{eval_at, Nodes};
 use crate::ir::{Dim, ExprId, Mission, OutputKind, Shape, Tensor, Var};
 
 /// One lexicographic stage of a solve.
@@ -42,7 +42,7 @@ pub struct Stage {
 /// What only the method that produced a solution knows.
 #[derive(Debug, Clone)]
 pub enum Details {
-    Lossless(Box<crate::solve::LosslessDetails>),
+    Lossless(Box<crate::lossless::LosslessDetails>),
     Successive(Box<crate::successive::SuccessiveDetails>),
 }
 
@@ -179,7 +179,7 @@ impl Solution {
     }
 
     /// The lossless method's own results, when the solution is lossless.
-    pub fn lossless(&self) -> Option<&crate::solve::LosslessDetails> {
+    pub fn lossless(&self) -> Option<&crate::lossless::LosslessDetails> {
         match &self.details {
             Details::Lossless(d) => Some(d),
             Details::Successive(_) => None,

@@ -18,9 +18,9 @@ use runtime::plot_successive::{angle_from_axis, rotate, tilt_angle};
 use runtime::{GlideSlope, TimePanel, TrajectoryFigure};
 
 use super::Solution;
-use crate::convexify::deps;
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::eval::eval_fixed;
+use crate::analysis::deps;
+use crate::analysis::endpoint::{eval_at, Nodes};
+use crate::analysis::eval::eval_fixed;
 use crate::ir::{
     At, BinaryOp, ConstraintExpr, Dim, ExprArena, ExprId, Node, OutputKind, Relation, Shape,
     Tensor, UnaryOp,
@@ -138,7 +138,8 @@ fn scalar_limits(
 ) -> Vec<(String, f64)> {
     let ms = &*s.mission_ir;
     let a = &ms.exprs;
-    let fixed = |x: &ExprId| crate::eval::fixed_scalar(a, *x, &s.inputs).map(|v| v * scale);
+    let fixed =
+        |x: &ExprId| crate::analysis::eval::fixed_scalar(a, *x, &s.inputs).map(|v| v * scale);
     let mut out = Vec::new();
     let mut push = |text: &str, v: Option<f64>| {
         if let Some(v) = v {

@@ -4,8 +4,8 @@
 
 use runtime::Method;
 
-use crate::convexify::LosslessProblem;
 use crate::ir::{Convexify, Mission, TimeOfFlight};
+use crate::lossless::LosslessProblem;
 
 /// The method a mission will be solved with, and why.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -51,7 +51,7 @@ pub(crate) fn choose(mission: &Mission) -> (MethodChoice, Recognition) {
             "`time = free(…)` is a time dilation, which only successive convexification handles";
         return (choice(Method::Successive, false, reason.into()), None);
     }
-    let recognized = crate::convexify::lossless(mission);
+    let recognized = crate::lossless::lossless(mission);
     let search = matches!(mission.horizon.time, TimeOfFlight::Search { .. });
     let chosen = match (&recognized, search) {
         (Ok(_), true) => choice(
@@ -101,11 +101,11 @@ pub struct Fallback {
 /// A relaxed lossless node trajectory as a reference, in the model's order.
 fn reference_of(
     mission: &Mission,
-    d: &crate::solve::NodeData,
+    d: &crate::lossless::NodeData,
     tf: f64,
 ) -> Option<super::Reference> {
-    let lp = crate::convexify::lossless(mission).ok()?;
-    let (x, u) = crate::solve::model_order(&lp, d);
+    let lp = crate::lossless::lossless(mission).ok()?;
+    let (x, u) = crate::lossless::model_order(&lp, d);
     Some(super::Reference { tf, x, u })
 }
 
@@ -116,9 +116,9 @@ fn reference_of(
 /// input errors.
 pub fn fallback(
     mission: &Mission,
-    outcome: &Result<crate::Solution, crate::solve::Failure>,
+    outcome: &Result<crate::Solution, crate::lossless::Failure>,
 ) -> Option<Fallback> {
-    use crate::solve::Failure;
+    use crate::lossless::Failure;
     if !matches!(mission.convexify, Convexify::Auto) {
         return None;
     }

@@ -17,7 +17,7 @@ use std::collections::HashMap;
 use runtime::dynamics::{Dynamics, Jacobians, TapeDynamics};
 use runtime::tape::DynamicsTape;
 
-use crate::eval::fixed_scalar;
+use crate::analysis::eval::fixed_scalar;
 use crate::ir::{
     BinaryOp, Dim, ExprArena, ExprId, Input, Mission, Model, Node, Shape, Tensor, UnaryOp, Var,
 };
@@ -166,7 +166,7 @@ impl<'a> Rewriter<'a> {
         &mut self,
         e: ExprId,
         inputs: &[Tensor],
-        dps: &[crate::convexify::deps::Deps],
+        dps: &[crate::analysis::deps::Deps],
         coef: f64,
         integrals: &mut Vec<(f64, ExprId)>,
     ) -> Result<ExprId, PieceError> {

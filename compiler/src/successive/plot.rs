@@ -27,8 +27,8 @@
 //! `altitude(r - apex) >= c * norm(horizontal(r - apex))` (the prelude's `glide_slope`) are
 //! drawn in the side view as cone edges of angle atan(c).
 
-use crate::convexify::deps::{self, Deps};
-use crate::eval::{eval_fixed, fixed_scalar};
+use crate::analysis::deps::{self, Deps};
+use crate::analysis::eval::{eval_fixed, fixed_scalar};
 use crate::ir::{
     At, BinaryOp, ConstraintExpr, Dim, ExprArena, ExprId, Mission, Model, Node, Relation, Shape,
     Tensor, UnaryOp,

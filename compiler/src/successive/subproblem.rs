@@ -20,8 +20,8 @@ use runtime::foh::{Discretizer, FohError, FohSettings, Hold};
 use runtime::scvx::StepInfo;
 use runtime::{Cone, ConeProgram, Pattern, RowOrigin, Settings, Solver, TripletBuilder};
 
+use super::formulate::{Formulation, ObjectiveSpec, PTerm};
 use super::pieces::{Ctx, CONTEXTS};
-use super::problem::{Formulation, ObjectiveSpec, PTerm};
 
 /// The virtual control costs at least this many times the objective's gain per unit scaled
 /// step, where the objective vanishes on the initial reference (see `Subproblem::new`).

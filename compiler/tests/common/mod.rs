@@ -52,7 +52,7 @@ pub fn load_inline(file: &str, text: &str, name: &str) -> Mission {
 /// successive convexification at that fixed tf.
 #[allow(dead_code)] // not every test file cross-checks the two methods
 pub fn lossless_reference(m: &Mission) -> (f64, f64, Mission) {
-    let lossless = solve_lossless(m, &inputs(m), &compiler::solve::SolveOptions::default())
+    let lossless = solve_lossless(m, &inputs(m), &compiler::lossless::SolveOptions::default())
         .unwrap_or_else(|f| panic!("lossless: {:#?}", f.diagnostics()));
     let fuel = lossless
         .outputs
@@ -76,7 +76,7 @@ pub fn lossless_reference(m: &Mission) -> (f64, f64, Mission) {
 /// (E0606). Returns whether the solution is `optimal`.
 #[allow(dead_code)] // not every test file solves lossless
 pub fn assert_honest_lossless(s: &compiler::Solution) -> bool {
-    use compiler::solve::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE, TIGHTNESS_TOLERANCE};
+    use compiler::lossless::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE, TIGHTNESS_TOLERANCE};
     let report = s.report();
     if report.status != runtime::ReportStatus::Optimal {
         assert!(
@@ -158,15 +158,15 @@ pub fn assert_honest_successive(s: &compiler::Solution, tol: f64) -> bool {
     true
 }
 
-/// `compiler::solve::solve` with [`assert_honest_lossless`] on every solution: what every
+/// `compiler::lossless::solve` with [`assert_honest_lossless`] on every solution: what every
 /// lossless solve of the tests goes through.
 #[allow(dead_code)] // not every test file solves lossless
 pub fn solve_lossless(
     m: &Mission,
     x: &[Tensor],
-    o: &compiler::solve::SolveOptions,
-) -> Result<compiler::Solution, compiler::solve::Failure> {
-    let r = compiler::solve::solve(m, x, o);
+    o: &compiler::lossless::SolveOptions,
+) -> Result<compiler::Solution, compiler::lossless::Failure> {
+    let r = compiler::lossless::solve(m, x, o);
     if let Ok(s) = &r {
         assert_honest_lossless(s);
     }
@@ -177,7 +177,7 @@ pub fn solve_lossless(
 /// must not come with `optimal` from successive convexification (the lossless path's
 /// `CONSTRAINT_TOLERANCE`).
 #[allow(dead_code)]
-pub const SUCCESSIVE_NODE_TOLERANCE: f64 = compiler::solve::CONSTRAINT_TOLERANCE;
+pub const SUCCESSIVE_NODE_TOLERANCE: f64 = compiler::lossless::CONSTRAINT_TOLERANCE;
 
 /// `compiler::successive::solve` with [`assert_honest_successive`] at
 /// [`SUCCESSIVE_NODE_TOLERANCE`]: what every successive solve of the tests goes through.

@@ -9,7 +9,7 @@
 //! variables' scaling) comes through [`Fill`]. The program itself is written by [`rows`], the
 //! lowering's emission engine, from what a [`rows::LosslessMission`] hands over: row templates
 //! as data and, per fill, the parameters and the constraints' affine and conic forms
-//! ([`linear`]). The compiler implements that seam by evaluating its IR (`compiler::lower`); an
+//! ([`linear`]). The compiler implements that seam by evaluating its IR (`compiler::lossless::lower`); an
 //! emitted solver crate is meant to implement it with generated code, so that both run this
 //! same engine (ARCHITECTURE.md, "Emitted solvers"). [`MissionFill`] is that [`Fill`] for any
 //! mission; [`drive`] is the whole solve over it (tf search, lexicographic stages, the
@@ -110,7 +110,7 @@ pub trait Fill {
 }
 
 /// [`Fill`] over the seam: any [`rows::LosslessMission`] lowered by [`rows`] on its time grid,
-/// the fill that the compiler's in-process solve (`compiler::lower::IrMission`), the tests'
+/// the fill that the compiler's in-process solve (`compiler::lossless::lower::IrMission`), the tests'
 /// hand-written missions and emitted solver crates share. The node count of a tf comes from
 /// `grid` ([`step::node_count`]); the structure is [`rows::Structure`] (built once per node
 /// count), each fill [`rows::fill_into`] (values only). Errors are [`rows::LowerError`]s (the

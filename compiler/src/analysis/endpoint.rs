@@ -2,7 +2,7 @@
 //! discrete trajectory (objectives, post-solve constraint checks, scalar outputs).
 
 use super::deps::Deps;
-use crate::eval::{eval, EvalError, Point};
+use crate::analysis::eval::{eval, EvalError, Point};
 use crate::ir::{Dim, ExprArena, ExprId, Node, Tensor};
 
 /// A discrete trajectory in physical variables: states and controls at every node.

@@ -7,7 +7,7 @@
 //! The lossless pass asks this module only about the constraints that do not involve the
 //! thrust or the mass (those are handled by the change of variables).
 
-use crate::eval::{eval, Point};
+use crate::analysis::eval::{eval, Point};
 use crate::ir::{
     BinaryOp, ConstraintExpr, ExprArena, ExprId, Node, Relation, Sense, Tensor, UnaryOp,
 };

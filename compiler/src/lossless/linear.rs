@@ -7,7 +7,7 @@
 //! can hold. Coefficients are numbers: forms are rebuilt at every fill from the current inputs,
 //! `t` and `tf`, so that only values change between solves.
 
-use crate::eval::{eval, Point};
+use crate::analysis::eval::{eval, Point};
 use crate::ir::{BinaryOp, ExprArena, ExprId, Node, Shape, Tensor, UnaryOp};
 
 /// The forms themselves are runtime data (an emitted solver hands the same ones over).

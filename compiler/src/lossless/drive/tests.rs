@@ -19,8 +19,10 @@ fn fig7_fixed_78s_reaches_the_independent_fuel() {
 
 #[test]
 fn refill_changes_values_only_and_matches_a_fresh_build() {
-    use crate::convexify::lossless;
-    use crate::lower::{fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure};
+    use crate::lossless::lossless;
+    use crate::lossless::lower::{
+        fill, fill_into, Approximation, FillArgs, LowerBound, Options, Structure,
+    };
     let m = mission(&fig7());
     let lp = lossless(&m).expect("lossless applies");
     let x = inputs(&m);
@@ -63,8 +65,8 @@ fn refill_changes_values_only_and_matches_a_fresh_build() {
 
 #[test]
 fn every_row_has_a_tag_in_the_table() {
-    use crate::convexify::lossless;
-    use crate::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure};
+    use crate::lossless::lossless;
+    use crate::lossless::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure};
     let m = mission(&fig7());
     let lp = lossless(&m).unwrap();
     let x = inputs(&m);

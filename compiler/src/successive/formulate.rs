@@ -13,9 +13,9 @@ use std::collections::HashMap;
 use dsl::{Diagnostic, Span};
 
 use super::pieces::{split_terms, Analysis, Ctx, PieceError, PieceTape, Rewriter, Term};
-use crate::convexify::deps;
+use crate::analysis::deps;
+use crate::analysis::eval::{eval, eval_fixed, fixed_scalar, Point};
 use crate::discretize::in_window;
-use crate::eval::{eval, eval_fixed, fixed_scalar, Point};
 use crate::ir::{
     At, BinaryOp, ConstraintExpr, ExprId, Mission, Node, Relation, Sense, Shape, Tensor,
     TimeOfFlight, UnaryOp,
@@ -472,7 +472,7 @@ fn objective_split(
 #[allow(clippy::result_large_err)]
 pub fn horizon(mission: &Mission) -> Result<(f64, usize), Diagnostic> {
     let guess_tf = mission.guess.iter().find(|g| g.0 == "tf").and_then(|g| {
-        crate::eval::eval_const(&mission.exprs, g.1).and_then(|t| t.data.first().copied())
+        crate::analysis::eval::eval_const(&mission.exprs, g.1).and_then(|t| t.data.first().copied())
     });
     let tf = match mission.horizon.time {
         TimeOfFlight::Fixed(tf) => tf,

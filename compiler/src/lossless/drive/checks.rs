@@ -4,7 +4,7 @@
 use dsl::Diagnostic;
 
 use super::NodeData;
-use crate::convexify::lossless::LosslessProblem;
+use crate::lossless::recognize::LosslessProblem;
 use crate::solution::{Checks, Violated, DYNAMICS_TOLERANCE};
 
 pub use runtime::checks::TIGHTNESS_TOLERANCE;

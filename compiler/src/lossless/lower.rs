@@ -16,10 +16,10 @@ use runtime::lossless::rows::{
 };
 use runtime::lossless::Request;
 
-use crate::convexify::endpoint::{eval_at, Nodes};
-use crate::convexify::linear::NodeSel;
-use crate::convexify::lossless::{Goal, ItemKind, LosslessProblem, Params};
+use crate::analysis::endpoint::{eval_at, Nodes};
 use crate::ir::{At, Node, Relation, Tensor};
+use crate::lossless::linear::NodeSel;
+use crate::lossless::recognize::{Goal, ItemKind, LosslessProblem, Params};
 use runtime::lossless::linear::{FormBuf, LinSink, Lins};
 
 pub use runtime::lossless::rows::{
@@ -28,7 +28,7 @@ pub use runtime::lossless::rows::{
 /// Which approximation of the nonconvex thrust bounds a fill writes: the inner one (a
 /// restriction: the tangent of `ρ2 e^{−z}` at `centre[k]`, the lower bound exact or the
 /// second-order Taylor form, the mass band rows of A&P 2007 Eq. 34 discrete
-/// ([`crate::convexify::lossless::MassBand`]) with `z ≥ ln m_dry` when a final mass bound is
+/// ([`crate::lossless::recognize::MassBand`]) with `z ≥ ln m_dry` when a final mass bound is
 /// kept) or the outer one (a relaxation: the secant over the mass band, the lower bound exact or
 /// a quadratic below the exponential on the band, only band rows that every trajectory of the
 /// user's problem meets). Defined in runtime, whose lossless engine asks for them.
@@ -140,12 +140,12 @@ pub struct IrMission<'a> {
 
 impl IrMission<'_> {
     fn scalar_at_inputs(&self, e: crate::ir::ExprId) -> Option<f64> {
-        crate::eval::eval(
+        crate::analysis::eval::eval(
             &self.lp.mission.exprs,
             e,
-            &crate::eval::Point {
+            &crate::analysis::eval::Point {
                 inputs: self.inputs,
-                ..crate::eval::Point::EMPTY
+                ..crate::analysis::eval::Point::EMPTY
             },
         )
         .ok()
@@ -165,12 +165,12 @@ impl IrMission<'_> {
             .filter(|it| it.at == at && it.rel == Relation::Eq)
             .filter(|it| matches!(lp.mission.exprs.node(it.lhs), Node::State(i) if *i == state))
             .find_map(|it| {
-                crate::eval::eval(
+                crate::analysis::eval::eval(
                     &lp.mission.exprs,
                     it.rhs,
-                    &crate::eval::Point {
+                    &crate::analysis::eval::Point {
                         inputs: self.inputs,
-                        ..crate::eval::Point::EMPTY
+                        ..crate::analysis::eval::Point::EMPTY
                     },
                 )
                 .ok()
@@ -182,7 +182,7 @@ impl IrMission<'_> {
         &self,
         item: usize,
         side: Side,
-    ) -> Option<(&crate::convexify::lossless::Item, crate::ir::ExprId)> {
+    ) -> Option<(&crate::lossless::recognize::Item, crate::ir::ExprId)> {
         let it = self.lp.items.get(item)?;
         Some((
             it,

@@ -22,10 +22,10 @@
 
 use dsl::{Diagnostic, Span};
 
-use super::curvature::{Curvature, Curvatures};
-use super::deps::{self, Deps};
 use super::linear::{Env, NotAffine};
-use crate::eval::eval_fixed;
+use crate::analysis::curvature::{Curvature, Curvatures};
+use crate::analysis::deps::{self, Deps};
+use crate::analysis::eval::eval_fixed;
 use crate::ir::{
     At, BinaryOp, Constraint, ConstraintExpr, ExprId, Mission, Node, Relation, Sense, Shape,
     Tensor, TimeOfFlight, UnaryOp, Window,

@@ -1,6 +1,6 @@
 //! The mission solve under lossless convexification.
 //!
-//! `solve` = [`lossless`](crate::convexify::lossless()) → the mission's settings as
+//! `solve` = [`lossless`](super::recognize::lossless()) → the mission's settings as
 //! `runtime::lossless::drive::DriveSettings` → runtime's driver
 //! (`runtime::lossless::drive::solve`, the same code an emitted solver runs) over the IR as its
 //! mission ([`IrMission`]): the tf bracket narrowed by [`physical_bounds`], the lower thrust
@@ -29,10 +29,10 @@ use runtime::{
     Status, TimingMs,
 };
 
-use crate::convexify::lossless::{lossless, Goal, ItemKind, LosslessProblem};
 use crate::discretize::{node_count, node_time, Scheme};
 use crate::ir::{At, Grid, Mission, Node, Relation, Tensor, TimeOfFlight};
-use crate::lower::{Approximation, FillArgs, IrMission, LowerBound, LowerError, TagKind};
+use crate::lossless::lower::{Approximation, FillArgs, IrMission, LowerBound, LowerError, TagKind};
+use crate::lossless::recognize::{lossless, Goal, ItemKind, LosslessProblem};
 
 pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
 pub use checks::TIGHTNESS_TOLERANCE;
@@ -107,7 +107,7 @@ pub struct LosslessDetails {
     /// Clarabel iterations of the final solve.
     pub last_iterations: u32,
     /// The lossless parameters (g, α, ρ1, ρ2, m_wet) of the solution's inputs.
-    pub params: crate::convexify::lossless::Params,
+    pub params: crate::lossless::recognize::Params,
     /// The lossless problem solved (the mission is `lp.mission`).
     pub lp: Box<LosslessProblem>,
 }
@@ -213,7 +213,7 @@ pub use runtime::lossless::{
 };
 
 /// One solve at one tf (runtime's engine), keeping the lowering's parameters.
-type Run = runtime::lossless::Run<crate::convexify::lossless::Params>;
+type Run = runtime::lossless::Run<crate::lossless::recognize::Params>;
 
 /// A lowering or solver-setup error of the engine as the compiler's diagnostics: E0603 when
 /// Clarabel refused the program, else E0505 on the constraint it names.
@@ -245,7 +245,7 @@ fn lower_diag(lp: &LosslessProblem, e: &LowerError) -> Diagnostic {
 }
 
 /// The compiler's side of the seam for a lossless problem at `inputs`, with `template` its row
-/// templates ([`crate::lower::template`]).
+/// templates ([`crate::lossless::lower::template`]).
 fn ir_mission<'a>(
     lp: &'a LosslessProblem,
     inputs: &'a [Tensor],
@@ -262,18 +262,18 @@ fn ir_mission<'a>(
 /// (runtime's [`drive::wants_more_final_mass`] on the IR).
 pub(crate) fn wants_more_final_mass(
     lp: &LosslessProblem,
-    _dps: &[crate::convexify::deps::Deps],
+    _dps: &[crate::analysis::deps::Deps],
     j: usize,
     inputs: &[Tensor],
 ) -> bool {
-    let template = crate::lower::template(lp);
+    let template = crate::lossless::lower::template(lp);
     drive::wants_more_final_mass(&ir_mission(lp, inputs, &template), j)
 }
 
 /// Necessary bounds on tf, to narrow the search bracket (runtime's
 /// [`drive::physical_bounds`]: Açıkmeşe & Ploen 2007's and the velocity budget's).
 pub fn physical_bounds(lp: &LosslessProblem, inputs: &[Tensor]) -> Option<(f64, f64)> {
-    let template = crate::lower::template(lp);
+    let template = crate::lossless::lower::template(lp);
     drive::physical_bounds(&ir_mission(lp, inputs, &template))
 }
 
@@ -286,7 +286,7 @@ pub fn lower_bound_excess(
     grid: Grid,
     scheme: Scheme,
 ) -> f64 {
-    let template = crate::lower::template(lp);
+    let template = crate::lossless::lower::template(lp);
     drive::lower_bound_excess(&ir_mission(lp, inputs, &template), tf, grid, scheme)
 }
 
@@ -300,7 +300,7 @@ pub fn choose_lower_bound(
     grid: Grid,
     scheme: Scheme,
 ) -> (LowerBound, f64) {
-    let template = crate::lower::template(lp);
+    let template = crate::lossless::lower::template(lp);
     drive::choose_lower_bound(&ir_mission(lp, inputs, &template), tf_max, grid, scheme)
 }
 
@@ -353,7 +353,7 @@ pub fn solve(
         recentre: opts.recentre,
         solver: settings,
     };
-    let template = crate::lower::template(&lp);
+    let template = crate::lossless::lower::template(&lp);
     let ir = ir_mission(&lp, inputs, &template);
     let setup = start.elapsed().as_secs_f64();
     let outcome = match drive::solve(&ir, &drive_settings) {
@@ -497,7 +497,7 @@ pub fn solve(
 /// States and controls of a lossless node trajectory in the model's order, node-major (the
 /// inversion of the change of variables: the physical `r`, `v`, `m = e^z`, `T = u·m`).
 pub(crate) fn model_order(lp: &LosslessProblem, d: &NodeData) -> (Vec<f64>, Vec<f64>) {
-    let (states, controls) = crate::lower::model_values(lp, d);
+    let (states, controls) = crate::lossless::lower::model_values(lp, d);
     let flat = |v: &[Vec<Tensor>]| {
         v.iter()
             .flat_map(|row| row.iter().flat_map(|t| t.data.iter().copied()))
@@ -563,7 +563,7 @@ fn no_solution(
             ))
             .with_note("proven on an outer approximation of the thrust bounds (the secant of ρ2 e^(−z) over the mass band, the lower bound exact or below it), a problem that contains the mission's: its infeasibility certificate was checked independently of the solver");
             let nodes = node_count(ms.horizon.grid, tf);
-            let structure_tags = crate::lower::Structure::build(
+            let structure_tags = crate::lossless::lower::Structure::build(
                 lp,
                 nodes,
                 options,
