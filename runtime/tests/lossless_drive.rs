@@ -174,3 +174,64 @@ fn a_kept_engine_refills_one_structure_across_inputs() {
     assert!(worst <= 1e-6, "trajectory differs by {worst}");
     assert!(back.run.status.has_solution());
 }
+
+#[test]
+fn an_engine_keeping_every_node_count_of_a_search_builds_nothing_at_a_re_solve() {
+    let settings = search(20.0, 150.0);
+    let options = Options {
+        scheme: Scheme::Trapezoid,
+        scaling: true,
+        lower_bound: LowerBound::Taylor,
+    };
+    let engine = |keep: usize| {
+        let mut e = Engine::new(
+            MissionFill::new(Fig7::new(), Grid::Step(1.0), options),
+            settings.solver.clone(),
+            0.0,
+        );
+        e.keep_structures(keep);
+        e
+    };
+    // One structure kept (the default, what `descent solve` runs): every change of node count
+    // rebuilds.
+    let mut one = engine(1);
+    let first_one = drive::solve_in(&mut one, &settings).expect("solves");
+    let again_one = drive::solve_in(&mut one, &settings).expect("solves");
+    assert!(again_one.counters.rebuilds > 1, "{:?}", again_one.counters);
+    assert_eq!(one.kept_structures(), 1);
+
+    // KEPT_STRUCTURES (an emitted solver's `keep_structures`): the first solve builds one per node count
+    // it visits and keeps them all (so going back to the optimum's node count at the end
+    // builds nothing: one build fewer than with one kept); the re-solve visits the same ones
+    // and builds none.
+    let mut many = engine(runtime::lossless::KEPT_STRUCTURES);
+    let first = drive::solve_in(&mut many, &settings).expect("solves");
+    assert!(first.counters.rebuilds < first_one.counters.rebuilds);
+    assert_eq!(many.kept_structures(), first.counters.rebuilds as usize);
+    let again = drive::solve_in(&mut many, &settings).expect("solves");
+    assert_eq!(again.counters.rebuilds, 0, "{:?}", again.counters);
+    assert_eq!(again.tf, first.tf);
+    // Same inputs, refilled solvers: the first answer to near rounding (8e-12 relative: the
+    // search's last solves at a node count refill it with other data than its first).
+    let (a, b) = (again.stages[0].value, first.stages[0].value);
+    assert!((a - b).abs() <= 1e-10 * b.abs(), "objective {a} vs {b}");
+    // Against one kept structure (a fresh solver at the optimum's node count): the same answer
+    // to the solver's tolerance only (Fig. 7: 1.4e-8 relative, 5.6e-6 kg), since a refilled
+    // Clarabel solver keeps the equilibration of the data it was set up with — why
+    // `descent solve` and emitted crates keep one by default (docs/emit.md, "Allocations").
+    let one_kept = first_one.stages[0].value;
+    eprintln!(
+        "every node count kept vs one: objective {:.2e} relative",
+        (a - one_kept).abs() / one_kept
+    );
+    assert!((a - one_kept).abs() <= 1e-7 * one_kept, "{a} vs {one_kept}");
+
+    // Fewer kept than visited: the least recently used are dropped, the count stays bounded.
+    let mut three = engine(3);
+    drive::solve_in(&mut three, &settings).expect("solves");
+    assert_eq!(three.kept_structures(), 3);
+    let again_three = drive::solve_in(&mut three, &settings).expect("solves");
+    assert!(again_three.counters.rebuilds <= first_one.counters.rebuilds);
+    assert_eq!(three.kept_structures(), 3);
+    assert_eq!(again_three.tf, first.tf);
+}

@@ -6,7 +6,12 @@ Clarabel is set up anew by every `solve`). The formulation is cvxpy_gfold.py's (
 lossless convexification as descent's; see there).
 
     python3 -m venv /tmp/venv && /tmp/venv/bin/pip install cvxpy clarabel
-    /tmp/venv/bin/python3 compiler/benches/peers/cvxpy_resolve.py [repeats]
+    /tmp/venv/bin/python3 compiler/benches/peers/cvxpy_resolve.py [repeats] [--driver-settings]
+
+`--driver-settings` runs Clarabel with the settings descent's lossless driver uses
+(runtime::lossless::drive::DriveSettings: iterative refinement off, presolve off; every other
+setting Clarabel's default, as there), so that the two re-solves differ only in the
+formulation and in what surrounds Clarabel.
 
 Prints the first solve (with DPP compilation) and the median [min, max] of the re-solves: the
 wall time of `Problem.solve` (CVXPY applying the parameters, Clarabel's setup and solve,
@@ -62,30 +67,38 @@ def build(tf=78.0, dt=1.0, glide=4.0, sign=-1.0):
     return prob, r0, v0, z, n
 
 
-def timed(prob):
+# What descent's driver changes from Clarabel's defaults (runtime::lossless::drive).
+DRIVER_SETTINGS = {"iterative_refinement_enable": False, "presolve_enable": False}
+
+
+def timed(prob, settings):
     t0 = time.perf_counter()
-    prob.solve(solver=cp.CLARABEL)
+    prob.solve(solver=cp.CLARABEL, **settings)
     wall = time.perf_counter() - t0
     return wall, prob.solver_stats.solve_time or 0.0
 
 
 def main():
-    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 30
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    settings = DRIVER_SETTINGS if "--driver-settings" in sys.argv[1:] else {}
+    repeats = int(args[0]) if args else 30
+    print(f"Clarabel settings: {settings or 'defaults'}")
     prob, r0, v0, z, n = build()
     r0.value, v0.value = R0, V0
-    wall, clarabel = timed(prob)
+    wall, clarabel = timed(prob, settings)
     fuel = M_WET - np.exp(z.value[n])
     print(f"first solve (DPP compilation + Clarabel): {wall * 1e3:.1f} ms, "
           f"Clarabel {clarabel * 1e3:.1f} ms, fuel {fuel:.3f} kg ({prob.status})")
-    walls, solves, statuses = [], [], {}
+    walls, solves, statuses, iterations = [], [], {}, []
     for k in range(repeats):
         near = k % 2 == 0
         r0.value = R0 * np.array([1.0, 1.0, 1.01]) if near else R0
         v0.value = V0
-        wall, clarabel = timed(prob)
+        wall, clarabel = timed(prob, settings)
         walls.append(wall)
         solves.append(clarabel)
         statuses[prob.status] = statuses.get(prob.status, 0) + 1
+        iterations.append(prob.solver_stats.num_iters)
     walls, solves = np.array(walls) * 1e3, np.array(solves) * 1e3
 
     def row(name, x):
@@ -94,6 +107,7 @@ def main():
     print(f"{repeats} re-solves, alternately at the file's r0, v0 and near them ({statuses}):")
     row("  Problem.solve (wall)", walls)
     row("  Clarabel's reported solve time", solves)
+    print(f"  Clarabel iterations: {min(iterations)}-{max(iterations)}")
 
 
 if __name__ == "__main__":

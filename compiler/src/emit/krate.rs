@@ -463,8 +463,9 @@ impl Mission {{
     }}
 }}
 
-/// The solver: runtime's engine, with the program's structure and Clarabel's solver kept per
-/// node count, and the driver's settings.
+/// The solver: runtime's engine, with the program's structure and Clarabel's solver kept for
+/// the node count solved last (more with [`Solver::keep_structures`]), and the driver's
+/// settings.
 pub struct Solver {{
     engine: Engine<MissionFill<Mission>>,
     settings: DriveSettings,
@@ -502,6 +503,22 @@ impl Solver {{
             settings,
             checks: check_template(),
         }}
+    }}
+
+    /// Keeps the structures (program and Clarabel solver) of the `n` node counts solved last
+    /// (at least one; one by default, as `descent solve`). With more (e.g.
+    /// `runtime::lossless::KEPT_STRUCTURES`), a re-solve whose tf search visits node counts
+    /// solved before builds nothing and sets up no solver; its answer then agrees with a fresh
+    /// solve to the solver's tolerance (≈ 1e-8 relative), not to rounding, because a refilled
+    /// Clarabel solver keeps the equilibration of its first data.
+    pub fn keep_structures(&mut self, n: usize) {{
+        self.engine.keep_structures(n);
+    }}
+
+    /// Program structures (and Clarabel solvers) built so far: one per node count the tf
+    /// searches visited that was not kept from an earlier solve.
+    pub fn structures_built(&self) -> u32 {{
+        self.engine.rebuilds
     }}
 
     /// Solves the mission at `inputs`: runtime's lossless driver (`drive::solve_in`: the tf
@@ -770,8 +787,9 @@ pub fn alloc_rs(p: &Parts) -> String {
 //! (pattern, cones, the emission's storage) is built once per node count; a refill at new
 //! inputs or a new tf writes values into the program and that storage in place
 //! (`rows::fill_into`: the generated seam writes its forms into the engine's buffers), and
-//! allocates nothing. A whole `Solver::solve` does allocate: Clarabel's solve and the solution
-//! it hands back, and the driver's per-solve results (trajectories, the tf search's record).
+//! allocates nothing. A whole `Solver::solve` does allocate: the structures of node counts it has
+//! not kept from an earlier solve, Clarabel's solve and the solution it hands back, and the
+//! driver's per-solve results (trajectories, the tf search's record).
 
 use std::alloc::{{GlobalAlloc, Layout, System}};
 use std::cell::Cell;
@@ -867,19 +885,28 @@ fn a_refill_at_new_inputs_or_a_new_tf_allocates_nothing() {{
 
 #[test]
 fn what_a_whole_solve_allocates() {{
-    // The engine keeps the structure and Clarabel's solver of one node count: a tf search on
-    // a `step` grid, where each tf has its own node count, builds them again whenever the node
-    // count changes; what else a solve allocates is Clarabel's and the driver's results.
+    // Kept for every node count the tf search visits (up to KEPT_STRUCTURES): the first solve
+    // builds one per node count, a re-solve at the same inputs visits the same node counts and
+    // builds none; what it still allocates is Clarabel's and the driver's results
+    // (trajectories, the tf search's record). By default one is kept (docs/emit.md).
     let mut solver = Solver::new();
+    solver.keep_structures(runtime::lossless::KEPT_STRUCTURES);
     let (first, at_first) = counted(|| solver.solve(&Inputs::default()));
     let first = first.expect("a solution");
+    let built = solver.structures_built();
+    assert!(built > 0, "the first solve builds its programs");
     let (again, at_again) = counted(|| solver.solve(&Inputs::default()));
     let again = again.expect("a solution");
+    assert_eq!(solver.structures_built(), built, "the re-solve refilled kept structures only");
     for (a, b) in again.objective.iter().zip(&first.objective) {{
-        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{{a}} vs {{b}}");
+        assert!((a - b).abs() <= 1e-10 * b.abs().max(1.0), "{{a}} vs {{b}}");
     }}
+    assert!(
+        at_again < at_first,
+        "a re-solve without builds allocates less than the first solve: {{at_again}} vs {{at_first}}"
+    );
     eprintln!(
-        "allocations: first solve {{at_first}}, re-solve {{at_again}} ({{}} cone solves, {{:.1}} per cone solve)",
+        "allocations: first solve {{at_first}} ({{built}} structures built), re-solve {{at_again}} (none built; {{}} cone solves, {{:.1}} per cone solve)",
         again.solves,
         at_again as f64 / f64::from(again.solves.max(1))
     );

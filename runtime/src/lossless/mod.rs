@@ -238,11 +238,24 @@ pub struct Recentring {
     pub settled: bool,
 }
 
-/// Holds the structure and the Clarabel solver for the current node count.
+/// How many node counts' structures (with their Clarabel solvers) to keep for allocation-free
+/// re-solves ([`Engine::keep_structures`]; one is kept by default): a tf search on a `step`
+/// grid visits about ten node counts, and re-solves at nearby inputs visit mostly the same
+/// ones, so after the first solves a whole solve builds nothing and sets up no solver. A
+/// structure at N nodes holds the program and Clarabel's KKT factors, ≈ 0.2 MB at N = 80 (the
+/// quickstart). Not the default because a refilled Clarabel solver keeps the equilibration of
+/// the data it was set up with: answers then depend on what was solved before, to the solver's
+/// tolerance (Fig. 7: 1.4e-8 relative against one kept; runtime/tests/lossless_drive.rs).
+pub const KEPT_STRUCTURES: usize = 32;
+
+/// Holds the structure and the Clarabel solver of the node counts solved last (one by default,
+/// [`Engine::keep_structures`] for more), most recently used first.
 pub struct Engine<F: Fill> {
     pub fill: F,
     pub settings: Settings,
-    cache: Option<(F::Structure, Solver, F::Filled)>,
+    cache: Vec<(F::Structure, Solver, F::Filled)>,
+    /// At most this many entries in `cache` (≥ 1).
+    keep: usize,
     /// Seconds spent building and filling (`compile` may start with the caller's own).
     pub compile: f64,
     /// Seconds in the solver.
@@ -259,7 +272,8 @@ impl<F: Fill> Engine<F> {
         Engine {
             fill,
             settings,
-            cache: None,
+            cache: Vec::with_capacity(2),
+            keep: 1,
             compile,
             solve: 0.0,
             iterations: 0,
@@ -269,20 +283,48 @@ impl<F: Fill> Engine<F> {
         }
     }
 
-    /// Drops the cached structure and solver: the next solve builds them anew (after the
-    /// fill's options or the solver's settings changed).
-    pub fn clear(&mut self) {
-        self.cache = None;
+    /// Keeps the structures (and Clarabel solvers) of the `n` node counts solved last (at
+    /// least one), dropping the least recently used beyond that. A structure kept is refilled
+    /// in place (values only) and its solver updated (`Solver::update`), so a re-solve at a
+    /// kept node count allocates nothing for its program; Clarabel keeps the equilibration it
+    /// computed at the build, so an answer agrees with a freshly built solver's to the solver's
+    /// tolerance, not bit for bit (docs/emit.md, "Allocations").
+    pub fn keep_structures(&mut self, n: usize) {
+        self.keep = n.max(1);
+        self.cache.truncate(self.keep);
+        // One spare slot: a build inserts before the least recently used entry is dropped.
+        self.cache
+            .reserve_exact((self.keep + 1).saturating_sub(self.cache.len()));
     }
 
-    /// One solve: refilled when the node count is the cached structure's, else built anew.
+    /// How many node counts' structures are kept now.
+    pub fn kept_structures(&self) -> usize {
+        self.cache.len()
+    }
+
+    /// Drops the cached structures and solvers: the next solve builds them anew (after the
+    /// fill's options or the solver's settings changed).
+    pub fn clear(&mut self) {
+        self.cache.clear();
+    }
+
+    /// One solve: refilled when a structure of the node count is kept, else built anew.
     pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
         // Compile time is ours (the structure and its fill: text → program); Clarabel's
         // setup and data update count as solve time (docs/performance.md, "Compile over N").
         let t0 = Instant::now();
-        match self.cache.as_mut() {
-            Some((s, solver, filled)) if F::structure_nodes(s) == nodes => {
+        let kept = self
+            .cache
+            .iter()
+            .position(|(s, _, _)| F::structure_nodes(s) == nodes);
+        if let Some(i) = kept.filter(|&i| i > 0) {
+            // Most recently used first (moves within the capacity: no allocation).
+            let entry = self.cache.remove(i);
+            self.cache.insert(0, entry);
+        }
+        match self.cache.first_mut().filter(|_| kept.is_some()) {
+            Some((s, solver, filled)) => {
                 self.fill.refill(s, r, filled)?;
                 let t1 = Instant::now();
                 self.compile += (t1 - t0).as_secs_f64();
@@ -298,11 +340,12 @@ impl<F: Fill> Engine<F> {
                 let solver = Solver::new(F::program(&filled), &self.settings)
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
                 self.solve += t1.elapsed().as_secs_f64();
-                self.cache = Some((s, solver, filled));
+                self.cache.insert(0, (s, solver, filled));
+                self.cache.truncate(self.keep);
                 self.rebuilds += 1;
             }
         }
-        let Some((_, solver, filled)) = self.cache.as_mut() else {
+        let Some((_, solver, filled)) = self.cache.first_mut() else {
             return Err(self.fill.solver_error("no solver".into()));
         };
         let t0 = Instant::now();
