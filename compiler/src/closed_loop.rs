@@ -31,6 +31,8 @@ pub struct Guidance {
     /// The solve's status word (`optimal`, `inaccurate`, …).
     pub status: String,
     pub optimal: bool,
+    /// Every lexicographic stage's objective at the solution (SI).
+    pub objective: Vec<f64>,
     /// Wall time of the solve, s.
     pub solve_s: f64,
     /// The method that solved it.
@@ -61,6 +63,7 @@ pub fn guidance(mission: &Mission, inputs: &[Tensor]) -> Result<Guidance, Guidan
             trajectory: solved.trajectory(),
             status: status_word(solved.status),
             optimal: solved.is_optimal(),
+            objective: solved.objective.clone(),
             solve_s: start.elapsed().as_secs_f64(),
             method: solved.method,
         }),

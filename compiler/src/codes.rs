@@ -427,6 +427,34 @@ Fix: as the message says; docs/campaigns.md describes the directory and the merg
 descent campaign missions/closed_loop.descent --campaign LowerThrust --shard 3/2 --out out/
 ",
     },
+    CodeDoc {
+        code: "E0223",
+        title: "one absolute value for swept targets of different units",
+        explanation: "\
+`vary r0, v0 by [...]` varies its targets together: each case is applied to every target. A \
+case relative to the nominal (`10 %`) is applied to each target's own nominal, so the targets \
+may have any units; an absolute value (`200 m`) is one value for all of them, so they must \
+share its unit and shape.
+
+Fix: write the cases relative to the nominals (`[-10 %, 10 %]`), or vary the targets on \
+separate lines.",
+        example: "\
+mission Fig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5e-4 s/m)
+    input r0 = [2000, 0, 1500] m
+    input v0 = [100, 0, -75] m/s
+    initial { r = r0   v = v0   m = 1905 kg }
+    final   { r = [0, 0, 0] m   v = [0, 0, 0] m/s }
+    minimize fuel
+    subject to { norm(T) in 4972 N .. 13260 N }
+    horizon { step = 1 s   time = search(20 s .. 150 s) }
+}
+sweep Together {
+    mission Fig7
+    vary r0, v0 by [[2000, 0, 1600] m]   // error: r0 is in m, v0 in m/s
+}
+",
+    },
     // -----------------------------------------------------------------------------------------
     // E03xx units and types
     CodeDoc {

@@ -611,17 +611,39 @@ pub enum SweepSubject {
     Simulation(String),
 }
 
-/// `vary TARGET by VALUES`.
+/// `vary TARGET by VALUES`, or `vary A, B by VALUES`: one parameter of the sweep, each case
+/// applied to every target together (thesis Table 7.2's "r0 and v0 together").
 #[derive(Debug, Clone, PartialEq)]
 pub struct Vary {
+    /// The targets as written, joined by ` & ` (`r0 & v0`).
+    pub name: String,
+    /// One or more, each with its own value per case.
+    pub targets: Vec<VaryTarget>,
+    /// Each case as written relative to the nominal (`%`), when it was: the fraction.
+    pub relative: Vec<Option<f64>>,
+    pub span: Span,
+}
+
+impl Vary {
+    /// The number of cases.
+    pub fn len(&self) -> usize {
+        self.relative.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.relative.is_empty()
+    }
+}
+
+/// One target of a [`Vary`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct VaryTarget {
+    /// As written (`r0`, `Parafoil.drag_factor`).
     pub name: String,
     pub target: DisperseTarget,
     pub nominal: Vec<f64>,
     /// One value per case (SI), the whole value of the target.
     pub cases: Vec<Vec<f64>>,
-    /// Each case as written relative to the nominal (`%`), when it was: the fraction.
-    pub relative: Vec<Option<f64>>,
-    pub span: Span,
 }
 
 #[derive(Debug, Clone)]

@@ -440,8 +440,12 @@ pub enum SweepStmtKind {
     /// `simulation Fig7Loop`: a closed-loop sweep.
     Simulation { name: Ident },
     /// `vary r0 by [-20 %, -10 %, 10 %, 20 %]`: the values, one case each (an expression,
-    /// usually a vector literal).
-    Vary { target: DottedName, values: Expr },
+    /// usually a vector literal). `vary r0, v0 by …` varies its targets (one or more, in
+    /// order) together, each case applied to every one.
+    Vary {
+        targets: Vec<DottedName>,
+        values: Expr,
+    },
     /// `name = value`.
     Setting { name: Ident, value: Expr },
 }

@@ -967,12 +967,17 @@ impl<'a, 's> Reader<'a, 's> {
         } else if self.kw_then_ident(b"vary") {
             self.bump(word.len());
             self.skip();
-            let target = self.path()?;
+            let mut targets = vec![self.path()?];
             self.skip();
+            while self.eat(b',') {
+                self.skip();
+                targets.push(self.path()?);
+                self.skip();
+            }
             self.expect_kw(b"by")?;
             self.skip();
             let values = self.expr()?.0;
-            SweepStmtKind::Vary { target, values }
+            SweepStmtKind::Vary { targets, values }
         } else {
             let (name, value) = self.setting()?;
             SweepStmtKind::Setting { name, value }

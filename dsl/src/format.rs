@@ -434,11 +434,14 @@ impl Fmt<'_> {
             SweepStmtKind::Simulation { name } => {
                 self.leaf(s.span, doc, &format!("simulation {}", name.name))
             }
-            SweepStmtKind::Vary { target, values } => self.leaf(
-                s.span,
-                doc,
-                &format!("vary {} by {}", path_text(target), format_expr(values)),
-            ),
+            SweepStmtKind::Vary { targets, values } => {
+                let targets: Vec<String> = targets.iter().map(path_text).collect();
+                self.leaf(
+                    s.span,
+                    doc,
+                    &format!("vary {} by {}", targets.join(", "), format_expr(values)),
+                )
+            }
             SweepStmtKind::Setting { name, value } => self.setting(s.span, doc, name, value),
         }
     }

@@ -785,10 +785,17 @@ impl<'s> Builder<'s> {
             Rule::sweep_vary => {
                 let mut k = kids(inner).into_iter();
                 let _kw = self.next(&mut k, end)?;
-                let target = self.path(self.next(&mut k, end)?);
-                let _by = self.next(&mut k, end)?;
+                // `path ~ (comma ~ path)* ~ kw_by` (the commas filtered out by `kids`).
+                let mut targets = Vec::new();
+                loop {
+                    let p = self.next(&mut k, end)?;
+                    if p.as_rule() != Rule::path {
+                        break;
+                    }
+                    targets.push(self.path(p));
+                }
                 let values = self.expr(self.next(&mut k, end)?)?.0;
-                SweepStmtKind::Vary { target, values }
+                SweepStmtKind::Vary { targets, values }
             }
             _ => {
                 let (name, value) = self.setting(inner)?;
@@ -1862,8 +1869,8 @@ fn strip_item_kind(kind: &mut ItemKind) {
                     SweepStmtKind::Mission { name } | SweepStmtKind::Simulation { name } => {
                         name.span = Span::default()
                     }
-                    SweepStmtKind::Vary { target, values } => {
-                        strip_path(target);
+                    SweepStmtKind::Vary { targets, values } => {
+                        targets.iter_mut().for_each(strip_path);
                         strip_expr_spans(values);
                     }
                     SweepStmtKind::Setting { name, value } => strip_setting(name, value),

@@ -316,10 +316,11 @@ fn simulation_campaign_sweep() {
     };
     assert_eq!(name.name, "Fig7Sensitivity");
     assert!(matches!(&stmts[0].kind, SweepStmtKind::Mission { name } if name.name == "Fig7"));
-    let SweepStmtKind::Vary { target, values } = &stmts[2].kind else {
+    let SweepStmtKind::Vary { targets, values } = &stmts[2].kind else {
         panic!("{:?}", stmts[2])
     };
-    assert_eq!(names(target), ["Lander", "thrust_max"]);
+    assert_eq!(targets.len(), 1);
+    assert_eq!(names(&targets[0]), ["Lander", "thrust_max"]);
     let ExprKind::Vector { elems, unit: None } = &values.kind else {
         panic!("{values:?}")
     };

@@ -557,6 +557,7 @@ const BROKEN: &[&str] = &[
     "simulation S {\n    control pid { kp = }\n",
     "campaign C { disperse { x ~ } }\n",
     "sweep W { vary by }\n",
+    "sweep W { vary r0, by [5 %] }\n",
     "def f(a, = a\n",
     "import \"lib\n",
     "/// orphan\n}\n",

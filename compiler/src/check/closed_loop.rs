@@ -1196,10 +1196,30 @@ impl Checker<'_> {
                 ast::SweepStmtKind::Setting { name: key, .. } => {
                     self.unknown_loop_key("sweep setting", key, &[]);
                 }
-                ast::SweepStmtKind::Vary { target, values } => {
+                ast::SweepStmtKind::Vary { targets, values } => {
+                    let (Some(first), Some(last)) = (targets.first(), targets.last()) else {
+                        continue;
+                    };
+                    // A target twice in one line is a typo; the same set of targets twice in
+                    // one sweep too (`r0` alone and `r0, v0` are different parameters).
+                    let mut own = Vec::new();
+                    if !targets.iter().all(|t| {
+                        self.once(
+                            &mut own,
+                            &ast::Ident {
+                                name: dotted(t),
+                                span: t.span,
+                            },
+                        )
+                    }) {
+                        continue;
+                    }
+                    // In any order: `v0, r0` is the parameter `r0, v0` again.
+                    let mut key: Vec<String> = targets.iter().map(dotted).collect();
+                    key.sort();
                     let id = ast::Ident {
-                        name: dotted(target),
-                        span: target.span,
+                        name: key.join(" & "),
+                        span: first.span.to(last.span),
                     };
                     if !self.once(&mut seen, &id) {
                         continue;
@@ -1207,7 +1227,7 @@ impl Checker<'_> {
                     let Some((_, Some(mission))) = &subject else {
                         continue;
                     };
-                    if let Some(v) = self.vary(root, mission, target, values, st.span) {
+                    if let Some(v) = self.vary(root, mission, targets, values, st.span) {
                         vary.push(v);
                     }
                 }
@@ -1231,11 +1251,19 @@ impl Checker<'_> {
         &mut self,
         root: usize,
         mission: &ir::Mission,
-        target: &ast::DottedName,
+        targets: &[ast::DottedName],
         values: &ast::Expr,
         span: Span,
     ) -> Option<ir::Vary> {
-        let (t, nominal, dim) = self.target(root, mission, target)?;
+        let mut resolved = Vec::new();
+        for target in targets {
+            let found = self.target(root, mission, target);
+            resolved.push((target, found));
+        }
+        let resolved: Vec<(&ast::DottedName, (ir::DisperseTarget, Tensor, Dim))> = resolved
+            .into_iter()
+            .map(|(t, f)| f.map(|f| (t, f)))
+            .collect::<Option<_>>()?;
         // `[-20 %, 10 %]`, `[-20, 10] %` or a list of values; one case each.
         let (items, all_percent): (Vec<&ast::Expr>, bool) = match &values.kind {
             ExprKind::Vector { elems, unit } => (
@@ -1245,7 +1273,7 @@ impl Checker<'_> {
             _ => (vec![values], false),
         };
         let cx = Cx::constant(root);
-        let mut cases = Vec::new();
+        let mut cases: Vec<Vec<Vec<f64>>> = vec![Vec::new(); resolved.len()];
         let mut relative = Vec::new();
         for e in items {
             let fraction = if all_percent {
@@ -1254,45 +1282,79 @@ impl Checker<'_> {
                 percent_literal(e)
             };
             if let Some(f) = fraction {
-                cases.push(
-                    nominal
-                        .data
-                        .iter()
-                        .map(|x| x + f * x.abs())
-                        .collect::<Vec<f64>>(),
-                );
+                // Relative to each target's own nominal.
+                for (c, (_, (_, nominal, _))) in cases.iter_mut().zip(&resolved) {
+                    c.push(nominal.data.iter().map(|x| x + f * x.abs()).collect());
+                }
                 relative.push(Some(f));
                 continue;
             }
-            let v = self.quantity(&cx, e, dim, false, "a swept value")?;
-            if v.shape != nominal.shape {
+            // An absolute value is one value for every target: they must share a unit.
+            let (first, (_, _, dim)) = &resolved[0];
+            if let Some((other, (_, _, other_dim))) =
+                resolved.iter().find(|(_, (_, _, d))| d != dim)
+            {
                 let d = Diagnostic::error(
-                    "E0308",
+                    "E0223",
                     format!(
-                        "a value of `{}` must be {}, found {}",
-                        dotted(target),
-                        super::shape_name(nominal.shape),
-                        super::shape_name(v.shape)
+                        "an absolute value cannot vary `{}` ({}) and `{}` ({}) together",
+                        dotted(first),
+                        dim,
+                        dotted(other),
+                        other_dim
                     ),
                     e.span,
                 )
-                .with_label("wrong shape")
-                .with_help("or write it relative to the nominal, e.g. `10 %`");
+                .with_label("one value for targets of different units")
+                .with_secondary(first.span, format!("in {dim}"))
+                .with_secondary(other.span, format!("in {other_dim}"))
+                .with_help("write the cases relative to each target's nominal, e.g. `10 %`");
                 self.err(d);
                 return None;
             }
-            cases.push(v.data);
+            let v = self.quantity(&cx, e, *dim, false, "a swept value")?;
+            for (c, (target, (_, nominal, _))) in cases.iter_mut().zip(&resolved) {
+                if v.shape != nominal.shape {
+                    let d = Diagnostic::error(
+                        "E0308",
+                        format!(
+                            "a value of `{}` must be {}, found {}",
+                            dotted(target),
+                            super::shape_name(nominal.shape),
+                            super::shape_name(v.shape)
+                        ),
+                        e.span,
+                    )
+                    .with_label("wrong shape")
+                    .with_help("or write it relative to the nominal, e.g. `10 %`");
+                    self.err(d);
+                    return None;
+                }
+                c.push(v.data.clone());
+            }
             relative.push(None);
         }
         Some(ir::Vary {
-            name: dotted(target),
-            target: t,
-            nominal: nominal.data,
-            cases,
+            name: vary_name(targets),
+            targets: resolved
+                .into_iter()
+                .zip(cases)
+                .map(|((target, (t, nominal, _)), cases)| ir::VaryTarget {
+                    name: dotted(target),
+                    target: t,
+                    nominal: nominal.data,
+                    cases,
+                })
+                .collect(),
             relative,
             span,
         })
     }
+}
+
+/// The parameter a `vary` line names: its targets as written, joined by ` & ` (`r0 & v0`).
+fn vary_name(targets: &[ast::DottedName]) -> String {
+    targets.iter().map(dotted).collect::<Vec<_>>().join(" & ")
 }
 
 /// `r0`, `nav.r`, `MSL.thrust_min` as written.

@@ -5,6 +5,7 @@
 //! object): per case the value, status, time of flight and fuel (open loop: the guidance's
 //! final-minus-initial mass; closed loop: the flight's), miss and touchdown speed.
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 
 use compiler::closed_loop;
@@ -29,22 +30,38 @@ pub struct Args {
     /// Print one JSON object with every case on stdout.
     #[arg(long)]
     pub json: bool,
+    /// One line per case on stderr as it finishes (a long sweep's progress).
+    #[arg(long)]
+    pub progress: bool,
 }
 
 /// One case of a sweep.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Case {
+    /// The varied targets as written, joined by ` & ` (`r0 & v0`); `nominal` for the base.
     pub parameter: String,
-    /// The whole value of the target (SI).
+    /// The whole value of the target (SI); of a coupled case (`vary r0, v0 by …`) the targets'
+    /// values one after the other, each in `values` too.
     pub value: Vec<f64>,
+    /// Each target's value (SI).
+    pub values: Vec<TargetValue>,
     /// As written relative to the nominal, when it was (a fraction: −0.1 for −10 %).
     pub relative: Option<f64>,
     pub status: String,
     pub tf: Option<f64>,
+    /// The mission's objective (its first stage, SI) at the guidance solution.
+    pub objective: Option<f64>,
     pub fuel: Option<f64>,
     pub miss: Option<f64>,
     pub touchdown_speed: Option<f64>,
     pub solve_s: f64,
+}
+
+/// One target's value in a [`Case`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TargetValue {
+    pub target: String,
+    pub value: Vec<f64>,
 }
 
 fn mass_used(trajectory: &runtime::Trajectory, mass: &str) -> Option<f64> {
@@ -52,57 +69,59 @@ fn mass_used(trajectory: &runtime::Trajectory, mass: &str) -> Option<f64> {
     Some(m.first()? - m.last()?)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn case(
+/// The program with every target at its value: inputs directly (in the returned inputs of
+/// `mission_name`), record fields by re-checking the file with them. `None` when the
+/// re-checked file does not check or lacks the mission.
+fn with_values<'p>(
+    file: &std::path::Path,
+    base: &'p ir::Program,
+    mission_name: &str,
+    values: &[(&DisperseTarget, Vec<f64>)],
+) -> Option<(Cow<'p, ir::Program>, Vec<ir::Tensor>)> {
+    let fields: Vec<(String, String, Vec<f64>)> = values
+        .iter()
+        .filter_map(|(t, v)| match t {
+            DisperseTarget::Field { record, field } => {
+                Some((record.clone(), field.clone(), v.clone()))
+            }
+            DisperseTarget::Input(_) => None,
+        })
+        .collect();
+    let program = if fields.is_empty() {
+        Cow::Borrowed(base)
+    } else {
+        Cow::Owned(compiler::check::check_with_fields(file, &DiskLoader, &fields).program?)
+    };
+    let mission = program.mission(mission_name)?;
+    let mut inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    for (t, v) in values {
+        if let DisperseTarget::Input(i) = t {
+            inputs.get_mut(*i)?.data = v.clone();
+        }
+    }
+    Some((program, inputs))
+}
+
+/// Solves (and for a closed-loop sweep flies) `mission_name` of `program` with `inputs`,
+/// filling `out`'s results.
+fn solve_case(
     args: &Args,
     simulation: Option<&str>,
     mission_name: &str,
-    vary: &ir::Vary,
-    k: usize,
-    base: &ir::Program,
-) -> Case {
-    let value = vary.cases[k].clone();
-    let mut out = Case {
-        parameter: vary.name.clone(),
-        value: value.clone(),
-        relative: vary.relative[k],
-        status: "input_error".into(),
-        tf: None,
-        fuel: None,
-        miss: None,
-        touchdown_speed: None,
-        solve_s: 0.0,
-    };
-    let rechecked;
-    let program = match &vary.target {
-        DisperseTarget::Field { record, field } => {
-            rechecked = compiler::check::check_with_fields(
-                &args.file,
-                &DiskLoader,
-                &[(record.clone(), field.clone(), value.clone())],
-            );
-            match rechecked.program.as_ref() {
-                Some(p) => p,
-                None => return out,
-            }
-        }
-        DisperseTarget::Input(_) => base,
-    };
+    program: &ir::Program,
+    inputs: &[ir::Tensor],
+    out: &mut Case,
+) {
     let Some(mission) = program.mission(mission_name) else {
-        return out;
+        return;
     };
-    let mut inputs: Vec<ir::Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
-    if let DisperseTarget::Input(i) = vary.target {
-        if let Some(input) = inputs.get_mut(i) {
-            input.data = value;
-        }
-    }
-    let guidance = closed_loop::guidance(mission, &inputs);
+    let guidance = closed_loop::guidance(mission, inputs);
     match &guidance {
         Ok(g) => {
             out.status = g.status.clone();
             out.solve_s = g.solve_s;
             out.tf = g.trajectory.t.last().copied();
+            out.objective = g.objective.first().copied();
             let mass = compiler::successive::plot::roles(mission)
                 .and_then(|r| r.mass)
                 .map(|i| mission.model.states[i].name.clone());
@@ -111,17 +130,17 @@ fn case(
         Err(f) => {
             out.status = f.status.clone();
             out.solve_s = f.solve_s;
-            return out;
+            return;
         }
     }
     let (Some(sim_name), Ok(g)) = (simulation, &guidance) else {
-        return out;
+        return;
     };
     let Some(sim) = program.simulation(sim_name) else {
-        return out;
+        return;
     };
     let mut stream = Stream::new(args.seed, 0, Purpose::RUN);
-    match closed_loop::fly(mission, &inputs, sim, g, &mut stream) {
+    match closed_loop::fly(mission, inputs, sim, g, &mut stream) {
         Ok(r) => {
             out.fuel = r.fuel;
             out.tf = Some(r.final_time);
@@ -131,6 +150,49 @@ fn case(
         Err(e) => {
             out.status = format!("sim_failed: {e}");
         }
+    }
+}
+
+fn empty_case(parameter: String, values: Vec<TargetValue>, relative: Option<f64>) -> Case {
+    Case {
+        parameter,
+        value: values.iter().flat_map(|v| v.value.iter().copied()).collect(),
+        values,
+        relative,
+        status: "input_error".into(),
+        tf: None,
+        objective: None,
+        fuel: None,
+        miss: None,
+        touchdown_speed: None,
+        solve_s: 0.0,
+    }
+}
+
+fn case(
+    args: &Args,
+    simulation: Option<&str>,
+    mission_name: &str,
+    vary: &ir::Vary,
+    k: usize,
+    base: &ir::Program,
+) -> Case {
+    let values: Vec<TargetValue> = vary
+        .targets
+        .iter()
+        .map(|t| TargetValue {
+            target: t.name.clone(),
+            value: t.cases[k].clone(),
+        })
+        .collect();
+    let mut out = empty_case(vary.name.clone(), values, vary.relative[k]);
+    let assigned: Vec<(&DisperseTarget, Vec<f64>)> = vary
+        .targets
+        .iter()
+        .map(|t| (&t.target, t.cases[k].clone()))
+        .collect();
+    if let Some((program, inputs)) = with_values(&args.file, base, mission_name, &assigned) {
+        solve_case(args, simulation, mission_name, &program, &inputs, &mut out);
     }
     out
 }
@@ -160,15 +222,35 @@ pub fn run(args: Args) -> u8 {
             }
         },
     };
+    // The base case: the file's own values.
+    let mut nominal = empty_case("nominal".into(), Vec::new(), None);
+    if let Some((p, inputs)) = with_values(&args.file, program, &mission, &[]) {
+        solve_case(&args, simulation, &mission, &p, &inputs, &mut nominal);
+    }
+    let total: usize = sweep.vary.iter().map(ir::Vary::len).sum();
+    let progress = |n: usize, c: &Case| {
+        if args.progress {
+            eprintln!(
+                "case {n}/{total}: {} {}: {} in {:.1} s",
+                c.parameter,
+                case_label(c),
+                c.status,
+                c.solve_s
+            );
+        }
+    };
+    progress(0, &nominal);
     let mut cases = Vec::new();
     for vary in &sweep.vary {
-        for k in 0..vary.cases.len() {
-            cases.push(case(&args, simulation, &mission, vary, k, program));
+        for k in 0..vary.len() {
+            let c = case(&args, simulation, &mission, vary, k, program);
+            progress(cases.len() + 1, &c);
+            cases.push(c);
         }
     }
     // Open loop: the KKT sensitivities at the nominal beside the cases' differences.
     let sensitivities: Vec<Sensitivity> = if simulation.is_none() {
-        sensitivities(&args, program, &mission, &sweep.vary, &cases)
+        sensitivities(&args, program, &mission, nominal.tf, &sweep.vary, &cases)
     } else {
         Vec::new()
     };
@@ -177,13 +259,14 @@ pub fn run(args: Args) -> u8 {
             "sweep": sweep.name,
             "mission": mission,
             "simulation": simulation,
+            "nominal": nominal,
             "cases": cases,
             "sensitivities": sensitivities,
             "diagnostics": [],
         });
         format!("{object}\n")
     } else {
-        table(&sweep.name, &cases) + &sensitivity_table(&sensitivities)
+        table(&sweep.name, &nominal, &cases) + &sensitivity_table(&sensitivities)
     };
     match write_stdout(&text) {
         Ok(()) => EXIT_OK,
@@ -191,28 +274,34 @@ pub fn run(args: Args) -> u8 {
     }
 }
 
-fn table(name: &str, cases: &[Case]) -> String {
+/// `+10 %`, the value when it has one element, else `value`; empty for the nominal.
+fn case_label(c: &Case) -> String {
+    match c.relative {
+        Some(f) => format!("{:+.0} %", f * 100.0),
+        None if c.values.is_empty() => String::new(),
+        None if c.value.len() == 1 => format!("{}", c.value[0]),
+        None => "value".into(),
+    }
+}
+
+fn table(name: &str, nominal: &Case, cases: &[Case]) -> String {
     use std::fmt::Write;
     let num = |x: Option<f64>, p: usize| x.map_or("-".to_string(), |v| format!("{v:.p$}"));
     let mut s = format!("sweep {name}\n");
     let _ = writeln!(
         s,
-        "{:<20} {:>8} {:<12} {:>8} {:>9} {:>8} {:>9}",
-        "parameter", "case", "status", "tf [s]", "fuel [kg]", "miss [m]", "v_td [m/s]"
+        "{:<20} {:>8} {:<12} {:>8} {:>11} {:>9} {:>8} {:>9}",
+        "parameter", "case", "status", "tf [s]", "objective", "fuel [kg]", "miss [m]", "v_td [m/s]"
     );
-    for c in cases {
-        let case = match c.relative {
-            Some(f) => format!("{:+.0} %", f * 100.0),
-            None if c.value.len() == 1 => format!("{}", c.value[0]),
-            None => "value".into(),
-        };
+    for c in std::iter::once(nominal).chain(cases) {
         let _ = writeln!(
             s,
-            "{:<20} {:>8} {:<12} {:>8} {:>9} {:>8} {:>9}",
+            "{:<20} {:>8} {:<12} {:>8} {:>11} {:>9} {:>8} {:>9}",
             c.parameter,
-            case,
+            case_label(c),
             c.status,
             num(c.tf, 1),
+            c.objective.map_or("-".to_string(), |v| format!("{v:.5}")),
             num(c.fuel, 2),
             num(c.miss, 2),
             num(c.touchdown_speed, 2)
@@ -237,42 +326,27 @@ pub struct Sensitivity {
     pub sweep_cases: Option<[f64; 2]>,
 }
 
+/// `tf`: the nominal's time of flight, when it solved.
 fn sensitivities(
     args: &Args,
     program: &ir::Program,
     mission_name: &str,
+    tf: Option<f64>,
     varies: &[ir::Vary],
     cases: &[Case],
 ) -> Vec<Sensitivity> {
-    let Some(nominal) = program.mission(mission_name) else {
-        return Vec::new();
-    };
-    let nominal_inputs: Vec<ir::Tensor> = nominal.inputs.iter().map(|i| i.value.clone()).collect();
-    let tf = closed_loop::guidance(nominal, &nominal_inputs)
-        .ok()
-        .and_then(|g| g.trajectory.t.last().copied());
     varies
         .iter()
         .map(|vary| {
+            // Every target scaled by 1 + ε together.
             let at = |eps: f64| -> Option<(ir::Mission, Vec<ir::Tensor>)> {
-                let value: Vec<f64> = vary.nominal.iter().map(|v| v * (1.0 + eps)).collect();
-                match &vary.target {
-                    DisperseTarget::Input(i) => {
-                        let mut inputs = nominal_inputs.clone();
-                        inputs.get_mut(*i)?.data = value;
-                        Some((nominal.clone(), inputs))
-                    }
-                    DisperseTarget::Field { record, field } => {
-                        let r = compiler::check::check_with_fields(
-                            &args.file,
-                            &DiskLoader,
-                            &[(record.clone(), field.clone(), value)],
-                        );
-                        let m = r.program?.mission(mission_name)?.clone();
-                        let inputs = m.inputs.iter().map(|i| i.value.clone()).collect();
-                        Some((m, inputs))
-                    }
-                }
+                let values: Vec<(&DisperseTarget, Vec<f64>)> = vary
+                    .targets
+                    .iter()
+                    .map(|t| (&t.target, t.nominal.iter().map(|v| v * (1.0 + eps)).collect()))
+                    .collect();
+                let (p, inputs) = with_values(&args.file, program, mission_name, &values)?;
+                Some((p.mission(mission_name)?.clone(), inputs))
             };
             let (kkt, kkt_error) = match tf {
                 Some(tf) => match compiler::sensitivity::fuel_sensitivity(at, tf, 1e-4) {

@@ -457,6 +457,9 @@ simulation S {
 }
 campaign C { disperse { x ~ normal(1, 2) per run } }
 sweep W2 { vary Lander.isp by 1 s }
+sweep W3 {
+    vary r0, v0 by [5 %]
+}
 ";
         let units: Vec<&str> = kinds(text)
             .into_iter()
@@ -467,7 +470,7 @@ sweep W2 { vary Lander.isp by 1 s }
             units,
             [
                 "m", "s", "kg", "m", "%", "m", "s", "kg", "m", "m", "s", "m", "m", "s", "kg", "s",
-                "s", "N", "N", "s"
+                "s", "N", "N", "s", "%"
             ]
         );
         let keywords: Vec<&str> = kinds(text)
@@ -481,7 +484,7 @@ sweep W2 { vary Lander.isp by 1 s }
             keywords,
             [
                 "initial", "final", "guess", "truth", "replan", "errors", "per", "record",
-                "disperse", "per", "vary", "by"
+                "disperse", "per", "vary", "by", "vary", "by"
             ]
         );
     }
