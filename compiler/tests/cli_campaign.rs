@@ -393,6 +393,133 @@ fn sweep_cases_solve_the_mission_with_the_value_applied() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `vary r0, v0 by [5 %]` (thesis Table 7.2's "r0 and v0 together") applies each case to both
+/// targets: the case is `descent solve` with both inputs set, not with r0 alone; the JSON names
+/// the parameter `r0 & v0` and gives each target's value; the base case is the plain solve.
+#[test]
+fn a_coupled_sweep_case_sets_every_target() {
+    let dir = scratch("coupled");
+    let file = dir.join("coupled.descent");
+    std::fs::write(
+        &file,
+        concat!(
+            fig7_on_a_2_s_grid!(),
+            "\nsweep Together {\n    mission Fig7\n    vary r0, v0 by [5 %]\n}\n"
+        ),
+    )
+    .unwrap();
+    let path = file.to_str().unwrap();
+    let o = descent(&["sweep", path, "--json"]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 1);
+    let c = &cases[0];
+    assert_eq!(c["parameter"], "r0 & v0");
+    let floats = |x: &serde_json::Value| -> Vec<f64> {
+        x.as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_f64().unwrap())
+            .collect()
+    };
+    // Each component moves by 5 % of its magnitude.
+    assert_eq!(c["values"][0]["target"], "r0");
+    assert_eq!(floats(&c["values"][0]["value"]), [1575.0, 0.0, 2100.0]);
+    assert_eq!(c["values"][1]["target"], "v0");
+    assert_eq!(floats(&c["values"][1]["value"]), [-71.25, 0.0, 105.0]);
+    assert_eq!(
+        floats(&c["value"]),
+        [1575.0, 0.0, 2100.0, -71.25, 0.0, 105.0]
+    );
+    let fuel_of = |set: &[&str]| -> f64 {
+        let mut args = vec!["solve", path, "--mission", "Fig7", "--json"];
+        for s in set {
+            args.extend_from_slice(&["--set", s]);
+        }
+        let o = descent(&args);
+        ok(&o);
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        r["outputs"]["fuel"].as_f64().unwrap()
+    };
+    let both = fuel_of(&["r0=[1575,0,2100]m", "v0=[-71.25,0,105]m/s"]);
+    let r0_only = fuel_of(&["r0=[1575,0,2100]m"]);
+    let swept = c["fuel"].as_f64().unwrap();
+    assert!((swept - both).abs() < 1e-6 * both, "{swept} vs {both}");
+    assert!(
+        (swept - r0_only).abs() > 1e-3 * r0_only,
+        "v0 was not applied: {swept} vs r0 alone {r0_only}"
+    );
+    // The base case is the file's own mission.
+    assert_eq!(v["nominal"]["parameter"], "nominal");
+    let nominal = fuel_of(&[]);
+    let base = v["nominal"]["fuel"].as_f64().unwrap();
+    assert!((base - nominal).abs() < 1e-6 * nominal, "{base} vs {nominal}");
+    // The KKT derivative moves both inputs together too.
+    assert_eq!(v["sensitivities"][0]["parameter"], "r0 & v0");
+    assert!(v["sensitivities"][0]["kkt_per_percent"].as_f64().is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The parafoil's `lift_factor` and `drag_factor` (lib/titan.descent, thesis Table 7.2's C_L
+/// and C_D) at 1 reproduce the nominal, and both at +5 % change the kinematic glide's
+/// closed-form time of flight as the trim polar says, computed here from Quadrelli's Table 3:
+/// tf ∝ 1 / V_z with V_z = V sin γ ∝ C_D (C_L² + C_D²)^(−3/4), C_D the canopy's (×1.3 for
+/// the lines, scaled) plus the payload's (not scaled).
+#[test]
+fn the_parafoil_aerodynamic_factors_reach_the_glide_polar() {
+    let dir = scratch("factors");
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    std::fs::write(
+        dir.join("lib/titan.descent"),
+        include_str!("../../missions/lib/titan.descent"),
+    )
+    .unwrap();
+    let file = dir.join("kinematic.descent");
+    std::fs::write(
+        &file,
+        concat!(
+            include_str!("../../missions/parafoil_kinematic.descent"),
+            "\nsweep Factors {\n    mission Banded\n",
+            "    vary Parafoil.lift_factor, Parafoil.drag_factor by [1, 5 %]\n",
+            "    vary Parafoil.drag_factor by [1]\n}\n"
+        ),
+    )
+    .unwrap();
+    let o = descent(&["sweep", file.to_str().unwrap(), "--json"]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    let nominal = &v["nominal"];
+    assert_eq!(nominal["status"], "optimal");
+    let f = |c: &serde_json::Value, k: &str| c[k].as_f64().unwrap();
+    for c in [&cases[0], &cases[2]] {
+        assert_eq!(c["status"], "optimal");
+        assert_eq!(f(c, "tf"), f(nominal, "tf"), "{c}");
+        assert_eq!(f(c, "objective"), f(nominal, "objective"), "{c}");
+    }
+    let c = &cases[1];
+    assert_eq!(c["parameter"], "Parafoil.lift_factor & Parafoil.drag_factor");
+    for x in c["value"].as_array().unwrap() {
+        assert!((x.as_f64().unwrap() - 1.05).abs() < 1e-15, "{c}");
+    }
+    assert_eq!(c["status"], "optimal");
+    let alpha: f64 = 0.35 / 0.72;
+    let cl = 0.091 + 0.90 * alpha;
+    let cd_canopy = 1.3 * (0.25 + 0.12 * alpha * alpha);
+    let cd_payload = 0.4 * 0.5 * 0.5 / 7.25;
+    let sink = |k: f64| {
+        let cd = k * cd_canopy + cd_payload;
+        cd * ((k * cl).powi(2) + cd * cd).powf(-0.75)
+    };
+    let ratio = f(c, "tf") / f(nominal, "tf");
+    let expected = sink(1.0) / sink(1.05);
+    assert!((ratio - expected).abs() < 1e-12, "tf ratio {ratio} vs {expected}");
+    assert_ne!(f(c, "objective"), f(nominal, "objective"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Ctrl-C midway: the process stops starting runs, writes what finished and exits 130; every
 /// line of records.jsonl is a whole record; `--resume` runs only the missing runs, and the
 /// summary then equals an uninterrupted campaign's, byte for byte.
