@@ -454,7 +454,10 @@ fn a_coupled_sweep_case_sets_every_target() {
     assert_eq!(v["nominal"]["parameter"], "nominal");
     let nominal = fuel_of(&[]);
     let base = v["nominal"]["fuel"].as_f64().unwrap();
-    assert!((base - nominal).abs() < 1e-6 * nominal, "{base} vs {nominal}");
+    assert!(
+        (base - nominal).abs() < 1e-6 * nominal,
+        "{base} vs {nominal}"
+    );
     // The KKT derivative moves both inputs together too.
     assert_eq!(v["sensitivities"][0]["parameter"], "r0 & v0");
     assert!(v["sensitivities"][0]["kkt_per_percent"].as_f64().is_some());
@@ -500,7 +503,10 @@ fn the_parafoil_aerodynamic_factors_reach_the_glide_polar() {
         assert_eq!(f(c, "objective"), f(nominal, "objective"), "{c}");
     }
     let c = &cases[1];
-    assert_eq!(c["parameter"], "Parafoil.lift_factor & Parafoil.drag_factor");
+    assert_eq!(
+        c["parameter"],
+        "Parafoil.lift_factor & Parafoil.drag_factor"
+    );
     for x in c["value"].as_array().unwrap() {
         assert!((x.as_f64().unwrap() - 1.05).abs() < 1e-15, "{c}");
     }
@@ -515,7 +521,10 @@ fn the_parafoil_aerodynamic_factors_reach_the_glide_polar() {
     };
     let ratio = f(c, "tf") / f(nominal, "tf");
     let expected = sink(1.0) / sink(1.05);
-    assert!((ratio - expected).abs() < 1e-12, "tf ratio {ratio} vs {expected}");
+    assert!(
+        (ratio - expected).abs() < 1e-12,
+        "tf ratio {ratio} vs {expected}"
+    );
     assert_ne!(f(c, "objective"), f(nominal, "objective"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -654,7 +654,10 @@ fn sweep_stmt_strategy() -> impl Strategy<Value = SweepStmtKind> {
     prop_oneof![
         name_strategy().prop_map(|n| SweepStmtKind::Mission { name: id(&n) }),
         name_strategy().prop_map(|n| SweepStmtKind::Simulation { name: id(&n) }),
-        (prop::collection::vec(path_strategy(), 1..4), expr_strategy())
+        (
+            prop::collection::vec(path_strategy(), 1..4),
+            expr_strategy()
+        )
             .prop_map(|(targets, values)| SweepStmtKind::Vary { targets, values }),
         (name_strategy(), expr_strategy()).prop_map(|(n, value)| SweepStmtKind::Setting {
             name: id(&n),

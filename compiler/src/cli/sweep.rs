@@ -156,7 +156,10 @@ fn solve_case(
 fn empty_case(parameter: String, values: Vec<TargetValue>, relative: Option<f64>) -> Case {
     Case {
         parameter,
-        value: values.iter().flat_map(|v| v.value.iter().copied()).collect(),
+        value: values
+            .iter()
+            .flat_map(|v| v.value.iter().copied())
+            .collect(),
         values,
         relative,
         status: "input_error".into(),
@@ -343,7 +346,12 @@ fn sensitivities(
                 let values: Vec<(&DisperseTarget, Vec<f64>)> = vary
                     .targets
                     .iter()
-                    .map(|t| (&t.target, t.nominal.iter().map(|v| v * (1.0 + eps)).collect()))
+                    .map(|t| {
+                        (
+                            &t.target,
+                            t.nominal.iter().map(|v| v * (1.0 + eps)).collect(),
+                        )
+                    })
                     .collect();
                 let (p, inputs) = with_values(&args.file, program, mission_name, &values)?;
                 Some((p.mission(mission_name)?.clone(), inputs))
