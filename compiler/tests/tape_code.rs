@@ -125,7 +125,7 @@ fn cases(tag: &str, m: &Mission, seed: u64) -> Vec<Case> {
     let mut rng = Rng(seed);
     let mut dynamics = Vec::with_capacity(POINTS);
     let mut pieces = Vec::with_capacity(POINTS);
-    let pieces_tape = sub.form.tape.tape.clone();
+    let pieces_tape = sub.form.tape.dynamics().tape().clone();
     for _ in 0..POINTS {
         let k = rng.below(nodes);
         let t = sub.sigma * 0.5 * (1.0 + rng.unit());

@@ -41,6 +41,7 @@ pub mod sensitivity;
 pub mod sim;
 pub mod solver;
 pub mod sparse;
+pub mod successive;
 pub mod table;
 pub mod tape;
 pub mod trajectory;

@@ -219,8 +219,8 @@ pub fn emit(
             mission.span,
             "solved by successive convexification",
             format!(
-                "successive convexification is not emitted yet (its subproblem and the SCvx \
-                 loop are not in `runtime`); {}",
+                "successive convexification is not emitted yet (its SCvx drive — stages, \
+                 the tf search, the inversion — is not in `runtime` yet); {}",
                 choice.reason
             ),
         ));

@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use dsl::Diagnostic;
+use runtime::dynamics::TapeDynamics;
 use runtime::foh::Hold;
 use runtime::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
 use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
@@ -12,8 +13,9 @@ use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
 use crate::solution::{CheckOptions, Checks, Details, Solution, Stage};
 use crate::tape_build::build_dynamics_tape;
 
+use runtime::successive::subproblem::{self, Blocks, TrustRegion, Weights};
+
 use super::search;
-use super::subproblem::{self, TrustRegion, Weights};
 
 /// w_Δ at `trust_region = 1` (scaled units). Calibrated on Szmuk & Açıkmeşe 2018's 2-D case:
 /// 11–20 iterations from every tf guess 1–10 (1e-3 needs 28, 1e-2 does not converge in 30).
@@ -263,15 +265,28 @@ pub fn prepare(
             .apply(k, *v)
             .map_err(|e| fail("E0211", e.to_string(), mission))?;
     }
-    let subproblem =
-        subproblem::Subproblem::new(form, &dynamics, params, x0, u0, hold, weights, settings)
-            .map_err(|e| {
-                fail(
-                    "E0603",
-                    format!("the SCvx subproblem could not be set up: {e}"),
-                    mission,
-                )
-            })?;
+    let blocks = Blocks {
+        states: dynamics.states().to_vec(),
+        controls: dynamics.controls().to_vec(),
+    };
+    let subproblem = subproblem::Subproblem::new(
+        form,
+        TapeDynamics::new(&dynamics),
+        blocks,
+        params,
+        x0,
+        u0,
+        hold,
+        weights,
+        settings,
+    )
+    .map_err(|e| {
+        fail(
+            "E0603",
+            format!("the SCvx subproblem could not be set up: {e}"),
+            mission,
+        )
+    })?;
     let tol = opts.tolerance.unwrap_or(settings_ir.tolerance);
     let scvx = ScvxSettings {
         max_iterations: opts.iterations.unwrap_or(settings_ir.iterations),
@@ -589,6 +604,7 @@ fn next_stage(
     let hold = sp.disc.settings().hold;
     let subproblem::Subproblem {
         mut form,
+        blocks,
         x,
         u,
         sigma,
@@ -597,7 +613,7 @@ fn next_stage(
         settings,
         ..
     } = sp;
-    form.stage_bounds.push(super::formulate::StageBound {
+    form.stage_bounds.push(runtime::successive::StageBound {
         objective: form.objective.clone(),
         bound: value + tol,
         stage: stage - 1,
@@ -608,18 +624,20 @@ fn next_stage(
         None => (x, u, sigma),
     };
     form.tf = sigma;
-    subproblem::Subproblem::new(form, dynamics, params, x, u, hold, weights, settings).map_err(
-        |e| {
-            fail(
-                "E0603",
-                format!(
-                    "the SCvx subproblem of lexicographic stage {} could not be set up: {e}",
-                    stage + 1
-                ),
-                mission,
-            )
-        },
+    let dynamics = TapeDynamics::new(dynamics);
+    subproblem::Subproblem::new(
+        form, dynamics, blocks, params, x, u, hold, weights, settings,
     )
+    .map_err(|e| {
+        fail(
+            "E0603",
+            format!(
+                "the SCvx subproblem of lexicographic stage {} could not be set up: {e}",
+                stage + 1
+            ),
+            mission,
+        )
+    })
 }
 
 impl SuccessiveDetails {

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 
 use dsl::{Diagnostic, Span};
 
-use super::pieces::{split_terms, Analysis, Ctx, PieceError, PieceTape, Rewriter, Term};
+use super::pieces::{split_terms, Analysis, Ctx, PieceError, Rewriter, Term};
 use crate::analysis::deps;
 use crate::analysis::eval::{eval, eval_fixed, fixed_scalar, Point};
 use crate::discretize::in_window;
@@ -21,70 +21,7 @@ use crate::ir::{
     TimeOfFlight, UnaryOp,
 };
 
-/// A term of a row spec: `coef · piece` (component-wise) or `coef · ‖piece‖`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PTerm {
-    pub coef: f64,
-    pub piece: usize,
-    pub norm: bool,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct RowSpec {
-    /// Index into `Mission::constraints`.
-    pub constraint: usize,
-    pub eq: bool,
-    pub terms: Vec<PTerm>,
-    /// Kept exactly (a cone); otherwise linearized with a buffer.
-    pub exact: bool,
-    pub nodes: Vec<usize>,
-    /// Number of scalar rows per node (vector constraints are component-wise).
-    pub rows: usize,
-    /// Integrand terms: the row also holds `∫ Σ coef · piece dt`, by the trapezoid rule on
-    /// the nodes (`integral(norm(T)) <= 300 kN*s`).
-    pub integral: Vec<PTerm>,
-}
-
-/// `sign · objective = sigma · tf + Σ endpoint terms + ∫ Σ integral terms dt`, minimized.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ObjectiveSpec {
-    pub sigma: f64,
-    pub endpoint: Vec<PTerm>,
-    pub integral: Vec<PTerm>,
-    /// +1 to minimize, −1 to maximize.
-    pub sign: f64,
-}
-
-/// An earlier lexicographic stage kept near its optimum: `objective ≤ bound` (both times the
-/// stage's sign, so a `maximize` stage is bounded below).
-#[derive(Debug, Clone, PartialEq)]
-pub struct StageBound {
-    pub objective: ObjectiveSpec,
-    pub bound: f64,
-    /// Index of the stage (into [`Formulation::stages`]).
-    pub stage: usize,
-}
-
-/// Everything the subproblem needs from the mission.
-pub struct Formulation {
-    pub tape: PieceTape,
-    pub rows: Vec<RowSpec>,
-    /// The objective of the stage being solved.
-    pub objective: ObjectiveSpec,
-    /// Every lexicographic stage's objective, in order (`minimize a then minimize b`); empty
-    /// without an objective.
-    pub stages: Vec<ObjectiveSpec>,
-    /// The earlier stages, each kept within its tolerance of its optimum.
-    pub stage_bounds: Vec<StageBound>,
-    pub nodes: usize,
-    pub free_time: bool,
-    /// tf guess (free time) or the fixed tf.
-    pub tf: f64,
-    pub tf_bounds: Option<(f64, f64)>,
-    /// Every `der` is affine in the states and controls (`t`, `tf` and inputs count as
-    /// constants): the discretization's linearization is the model itself.
-    pub dynamics_affine: bool,
-}
+pub use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowSpec, StageBound};
 
 fn error(code: &'static str, message: String, span: Span) -> Diagnostic {
     Diagnostic::error(code, message, span)
@@ -384,7 +321,7 @@ pub fn formulate(
             drop(an);
             let mut dynamics = Analysis::new(&mission.exprs, s, cn);
             let dynamics_affine = mission.model.dynamics.iter().all(|&e| dynamics.affine(e));
-            let tape = PieceTape::build(&mut rw, mission, &pieces.ids)
+            let tape = super::pieces::build(&mut rw, mission, &pieces.ids)
                 .map_err(|e| vec![piece_error(e, mission.span)])?;
             return Ok(Formulation {
                 tape,

@@ -3,7 +3,7 @@
 //!
 //! Pipeline: [`formulate::formulate`] normalizes the constraints and the objective into pieces
 //! of one tape; [`formulate::initial_reference`] makes the first reference (straight line,
-//! hover, `guess { … }`); [`subformulate::Subproblem`] builds the convex subproblem once; the
+//! hover, `guess { … }`); [`runtime::successive::Subproblem`] builds the convex subproblem once; the
 //! generic loop [`runtime::scvx::run`] iterates; the final reference is unscaled into a
 //! [`Solution`] in model order, checked like every solution ([`crate::solution::checks`]).
 //!
@@ -41,8 +41,7 @@ pub mod method;
 pub mod pieces;
 pub mod plot;
 pub mod search;
-pub mod subproblem;
 
 pub use drive::*;
 pub use method::{choose_method, fallback, solve_fallback, Fallback, MethodChoice};
-pub use subproblem::{TrustRegion, Weights};
+pub use runtime::successive::{TrustRegion, Weights};

@@ -10,29 +10,21 @@
 //! - *Piece*: a (rewritten) expression whose value and Jacobian at the reference the
 //!   subproblem needs: the affine parts and norm arguments of convex constraints (exact), or the
 //!   terms of a nonconvex one (first-order Taylor). All pieces are the `der`s of dummy states of
-//!   one extended model, so `tape_build` differentiates them symbolically once.
+//!   one extended model, so `tape_build` differentiates them symbolically once ([`build`]).
+//!
+//! The pieces' evaluation ([`PieceTape`]) and the contexts are the runtime's
+//! ([`runtime::successive::formulation`]); this module makes them from the IR.
 
 use std::collections::HashMap;
 
-use runtime::dynamics::{Dynamics, Jacobians, TapeDynamics};
-use runtime::tape::DynamicsTape;
+use runtime::dynamics::TapeDynamics;
+pub use runtime::successive::{Ctx, PieceTape, CONTEXTS};
 
 use crate::analysis::eval::fixed_scalar;
 use crate::ir::{
     BinaryOp, Dim, ExprArena, ExprId, Input, Mission, Model, Node, Shape, Tensor, UnaryOp, Var,
 };
 use crate::tape_build::{build_model_tape, TapeError};
-
-/// Node contexts of the extended model, in block order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Ctx {
-    Cur = 0,
-    Next = 1,
-    Final = 2,
-    Init = 3,
-}
-
-pub const CONTEXTS: usize = 4;
 
 /// Why an expression cannot be written as node-local pieces.
 #[derive(Debug, Clone, PartialEq)]
@@ -431,205 +423,72 @@ pub fn scalar_param(an: &mut Analysis, inputs: &[Tensor], e: ExprId) -> Option<f
     fixed_scalar(an.arena, e, inputs)
 }
 
-/// `(context, is_control, flat index, index among the structural nonzeros of the tape's A or
-/// B)`.
-pub type JacEntry = (Ctx, bool, usize, usize);
-
-/// The tape of every piece: an extended model whose dummy states have the pieces as `der`s,
-/// evaluated through [`Dynamics`] (the tape interpreter here; generated code in an emitted
-/// solver, see [`PieceTape::with_dynamics`]).
-#[derive(Debug, Clone)]
-pub struct PieceTape<D = TapeDynamics> {
-    pub tape: DynamicsTape,
-    dynamics: D,
-    out: Jacobians,
-    /// Flattened states / controls of the mission's model.
-    pub n_x: usize,
-    pub n_u: usize,
-    /// Offset and length of each piece in the dummy block.
-    pub pieces: Vec<(usize, usize)>,
-    /// Per piece component: structural Jacobian entries `(context, is_control, flat index,
-    /// index among the nonzeros of the tape's A or B)`.
-    pub jac: Vec<Vec<Vec<JacEntry>>>,
-    x_ext: Vec<f64>,
-    u_ext: Vec<f64>,
-}
-
-impl PieceTape {
-    pub fn build(
-        rewriter: &mut Rewriter,
-        mission: &Mission,
-        pieces: &[ExprId],
-    ) -> Result<PieceTape, PieceError> {
-        let model = &mission.model;
-        let arena = &mut rewriter.arena;
-        let mut states: Vec<Var> = Vec::new();
-        let mut dynamics: Vec<ExprId> = Vec::new();
-        let mut controls: Vec<Var> = Vec::new();
-        for ctx in 0..CONTEXTS {
-            for s in &model.states {
-                let mut v = s.clone();
-                v.name = format!("{}#{ctx}", s.name);
-                states.push(v);
-                let zero = Tensor {
-                    shape: s.shape,
-                    data: vec![0.0; s.shape.len()],
-                };
-                dynamics.push(arena.constant(zero, s.dim));
-            }
-            for c in &model.controls {
-                let mut v = c.clone();
-                v.name = format!("{}#{ctx}", c.name);
-                controls.push(v);
-            }
+/// The tape of every piece: an extended model whose dummy states have the pieces as `der`s
+/// (see the module documentation), evaluated by the tape interpreter.
+pub fn build(
+    rewriter: &mut Rewriter,
+    mission: &Mission,
+    pieces: &[ExprId],
+) -> Result<PieceTape, PieceError> {
+    let model = &mission.model;
+    let arena = &mut rewriter.arena;
+    let mut states: Vec<Var> = Vec::new();
+    let mut dynamics: Vec<ExprId> = Vec::new();
+    let mut controls: Vec<Var> = Vec::new();
+    for ctx in 0..CONTEXTS {
+        for s in &model.states {
+            let mut v = s.clone();
+            v.name = format!("{}#{ctx}", s.name);
+            states.push(v);
+            let zero = Tensor {
+                shape: s.shape,
+                data: vec![0.0; s.shape.len()],
+            };
+            dynamics.push(arena.constant(zero, s.dim));
         }
-        let n_x: usize = model.states.iter().map(|s| s.shape.len()).sum();
-        let n_u: usize = model.controls.iter().map(|c| c.shape.len()).sum();
-        let mut layout = Vec::new();
-        let mut offset = CONTEXTS * n_x;
-        for (i, &p) in pieces.iter().enumerate() {
-            let d = arena.get(p).clone();
-            states.push(Var {
-                name: format!("piece#{i}"),
-                shape: d.shape,
-                dim: d.dim,
-                span: model.span,
-                doc: None,
-            });
-            dynamics.push(p);
-            layout.push((offset, d.shape.len()));
-            offset += d.shape.len();
+        for c in &model.controls {
+            let mut v = c.clone();
+            v.name = format!("{}#{ctx}", c.name);
+            controls.push(v);
         }
-        let fake = Model {
-            name: format!("{}#pieces", model.name),
-            states,
-            controls,
-            dynamics,
-            dynamics_spans: Vec::new(),
-            outputs: Vec::new(),
+    }
+    let n_x: usize = model.states.iter().map(|s| s.shape.len()).sum();
+    let n_u: usize = model.controls.iter().map(|c| c.shape.len()).sum();
+    let mut layout = Vec::new();
+    let mut offset = CONTEXTS * n_x;
+    for (i, &p) in pieces.iter().enumerate() {
+        let d = arena.get(p).clone();
+        states.push(Var {
+            name: format!("piece#{i}"),
+            shape: d.shape,
+            dim: d.dim,
             span: model.span,
-        };
-        let mut inputs: Vec<Input> = mission.inputs.clone();
-        for name in ["tf#", "dt#"] {
-            inputs.push(Input {
-                name: name.into(),
-                value: Tensor::scalar(0.0),
-                dim: Dim::NONE,
-                span: mission.span,
-            });
-        }
-        let tape = build_model_tape(arena, &fake, &inputs).map_err(PieceError::Tape)?;
-        let (nx_ext, nu_ext) = (tape.n_x(), tape.n_u());
-        let (asp, bsp) = (tape.a_sparsity(), tape.b_sparsity());
-        // Index of each entry among the nonzeros (row-major), as Dynamics::jacobians writes them.
-        let rank = |pattern: &[bool]| {
-            let mut next = 0;
-            pattern
-                .iter()
-                .map(|&nz| {
-                    let r = next;
-                    next += usize::from(nz);
-                    r
-                })
-                .collect::<Vec<_>>()
-        };
-        let (a_rank, b_rank) = (rank(asp), rank(bsp));
-        let mut jac = Vec::with_capacity(pieces.len());
-        for &(off, len) in &layout {
-            let mut per = Vec::with_capacity(len);
-            for c in 0..len {
-                let row = off + c;
-                let mut entries = Vec::new();
-                for col in 0..CONTEXTS * n_x {
-                    if asp[row * nx_ext + col] {
-                        let k = a_rank[row * nx_ext + col];
-                        entries.push((ctx_of(col / n_x), false, col % n_x, k));
-                    }
-                }
-                for col in 0..CONTEXTS * n_u {
-                    if bsp[row * nu_ext + col] {
-                        let k = b_rank[row * nu_ext + col];
-                        entries.push((ctx_of(col / n_u), true, col % n_u, k));
-                    }
-                }
-                per.push(entries);
-            }
-            jac.push(per);
-        }
-        let dynamics = TapeDynamics::new(&tape);
-        Ok(PieceTape {
-            out: Jacobians::for_dynamics(&dynamics),
-            dynamics,
-            x_ext: vec![0.0; nx_ext],
-            u_ext: vec![0.0; nu_ext],
-            tape,
-            n_x,
-            n_u,
-            pieces: layout,
-            jac,
-        })
+            doc: None,
+        });
+        dynamics.push(p);
+        layout.push((offset, d.shape.len()));
+        offset += d.shape.len();
     }
-}
-
-impl<D: Dynamics> PieceTape<D> {
-    /// The same pieces evaluated by `dynamics` (generated from [`PieceTape::tape`]); `None`
-    /// if its dimensions or Jacobian patterns are not the tape's.
-    pub fn with_dynamics<E: Dynamics>(self, dynamics: E) -> Option<PieceTape<E>> {
-        let t = &self.tape;
-        let same = (dynamics.n_x(), dynamics.n_u(), dynamics.n_p()) == (t.n_x(), t.n_u(), t.n_p())
-            && dynamics.a_sparsity() == t.a_sparsity()
-            && dynamics.b_sparsity() == t.b_sparsity();
-        same.then(|| PieceTape {
-            out: Jacobians::for_dynamics(&dynamics),
-            dynamics,
-            tape: self.tape,
-            n_x: self.n_x,
-            n_u: self.n_u,
-            pieces: self.pieces,
-            jac: self.jac,
-            x_ext: self.x_ext,
-            u_ext: self.u_ext,
-        })
+    let fake = Model {
+        name: format!("{}#pieces", model.name),
+        states,
+        controls,
+        dynamics,
+        dynamics_spans: Vec::new(),
+        outputs: Vec::new(),
+        span: model.span,
+    };
+    let mut inputs: Vec<Input> = mission.inputs.clone();
+    for name in ["tf#", "dt#"] {
+        inputs.push(Input {
+            name: name.into(),
+            value: Tensor::scalar(0.0),
+            dim: Dim::NONE,
+            span: mission.span,
+        });
     }
-
-    /// Evaluates every piece with the given node values of each context (`x[ctx]`, `u[ctx]`),
-    /// params `p` (mission inputs, then tf, Δt) and time `t`.
-    pub fn eval(&mut self, x: [&[f64]; CONTEXTS], u: [&[f64]; CONTEXTS], p: &[f64], t: f64) {
-        let (n, m) = (self.n_x, self.n_u);
-        for c in 0..CONTEXTS {
-            self.x_ext[c * n..(c + 1) * n].copy_from_slice(x[c]);
-            self.u_ext[c * m..(c + 1) * m].copy_from_slice(u[c]);
-        }
-        self.dynamics
-            .jacobians(&self.x_ext, &self.u_ext, p, t, &mut self.out);
-    }
-
-    /// Value of component `c` of piece `i` after [`PieceTape::eval`].
-    pub fn value(&self, i: usize, c: usize) -> f64 {
-        let (off, len) = self.pieces[i];
-        self.out.f[off + c.min(len.saturating_sub(1))]
-    }
-
-    /// Jacobian entry `k` (the 4th field of a [`JacEntry`]: its index among the nonzeros of the
-    /// tape's A or B) of a component of a piece, w.r.t. a control or a state.
-    pub fn partial(&self, control: bool, k: usize) -> f64 {
-        if control {
-            self.out.b[k]
-        } else {
-            self.out.a[k]
-        }
-    }
-
-    pub fn len(&self, i: usize) -> usize {
-        self.pieces[i].1
-    }
-}
-
-fn ctx_of(i: usize) -> Ctx {
-    match i {
-        0 => Ctx::Cur,
-        1 => Ctx::Next,
-        2 => Ctx::Final,
-        _ => Ctx::Init,
-    }
+    let tape = build_model_tape(arena, &fake, &inputs).map_err(PieceError::Tape)?;
+    PieceTape::new(TapeDynamics::new(&tape), n_x, n_u, layout).ok_or(PieceError::Tape(
+        TapeError::Tape(runtime::tape::TapeError::Layout("the pieces' layout")),
+    ))
 }

@@ -16,12 +16,13 @@
 //! (same triplets in the same order, only values change) and calls `Solver::update`; the
 //! structure is never rebuilt inside the loop.
 
-use runtime::foh::{Discretizer, FohError, FohSettings, Hold};
-use runtime::scvx::StepInfo;
-use runtime::{Cone, ConeProgram, Pattern, RowOrigin, Settings, Solver, TripletBuilder};
+use crate::dynamics::{Dynamics, TapeDynamics};
+use crate::foh::{Discretizer, FohError, FohSettings, Hold};
+use crate::scvx::StepInfo;
+use crate::tape::VarLayout;
+use crate::{Cone, ConeProgram, Pattern, RowOrigin, Settings, Solver, TripletBuilder};
 
-use super::formulate::{Formulation, ObjectiveSpec, PTerm};
-use super::pieces::{Ctx, CONTEXTS};
+use super::formulation::{Ctx, Formulation, ObjectiveSpec, PTerm, CONTEXTS};
 
 /// The virtual control costs at least this many times the objective's gain per unit scaled
 /// step, where the objective vanishes on the initial reference (see `Subproblem::new`).
@@ -54,8 +55,9 @@ pub struct Weights {
     pub region: TrustRegion,
 }
 
-/// Row tags: `RowOrigin.tag` is `DYNAMICS`, `VIRTUAL`, `TIME`, `OBJECTIVE`, `TRUST`, or
-/// `CONSTRAINT_BASE + index into Mission::constraints`.
+/// Row tags: `RowOrigin.tag` is `DYNAMICS`, `VIRTUAL`, `TIME`, `OBJECTIVE`, `TRUST`, `STAGE`,
+/// or `CONSTRAINT_BASE` + [`super::RowSpec::constraint`] (the index of the mission's
+/// constraint).
 pub const DYNAMICS: u32 = 0;
 pub const VIRTUAL: u32 = 1;
 pub const TIME: u32 = 2;
@@ -196,10 +198,20 @@ struct PieceIndex {
     partial: Vec<Vec<usize>>,
 }
 
-/// The SCvx subproblem of one mission.
-pub struct Subproblem {
-    pub form: Formulation,
-    pub disc: Discretizer,
+/// The state and control blocks of the model (a vector variable is one block): each block is
+/// scaled as one, by its largest magnitude on the initial reference.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Blocks {
+    pub states: Vec<VarLayout>,
+    pub controls: Vec<VarLayout>,
+}
+
+/// The SCvx subproblem of one mission, over the model's dynamics `M` and the pieces' `P`
+/// (the tape interpreter in process, generated code in an emitted solver).
+pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
+    pub form: Formulation<P>,
+    pub disc: Discretizer<M>,
+    pub blocks: Blocks,
     pub n: usize,
     pub m: usize,
     pub nodes: usize,
@@ -231,11 +243,11 @@ pub struct Subproblem {
     q_obj: Vec<f64>,
     nu_off: usize,
     nup_off: usize,
-    /// Merit of the reference, after [`runtime::Subproblem::accept`].
+    /// Merit of the reference, after [`crate::Subproblem::accept`].
     pub merit: f64,
     /// (objective, defect) of the reference: merit = objective + w_ν defect.
     merit_parts: (f64, f64),
-    pub last_solver_status: Option<runtime::Status>,
+    pub last_solver_status: Option<crate::Status>,
     /// Multiplier of the trust-region weights (the ratio test's schedule).
     trust_scale: f64,
     /// Structural nonzero columns of each row of `A_k` (the transitive closure of `∂f/∂x`'s
@@ -246,7 +258,7 @@ pub struct Subproblem {
 }
 
 /// `(closure of I ∪ ∂f/∂x, closure · ∂f/∂u)` as column lists per row.
-fn transition_pattern(d: &runtime::tape::DynamicsTape) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) {
+fn transition_pattern<M: Dynamics>(d: &M) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) {
     let (n, m) = (d.n_x(), d.n_u());
     let (a, b) = (d.a_sparsity(), d.b_sparsity());
     let mut reach = vec![false; n * n];
@@ -289,21 +301,25 @@ fn var_u(n: usize, m: usize, k: usize, j: usize) -> usize {
     k * (n + m) + n + j
 }
 
-impl Subproblem {
-    /// Builds the structure about the initial reference `(x, u, σ)`.
+impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
+    /// Builds the structure about the initial reference `(x, u, σ)` (physical, node-major),
+    /// with `params` the mission's inputs flattened.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        form: Formulation,
-        dynamics: &runtime::tape::DynamicsTape,
+        form: Formulation<P>,
+        dynamics: M,
+        blocks: Blocks,
         params: Vec<f64>,
         x: Vec<f64>,
         u: Vec<f64>,
         hold: Hold,
         weights: Weights,
         settings: Settings,
-    ) -> Result<Subproblem, String> {
+    ) -> Result<Subproblem<M, P>, String> {
         let nodes = form.nodes;
-        let disc = Discretizer::new(
+        let (phi_cols, input_cols) = transition_pattern(&dynamics);
+        let (n, m) = (dynamics.n_x(), dynamics.n_u());
+        let disc = Discretizer::with_dynamics(
             dynamics,
             nodes,
             FohSettings {
@@ -312,12 +328,11 @@ impl Subproblem {
             },
         )
         .map_err(|e| e.to_string())?;
-        let (n, m) = (dynamics.n_x(), dynamics.n_u());
         // Scales: the largest magnitude of each block over the initial reference (1 if below
         // NEGLIGIBLE: the hover's Gauss–Newton leaves a control it does not need at rounding
         // noise, 1e-21 on the gale glide, and a scale of that noise made rows of 1e21 that
         // Clarabel could not solve).
-        let block_scale = |vals: &[f64], width: usize, blocks: &[runtime::tape::VarLayout]| {
+        let block_scale = |vals: &[f64], width: usize, blocks: &[VarLayout]| {
             let mut s = vec![1.0; width];
             for b in blocks {
                 let mut mx = 0.0f64;
@@ -335,8 +350,8 @@ impl Subproblem {
             }
             s
         };
-        let sx = block_scale(&x, n, dynamics.states());
-        let su = block_scale(&u, m, dynamics.controls());
+        let sx = block_scale(&x, n, &blocks.states);
+        let su = block_scale(&u, m, &blocks.controls);
         let mut index = PieceIndex::default();
         let (mut nv, mut np) = (0, 0);
         for per in form.tape.jac.iter() {
@@ -351,13 +366,13 @@ impl Subproblem {
             index.value.push(vo);
             index.partial.push(po);
         }
-        let (phi_cols, input_cols) = transition_pattern(dynamics);
         let mut piece_params = params.clone();
         piece_params.extend([form.tf, form.tf / (nodes - 1) as f64]);
         let sigma = form.tf;
         let nu_off = nodes * (n + m) + usize::from(form.free_time);
         let mut sp = Subproblem {
             disc,
+            blocks,
             n,
             m,
             nodes,
@@ -1038,9 +1053,9 @@ impl Subproblem {
     /// ([`Subproblem::linearization_is_exact`]): the subproblem with the virtual control
     /// taken out of the dynamics rows, no objective and no trust-region penalty. `Some` with
     /// the program and a certificate of the conflicting rows when the program is primal
-    /// infeasible and Clarabel's certificate, checked without trusting the solver ([`runtime::check_farkas`]), excludes
+    /// infeasible and Clarabel's certificate, checked without trusting the solver ([`crate::check_farkas`]), excludes
     /// every scaled trajectory within the box of the lossless proof
-    /// ([`runtime::lossless::PROOF_BOX`]: each variable within 1000 times its block's largest
+    /// ([`crate::lossless::PROOF_BOX`]: each variable within 1000 times its block's largest
     /// magnitude on the initial reference).
     pub fn infeasibility_proof(&self) -> Result<Option<(ConeProgram, Vec<f64>)>, String> {
         let mut p = self.program.clone();
@@ -1054,18 +1069,18 @@ impl Subproblem {
                 }
             }
         }
-        let sol = runtime::solve_once(&p, &self.settings).map_err(|e| e.to_string())?;
-        if sol.status != runtime::Status::Infeasible {
+        let sol = crate::solve_once(&p, &self.settings).map_err(|e| e.to_string())?;
+        if sol.status != crate::Status::Infeasible {
             return Ok(None);
         }
-        let proven = runtime::check_farkas(&p, &sol.z)
-            .is_some_and(|c| c.radius >= runtime::lossless::PROOF_BOX * (p.n as f64).sqrt());
+        let proven = crate::check_farkas(&p, &sol.z)
+            .is_some_and(|c| c.radius >= crate::lossless::PROOF_BOX * (p.n as f64).sqrt());
         if !proven {
             return Ok(None);
         }
         // The conflicting rows: a cheapest certificate (Chinneck-style, as the lossless
         // diagnosis), else Clarabel's, which spreads over every row that could take part.
-        let z = runtime::minimal_certificate(&p, &self.settings)
+        let z = crate::minimal_certificate(&p, &self.settings)
             .ok()
             .flatten()
             .unwrap_or(sol.z);
@@ -1081,7 +1096,7 @@ impl Subproblem {
     }
 }
 
-impl runtime::Subproblem for Subproblem {
+impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
     fn discretize(&mut self) -> Result<(), String> {
         self.disc
             .discretize(&self.x, &self.u, self.sigma, &self.params)
@@ -1220,5 +1235,289 @@ impl runtime::Subproblem for Subproblem {
         self.u.clone_from(&self.best.1);
         self.sigma = self.best.2;
         self.eval_pieces();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::Jacobians;
+    use crate::scvx::{run, ScvxSettings, ScvxStatus};
+    use crate::successive::formulation::{PieceTape, RowSpec};
+    use crate::tape::{DynamicsTape, TapeBuilder};
+
+    const NODES: usize = 21;
+
+    /// ẋ = [v, a]: position, velocity; control a.
+    fn double_integrator() -> DynamicsTape {
+        let mut b = TapeBuilder::new(2, 1, 0);
+        let v = b.state(1);
+        let a = b.control(0);
+        b.dynamics(&[v, a]).unwrap()
+    }
+
+    /// The pieces of rest-to-rest over a unit distance with |a| ≤ 1, as the compiler's
+    /// `successive::pieces::build` lays them out: the extended model's states are
+    /// `[p, v]` per context (Cur, Next, Final, Init), then the pieces `[p, v]` at Init,
+    /// `[p − 1, v]` at Final, `a − 1` and `−a − 1`; its params tf, Δt.
+    fn rest_to_rest_pieces() -> DynamicsTape {
+        let mut b = TapeBuilder::new(4 * 2 + 6, 4, 2);
+        let zero = b.constant(0.0);
+        let one = b.constant(1.0);
+        let (p_final, v_final) = (b.state(4), b.state(5));
+        let (p_init, v_init) = (b.state(6), b.state(7));
+        let a = b.control(0);
+        let p_off = b.sub(p_final, one);
+        let a_hi = b.sub(a, one);
+        let minus_a = b.neg(a);
+        let a_lo = b.sub(minus_a, one);
+        let mut f = vec![zero; 8];
+        f.extend([p_init, v_init, p_off, v_final, a_hi, a_lo]);
+        b.dynamics(&f).unwrap()
+    }
+
+    /// The same pieces written by hand, as an emitted crate's generated code would be.
+    struct HandPieces {
+        a: Vec<bool>,
+        b: Vec<bool>,
+    }
+
+    impl HandPieces {
+        fn new() -> HandPieces {
+            let mut a = vec![false; 14 * 14];
+            for (row, col) in [(8, 6), (9, 7), (10, 4), (11, 5)] {
+                a[row * 14 + col] = true;
+            }
+            let mut b = vec![false; 14 * 4];
+            b[12 * 4] = true;
+            b[13 * 4] = true;
+            HandPieces { a, b }
+        }
+    }
+
+    impl Dynamics for HandPieces {
+        fn n_x(&self) -> usize {
+            14
+        }
+        fn n_u(&self) -> usize {
+            4
+        }
+        fn n_p(&self) -> usize {
+            2
+        }
+        fn time_varying(&self) -> bool {
+            false
+        }
+        fn a_sparsity(&self) -> &[bool] {
+            &self.a
+        }
+        fn b_sparsity(&self) -> &[bool] {
+            &self.b
+        }
+        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
+            f[..8].fill(0.0);
+            f[8..].copy_from_slice(&[x[6], x[7], x[4] - 1.0, x[5], u[0] - 1.0, -u[0] - 1.0]);
+        }
+        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
+            self.f(x, u, p, t, &mut out.f);
+            out.a.fill(1.0);
+            out.b.copy_from_slice(&[1.0, -1.0]);
+            out.f_t.fill(0.0);
+        }
+    }
+
+    /// The double integrator by hand.
+    struct HandModel;
+
+    impl Dynamics for HandModel {
+        fn n_x(&self) -> usize {
+            2
+        }
+        fn n_u(&self) -> usize {
+            1
+        }
+        fn n_p(&self) -> usize {
+            0
+        }
+        fn time_varying(&self) -> bool {
+            false
+        }
+        fn a_sparsity(&self) -> &[bool] {
+            &[false, true, false, false]
+        }
+        fn b_sparsity(&self) -> &[bool] {
+            &[false, true]
+        }
+        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
+            f[0] = x[1];
+            f[1] = u[0];
+        }
+        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
+            self.f(x, u, p, t, &mut out.f);
+            out.a[0] = 1.0;
+            out.b[0] = 1.0;
+            out.f_t.fill(0.0);
+        }
+    }
+
+    /// Minimum time, free tf (guess 3 s), rest to rest over a unit distance.
+    fn formulation<P: Dynamics>(tape: PieceTape<P>) -> Formulation<P> {
+        let term = |piece| PTerm {
+            coef: 1.0,
+            piece,
+            norm: false,
+        };
+        let row = |constraint: usize, eq, nodes: Vec<usize>, rows| RowSpec {
+            constraint,
+            eq,
+            terms: vec![term(constraint)],
+            exact: true,
+            nodes,
+            rows,
+            integral: Vec::new(),
+        };
+        let objective = ObjectiveSpec {
+            sigma: 1.0,
+            sign: 1.0,
+            ..ObjectiveSpec::default()
+        };
+        Formulation {
+            tape,
+            rows: vec![
+                row(0, true, vec![0], 2),
+                row(1, true, vec![NODES - 1], 2),
+                row(2, false, (0..NODES).collect(), 1),
+                row(3, false, (0..NODES).collect(), 1),
+            ],
+            stages: vec![objective.clone()],
+            objective,
+            stage_bounds: Vec::new(),
+            nodes: NODES,
+            free_time: true,
+            tf: 3.0,
+            tf_bounds: None,
+            dynamics_affine: true,
+        }
+    }
+
+    fn subproblem<M: Dynamics, P: Dynamics>(model: M, pieces: PieceTape<P>) -> Subproblem<M, P> {
+        let block = |name: &str, offset| VarLayout {
+            name: name.into(),
+            offset,
+            len: 1,
+        };
+        let blocks = Blocks {
+            states: vec![block("p", 0), block("v", 1)],
+            controls: vec![block("a", 0)],
+        };
+        // The straight line in p at rest, no thrust.
+        let x: Vec<f64> = (0..NODES)
+            .flat_map(|k| [k as f64 / (NODES - 1) as f64, 0.0])
+            .collect();
+        let weights = Weights {
+            virtual_control: 1e4,
+            trust: 1e-4,
+            sigma: 1e-2,
+            region: TrustRegion::Quadratic,
+        };
+        let u = vec![0.0; NODES];
+        let hold = Hold::FirstOrder;
+        Subproblem::new(
+            formulation(pieces),
+            model,
+            blocks,
+            Vec::new(),
+            x,
+            u,
+            hold,
+            weights,
+            Settings::default(),
+        )
+        .unwrap()
+    }
+
+    fn tape_pieces() -> PieceTape {
+        PieceTape::new(TapeDynamics::new(&rest_to_rest_pieces()), 2, 1, {
+            vec![(8, 2), (10, 2), (12, 1), (13, 1)]
+        })
+        .unwrap()
+    }
+
+    /// Bang-bang with FOH controls: the fastest profile holds a = ±1 and crosses zero linearly
+    /// over the two middle intervals (h = tf / (K − 1), K − 1 = 2n intervals). Its distance is
+    /// h²(n² − 1/3), so tf = 2n / √(n² − 1/3) reaches a unit distance: 2.00334 s at n = 10. The
+    /// continuous optimum, 2 s (accelerate 1 s, brake 1 s), bounds every FOH trajectory below:
+    /// its controls stay within ±1 between the nodes.
+    #[test]
+    fn minimum_time_rest_to_rest_is_bang_bang() {
+        let mut sp = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
+        let outcome = run(&mut sp, &ScvxSettings::default());
+        assert_eq!(outcome.status, ScvxStatus::Converged, "{outcome:?}");
+        let n = ((NODES - 1) / 2) as f64;
+        let fastest = 2.0 * n / (n * n - 1.0 / 3.0).sqrt();
+        assert!(
+            sp.sigma >= 2.0 - 1e-6 && sp.sigma <= fastest + 1e-4,
+            "tf = {} outside [2, {fastest}]",
+            sp.sigma
+        );
+        let last = NODES - 1;
+        assert!(sp.x[2 * last] - 1.0 < 1e-6 && sp.x[2 * last + 1].abs() < 1e-6);
+        assert!(sp.x[0].abs() < 1e-9 && sp.x[1].abs() < 1e-9);
+        assert!(sp.u.iter().all(|a| a.abs() <= 1.0 + 1e-6), "{:?}", sp.u);
+        assert!(sp.max_defect().unwrap() < 1e-6);
+        // Bang-bang: full thrust at both ends.
+        assert!((sp.u[0] - 1.0).abs() < 1e-4 && (sp.u[last] + 1.0).abs() < 1e-4);
+    }
+
+    /// Refilling replays the build: about the reference it was built on, `refill` gives the
+    /// built structure and the built values of A and b. Only q differs, by the objective's
+    /// scale, which `new` fixes after the build from the built objective (tf = 3 s here), and a
+    /// second refill changes nothing.
+    #[test]
+    fn refill_about_the_build_reference_is_the_build() {
+        let mut sp = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
+        let built = sp.program().clone();
+        crate::Subproblem::refill(&mut sp).unwrap();
+        let refilled = sp.program().clone();
+        assert_eq!(built.a.colptr, refilled.a.colptr);
+        assert_eq!(built.a.rowval, refilled.a.rowval);
+        assert_eq!(built.a.nzval, refilled.a.nzval);
+        assert_eq!(built.b, refilled.b);
+        assert_eq!(built.cones, refilled.cones);
+        assert_eq!(built.row_origin, refilled.row_origin);
+        // σ̂'s cost: the objective 1 · s_σ / obj_scale, less the quadratic trust term's −2 w_σ σ̂.
+        let sig = NODES * 3;
+        assert_eq!(built.q[sig], 3.0 - 2.0 * 1e-2);
+        assert_eq!(refilled.q[sig], 1.0 - 2.0 * 1e-2);
+        crate::Subproblem::refill(&mut sp).unwrap();
+        assert_eq!(sp.program().q, refilled.q);
+        assert_eq!(sp.program().a.nzval, refilled.a.nzval);
+    }
+
+    /// Hand-written dynamics (an emitted crate's generated code) for the model and the pieces
+    /// give the tape's subproblem and SCvx loop bit for bit.
+    #[test]
+    fn generated_dynamics_give_the_tapes_loop_bit_for_bit() {
+        let by_hand_pieces = tape_pieces().with_dynamics(HandPieces::new()).unwrap();
+        let mut by_tape = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
+        let mut by_hand = subproblem(HandModel, by_hand_pieces);
+        assert_eq!(by_tape.program().a.nzval, by_hand.program().a.nzval);
+        assert_eq!(by_tape.program().b, by_hand.program().b);
+        let a = run(&mut by_tape, &ScvxSettings::default());
+        let b = run(&mut by_hand, &ScvxSettings::default());
+        assert_eq!(a.status, b.status);
+        assert_eq!(a.records.len(), b.records.len());
+        assert_eq!(by_tape.x, by_hand.x);
+        assert_eq!(by_tape.u, by_hand.u);
+        assert_eq!(by_tape.sigma, by_hand.sigma);
+    }
+
+    /// A layout that does not fit the extended model's dimensions is refused.
+    #[test]
+    fn a_piece_layout_outside_the_tape_is_refused() {
+        let tape = rest_to_rest_pieces();
+        assert!(PieceTape::new(TapeDynamics::new(&tape), 2, 1, vec![(12, 3)]).is_none());
+        assert!(PieceTape::new(TapeDynamics::new(&tape), 2, 2, vec![(8, 2)]).is_none());
+        assert!(PieceTape::new(TapeDynamics::new(&tape), 2, 1, vec![(4, 2)]).is_none());
     }
 }

@@ -1,0 +1,19 @@
+//! The SCvx subproblem (Szmuk & Açıkmeşe 2018, Problem 4), generic over the mission: the
+//! formulation's data ([`formulation`]: pieces, row specs, the objective and the bounds of
+//! earlier stages) and the subproblem built from it ([`subproblem`]), which implements
+//! [`crate::scvx::Subproblem`] for the loop [`crate::scvx::run`].
+//!
+//! What depends on the mission comes as data and through [`crate::dynamics::Dynamics`]: the
+//! model's dynamics and the pieces' (the tape interpreter in process, generated code in an
+//! emitted solver). The compiler makes the formulation from its IR
+//! (`compiler::successive::formulate`) and drives the loop (`compiler::successive::drive`:
+//! stages, the tf search, the inversion to a solution), as the lossless path's seam is
+//! implemented by `compiler::lossless::lower` over [`crate::lossless::rows`].
+
+pub mod formulation;
+pub mod subproblem;
+
+pub use formulation::{
+    Ctx, Formulation, JacEntry, ObjectiveSpec, PTerm, PieceTape, RowSpec, StageBound, CONTEXTS,
+};
+pub use subproblem::{Blocks, Subproblem, TrustRegion, Weights};
