@@ -582,10 +582,9 @@ fn status_rank(s: &ScvxStatus) -> u8 {
     }
 }
 
-/// The subproblem of lexicographic stage `stage` (≥ 1): the previous stage's objective is
-/// kept within `stage_tolerance` · max(|value|, 1) of its value on the previous stage's final
-/// reference (as the lossless path keeps a stage's optimum), the earlier bounds stay. Built
-/// about `start` (the initial reference and tf), or the previous final reference if `None`.
+/// The subproblem of lexicographic stage `stage` (≥ 1)
+/// ([`subproblem::Subproblem::next_stage`]), built about `start` or the previous final
+/// reference; the previous stage's run records its bound.
 fn next_stage(
     sp: subproblem::Subproblem,
     dynamics: &runtime::tape::DynamicsTape,
@@ -595,49 +594,27 @@ fn next_stage(
     stages: &mut [StageRun],
     mission: &Mission,
 ) -> Result<subproblem::Subproblem, Vec<Diagnostic>> {
-    let value = sp.objective_value(); // sign · objective
-    let sign = sp.form.objective.sign;
-    let tol = opts.stage_tolerance * value.abs().max(1.0);
-    if let Some(prev) = stages.last_mut() {
-        prev.bound = Some(sign * (value + tol));
-    }
-    let hold = sp.disc.settings().hold;
-    let subproblem::Subproblem {
-        mut form,
-        blocks,
-        x,
-        u,
-        sigma,
-        params,
-        weights,
-        settings,
-        ..
-    } = sp;
-    form.stage_bounds.push(runtime::successive::StageBound {
-        objective: form.objective.clone(),
-        bound: value + tol,
-        stage: stage - 1,
-    });
-    form.objective = form.stages[stage].clone();
-    let (x, u, sigma) = match start {
-        Some(s) => s.clone(),
-        None => (x, u, sigma),
-    };
-    form.tf = sigma;
-    let dynamics = TapeDynamics::new(dynamics);
-    subproblem::Subproblem::new(
-        form, dynamics, blocks, params, x, u, hold, weights, settings,
-    )
-    .map_err(|e| {
-        fail(
-            "E0603",
-            format!(
-                "the SCvx subproblem of lexicographic stage {} could not be set up: {e}",
-                stage + 1
-            ),
-            mission,
+    let (next, bound) = sp
+        .next_stage(
+            TapeDynamics::new(dynamics),
+            stage,
+            opts.stage_tolerance,
+            start,
         )
-    })
+        .map_err(|e| {
+            fail(
+                "E0603",
+                format!(
+                    "the SCvx subproblem of lexicographic stage {} could not be set up: {e}",
+                    stage + 1
+                ),
+                mission,
+            )
+        })?;
+    if let Some(prev) = stages.last_mut() {
+        prev.bound = Some(bound);
+    }
+    Ok(next)
 }
 
 impl SuccessiveDetails {

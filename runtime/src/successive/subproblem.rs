@@ -1087,6 +1087,55 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         Ok(Some((p, z)))
     }
 
+    /// The subproblem of lexicographic stage `stage` (≥ 1), after this one's loop: this
+    /// stage's objective is kept within `stage_tolerance` · max(|value|, 1) of its value on the
+    /// final reference (as the lossless path keeps a stage's optimum), the earlier bounds
+    /// stay. Built about `start` (e.g. the initial reference and tf), or this final reference
+    /// if `None`, over `dynamics` (a fresh evaluator of the same model: the discretizer's
+    /// substep counts start again). Also returns the bound in the objective's own sign.
+    pub fn next_stage(
+        self,
+        dynamics: M,
+        stage: usize,
+        stage_tolerance: f64,
+        start: Option<&(Vec<f64>, Vec<f64>, f64)>,
+    ) -> Result<(Subproblem<M, P>, f64), String> {
+        let value = self.objective_value(); // sign · objective
+        let sign = self.form.objective.sign;
+        let tol = stage_tolerance * value.abs().max(1.0);
+        let hold = self.disc.settings().hold;
+        let Subproblem {
+            mut form,
+            blocks,
+            x,
+            u,
+            sigma,
+            params,
+            weights,
+            settings,
+            ..
+        } = self;
+        let objective = form
+            .stages
+            .get(stage)
+            .cloned()
+            .ok_or_else(|| format!("no lexicographic stage {}", stage + 1))?;
+        form.stage_bounds.push(super::StageBound {
+            objective: std::mem::replace(&mut form.objective, objective),
+            bound: value + tol,
+            stage: stage - 1,
+        });
+        let (x, u, sigma) = match start {
+            Some(s) => s.clone(),
+            None => (x, u, sigma),
+        };
+        form.tf = sigma;
+        let next = Subproblem::new(
+            form, dynamics, blocks, params, x, u, hold, weights, settings,
+        )?;
+        Ok((next, sign * (value + tol)))
+    }
+
     /// Time grid of the reference.
     pub fn times(&self) -> Vec<f64> {
         let last = (self.nodes - 1) as f64;
@@ -1510,6 +1559,30 @@ mod tests {
         assert_eq!(by_tape.x, by_hand.x);
         assert_eq!(by_tape.u, by_hand.u);
         assert_eq!(by_tape.sigma, by_hand.sigma);
+    }
+
+    /// The next lexicographic stage keeps this one's objective within its tolerance: after
+    /// minimum time, the bound is tf* + 1e-3 · max(tf*, 1) and the new stage's program holds
+    /// one more row; a stage the formulation does not have is an error, not a panic.
+    #[test]
+    fn the_next_stage_bounds_the_previous_objective() {
+        let mut sp = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
+        run(&mut sp, &ScvxSettings::default());
+        let (tf, rows) = (sp.sigma, sp.size().1);
+        sp.form.stages.push(ObjectiveSpec {
+            sigma: -1.0,
+            sign: -1.0,
+            ..ObjectiveSpec::default()
+        });
+        let model = TapeDynamics::new(&double_integrator());
+        let (next, bound) = sp.next_stage(model, 1, 1e-3, None).unwrap();
+        assert_eq!(bound, tf + 1e-3 * tf.max(1.0));
+        assert_eq!(next.form.stage_bounds.len(), 1);
+        assert_eq!(next.form.stage_bounds[0].bound, bound);
+        assert_eq!(next.form.objective.sign, -1.0);
+        assert_eq!(next.size().1, rows + 1);
+        let model = TapeDynamics::new(&double_integrator());
+        assert!(next.next_stage(model, 2, 1e-3, None).is_err());
     }
 
     /// A layout that does not fit the extended model's dimensions is refused.
