@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use dsl::Diagnostic;
+use runtime::dynamics::TapeDynamics;
 use runtime::foh::Hold;
 use runtime::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
 use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
@@ -12,8 +13,9 @@ use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
 use crate::solution::{CheckOptions, Checks, Details, Solution, Stage};
 use crate::tape_build::build_dynamics_tape;
 
+use runtime::successive::subproblem::{self, Blocks, TrustRegion, Weights};
+
 use super::search;
-use super::subproblem::{self, TrustRegion, Weights};
 
 /// w_Δ at `trust_region = 1` (scaled units). Calibrated on Szmuk & Açıkmeşe 2018's 2-D case:
 /// 11–20 iterations from every tf guess 1–10 (1e-3 needs 28, 1e-2 does not converge in 30).
@@ -263,15 +265,28 @@ pub fn prepare(
             .apply(k, *v)
             .map_err(|e| fail("E0211", e.to_string(), mission))?;
     }
-    let subproblem =
-        subproblem::Subproblem::new(form, &dynamics, params, x0, u0, hold, weights, settings)
-            .map_err(|e| {
-                fail(
-                    "E0603",
-                    format!("the SCvx subproblem could not be set up: {e}"),
-                    mission,
-                )
-            })?;
+    let blocks = Blocks {
+        states: dynamics.states().to_vec(),
+        controls: dynamics.controls().to_vec(),
+    };
+    let subproblem = subproblem::Subproblem::new(
+        form,
+        TapeDynamics::new(&dynamics),
+        blocks,
+        params,
+        x0,
+        u0,
+        hold,
+        weights,
+        settings,
+    )
+    .map_err(|e| {
+        fail(
+            "E0603",
+            format!("the SCvx subproblem could not be set up: {e}"),
+            mission,
+        )
+    })?;
     let tol = opts.tolerance.unwrap_or(settings_ir.tolerance);
     let scvx = ScvxSettings {
         max_iterations: opts.iterations.unwrap_or(settings_ir.iterations),
@@ -567,10 +582,9 @@ fn status_rank(s: &ScvxStatus) -> u8 {
     }
 }
 
-/// The subproblem of lexicographic stage `stage` (≥ 1): the previous stage's objective is
-/// kept within `stage_tolerance` · max(|value|, 1) of its value on the previous stage's final
-/// reference (as the lossless path keeps a stage's optimum), the earlier bounds stay. Built
-/// about `start` (the initial reference and tf), or the previous final reference if `None`.
+/// The subproblem of lexicographic stage `stage` (≥ 1)
+/// ([`subproblem::Subproblem::next_stage`]), built about `start` or the previous final
+/// reference; the previous stage's run records its bound.
 fn next_stage(
     sp: subproblem::Subproblem,
     dynamics: &runtime::tape::DynamicsTape,
@@ -580,36 +594,14 @@ fn next_stage(
     stages: &mut [StageRun],
     mission: &Mission,
 ) -> Result<subproblem::Subproblem, Vec<Diagnostic>> {
-    let value = sp.objective_value(); // sign · objective
-    let sign = sp.form.objective.sign;
-    let tol = opts.stage_tolerance * value.abs().max(1.0);
-    if let Some(prev) = stages.last_mut() {
-        prev.bound = Some(sign * (value + tol));
-    }
-    let hold = sp.disc.settings().hold;
-    let subproblem::Subproblem {
-        mut form,
-        x,
-        u,
-        sigma,
-        params,
-        weights,
-        settings,
-        ..
-    } = sp;
-    form.stage_bounds.push(super::formulate::StageBound {
-        objective: form.objective.clone(),
-        bound: value + tol,
-        stage: stage - 1,
-    });
-    form.objective = form.stages[stage].clone();
-    let (x, u, sigma) = match start {
-        Some(s) => s.clone(),
-        None => (x, u, sigma),
-    };
-    form.tf = sigma;
-    subproblem::Subproblem::new(form, dynamics, params, x, u, hold, weights, settings).map_err(
-        |e| {
+    let (next, bound) = sp
+        .next_stage(
+            TapeDynamics::new(dynamics),
+            stage,
+            opts.stage_tolerance,
+            start,
+        )
+        .map_err(|e| {
             fail(
                 "E0603",
                 format!(
@@ -618,8 +610,11 @@ fn next_stage(
                 ),
                 mission,
             )
-        },
-    )
+        })?;
+    if let Some(prev) = stages.last_mut() {
+        prev.bound = Some(bound);
+    }
+    Ok(next)
 }
 
 impl SuccessiveDetails {
