@@ -147,3 +147,44 @@ impl Dynamics for TapeDynamics {
         copy(&mut out.f_t, &self.ft_slots);
     }
 }
+
+/// Models written by hand for tests: what an emitted crate's generated code is, without a tape.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::{Dynamics, Jacobians};
+
+    /// The double integrator written by hand, as an emitted crate's generated code would be:
+    /// no tape.
+    pub struct HandDoubleIntegrator;
+
+    impl Dynamics for HandDoubleIntegrator {
+        fn n_x(&self) -> usize {
+            2
+        }
+        fn n_u(&self) -> usize {
+            1
+        }
+        fn n_p(&self) -> usize {
+            0
+        }
+        fn time_varying(&self) -> bool {
+            false
+        }
+        fn a_sparsity(&self) -> &[bool] {
+            &[false, true, false, false]
+        }
+        fn b_sparsity(&self) -> &[bool] {
+            &[false, true]
+        }
+        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
+            f[0] = x[1];
+            f[1] = u[0];
+        }
+        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
+            self.f(x, u, p, t, &mut out.f);
+            out.a[0] = 1.0;
+            out.b[0] = 1.0;
+            out.f_t.fill(0.0);
+        }
+    }
+}

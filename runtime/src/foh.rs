@@ -1019,50 +1019,18 @@ mod tests {
         }
     }
 
-    /// The double integrator written by hand, as an emitted crate's generated code would be:
-    /// no tape.
-    struct HandDoubleIntegrator;
-
-    impl Dynamics for HandDoubleIntegrator {
-        fn n_x(&self) -> usize {
-            2
-        }
-        fn n_u(&self) -> usize {
-            1
-        }
-        fn n_p(&self) -> usize {
-            0
-        }
-        fn time_varying(&self) -> bool {
-            false
-        }
-        fn a_sparsity(&self) -> &[bool] {
-            &[false, true, false, false]
-        }
-        fn b_sparsity(&self) -> &[bool] {
-            &[false, true]
-        }
-        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
-            f[0] = x[1];
-            f[1] = u[0];
-        }
-        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
-            self.f(x, u, p, t, &mut out.f);
-            out.a[0] = 1.0;
-            out.b[0] = 1.0;
-            out.f_t.fill(0.0);
-        }
-    }
-
     /// Dynamics through the trait: hand-written code and the tape give the same bits.
     #[test]
     fn dynamics_through_the_trait_match_the_tape_bit_for_bit() {
         let nodes = 6;
         let mut by_tape = Discretizer::new(&double_integrator(), nodes, FohSettings::default())
             .expect("tape discretizer");
-        let mut by_hand =
-            Discretizer::with_dynamics(HandDoubleIntegrator, nodes, FohSettings::default())
-                .expect("hand discretizer");
+        let mut by_hand = Discretizer::with_dynamics(
+            crate::dynamics::testing::HandDoubleIntegrator,
+            nodes,
+            FohSettings::default(),
+        )
+        .expect("hand discretizer");
         let x: Vec<f64> = (0..2 * nodes).map(|i| (0.7 * i as f64).cos()).collect();
         let u: Vec<f64> = (0..nodes).map(|i| 0.2 * i as f64 - 0.4).collect();
         let a = by_tape.discretize(&x, &u, 3.5, &[]).expect("tape").clone();

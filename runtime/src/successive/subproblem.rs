@@ -1375,40 +1375,6 @@ mod tests {
         }
     }
 
-    /// The double integrator by hand.
-    struct HandModel;
-
-    impl Dynamics for HandModel {
-        fn n_x(&self) -> usize {
-            2
-        }
-        fn n_u(&self) -> usize {
-            1
-        }
-        fn n_p(&self) -> usize {
-            0
-        }
-        fn time_varying(&self) -> bool {
-            false
-        }
-        fn a_sparsity(&self) -> &[bool] {
-            &[false, true, false, false]
-        }
-        fn b_sparsity(&self) -> &[bool] {
-            &[false, true]
-        }
-        fn f(&mut self, x: &[f64], u: &[f64], _p: &[f64], _t: f64, f: &mut [f64]) {
-            f[0] = x[1];
-            f[1] = u[0];
-        }
-        fn jacobians(&mut self, x: &[f64], u: &[f64], p: &[f64], t: f64, out: &mut Jacobians) {
-            self.f(x, u, p, t, &mut out.f);
-            out.a[0] = 1.0;
-            out.b[0] = 1.0;
-            out.f_t.fill(0.0);
-        }
-    }
-
     /// Minimum time, free tf (guess 3 s), rest to rest over a unit distance.
     fn formulation<P: Dynamics>(tape: PieceTape<P>) -> Formulation<P> {
         let term = |piece| PTerm {
@@ -1549,7 +1515,10 @@ mod tests {
     fn generated_dynamics_give_the_tapes_loop_bit_for_bit() {
         let by_hand_pieces = tape_pieces().with_dynamics(HandPieces::new()).unwrap();
         let mut by_tape = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
-        let mut by_hand = subproblem(HandModel, by_hand_pieces);
+        let mut by_hand = subproblem(
+            crate::dynamics::testing::HandDoubleIntegrator,
+            by_hand_pieces,
+        );
         assert_eq!(by_tape.program().a.nzval, by_hand.program().a.nzval);
         assert_eq!(by_tape.program().b, by_hand.program().b);
         let a = run(&mut by_tape, &ScvxSettings::default());
