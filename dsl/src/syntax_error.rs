@@ -232,7 +232,7 @@ pub(crate) fn rule_words(rule: Rule) -> (&'static str, u8) {
         ),
         Rule::sweep_mission => ("a `mission` line", 0),
         Rule::sweep_simulation => ("a `simulation` line", 0),
-        Rule::sweep_vary => ("a `vary name by [values]` line", 0),
+        Rule::sweep_vary => ("a `vary name by [values]` line (or `vary a, b by [values]`)", 0),
         Rule::simulation_item => ("a `simulation` block", 0),
         Rule::campaign_item => ("a `campaign` block", 0),
         Rule::sweep_item => ("a `sweep` block", 0),
