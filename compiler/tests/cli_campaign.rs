@@ -409,13 +409,24 @@ fn a_coupled_sweep_case_sets_every_target() {
     )
     .unwrap();
     let path = file.to_str().unwrap();
-    let o = descent(&["sweep", path, "--json"]);
+    let plots = dir.join("plots");
+    let o = descent(&["sweep", path, "--json", "--plot", plots.to_str().unwrap()]);
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let cases = v["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 1);
     let c = &cases[0];
     assert_eq!(c["parameter"], "r0 & v0");
+    // `--plot`: one figure for the parameter, named after both targets, with its panels.
+    let svg = std::fs::read_to_string(plots.join("r0-v0.svg")).expect("r0-v0.svg written");
+    for text in [
+        "sweep Together: r0 &amp; v0",
+        "change from nominal [%]",
+        "objective",
+        "fuel [kg]",
+    ] {
+        assert!(svg.contains(text), "{text} in the figure");
+    }
     let floats = |x: &serde_json::Value| -> Vec<f64> {
         x.as_array()
             .unwrap()

@@ -32,6 +32,8 @@ pub mod plot;
 pub mod plot_campaign;
 #[cfg(feature = "plot")]
 pub mod plot_successive;
+#[cfg(feature = "plot")]
+pub mod plot_sweep;
 pub mod propagate;
 pub mod scvx;
 pub mod search;

@@ -33,6 +33,10 @@ pub struct Args {
     /// One line per case on stderr as it finishes (a long sweep's progress).
     #[arg(long)]
     pub progress: bool,
+    /// Write one SVG per swept parameter into DIR (created): the objective, tf, fuel and miss
+    /// against the parameter's cases, optimal cases on the line, others hollow.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }
 
 /// One case of a sweep.
@@ -257,6 +261,12 @@ pub fn run(args: Args) -> u8 {
     } else {
         Vec::new()
     };
+    if let Some(dir) = &args.plot {
+        if let Err(e) = plots(dir, &sweep.name, &sweep.vary, &nominal, &cases) {
+            print_error(e);
+            return EXIT_INPUT;
+        }
+    }
     let text = if args.json {
         let object = serde_json::json!({
             "sweep": sweep.name,
@@ -275,6 +285,100 @@ pub fn run(args: Args) -> u8 {
         Ok(()) => EXIT_OK,
         Err(e) => e.exit_code(EXIT_OK),
     }
+}
+
+/// A file name for a parameter: `r0 & v0` → `r0-v0`, `Parafoil.lift_factor` kept.
+fn plot_name(parameter: &str) -> String {
+    let name: String = parameter
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '.' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let mut out = String::new();
+    for part in name.split('-').filter(|p| !p.is_empty()) {
+        if !out.is_empty() {
+            out.push('-');
+        }
+        out.push_str(part);
+    }
+    out
+}
+
+/// A reported quantity of a case, for [`plots`].
+type Quantity = fn(&Case) -> Option<f64>;
+
+/// One figure per `vary` line in `dir`: each reported quantity against the cases — the change
+/// from the nominal in % when every case is relative, else the value (its first entry), else
+/// the case's index.
+fn plots(
+    dir: &std::path::Path,
+    sweep: &str,
+    varies: &[ir::Vary],
+    nominal: &Case,
+    cases: &[Case],
+) -> Result<(), String> {
+    use runtime::plot_sweep::{plot_sweep, SweepFigure, SweepPanel, SweepPoint};
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let quantities: [(&str, Quantity); 4] = [
+        ("objective", |c| c.objective),
+        ("tf [s]", |c| c.tf),
+        ("fuel [kg]", |c| c.fuel),
+        ("miss [m]", |c| c.miss),
+    ];
+    for vary in varies {
+        let mine: Vec<&Case> = cases.iter().filter(|c| c.parameter == vary.name).collect();
+        let relative = mine.iter().all(|c| c.relative.is_some());
+        let scalar = mine.iter().all(|c| c.value.len() == 1);
+        let x = |k: usize, c: &Case| match c.relative {
+            Some(r) if relative => 100.0 * r,
+            _ if scalar => c.value[0],
+            _ => k as f64,
+        };
+        let x_desc = if relative {
+            format!("{}: change from nominal [%]", vary.name)
+        } else if scalar {
+            format!("{} (SI)", vary.name)
+        } else {
+            format!("{}: case", vary.name)
+        };
+        let panels: Vec<SweepPanel> = quantities
+            .iter()
+            .filter(|(_, get)| mine.iter().any(|c| get(c).is_some()))
+            .map(|(desc, get)| SweepPanel {
+                y_desc: (*desc).to_string(),
+                nominal: get(nominal),
+                points: mine
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, c)| {
+                        Some(SweepPoint {
+                            x: x(k, c),
+                            y: get(c)?,
+                            optimal: c.status == "optimal",
+                        })
+                    })
+                    .collect(),
+            })
+            .collect();
+        let figure = SweepFigure {
+            title: format!("sweep {sweep}: {}", vary.name),
+            x_desc,
+            panels,
+        };
+        let path = dir.join(format!("{}.svg", plot_name(&vary.name)));
+        match plot_sweep(&path, &figure) {
+            Ok(()) => eprintln!("wrote {}", path.display()),
+            // A parameter none of whose cases has a value: said, the others still drawn.
+            Err(runtime::PlotError::Data(why)) => eprintln!("no plot for {}: {why}", vary.name),
+            Err(e) => return Err(format!("cannot write {}: {e}", path.display())),
+        }
+    }
+    Ok(())
 }
 
 /// `+10 %`, the value when it has one element, else `value`; empty for the nominal.

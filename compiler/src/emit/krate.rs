@@ -898,8 +898,11 @@ fn what_a_whole_solve_allocates() {{
     let (again, at_again) = counted(|| solver.solve(&Inputs::default()));
     let again = again.expect("a solution");
     assert_eq!(solver.structures_built(), built, "the re-solve refilled kept structures only");
+    // Refilled solvers keep the equilibration of their first data: the same answer to the
+    // equivalence harness's tolerance, not to rounding (Fig. 7: 8e-12; Fig. 10, whose
+    // relaxation is loose, 5e-10 relative).
     for (a, b) in again.objective.iter().zip(&first.objective) {{
-        assert!((a - b).abs() <= 1e-10 * b.abs().max(1.0), "{{a}} vs {{b}}");
+        assert!((a - b).abs() <= 1e-8 * b.abs().max(1.0), "{{a}} vs {{b}}");
     }}
     assert!(
         at_again < at_first,
