@@ -59,8 +59,27 @@ impl Pieces {
     }
 }
 
+/// One side of a user constraint, rewritten (phase 1), normalized to `lhs − rhs ≤ 0` (or `= 0`).
+struct Raw {
+    constraint: usize,
+    eq: bool,
+    lhs: ExprId,
+    rhs: ExprId,
+    at: At,
+    /// `(weight, integrand)` of every `integral` of `lhs − rhs`.
+    integrals: Vec<(f64, ExprId)>,
+}
+
+/// One lexicographic stage's objective, rewritten: (tf weight, endpoint terms, integrands),
+/// its sign and span.
+type StageRaw = (ObjectiveParts, f64, Span);
+
 /// Builds the formulation for `nodes` nodes. `tf` is the reference time of flight (the guess
 /// under free time), used for windows in seconds.
+///
+/// Phase 1 rewrites every constraint side and every stage's objective leaves on the pieces'
+/// arena ([`Rewriter`]); phase 2 splits them into terms, decides which rows are exact cones
+/// and which are linearized ([`row_spec`]), and collects the pieces into one tape.
 pub fn formulate(
     mission: &Mission,
     inputs: &[Tensor],
@@ -69,17 +88,65 @@ pub fn formulate(
 ) -> Result<Formulation, Vec<Diagnostic>> {
     let mut rw = Rewriter::new(mission);
     let mut diags = Vec::new();
-    // Phase 1: rewrite every constraint side and the objective leaves.
-    struct Raw {
-        constraint: usize,
-        eq: bool,
-        lhs: ExprId,
-        rhs: ExprId,
-        at: At,
-        /// `(weight, integrand)` of every `integral` of `lhs − rhs`.
-        integrals: Vec<(f64, ExprId)>,
-    }
     let dps = deps::all(&mission.exprs);
+    let raws = rewrite_constraints(mission, inputs, &dps, &mut rw, &mut diags);
+    let stage_raws = rewrite_objectives(mission, inputs, &dps, &mut rw, &mut diags);
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    // Phase 2: split into terms on the rewritten arena.
+    let s = mission.model.states.len();
+    let cn = mission.model.controls.len();
+    let mut pieces = Pieces {
+        ids: Vec::new(),
+        index: HashMap::new(),
+    };
+    let mut an = Analysis::new(&rw.arena, s, cn);
+    let rows: Vec<RowSpec> = raws
+        .iter()
+        .map(|raw| row_spec(&mut an, &rw, inputs, raw, &mut pieces, nodes, tf))
+        .collect();
+    let stages = objective_specs(&mut an, inputs, &stage_raws, &mut pieces, &mut diags);
+    let (Some(stages), true) = (stages, diags.is_empty()) else {
+        return Err(diags);
+    };
+    let spec = stages.first().cloned().unwrap_or(ObjectiveSpec {
+        sign: 1.0,
+        ..ObjectiveSpec::default()
+    });
+    let (free_time, tf_bounds) = match mission.horizon.time {
+        TimeOfFlight::Free { bounds, .. } => (true, bounds),
+        _ => (false, None),
+    };
+    drop(an);
+    let mut dynamics = Analysis::new(&mission.exprs, s, cn);
+    let dynamics_affine = mission.model.dynamics.iter().all(|&e| dynamics.affine(e));
+    let tape = super::pieces::build(&mut rw, mission, &pieces.ids)
+        .map_err(|e| vec![piece_error(e, mission.span)])?;
+    Ok(Formulation {
+        tape,
+        rows,
+        objective: spec,
+        stages,
+        stage_bounds: Vec::new(),
+        nodes,
+        free_time,
+        tf,
+        tf_bounds,
+        dynamics_affine,
+    })
+}
+
+/// Phase 1 for the constraints: each side of each constraint (a `Between` is two) rewritten
+/// and normalized to `lhs − rhs ≤ 0` (or `= 0`); a side that cannot be written is a
+/// diagnostic on its constraint.
+fn rewrite_constraints(
+    mission: &Mission,
+    inputs: &[Tensor],
+    dps: &[deps::Deps],
+    rw: &mut Rewriter,
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<Raw> {
     let mut raws: Vec<Raw> = Vec::new();
     for (ci, c) in mission.constraints.iter().enumerate() {
         let mut sides: Vec<(ExprId, Relation, ExprId)> = Vec::new();
@@ -98,8 +165,8 @@ pub fn formulate(
                 (lhs, rhs)
             };
             let mut integrals = Vec::new();
-            let l = rw.rewrite_sum(lhs, inputs, &dps, 1.0, &mut integrals);
-            let r = rw.rewrite_sum(rhs, inputs, &dps, -1.0, &mut integrals);
+            let l = rw.rewrite_sum(lhs, inputs, dps, 1.0, &mut integrals);
+            let r = rw.rewrite_sum(rhs, inputs, dps, -1.0, &mut integrals);
             let (lhs, rhs) = match (l, r) {
                 (Ok(l), Ok(r)) => (l, r),
                 (Err(e), _) | (_, Err(e)) => {
@@ -117,9 +184,19 @@ pub fn formulate(
             });
         }
     }
-    // Every lexicographic stage: (tf weight, rewritten endpoint terms, rewritten integrands,
-    // sign, span).
-    let mut stage_raws: Vec<(ObjectiveParts, f64, Span)> = Vec::new();
+    raws
+}
+
+/// Phase 1 for the objectives: every lexicographic stage split into tf, endpoint and integral
+/// parts (E0402 when it is not such a sum) and its leaves rewritten.
+fn rewrite_objectives(
+    mission: &Mission,
+    inputs: &[Tensor],
+    dps: &[deps::Deps],
+    rw: &mut Rewriter,
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<StageRaw> {
+    let mut stage_raws: Vec<StageRaw> = Vec::new();
     for o in &mission.objectives {
         let mut obj_raw: ObjectiveParts = (0.0, Vec::new(), Vec::new());
         let sign = if o.sense == Sense::Minimize {
@@ -127,7 +204,7 @@ pub fn formulate(
         } else {
             -1.0
         };
-        if !objective_split(mission, &dps, inputs, o.value, sign, &mut obj_raw) {
+        if !objective_split(mission, dps, inputs, o.value, sign, &mut obj_raw) {
             diags.push(
                 error(
                     "E0402",
@@ -153,191 +230,172 @@ pub fn formulate(
         }
         stage_raws.push(((obj_raw.0, endpoint_rw, integral_rw), sign, o.span));
     }
-    if !diags.is_empty() {
-        return Err(diags);
-    }
-    // Phase 2: split into terms on the rewritten arena.
-    let s = mission.model.states.len();
-    let cn = mission.model.controls.len();
-    let mut pieces = Pieces {
-        ids: Vec::new(),
-        index: HashMap::new(),
+    stage_raws
+}
+
+/// Phase 2 for one constraint side: its terms and integrands split; exact (a cone, kept as
+/// written) when every term is affine or a positively weighted norm and an equality has no
+/// norm, else linearized — the split terms, or the whole sides when they do not split; the
+/// nodes it holds at (its window; a constraint reading the next node stops one short).
+fn row_spec(
+    an: &mut Analysis,
+    rw: &Rewriter,
+    inputs: &[Tensor],
+    raw: &Raw,
+    pieces: &mut Pieces,
+    nodes: usize,
+    tf: f64,
+) -> RowSpec {
+    let mut terms: Vec<Term> = Vec::new();
+    let mut iterms: Vec<Term> = Vec::new();
+    let ok = split_terms(an, inputs, raw.lhs, 1.0, &mut terms)
+        && split_terms(an, inputs, raw.rhs, -1.0, &mut terms);
+    let iok = raw
+        .integrals
+        .iter()
+        .all(|&(c, g)| split_terms(an, inputs, g, c, &mut iterms));
+    let convex = |ts: &[Term]| {
+        !(raw.eq && ts.iter().any(|t| t.norm_of.is_some()))
+            && ts.iter().all(|t| t.norm_of.is_none() || t.coef > 0.0)
     };
-    let mut rows = Vec::new();
-    {
-        let mut an = Analysis::new(&rw.arena, s, cn);
-        for raw in &raws {
-            let mut terms: Vec<Term> = Vec::new();
-            let mut iterms: Vec<Term> = Vec::new();
-            let ok = split_terms(&mut an, inputs, raw.lhs, 1.0, &mut terms)
-                && split_terms(&mut an, inputs, raw.rhs, -1.0, &mut terms);
-            let iok = raw
-                .integrals
-                .iter()
-                .all(|&(c, g)| split_terms(&mut an, inputs, g, c, &mut iterms));
-            let convex = |ts: &[Term]| {
-                !(raw.eq && ts.iter().any(|t| t.norm_of.is_some()))
-                    && ts.iter().all(|t| t.norm_of.is_none() || t.coef > 0.0)
-            };
-            let all_terms: Vec<Term> = terms.iter().chain(&iterms).copied().collect();
-            let exact = ok && iok && convex(&all_terms);
-            // Integrands: split into cones when exact, else the split terms (or whole
-            // integrands) linearized.
-            let integral: Vec<PTerm> = if iok {
-                iterms
-                    .iter()
-                    .map(|t| PTerm {
-                        coef: t.coef,
-                        piece: pieces.add(if exact {
-                            t.norm_of.unwrap_or(t.expr)
-                        } else {
-                            t.expr
-                        }),
-                        norm: exact && t.norm_of.is_some(),
-                    })
-                    .collect()
-            } else {
-                raw.integrals
-                    .iter()
-                    .map(|&(c, g)| PTerm {
-                        coef: c,
-                        piece: pieces.add(g),
-                        norm: false,
-                    })
-                    .collect()
-            };
-            let pterms: Vec<PTerm> = if exact {
-                terms
-                    .iter()
-                    .map(|t| PTerm {
-                        coef: t.coef,
-                        piece: pieces.add(t.norm_of.unwrap_or(t.expr)),
-                        norm: t.norm_of.is_some(),
-                    })
-                    .collect()
-            } else if ok {
-                terms
-                    .iter()
-                    .map(|t| PTerm {
-                        coef: t.coef,
-                        piece: pieces.add(t.expr),
-                        norm: false,
-                    })
-                    .collect()
-            } else {
-                vec![
-                    PTerm {
-                        coef: 1.0,
-                        piece: pieces.add(raw.lhs),
-                        norm: false,
-                    },
-                    PTerm {
-                        coef: -1.0,
-                        piece: pieces.add(raw.rhs),
-                        norm: false,
-                    },
-                ]
-            };
-            let rows_n = pterms
-                .iter()
-                .chain(&integral)
-                .filter(|t| !t.norm)
-                .map(|t| rw.arena.shape(pieces.ids[t.piece]).len())
-                .max()
-                .unwrap_or(1)
-                .max(1);
-            let ul = an.uses(raw.lhs);
-            let ur = an.uses(raw.rhs);
-            let nodewise = ul.nodewise() || ur.nodewise();
-            let uses_next = ul.contexts[Ctx::Next as usize] || ur.contexts[Ctx::Next as usize];
-            let last = nodes - 1;
-            let node_list: Vec<usize> = match raw.at {
-                At::Initial => vec![0],
-                At::Final => vec![last],
-                At::Path(w) if nodewise => (0..nodes)
-                    .filter(|&k| in_window(w, k, nodes, tf))
-                    .filter(|&k| !uses_next || k < last)
-                    .collect(),
-                At::Path(_) => vec![0],
-            };
-            rows.push(RowSpec {
-                constraint: raw.constraint,
-                eq: raw.eq,
-                terms: pterms,
-                exact,
-                nodes: node_list,
-                rows: rows_n,
-                integral,
-            });
-        }
-        let mut objective_terms =
-            |list: &[(f64, ExprId)], what: &str, span: Span| -> Option<Vec<PTerm>> {
-                let mut out = Vec::new();
-                for &(c, e) in list {
-                    let mut terms = Vec::new();
-                    if !split_terms(&mut an, inputs, e, c, &mut terms)
-                        || terms.iter().any(|t| t.norm_of.is_some() && t.coef < 0.0)
-                    {
-                        diags.push(error(
-                            "E0402",
-                            format!("nonconvex {what} term in the objective"),
-                            span,
-                        ));
-                        return None;
-                    }
-                    out.extend(terms.iter().map(|t| PTerm {
-                        coef: t.coef,
-                        piece: pieces.add(t.norm_of.unwrap_or(t.expr)),
-                        norm: t.norm_of.is_some(),
-                    }));
+    let all_terms: Vec<Term> = terms.iter().chain(&iterms).copied().collect();
+    let exact = ok && iok && convex(&all_terms);
+    // Integrands: split into cones when exact, else the split terms (or whole integrands)
+    // linearized.
+    let integral: Vec<PTerm> = if iok {
+        iterms
+            .iter()
+            .map(|t| PTerm {
+                coef: t.coef,
+                piece: pieces.add(if exact {
+                    t.norm_of.unwrap_or(t.expr)
+                } else {
+                    t.expr
+                }),
+                norm: exact && t.norm_of.is_some(),
+            })
+            .collect()
+    } else {
+        raw.integrals
+            .iter()
+            .map(|&(c, g)| PTerm {
+                coef: c,
+                piece: pieces.add(g),
+                norm: false,
+            })
+            .collect()
+    };
+    let pterms: Vec<PTerm> = if exact {
+        terms
+            .iter()
+            .map(|t| PTerm {
+                coef: t.coef,
+                piece: pieces.add(t.norm_of.unwrap_or(t.expr)),
+                norm: t.norm_of.is_some(),
+            })
+            .collect()
+    } else if ok {
+        terms
+            .iter()
+            .map(|t| PTerm {
+                coef: t.coef,
+                piece: pieces.add(t.expr),
+                norm: false,
+            })
+            .collect()
+    } else {
+        vec![
+            PTerm {
+                coef: 1.0,
+                piece: pieces.add(raw.lhs),
+                norm: false,
+            },
+            PTerm {
+                coef: -1.0,
+                piece: pieces.add(raw.rhs),
+                norm: false,
+            },
+        ]
+    };
+    let rows_n = pterms
+        .iter()
+        .chain(&integral)
+        .filter(|t| !t.norm)
+        .map(|t| rw.arena.shape(pieces.ids[t.piece]).len())
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let ul = an.uses(raw.lhs);
+    let ur = an.uses(raw.rhs);
+    let nodewise = ul.nodewise() || ur.nodewise();
+    let uses_next = ul.contexts[Ctx::Next as usize] || ur.contexts[Ctx::Next as usize];
+    let last = nodes - 1;
+    let node_list: Vec<usize> = match raw.at {
+        At::Initial => vec![0],
+        At::Final => vec![last],
+        At::Path(w) if nodewise => (0..nodes)
+            .filter(|&k| in_window(w, k, nodes, tf))
+            .filter(|&k| !uses_next || k < last)
+            .collect(),
+        At::Path(_) => vec![0],
+    };
+    RowSpec {
+        constraint: raw.constraint,
+        eq: raw.eq,
+        terms: pterms,
+        exact,
+        nodes: node_list,
+        rows: rows_n,
+        integral,
+    }
+}
+
+/// Phase 2 for the objectives: every stage's endpoint terms and integrands split (E0402 on a
+/// nonconvex term). `None` when a stage failed (its diagnostic pushed).
+fn objective_specs(
+    an: &mut Analysis,
+    inputs: &[Tensor],
+    stage_raws: &[StageRaw],
+    pieces: &mut Pieces,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Vec<ObjectiveSpec>> {
+    let mut objective_terms =
+        |list: &[(f64, ExprId)], what: &str, span: Span| -> Option<Vec<PTerm>> {
+            let mut out = Vec::new();
+            for &(c, e) in list {
+                let mut terms = Vec::new();
+                if !split_terms(an, inputs, e, c, &mut terms)
+                    || terms.iter().any(|t| t.norm_of.is_some() && t.coef < 0.0)
+                {
+                    diags.push(error(
+                        "E0402",
+                        format!("nonconvex {what} term in the objective"),
+                        span,
+                    ));
+                    return None;
                 }
-                Some(out)
-            };
-        let mut stages = Vec::new();
-        for ((sigma, endpoint_rw, integral_rw), sign, span) in &stage_raws {
-            let endpoint = objective_terms(endpoint_rw, "endpoint", *span);
-            let integral = objective_terms(integral_rw, "integrand", *span);
-            if let (Some(endpoint), Some(integral)) = (endpoint, integral) {
-                stages.push(ObjectiveSpec {
-                    sigma: *sigma,
-                    endpoint,
-                    integral,
-                    sign: *sign,
-                });
+                out.extend(terms.iter().map(|t| PTerm {
+                    coef: t.coef,
+                    piece: pieces.add(t.norm_of.unwrap_or(t.expr)),
+                    norm: t.norm_of.is_some(),
+                }));
             }
-        }
-        if stages.len() == stage_raws.len() {
-            let spec = stages.first().cloned().unwrap_or(ObjectiveSpec {
-                sign: 1.0,
-                ..ObjectiveSpec::default()
-            });
-            if !diags.is_empty() {
-                return Err(diags);
-            }
-            let (free_time, tf_bounds) = match mission.horizon.time {
-                TimeOfFlight::Free { bounds, .. } => (true, bounds),
-                _ => (false, None),
-            };
-            drop(an);
-            let mut dynamics = Analysis::new(&mission.exprs, s, cn);
-            let dynamics_affine = mission.model.dynamics.iter().all(|&e| dynamics.affine(e));
-            let tape = super::pieces::build(&mut rw, mission, &pieces.ids)
-                .map_err(|e| vec![piece_error(e, mission.span)])?;
-            return Ok(Formulation {
-                tape,
-                rows,
-                objective: spec,
-                stages,
-                stage_bounds: Vec::new(),
-                nodes,
-                free_time,
-                tf,
-                tf_bounds,
-                dynamics_affine,
+            Some(out)
+        };
+    let mut stages = Vec::new();
+    for ((sigma, endpoint_rw, integral_rw), sign, span) in stage_raws {
+        let endpoint = objective_terms(endpoint_rw, "endpoint", *span);
+        let integral = objective_terms(integral_rw, "integrand", *span);
+        if let (Some(endpoint), Some(integral)) = (endpoint, integral) {
+            stages.push(ObjectiveSpec {
+                sigma: *sigma,
+                endpoint,
+                integral,
+                sign: *sign,
             });
         }
     }
-    Err(diags)
+    (stages.len() == stage_raws.len()).then_some(stages)
 }
 
 /// `(tf weight, endpoint terms, integrands)` of an objective, before rewriting.
