@@ -293,6 +293,14 @@ fn transition_pattern<M: Dynamics>(d: &M) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) 
     (phi, input)
 }
 
+/// The origin of a row: its tag and node.
+fn at(tag: u32, node: usize) -> RowOrigin {
+    RowOrigin {
+        tag,
+        node: node as u32,
+    }
+}
+
 fn var_x(n: usize, m: usize, k: usize, i: usize) -> usize {
     k * (n + m) + i
 }
@@ -612,16 +620,24 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         em.q_obj.clear();
         em.obj_const = 0.0;
         em.block = 0;
+        em.nvar = self.nup_off + (self.nodes - 1) * self.n;
+        // In emission order (the module docs); refill replays it exactly.
+        self.emit_dynamics(&mut em);
+        self.emit_virtual_control(&mut em);
+        self.emit_time_bounds(&mut em);
+        self.emit_constraints(&mut em);
+        self.emit_stage_bounds(&mut em);
+        self.emit_objective(&mut em);
+        self.emit_trust_region(&mut em);
+        self.em = em;
+    }
+
+    /// The discrete dynamics `x_{k+1} = A_k x_k + B_k u_k + C_k u_{k+1} + S_k σ + z_k + ν_k`
+    /// (Szmuk & Açıkmeşe 2018 Eq. 21), one row per state and interval.
+    fn emit_dynamics(&self, em: &mut Emitter) {
         let (n, m, kn) = (self.n, self.m, self.nodes);
         let free = self.form.free_time;
         let sig = kn * (n + m);
-        em.nvar = self.nup_off + (kn - 1) * n;
-        let wv = self.weights.virtual_control;
-        let at = |tag: u32, node: usize| RowOrigin {
-            tag,
-            node: node as u32,
-        };
-        // Dynamics.
         let hold = self.disc.settings().hold;
         let dd = self.disc.result();
         let mut entries: Vec<(usize, f64)> = Vec::with_capacity(2 * n + 2 * m + 3);
@@ -649,7 +665,12 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 em.row(RowCone::Zero, at(DYNAMICS, k), &entries, rhs, &[]);
             }
         }
-        // |ν| ≤ ν⁺, cost w_ν Σ ν⁺.
+    }
+
+    /// `|ν| ≤ ν⁺`, with the cost `w_ν Σ ν⁺`.
+    fn emit_virtual_control(&self, em: &mut Emitter) {
+        let (n, kn) = (self.n, self.nodes);
+        let wv = self.weights.virtual_control;
         for k in 0..kn - 1 {
             for i in 0..n {
                 let (nu, nup) = (self.nu_off + k * n + i, self.nup_off + k * n + i);
@@ -670,7 +691,13 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 em.q.push((nup, wv));
             }
         }
-        // σ bounds.
+    }
+
+    /// The bounds on σ (free final time).
+    fn emit_time_bounds(&self, em: &mut Emitter) {
+        let (n, m, kn) = (self.n, self.m, self.nodes);
+        let free = self.form.free_time;
+        let sig = kn * (n + m);
         if free {
             let (lo, hi) = self
                 .form
@@ -694,12 +721,18 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 );
             }
         }
-        // Constraints.
+    }
+
+    /// Every constraint row spec at its nodes: exact rows as written, linearized ones with a
+    /// penalized buffer.
+    fn emit_constraints(&self, em: &mut Emitter) {
+        let free = self.form.free_time;
+        let wv = self.weights.virtual_control;
         let mut lin: Vec<(usize, f64)> = Vec::new();
         for spec in &self.form.rows {
             let tag = CONSTRAINT_BASE + spec.constraint as u32;
             let no = RowOrigin::NO_NODE as usize;
-            let heads = self.emit_integral_heads(&mut em, &spec.integral, at(tag, no));
+            let heads = self.emit_integral_heads(em, &spec.integral, at(tag, no));
             // The dilated integral is linearized in σ: a buffer, as for linearized rows.
             let buffered = !spec.exact || (free && !spec.integral.is_empty());
             for &k in &spec.nodes {
@@ -710,7 +743,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     let mut norm_heads: Vec<(usize, f64)> = Vec::new();
                     for t in &spec.terms {
                         if t.norm {
-                            let (head, sb) = self.emit_norm(&mut em, t.piece, k, at(tag, k));
+                            let (head, sb) = self.emit_norm(em, t.piece, k, at(tag, k));
                             norm_heads.push((head, t.coef / sb));
                         } else {
                             let mut e = Vec::new();
@@ -744,12 +777,19 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 }
             }
         }
-        // Earlier lexicographic stages: `objective_j ≤ bound_j` (cones kept, the dilated
-        // integral linearized in σ with a buffer).
+    }
+
+    /// Earlier lexicographic stages: `objective_j ≤ bound_j` (cones kept, the dilated integral
+    /// linearized in σ with a buffer).
+    fn emit_stage_bounds(&self, em: &mut Emitter) {
+        let (n, m, kn) = (self.n, self.m, self.nodes);
+        let free = self.form.free_time;
+        let sig = kn * (n + m);
+        let wv = self.weights.virtual_control;
         for b in &self.form.stage_bounds {
             let spec = &b.objective;
             let origin = at(STAGE, RowOrigin::NO_NODE as usize);
-            lin.clear();
+            let mut lin: Vec<(usize, f64)> = Vec::new();
             let mut constant = -b.bound;
             if free {
                 lin.push((sig, spec.sigma * self.s_sigma));
@@ -758,7 +798,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             }
             for t in &spec.endpoint {
                 if t.norm {
-                    let (head, sb) = self.emit_norm(&mut em, t.piece, 0, origin);
+                    let (head, sb) = self.emit_norm(em, t.piece, 0, origin);
                     lin.push((head, t.coef / sb));
                 } else {
                     let mut e = Vec::new();
@@ -766,7 +806,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     lin.extend(e.into_iter().map(|(j, a)| (j, a * t.coef)));
                 }
             }
-            let heads = self.emit_integral_heads(&mut em, &spec.integral, origin);
+            let heads = self.emit_integral_heads(em, &spec.integral, origin);
             self.add_integral(&spec.integral, &heads, 0, &mut lin, &mut constant);
             if free && !spec.integral.is_empty() {
                 let buffer = em.var();
@@ -777,7 +817,13 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 em.row(RowCone::Nonneg, origin, &lin, -constant, &[]);
             }
         }
-        // Objective.
+    }
+
+    /// The objective: its norm epigraphs and linear terms in `q`, scaled by the objective scale.
+    fn emit_objective(&self, em: &mut Emitter) {
+        let (n, m, kn) = (self.n, self.m, self.nodes);
+        let free = self.form.free_time;
+        let sig = kn * (n + m);
         let obj = self.form.objective.clone();
         let os = 1.0 / self.obj_scale;
         if free && obj.sigma != 0.0 {
@@ -796,7 +842,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
         for (t, k, coef) in terms {
             if t.norm {
-                let (head, sb) = self.emit_norm(&mut em, t.piece, k, at(OBJECTIVE, k));
+                let (head, sb) = self.emit_norm(em, t.piece, k, at(OBJECTIVE, k));
                 em.q.push((head, coef / sb * os));
                 em.q_obj.push((head, coef / sb * os));
             } else {
@@ -816,7 +862,13 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             em.q_obj.push((sig, sum * self.s_sigma * os));
             em.obj_const -= sum * self.sigma * os;
         }
-        // Trust region.
+    }
+
+    /// The trust region about the reference (a penalty, ℓ1 slacks, or a hard radius per node).
+    fn emit_trust_region(&self, em: &mut Emitter) {
+        let (n, m, kn) = (self.n, self.m, self.nodes);
+        let free = self.form.free_time;
+        let sig = kn * (n + m);
         let (wd, ws) = (
             self.weights.trust * self.trust_scale,
             self.weights.sigma * self.trust_scale,
@@ -894,7 +946,6 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 }
             }
         }
-        self.em = em;
     }
 
     /// Emits `t ≥ ‖v‖` for piece `p` (affine) at node `k`; returns `(t̂, σ_b)`.
