@@ -318,10 +318,9 @@ impl<F: Fill> Engine<F> {
             .cache
             .iter()
             .position(|(s, _, _)| F::structure_nodes(s) == nodes);
-        if let Some(i) = kept.filter(|&i| i > 0) {
-            // Most recently used first (moves within the capacity: no allocation).
-            let entry = self.cache.remove(i);
-            self.cache.insert(0, entry);
+        if let Some(i) = kept {
+            // Most recently used first (in place: no allocation).
+            self.cache[..=i].rotate_right(1);
         }
         match self.cache.first_mut().filter(|_| kept.is_some()) {
             Some((s, solver, filled)) => {

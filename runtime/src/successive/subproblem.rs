@@ -604,10 +604,15 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
         if self.form.free_time && !terms.is_empty() {
             let sum = self.integral_value(terms, r) / self.sigma;
-            let sig = self.nodes * (self.n + self.m);
+            let sig = self.sigma_column();
             lin.push((sig, sum * self.s_sigma));
             *constant -= sum * self.sigma;
         }
+    }
+
+    /// The column of σ̂, after the node-major states and controls.
+    fn sigma_column(&self) -> usize {
+        self.nodes * (self.n + self.m)
     }
 
     fn emit(&mut self) {
@@ -637,7 +642,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     fn emit_dynamics(&self, em: &mut Emitter) {
         let (n, m, kn) = (self.n, self.m, self.nodes);
         let free = self.form.free_time;
-        let sig = kn * (n + m);
+        let sig = self.sigma_column();
         let hold = self.disc.settings().hold;
         let dd = self.disc.result();
         let mut entries: Vec<(usize, f64)> = Vec::with_capacity(2 * n + 2 * m + 3);
@@ -695,9 +700,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
 
     /// The bounds on σ (free final time).
     fn emit_time_bounds(&self, em: &mut Emitter) {
-        let (n, m, kn) = (self.n, self.m, self.nodes);
         let free = self.form.free_time;
-        let sig = kn * (n + m);
+        let sig = self.sigma_column();
         if free {
             let (lo, hi) = self
                 .form
@@ -782,9 +786,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     /// Earlier lexicographic stages: `objective_j ≤ bound_j` (cones kept, the dilated integral
     /// linearized in σ with a buffer).
     fn emit_stage_bounds(&self, em: &mut Emitter) {
-        let (n, m, kn) = (self.n, self.m, self.nodes);
         let free = self.form.free_time;
-        let sig = kn * (n + m);
+        let sig = self.sigma_column();
         let wv = self.weights.virtual_control;
         for b in &self.form.stage_bounds {
             let spec = &b.objective;
@@ -821,9 +824,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
 
     /// The objective: its norm epigraphs and linear terms in `q`, scaled by the objective scale.
     fn emit_objective(&self, em: &mut Emitter) {
-        let (n, m, kn) = (self.n, self.m, self.nodes);
+        let kn = self.nodes;
         let free = self.form.free_time;
-        let sig = kn * (n + m);
+        let sig = self.sigma_column();
         let obj = self.form.objective.clone();
         let os = 1.0 / self.obj_scale;
         if free && obj.sigma != 0.0 {
@@ -868,7 +871,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     fn emit_trust_region(&self, em: &mut Emitter) {
         let (n, m, kn) = (self.n, self.m, self.nodes);
         let free = self.form.free_time;
-        let sig = kn * (n + m);
+        let sig = self.sigma_column();
         let (wd, ws) = (
             self.weights.trust * self.trust_scale,
             self.weights.sigma * self.trust_scale,
