@@ -91,8 +91,8 @@ pub struct Fallback {
     /// In words, for W0603.
     pub reason: String,
     /// The mission as successive convexification solves it (`convexify successive` with the
-    /// default settings; a `search` tf becomes the lossless tf, or free time in the bracket
-    /// when no tf was solved).
+    /// default settings; a `search` tf becomes the lossless tf when its solution is the
+    /// reference, else the search stays).
     pub mission: Mission,
     /// The lossless (relaxed) solution as the initial reference, when there is one.
     pub reference: Option<super::Reference>,
@@ -154,20 +154,24 @@ pub fn fallback(
         Err(f @ Failure::Solver { .. }) => (first(&f.diagnostics()), None, None),
         Err(Failure::Infeasible { .. } | Failure::Input(_)) => return None,
     };
-    successive.horizon.time = match (mission.horizon.time, tf) {
-        (TimeOfFlight::Fixed(t), _) => TimeOfFlight::Fixed(t),
-        (TimeOfFlight::Search { .. }, Some(t)) if reference.is_some() => TimeOfFlight::Fixed(t),
-        (TimeOfFlight::Search { lo, hi }, t) => TimeOfFlight::Free {
-            guess: t.unwrap_or(0.5 * (lo + hi)),
-            bounds: Some((lo, hi)),
-        },
-        (free @ TimeOfFlight::Free { .. }, _) => free,
-    };
+    successive.horizon.time = successive_time(mission.horizon.time, tf, reference.is_some());
     Some(Fallback {
         reason,
         mission: successive,
         reference,
     })
+}
+
+/// The time of flight successive convexification solves after a lossless outcome that solved
+/// `tf` (its reference when `referenced`): a `search` becomes the lossless tf when its
+/// solution is the reference, and otherwise stays the user's search over the same bracket
+/// (successive convexification searches tf too, on the mission's own grid, so a `step` grid
+/// keeps its node count per tf; free time would fix the node count at the guess's).
+fn successive_time(time: TimeOfFlight, tf: Option<f64>, referenced: bool) -> TimeOfFlight {
+    match (time, tf) {
+        (TimeOfFlight::Search { .. }, Some(t)) if referenced => TimeOfFlight::Fixed(t),
+        (time, _) => time,
+    }
 }
 
 /// Solves `fb.mission` by successive convexification from `fb.reference` and adds W0603 (the
@@ -198,4 +202,30 @@ pub fn solve_fallback(
         .with_note("lossless convexification gave no usable answer: its result violated the mission's constraints at the nodes, or it found no solution without proving that none exists"),
     );
     Ok(solved)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_search_stays_a_search_without_a_lossless_reference() {
+        let search = TimeOfFlight::Search { lo: 60.0, hi: 90.0 };
+        // The relaxed solution at 72 s is the reference: successive solves at its tf.
+        assert_eq!(
+            successive_time(search, Some(72.0), true),
+            TimeOfFlight::Fixed(72.0)
+        );
+        // No tf solved, or a tf without a usable solution: the user's search over the bracket.
+        assert_eq!(successive_time(search, None, false), search);
+        assert_eq!(successive_time(search, Some(72.0), false), search);
+        // Fixed and free time are the user's whatever lossless found.
+        let fixed = TimeOfFlight::Fixed(80.0);
+        assert_eq!(successive_time(fixed, Some(72.0), true), fixed);
+        let free = TimeOfFlight::Free {
+            guess: 70.0,
+            bounds: Some((60.0, 90.0)),
+        };
+        assert_eq!(successive_time(free, None, false), free);
+    }
 }
