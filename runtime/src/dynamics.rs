@@ -41,8 +41,9 @@ impl Jacobians {
     }
 }
 
-/// `ẋ = f(x, u, p, t)` and its Jacobians (see the module documentation).
-pub trait Dynamics {
+/// `ẋ = f(x, u, p, t)` and its Jacobians (see the module documentation). `Clone + Send`: the
+/// discretizer gives each of its threads a copy (runtime::foh, `FohSettings::threads`).
+pub trait Dynamics: Clone + Send {
     fn n_x(&self) -> usize;
     fn n_u(&self) -> usize;
     /// Params: the mission's inputs, flattened.
@@ -155,6 +156,7 @@ pub(crate) mod testing {
 
     /// The double integrator written by hand, as an emitted crate's generated code would be:
     /// no tape.
+    #[derive(Clone)]
     pub struct HandDoubleIntegrator;
 
     impl Dynamics for HandDoubleIntegrator {

@@ -33,8 +33,14 @@
 //! - Fixed final time: σ = tf is a constant; use `S_k σ + z_k` as the affine term
 //!   ([`DiscreteDynamics::affine_fixed_time`]).
 //!
+//! - The count an interval starts from is the last accepted one, or half of it when that
+//!   count's estimate says half would do ([`next_first_count`]), so a settled reference costs
+//!   one count and its half per interval, not a failed try at half first.
+//!
 //! Architecture invariant: [`Discretizer::discretize`] does not allocate; every buffer is made
-//! once in [`Discretizer::new`].
+//! once in [`Discretizer::new`] — with [`FohSettings::threads`] = 1, or for calls short enough
+//! to stay serial; a long call with more threads spawns scoped ones (which allocates) and is
+//! still bit for bit the serial result.
 
 use std::fmt;
 
@@ -62,6 +68,16 @@ pub struct FohSettings {
     /// Error estimate per entry of the interval's end state and sensitivities, relative to
     /// `1 + |value|`. Default 1e-6. `f64::INFINITY`: always `substeps` steps, no estimate.
     pub tolerance: f64,
+    /// Threads a long discretization or propagation spreads its intervals over, the calling
+    /// one included (1: serial). Default: the machine's available parallelism, at most 8.
+    /// The result is the serial one bit for bit ([`Discretizer`]).
+    pub threads: usize,
+}
+
+/// The machine's available parallelism (at most 8), read once.
+fn default_threads() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get().min(8)))
 }
 
 impl Default for FohSettings {
@@ -71,6 +87,7 @@ impl Default for FohSettings {
             substeps: 10,
             max_substeps: 2560,
             tolerance: 1e-6,
+            threads: default_threads(),
         }
     }
 }
@@ -257,27 +274,53 @@ impl DiscreteDynamics {
 /// Discretizes one model on a fixed grid, reusing its buffers across calls (SCvx iterations).
 /// The dynamics come through [`Dynamics`]: a tape in process ([`Discretizer::new`]), generated
 /// code in an emitted solver ([`Discretizer::with_dynamics`]).
+///
+/// The intervals are independent, so a long call spreads them over
+/// [`FohSettings::threads`] threads (scoped, spawned per call): each worker owns a copy of the dynamics and its own buffers, integrates a
+/// contiguous run of intervals, and writes only that run's rows of the result, so the result
+/// is bit for bit the serial one.
 #[derive(Debug, Clone)]
 pub struct Discretizer<D = TapeDynamics> {
-    dynamics: D,
-    settings: FohSettings,
+    layout: Layout,
     nodes: usize,
-    /// Structural nonzeros of `∂f/∂x` (row, column), in the order of [`Jacobians::a`].
-    a_nonzeros: Vec<(usize, usize)>,
-    /// Structural nonzeros of `∂f/∂u` (row, column), in the order of [`Jacobians::b`].
-    b_nonzeros: Vec<(usize, usize)>,
-    /// Columns of the integrated matrix `P = [Φ | B⁻ | B⁺ (FOH only) | S | z]`.
-    cols: usize,
-    /// The last evaluation of `f` and its Jacobians.
-    jac: Jacobians,
-    /// The last evaluation of `f` alone (propagation).
-    f_values: Vec<f64>,
+    /// The calling thread's buffers (and the only ones without workers).
+    main: Workspace<D>,
+    /// The other threads' buffers ([`FohSettings::threads`] − 1); empty: serial.
+    workers: Vec<Workspace<D>>,
     /// Output of [`Discretizer::propagate`]: (K − 1)·n_x.
     propagated: Vec<f64>,
     /// Per interval, the RK4 step count of the last [`Discretizer::discretize`] (0 before):
     /// where propagations start, so that about the reference the propagation and the affine
     /// model follow the same RK4 map, and where the next discretization starts looking.
     floor: Vec<usize>,
+    /// Per interval, the error estimate of that count relative to the tolerance: whether
+    /// half the count may meet the tolerance next time ([`next_first_count`]).
+    floor_ratio: Vec<f64>,
+    /// Seconds the last discretization took: threads only pay for themselves on long ones.
+    last_seconds: f64,
+    result: DiscreteDynamics,
+}
+
+/// What every interval's integration shares, read-only.
+#[derive(Debug, Clone)]
+struct Layout {
+    settings: FohSettings,
+    /// Structural nonzeros of `∂f/∂x` (row, column), in the order of [`Jacobians::a`].
+    a_nonzeros: Vec<(usize, usize)>,
+    /// Structural nonzeros of `∂f/∂u` (row, column), in the order of [`Jacobians::b`].
+    b_nonzeros: Vec<(usize, usize)>,
+    /// Columns of the integrated matrix `P = [Φ | B⁻ | B⁺ (FOH only) | S | z]`.
+    cols: usize,
+}
+
+/// One thread's dynamics and integration buffers.
+#[derive(Debug, Clone)]
+struct Workspace<D> {
+    dynamics: D,
+    /// The last evaluation of `f` and its Jacobians.
+    jac: Jacobians,
+    /// The last evaluation of `f` alone (propagation).
+    f_values: Vec<f64>,
     u: Vec<f64>,
     y: Vec<f64>,
     y_stage: Vec<f64>,
@@ -285,7 +328,6 @@ pub struct Discretizer<D = TapeDynamics> {
     y_coarse: Vec<f64>,
     k_stage: Vec<f64>,
     k_sum: Vec<f64>,
-    result: DiscreteDynamics,
 }
 
 /// Borrowed inputs of one interval's right-hand side.
@@ -297,6 +339,56 @@ struct Interval<'a> {
     sigma: f64,
     tau_k: f64,
     dtau: f64,
+}
+
+/// The reference and parameters every interval reads.
+#[derive(Clone, Copy)]
+struct Reference<'a> {
+    x: &'a [f64],
+    u: &'a [f64],
+    sigma: f64,
+    p: &'a [f64],
+    dtau: f64,
+}
+
+impl<'a> Reference<'a> {
+    fn interval(&self, k: usize, m: usize) -> Interval<'a> {
+        Interval {
+            index: k,
+            u_k: &self.u[k * m..(k + 1) * m],
+            u_next: &self.u[(k + 1) * m..(k + 2) * m],
+            p: self.p,
+            sigma: self.sigma,
+            tau_k: k as f64 * self.dtau,
+            dtau: self.dtau,
+        }
+    }
+}
+
+/// The rows of the result that one run of intervals writes (indices relative to its first).
+struct Rows<'a> {
+    a: &'a mut [f64],
+    b: &'a mut [f64],
+    c: &'a mut [f64],
+    s: &'a mut [f64],
+    z: &'a mut [f64],
+    x_next: &'a mut [f64],
+    substeps: &'a mut [usize],
+    floor: &'a mut [usize],
+    floor_ratio: &'a mut [f64],
+}
+
+/// A discretization shorter than this is not worth spawning threads for (≈ 20 µs each).
+const PARALLEL_SECONDS: f64 = 2e-3;
+
+/// Where an interval's next integration starts, from its last accepted count and that count's
+/// error estimate relative to the tolerance: half the count when the estimate says half would
+/// meet the tolerance with a margin of 2 (RK4's error falls 2⁴-fold per doubling, so half the
+/// count's estimate is about 16 times this one), else the same count — starting lower would
+/// only integrate twice to find the same count. Never below `substeps`.
+fn next_first_count(floor: usize, ratio: f64, substeps: usize) -> usize {
+    let halve = floor.is_multiple_of(2) && 16.0 * ratio <= 0.5;
+    (if halve { floor / 2 } else { floor }).max(substeps)
 }
 
 impl Discretizer<TapeDynamics> {
@@ -345,29 +437,40 @@ impl<D: Dynamics> Discretizer<D> {
         };
         let cols = n + held + 2;
         let len = n + n * cols;
-        Ok(Discretizer {
+        let layout = Layout {
             settings,
-            nodes,
             a_nonzeros: nonzeros(dynamics.a_sparsity(), n.max(1)),
             b_nonzeros: nonzeros(dynamics.b_sparsity(), m.max(1)),
             cols,
+        };
+        let main = Workspace {
             jac: Jacobians::for_dynamics(&dynamics),
             f_values: vec![0.0; n],
             dynamics,
-            propagated: vec![0.0; (nodes - 1) * n],
-            floor: vec![0; nodes - 1],
             u: vec![0.0; m],
             y: vec![0.0; len],
             y_stage: vec![0.0; len],
             y_coarse: vec![0.0; len],
             k_stage: vec![0.0; len],
             k_sum: vec![0.0; len],
+        };
+        // The calling thread is one of the threads; no more workers than intervals.
+        let workers = settings.threads.saturating_sub(1).min(nodes - 2);
+        Ok(Discretizer {
+            layout,
+            nodes,
+            workers: vec![main.clone(); workers],
+            main,
+            propagated: vec![0.0; (nodes - 1) * n],
+            floor: vec![0; nodes - 1],
+            floor_ratio: vec![f64::INFINITY; nodes - 1],
+            last_seconds: f64::INFINITY,
             result: DiscreteDynamics::new(n, m, nodes - 1),
         })
     }
 
     pub fn dynamics(&self) -> &D {
-        &self.dynamics
+        &self.main.dynamics
     }
 
     pub fn nodes(&self) -> usize {
@@ -375,7 +478,7 @@ impl<D: Dynamics> Discretizer<D> {
     }
 
     pub fn settings(&self) -> FohSettings {
-        self.settings
+        self.layout.settings
     }
 
     /// The last result of [`Discretizer::discretize`] (zeros before the first call).
@@ -388,8 +491,8 @@ impl<D: Dynamics> Discretizer<D> {
     /// many as the last discretization took, more where the state's own error estimate asks
     /// for them, so that at the reference `propagate` reproduces `x_next`): row k of the result is the
     /// state reached at node k + 1, so `result − x_{k+1}` is the dynamics defect of a candidate
-    /// trajectory (the SCvx nonlinear cost). Allocation-free; about n_x + 1 times cheaper than
-    /// `discretize`.
+    /// trajectory (the SCvx nonlinear cost). Allocation-free without workers; about n_x + 1
+    /// times cheaper than `discretize`.
     pub fn propagate(
         &mut self,
         x: &[f64],
@@ -397,28 +500,57 @@ impl<D: Dynamics> Discretizer<D> {
         sigma: f64,
         p: &[f64],
     ) -> Result<&[f64], FohError> {
-        let (n, m, k_nodes) = (self.dynamics.n_x(), self.dynamics.n_u(), self.nodes);
         self.check_lengths(x, u, p)?;
-        let dtau = 1.0 / (k_nodes - 1) as f64;
-        for k in 0..k_nodes - 1 {
-            let iv = Interval {
-                index: k,
-                u_k: &u[k * m..(k + 1) * m],
-                u_next: &u[(k + 1) * m..(k + 2) * m],
-                p,
-                sigma,
-                tau_k: k as f64 * dtau,
-                dtau,
-            };
-            let first = self.floor[k].max(self.settings.substeps);
-            self.integrate(&iv, &x[k * n..(k + 1) * n], Part::State, first)?;
-            self.propagated[k * n..(k + 1) * n].copy_from_slice(&self.y[..n]);
+        let reference = Reference {
+            x,
+            u,
+            sigma,
+            p,
+            dtau: 1.0 / (self.nodes - 1) as f64,
+        };
+        let (n, m) = (self.main.dynamics.n_x(), self.main.dynamics.n_u());
+        let layout = &self.layout;
+        let run = |ws: &mut Workspace<D>,
+                   first: usize,
+                   out: &mut [f64],
+                   floor: &[usize]|
+         -> Result<(), FohError> {
+            for (j, (out, &floor)) in out.chunks_mut(n.max(1)).zip(floor).enumerate() {
+                let k = first + j;
+                let iv = reference.interval(k, m);
+                let start = floor.max(layout.settings.substeps);
+                ws.integrate(layout, &iv, &x[k * n..(k + 1) * n], Part::State, start)?;
+                out.copy_from_slice(&ws.y[..n]);
+            }
+            Ok(())
+        };
+        if self.workers.is_empty() || self.last_seconds < PARALLEL_SECONDS {
+            run(&mut self.main, 0, &mut self.propagated, &self.floor)?;
+        } else {
+            let runs = runs_of(self.nodes - 1, self.workers.len() + 1);
+            let mut outs = split_rows(&mut self.propagated, &runs, n);
+            let floors = runs.iter().map(|r| &self.floor[r.clone()]);
+            let workspaces = std::iter::once(&mut self.main).chain(self.workers.iter_mut());
+            let results: Vec<Result<(), FohError>> = std::thread::scope(|scope| {
+                let handles: Vec<_> = workspaces
+                    .zip(outs.drain(..))
+                    .zip(floors)
+                    .zip(&runs)
+                    .map(|(((ws, out), floor), r)| {
+                        let first = r.start;
+                        scope.spawn(move || run(ws, first, out, floor))
+                    })
+                    .collect();
+                handles.into_iter().map(join).collect()
+            });
+            results.into_iter().collect::<Result<(), FohError>>()?;
         }
         Ok(&self.propagated)
     }
 
     fn check_lengths(&self, x: &[f64], u: &[f64], p: &[f64]) -> Result<(), FohError> {
-        let (n, m, k_nodes) = (self.dynamics.n_x(), self.dynamics.n_u(), self.nodes);
+        let dynamics = &self.main.dynamics;
+        let (n, m, k_nodes) = (dynamics.n_x(), dynamics.n_u(), self.nodes);
         let check = |what, expected: usize, got: usize| {
             if expected == got {
                 Ok(())
@@ -432,11 +564,12 @@ impl<D: Dynamics> Discretizer<D> {
         };
         check("reference states", k_nodes * n, x.len())?;
         check("reference controls", k_nodes * m, u.len())?;
-        check("params", self.dynamics.n_p(), p.len())
+        check("params", dynamics.n_p(), p.len())
     }
 
     /// Discretizes about the reference `x` (K·n_x, node after node), `u` (K·n_u), dilation
-    /// `sigma` and params `p`. Allocation-free.
+    /// `sigma` and params `p`. Allocation-free without workers (and with them when the last
+    /// call was short enough to stay serial).
     pub fn discretize(
         &mut self,
         x: &[f64],
@@ -444,62 +577,189 @@ impl<D: Dynamics> Discretizer<D> {
         sigma: f64,
         p: &[f64],
     ) -> Result<&DiscreteDynamics, FohError> {
-        let (n, m, k_nodes) = (self.dynamics.n_x(), self.dynamics.n_u(), self.nodes);
         self.check_lengths(x, u, p)?;
-        let dtau = 1.0 / (k_nodes - 1) as f64;
-        let cols = self.cols;
+        let start = std::time::Instant::now();
+        let reference = Reference {
+            x,
+            u,
+            sigma,
+            p,
+            dtau: 1.0 / (self.nodes - 1) as f64,
+        };
+        let layout = &self.layout;
+        let r = &mut self.result;
+        let all = Rows {
+            a: &mut r.a,
+            b: &mut r.b,
+            c: &mut r.c,
+            s: &mut r.s,
+            z: &mut r.z,
+            x_next: &mut r.x_next,
+            substeps: &mut r.substeps,
+            floor: &mut self.floor,
+            floor_ratio: &mut self.floor_ratio,
+        };
+        if self.workers.is_empty() || self.last_seconds < PARALLEL_SECONDS {
+            self.main.discretize_run(layout, &reference, 0, all)?;
+        } else {
+            let (n, m) = (self.main.dynamics.n_x(), self.main.dynamics.n_u());
+            let runs = runs_of(self.nodes - 1, self.workers.len() + 1);
+            let rows = all.split(&runs, n, m);
+            let workspaces = std::iter::once(&mut self.main).chain(self.workers.iter_mut());
+            let results: Vec<Result<(), FohError>> = std::thread::scope(|scope| {
+                let handles: Vec<_> = workspaces
+                    .zip(rows)
+                    .zip(&runs)
+                    .map(|((ws, rows), run)| {
+                        let first = run.start;
+                        let reference = &reference;
+                        scope.spawn(move || ws.discretize_run(layout, reference, first, rows))
+                    })
+                    .collect();
+                handles.into_iter().map(join).collect()
+            });
+            // The first failing interval in interval order, as the serial loop reports it.
+            results.into_iter().collect::<Result<(), FohError>>()?;
+        }
+        self.last_seconds = start.elapsed().as_secs_f64();
+        Ok(&self.result)
+    }
+}
+
+/// A scoped thread's result; a panic inside one (a programming error) is re-raised.
+fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    match handle.join() {
+        Ok(v) => v,
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
+}
+
+/// `intervals` split into `parts` contiguous runs of nearly equal length.
+fn runs_of(intervals: usize, parts: usize) -> Vec<std::ops::Range<usize>> {
+    let parts = parts.clamp(1, intervals.max(1));
+    (0..parts)
+        .map(|i| (i * intervals / parts)..((i + 1) * intervals / parts))
+        .collect()
+}
+
+/// `v`, `per` entries per interval, split along `runs`.
+fn split_rows<'a, T>(
+    mut v: &'a mut [T],
+    runs: &[std::ops::Range<usize>],
+    per: usize,
+) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(runs.len());
+    for r in runs {
+        let (head, tail) = std::mem::take(&mut v).split_at_mut(r.len() * per);
+        out.push(head);
+        v = tail;
+    }
+    out
+}
+
+impl<'a> Rows<'a> {
+    /// These rows split along `runs` (of a model of `n` states and `m` controls).
+    fn split(self, runs: &[std::ops::Range<usize>], n: usize, m: usize) -> Vec<Rows<'a>> {
+        let mut a = split_rows(self.a, runs, n * n).into_iter();
+        let mut b = split_rows(self.b, runs, n * m).into_iter();
+        let mut c = split_rows(self.c, runs, n * m).into_iter();
+        let mut s = split_rows(self.s, runs, n).into_iter();
+        let mut z = split_rows(self.z, runs, n).into_iter();
+        let mut x_next = split_rows(self.x_next, runs, n).into_iter();
+        let mut substeps = split_rows(self.substeps, runs, 1).into_iter();
+        let mut floor = split_rows(self.floor, runs, 1).into_iter();
+        let mut floor_ratio = split_rows(self.floor_ratio, runs, 1).into_iter();
+        runs.iter()
+            .filter_map(|_| {
+                Some(Rows {
+                    a: a.next()?,
+                    b: b.next()?,
+                    c: c.next()?,
+                    s: s.next()?,
+                    z: z.next()?,
+                    x_next: x_next.next()?,
+                    substeps: substeps.next()?,
+                    floor: floor.next()?,
+                    floor_ratio: floor_ratio.next()?,
+                })
+            })
+            .collect()
+    }
+}
+
+impl<D: Dynamics> Workspace<D> {
+    /// Discretizes the intervals `first ..` of `rows` (their count is `rows.substeps.len()`).
+    fn discretize_run(
+        &mut self,
+        layout: &Layout,
+        reference: &Reference,
+        first: usize,
+        rows: Rows,
+    ) -> Result<(), FohError> {
+        let (n, m) = (self.dynamics.n_x(), self.dynamics.n_u());
+        let cols = layout.cols;
         let held = cols - n - 2;
-        for k in 0..k_nodes - 1 {
-            let iv = Interval {
-                index: k,
-                u_k: &u[k * m..(k + 1) * m],
-                u_next: &u[(k + 1) * m..(k + 2) * m],
-                p,
-                sigma,
-                tau_k: k as f64 * dtau,
-                dtau,
-            };
-            // Half the last count, so that the count can fall again as the reference settles.
-            let first = (self.floor[k] / 2).max(self.settings.substeps);
-            let substeps = self.integrate(&iv, &x[k * n..(k + 1) * n], Part::Joint, first)?;
-            self.floor[k] = substeps;
-            let r = &mut self.result;
-            r.substeps[k] = substeps;
-            let (nn, nm) = (n * n, n * m);
-            r.x_next[k * n..(k + 1) * n].copy_from_slice(&self.y[..n]);
+        let (nn, nm) = (n * n, n * m);
+        for j in 0..rows.substeps.len() {
+            let k = first + j;
+            let iv = reference.interval(k, m);
+            let start =
+                next_first_count(rows.floor[j], rows.floor_ratio[j], layout.settings.substeps);
+            let x0 = &reference.x[k * n..(k + 1) * n];
+            let (substeps, ratio) = self.integrate_rated(layout, &iv, x0, Part::Joint, start)?;
+            rows.floor[j] = substeps;
+            rows.floor_ratio[j] = ratio;
+            rows.substeps[j] = substeps;
+            rows.x_next[j * n..(j + 1) * n].copy_from_slice(&self.y[..n]);
             for i in 0..n {
                 let row = &self.y[n + i * cols..n + (i + 1) * cols];
-                r.a[k * nn + i * n..k * nn + (i + 1) * n].copy_from_slice(&row[..n]);
-                r.b[k * nm + i * m..k * nm + (i + 1) * m].copy_from_slice(&row[n..n + m]);
-                let c_row = &mut r.c[k * nm + i * m..k * nm + (i + 1) * m];
+                rows.a[j * nn + i * n..j * nn + (i + 1) * n].copy_from_slice(&row[..n]);
+                rows.b[j * nm + i * m..j * nm + (i + 1) * m].copy_from_slice(&row[n..n + m]);
+                let c_row = &mut rows.c[j * nm + i * m..j * nm + (i + 1) * m];
                 if held == 2 * m {
                     c_row.copy_from_slice(&row[n + m..n + 2 * m]);
                 } else {
                     c_row.fill(0.0);
                 }
-                r.s[k * n + i] = row[n + held];
-                r.z[k * n + i] = row[n + held + 1];
+                rows.s[j * n + i] = row[n + held];
+                rows.z[j * n + i] = row[n + held + 1];
             }
         }
-        Ok(&self.result)
+        Ok(())
     }
 
-    /// Integrates interval `iv` from the node state `x0` (and `P = [I | 0 …]` for the joint
-    /// system) into `y`, doubling the RK4 step count from `first` until the step-doubling
-    /// error estimate meets the tolerance (module docs); returns the count taken. The first
-    /// count's result is kept, bit for bit, when it already meets it.
+    /// [`Workspace::integrate_rated`] without the error estimate.
     fn integrate(
         &mut self,
+        layout: &Layout,
         iv: &Interval,
         x0: &[f64],
         part: Part,
         first: usize,
     ) -> Result<usize, FohError> {
+        self.integrate_rated(layout, iv, x0, part, first)
+            .map(|(count, _)| count)
+    }
+
+    /// Integrates interval `iv` from the node state `x0` (and `P = [I | 0 …]` for the joint
+    /// system) into `y`, doubling the RK4 step count from `first` until the step-doubling
+    /// error estimate meets the tolerance (module docs); returns the count taken and its error
+    /// estimate relative to the tolerance (0 without one). The first count's result is kept,
+    /// bit for bit, when it already meets it.
+    fn integrate_rated(
+        &mut self,
+        layout: &Layout,
+        iv: &Interval,
+        x0: &[f64],
+        part: Part,
+        first: usize,
+    ) -> Result<(usize, f64), FohError> {
         let len = match part {
             Part::State => x0.len(),
             Part::Joint => self.y.len(),
         };
-        let tolerance = self.settings.tolerance;
+        let settings = &layout.settings;
+        let tolerance = settings.tolerance;
         let adaptive = tolerance.is_finite();
         let mut count = first;
         // The estimate compares a count with half of it: start from half the first count
@@ -507,16 +767,16 @@ impl<D: Dynamics> Discretizer<D> {
         let mut coarse = false;
         let mut previous_ratio = f64::INFINITY;
         if adaptive && count.is_multiple_of(2) {
-            self.run_substeps(iv, x0, part, count / 2);
+            self.run_substeps(layout, iv, x0, part, count / 2);
             coarse = self.y[..len].iter().all(|v| v.is_finite());
             self.y_coarse[..len].copy_from_slice(&self.y[..len]);
         }
         loop {
-            self.run_substeps(iv, x0, part, count);
+            self.run_substeps(layout, iv, x0, part, count);
             let finite = self.y[..len].iter().all(|v| v.is_finite());
             if !adaptive {
                 return if finite {
-                    Ok(count)
+                    Ok((count, 0.0))
                 } else {
                     Err(FohError::NonFinite { interval: iv.index })
                 };
@@ -532,14 +792,14 @@ impl<D: Dynamics> Discretizer<D> {
                 f64::INFINITY
             };
             if ratio <= 1.0 {
-                return Ok(count);
+                return Ok((count, ratio));
             }
-            if count * 2 > self.settings.max_substeps {
+            if count * 2 > settings.max_substeps {
                 // A right-hand side that jumps inside the interval (a held table) converges
                 // at first order only: at the limit, an estimate within SLOW_CONVERGENCE of
                 // the tolerance and still falling is that, not instability.
                 if ratio <= SLOW_CONVERGENCE && ratio < previous_ratio {
-                    return Ok(count);
+                    return Ok((count, ratio));
                 }
                 return Err(if finite && coarse {
                     FohError::Stiff {
@@ -559,12 +819,19 @@ impl<D: Dynamics> Discretizer<D> {
     }
 
     /// `count` RK4 steps across the interval from `x0` (and the identity sensitivities).
-    fn run_substeps(&mut self, iv: &Interval, x0: &[f64], part: Part, count: usize) {
+    fn run_substeps(
+        &mut self,
+        layout: &Layout,
+        iv: &Interval,
+        x0: &[f64],
+        part: Part,
+        count: usize,
+    ) {
         let n = x0.len();
         self.y[..n].copy_from_slice(x0);
         if part == Part::Joint {
             // y = [x | P], P(τ_k) = [I | 0 …].
-            let cols = self.cols;
+            let cols = layout.cols;
             self.y[n..].fill(0.0);
             for i in 0..n {
                 self.y[n + i * cols + i] = 1.0;
@@ -574,22 +841,22 @@ impl<D: Dynamics> Discretizer<D> {
         for step in 0..count {
             let tau = iv.tau_k + step as f64 * h;
             match part {
-                Part::State => self.rk4_state_step(iv, tau, h),
-                Part::Joint => self.rk4_step(iv, tau, h),
+                Part::State => self.rk4_state_step(layout, iv, tau, h),
+                Part::Joint => self.rk4_step(layout, iv, tau, h),
             }
         }
     }
 
     /// One classical RK4 step of the joint system from `τ` to `τ + h`, in place on `y`.
-    fn rk4_step(&mut self, iv: &Interval, tau: f64, h: f64) {
+    fn rk4_step(&mut self, layout: &Layout, iv: &Interval, tau: f64, h: f64) {
         // k1
-        self.rhs(iv, tau, Stage::Current);
+        self.rhs(layout, iv, tau, Stage::Current);
         self.k_sum.copy_from_slice(&self.k_stage);
         for (weight, dt, next_weight) in [(0.5, 0.5, 2.0), (0.5, 0.5, 2.0), (1.0, 1.0, 1.0)] {
             for ((ys, y), k) in self.y_stage.iter_mut().zip(&self.y).zip(&self.k_stage) {
                 *ys = y + weight * h * k;
             }
-            self.rhs(iv, tau + dt * h, Stage::Intermediate);
+            self.rhs(layout, iv, tau + dt * h, Stage::Intermediate);
             for (s, k) in self.k_sum.iter_mut().zip(&self.k_stage) {
                 *s += next_weight * k;
             }
@@ -600,16 +867,16 @@ impl<D: Dynamics> Discretizer<D> {
         }
     }
 
-    /// [`Discretizer::rk4_step`] for the state alone (first n_x entries of the buffers).
-    fn rk4_state_step(&mut self, iv: &Interval, tau: f64, h: f64) {
+    /// [`Workspace::rk4_step`] for the state alone (first n_x entries of the buffers).
+    fn rk4_state_step(&mut self, layout: &Layout, iv: &Interval, tau: f64, h: f64) {
         let n = self.dynamics.n_x();
-        self.state_rhs(iv, tau, Stage::Current);
+        self.state_rhs(layout, iv, tau, Stage::Current);
         self.k_sum[..n].copy_from_slice(&self.k_stage[..n]);
         for (weight, dt, next_weight) in [(0.5, 0.5, 2.0), (0.5, 0.5, 2.0), (1.0, 1.0, 1.0)] {
             for ((ys, y), k) in self.y_stage[..n].iter_mut().zip(&self.y).zip(&self.k_stage) {
                 *ys = y + weight * h * k;
             }
-            self.state_rhs(iv, tau + dt * h, Stage::Intermediate);
+            self.state_rhs(layout, iv, tau + dt * h, Stage::Intermediate);
             for (s, k) in self.k_sum[..n].iter_mut().zip(&self.k_stage) {
                 *s += next_weight * k;
             }
@@ -621,13 +888,13 @@ impl<D: Dynamics> Discretizer<D> {
     }
 
     /// `k_stage[..n] = σ f` at `τ` for the state in `y` or `y_stage`.
-    fn state_rhs(&mut self, iv: &Interval, tau: f64, stage: Stage) {
+    fn state_rhs(&mut self, layout: &Layout, iv: &Interval, tau: f64, stage: Stage) {
         let n = self.dynamics.n_x();
         let y = match stage {
             Stage::Current => &self.y[..n],
             Stage::Intermediate => &self.y_stage[..n],
         };
-        let (lam_minus, lam_plus) = self.hold_weights(iv, tau);
+        let (lam_minus, lam_plus) = layout.hold_weights(iv, tau);
         for ((u, a), b) in self.u.iter_mut().zip(iv.u_k).zip(iv.u_next) {
             *u = lam_minus * a + lam_plus * b;
         }
@@ -638,26 +905,15 @@ impl<D: Dynamics> Discretizer<D> {
         }
     }
 
-    /// (λ⁻, λ⁺) at `τ` on the interval.
-    fn hold_weights(&self, iv: &Interval, tau: f64) -> (f64, f64) {
-        match self.settings.hold {
-            Hold::FirstOrder => {
-                let lp = (tau - iv.tau_k) / iv.dtau;
-                (1.0 - lp, lp)
-            }
-            Hold::ZeroOrder => (1.0, 0.0),
-        }
-    }
-
     /// `k_stage = d/dτ [x | P]` at `τ` for the state in `y` (Stage::Current) or `y_stage`.
-    fn rhs(&mut self, iv: &Interval, tau: f64, stage: Stage) {
-        let (n, m, cols) = (self.dynamics.n_x(), self.dynamics.n_u(), self.cols);
+    fn rhs(&mut self, layout: &Layout, iv: &Interval, tau: f64, stage: Stage) {
+        let (n, m, cols) = (self.dynamics.n_x(), self.dynamics.n_u(), layout.cols);
         let held = cols - n - 2;
         let y = match stage {
             Stage::Current => &self.y,
             Stage::Intermediate => &self.y_stage,
         };
-        let (lam_minus, lam_plus) = self.hold_weights(iv, tau);
+        let (lam_minus, lam_plus) = layout.hold_weights(iv, tau);
         for ((u, a), b) in self.u.iter_mut().zip(iv.u_k).zip(iv.u_next) {
             *u = lam_minus * a + lam_plus * b;
         }
@@ -676,7 +932,7 @@ impl<D: Dynamics> Discretizer<D> {
         dp.fill(0.0);
         // … and z = σ f − A x − B u − S σ accumulated in the z column as we go.
         let z_col = n + held + 1;
-        for (&(i, j), &a) in self.a_nonzeros.iter().zip(&jac.a) {
+        for (&(i, j), &a) in layout.a_nonzeros.iter().zip(&jac.a) {
             let a = sigma * a;
             let (src, dst) = (&p_mat[j * cols..(j + 1) * cols], i * cols);
             for (d, s) in dp[dst..dst + cols].iter_mut().zip(src) {
@@ -685,7 +941,7 @@ impl<D: Dynamics> Discretizer<D> {
             dp[dst + z_col] -= a * x[j];
         }
         // … plus the sources σ B λ⁻ (B⁻), σ B λ⁺ (B⁺), S and z.
-        for (&(i, j), &b) in self.b_nonzeros.iter().zip(&jac.b) {
+        for (&(i, j), &b) in layout.b_nonzeros.iter().zip(&jac.b) {
             let b = sigma * b;
             let row = i * cols;
             dp[row + n + j] += b * lam_minus;
@@ -706,6 +962,19 @@ impl<D: Dynamics> Discretizer<D> {
             let row = i * cols;
             dp[row + n + held] += s;
             dp[row + z_col] += sigma * f - s * sigma;
+        }
+    }
+}
+
+impl Layout {
+    /// (λ⁻, λ⁺) at `τ` on the interval.
+    fn hold_weights(&self, iv: &Interval, tau: f64) -> (f64, f64) {
+        match self.settings.hold {
+            Hold::FirstOrder => {
+                let lp = (tau - iv.tau_k) / iv.dtau;
+                (1.0 - lp, lp)
+            }
+            Hold::ZeroOrder => (1.0, 0.0),
         }
     }
 }
@@ -1138,6 +1407,76 @@ mod tests {
         let rb = b.discretize(&r.x, &r.u, r.sigma, &PARAMS).unwrap();
         assert_eq!(&ra, rb);
         assert!((0..nodes - 1).all(|k| ra.substeps(k) == 10));
+    }
+
+    /// Threads change who integrates an interval, not how: the result, the error of a failing
+    /// interval and the propagation are the serial ones bit for bit.
+    #[test]
+    fn workers_reproduce_the_serial_discretization_bit_for_bit() {
+        let d = planar_lander();
+        let nodes = 41;
+        let r = reference(nodes);
+        let three = FohSettings {
+            threads: 3,
+            ..FohSettings::default()
+        };
+        let one = FohSettings {
+            threads: 1,
+            ..FohSettings::default()
+        };
+        let mut serial = Discretizer::new(&d, nodes, one).unwrap();
+        let mut threaded = Discretizer::new(&d, nodes, three).unwrap();
+        assert_eq!(threaded.workers.len(), 2);
+        for round in 0..2 {
+            // However long the last call took, take the threaded path.
+            threaded.last_seconds = f64::INFINITY;
+            let a = serial
+                .discretize(&r.x, &r.u, r.sigma, &PARAMS)
+                .unwrap()
+                .clone();
+            let b = threaded.discretize(&r.x, &r.u, r.sigma, &PARAMS).unwrap();
+            assert_eq!(&a, b, "round {round}");
+            threaded.last_seconds = f64::INFINITY;
+            let pa = serial
+                .propagate(&r.x, &r.u, r.sigma, &PARAMS)
+                .unwrap()
+                .to_vec();
+            let pb = threaded.propagate(&r.x, &r.u, r.sigma, &PARAMS).unwrap();
+            assert_eq!(pa, pb, "round {round}");
+        }
+        // A failing interval in the second run is reported as the serial loop reports it.
+        let (nodes, sigma) = (9, 72.0);
+        let x: Vec<f64> = (0..nodes).map(|k| 1.0 + 0.01 * k as f64).collect();
+        let capped = |threads| FohSettings {
+            max_substeps: 40,
+            threads,
+            ..FohSettings::default()
+        };
+        let mut serial = Discretizer::new(&decay(), nodes, capped(1)).unwrap();
+        let mut threaded = Discretizer::new(&decay(), nodes, capped(2)).unwrap();
+        let lambda = [70.0];
+        assert_eq!(
+            serial.discretize(&x, &[], sigma, &lambda).unwrap_err(),
+            threaded.discretize(&x, &[], sigma, &lambda).unwrap_err()
+        );
+    }
+
+    /// An interval restarts from its last count, or half of it when the last estimate says
+    /// half meets the tolerance; a settled reference then repeats its counts and its bits.
+    #[test]
+    fn the_next_count_starts_where_the_estimate_says() {
+        assert_eq!(next_first_count(160, 0.5, 10), 160);
+        assert_eq!(next_first_count(160, 1.0 / 32.0, 10), 80);
+        assert_eq!(next_first_count(20, 1e-9, 10), 10);
+        assert_eq!(next_first_count(10, 1e-9, 10), 10);
+        assert_eq!(next_first_count(0, f64::INFINITY, 10), 10);
+        let (nodes, sigma) = (12, 72.0);
+        let x: Vec<f64> = (0..nodes).map(|k| 1.0 + 0.01 * k as f64).collect();
+        let mut disc = Discretizer::new(&decay(), nodes, FohSettings::default()).unwrap();
+        let first = disc.discretize(&x, &[], sigma, &[3.0]).unwrap().clone();
+        assert!((0..nodes - 1).all(|k| first.substeps(k) > 10));
+        let again = disc.discretize(&x, &[], sigma, &[3.0]).unwrap();
+        assert_eq!(&first, again);
     }
 
     #[test]

@@ -1380,6 +1380,7 @@ mod tests {
     }
 
     /// The same pieces written by hand, as an emitted crate's generated code would be.
+    #[derive(Clone)]
     struct HandPieces {
         a: Vec<bool>,
         b: Vec<bool>,
