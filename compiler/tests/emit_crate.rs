@@ -58,14 +58,21 @@ fn cargo(dir: &Path, args: &[&str]) -> Output {
 
 /// Emits `mission` of `file` into `dir`, with the workspace's lock file beside it.
 fn emit(file: &str, mission: &str, dir: &Path) {
-    let out = descent(&[
+    emit_with(file, mission, dir, &[]);
+}
+
+/// [`emit`] with more flags (`--bench`).
+fn emit_with(file: &str, mission: &str, dir: &Path, flags: &[&str]) {
+    let mut args = vec![
         "emit",
         file,
         "--mission",
         mission,
         "--out",
         dir.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(flags);
+    let out = descent(&args);
     assert!(
         out.status.success(),
         "emit {file} {mission}: {}",
@@ -94,13 +101,15 @@ fn listing(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 #[test]
 fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
     let dir = temp("quickstart");
-    emit("missions/quickstart.descent", "Fig7", &dir);
+    // With the criterion bench, so that the lint below builds benches/resolve.rs too.
+    emit_with("missions/quickstart.descent", "Fig7", &dir, &["--bench"]);
     for f in [
         "Cargo.toml",
         "src/lib.rs",
         "README.md",
         "tests/solve.rs",
         "examples/solve_lines.rs",
+        "benches/resolve.rs",
         ".descent-emit",
     ] {
         assert!(dir.join(f).is_file(), "{f} written");
@@ -163,7 +172,8 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
         .filter_map(|l| l.split(' ').next()?.parse::<usize>().ok())
         .sum();
     assert!(passed >= 3, "emitted tests passed: {passed}\n{text}");
-    // Clippy-clean (CI's lint), where clippy is installed.
+    // Clippy-clean (CI's lint) with every target, the bench included, where clippy is
+    // installed; else the bench is at least type-checked.
     let has_clippy = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(["clippy", "--version"])
         .output()
@@ -181,6 +191,8 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
                 "warnings",
             ],
         );
+    } else {
+        cargo(&dir, &["check", "--offline", "--release", "--benches"]);
     }
     drop(guard);
     let _ = std::fs::remove_dir_all(&dir);
