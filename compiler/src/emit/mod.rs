@@ -219,8 +219,9 @@ pub fn emit(
             mission.span,
             "solved by successive convexification",
             format!(
-                "successive convexification is not emitted yet (its SCvx drive — stages, \
-                 the tf search, the inversion — is not in `runtime` yet); {}",
+                "successive convexification is not emitted yet (runtime's drive runs its \
+                 stages, but the formulation folds the inputs into its coefficients, and an \
+                 emitted crate must compute them from `Inputs`); {}",
                 choice.reason
             ),
         ));

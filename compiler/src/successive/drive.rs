@@ -6,7 +6,8 @@ use std::time::Instant;
 use dsl::Diagnostic;
 use runtime::dynamics::TapeDynamics;
 use runtime::foh::Hold;
-use runtime::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
+use runtime::scvx::{IterationRecord, ScvxSettings, ScvxStatus};
+use runtime::successive::drive::{drive, DriveSettings};
 use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
 
 use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
@@ -16,6 +17,8 @@ use crate::tape_build::build_dynamics_tape;
 use runtime::successive::subproblem::{self, Blocks, TrustRegion, Weights};
 
 use super::search;
+
+pub use runtime::successive::drive::{StageRun, StageStart};
 
 /// w_Δ at `trust_region = 1` (scaled units). Calibrated on Szmuk & Açıkmeşe 2018's 2-D case:
 /// 11–20 iterations from every tf guess 1–10 (1e-3 needs 28, 1e-2 does not converge in 30).
@@ -27,15 +30,6 @@ pub const DILATION_WEIGHT: f64 = 1e-2;
 /// ([`ScvxSettings::flat_tolerance`]): at the default 1e-4, a step that changes the objective
 /// by at most 1e-5 of itself and leaves a true defect of at most 1e-5 ends the loop.
 pub const FLAT_TOLERANCE_RATIO: f64 = 0.1;
-
-/// Where a later lexicographic stage starts its SCvx loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StageStart {
-    /// The initial reference (straight line, hover, `guess`), as stage 1 did.
-    Initial,
-    /// The previous stage's final reference.
-    Previous,
-}
 
 /// An initial reference given by the caller, in place of the straight line and hover (e.g.
 /// the relaxed lossless solution `convexify auto` recovers from).
@@ -94,18 +88,6 @@ impl Default for Options {
             search_warm_start: true,
         }
     }
-}
-
-/// One lexicographic stage of a successive solve: its own SCvx loop.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StageRun {
-    pub status: ScvxStatus,
-    pub records: Vec<IterationRecord>,
-    pub solver_iterations: u32,
-    /// The stage's objective (physical units) when the stage ended.
-    pub objective: f64,
-    /// The bound the later stages keep on this objective (physical; `None` for the last).
-    pub bound: Option<f64>,
 }
 
 /// What only successive convexification knows of a solution (in
@@ -325,84 +307,57 @@ pub(super) fn solve_fixed(
 ) -> Result<Solution, Vec<Diagnostic>> {
     let start = Instant::now();
     let Prepared {
-        subproblem: mut sp,
+        subproblem: sp,
         dynamics,
         scvx,
         nodes,
     } = prepare(mission, inputs, opts)?;
     let compile = start.elapsed().as_secs_f64() * 1e3;
     let t_loop = Instant::now();
-    let mut stages: Vec<StageRun> = Vec::new();
-    let initial = (sp.x.clone(), sp.u.clone(), sp.sigma);
-    let count = sp.form.stages.len().max(1);
-    for stage in 0..count {
-        if stage > 0 {
-            let start = (opts.stage_start == StageStart::Initial).then_some(&initial);
-            sp = next_stage(sp, &dynamics, stage, opts, start, &mut stages, mission)?;
-        }
-        let outcome = run(&mut sp, &scvx);
-        stages.push(StageRun {
-            objective: sp.objective_value() * sp.form.objective.sign,
-            status: outcome.status,
-            records: outcome.records,
-            solver_iterations: outcome.solver_iterations,
-            bound: None,
-        });
-        if matches!(stages[stage].status, ScvxStatus::Failed(_)) {
-            break;
-        }
-    }
+    let settings = DriveSettings {
+        scvx,
+        stage_tolerance: opts.stage_tolerance,
+        stage_start: opts.stage_start,
+    };
+    let driven = drive(sp, || TapeDynamics::new(&dynamics), &settings)
+        .map_err(|e| fail("E0603", e.to_string(), mission))?;
     let solve_ms = t_loop.elapsed().as_secs_f64() * 1e3;
-    let mut warnings = Vec::new();
-    for (j, st) in stages.iter().enumerate() {
-        if st.status == ScvxStatus::Converged {
-            continue;
-        }
-        let last = st.records.last();
-        warnings.push(Diagnostic::warning(
-            "W0602",
-            format!(
-                "successive convexification stopped before converging ({}) after {} iterations{}{}",
-                st.status,
-                st.records.len(),
-                if count > 1 {
-                    format!(" of stage {}", j + 1)
-                } else {
-                    String::new()
-                },
-                last.map_or(String::new(), |r| format!(
-                    "; last ‖ν‖₁ = {:.2e}, step = {:.2e}",
-                    r.virtual_control, r.step
-                )),
-            ),
-            mission.span,
-        ));
-    }
-    let status = stages
+    let sp = &driven.subproblem;
+    let count = sp.form.stages.len().max(1);
+    let mut warnings: Vec<Diagnostic> = driven
+        .runs
         .iter()
-        .map(|s| s.status.clone())
-        .max_by_key(status_rank)
-        .unwrap_or(ScvxStatus::Converged);
+        .enumerate()
+        .filter_map(|(j, st)| st.stop_note(j, count))
+        .map(|note| Diagnostic::warning("W0602", note, mission.span))
+        .collect();
     // Not converged: where the subproblem without virtual control is the mission's own
-    // problem, Clarabel may prove that it has no solution.
-    let infeasible = (status != ScvxStatus::Converged && count == 1 && sp.linearization_is_exact())
-        .then(|| sp.infeasibility_proof().ok().flatten())
-        .flatten()
-        .map(|(program, z)| infeasible_diagnostic(mission, &program, &z, nodes, sp.sigma));
-    if let Some(d) = infeasible {
-        warnings.insert(0, d);
+    // problem, Clarabel may have proven that it has no solution.
+    if let Some((program, z)) = &driven.proof {
+        warnings.insert(
+            0,
+            infeasible_diagnostic(mission, program, z, nodes, sp.sigma),
+        );
     }
-    let records: Vec<IterationRecord> = stages.iter().flat_map(|s| s.records.clone()).collect();
     let details = SuccessiveDetails {
-        status,
-        runs: stages,
-        records,
+        status: driven.status.clone(),
+        records: driven.records(),
         size: sp.size(),
         inaccurate: sp.last_solver_status.is_some_and(|s| s.is_inaccurate()),
         search: Vec::new(),
+        runs: driven.runs,
     };
     Ok(invert(
-        mission, inputs, &sp, nodes, opts, details, warnings, compile, solve_ms, start,
+        mission,
+        inputs,
+        &driven.subproblem,
+        nodes,
+        opts,
+        details,
+        warnings,
+        compile,
+        solve_ms,
+        start,
     ))
 }
 
@@ -571,50 +526,6 @@ fn infeasible_diagnostic(
         }
     }
     d
-}
-
-/// Failed is worse than stopping at the iteration limit, which is worse than converging.
-fn status_rank(s: &ScvxStatus) -> u8 {
-    match s {
-        ScvxStatus::Converged => 0,
-        ScvxStatus::MaxIterations => 1,
-        ScvxStatus::Failed(_) => 2,
-    }
-}
-
-/// The subproblem of lexicographic stage `stage` (≥ 1)
-/// ([`subproblem::Subproblem::next_stage`]), built about `start` or the previous final
-/// reference; the previous stage's run records its bound.
-fn next_stage(
-    sp: subproblem::Subproblem,
-    dynamics: &runtime::tape::DynamicsTape,
-    stage: usize,
-    opts: &Options,
-    start: Option<&(Vec<f64>, Vec<f64>, f64)>,
-    stages: &mut [StageRun],
-    mission: &Mission,
-) -> Result<subproblem::Subproblem, Vec<Diagnostic>> {
-    let (next, bound) = sp
-        .next_stage(
-            TapeDynamics::new(dynamics),
-            stage,
-            opts.stage_tolerance,
-            start,
-        )
-        .map_err(|e| {
-            fail(
-                "E0603",
-                format!(
-                    "the SCvx subproblem of lexicographic stage {} could not be set up: {e}",
-                    stage + 1
-                ),
-                mission,
-            )
-        })?;
-    if let Some(prev) = stages.last_mut() {
-        prev.bound = Some(bound);
-    }
-    Ok(next)
 }
 
 impl SuccessiveDetails {

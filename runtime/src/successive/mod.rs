@@ -5,14 +5,18 @@
 //!
 //! What depends on the mission comes as data and through [`crate::dynamics::Dynamics`]: the
 //! model's dynamics and the pieces' (the tape interpreter in process, generated code in an
-//! emitted solver). The compiler makes the formulation from its IR
-//! (`compiler::successive::formulate`) and drives the loop (`compiler::successive::drive`:
-//! stages, the tf search, the inversion to a solution), as the lossless path's seam is
-//! implemented by `compiler::lossless::lower` over [`crate::lossless::rows`].
+//! emitted solver). The loop over the lexicographic stages and the infeasibility proof are
+//! [`drive`], which the compiler and an emitted crate both run. The compiler makes the
+//! formulation from its IR (`compiler::successive::formulate`) and keeps what needs the IR
+//! (`compiler::successive::drive`: the tf search around fixed-tf drives, the diagnostics, the
+//! inversion to a checked solution), as the lossless path's seam is implemented by
+//! `compiler::lossless::lower` over [`crate::lossless::rows`].
 
+pub mod drive;
 pub mod formulation;
 pub mod subproblem;
 
+pub use drive::{drive, DriveSettings, Driven, StageError, StageRun, StageStart};
 pub use formulation::{
     Ctx, Formulation, JacEntry, ObjectiveSpec, PTerm, PieceTape, RowSpec, StageBound, CONTEXTS,
 };
