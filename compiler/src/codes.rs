@@ -1231,8 +1231,9 @@ mission M {
 `descent emit` writes a standalone Rust crate that solves the mission at run time from its \
 inputs, and must give the answer `descent solve` gives at any inputs. A mission the emitter \
 cannot reproduce exactly is refused with this error and nothing is written: a mission solved by \
-successive convexification (runtime's drive runs its stages, but the formulation folds the inputs \
-into its coefficients, and an emitted crate must compute them from its inputs), or a \
+successive convexification (not emitted yet; where its formulation folds an input's value into a \
+coefficient at compile time, e.g. `k * norm(T) <= 5 N` with `k` an input, the error points at that \
+constraint), or a \
 lossless mission whose constraint or objective uses a construct that is not written as \
 straight-line Rust yet (a table call, `integral`, `rate`); the error points at the constraint \
 and the note names the construct. docs/emit.md says what an emitted crate holds.

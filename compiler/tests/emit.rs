@@ -99,7 +99,9 @@ fn a_non_empty_out_without_a_previous_emit_is_refused_and_left_alone() {
 
 /// Every mission of every shipped file: a lossless one emits a crate (its marker names the
 /// mission; compiler/tests/emit_crate.rs builds and runs such crates), a successive one is
-/// E0701 with the method in the message, and nothing is written.
+/// E0701 with the method in the message, and nothing is written. No shipped successive
+/// mission folds an input's value into its formulation (`emit`'s check formulates it again
+/// with no input readable): the refusal is on the mission, not on a constraint.
 #[test]
 fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
     let out = temp("every");
@@ -131,6 +133,10 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
                 assert!(err.contains("error[E0701]"), "{err}");
                 assert!(
                     err.contains("solved by successive convexification"),
+                    "{err}"
+                );
+                assert!(
+                    err.contains("does not depend on the inputs' values"),
                     "{err}"
                 );
                 assert!(!out.exists(), "nothing written for {}", m.name());

@@ -203,6 +203,48 @@ fn scheme_code(s: Scheme) -> String {
     }
 }
 
+/// Where the successive formulation of `mission` reads an input's value: `(span, what)` of
+/// the first constraint, objective or other part whose formulation changes when no input can
+/// be read (`compiler::successive::formulate` reads input values only through its `inputs`
+/// slice, so with an empty one every read fails and takes its fallback: a coefficient that
+/// does not fold leaves a constraint unsplit, an objective weight that does not fold is
+/// E0402). `None`: the formulation is the same without the inputs, so every number of it holds
+/// at any inputs — except where a read value led formulate to its fallback anyway (a division
+/// by an input that is 0 at the file's value), which leaves the mission unsplit at that value.
+fn successive_fold(mission: &Mission) -> Option<(Span, String)> {
+    let inputs: Vec<_> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let with = crate::successive::formulate(mission, &inputs, None).ok()?;
+    let without = match crate::successive::formulate(mission, &[], None) {
+        Ok(f) => f,
+        Err(d) => {
+            let span = d.first().map_or(mission.span, |d| d.primary.span);
+            return Some((span, "this part of the mission".into()));
+        }
+    };
+    let (a, b) = (&with.form, &without.form);
+    let rows = a.rows.len().max(b.rows.len());
+    if let Some(i) = (0..rows).find(|&i| a.rows.get(i) != b.rows.get(i)) {
+        let c = a.rows.get(i).or(b.rows.get(i)).map(|r| r.constraint);
+        let span = c
+            .and_then(|c| mission.constraints.get(c))
+            .map_or(mission.span, |c| c.span);
+        return Some((span, "this constraint's coefficients".into()));
+    }
+    if let Some(j) =
+        (0..a.stages.len().max(b.stages.len())).find(|&j| a.stages.get(j) != b.stages.get(j))
+    {
+        let span = mission.objectives.get(j).map_or(mission.span, |o| o.span);
+        return Some((span, "this objective's weights".into()));
+    }
+    let same = a.tf == b.tf
+        && a.tf_bounds == b.tf_bounds
+        && a.free_time == b.free_time
+        && a.nodes == b.nodes
+        && a.dynamics_affine == b.dynamics_affine
+        && a.tape.dynamics().tape() == b.tape.dynamics().tape();
+    (!same).then(|| (mission.span, "the mission's formulation".into()))
+}
+
 /// The crate for `mission` (of a checked program whose sources are `sources`), or why it
 /// cannot be emitted: E0701 on the mission's name or on the construct the generator does
 /// not write.
@@ -214,14 +256,26 @@ pub fn emit(
 ) -> Result<Crate, Diagnostic> {
     let choice = choose_method(mission);
     if choice.method == Method::Successive {
+        if let Some((span, what)) = successive_fold(mission) {
+            return Err(e0701(
+                mission,
+                span,
+                "reads an input's value when the mission is formulated",
+                format!(
+                    "successive convexification folds the value of an input into {what} at \
+                     compile time; an emitted crate takes its inputs at run time"
+                ),
+            ));
+        }
         return Err(e0701(
             mission,
             mission.span,
             "solved by successive convexification",
             format!(
-                "successive convexification is not emitted yet (runtime's drive runs its \
-                 stages, but the formulation folds the inputs into its coefficients, and an \
-                 emitted crate must compute them from `Inputs`); {}",
+                "successive convexification is not emitted yet: its formulation does not \
+                 depend on the inputs' values (they enter the tapes as parameters) and \
+                 runtime's drive runs its stages, but the initial reference, the tf search \
+                 and the inversion to a checked solution are not written as code yet; {}",
                 choice.reason
             ),
         ));
