@@ -34,6 +34,7 @@ pub mod plot_campaign;
 pub mod plot_successive;
 #[cfg(feature = "plot")]
 pub mod plot_sweep;
+pub mod program;
 pub mod propagate;
 pub mod scvx;
 pub mod search;
@@ -59,6 +60,7 @@ pub use plot::{
 };
 #[cfg(feature = "plot")]
 pub use plot_successive::{plot_trajectory, GlideSlope, TimePanel, TrajectoryFigure};
+pub use program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
 pub use propagate::{propagate, Hold, PropagateError, PropagateOptions, Propagation, Shooting};
 pub use scvx::{IterationRecord, ScvxOutcome, ScvxSettings, ScvxStatus, StepInfo, Subproblem};
 pub use search::{minimize_continuous, minimize_integer, SearchError, SearchResult};

@@ -18,9 +18,10 @@
 
 use crate::dynamics::{Dynamics, TapeDynamics};
 use crate::foh::{Discretizer, FohError, FohSettings, Hold};
+use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
 use crate::scvx::StepInfo;
 use crate::tape::VarLayout;
-use crate::{Cone, ConeProgram, Pattern, RowOrigin, Settings, Solver, TripletBuilder};
+use crate::{ConeProgram, RowOrigin, Settings, Solver, TripletBuilder};
 
 use super::formulation::{Ctx, Formulation, ObjectiveSpec, PTerm, CONTEXTS};
 
@@ -67,77 +68,62 @@ pub const TRUST: u32 = 4;
 pub const STAGE: u32 = 5;
 pub const CONSTRAINT_BASE: u32 = 8;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum RowCone {
-    Zero,
-    Nonneg,
-}
-
-/// Collects one emission pass.
-#[derive(Debug, Default)]
+/// Collects one emission pass: the rows through the program builder (emission order, block
+/// factors fixed at the build), the objective's own part of q.
+#[derive(Debug)]
 struct Emitter {
-    a: TripletBuilder,
-    b: Vec<f64>,
-    cones: Vec<Cone>,
-    origins: Vec<RowOrigin>,
-    q: Vec<(usize, f64)>,
+    p: ProgramBuilder,
     /// Objective-only part of q (for reporting the linearized cost).
     q_obj: Vec<(usize, f64)>,
     /// The constant of the linearized objective (same scaling as `q_obj`): the linearized
     /// cost is `q_objᵀ x̂ + obj_const`, comparable with the nonlinear merit.
     obj_const: f64,
-    nvar: usize,
-    scales: Vec<f64>,
-    block: usize,
-    building: bool,
+}
+
+impl Default for Emitter {
+    fn default() -> Emitter {
+        Emitter {
+            p: ProgramBuilder::new(RowOrder::Emission, BlockScale::AtBuild),
+            q_obj: Vec::new(),
+            obj_const: 0.0,
+        }
+    }
 }
 
 impl Emitter {
     fn var(&mut self) -> usize {
-        self.nvar += 1;
-        self.nvar - 1
+        self.p.var()
     }
 
-    fn scale_for(&mut self, max: f64) -> f64 {
-        let s = if self.building {
-            let s = if max > 0.0 && max.is_finite() {
-                1.0 / max
-            } else {
-                1.0
-            };
-            self.scales.push(s);
-            s
-        } else {
-            self.scales.get(self.block).copied().unwrap_or(1.0)
-        };
-        self.block += 1;
-        s
+    /// Adds `v` to the cost of column `j`.
+    fn cost(&mut self, j: usize, v: f64) {
+        self.p.q_mut()[j] += v;
+    }
+
+    /// Adds `v` to the cost of column `j`, as part of the objective.
+    fn objective(&mut self, j: usize, v: f64) {
+        self.cost(j, v);
+        self.q_obj.push((j, v));
     }
 
     /// `Σ a_j x_j (≤ | =) rhs`; `extra` entries are added after row scaling.
     fn row(
         &mut self,
-        cone: RowCone,
+        cone: ConeClass,
         origin: RowOrigin,
         entries: &[(usize, f64)],
         rhs: f64,
         extra: &[(usize, f64)],
     ) {
         let max = entries.iter().fold(0.0f64, |a, e| a.max(e.1.abs()));
-        let s = self.scale_for(max);
-        let r = self.b.len();
+        let s = self.p.block(cone, max);
+        self.p.row(origin, rhs * s);
         for &(j, v) in entries {
-            self.a.push(r, j, v * s);
+            self.p.entry(j, v * s);
         }
         for &(j, v) in extra {
-            self.a.push(r, j, v);
+            self.p.entry(j, v);
         }
-        self.b.push(rhs * s);
-        self.cones.push(match cone {
-            RowCone::Zero => Cone::Zero(1),
-            RowCone::Nonneg => Cone::Nonnegative(1),
-        });
-        self.origins.push(origin);
     }
 
     /// `head ≥ ‖v‖` with `v_c = const_c + Σ a x` and the head an (unscaled) variable `t̂`:
@@ -153,34 +139,18 @@ impl Emitter {
             .iter()
             .flat_map(|r| r.0.iter())
             .fold(0.0f64, |a, e| a.max(e.1.abs()));
-        let s = self.scale_for(max);
-        let r0 = self.b.len();
+        let s = self.p.block(ConeClass::SecondOrder, max);
+        self.p.row(origin, head_const);
         if let Some(h) = head {
-            self.a.push(r0, h, -1.0);
+            self.p.entry(h, -1.0);
         }
-        self.b.push(head_const);
-        self.origins.push(origin);
-        for (c, (entries, constant)) in v.iter().enumerate() {
+        for (entries, constant) in v {
+            self.p.row(origin, constant * s);
             for &(j, a) in entries {
-                self.a.push(r0 + 1 + c, j, -a * s);
+                self.p.entry(j, -a * s);
             }
-            self.b.push(constant * s);
-            self.origins.push(origin);
         }
-        self.cones.push(Cone::SecondOrder(1 + v.len()));
         s
-    }
-
-    fn finish_cones(&self) -> Vec<Cone> {
-        let mut out: Vec<Cone> = Vec::new();
-        for &c in &self.cones {
-            match (out.last_mut(), c) {
-                (Some(Cone::Zero(n)), Cone::Zero(k)) => *n += k,
-                (Some(Cone::Nonnegative(n)), Cone::Nonnegative(k)) => *n += k,
-                _ => out.push(c),
-            }
-        }
-        out
     }
 }
 
@@ -238,7 +208,7 @@ pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
     index: PieceIndex,
     em: Emitter,
     program: ConeProgram,
-    a_pattern: Option<Pattern>,
+    replay: Option<Replay>,
     solver: Option<Solver>,
     q_obj: Vec<f64>,
     nu_off: usize,
@@ -410,7 +380,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             index,
             em: Emitter::default(),
             program: ConeProgram::default(),
-            a_pattern: None,
+            replay: None,
             solver: None,
             q_obj: Vec::new(),
             nu_off,
@@ -617,15 +587,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
 
     fn emit(&mut self) {
         let mut em = std::mem::take(&mut self.em);
-        em.a.clear();
-        em.b.clear();
-        em.cones.clear();
-        em.origins.clear();
-        em.q.clear();
+        em.p.start(self.nup_off + (self.nodes - 1) * self.n);
         em.q_obj.clear();
         em.obj_const = 0.0;
-        em.block = 0;
-        em.nvar = self.nup_off + (self.nodes - 1) * self.n;
         // In emission order (the module docs); refill replays it exactly.
         self.emit_dynamics(&mut em);
         self.emit_virtual_control(&mut em);
@@ -667,7 +631,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     s[i] * self.sigma + z[i]
                 };
                 entries.push((self.nu_off + k * n + i, -self.sx[i]));
-                em.row(RowCone::Zero, at(DYNAMICS, k), &entries, rhs, &[]);
+                em.row(ConeClass::Zero, at(DYNAMICS, k), &entries, rhs, &[]);
             }
         }
     }
@@ -680,20 +644,20 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             for i in 0..n {
                 let (nu, nup) = (self.nu_off + k * n + i, self.nup_off + k * n + i);
                 em.row(
-                    RowCone::Nonneg,
+                    ConeClass::Nonneg,
                     at(VIRTUAL, k),
                     &[],
                     0.0,
                     &[(nu, 1.0), (nup, -1.0)],
                 );
                 em.row(
-                    RowCone::Nonneg,
+                    ConeClass::Nonneg,
                     at(VIRTUAL, k),
                     &[],
                     0.0,
                     &[(nu, -1.0), (nup, -1.0)],
                 );
-                em.q.push((nup, wv));
+                em.cost(nup, wv);
             }
         }
     }
@@ -709,7 +673,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 .unwrap_or((1e-3 * self.form.tf, f64::INFINITY));
             let no = RowOrigin::NO_NODE as usize;
             em.row(
-                RowCone::Nonneg,
+                ConeClass::Nonneg,
                 at(TIME, no),
                 &[(sig, -self.s_sigma)],
                 -lo,
@@ -717,7 +681,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             );
             if hi.is_finite() {
                 em.row(
-                    RowCone::Nonneg,
+                    ConeClass::Nonneg,
                     at(TIME, no),
                     &[(sig, self.s_sigma)],
                     hi,
@@ -761,22 +725,22 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     self.add_integral(&spec.integral, &heads, r, &mut lin, &mut constant);
                     if !buffered {
                         let cone = if spec.eq {
-                            RowCone::Zero
+                            ConeClass::Zero
                         } else {
-                            RowCone::Nonneg
+                            ConeClass::Nonneg
                         };
                         em.row(cone, at(tag, k), &lin, -constant, &extra);
                     } else {
                         let buffer = em.var();
                         extra.push((buffer, -1.0));
-                        em.row(RowCone::Nonneg, at(tag, k), &lin, -constant, &extra);
+                        em.row(ConeClass::Nonneg, at(tag, k), &lin, -constant, &extra);
                         if spec.eq {
                             let neg: Vec<(usize, f64)> =
                                 lin.iter().map(|&(j, a)| (j, -a)).collect();
-                            em.row(RowCone::Nonneg, at(tag, k), &neg, constant, &extra);
+                            em.row(ConeClass::Nonneg, at(tag, k), &neg, constant, &extra);
                         }
-                        em.row(RowCone::Nonneg, at(tag, k), &[], 0.0, &[(buffer, -1.0)]);
-                        em.q.push((buffer, wv));
+                        em.row(ConeClass::Nonneg, at(tag, k), &[], 0.0, &[(buffer, -1.0)]);
+                        em.cost(buffer, wv);
                     }
                 }
             }
@@ -813,11 +777,17 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             self.add_integral(&spec.integral, &heads, 0, &mut lin, &mut constant);
             if free && !spec.integral.is_empty() {
                 let buffer = em.var();
-                em.row(RowCone::Nonneg, origin, &lin, -constant, &[(buffer, -1.0)]);
-                em.row(RowCone::Nonneg, origin, &[], 0.0, &[(buffer, -1.0)]);
-                em.q.push((buffer, wv));
+                em.row(
+                    ConeClass::Nonneg,
+                    origin,
+                    &lin,
+                    -constant,
+                    &[(buffer, -1.0)],
+                );
+                em.row(ConeClass::Nonneg, origin, &[], 0.0, &[(buffer, -1.0)]);
+                em.cost(buffer, wv);
             } else {
-                em.row(RowCone::Nonneg, origin, &lin, -constant, &[]);
+                em.row(ConeClass::Nonneg, origin, &lin, -constant, &[]);
             }
         }
     }
@@ -830,8 +800,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let obj = self.form.objective.clone();
         let os = 1.0 / self.obj_scale;
         if free && obj.sigma != 0.0 {
-            em.q.push((sig, obj.sigma * self.s_sigma * os));
-            em.q_obj.push((sig, obj.sigma * self.s_sigma * os));
+            em.objective(sig, obj.sigma * self.s_sigma * os);
         }
         let last = kn - 1;
         let dt = self.sigma / last as f64;
@@ -846,14 +815,12 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         for (t, k, coef) in terms {
             if t.norm {
                 let (head, sb) = self.emit_norm(em, t.piece, k, at(OBJECTIVE, k));
-                em.q.push((head, coef / sb * os));
-                em.q_obj.push((head, coef / sb * os));
+                em.objective(head, coef / sb * os);
             } else {
                 let mut e = Vec::new();
                 em.obj_const += self.linear_piece(t.piece, 0, k, &mut e) * coef * os;
                 for (j, a) in e {
-                    em.q.push((j, a * coef * os));
-                    em.q_obj.push((j, a * coef * os));
+                    em.objective(j, a * coef * os);
                 }
             }
         }
@@ -861,8 +828,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         // reference (σ̄ Σ W_k g_k above, plus (σ − σ̄) Σ W_k ḡ_k).
         if free && !obj.integral.is_empty() {
             let sum = self.integral_value(&obj.integral, 0) / self.sigma;
-            em.q.push((sig, sum * self.s_sigma * os));
-            em.q_obj.push((sig, sum * self.s_sigma * os));
+            em.objective(sig, sum * self.s_sigma * os);
             em.obj_const -= sum * self.sigma * os;
         }
     }
@@ -897,12 +863,12 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 } else {
                     for k in 0..kn {
                         for i in 0..n + m {
-                            em.q.push((k * (n + m) + i, -2.0 * wd * zref(k, i)));
+                            em.cost(k * (n + m) + i, -2.0 * wd * zref(k, i));
                         }
                     }
                 }
                 if free {
-                    em.q.push((sig, -2.0 * ws * sig_ref));
+                    em.cost(sig, -2.0 * ws * sig_ref);
                 }
             }
             TrustRegion::L1 => {
@@ -913,39 +879,39 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                         let j = k * (n + m) + i;
                         let z = zref(k, i);
                         em.row(
-                            RowCone::Nonneg,
+                            ConeClass::Nonneg,
                             at(TRUST, k),
                             &[],
                             z,
                             &[(j, 1.0), (d, -1.0)],
                         );
                         em.row(
-                            RowCone::Nonneg,
+                            ConeClass::Nonneg,
                             at(TRUST, k),
                             &[],
                             -z,
                             &[(j, -1.0), (d, -1.0)],
                         );
-                        em.q.push((d, wd));
+                        em.cost(d, wd);
                     }
                 }
                 if free {
                     let d = em.var();
                     em.row(
-                        RowCone::Nonneg,
+                        ConeClass::Nonneg,
                         at(TRUST, no),
                         &[],
                         sig_ref,
                         &[(sig, 1.0), (d, -1.0)],
                     );
                     em.row(
-                        RowCone::Nonneg,
+                        ConeClass::Nonneg,
                         at(TRUST, no),
                         &[],
                         -sig_ref,
                         &[(sig, -1.0), (d, -1.0)],
                     );
-                    em.q.push((d, ws));
+                    em.cost(d, ws);
                 }
             }
         }
@@ -966,28 +932,20 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         (head, sb)
     }
 
-    fn q_vector(&self, nvar: usize) -> (Vec<f64>, Vec<f64>) {
-        let mut q = vec![0.0; nvar];
-        for &(j, v) in &self.em.q {
-            q[j] += v;
-        }
-        let mut qo = vec![0.0; nvar];
+    /// The objective's part of q as a vector (in `q_obj`).
+    fn objective_vector(&mut self) {
+        self.q_obj.clear();
+        self.q_obj.resize(self.em.p.columns(), 0.0);
         for &(j, v) in &self.em.q_obj {
-            qo[j] += v;
+            self.q_obj[j] += v;
         }
-        (q, qo)
     }
 
     /// The first emission: fixes the structure and sets up Clarabel.
     fn build(&mut self) -> Result<(), String> {
-        self.em.building = true;
-        self.em.scales.clear();
         self.emit();
-        self.em.building = false;
-        let nvar = self.em.nvar;
-        let rows = self.em.b.len();
-        self.em.a.resize(rows, nvar);
-        let (a, pattern) = self.em.a.build().map_err(|e| e.to_string())?;
+        let (mut program, replay) = self.em.p.build().map_err(|e| e.to_string())?;
+        let nvar = program.n;
         // P: diagonal trust-region weights (explicit entries for every x̂, û, σ̂).
         let mut pb = TripletBuilder::new(nvar, nvar);
         let (n, m, kn) = (self.n, self.m, self.nodes);
@@ -1011,19 +969,10 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             };
             pb.push(kn * (n + m), kn * (n + m), w);
         }
-        let (p, _) = pb.build().map_err(|e| e.to_string())?;
-        let (q, q_obj) = self.q_vector(nvar);
-        self.q_obj = q_obj;
-        self.program = ConeProgram {
-            n: nvar,
-            p,
-            q,
-            a,
-            b: self.em.b.clone(),
-            cones: self.em.finish_cones(),
-            row_origin: self.em.origins.clone(),
-        };
-        self.a_pattern = Some(pattern);
+        program.p = pb.build().map_err(|e| e.to_string())?.0;
+        self.objective_vector();
+        self.program = program;
+        self.replay = Some(replay);
         self.solver = Some(Solver::new(&self.program, &self.settings).map_err(|e| e.to_string())?);
         Ok(())
     }
@@ -1209,18 +1158,12 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
 
     fn refill(&mut self) -> Result<(), String> {
         self.emit();
-        let nvar = self.program.n;
-        if self.em.nvar != nvar || self.em.b.len() != self.program.a.m {
-            return Err("internal: the subproblem's structure changed between iterations".into());
-        }
-        let pattern = self.a_pattern.as_ref().ok_or("internal: no pattern")?;
-        pattern
-            .refill(self.em.a.values(), &mut self.program.a.nzval)
-            .map_err(|e| e.to_string())?;
-        self.program.b.copy_from_slice(&self.em.b);
-        let (q, q_obj) = self.q_vector(nvar);
-        self.program.q = q;
-        self.q_obj = q_obj;
+        let replay = self.replay.as_ref().ok_or("internal: no structure")?;
+        self.em
+            .p
+            .refill(replay, &mut self.program)
+            .map_err(|e| format!("internal: the subproblem's structure changed: {e}"))?;
+        self.objective_vector();
         let solver = self.solver.as_mut().ok_or("internal: no solver")?;
         solver.update(&self.program).map_err(|e| e.to_string())
     }
