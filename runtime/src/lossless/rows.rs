@@ -28,7 +28,8 @@ use super::drive::NodeData;
 use super::linear::{FormBuf, LinRef, Lins, NodeSel, Slot, VarRef};
 use super::step::{in_window, node_time, Scheme, Step, Window};
 use super::{Approximation, Request};
-use crate::{Cone, ConeProgram, CscMatrix, Pattern, RowOrigin, TripletBuilder};
+use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
+use crate::{ConeProgram, RowOrigin};
 
 /// Variables per node: r(3), v(3), z, u(3), σ.
 pub const PER_NODE: usize = 11;
@@ -339,10 +340,9 @@ pub struct Structure {
     pub m: usize,
     pub options: Options,
     pub stages: usize,
-    pattern: Pattern,
-    a: CscMatrix,
-    cones: Vec<Cone>,
-    row_origin: Vec<RowOrigin>,
+    replay: Replay,
+    /// The built program (the template of a [`fill`]).
+    program: ConeProgram,
 }
 
 /// Values for one fill: the whole program plus the variable scaling to undo.
@@ -355,15 +355,6 @@ pub struct Filled {
     /// The emission's working storage, kept from fill to fill: a refill of the structure it
     /// was built for writes into it and allocates nothing.
     scratch: Scratch,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Zero,
-    Nonneg,
-    Soc,
-    /// Three rows in Clarabel's exponential cone.
-    Exp,
 }
 
 /// Rows `Σ coef · x_phys + constant` of one block, one after another.
@@ -445,75 +436,23 @@ impl Rows {
     }
 }
 
-/// Rows of one cone class (zero, nonnegative, second-order, exponential), numbered within the
-/// class.
-#[derive(Debug, Clone, Default)]
-struct Class {
-    rows: usize,
-    trip: Vec<(usize, usize, f64)>,
-    b: Vec<f64>,
-    origin: Vec<RowOrigin>,
-    socs: Vec<usize>,
-}
-
-impl Class {
-    fn clear(&mut self) {
-        self.rows = 0;
-        self.trip.clear();
-        self.b.clear();
-        self.origin.clear();
-        self.socs.clear();
-    }
-}
-
-/// What one emission writes: blocks are collected per cone class and laid out as one zero
-/// cone, one nonnegative cone, then the second-order cones, then the exponential cones
-/// (Clarabel's per-iteration work grows with the number of cones, and hundreds of 1–3-row cones
-/// cost more than the rows themselves); the objective and the variables' scaling.
-#[derive(Debug, Clone, Default)]
+/// What one emission writes: the rows through the program builder, laid out by cone class (one
+/// zero cone, one nonnegative cone, the second-order cones, the exponential cones), and the
+/// variables' scaling.
+#[derive(Debug, Clone)]
 struct Emission {
-    classes: [Class; 4],
-    q: Vec<f64>,
+    p: ProgramBuilder,
     scale: Vec<f64>,
     offset: Vec<f64>,
 }
 
-impl Emission {
-    fn rows(&self) -> usize {
-        self.classes.iter().map(|c| c.rows).sum()
-    }
-
-    fn nnz(&self) -> usize {
-        self.classes.iter().map(|c| c.trip.len()).sum()
-    }
-
-    /// The triplets of A in the layout's order, rows numbered across the classes.
-    fn triplets(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
-        let mut offset = 0;
-        self.classes.iter().flat_map(move |class| {
-            let o = offset;
-            offset += class.rows;
-            class.trip.iter().map(move |&(r, c, v)| (o + r, c, v))
-        })
-    }
-
-    fn b(&self) -> impl Iterator<Item = f64> + '_ {
-        self.classes.iter().flat_map(|c| c.b.iter().copied())
-    }
-
-    fn origins(&self) -> impl Iterator<Item = RowOrigin> + '_ {
-        self.classes.iter().flat_map(|c| c.origin.iter().copied())
-    }
-
-    /// The cones of the layout, in order.
-    fn cones(&self) -> impl Iterator<Item = Cone> + '_ {
-        let [zero, nonneg, soc, exp] = &self.classes;
-        (zero.rows > 0)
-            .then_some(Cone::Zero(zero.rows))
-            .into_iter()
-            .chain((nonneg.rows > 0).then_some(Cone::Nonnegative(nonneg.rows)))
-            .chain(soc.socs.iter().map(|&d| Cone::SecondOrder(d)))
-            .chain(std::iter::repeat_n(Cone::Exponential, exp.rows / 3))
+impl Default for Emission {
+    fn default() -> Emission {
+        Emission {
+            p: ProgramBuilder::new(RowOrder::ByClass, BlockScale::EachPass),
+            scale: Vec::new(),
+            offset: Vec::new(),
+        }
     }
 }
 
@@ -537,8 +476,6 @@ struct Work {
 struct Scratch {
     emission: Emission,
     work: Work,
-    /// A's values in the triplets' order.
-    values: Vec<f64>,
 }
 
 struct Emitter<'a, M: LosslessMission + ?Sized> {
@@ -587,22 +524,16 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
     fn aux(&mut self, scale: f64) -> usize {
         self.e.scale.push(scale);
         self.e.offset.push(0.0);
-        self.e.q.push(0.0);
-        self.e.scale.len() - 1
+        self.e.p.var()
     }
 
     /// Appends one cone block. `active = false` (or an identically zero block) writes a
     /// trivially satisfied block with the same pattern: zero coefficients, `s` strictly inside.
-    fn block(&mut self, kind: Kind, rows: &Rows, origin: RowOrigin, active: bool) {
+    fn block(&mut self, kind: ConeClass, rows: &Rows, origin: RowOrigin, active: bool) {
         if rows.is_empty() {
             return;
         }
-        let Emission {
-            classes,
-            scale,
-            offset,
-            ..
-        } = &mut *self.e;
+        let Emission { p, scale, offset } = &mut *self.e;
         // The block's largest coefficient (its scaling) and whether it is identically zero;
         // then the rows, computed again the same way, scaled.
         let mut biggest = 0.0f64;
@@ -617,48 +548,23 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             b_zero &= b == 0.0;
         }
         let zero = biggest == 0.0 && b_zero;
-        let f = if biggest > 0.0 { 1.0 / biggest } else { 1.0 };
+        let f = p.block(kind, biggest);
         let off = !active || zero;
-        let ci = match kind {
-            Kind::Zero => 0,
-            Kind::Nonneg => 1,
-            Kind::Soc => 2,
-            Kind::Exp => 3,
-        };
-        let class = &mut classes[ci];
         for (i, (terms, constant)) in rows.iter().enumerate() {
-            let mut b = constant;
-            for &(c, k) in terms {
-                let a = -k * scale[c];
-                b += k * offset[c];
-                let v = if off { 0.0 } else { a * f };
-                class.trip.push((class.rows + i, c, v));
-            }
             let b = if off {
-                match kind {
-                    Kind::Zero => 0.0,
-                    Kind::Nonneg => 1.0,
-                    Kind::Soc => {
-                        if i == 0 {
-                            1.0
-                        } else {
-                            0.0
-                        }
-                    }
-                    // (0, 1, 2): 1·e^0 < 2, inside the exponential cone.
-                    Kind::Exp => i as f64,
-                }
+                kind.interior(i)
             } else {
+                let mut b = constant;
+                for &(c, k) in terms {
+                    b += k * offset[c];
+                }
                 b * f
             };
-            class.b.push(b);
-            class.origin.push(origin);
+            p.row(origin, b);
+            for &(c, k) in terms {
+                p.entry(c, if off { 0.0 } else { -k * scale[c] * f });
+            }
         }
-        let n = rows.len();
-        if kind == Kind::Soc {
-            class.socs.push(n);
-        }
-        class.rows += n;
     }
 
     fn constraint_err(&self, item: &ItemTemplate, what: &str) -> LowerError {
@@ -705,9 +611,9 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             match item.kind {
                 ItemKind::Affine | ItemKind::ThrustHomogeneous => {
                     let kind = if item.rel == Relation::Eq {
-                        Kind::Zero
+                        ConeClass::Zero
                     } else {
-                        Kind::Nonneg
+                        ConeClass::Nonneg
                     };
                     if !asked || item.time_dependent {
                         w.lhs.clear();
@@ -783,9 +689,9 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                         Relation::Le => w.rows.push(&[(z, -1.0)], lnc),
                     }
                     let kind = if item.rel == Relation::Eq {
-                        Kind::Zero
+                        ConeClass::Zero
                     } else {
-                        Kind::Nonneg
+                        ConeClass::Nonneg
                     };
                     let origin = RowOrigin {
                         tag,
@@ -805,20 +711,20 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         w.rows.clear();
         self.lin_row(&mut w.rows, &d.terms, d.constant, -1.0, k);
         match d.norm_count() {
-            0 => self.block(Kind::Nonneg, &w.rows, origin, active),
+            0 => self.block(ConeClass::Nonneg, &w.rows, origin, active),
             1 => {
                 let c = d.weight(0);
                 for l in d.norm_args(0) {
                     self.lin_row(&mut w.rows, l.terms, l.constant, c, k);
                 }
-                self.block(Kind::Soc, &w.rows, origin, active);
+                self.block(ConeClass::SecondOrder, &w.rows, origin, active);
             }
             n => {
                 for i in 0..n {
                     let t = self.norm_epigraph(&mut w.epigraph, d, i, k, origin, active);
                     w.rows.push_term(t, -d.weight(i));
                 }
-                self.block(Kind::Nonneg, &w.rows, origin, active);
+                self.block(ConeClass::Nonneg, &w.rows, origin, active);
             }
         }
     }
@@ -846,7 +752,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         for l in form.norm_args(i) {
             self.lin_row(rows, l.terms, l.constant, 1.0, k);
         }
-        self.block(Kind::Soc, rows, origin, active);
+        self.block(ConeClass::SecondOrder, rows, origin, active);
         t
     }
 
@@ -866,7 +772,12 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         for i in 0..3 {
             rows.push(&[(base + 7 + i, 1.0)], 0.0);
         }
-        self.block(Kind::Soc, rows, RowOrigin { tag: relax, node }, true);
+        self.block(
+            ConeClass::SecondOrder,
+            rows,
+            RowOrigin { tag: relax, node },
+            true,
+        );
         let origin = RowOrigin { tag: bounds, node };
         rows.clear();
         match nb.lower {
@@ -882,7 +793,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 rows.push(&w_terms, w(1.0));
                 rows.push(&[(z, 2.0 * kappa.sqrt())], -2.0 * kappa.sqrt() * centre);
                 rows.push(&w_terms, w(-1.0));
-                self.block(Kind::Soc, rows, origin, true);
+                self.block(ConeClass::SecondOrder, rows, origin, true);
             }
             LowerRows::Exponential => {
                 // (y0 (ln m_wet − z), y0, σ) ∈ K_exp with y0 = ρ1/m_wet: y0 e^{ln m_wet − z} ≤ σ.
@@ -890,7 +801,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 rows.push(&[(z, -y0)], y0 * p.m_wet.ln());
                 rows.push(&[], y0);
                 rows.push(&[(sigma, 1.0)], 0.0);
-                self.block(Kind::Exp, rows, origin, true);
+                self.block(ConeClass::Exponential, rows, origin, true);
             }
         }
         // Upper bound, linear: σ ≤ v + slope (z − z_c) (a tangent or a secant of ρ2 e^{−z}).
@@ -910,15 +821,15 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             &[(sigma, -1.0), (z, upper.slope)],
             upper.value - upper.slope * upper.centre,
         );
-        self.block(Kind::Nonneg, rows, origin, on);
+        self.block(ConeClass::Nonneg, rows, origin, on);
         if k > 0 {
             let origin = RowOrigin { tag: mass, node };
             rows.clear();
             rows.push(&[(z, 1.0)], -nb.band_lo.unwrap_or(0.0));
-            self.block(Kind::Nonneg, rows, origin, nb.band_lo.is_some());
+            self.block(ConeClass::Nonneg, rows, origin, nb.band_lo.is_some());
             rows.clear();
             rows.push(&[(z, -1.0)], nb.band_hi);
-            self.block(Kind::Nonneg, rows, origin, true);
+            self.block(ConeClass::Nonneg, rows, origin, true);
         }
     }
 
@@ -941,7 +852,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             );
         }
         let tag = self.template.tag(TagKind::Dynamics(pm.r));
-        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
+        self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
         rows.clear();
         for i in 0..3 {
             rows.push(
@@ -955,7 +866,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             );
         }
         let tag = self.template.tag(TagKind::Dynamics(pm.v));
-        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
+        self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
         rows.clear();
         rows.push(
             &[
@@ -967,7 +878,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             0.0,
         );
         let tag = self.template.tag(TagKind::Dynamics(pm.m));
-        self.block(Kind::Zero, rows, RowOrigin { tag, node }, true);
+        self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
     }
 
     /// Objective (stage `r.stage`) and stage-bound rows of every stage.
@@ -990,7 +901,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     let s = if sense == Sense::Minimize { 1.0 } else { -1.0 };
                     if current {
                         // minimize s·cf·m_N ⇔ minimize sign(s·cf)·z_N (e^z is increasing).
-                        self.e.q[z_n] += (s * cf).signum();
+                        self.e.p.q_mut()[z_n] += (s * cf).signum();
                     }
                     // Kept: s(c0 + cf m) ≤ s B.
                     w.rows.clear();
@@ -1010,7 +921,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                             false
                         }
                     };
-                    self.block(Kind::Nonneg, &w.rows, kept_origin, active);
+                    self.block(ConeClass::Nonneg, &w.rows, kept_origin, active);
                 }
                 GoalKind::Conic => {
                     w.form.clear();
@@ -1046,7 +957,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                     let (total, constant) = w.rows.row(0);
                     if current {
                         for &(col, c) in total {
-                            self.e.q[col] += c * self.e.scale[col];
+                            self.e.p.q_mut()[col] += c * self.e.scale[col];
                         }
                     }
                     // Kept: objective ≤ B (in the minimized sign).
@@ -1056,7 +967,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                         total.iter().map(|&(c, k)| (c, -k)),
                         bound.map_or(0.0, |b| sgn * b) - constant,
                     );
-                    self.block(Kind::Nonneg, &w.epigraph, kept_origin, bound.is_some());
+                    self.block(ConeClass::Nonneg, &w.epigraph, kept_origin, bound.is_some());
                 }
             }
         }
@@ -1263,9 +1174,6 @@ fn emit<M: LosslessMission + ?Sized>(
         work: w,
         ..
     } = scratch;
-    for c in &mut e.classes {
-        c.clear();
-    }
     scaling(
         mission,
         nodes,
@@ -1274,8 +1182,7 @@ fn emit<M: LosslessMission + ?Sized>(
         &mut e.scale,
         &mut e.offset,
     );
-    e.q.clear();
-    e.q.resize(nodes * PER_NODE, 0.0);
+    e.p.start(nodes * PER_NODE);
     let mut em = Emitter {
         mission,
         template,
@@ -1301,7 +1208,7 @@ fn emit<M: LosslessMission + ?Sized>(
         }
         let tag = template.tag(TagKind::Relaxation);
         em.block(
-            Kind::Zero,
+            ConeClass::Zero,
             &w.rows,
             RowOrigin {
                 tag,
@@ -1329,7 +1236,7 @@ fn emit<M: LosslessMission + ?Sized>(
     }
     em.goals(w, r, &p)?;
     // Normalize the objective.
-    let q = &mut em.e.q;
+    let q = em.e.p.q_mut();
     let big = q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     if big > 0.0 {
         for x in q.iter_mut() {
@@ -1360,42 +1267,24 @@ impl Structure {
         let nodes = nodes.max(2);
         let mut scratch = Scratch::default();
         let params = emit(mission, nodes, options, r, &mut scratch)?;
-        let e = &scratch.emission;
-        let (m, n) = (e.rows(), e.scale.len());
-        let mut trip = TripletBuilder::with_capacity(m, n, e.nnz());
-        for (i, j, v) in e.triplets() {
-            trip.push(i, j, v);
-        }
-        let (a, pattern) = trip
-            .build()
-            .map_err(|err| LowerError::Sparse(err.to_string()))?;
-        let cones: Vec<Cone> = e.cones().collect();
-        let row_origin: Vec<RowOrigin> = e.origins().collect();
-        let program = ConeProgram {
-            n,
-            p: CscMatrix::zeros(n, n),
-            q: e.q.clone(),
-            a: a.clone(),
-            b: e.b().collect(),
-            cones: cones.clone(),
-            row_origin: row_origin.clone(),
-        };
+        let e = &mut scratch.emission;
+        let (program, replay) =
+            e.p.build()
+                .map_err(|err| LowerError::Sparse(err.to_string()))?;
+        let (m, n) = replay.size();
         let structure = Structure {
             nodes,
             n,
             m,
             options,
             stages: mission.template().goals.len(),
-            pattern,
-            a,
-            cones,
-            row_origin,
+            replay,
+            program: program.clone(),
         };
-        scratch.values.reserve(e.nnz());
         let filled = Filled {
             program,
-            scale: scratch.emission.scale.clone(),
-            offset: scratch.emission.offset.clone(),
+            scale: e.scale.clone(),
+            offset: e.offset.clone(),
             params,
             scratch,
         };
@@ -1413,28 +1302,9 @@ pub fn fill_into<M: LosslessMission + ?Sized>(
     out: &mut Filled,
 ) -> Result<(), LowerError> {
     let params = emit(mission, s.nodes, s.options, r, &mut out.scratch)?;
-    let Scratch {
-        emission: e,
-        values,
-        ..
-    } = &mut out.scratch;
-    if e.rows() != s.m
-        || e.scale.len() != s.n
-        || out.program.a.nzval.len() != s.a.nzval.len()
-        || !e.cones().eq(s.cones.iter().copied())
-    {
-        return Err(LowerError::Sparse(
-            "the fill does not match the structure".into(),
-        ));
-    }
-    values.clear();
-    values.extend(e.triplets().map(|(_, _, v)| v));
-    s.pattern
-        .refill(values, &mut out.program.a.nzval)
-        .map_err(|err| LowerError::Sparse(err.to_string()))?;
-    out.program.b.clear();
-    out.program.b.extend(e.b());
-    out.program.q.clone_from(&e.q);
+    let e = &mut out.scratch.emission;
+    e.p.refill(&s.replay, &mut out.program)
+        .map_err(|_| LowerError::Sparse("the fill does not match the structure".into()))?;
     out.scale.clone_from(&e.scale);
     out.offset.clone_from(&e.offset);
     out.params = params;
@@ -1448,15 +1318,7 @@ pub fn fill<M: LosslessMission + ?Sized>(
     r: &Request,
 ) -> Result<Filled, LowerError> {
     let mut out = Filled {
-        program: ConeProgram {
-            n: s.n,
-            p: CscMatrix::zeros(s.n, s.n),
-            q: Vec::new(),
-            a: s.a.clone(),
-            b: Vec::new(),
-            cones: s.cones.clone(),
-            row_origin: s.row_origin.clone(),
-        },
+        program: s.program.clone(),
         scale: Vec::new(),
         offset: Vec::new(),
         params: Params {
