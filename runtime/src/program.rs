@@ -298,7 +298,8 @@ impl ProgramBuilder {
 
     /// Writes this pass's values (A, b, q) into `program`, built by [`ProgramBuilder::build`]
     /// as `replay`; the pass must have written the same rows, entries and cones in the same
-    /// order. Allocates nothing once the storage has grown to the structure's size. On an
+    /// order (the counts, the columns and the cones are checked, the coordinates are the
+    /// emitter's contract). Allocates nothing once the storage has grown to the structure's size. On an
     /// error `program` is left as it was.
     pub fn refill(
         &mut self,

@@ -19,7 +19,7 @@ pub enum SparseError {
         m: usize,
         n: usize,
     },
-    /// A refill with a different number of values, or different coordinates, than the build.
+    /// A refill with a different number of values than the build.
     PatternMismatch { expected: usize, found: usize },
     /// A refill target whose `nzval` does not have the pattern's number of slots.
     WrongNnz { expected: usize, found: usize },
@@ -40,8 +40,7 @@ impl fmt::Display for SparseError {
             ),
             SparseError::PatternMismatch { expected, found } => write!(
                 f,
-                "refill does not match the pattern: expected {expected} triplets, found {found} \
-                 (or different coordinates)"
+                "refill does not match the pattern: expected {expected} triplets, found {found}"
             ),
             SparseError::WrongNnz { expected, found } => {
                 write!(
@@ -99,35 +98,6 @@ impl TripletBuilder {
         self.n = self.n.max(n);
     }
 
-    pub fn m(&self) -> usize {
-        self.m
-    }
-
-    pub fn n(&self) -> usize {
-        self.n
-    }
-
-    /// Number of triplets pushed.
-    pub fn len(&self) -> usize {
-        self.vals.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.vals.is_empty()
-    }
-
-    /// Values pushed so far, in push order.
-    pub fn values(&self) -> &[f64] {
-        &self.vals
-    }
-
-    /// Forget the triplets, keep the dimensions and the allocation (for a refill pass).
-    pub fn clear(&mut self) {
-        self.rows.clear();
-        self.cols.clear();
-        self.vals.clear();
-    }
-
     /// Assemble the CSC matrix: columns in order, rows sorted within a column, duplicates
     /// summed, explicit zeros kept. Counting sorts, O(nnz + m + n).
     pub fn build(&self) -> Result<(CscMatrix, Pattern), SparseError> {
@@ -179,14 +149,7 @@ impl TripletBuilder {
                 rowval,
                 nzval,
             },
-            Pattern {
-                m,
-                n,
-                nnz,
-                slot,
-                rows: self.rows.clone(),
-                cols: self.cols.clone(),
-            },
+            Pattern { m, n, nnz, slot },
         ))
     }
 }
@@ -219,8 +182,6 @@ pub struct Pattern {
     pub nnz: usize,
     /// `slot[k]` is the `nzval` index of the k-th pushed triplet.
     pub slot: Vec<usize>,
-    rows: Vec<usize>,
-    cols: Vec<usize>,
 }
 
 impl Pattern {
@@ -253,22 +214,6 @@ impl Pattern {
             nzval[s] += v;
         }
         Ok(())
-    }
-
-    /// Refill `matrix` from a builder that pushed the same triplets again (new values), checking
-    /// that every coordinate matches the build.
-    pub fn refill_from(
-        &self,
-        builder: &TripletBuilder,
-        matrix: &mut CscMatrix,
-    ) -> Result<(), SparseError> {
-        if builder.rows != self.rows || builder.cols != self.cols {
-            return Err(SparseError::PatternMismatch {
-                expected: self.slot.len(),
-                found: builder.len(),
-            });
-        }
-        self.refill(&builder.vals, &mut matrix.nzval)
     }
 }
 
@@ -327,25 +272,21 @@ mod tests {
             b.push(i, j, k as f64);
         }
         let (mut a, pattern) = b.build().unwrap();
-        b.clear();
-        for (k, &(i, j)) in coords.iter().enumerate() {
-            b.push(i, j, (k * k) as f64 - 3.0);
+        let mut again = TripletBuilder::new(7, 5);
+        let values: Vec<f64> = (0..coords.len()).map(|k| (k * k) as f64 - 3.0).collect();
+        for (&(i, j), &v) in coords.iter().zip(&values) {
+            again.push(i, j, v);
         }
-        pattern.refill_from(&b, &mut a).unwrap();
-        let (fresh, _) = b.build().unwrap();
+        pattern.refill(&values, &mut a.nzval).unwrap();
+        let (fresh, _) = again.build().unwrap();
         assert_eq!(a, fresh);
-        // Same count but a moved coordinate is rejected.
-        b.clear();
-        for (k, &(i, j)) in coords.iter().enumerate() {
-            b.push(if k == 5 { (i + 1) % 7 } else { i }, j, 1.0);
-        }
-        assert!(matches!(
-            pattern.refill_from(&b, &mut a),
-            Err(SparseError::PatternMismatch { .. })
-        ));
         assert!(matches!(
             pattern.refill(&[1.0], &mut a.nzval),
             Err(SparseError::PatternMismatch { .. })
+        ));
+        assert!(matches!(
+            pattern.refill(&values, &mut a.nzval[1..]),
+            Err(SparseError::WrongNnz { .. })
         ));
     }
 

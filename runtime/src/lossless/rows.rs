@@ -10,9 +10,9 @@
 //! count (dimensions, the sparsity pattern of A with explicit zeros, the cones, the row origins)
 //! and gives its first fill; [`fill_into`] writes the values for one `tf`, one set of inputs and
 //! one lexicographic stage into a program of that structure, so a re-solve is
-//! `Solver::update` (values only). Both run the same emission code (`Emitter`); the build
-//! records the pattern, a fill replays the triplets in the same order and scatters them through
-//! `Pattern`.
+//! `Solver::update` (values only). Both run the same emission code (`Emitter`) into a
+//! [`ProgramBuilder`] (rows by cone class, each block scaled at every fill): the build fixes the
+//! structure, a fill writes the same rows again and refills the program in place.
 //!
 //! The thrust bounds `ρ1 e^{−z} ≤ σ ≤ ρ2 e^{−z}` are written as an inner (restriction) or outer
 //! (relaxation) approximation ([`Approximation`], values only), the lower bound as a

@@ -414,6 +414,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         } else {
             1.0
         };
+        // The built q has the objective at scale 1 (the scale is measured on it): write the
+        // program again at its scale, so that the program a caller reads is the one solved.
+        crate::Subproblem::refill(&mut sp)?;
         Ok(sp)
     }
 
@@ -1482,28 +1485,19 @@ mod tests {
     }
 
     /// Refilling replays the build: about the reference it was built on, `refill` gives the
-    /// built structure and the built values of A and b. Only q differs, by the objective's
-    /// scale, which `new` fixes after the build from the built objective (tf = 3 s here), and a
-    /// second refill changes nothing.
+    /// built program (structure and values, q at the objective's scale, which `new` fixes from
+    /// the objective on that reference: tf = 3 s here), and a second refill changes nothing.
     #[test]
     fn refill_about_the_build_reference_is_the_build() {
         let mut sp = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
         let built = sp.program().clone();
         crate::Subproblem::refill(&mut sp).unwrap();
-        let refilled = sp.program().clone();
-        assert_eq!(built.a.colptr, refilled.a.colptr);
-        assert_eq!(built.a.rowval, refilled.a.rowval);
-        assert_eq!(built.a.nzval, refilled.a.nzval);
-        assert_eq!(built.b, refilled.b);
-        assert_eq!(built.cones, refilled.cones);
-        assert_eq!(built.row_origin, refilled.row_origin);
+        assert_eq!(&built, sp.program());
         // σ̂'s cost: the objective 1 · s_σ / obj_scale, less the quadratic trust term's −2 w_σ σ̂.
         let sig = NODES * 3;
-        assert_eq!(built.q[sig], 3.0 - 2.0 * 1e-2);
-        assert_eq!(refilled.q[sig], 1.0 - 2.0 * 1e-2);
+        assert_eq!(built.q[sig], 1.0 - 2.0 * 1e-2);
         crate::Subproblem::refill(&mut sp).unwrap();
-        assert_eq!(sp.program().q, refilled.q);
-        assert_eq!(sp.program().a.nzval, refilled.a.nzval);
+        assert_eq!(&built, sp.program());
     }
 
     /// Hand-written dynamics (an emitted crate's generated code) for the model and the pieces
