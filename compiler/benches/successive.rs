@@ -5,9 +5,10 @@
 //! iteration).
 //!
 //! The Titan parafoil (issue 12 item 5): the kinematic glide (`parafoil_kinematic` · `Banded`,
-//! Leeman et al. 2021, N = 31) whole — mission text checked, then SCvx with the post-solve
+//! Leeman et al. 2021, N = 31; and `OnPolar`, its stage 2) whole — mission text checked, then SCvx with the post-solve
 //! checks, what `descent solve` does — against the issue's target (< 100 ms; a CVXPY + Clarabel
-//! implementation spends ≈ 100 ms in the solver alone), split per phase; and G-COLD's wind case.
+//! implementation spends ≈ 100 ms in the solver alone: compiler/benches/peers/cvxpy_parafoil.py),
+//! split per phase; and G-COLD's wind case.
 //!
 //! `cargo bench -p descent --bench successive` (`-- titan` for the Titan groups alone)
 
@@ -116,6 +117,9 @@ fn bench_titan(c: &mut Criterion) {
     let file = "parafoil_kinematic.descent";
     g.bench_function("kinematic_banded/whole (check + SCvx + checks)", |b| {
         b.iter(|| whole(file, "Banded"))
+    });
+    g.bench_function("kinematic_onpolar/whole (check + SCvx + checks)", |b| {
+        b.iter(|| whole(file, "OnPolar"))
     });
     g.bench_function("kinematic_banded/check", |b| {
         b.iter(|| load(file, "Banded"))

@@ -2,9 +2,9 @@
 //! iteration.
 //!
 //! Variables (scaled, `x_phys = s · x̂`), node-major: `[x̂_k (n_x), û_k (n_u)]` for every node,
-//! the dilation σ̂ (free final time), the virtual control ν̂ (n_x per interval) and its ℓ1 slack,
-//! then auxiliaries allocated while emitting (norm epigraphs, buffers of linearized constraints,
-//! ℓ1 trust-region slacks).
+//! the dilation σ̂ (free final time), the virtual control ν̂ (n_x per interval; none under affine
+//! dynamics at a fixed tf) and its ℓ1 slack, then auxiliaries allocated while emitting (norm
+//! epigraphs, buffers of linearized constraints, ℓ1 trust-region slacks).
 //!
 //! Rows, in emission order: the discrete dynamics
 //! `x_{k+1} = A_k x_k + B_k u_k + C_k u_{k+1} + S_k σ + z_k + ν_k` (Szmuk & Açıkmeşe 2018
@@ -241,6 +241,8 @@ pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
     a_pattern: Option<Pattern>,
     solver: Option<Solver>,
     q_obj: Vec<f64>,
+    /// The columns of ν (`nu_off..nup_off`) and of its slack ν⁺ (as many, from `nup_off`);
+    /// none under affine dynamics at a fixed tf (see `Subproblem::new`).
     nu_off: usize,
     nup_off: usize,
     /// Merit of the reference, after [`crate::Subproblem::accept`].
@@ -378,6 +380,16 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         piece_params.extend([form.tf, form.tf / (nodes - 1) as f64]);
         let sigma = form.tf;
         let nu_off = nodes * (n + m) + usize::from(form.free_time);
+        // Affine dynamics at a fixed tf discretize exactly whatever the reference (the
+        // FOH matrices do not depend on it): the subproblem's dynamics rows are the model's,
+        // and a virtual control could only buy violations of them (Mao, Szmuk & Açıkmeşe
+        // 2016 add ν against the linearization's artificial infeasibility, which this has
+        // none of).
+        let nu_len = if form.dynamics_affine && !form.free_time {
+            0
+        } else {
+            (nodes - 1) * n
+        };
         let mut sp = Subproblem {
             disc,
             blocks,
@@ -414,7 +426,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             solver: None,
             q_obj: Vec::new(),
             nu_off,
-            nup_off: nu_off + (nodes - 1) * n,
+            nup_off: nu_off + nu_len,
             merit: f64::INFINITY,
             merit_parts: (f64::INFINITY, f64::INFINITY),
             last_solver_status: None,
@@ -625,8 +637,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         em.q_obj.clear();
         em.obj_const = 0.0;
         em.block = 0;
-        em.nvar = self.nup_off + (self.nodes - 1) * self.n;
-        // In emission order (the module docs); refill replays it exactly.
+        em.nvar = self.nup_off + (self.nup_off - self.nu_off); // after ν and ν⁺
+                                                               // In emission order (the module docs); refill replays it exactly.
         self.emit_dynamics(&mut em);
         self.emit_virtual_control(&mut em);
         self.emit_time_bounds(&mut em);
@@ -666,7 +678,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 } else {
                     s[i] * self.sigma + z[i]
                 };
-                entries.push((self.nu_off + k * n + i, -self.sx[i]));
+                if self.nup_off > self.nu_off {
+                    entries.push((self.nu_off + k * n + i, -self.sx[i]));
+                }
                 em.row(RowCone::Zero, at(DYNAMICS, k), &entries, rhs, &[]);
             }
         }
@@ -676,6 +690,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     fn emit_virtual_control(&self, em: &mut Emitter) {
         let (n, kn) = (self.n, self.nodes);
         let wv = self.weights.virtual_control;
+        if self.nup_off == self.nu_off {
+            return; // affine dynamics at a fixed tf: no virtual control (`Subproblem::new`)
+        }
         for k in 0..kn - 1 {
             for i in 0..n {
                 let (nu, nup) = (self.nu_off + k * n + i, self.nup_off + k * n + i);
@@ -1470,6 +1487,16 @@ mod tests {
     }
 
     fn subproblem<M: Dynamics, P: Dynamics>(model: M, pieces: PieceTape<P>) -> Subproblem<M, P> {
+        subproblem_with(model, pieces, |_| {})
+    }
+
+    fn subproblem_with<M: Dynamics, P: Dynamics>(
+        model: M,
+        pieces: PieceTape<P>,
+        tweak: impl FnOnce(&mut Formulation<P>),
+    ) -> Subproblem<M, P> {
+        let mut form = formulation(pieces);
+        tweak(&mut form);
         let block = |name: &str, offset| VarLayout {
             name: name.into(),
             offset,
@@ -1492,7 +1519,7 @@ mod tests {
         let u = vec![0.0; NODES];
         let hold = Hold::FirstOrder;
         Subproblem::new(
-            formulation(pieces),
+            form,
             model,
             blocks,
             Vec::new(),
@@ -1536,6 +1563,36 @@ mod tests {
         assert!(sp.max_defect().unwrap() < 1e-6);
         // Bang-bang: full thrust at both ends.
         assert!((sp.u[0] - 1.0).abs() < 1e-4 && (sp.u[last] + 1.0).abs() < 1e-4);
+    }
+
+    /// Affine dynamics at a fixed tf (3 s, rest to rest over 1 m): the subproblem has no
+    /// virtual control — 2 (K − 1) n_x fewer variables and rows than the same problem marked
+    /// nonaffine — and SCvx converges on a dynamically feasible trajectory either way (the
+    /// objective, tf, is constant here: the two need not end on the same one).
+    #[test]
+    fn affine_dynamics_at_a_fixed_tf_need_no_virtual_control() {
+        let fixed = |affine: bool| {
+            move |f: &mut Formulation| {
+                f.free_time = false;
+                f.dynamics_affine = affine;
+            }
+        };
+        let model = || TapeDynamics::new(&double_integrator());
+        let mut with = subproblem_with(model(), tape_pieces(), fixed(false));
+        let mut without = subproblem_with(model(), tape_pieces(), fixed(true));
+        let (n_with, m_with, _) = with.size();
+        let (n_without, m_without, _) = without.size();
+        let nu = 2 * (NODES - 1) * 2;
+        assert_eq!((n_with - n_without, m_with - m_without), (nu, nu));
+        for (sp, virtual_control) in [(&mut with, true), (&mut without, false)] {
+            let outcome = run(sp, &ScvxSettings::default());
+            assert_eq!(outcome.status, ScvxStatus::Converged, "{outcome:?}");
+            assert!(sp.max_defect().unwrap() < 1e-9);
+            assert!((sp.x[2 * (NODES - 1)] - 1.0).abs() < 1e-6);
+            // Without the columns ‖ν‖₁ is exactly 0; with them the solver leaves rounding.
+            let nu_zero = outcome.records.iter().all(|r| r.virtual_control == 0.0);
+            assert_eq!(nu_zero, !virtual_control, "{:?}", outcome.records);
+        }
     }
 
     /// Refilling replays the build: about the reference it was built on, `refill` gives the
