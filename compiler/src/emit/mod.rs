@@ -16,6 +16,7 @@
 
 mod checks;
 pub mod expr;
+pub mod formulation_code;
 mod krate;
 pub mod lossless;
 mod support;
