@@ -30,7 +30,7 @@ pub struct Jacobians {
 
 impl Jacobians {
     /// Zeroed buffers of the sizes `dynamics` writes.
-    pub fn for_dynamics<D: Dynamics + ?Sized>(dynamics: &D) -> Jacobians {
+    pub fn for_dynamics<D: Dynamics>(dynamics: &D) -> Jacobians {
         let count = |p: &[bool]| p.iter().filter(|&&nz| nz).count();
         Jacobians {
             f: vec![0.0; dynamics.n_x()],
