@@ -21,6 +21,8 @@ use crate::ir::{
     TimeOfFlight, UnaryOp,
 };
 
+use runtime::dynamics::TapeDynamics;
+use runtime::successive::reference::{hover, line_states, Ends};
 pub use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowSpec, StageBound};
 
 fn error(code: &'static str, message: String, span: Span) -> Diagnostic {
@@ -535,31 +537,14 @@ pub fn initial_reference(
     let model = &mission.model;
     let n = dynamics.n_x();
     let m = dynamics.n_u();
-    let mut x = vec![0.0; nodes * n];
-    let mut u = vec![0.0; nodes * m];
+    let ends: Vec<Ends> = (0..dynamics.states().len())
+        .map(|i| Ends {
+            initial: end_value(mission, inputs, i, false),
+            last: end_value(mission, inputs, i, true),
+        })
+        .collect();
+    let mut x = line_states(dynamics.states(), &ends, n, nodes);
     let guessed = |name: &str| mission.guess.iter().find(|g| g.0 == name);
-    for (i, block) in dynamics.states().iter().enumerate() {
-        let a = end_value(mission, inputs, i, false);
-        let b = end_value(mission, inputs, i, true);
-        let (a, b) = match (a, b) {
-            (Some(a), Some(b)) => (a, b),
-            (Some(a), None) => (a.clone(), a),
-            (None, Some(b)) => (b.clone(), b),
-            (None, None) => {
-                let mut z = vec![0.0; block.len];
-                if block.len == 4 {
-                    z[0] = 1.0;
-                }
-                (z.clone(), z)
-            }
-        };
-        for k in 0..nodes {
-            let s = k as f64 / (nodes - 1) as f64;
-            for c in 0..block.len {
-                x[k * n + block.offset + c] = (1.0 - s) * a[c] + s * b[c];
-            }
-        }
-    }
     // Guessed states first (the hover controls depend on them).
     let eval_guess = |e: ExprId, k: usize, len: usize| -> Result<Vec<f64>, Diagnostic> {
         let t = tf * k as f64 / (nodes - 1) as f64;
@@ -598,7 +583,27 @@ pub fn initial_reference(
             }
         }
     }
-    let steered = hover(mission, dynamics, params, &x, &mut u, nodes, tf);
+    // The velocity-like states: those that are the `der` of another.
+    let rows: Vec<usize> = dynamics
+        .states()
+        .iter()
+        .enumerate()
+        .filter(|&(j, _)| {
+            model
+                .dynamics
+                .iter()
+                .any(|&d| *mission.exprs.node(d) == Node::State(j))
+        })
+        .flat_map(|(_, b)| b.offset..b.offset + b.len)
+        .collect();
+    let (mut u, steered) = hover(
+        &mut TapeDynamics::new(dynamics),
+        &rows,
+        params,
+        &x,
+        nodes,
+        tf,
+    );
     // A scalar control the hover cannot use (a throttle or slack no velocity needs) starts
     // inside its path bounds: the hover's near-zero start may violate them by the control's
     // whole magnitude, and it gives the subproblem no scale for the control.
@@ -663,118 +668,4 @@ fn bounded_start(mission: &Mission, inputs: &[Tensor], control: usize) -> Option
         (Some(l), Some(h)) => Some(0.5 * (l + h)),
         (l, h) => l.or(h),
     }
-}
-
-/// Controls that zero the `der` of the velocity-like states (Gauss–Newton, a few steps).
-/// Returns, per control component, whether it acts on those states anywhere (the others keep
-/// the Gauss–Newton start, 1e-3).
-fn hover(
-    mission: &Mission,
-    dynamics: &runtime::tape::DynamicsTape,
-    params: &[f64],
-    x: &[f64],
-    u: &mut [f64],
-    nodes: usize,
-    tf: f64,
-) -> Vec<bool> {
-    let model = &mission.model;
-    let (n, m) = (dynamics.n_x(), dynamics.n_u());
-    let mut steered = vec![false; m];
-    if m == 0 {
-        return steered;
-    }
-    let blocks = dynamics.states();
-    let mut rows: Vec<usize> = Vec::new();
-    for (j, b) in blocks.iter().enumerate() {
-        let is_velocity = model
-            .dynamics
-            .iter()
-            .any(|&d| *mission.exprs.node(d) == Node::State(j));
-        if is_velocity {
-            rows.extend(b.offset..b.offset + b.len);
-        }
-    }
-    let mut ev = runtime::tape::DynamicsEval::new(dynamics);
-    if rows.is_empty() {
-        rows = (0..n).collect();
-    }
-    let mut uk = vec![1e-3; m];
-    for k in 0..nodes {
-        let t = tf * k as f64 / (nodes - 1) as f64;
-        let xk = &x[k * n..(k + 1) * n];
-        for _ in 0..8 {
-            ev.eval(dynamics, xk, &uk, params, t);
-            let (f, b) = (ev.f(), ev.b());
-            for &r in &rows {
-                for (i, acts) in steered.iter_mut().enumerate() {
-                    *acts |= b[r * m + i] != 0.0;
-                }
-            }
-            // (BᵀB + εI) δ = −Bᵀ f over the selected rows.
-            let mut h = vec![0.0; m * m];
-            let mut g = vec![0.0; m];
-            for &r in &rows {
-                for i in 0..m {
-                    g[i] -= b[r * m + i] * f[r];
-                    for j in 0..m {
-                        h[i * m + j] += b[r * m + i] * b[r * m + j];
-                    }
-                }
-            }
-            let scale = (0..m).map(|i| h[i * m + i]).fold(0.0, f64::max).max(1e-300);
-            for i in 0..m {
-                h[i * m + i] += 1e-9 * scale;
-            }
-            let Some(delta) = solve_dense(&mut h, &mut g, m) else {
-                break;
-            };
-            let mut step = 0.0f64;
-            for i in 0..m {
-                uk[i] += delta[i];
-                step = step.max(delta[i].abs());
-            }
-            if !uk.iter().all(|v| v.is_finite()) {
-                uk.fill(0.0);
-                break;
-            }
-            if step <= 1e-12 * (1.0 + uk.iter().fold(0.0f64, |a, v| a.max(v.abs()))) {
-                break;
-            }
-        }
-        u[k * m..(k + 1) * m].copy_from_slice(&uk);
-    }
-    steered
-}
-
-/// Gaussian elimination with partial pivoting on an `n × n` row-major system.
-fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) -> Option<Vec<f64>> {
-    for col in 0..n {
-        let piv =
-            (col..n).max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))?;
-        if a[piv * n + col].abs() < 1e-300 {
-            return None;
-        }
-        if piv != col {
-            for j in 0..n {
-                a.swap(piv * n + j, col * n + j);
-            }
-            b.swap(piv, col);
-        }
-        for i in col + 1..n {
-            let f = a[i * n + col] / a[col * n + col];
-            for j in col..n {
-                a[i * n + j] -= f * a[col * n + j];
-            }
-            b[i] -= f * b[col];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for j in i + 1..n {
-            s -= a[i * n + j] * x[j];
-        }
-        x[i] = s / a[i * n + i];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }

@@ -6,7 +6,9 @@
 //! What depends on the mission comes as data and through [`crate::dynamics::Dynamics`]: the
 //! model's dynamics and the pieces' (the tape interpreter in process, generated code in an
 //! emitted solver). The loop over the lexicographic stages and the infeasibility proof are
-//! [`drive`], which the compiler and an emitted crate both run. The compiler makes the
+//! [`drive`], which the compiler and an emitted crate both run, as are the generic parts of the
+//! initial reference ([`reference`]: straight lines between the end conditions, hovering
+//! controls). The compiler makes the
 //! formulation from its IR (`compiler::successive::formulate`) and keeps what needs the IR
 //! (`compiler::successive::drive`: the tf search around fixed-tf drives, the diagnostics, the
 //! inversion to a checked solution), as the lossless path's seam is implemented by
@@ -14,6 +16,7 @@
 
 pub mod drive;
 pub mod formulation;
+pub mod reference;
 pub mod subproblem;
 
 pub use drive::{drive, DriveSettings, Driven, StageError, StageRun, StageStart};
