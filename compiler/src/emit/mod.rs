@@ -11,7 +11,8 @@
 //! come from. A successive mission, or a lossless one with a construct `expr.rs` does not
 //! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
 //! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
-//! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver.
+//! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver, and
+//! `formulation_code.rs` its SCvx formulation as constants.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 mod checks;
@@ -274,9 +275,11 @@ pub fn emit(
             "solved by successive convexification",
             format!(
                 "successive convexification is not emitted yet: its formulation does not \
-                 depend on the inputs' values (they enter the tapes as parameters) and \
-                 runtime's drive runs its stages, but the initial reference, the tf search \
-                 and the inversion to a checked solution are not written as code yet; {}",
+                 depend on the inputs' values (they enter the tapes as parameters), its \
+                 tapes and formulation are written as code and runtime's drive runs its \
+                 stages, but the initial reference's end conditions and guesses, the crate \
+                 around them, the tf search and the inversion to a checked solution are not \
+                 written as code yet; {}",
                 choice.reason
             ),
         ));
