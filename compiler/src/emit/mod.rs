@@ -12,7 +12,8 @@
 //! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
 //! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
 //! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver, and
-//! `formulation_code.rs` its SCvx formulation as constants.
+//! `formulation_code.rs` and `reference_code.rs` its SCvx formulation as constants and its
+//! initial reference as functions of the inputs.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 mod checks;
@@ -20,6 +21,7 @@ pub mod expr;
 pub mod formulation_code;
 mod krate;
 pub mod lossless;
+pub mod reference_code;
 mod support;
 pub mod tape_code;
 
@@ -276,10 +278,9 @@ pub fn emit(
             format!(
                 "successive convexification is not emitted yet: its formulation does not \
                  depend on the inputs' values (they enter the tapes as parameters), its \
-                 tapes and formulation are written as code and runtime's drive runs its \
-                 stages, but the initial reference's end conditions and guesses, the crate \
-                 around them, the tf search and the inversion to a checked solution are not \
-                 written as code yet; {}",
+                 tapes, formulation and initial reference are written as code and \
+                 runtime's drive runs its stages, but the crate around them, the tf search \
+                 and the inversion to a checked solution are not written yet; {}",
                 choice.reason
             ),
         ));
