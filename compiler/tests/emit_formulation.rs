@@ -16,6 +16,11 @@
 //! two seeded draws (each input ×(1 ± 20 %)): within 1e-9 of the vector's scale of
 //! `compiler::successive::formulate::initial_reference` at the same inputs (the generated
 //! dynamics equal the tape's to rounding; the end values, bounds and guesses are IEEE-equal).
+//!
+//! For Planar, the generated wiring (compiler::emit::successive_code: the subproblem from the
+//! generated formulation, reference and dynamics, with `prepare`'s settings as constants) and
+//! runtime's drive over it: the same status, tf and trajectory (1e-6) as runtime's drive of
+//! the compiler's own subproblem.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -23,6 +28,7 @@ use std::process::{Command, Output, Stdio};
 use compiler::emit::expr::POINT;
 use compiler::emit::formulation_code::formulation_module;
 use compiler::emit::reference_code::reference_module;
+use compiler::emit::successive_code::{solve_module, Wiring};
 use compiler::emit::tape_code::{dynamics_impl, dynamics_module};
 use compiler::ir::Tensor;
 
@@ -88,6 +94,67 @@ fn cargo(dir: &Path, args: &[&str]) -> Output {
     out
 }
 
+/// A printed `[a, b, …]` (its brackets already split off).
+fn parse(s: &str) -> Vec<f64> {
+    s.trim_start_matches('[')
+        .trim_end_matches(']')
+        .split(", ")
+        .filter(|v| !v.is_empty())
+        .map(|v| v.parse().expect("f64"))
+        .collect()
+}
+
+/// `got` equals `want` within `rel` of `want`'s scale (at least 1).
+fn close(what: &str, got: &[f64], want: &[f64], rel: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    let scale = want.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    for (i, (a, b)) in got.iter().zip(want).enumerate() {
+        assert!(
+            (a - b).abs() <= rel * scale,
+            "{what}[{i}]: generated {a} vs in-process {b}"
+        );
+    }
+}
+
+/// The wiring `prepare` uses for `m` at its file's inputs, and the in-process drive of its
+/// subproblem: (status, σ, x, u) of the last stage.
+fn drive_in_process(
+    m: &compiler::ir::Mission,
+) -> (Wiring<'_>, (runtime::ScvxStatus, f64, Vec<f64>, Vec<f64>)) {
+    let opts = compiler::successive::Options::default();
+    let prepared = compiler::successive::prepare(m, &inputs(m), &opts)
+        .unwrap_or_else(|d| panic!("{} prepares: {d:#?}", m.name));
+    let layout = |v: &[runtime::tape::VarLayout]| {
+        v.iter()
+            .map(|b| (b.name.clone(), b.offset, b.len))
+            .collect::<Vec<_>>()
+    };
+    let wiring = Wiring {
+        weights: prepared.subproblem.weights,
+        hold: compiler::successive::default_hold(m),
+        scvx: prepared.scvx,
+        stage_tolerance: opts.stage_tolerance,
+        stage_start: opts.stage_start,
+        solver: &m.solver.entries,
+        states: layout(prepared.dynamics.states()),
+        controls: layout(prepared.dynamics.controls()),
+    };
+    let settings = runtime::successive::DriveSettings {
+        scvx: prepared.scvx,
+        stage_tolerance: opts.stage_tolerance,
+        stage_start: opts.stage_start,
+    };
+    let dynamics = prepared.dynamics.clone();
+    let d = runtime::successive::drive(
+        prepared.subproblem,
+        || runtime::dynamics::TapeDynamics::new(&dynamics),
+        &settings,
+    )
+    .expect("the in-process drive");
+    let sp = &d.subproblem;
+    (wiring, (d.status, sp.sigma, sp.x.clone(), sp.u.clone()))
+}
+
 /// SplitMix64: a seeded generator with no dependency.
 struct Lcg(u64);
 
@@ -126,6 +193,7 @@ fn generated_formulations_equal_the_in_process_ones() {
     let mut main = format!("//! Prints the generated formulations.\n\n{SHARED}\n\nfn main() {{\n");
     let mut expected = String::new();
     let mut references = Vec::new();
+    let mut solved = None;
     for (tag, file, name) in cases {
         let m = load(file, name);
         let formulated = compiler::successive::formulate(&m, &inputs(&m), None)
@@ -171,6 +239,30 @@ fn generated_formulations_equal_the_in_process_ones() {
             "runtime",
         ) {
             Ok(code) => {
+                if name == "Planar" {
+                    let (wiring, driven) = drive_in_process(&m);
+                    lib.push('\n');
+                    lib.push_str(&solve_module(
+                        &wiring,
+                        &format!("{tag}_solve"),
+                        &model_ty,
+                        &ty,
+                        &format!("{tag}_formulation"),
+                        &format!("{tag}_reference"),
+                        "runtime",
+                    ));
+                    let p: Vec<String> = inputs(&m)
+                        .iter()
+                        .flat_map(|t| t.data.iter().map(|v| format!("{v:?}")))
+                        .collect();
+                    main.push_str(&format!(
+                        "    let d = scratch::{tag}_solve::solve(&[{}]).expect(\"{name} drives\");\n    \
+                         let sp = &d.subproblem;\n    \
+                         println!(\"solve {name} {{:?}} {{:?}} {{:?}} {{:?}}\", d.status, sp.sigma, sp.x, sp.u);\n",
+                        p.join(", ")
+                    ));
+                    solved = Some(driven);
+                }
                 lib.push('\n');
                 lib.push_str(&dynamics_module(
                     &formulated.dynamics,
@@ -262,25 +354,31 @@ fn generated_formulations_equal_the_in_process_ones() {
         let (head, rest) = line[4..].split_once(" [").expect("ref NAME DRAW [x] [u]");
         assert_eq!(head, what);
         let (gx, gu) = rest.split_once("] [").expect("two lists");
-        let parse = |s: &str| -> Vec<f64> {
-            s.trim_end_matches(']')
-                .split(", ")
-                .filter(|v| !v.is_empty())
-                .map(|v| v.parse().expect("f64"))
-                .collect()
-        };
         // The generated model's dynamics equal the tape's to rounding (tape_code.rs), and the
         // hover's Gauss-Newton steps them a few times: 1e-9 relative (of the vector's scale).
-        for (name, g, e) in [("x", parse(gx), x), ("u", parse(gu), u)] {
-            assert_eq!(g.len(), e.len(), "{what}: {name}'s length");
-            let scale = e.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-            for (i, (a, b)) in g.iter().zip(e).enumerate() {
-                assert!(
-                    (a - b).abs() <= 1e-9 * scale,
-                    "{what}: {name}[{i}] generated {a} vs in-process {b}"
-                );
-            }
-        }
+        close(&format!("{what} x"), &parse(gx), x, 1e-9);
+        close(&format!("{what} u"), &parse(gu), u, 1e-9);
+    }
+    // The drive: the same status, tf (σ) and trajectory as the in-process drive of the same
+    // subproblem, within 1e-6 (of the vector's scale).
+    let (status, sigma, x, u) = solved.expect("Planar was driven in process");
+    let (solves, got): (Vec<&str>, Vec<&str>) =
+        got.into_iter().partition(|l| l.starts_with("solve "));
+    let [line] = solves[..] else {
+        panic!("one solve line: {solves:?}")
+    };
+    let rest = line
+        .strip_prefix(&format!("solve Planar {status:?} "))
+        .unwrap_or_else(|| panic!("status {status:?}: {}", &line[..line.len().min(80)]));
+    let (gsigma, rest) = rest.split_once(" [").expect("sigma [x] [u]");
+    let gsigma: f64 = gsigma.parse().expect("sigma");
+    assert!(
+        (gsigma - sigma).abs() <= 1e-6 * sigma.abs(),
+        "tf {gsigma} vs {sigma}"
+    );
+    let (gx, gu) = rest.split_once("] [").expect("two lists");
+    for (what, g, e) in [("x", parse(gx), &x), ("u", parse(gu), &u)] {
+        close(&format!("Planar solve {what}"), &g, e, 1e-6);
     }
     for (&g, e) in got.iter().zip(expected.lines()) {
         assert_eq!(

@@ -22,6 +22,7 @@ pub mod formulation_code;
 mod krate;
 pub mod lossless;
 pub mod reference_code;
+pub mod successive_code;
 mod support;
 pub mod tape_code;
 

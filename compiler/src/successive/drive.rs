@@ -188,6 +188,15 @@ pub fn formulate(
     })
 }
 
+/// How the controls are held between nodes unless an option says: zero order under
+/// `method = zoh`, else first order.
+pub fn default_hold(mission: &Mission) -> Hold {
+    match mission.horizon.method {
+        Some(Discretization::Zoh) => Hold::ZeroOrder,
+        _ => Hold::FirstOrder,
+    }
+}
+
 /// Formulates the mission, makes the initial reference and builds the subproblem once.
 pub fn prepare(
     mission: &Mission,
@@ -231,10 +240,7 @@ pub fn prepare(
         None => super::formulate::initial_reference(mission, inputs, &dynamics, &params, nodes, tf)
             .map_err(|d| vec![d])?,
     };
-    let hold = opts.hold.unwrap_or(match mission.horizon.method {
-        Some(Discretization::Zoh) => Hold::ZeroOrder,
-        _ => Hold::FirstOrder,
-    });
+    let hold = opts.hold.unwrap_or_else(|| default_hold(mission));
     let weights = opts.weights.unwrap_or(Weights {
         virtual_control: settings_ir.virtual_control,
         trust: TRUST_WEIGHT * settings_ir.trust_region,
