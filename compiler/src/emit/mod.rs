@@ -12,8 +12,9 @@
 //! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
 //! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
 //! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver, and
-//! `formulation_code.rs` and `reference_code.rs` its SCvx formulation as constants and its
-//! initial reference as functions of the inputs.
+//! `formulation_code.rs`, `reference_code.rs` and `successive_code.rs` its SCvx formulation as
+//! constants, its initial reference as functions of the inputs and the subproblem and drive
+//! over them.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 mod checks;
@@ -279,8 +280,8 @@ pub fn emit(
             format!(
                 "successive convexification is not emitted yet: its formulation does not \
                  depend on the inputs' values (they enter the tapes as parameters), its \
-                 tapes, formulation and initial reference are written as code and \
-                 runtime's drive runs its stages, but the crate around them, the tf search \
+                 tapes, formulation, initial reference and subproblem are written as code \
+                 and runtime's drive runs its stages, but the crate's files, the tf search \
                  and the inversion to a checked solution are not written yet; {}",
                 choice.reason
             ),
