@@ -256,7 +256,9 @@ fn generated_formulations_equal_the_in_process_ones() {
                         .flat_map(|t| t.data.iter().map(|v| format!("{v:?}")))
                         .collect();
                     main.push_str(&format!(
-                        "    let d = scratch::{tag}_solve::solve(&[{}]).expect(\"{name} drives\");\n    \
+                        "    let start = std::time::Instant::now();\n    \
+                         let d = scratch::{tag}_solve::solve(&[{}]).expect(\"{name} drives\");\n    \
+                         eprintln!(\"{name}: the generated drive took {{:?}}\", start.elapsed());\n    \
                          let sp = &d.subproblem;\n    \
                          println!(\"solve {name} {{:?}} {{:?}} {{:?}} {{:?}}\", d.status, sp.sigma, sp.x, sp.u);\n",
                         p.join(", ")
@@ -342,11 +344,9 @@ fn generated_formulations_equal_the_in_process_ones() {
     let out = Command::new(&exe)
         .output()
         .expect("the scratch binary runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    eprint!("{stderr}");
     let stdout = String::from_utf8_lossy(&out.stdout);
     let (refs, got): (Vec<&str>, Vec<&str>) = stdout.lines().partition(|l| l.starts_with("ref "));
     assert_eq!(refs.len(), references.len(), "a reference line per draw");
