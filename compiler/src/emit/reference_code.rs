@@ -195,7 +195,9 @@ pub fn reference_module(
     );
     let _ = writeln!(
         s,
-        "    #![allow(clippy::approx_constant, clippy::excessive_precision, unused_parens)]"
+        "    // The literals are the mission's numbers, not typed approximations of std's\n    \
+         // constants (exact ones are printed as those constants).\n    \
+         #![allow(clippy::approx_constant)]"
     );
     let _ = writeln!(s);
     let _ = writeln!(s, "    use super::{{Node, Point}};");
