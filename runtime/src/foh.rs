@@ -706,7 +706,7 @@ impl<D: Dynamics> Workspace<D> {
             let start =
                 next_first_count(rows.floor[j], rows.floor_ratio[j], layout.settings.substeps);
             let x0 = &reference.x[k * n..(k + 1) * n];
-            let (substeps, ratio) = self.integrate_rated(layout, &iv, x0, Part::Joint, start)?;
+            let (substeps, ratio) = self.integrate(layout, &iv, x0, Part::Joint, start)?;
             rows.floor[j] = substeps;
             rows.floor_ratio[j] = ratio;
             rows.substeps[j] = substeps;
@@ -728,25 +728,12 @@ impl<D: Dynamics> Workspace<D> {
         Ok(())
     }
 
-    /// [`Workspace::integrate_rated`] without the error estimate.
-    fn integrate(
-        &mut self,
-        layout: &Layout,
-        iv: &Interval,
-        x0: &[f64],
-        part: Part,
-        first: usize,
-    ) -> Result<usize, FohError> {
-        self.integrate_rated(layout, iv, x0, part, first)
-            .map(|(count, _)| count)
-    }
-
     /// Integrates interval `iv` from the node state `x0` (and `P = [I | 0 …]` for the joint
     /// system) into `y`, doubling the RK4 step count from `first` until the step-doubling
     /// error estimate meets the tolerance (module docs); returns the count taken and its error
     /// estimate relative to the tolerance (0 without one). The first count's result is kept,
     /// bit for bit, when it already meets it.
-    fn integrate_rated(
+    fn integrate(
         &mut self,
         layout: &Layout,
         iv: &Interval,

@@ -191,46 +191,14 @@ mod tests {
     use super::*;
     use crate::dynamics::TapeDynamics;
     use crate::foh::Hold;
+    use crate::successive::testing::{double_integrator, tape_pieces as pieces};
     use crate::successive::{
-        Blocks, Formulation, ObjectiveSpec, PTerm, PieceTape, RowSpec, TrustRegion, Weights,
+        Blocks, Formulation, ObjectiveSpec, PTerm, RowSpec, TrustRegion, Weights,
     };
-    use crate::tape::{DynamicsTape, TapeBuilder, VarLayout};
+    use crate::tape::VarLayout;
     use crate::Settings;
 
     const NODES: usize = 21;
-
-    /// ẋ = [v, a]: position, velocity; control a.
-    fn double_integrator() -> DynamicsTape {
-        let mut b = TapeBuilder::new(2, 1, 0);
-        let v = b.state(1);
-        let a = b.control(0);
-        b.dynamics(&[v, a]).unwrap()
-    }
-
-    /// Rest to rest over a unit distance with |a| ≤ 1, laid out as the compiler's
-    /// `successive::pieces::build` does (the subproblem's tests explain the layout).
-    fn pieces() -> PieceTape {
-        let mut b = TapeBuilder::new(4 * 2 + 6, 4, 2);
-        let zero = b.constant(0.0);
-        let one = b.constant(1.0);
-        let (p_final, v_final) = (b.state(4), b.state(5));
-        let (p_init, v_init) = (b.state(6), b.state(7));
-        let a = b.control(0);
-        let p_off = b.sub(p_final, one);
-        let a_hi = b.sub(a, one);
-        let minus_a = b.neg(a);
-        let a_lo = b.sub(minus_a, one);
-        let mut f = vec![zero; 8];
-        f.extend([p_init, v_init, p_off, v_final, a_hi, a_lo]);
-        let tape = b.dynamics(&f).unwrap();
-        PieceTape::new(
-            TapeDynamics::new(&tape),
-            2,
-            1,
-            vec![(8, 2), (10, 2), (12, 1), (13, 1)],
-        )
-        .unwrap()
-    }
 
     /// `sign · objective = sigma · tf`.
     fn time_objective(sign: f64) -> ObjectiveSpec {

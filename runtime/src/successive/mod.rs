@@ -18,6 +18,8 @@ pub mod drive;
 pub mod formulation;
 pub mod reference;
 pub mod subproblem;
+#[cfg(test)]
+pub(crate) mod testing;
 
 pub use drive::{drive, DriveSettings, Driven, StageError, StageRun, StageStart};
 pub use formulation::{
