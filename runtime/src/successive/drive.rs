@@ -191,11 +191,8 @@ mod tests {
     use super::*;
     use crate::dynamics::TapeDynamics;
     use crate::foh::Hold;
-    use crate::successive::testing::{double_integrator, tape_pieces as pieces};
-    use crate::successive::{
-        Blocks, Formulation, ObjectiveSpec, PTerm, RowSpec, TrustRegion, Weights,
-    };
-    use crate::tape::VarLayout;
+    use crate::successive::testing::{self, double_integrator, tape_pieces as pieces};
+    use crate::successive::{Formulation, ObjectiveSpec, PTerm, RowSpec};
     use crate::Settings;
 
     const NODES: usize = 21;
@@ -242,24 +239,9 @@ mod tests {
             tf_bounds: None,
             dynamics_affine: true,
         };
-        let block = |name: &str, offset| VarLayout {
-            name: name.into(),
-            offset,
-            len: 1,
-        };
-        let blocks = Blocks {
-            states: vec![block("p", 0), block("v", 1)],
-            controls: vec![block("a", 0)],
-        };
-        let x: Vec<f64> = (0..NODES)
-            .flat_map(|k| [k as f64 / (NODES - 1) as f64, 0.0])
-            .collect();
-        let weights = Weights {
-            virtual_control: 1e4,
-            trust: 1e-4,
-            sigma: 1e-2,
-            region: TrustRegion::Quadratic,
-        };
+        let blocks = testing::blocks();
+        let x = testing::straight_line(NODES);
+        let weights = testing::weights();
         Subproblem::new(
             form,
             TapeDynamics::new(&double_integrator()),

@@ -1311,7 +1311,7 @@ mod tests {
     use crate::dynamics::Jacobians;
     use crate::scvx::{run, ScvxSettings, ScvxStatus};
     use crate::successive::formulation::{PieceTape, RowSpec};
-    use crate::successive::testing::{double_integrator, rest_to_rest_pieces, tape_pieces};
+    use crate::successive::testing::{self, double_integrator, rest_to_rest_pieces, tape_pieces};
 
     const NODES: usize = 21;
 
@@ -1417,25 +1417,10 @@ mod tests {
     ) -> Subproblem<M, P> {
         let mut form = formulation(pieces);
         tweak(&mut form);
-        let block = |name: &str, offset| VarLayout {
-            name: name.into(),
-            offset,
-            len: 1,
-        };
-        let blocks = Blocks {
-            states: vec![block("p", 0), block("v", 1)],
-            controls: vec![block("a", 0)],
-        };
+        let blocks = testing::blocks();
         // The straight line in p at rest, no thrust.
-        let x: Vec<f64> = (0..NODES)
-            .flat_map(|k| [k as f64 / (NODES - 1) as f64, 0.0])
-            .collect();
-        let weights = Weights {
-            virtual_control: 1e4,
-            trust: 1e-4,
-            sigma: 1e-2,
-            region: TrustRegion::Quadratic,
-        };
+        let x = testing::straight_line(NODES);
+        let weights = testing::weights();
         let u = vec![0.0; NODES];
         let hold = Hold::FirstOrder;
         Subproblem::new(

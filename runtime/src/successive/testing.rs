@@ -3,7 +3,8 @@
 
 use crate::dynamics::TapeDynamics;
 use crate::successive::formulation::PieceTape;
-use crate::tape::{DynamicsTape, TapeBuilder};
+use crate::successive::subproblem::{Blocks, TrustRegion, Weights};
+use crate::tape::{DynamicsTape, TapeBuilder, VarLayout};
 
 /// ẋ = [v, a]: position, velocity; control a.
 pub(crate) fn double_integrator() -> DynamicsTape {
@@ -42,4 +43,34 @@ pub(crate) fn tape_pieces() -> PieceTape {
         vec![(8, 2), (10, 2), (12, 1), (13, 1)],
     )
     .unwrap()
+}
+
+/// The double integrator's blocks: states p, v; control a.
+pub(crate) fn blocks() -> Blocks {
+    let block = |name: &str, offset| VarLayout {
+        name: name.into(),
+        offset,
+        len: 1,
+    };
+    Blocks {
+        states: vec![block("p", 0), block("v", 1)],
+        controls: vec![block("a", 0)],
+    }
+}
+
+/// The straight line in p at rest over `nodes` nodes (node-major [p, v]).
+pub(crate) fn straight_line(nodes: usize) -> Vec<f64> {
+    (0..nodes)
+        .flat_map(|k| [k as f64 / (nodes - 1) as f64, 0.0])
+        .collect()
+}
+
+/// The compiler's default weights at `trust_region = 1`.
+pub(crate) fn weights() -> Weights {
+    Weights {
+        virtual_control: 1e4,
+        trust: 1e-4,
+        sigma: 1e-2,
+        region: TrustRegion::Quadratic,
+    }
 }
