@@ -322,15 +322,16 @@ const h = d0(0 m)                  // error: nested more than 512 levels deep
         code: "E0218",
         title: "`--mission` selects no mission",
         explanation: "\
-`descent solve` and `descent emit` work on one mission of the file. `--mission NAME` must name \
-one of its missions; it may be left out only when the file holds exactly one. The message \
-lists the missions of the file (or says that it has none: a file of shared bodies and vehicles \
-is checked, not solved).
+`--mission NAME` must name one of the file's missions. `descent emit` writes the crate of one \
+mission, so it may leave `--mission` out only when the file holds exactly one; `descent solve` \
+without `--mission` solves every mission of the file in turn. The message lists the missions \
+of the file (or says that it has none: a file of shared bodies and vehicles is checked, not \
+solved).
 
-Fix: give `--mission` with one of the listed names, or solve the file that holds the mission.",
+Fix: give `--mission` with one of the listed names, or use the file that holds the mission.",
         example: "\
 // file two.descent holds `mission Fig5 { … }` and `mission Fig6 { … }`
-// descent solve two.descent              error: holds 2 missions: say which one
+// descent emit two.descent --out q          error: holds 2 missions: say which one
 // descent solve two.descent --mission Fig8   error: has no mission `Fig8`
 ",
     },

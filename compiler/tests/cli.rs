@@ -746,14 +746,8 @@ fn code_or_signal(out: &Output) -> i32 {
 fn solve_json_prints_one_object_on_every_failure_path() {
     let dir = scratch();
     let good = write(&dir, "fig7.descent", FIG7);
-    let two = write(
-        &dir,
-        "two.descent",
-        &format!(
-            "{FIG7}\n{}",
-            &FIG7[FIG7.find("/// Açıkmeşe").unwrap()..].replace("Fig7", "Fig7b")
-        ),
-    );
+    // A file of shared items and no mission (a file of several solves them all).
+    let none = write(&dir, "none.descent", &FIG7[..FIG7.find("/// Açıkmeşe").unwrap()]);
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec![s(&write(&dir, "syntax.descent", "const a = (1 m\n")).into()],
@@ -774,7 +768,7 @@ fn solve_json_prints_one_object_on_every_failure_path() {
             vec![s(&good).into(), "--mission".into(), "Fig8".into()],
             "E0218",
         ),
-        (vec![s(&two).into()], "E0218"),
+        (vec![s(&none).into()], "E0218"),
     ];
     for (args, want) in cases {
         let mut all = vec!["solve".to_string(), "--json".to_string()];
@@ -914,4 +908,90 @@ fn scvx_stops_on_stagnation_instead_of_running_a_million_iterations() {
     assert!(stderr(&out).contains("stalled"), "{}", stderr(&out));
     let outer = value["iterations"]["outer"].as_u64().unwrap_or(u64::MAX);
     assert!(outer < 1000, "{outer} iterations");
+}
+
+/// FIG7 and a second mission at a fixed 80 s whose only input is `r0`.
+fn two_missions() -> String {
+    let fixed = FIG7[FIG7.find("mission Fig7").expect("mission")..]
+        .replace("mission Fig7", "mission Fixed80")
+        .replace("    input v0 = [100, 0, -75] m/s\n", "")
+        .replace("v = v0", "v = [100, 0, -75] m/s")
+        .replace(
+            "step = 1 s\n        time = search(20 s .. 150 s)",
+            "nodes = 60\n        time = 80 s",
+        );
+    format!("{FIG7}\n{fixed}")
+}
+
+#[test]
+fn solve_without_mission_solves_every_mission_of_the_file() {
+    let dir = scratch();
+    let file = write(&dir, "two.descent", &two_missions());
+    let out = descent(&["solve", s(&file)]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    let text = stdout(&out);
+    let fig7 = text.find("mission Fig7: optimal").expect("Fig7's summary");
+    let fixed = text
+        .find("mission Fixed80: optimal")
+        .expect("Fixed80's summary");
+    assert!(fig7 < fixed, "file order: {text}");
+    assert!(text.contains("tf = 80.0000 s"), "{text}");
+
+    // --json: one object, the missions in file order; a --set applies where the input is.
+    let traj = dir.join("t.csv");
+    let out = descent(&[
+        "solve",
+        s(&file),
+        "--json",
+        "--set",
+        "v0=[90,0,-75]m/s",
+        "--trajectory",
+        s(&traj),
+    ]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("one JSON object");
+    assert_eq!(v["status"], "optimal");
+    let missions = v["missions"].as_array().expect("missions");
+    assert_eq!(missions.len(), 2);
+    assert_eq!(missions[0]["mission"], "Fig7");
+    assert_eq!(missions[1]["mission"], "Fixed80");
+    assert_eq!(missions[1]["tf"], 80.0);
+    for m in missions {
+        assert_eq!(m["status"], "optimal", "{m}");
+        assert!(m["diagnostics"].is_array(), "{m}");
+    }
+    for name in ["t.Fig7.csv", "t.Fixed80.csv"] {
+        let rows = std::fs::read_to_string(dir.join(name)).expect(name);
+        assert!(rows.lines().count() > 10, "{name}");
+    }
+    // The override reached Fig7: its first node's velocity is the one set.
+    let fig7 = std::fs::read_to_string(dir.join("t.Fig7.csv")).expect("Fig7 rows");
+    let header: Vec<&str> = fig7.lines().next().expect("header").split(',').collect();
+    let first: Vec<&str> = fig7.lines().nth(1).expect("first row").split(',').collect();
+    let vx = header.iter().position(|c| *c == "v.x").expect("v.x column");
+    assert!(
+        (first[vx].parse::<f64>().expect("number") - 90.0).abs() < 1e-9,
+        "{fig7}"
+    );
+
+    // A name that is an input of no mission is E0214, and nothing is solved.
+    let out = descent(&["solve", s(&file), "--json", "--set", "w0=[1,0,0]m/s"]);
+    assert_eq!(code(&out), 1);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("one JSON object");
+    assert_eq!(v["status"], "input_error");
+    assert_eq!(v["diagnostics"][0]["code"], "E0214");
+}
+
+#[test]
+fn the_worst_mission_decides_the_exit_code() {
+    let dir = scratch();
+    // Fixed80 made infeasible: 20 s is too short to land from 2 km.
+    let text = two_missions().replace("time = 80 s", "time = 20 s");
+    let file = write(&dir, "two.descent", &text);
+    let out = descent(&["solve", s(&file), "--json"]);
+    assert_eq!(code(&out), 2, "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("one JSON object");
+    assert_eq!(v["status"], "infeasible");
+    assert_eq!(v["missions"][0]["status"], "optimal");
+    assert_eq!(v["missions"][1]["status"], "infeasible");
 }

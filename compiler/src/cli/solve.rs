@@ -9,6 +9,11 @@
 //!
 //! With `--json`, stdout holds exactly one JSON object on every path: the solve report with
 //! the diagnostics added, or `{"status": "input_error", "diagnostics": […]}`.
+//!
+//! A file of several missions without `--mission` solves each in file order (one summary
+//! after another; with `--json` one object `{status, missions: […], diagnostics}`), each with
+//! the `--set`s that name its inputs and its own `--trajectory`/`--plot` files
+//! (`out.Wind.csv`); the exit code is the worst mission's.
 
 use std::path::PathBuf;
 
@@ -103,21 +108,109 @@ pub fn run(args: Args) -> u8 {
     let Some(program) = result.program.as_mut() else {
         return input_error(sources, &diagnostics, args.json, None);
     };
-    let index = match select_mission(program, args.mission.as_deref(), &args.file, sources) {
-        Ok(i) => i,
-        Err(d) => {
-            diagnostics.push(d);
-            return input_error(sources, &diagnostics, args.json, None);
+    // A file of several missions without `--mission` solves every one, in file order.
+    let every_mission = args.mission.is_none() && program.missions.len() > 1;
+    let indices = if every_mission {
+        (0..program.missions.len()).collect()
+    } else {
+        match select_mission(program, args.mission.as_deref(), &args.file, sources) {
+            Ok(i) => vec![i],
+            Err(d) => {
+                diagnostics.push(d);
+                return input_error(sources, &diagnostics, args.json, None);
+            }
         }
     };
+    let sets = match parse_sets(&args.sets, sources).and_then(|sets| {
+        if every_mission {
+            unknown_sets(program, &indices, sets, sources)
+        } else {
+            Ok(sets)
+        }
+    }) {
+        Ok(sets) => sets,
+        Err(errors) => {
+            // The check's warnings were printed already.
+            print_diagnostics(sources, &errors);
+            diagnostics.extend(errors);
+            let name = (!every_mission).then(|| program.missions[indices[0]].name.clone());
+            return finish_json(args.json, sources, &diagnostics, name.as_deref());
+        }
+    };
+    if !every_mission {
+        let outcome = solve_one(
+            &args,
+            program,
+            indices[0],
+            &sets,
+            sources,
+            &diagnostics,
+            check_ms,
+        );
+        return match outcome.json {
+            Some(text) => finish(outcome.code, Ok(()), write_stdout(&text)),
+            None => outcome.code,
+        };
+    }
+    let mut codes = Vec::new();
+    let mut objects = Vec::new();
+    for (n, &index) in indices.iter().enumerate() {
+        if n > 0 && !args.json {
+            codes.push(finish(EXIT_OK, Ok(()), write_stdout("\n")));
+        }
+        // Each mission takes the `--set`s that name one of its inputs.
+        let own: Vec<(String, String)> = sets
+            .iter()
+            .filter(|(input, _)| {
+                program.missions[index]
+                    .inputs
+                    .iter()
+                    .any(|i| &i.name == input)
+            })
+            .cloned()
+            .collect();
+        let outcome = solve_one(&args, program, index, &own, sources, &[], check_ms);
+        codes.push(outcome.code);
+        objects.extend(outcome.json);
+    }
+    let code = worst_exit(&codes);
+    if !args.json {
+        return code;
+    }
+    let text = every_mission_json(&objects, code, sources, &diagnostics);
+    finish(code, Ok(()), write_stdout(&text))
+}
+
+/// One mission's result: its exit code and, with `--json`, its object (not yet printed).
+struct Outcome {
+    code: u8,
+    json: Option<String>,
+}
+
+/// Applies the `--set`s, solves the mission, prints its
+/// diagnostics, its summary (without `--json`) and writes its files. `base` is what the
+/// mission's JSON object lists before its own diagnostics (the check's, for a lone mission).
+fn solve_one(
+    args: &Args,
+    program: &mut compiler::ir::Program,
+    index: usize,
+    sets: &[(String, String)],
+    sources: &mut SourceMap,
+    base: &[Diagnostic],
+    check_ms: f64,
+) -> Outcome {
+    let mut diagnostics = base.to_vec();
     let name = program.missions[index].name.clone();
-    let overridden = parse_sets(&args.sets, sources)
-        .and_then(|sets| compiler::check::apply_overrides(program, index, &sets, sources));
-    if let Err(errors) = overridden {
-        // The check's warnings were printed already.
+    if let Err(errors) = compiler::check::apply_overrides(program, index, sets, sources) {
         print_diagnostics(sources, &errors);
         diagnostics.extend(errors);
-        return finish_json(args.json, sources, &diagnostics, &name);
+        let json = args
+            .json
+            .then(|| super::error_json(sources, &diagnostics, Some(&name)));
+        return Outcome {
+            code: EXIT_INPUT,
+            json,
+        };
     }
     let mission = &program.missions[index];
     let inputs: Vec<compiler::ir::Tensor> =
@@ -136,13 +229,10 @@ pub fn run(args: Args) -> u8 {
                     );
                 }
             }
-            let files = write_files(&args, &solution);
-            let shown = show(
-                &args,
-                sources,
-                &diagnostics,
-                &solution.report(),
-                &solution.summary(),
+            let files = write_files(
+                args,
+                &solution,
+                (program.missions.len() > 1).then_some(&name),
             );
             // DESIGN.md: anything but `optimal` (`inaccurate`: E0606, the solver's reduced
             // accuracy; `max_iterations`, `failed`) is exit 3.
@@ -151,23 +241,107 @@ pub fn run(args: Args) -> u8 {
             } else {
                 EXIT_SOLVER
             };
-            finish(planned, files, shown)
+            if args.json {
+                let json = report_json(&solution.report(), sources, &diagnostics);
+                let code = finish(planned, files, Ok(()));
+                Outcome {
+                    code,
+                    json: Some(json),
+                }
+            } else {
+                let code = finish(planned, files, write_stdout(&solution.summary()));
+                Outcome { code, json: None }
+            }
         }
         Err(error) => {
             let failed = error.diagnostics();
             print_diagnostics(sources, &failed);
             diagnostics.extend(failed);
-            let code = exit_code(&error);
-            if !args.json {
-                return code;
-            }
-            let text = match error.report() {
+            let json = args.json.then(|| match error.report() {
                 Some(report) => report_json(report, sources, &diagnostics),
                 None => super::error_json(sources, &diagnostics, Some(&name)),
-            };
-            finish(code, Ok(()), write_stdout(&text))
+            });
+            Outcome {
+                code: exit_code(&error),
+                json,
+            }
         }
     }
+}
+
+/// The `--set`s, or E0214 on each name that is an input of none of the missions solved (one
+/// that some of them have is applied to those).
+fn unknown_sets(
+    program: &mut compiler::ir::Program,
+    indices: &[usize],
+    sets: Vec<(String, String)>,
+    sources: &mut SourceMap,
+) -> Result<Vec<(String, String)>, Vec<Diagnostic>> {
+    let unknown: Vec<(String, String)> = sets
+        .iter()
+        .filter(|(input, _)| {
+            !indices
+                .iter()
+                .any(|&m| program.missions[m].inputs.iter().any(|i| &i.name == input))
+        })
+        .cloned()
+        .collect();
+    if unknown.is_empty() {
+        return Ok(sets);
+    }
+    // The first mission's check words the error (its inputs in the note).
+    match compiler::check::apply_overrides(program, indices[0], &unknown, sources) {
+        Err(errors) => Err(errors),
+        Ok(()) => Ok(sets),
+    }
+}
+
+/// The exit code of several missions solved in one run: an input error before a solver
+/// failure before a proven infeasibility before success.
+fn worst_exit(codes: &[u8]) -> u8 {
+    let rank = |c: u8| match c {
+        EXIT_OK => 0,
+        super::EXIT_INFEASIBLE => 1,
+        EXIT_SOLVER => 2,
+        _ => 3,
+    };
+    codes
+        .iter()
+        .copied()
+        .max_by_key(|&c| rank(c))
+        .unwrap_or(EXIT_OK)
+}
+
+/// `--json` of a file whose every mission was solved: one object with the worst `status`,
+/// the check's `diagnostics` and `missions`, each mission's own object in file order.
+fn every_mission_json(
+    objects: &[String],
+    code: u8,
+    sources: &SourceMap,
+    diagnostics: &[Diagnostic],
+) -> String {
+    let missions: Vec<serde_json::Value> = objects
+        .iter()
+        .filter_map(|text| serde_json::from_str(text).ok())
+        .collect();
+    // The worst status in the same order as the exit code (the first mission with it).
+    let status = missions
+        .iter()
+        .filter_map(|m| m.get("status").and_then(|s| s.as_str()))
+        .find(|s| *s != "optimal" && code != EXIT_OK)
+        .unwrap_or("optimal");
+    let status = match code {
+        EXIT_INPUT => "input_error",
+        _ => status,
+    };
+    let object = serde_json::json!({
+        "status": status,
+        "missions": missions,
+        "diagnostics": render::json_diagnostics(sources, diagnostics),
+    });
+    let mut text = object.to_string();
+    text.push('\n');
+    text
 }
 
 /// DESIGN.md's exit codes: 1 input error, 2 proven infeasible, 3 no solution otherwise.
@@ -180,11 +354,16 @@ fn exit_code(error: &compiler::SolveError) -> u8 {
 }
 
 /// With `--json`, the error object (exit 1 whatever happens to stdout, unless it fails).
-fn finish_json(json: bool, sources: &SourceMap, diagnostics: &[Diagnostic], mission: &str) -> u8 {
+fn finish_json(
+    json: bool,
+    sources: &SourceMap,
+    diagnostics: &[Diagnostic],
+    mission: Option<&str>,
+) -> u8 {
     if !json {
         return EXIT_INPUT;
     }
-    let text = super::error_json(sources, diagnostics, Some(mission));
+    let text = super::error_json(sources, diagnostics, mission);
     finish(EXIT_INPUT, Ok(()), write_stdout(&text))
 }
 
@@ -224,31 +403,27 @@ fn report_json(
     }
 }
 
-/// Prints the report (one JSON object with `--json`, else the summary).
-fn show(
+/// Writes `--trajectory` and `--plot`; a failure is said on stderr. When a run solves several
+/// missions, each mission's files carry its name before the extension (`out.Wind.csv`).
+fn write_files(
     args: &Args,
-    sources: &SourceMap,
-    diagnostics: &[Diagnostic],
-    report: &runtime::SolveReport,
-    summary: &str,
-) -> Result<(), super::Unwritten> {
-    if args.json {
-        write_stdout(&report_json(report, sources, diagnostics))
-    } else {
-        write_stdout(summary)
-    }
-}
-
-/// Writes `--trajectory` and `--plot`; a failure is said on stderr.
-fn write_files(args: &Args, solution: &compiler::Solution) -> Result<(), ()> {
+    solution: &compiler::Solution,
+    mission: Option<&String>,
+) -> Result<(), ()> {
+    let named = |path: &PathBuf| match mission {
+        Some(name) => per_mission(path, name),
+        None => path.clone(),
+    };
+    let trajectory = args.trajectory.as_ref().map(named);
+    let plot = args.plot.as_ref().map(named);
     let mut ok = true;
-    if let Some(path) = &args.trajectory {
+    if let Some(path) = &trajectory {
         if let Err(e) = solution.trajectory().save(path) {
             print_error(format!("cannot write `{}`: {e}", path.display()));
             ok = false;
         }
     }
-    if let Some(path) = &args.plot {
+    if let Some(path) = &plot {
         if let Err(e) = solution.plot(path) {
             print_error(format!("cannot write `{}`: {e}", path.display()));
             ok = false;
@@ -261,9 +436,44 @@ fn write_files(args: &Args, solution: &compiler::Solution) -> Result<(), ()> {
     }
 }
 
+/// `out.csv` → `out.Wind.csv` (`out` → `out.Wind`).
+fn per_mission(path: &std::path::Path, mission: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}.{mission}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.{mission}"),
+    };
+    path.with_file_name(name)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::parse_set;
+    use super::{parse_set, per_mission, worst_exit};
+    use std::path::{Path, PathBuf};
+
+    #[test]
+    fn each_mission_gets_its_own_file() {
+        assert_eq!(
+            per_mission(Path::new("/tmp/out.csv"), "Wind"),
+            PathBuf::from("/tmp/out.Wind.csv")
+        );
+        assert_eq!(
+            per_mission(Path::new("plot"), "Ideal"),
+            PathBuf::from("plot.Ideal")
+        );
+    }
+
+    #[test]
+    fn the_worst_exit_wins() {
+        assert_eq!(worst_exit(&[0, 0]), 0);
+        assert_eq!(worst_exit(&[0, 2, 0]), 2);
+        assert_eq!(worst_exit(&[2, 3, 0]), 3);
+        assert_eq!(worst_exit(&[3, 1, 2]), 1);
+        assert_eq!(worst_exit(&[]), 0);
+    }
 
     #[test]
     fn set_splits_at_the_first_equals_sign() {
