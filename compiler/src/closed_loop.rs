@@ -2,7 +2,7 @@
 //! ([`guidance`]), its solution as the reference, the truth model (the mission's, or the
 //! simulation's `truth`) as a [`DynamicsTape`] with its structural roles, and
 //! [`runtime::sim::simulate`] with the simulation's controller, errors and settings ([`fly`]).
-//! Campaign runs ([`run_record`]) chain the two and turn the result into a
+//! Campaign runs ([`record_of`]) chain the two and turn the result into a
 //! [`runtime::campaign::Record`]. No I/O (the CLI writes the files).
 
 use std::time::Instant;

@@ -140,7 +140,7 @@ fn has_lone_cr(text: &str) -> bool {
         .any(|(i, &c)| c == b'\r' && b.get(i + 1) != Some(&b'\n'))
 }
 
-/// A message, label or file name with every [`is_hidden_control`] character written as an
+/// A message, label or file name with every `is_hidden_control` character written as an
 /// escape (`\u{1b}`): what a diagnostic quotes from a file is shown, never executed.
 pub fn visible(text: &str) -> Cow<'_, str> {
     if !text.chars().any(is_hidden_control) {

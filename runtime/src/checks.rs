@@ -2,7 +2,7 @@
 //! `descent solve` and an emitted solver crate run one implementation (as both run
 //! [`crate::lossless::drive`]): the user's constraints evaluated at the nodes (and, for path
 //! constraints, between them on the propagated trajectory), and the model's own `der`
-//! equations propagated by [`crate::propagate`] under the held control — multiple shooting
+//! equations propagated by [`crate::propagate()`] under the held control — multiple shooting
 //! from every node (the dynamics residual that decides a status) and single shooting from the
 //! first node (what a vehicle flying the controls open loop would reach) — plus, for a
 //! lossless solution, the relaxation's tightness `‖u‖ = σ` ([`relaxation_gap`]).

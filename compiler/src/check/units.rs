@@ -125,7 +125,7 @@ pub fn is_percent(unit: &UnitExpr) -> bool {
 }
 
 impl Dim {
-    /// Product of two quantities: exponents add. `None` past ±[`MAX_EXPONENT`].
+    /// Product of two quantities: exponents add. `None` past ±`MAX_EXPONENT`.
     pub fn times(self, o: Dim) -> Option<Dim> {
         let add = |a: i8, b: i8| exponent(a as i32 + b as i32);
         Some(Dim {

@@ -13,7 +13,7 @@
 //! - [`truth`]: the [`TruthModel`] trait (ẋ = f(t, x, u)), [`TapeTruth`] (a model written in
 //!   the language, as the compiler's [`DynamicsTape`](crate::tape::DynamicsTape)), and the
 //!   [`TruthLayout`] that says which states and controls play which part.
-//! - [`reference`]: the solved trajectory as the solver discretized it ([`Reference`]).
+//! - [`reference`](mod@reference): the solved trajectory as the solver discretized it ([`Reference`]).
 //! - [`control`]: the per-axis PID of the thesis, its two presets ([`PidGains::thesis`],
 //!   unstable as printed, and [`PidGains::stable`]), thrust bounds ([`ThrustLimits`]).
 //! - [`steer`]: from an inertial thrust command to a truth model's controls ([`AttitudeLoop`]).

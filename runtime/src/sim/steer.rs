@@ -24,7 +24,7 @@
 //! The attitude loop updates at every truth step (an inner loop faster than the guidance
 //! controller), holding its controls over the step. ∂ω̇/∂u is evaluated at each controller
 //! update and kept until the next (for the prelude's `rigid_body` it is the constant
-//! J⁻¹[r_T]×); ω̇ at the axial thrust is evaluated at every step.
+//! J⁻¹\[r_T\]×); ω̇ at the axial thrust is evaluated at every step.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
