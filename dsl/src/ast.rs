@@ -87,7 +87,7 @@ pub enum ItemKind {
     /// `sweep Fig7Sensitivity { mission Fig7  vary r0 by [-20 %, …] … }` (version 2).
     Sweep { name: Ident, stmts: Vec<SweepStmt> },
     /// An item with a syntax error. Only [`crate::parse_recovering`] makes these (never
-    /// [`crate::parse`]); the error itself is in the diagnostics returned beside the file.
+    /// [`crate::parse()`]); the error itself is in the diagnostics returned beside the file.
     Error(BrokenItem),
 }
 
