@@ -16,6 +16,8 @@
 //! (same triplets in the same order, only values change) and calls `Solver::update`; the
 //! structure is never rebuilt inside the loop.
 
+use std::collections::HashMap;
+
 use crate::dynamics::{Dynamics, TapeDynamics};
 use crate::foh::{Discretizer, FohError, FohSettings, Hold};
 use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
@@ -78,6 +80,9 @@ struct Emitter {
     /// The constant of the linearized objective (same scaling as `q_obj`): the linearized
     /// cost is `q_objᵀ x̂ + obj_const`, comparable with the nonlinear merit.
     obj_const: f64,
+    /// The epigraph `t̂ ≥ ‖piece‖` already emitted at a node in this pass: `(piece, node) →
+    /// (t̂, σ_b)` (see [`Subproblem::emit_norm`]).
+    norms: HashMap<(usize, usize), (usize, f64)>,
 }
 
 impl Default for Emitter {
@@ -86,6 +91,7 @@ impl Default for Emitter {
             p: ProgramBuilder::new(RowOrder::Emission, BlockScale::AtBuild),
             q_obj: Vec::new(),
             obj_const: 0.0,
+            norms: HashMap::new(),
         }
     }
 }
@@ -606,6 +612,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         em.p.start(self.nup_off + (self.nup_off - self.nu_off));
         em.q_obj.clear();
         em.obj_const = 0.0;
+        em.norms.clear();
         // In emission order (the module docs); refill replays it exactly.
         self.emit_dynamics(&mut em);
         self.emit_virtual_control(&mut em);
@@ -938,8 +945,18 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
     }
 
-    /// Emits `t ≥ ‖v‖` for piece `p` (affine) at node `k`; returns `(t̂, σ_b)`.
+    /// Emits `t ≥ ‖v‖` for piece `p` (affine) at node `k`; returns `(t̂, σ_b)`. A norm that
+    /// several terms use at the same node (the objective's `∫‖a‖` and a bound `‖a‖ ≤ c`) gets
+    /// one cone, tagged by its first use: every head enters its rows with a nonnegative
+    /// coefficient on the `≤` side or the minimized cost (the formulation linearizes any other
+    /// use), so `t = ‖v‖` is optimal for all of them at once and the shared epigraph is exact.
+    /// CVXPY's canonicalization shares them too; a cone fewer per node saves the interior-point
+    /// method iterations (docs/performance.md, "Kinematic parafoil: the subproblem against
+    /// CVXPY's").
     fn emit_norm(&self, em: &mut Emitter, p: usize, k: usize, origin: RowOrigin) -> (usize, f64) {
+        if let Some(&shared) = em.norms.get(&(p, k)) {
+            return shared;
+        }
         let head = em.var();
         let len = self.form.tape.len(p);
         let v: Vec<(Vec<(usize, f64)>, f64)> = (0..len)
@@ -950,6 +967,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             })
             .collect();
         let sb = em.soc(origin, Some(head), 0.0, &v);
+        em.norms.insert((p, k), (head, sb));
         (head, sb)
     }
 
@@ -1491,6 +1509,43 @@ mod tests {
             let nu_zero = outcome.records.iter().all(|r| r.virtual_control == 0.0);
             assert_eq!(nu_zero, !virtual_control, "{:?}", outcome.records);
         }
+    }
+
+    /// A norm the objective and a constraint both use at a node gets one cone: with
+    /// `0.01 ∫‖a − 1‖ dt` in the cost and `0.5 ‖a − 1‖ + (−a − 1) ≤ 0` (a ≥ −1/3) at every
+    /// node, the program holds one second-order cone per node, not two, and SCvx still brakes
+    /// at the bound the shared epigraph carries (a = −1/3 at the end: minimum time dominates
+    /// the effort), so the shared head neither loosens nor tightens the constraint.
+    #[test]
+    fn a_norm_used_twice_at_a_node_is_one_cone() {
+        let norm_of_a_hi = |coef| PTerm {
+            coef,
+            piece: 2,
+            norm: true,
+        };
+        let mut sp = subproblem_with(
+            TapeDynamics::new(&double_integrator()),
+            tape_pieces(),
+            |f| {
+                f.objective.integral = vec![norm_of_a_hi(0.01)];
+                f.rows[2].terms = vec![
+                    norm_of_a_hi(0.5),
+                    PTerm {
+                        coef: 1.0,
+                        piece: 3,
+                        norm: false,
+                    },
+                ];
+                f.rows.remove(3);
+            },
+        );
+        let cones = sp.program().cones.iter();
+        let socs = cones.filter(|c| matches!(c, crate::Cone::SecondOrder(_)));
+        assert_eq!(socs.count(), NODES);
+        let outcome = run(&mut sp, &ScvxSettings::default());
+        assert_eq!(outcome.status, ScvxStatus::Converged, "{outcome:?}");
+        assert!(sp.u.iter().all(|&a| a >= -1.0 / 3.0 - 1e-6), "{:?}", sp.u);
+        assert!((sp.u[NODES - 1] + 1.0 / 3.0).abs() < 1e-4, "{:?}", sp.u);
     }
 
     /// Refilling replays the build: about the reference it was built on, `refill` gives the
