@@ -384,6 +384,21 @@ macro_rules! settings {
     };
 }
 
+impl Settings {
+    /// The defaults of a successive (SCvx) mission's subproblems: Clarabel's, except at most one
+    /// iterative-refinement step per KKT solve (Clarabel: 10). On every successive mission of
+    /// the repository (the Szmuk landers, G-COLD, both parafoils) this keeps the status, the
+    /// SCvx iteration count and the objective (within 1e-7 relative) and saves about a tenth of
+    /// the CPU time: the refinement's residuals (`_csc_symv`) are 14 % of a kinematic parafoil
+    /// solve (docs/performance.md). A mission's `solver { … }` block overrides it.
+    pub fn successive() -> Settings {
+        Settings {
+            iterative_refinement_max_iter: 1,
+            ..Settings::default()
+        }
+    }
+}
+
 /// Range check for real-valued settings: `time_limit` may be +∞; `max_step_fraction` in (0, 1];
 /// everything else finite and > 0 (`static_regularization_proportional` may be 0).
 fn check_real(name: &str, v: f64) -> Result<(), &'static str> {

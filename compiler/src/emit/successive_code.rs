@@ -117,7 +117,7 @@ pub fn solve_module(
             states: vec![{states}],
             controls: vec![{controls}],
         }};
-        let {mut_settings}settings = Settings::default();{apply}
+        let {mut_settings}settings = Settings::successive();{apply}
         Subproblem::new(
             form,
             {model}::default(),

@@ -247,7 +247,7 @@ pub fn prepare(
         sigma: DILATION_WEIGHT * settings_ir.trust_region,
         region: TrustRegion::Quadratic,
     });
-    let mut settings = Settings::default();
+    let mut settings = Settings::successive();
     for (k, v) in &mission.solver.entries {
         settings
             .apply(k, *v)
