@@ -768,12 +768,14 @@ pub struct SuccessiveSettings {
 }
 
 impl Default for SuccessiveSettings {
+    /// The limit and tolerance are the SCvx loop's own defaults ([`runtime::scvx::ScvxSettings`]).
     fn default() -> Self {
+        let scvx = runtime::scvx::ScvxSettings::default();
         SuccessiveSettings {
-            iterations: 30,
+            iterations: scvx.max_iterations,
             trust_region: 1.0,
             virtual_control: 1e4,
-            tolerance: 1e-4,
+            tolerance: scvx.virtual_tolerance,
         }
     }
 }

@@ -38,8 +38,10 @@ pub struct ScvxSettings {
 
 impl Default for ScvxSettings {
     fn default() -> Self {
+        // 50: the manual's 6-DoF example (Hop6dof) needs 35, more than the earlier 30
+        // (docs/performance.md).
         ScvxSettings {
-            max_iterations: 30,
+            max_iterations: 50,
             virtual_tolerance: 1e-4,
             step_tolerance: 1e-4,
             flat_tolerance: 1e-5,
