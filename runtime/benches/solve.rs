@@ -4,7 +4,9 @@
 //! lexicographic stage does). Run with `cargo bench -p descent-runtime --bench solve`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use runtime::{Cone, ConeProgram, CscMatrix, RowOrigin, Settings, Solver, Status, TripletBuilder};
+use runtime::{
+    Cone, ConeProgram, CscMatrix, RowOrigin, RowTag, Settings, Solver, Status, TripletBuilder,
+};
 
 /// Deterministic LCG so the bench needs no extra dependency.
 struct Lcg(u64);
@@ -50,7 +52,7 @@ fn program(nodes: usize, eq_per_node: usize, seed: u64) -> ConeProgram {
             }
             b.push(lhs);
             origin.push(RowOrigin {
-                tag: 0,
+                tag: RowTag::Constraint(0),
                 node: k as u32,
             });
             row += 1;
@@ -63,7 +65,7 @@ fn program(nodes: usize, eq_per_node: usize, seed: u64) -> ConeProgram {
             a.push(row, j, sign);
             b.push(10.0);
             origin.push(RowOrigin {
-                tag: 1,
+                tag: RowTag::Constraint(1),
                 node: (j / 6) as u32,
             });
             row += 1;
@@ -79,7 +81,7 @@ fn program(nodes: usize, eq_per_node: usize, seed: u64) -> ConeProgram {
         b.extend([0.0; 4]);
         origin.extend(
             [RowOrigin {
-                tag: 2,
+                tag: RowTag::Constraint(2),
                 node: k as u32,
             }; 4],
         );

@@ -12,6 +12,7 @@
 //! lowering scaled it.
 
 use crate::cone::{Cone, ConeProgram, CscMatrix, RowOrigin};
+use crate::program::RowTag;
 use crate::solver::{Settings, Solver, SolverError};
 use crate::sparse::TripletBuilder;
 use std::collections::BTreeMap;
@@ -24,10 +25,10 @@ pub struct NodeRange {
     pub last: u32,
 }
 
-/// One constraint tag's part in the certificate.
+/// One row tag's part in the certificate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TagBlame {
-    pub tag: u32,
+    pub tag: RowTag,
     /// Sum of the row weights of this tag.
     pub weight: f64,
     /// `weight` over the total of all tags (0..1).
@@ -131,7 +132,7 @@ pub fn rank_certificate(
         nodes: Vec<u32>,
         untimed: bool,
     }
-    let mut by_tag: BTreeMap<u32, Acc> = BTreeMap::new();
+    let mut by_tag: BTreeMap<RowTag, Acc> = BTreeMap::new();
     for (w, o) in weight.iter().zip(row_origin) {
         if *w < cut || *w == 0.0 {
             continue;
@@ -505,10 +506,18 @@ mod tests {
     use crate::solver::{solve_once, Settings, Status};
     use crate::sparse::TripletBuilder;
 
-    const DYNAMICS: u32 = 0;
-    const INITIAL: u32 = 1;
-    const FINAL: u32 = 2;
-    const LOOSE: u32 = 3;
+    const DYNAMICS: RowTag = RowTag::Dynamics(Some(0));
+    const INITIAL: RowTag = RowTag::Constraint(0);
+    const FINAL: RowTag = RowTag::Constraint(1);
+    const LOOSE: RowTag = RowTag::Constraint(2);
+
+    /// A row of user constraint `c` at `node`.
+    fn at(c: usize, node: u32) -> RowOrigin {
+        RowOrigin {
+            tag: RowTag::Constraint(c),
+            node,
+        }
+    }
 
     /// x_0 = 0, x_{k+1} = x_k + 1 (k = 0..4), x_5 ≤ 2, and a loose bound x_k ≥ −100:
     /// the first three are in conflict (x_5 = 5), the bound is not.
@@ -518,7 +527,7 @@ mod tests {
         let mut b = Vec::new();
         let mut origin = Vec::new();
         let mut row = 0;
-        let mut push_row = |coefs: &[(usize, f64)], rhs: f64, tag: u32, node: u32| {
+        let mut push_row = |coefs: &[(usize, f64)], rhs: f64, tag: RowTag, node: u32| {
             for &(j, v) in coefs {
                 a.push(row, j, v);
             }
@@ -573,7 +582,7 @@ mod tests {
                 &CertificateOptions::default(),
             )
             .unwrap();
-            let tags: Vec<u32> = ranked.iter().map(|t| t.tag).collect();
+            let tags: Vec<RowTag> = ranked.iter().map(|t| t.tag).collect();
             assert_eq!(tags.len(), 3, "{ranked:?}");
             assert!(!tags.contains(&LOOSE), "{ranked:?}");
             let dynamics = ranked.iter().find(|t| t.tag == DYNAMICS).unwrap();
@@ -611,7 +620,7 @@ mod tests {
             min_share: 0.0,
         };
         let ranked = rank_certificate(&z, &prog.row_origin, None, &options).unwrap();
-        let tags: Vec<u32> = ranked.iter().map(|t| t.tag).collect();
+        let tags: Vec<RowTag> = ranked.iter().map(|t| t.tag).collect();
         assert_eq!(tags.len(), 3, "{ranked:?}");
         assert!(!tags.contains(&LOOSE));
         // The conflict is x_5 = 5 against x_5 ≤ 2: every entry is 1/3 in magnitude.
@@ -647,7 +656,7 @@ mod tests {
             cones: vec![Cone::Nonnegative(2), Cone::SecondOrder(3)],
             row_origin: [(1, 0), (5, 0), (2, 3), (2, 3), (2, 3)]
                 .iter()
-                .map(|&(tag, node)| RowOrigin { tag, node })
+                .map(|&(c, node)| at(c, node))
                 .collect(),
         };
         assert_eq!(
@@ -662,11 +671,15 @@ mod tests {
             min_share: 0.0,
         };
         let ranked = rank_certificate(&z, &prog.row_origin, None, &options).unwrap();
-        let tags: Vec<u32> = ranked.iter().map(|t| t.tag).collect();
+        let tags: Vec<RowTag> = ranked.iter().map(|t| t.tag).collect();
         assert_eq!(tags.len(), 2, "{ranked:?}");
-        assert!(tags.contains(&1) && tags.contains(&2));
+        assert!(tags.contains(&RowTag::Constraint(1)) && tags.contains(&RowTag::Constraint(2)));
         assert_eq!(
-            ranked.iter().find(|t| t.tag == 2).unwrap().nodes,
+            ranked
+                .iter()
+                .find(|t| t.tag == RowTag::Constraint(2))
+                .unwrap()
+                .nodes,
             vec![NodeRange { first: 3, last: 3 }]
         );
     }
@@ -692,7 +705,7 @@ mod tests {
             cones: vec![Cone::Nonnegative(3), Cone::Exponential],
             row_origin: [(1, 0), (3, 0), (4, 0), (2, 0), (2, 0), (2, 0)]
                 .iter()
-                .map(|&(tag, node)| RowOrigin { tag, node })
+                .map(|&(c, node)| at(c, node))
                 .collect(),
         }
     }
@@ -714,12 +727,15 @@ mod tests {
             min_share: 1e-4,
         };
         let ranked = rank_certificate(&z, &prog.row_origin, None, &options).unwrap();
-        let tags: Vec<u32> = ranked.iter().map(|t| t.tag).collect();
+        let tags: Vec<RowTag> = ranked.iter().map(|t| t.tag).collect();
         assert!(
-            tags.contains(&1) && tags.contains(&2) && tags.contains(&3),
+            [1, 2, 3]
+                .map(RowTag::Constraint)
+                .iter()
+                .all(|t| tags.contains(t)),
             "{ranked:?}"
         );
-        assert!(!tags.contains(&4), "{ranked:?}");
+        assert!(!tags.contains(&RowTag::Constraint(4)), "{ranked:?}");
         // Feasible with σ ≤ 0.5 (e^{−1} = 0.37): no certificate, and the optimal dual point
         // (Aᵀz = −q) rules out only a ball smaller than the feasible point (1, e^{−1}).
         let feasible = exponential_program(0.5);
@@ -748,7 +764,7 @@ mod tests {
             a: a.build().unwrap().0,
             b: vec![-1.0, -1.0],
             cones: vec![Cone::Nonnegative(2)],
-            row_origin: vec![RowOrigin { tag: 0, node: 0 }; 2],
+            row_origin: vec![at(0, 0); 2],
         };
         assert_eq!(
             check_farkas(&prog, &[1.0, 1.0]).unwrap().radius,
@@ -772,14 +788,14 @@ mod tests {
             (4, 0),
         ]
         .iter()
-        .map(|&(tag, node)| RowOrigin { tag, node })
+        .map(|&(c, node)| at(c, node))
         .collect();
         let z = [1.0, -2.0, 1.0, 0.5, 10.0, 1e-9];
         let r = rank_certificate(&z, &origin, None, &CertificateOptions::default()).unwrap();
         assert_eq!(r.len(), 2, "tag 4 is below the threshold: {r:?}");
-        assert_eq!(r[0].tag, 1);
+        assert_eq!(r[0].tag, RowTag::Constraint(1));
         assert!(r[0].untimed && r[0].nodes.is_empty());
-        assert_eq!(r[1].tag, 7);
+        assert_eq!(r[1].tag, RowTag::Constraint(7));
         assert_eq!(
             r[1].nodes,
             vec![
@@ -793,7 +809,7 @@ mod tests {
 
     #[test]
     fn errors() {
-        let o = [RowOrigin { tag: 0, node: 0 }];
+        let o = [at(0, 0)];
         assert_eq!(
             rank_certificate(&[1.0, 2.0], &o, None, &CertificateOptions::default()),
             Err(CertificateError::Length { z: 2, rows: 1 })

@@ -10,6 +10,8 @@
 //! change values only (explicit zeros are kept in the pattern). Every row of A records where it
 //! came from ([`RowOrigin`]) so certificates and violations map back to the user's constraints.
 
+use crate::program::RowTag;
+
 /// Compressed sparse column matrix (Clarabel's layout). Row indices within a column are
 /// strictly increasing; explicit zeros are allowed and kept.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -56,12 +58,11 @@ impl Cone {
     }
 }
 
-/// Which user constraint a row belongs to. `tag` indexes a table owned by whoever built the
-/// program (the compiler keeps tag → constraint span and name); `node` is the time node, or
-/// `u32::MAX` for a row that is not tied to one node.
+/// Where a row comes from: what it stands for (the compiler maps a tag to the constraint's span
+/// and name) and its time node, or [`RowOrigin::NO_NODE`] for a row not tied to one node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct RowOrigin {
-    pub tag: u32,
+    pub tag: RowTag,
     pub node: u32,
 }
 

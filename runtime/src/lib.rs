@@ -60,7 +60,7 @@ pub use plot::{
 };
 #[cfg(feature = "plot")]
 pub use plot_successive::{plot_trajectory, GlideSlope, TimePanel, TrajectoryFigure};
-pub use program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
+pub use program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder, RowTag};
 pub use propagate::{propagate, Hold, PropagateError, PropagateOptions, Propagation, Shooting};
 pub use scvx::{IterationRecord, ScvxOutcome, ScvxSettings, ScvxStatus, StepInfo, Subproblem};
 pub use search::{minimize_continuous, minimize_integer, SearchError, SearchResult};

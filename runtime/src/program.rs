@@ -18,6 +18,33 @@
 use crate::sparse::{Pattern, SparseError, TripletBuilder};
 use crate::{Cone, ConeProgram, CscMatrix, RowOrigin};
 
+/// What a row stands for (its [`RowOrigin::tag`]): the key an infeasibility certificate is ranked
+/// by ([`crate::rank_certificate`]) and what the compiler names in E0601. The lossless rows and
+/// the SCvx subproblem share the user's constraints, the dynamics and the stages; the rest are
+/// one emitter's own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum RowTag {
+    /// A user constraint (index into the mission's constraints).
+    Constraint(usize),
+    /// The discretized dynamics: of one state (index into the model's states) in the lossless
+    /// rows, of every state at once (`None`) in the SCvx subproblem.
+    Dynamics(Option<usize>),
+    /// `‖u‖ ≤ σ`, the lossless relaxation of the thrust bounds.
+    Relaxation,
+    /// The lossless mass band (A&P 2007 Eq. 34, and `z ≥ ln m_dry` under a final mass bound).
+    MassBand,
+    /// Lexicographic stage `j`'s objective.
+    Objective(usize),
+    /// Stage `j`'s optimum kept (within its tolerance) by the later stages.
+    StageBound(usize),
+    /// The virtual control's ℓ1 epigraph `|ν| ≤ ν⁺` (SCvx).
+    VirtualControl,
+    /// The bounds on the final time (SCvx's σ, free final time).
+    FinalTime,
+    /// The trust region (SCvx).
+    TrustRegion,
+}
+
 /// The cone a block of rows belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ConeClass {
@@ -336,8 +363,11 @@ impl ProgramBuilder {
 mod tests {
     use super::*;
 
-    fn origin(tag: u32) -> RowOrigin {
-        RowOrigin { tag, node: 0 }
+    fn origin(c: usize) -> RowOrigin {
+        RowOrigin {
+            tag: RowTag::Constraint(c),
+            node: 0,
+        }
     }
 
     /// Writes a zero row, a second-order block, a nonnegative row and another zero row.
@@ -371,8 +401,8 @@ mod tests {
             p.cones,
             vec![Cone::Zero(2), Cone::Nonnegative(1), Cone::SecondOrder(2)]
         );
-        let tags: Vec<u32> = p.row_origin.iter().map(|o| o.tag).collect();
-        assert_eq!(tags, vec![0, 3, 2, 1, 1]);
+        let tags: Vec<RowTag> = p.row_origin.iter().map(|o| o.tag).collect();
+        assert_eq!(tags, [0, 3, 2, 1, 1].map(RowTag::Constraint));
         assert_eq!(replay.size(), (5, 4));
         let mut emission = ProgramBuilder::new(RowOrder::Emission, BlockScale::EachPass);
         pass(&mut emission, 1.0);

@@ -740,7 +740,7 @@ mod tests {
             cones,
             row_origin: (0..m)
                 .map(|i| RowOrigin {
-                    tag: i as u32,
+                    tag: crate::RowTag::Constraint(i),
                     node: RowOrigin::NO_NODE,
                 })
                 .collect(),

@@ -39,7 +39,7 @@ fn program(
         cones,
         row_origin: vec![
             RowOrigin {
-                tag: 0,
+                tag: runtime::RowTag::Constraint(0),
                 node: RowOrigin::NO_NODE
             };
             m

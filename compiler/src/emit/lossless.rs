@@ -513,9 +513,7 @@ pub fn generate(
     );
     let _ = writeln!(
         code,
-        "fn template() -> Template {{\n    Template {{\n        constraints: {},\n        states: {},\n        point_mass: PointMassStates {{ r: {}, v: {}, m: {} }},\n        // {}\n        thrust_constraint: {},\n        items: ITEMS.to_vec(),\n        goals: GOALS.to_vec(),\n    }}\n}}\n",
-        template.constraints,
-        template.states,
+        "fn template() -> Template {{\n    Template {{\n        point_mass: PointMassStates {{ r: {}, v: {}, m: {} }},\n        // {}\n        thrust_constraint: {},\n        items: ITEMS.to_vec(),\n        goals: GOALS.to_vec(),\n    }}\n}}\n",
         template.point_mass.r,
         template.point_mass.v,
         template.point_mass.m,

@@ -25,13 +25,13 @@ use std::time::Instant;
 
 use dsl::Diagnostic;
 use runtime::{
-    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, Settings, SolveReport,
-    Status, TimingMs,
+    FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus, RowTag, Settings,
+    SolveReport, Status, TimingMs,
 };
 
 use crate::discretize::{node_count, node_time, Scheme};
 use crate::ir::{At, Grid, Mission, Node, Relation, Tensor, TimeOfFlight};
-use crate::lossless::lower::{Approximation, FillArgs, IrMission, LowerBound, LowerError, TagKind};
+use crate::lossless::lower::{row_name, IrMission, LowerBound, LowerError};
 use crate::lossless::recognize::{lossless, Goal, ItemKind, LosslessProblem};
 
 pub use crate::solution::{CONSTRAINT_TOLERANCE, DYNAMICS_TOLERANCE};
@@ -379,13 +379,7 @@ pub fn solve(
                 solve: unsolved.counters.solve * 1e3,
                 total: start.elapsed().as_secs_f64() * 1e3,
             };
-            return Err(no_solution(
-                &lp,
-                inputs,
-                &drive_settings.solver,
-                *unsolved,
-                timing,
-            ));
+            return Err(no_solution(&lp, &drive_settings.solver, *unsolved, timing));
         }
     };
     let DriveOutcome {
@@ -509,7 +503,6 @@ pub(crate) fn model_order(lp: &LosslessProblem, d: &NodeData) -> (Vec<f64>, Vec<
 /// E0601 (infeasible at every tf tried), E0605 (inconclusive) or E0603 (solver failures).
 fn no_solution(
     lp: &LosslessProblem,
-    inputs: &[Tensor],
     settings: &Settings,
     unsolved: NoSolution,
     timing: TimingMs,
@@ -522,7 +515,6 @@ fn no_solution(
         inconclusive,
         failed,
         cut,
-        options,
         counters,
     } = unsolved;
     let tried = tried_text(&history);
@@ -563,21 +555,6 @@ fn no_solution(
             ))
             .with_note("proven on an outer approximation of the thrust bounds (the secant of ρ2 e^(−z) over the mass band, the lower bound exact or below it), a problem that contains the mission's: its infeasibility certificate was checked independently of the solver");
             let nodes = node_count(ms.horizon.grid, tf);
-            let structure_tags = crate::lossless::lower::Structure::build(
-                lp,
-                nodes,
-                options,
-                &FillArgs {
-                    tf,
-                    inputs,
-                    stage,
-                    bounds: &[],
-                    relax_final_mass: false,
-                    approximation: Approximation::Outer,
-                },
-            )
-            .map(|s| s.tags)
-            .unwrap_or_default();
             let empty = runtime::ConeProgram::default();
             let program = run.program.as_ref().unwrap_or(&empty);
             let z = runtime::minimal_certificate(program, settings)
@@ -597,18 +574,15 @@ fn no_solution(
             .unwrap_or_default();
             // The user's constraints first: the dynamics and the relaxation take part in every
             // conflict, so they are named only after them.
-            blame.sort_by_key(|b| {
-                let kind = structure_tags.get(b.tag as usize).map(|t| t.kind);
-                matches!(kind, Some(TagKind::Dynamics(_)) | Some(TagKind::Relaxation))
-            });
+            let model_rows = |t: RowTag| matches!(t, RowTag::Dynamics(_) | RowTag::Relaxation);
+            blame.sort_by_key(|b| model_rows(b.tag));
             let mut named = 0;
             let mut out_of_reach = false;
             for b in blame {
-                let Some(t) = structure_tags.get(b.tag as usize) else {
+                let Some((span, name)) = row_name(lp, b.tag) else {
                     continue;
                 };
-                let user = !matches!(t.kind, TagKind::Dynamics(_) | TagKind::Relaxation);
-                if !user && named > 0 {
+                if model_rows(b.tag) && named > 0 {
                     continue;
                 }
                 let where_ = match (b.nodes.first(), b.nodes.last()) {
@@ -629,14 +603,14 @@ fn no_solution(
                     _ => String::new(),
                 };
                 d = d.with_secondary(
-                    t.span,
-                    format!("{}{where_} is in conflict (tf = {tf:.1} s)", t.name),
+                    span,
+                    format!("{name}{where_} is in conflict (tf = {tf:.1} s)"),
                 );
-                out_of_reach |= match t.kind {
-                    TagKind::Constraint(i) => {
+                out_of_reach |= match b.tag {
+                    RowTag::Constraint(i) => {
                         ms.constraints.get(i).is_some_and(|c| c.at == At::Final)
                     }
-                    TagKind::MassBounds => true,
+                    RowTag::MassBand => true,
                     _ => false,
                 };
                 named += 1;

@@ -15,6 +15,7 @@ use runtime::lossless::rows::{
     PointMassStates, Side, Template,
 };
 use runtime::lossless::Request;
+use runtime::RowTag;
 
 use crate::analysis::endpoint::{eval_at, Nodes};
 use crate::ir::{At, Node, Relation, Tensor};
@@ -22,9 +23,7 @@ use crate::lossless::linear::NodeSel;
 use crate::lossless::recognize::{Goal, ItemKind, LosslessProblem, Params};
 use runtime::lossless::linear::{FormBuf, LinSink, Lins};
 
-pub use runtime::lossless::rows::{
-    slot_offset, Filled, LowerBound, LowerError, Options, TagKind, PER_NODE,
-};
+pub use runtime::lossless::rows::{slot_offset, Filled, LowerBound, LowerError, Options, PER_NODE};
 /// Which approximation of the nonconvex thrust bounds a fill writes: the inner one (a
 /// restriction: the tangent of `ρ2 e^{−z}` at `centre[k]`, the lower bound exact or the
 /// second-order Taylor form, the mass band rows of A&P 2007 Eq. 34 discrete
@@ -34,20 +33,11 @@ pub use runtime::lossless::rows::{
 /// user's problem meets). Defined in runtime, whose lossless engine asks for them.
 pub use runtime::lossless::Approximation;
 
-/// One entry of the row table: `RowOrigin.tag` indexes `Structure::tags`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RowTag {
-    pub kind: TagKind,
-    pub span: Span,
-    pub name: String,
-}
-
-/// The fixed part of a lowered problem for one node count: runtime's structure, the row
-/// templates it was built from and the row table.
+/// The fixed part of a lowered problem for one node count: runtime's structure and the row
+/// templates it was built from.
 #[derive(Debug, Clone)]
 pub struct Structure {
     pub rows: rows::Structure,
-    pub tags: Vec<RowTag>,
     template: Template,
 }
 
@@ -118,8 +108,6 @@ pub fn template(lp: &LosslessProblem) -> Template {
         })
         .collect();
     Template {
-        constraints: ms.constraints.len(),
-        states: ms.model.states.len(),
         point_mass: PointMassStates {
             r: lp.pm.r,
             v: lp.pm.v,
@@ -347,9 +335,10 @@ pub fn model_values(lp: &LosslessProblem, d: &NodeData) -> (Vec<Vec<Tensor>>, Ve
     (states, controls)
 }
 
-fn tag_table(lp: &LosslessProblem) -> Vec<RowTag> {
+/// What a lossless row stands for, as E0601 names it: the span to label and its words. `None`
+/// for a tag the lossless rows do not write.
+pub fn row_name(lp: &LosslessProblem, tag: RowTag) -> Option<(Span, String)> {
     let ms = &lp.mission;
-    let mut tags = Vec::new();
     let tname = ms
         .model
         .controls
@@ -360,70 +349,64 @@ fn tag_table(lp: &LosslessProblem) -> Vec<RowTag> {
         .states
         .get(lp.pm.m)
         .map_or("m", |c| c.name.as_str());
-    for (i, c) in ms.constraints.iter().enumerate() {
-        let mass = lp
-            .items
-            .iter()
-            .any(|it| it.constraint == i && it.kind == ItemKind::MassBound);
-        let name = if i == lp.thrust_constraint {
-            format!("the thrust bounds `norm({tname}) in ρ1 .. ρ2`")
-        } else {
-            match (c.at, mass) {
-                (At::Initial, _) => format!("initial condition {}", i + 1),
-                (At::Final, true) => format!("the final mass bound on `{mname}`"),
-                (At::Final, false) => format!("final condition {}", i + 1),
-                (At::Path(w), _) if w == crate::ir::Window::WHOLE => {
-                    format!("constraint {}", i + 1)
-                }
-                (At::Path(w), _) => format!("constraint {} (during {})", i + 1, window_text(w)),
-            }
-        };
-        tags.push(RowTag {
-            kind: TagKind::Constraint(i),
-            span: c.span,
-            name,
-        });
-    }
-    for (i, st) in ms.model.states.iter().enumerate() {
-        tags.push(RowTag {
-            kind: TagKind::Dynamics(i),
-            span: ms
-                .model
-                .dynamics_spans
-                .get(i)
-                .copied()
-                .unwrap_or(ms.model.span),
-            name: format!("dynamics `der {}`", st.name),
-        });
-    }
     let thrust_span = ms
         .constraints
         .get(lp.thrust_constraint)
         .map_or(ms.span, |c| c.span);
-    tags.push(RowTag {
-        kind: TagKind::Relaxation,
-        span: thrust_span,
-        name: "lossless relaxation ‖T/m‖ ≤ σ of the thrust bounds".into(),
-    });
-    tags.push(RowTag {
-        kind: TagKind::MassBounds,
-        span: thrust_span,
-        name: "the mass band implied by the thrust bounds (m between its values at ρ2 and at ρ1 throughout, and m ≥ m_dry)"
-            .into(),
-    });
-    for (j, o) in ms.objectives.iter().enumerate() {
-        tags.push(RowTag {
-            kind: TagKind::Objective(j),
-            span: o.span,
-            name: format!("objective of stage {}", j + 1),
-        });
-        tags.push(RowTag {
-            kind: TagKind::StageBound(j),
-            span: o.span,
-            name: format!("stage {} optimum kept by later stages", j + 1),
-        });
-    }
-    tags
+    Some(match tag {
+        RowTag::Constraint(i) => {
+            let c = ms.constraints.get(i)?;
+            let mass = lp
+                .items
+                .iter()
+                .any(|it| it.constraint == i && it.kind == ItemKind::MassBound);
+            let name = if i == lp.thrust_constraint {
+                format!("the thrust bounds `norm({tname}) in ρ1 .. ρ2`")
+            } else {
+                match (c.at, mass) {
+                    (At::Initial, _) => format!("initial condition {}", i + 1),
+                    (At::Final, true) => format!("the final mass bound on `{mname}`"),
+                    (At::Final, false) => format!("final condition {}", i + 1),
+                    (At::Path(w), _) if w == crate::ir::Window::WHOLE => {
+                        format!("constraint {}", i + 1)
+                    }
+                    (At::Path(w), _) => {
+                        format!("constraint {} (during {})", i + 1, window_text(w))
+                    }
+                }
+            };
+            (c.span, name)
+        }
+        RowTag::Dynamics(Some(i)) => {
+            let st = ms.model.states.get(i)?;
+            let span = ms.model.dynamics_spans.get(i).copied();
+            (
+                span.unwrap_or(ms.model.span),
+                format!("dynamics `der {}`", st.name),
+            )
+        }
+        RowTag::Relaxation => (
+            thrust_span,
+            "lossless relaxation ‖T/m‖ ≤ σ of the thrust bounds".into(),
+        ),
+        RowTag::MassBand => (
+            thrust_span,
+            "the mass band implied by the thrust bounds (m between its values at ρ2 and at ρ1 throughout, and m ≥ m_dry)"
+                .into(),
+        ),
+        RowTag::Objective(j) => (
+            ms.objectives.get(j)?.span,
+            format!("objective of stage {}", j + 1),
+        ),
+        RowTag::StageBound(j) => (
+            ms.objectives.get(j)?.span,
+            format!("stage {} optimum kept by later stages", j + 1),
+        ),
+        RowTag::Dynamics(None)
+        | RowTag::VirtualControl
+        | RowTag::FinalTime
+        | RowTag::TrustRegion => return None,
+    })
 }
 
 /// `0% .. 40%` / `10 s .. 20 s`, as the user writes a window.
@@ -466,11 +449,7 @@ impl Structure {
         };
         let (rows, filled) =
             rows::Structure::build_filled(&mission, nodes, options, &args.request())?;
-        let structure = Structure {
-            rows,
-            tags: tag_table(lp),
-            template,
-        };
+        let structure = Structure { rows, template };
         Ok((structure, filled))
     }
 

@@ -8,7 +8,7 @@ use runtime::dynamics::TapeDynamics;
 use runtime::foh::Hold;
 use runtime::scvx::{IterationRecord, ScvxSettings, ScvxStatus};
 use runtime::successive::drive::{drive, DriveSettings};
-use runtime::{Iterations, Method, ReportStatus, Settings, TimingMs};
+use runtime::{Iterations, Method, ReportStatus, RowTag, Settings, TimingMs};
 
 use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
 use crate::solution::{CheckOptions, Checks, Details, Solution, Stage};
@@ -496,7 +496,7 @@ fn infeasible_diagnostic(
     let mut blame =
         runtime::rank_certificate(z, &program.row_origin, Some(scale), &Default::default())
             .unwrap_or_default();
-    blame.sort_by_key(|b| b.tag < subproblem::CONSTRAINT_BASE);
+    blame.sort_by_key(|b| !matches!(b.tag, RowTag::Constraint(_)));
     let time = |k: u32| tf * k as f64 / (nodes - 1).max(1) as f64;
     let mut named = 0;
     for b in blame {
@@ -513,14 +513,13 @@ fn infeasible_diagnostic(
             ),
             _ => String::new(),
         };
-        if let Some(c) = b
-            .tag
-            .checked_sub(subproblem::CONSTRAINT_BASE)
-            .and_then(|i| mission.constraints.get(i as usize))
-        {
+        if let Some(c) = match b.tag {
+            RowTag::Constraint(i) => mission.constraints.get(i),
+            _ => None,
+        } {
             d = d.with_secondary(c.span, format!("this constraint{where_} is in conflict"));
             named += 1;
-        } else if b.tag == subproblem::DYNAMICS && named == 0 {
+        } else if b.tag == RowTag::Dynamics(None) && named == 0 {
             d = d.with_secondary(
                 mission.model.span,
                 format!("the dynamics{where_} are in conflict"),

@@ -203,8 +203,6 @@ pub struct NoSolution {
     pub failed: Option<(f64, Run<Params>)>,
     /// The top of the tf bracket when the fuel budget narrowed it ([`physical_bounds`]).
     pub cut: Option<f64>,
-    /// The lowering's options of the solves (the form of the lower bound included).
-    pub options: Options,
     pub counters: Counters,
 }
 
@@ -638,7 +636,6 @@ pub fn solve_in<M: LosslessMission>(
                     inconclusive: first_inconclusive,
                     failed: last_failed,
                     cut,
-                    options: engine.fill.options,
                     counters: start.since(engine),
                 })));
             }

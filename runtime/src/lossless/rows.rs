@@ -28,7 +28,7 @@ use super::drive::NodeData;
 use super::linear::{FormBuf, LinRef, Lins, NodeSel, Slot, VarRef};
 use super::step::{in_window, node_time, Scheme, Step, Window};
 use super::{Approximation, Request};
-use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
+use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder, RowTag};
 use crate::{ConeProgram, RowOrigin};
 
 /// Variables per node: r(3), v(3), z, u(3), σ.
@@ -71,24 +71,6 @@ pub enum Sense {
     Maximize,
 }
 
-/// What a row tag stands for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TagKind {
-    /// A user constraint (index into `Mission::constraints`).
-    Constraint(usize),
-    /// The discretized `der` equation of a state (index into `Model::states`).
-    Dynamics(usize),
-    /// `‖u‖ ≤ σ` (the lossless relaxation).
-    Relaxation,
-    /// The mass band ([`MassBand`]: A&P 2007 Eq. 34 for the discrete rows, and `z ≥ ln m_dry`
-    /// under a final mass bound).
-    MassBounds,
-    /// The epigraph of lexicographic stage `j`'s objective.
-    Objective(usize),
-    /// Stage `j`'s optimum kept (within its tolerance) in later stages.
-    StageBound(usize),
-}
-
 /// What a user constraint item becomes in the lossless variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ItemKind {
@@ -126,7 +108,7 @@ pub enum MassNode {
 /// One piece `lhs rel rhs` of a user constraint, as plain data: which rows it writes where.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ItemTemplate {
-    /// The user constraint it comes from (its row tag, [`TagKind::Constraint`]).
+    /// The user constraint it comes from (its row tag, [`RowTag::Constraint`]).
     pub constraint: usize,
     pub kind: ItemKind,
     pub rel: Relation,
@@ -164,34 +146,15 @@ pub struct PointMassStates {
     pub m: usize,
 }
 
-/// The mission's row templates: which items and goals, their kinds, node sets and tags. Plain
+/// The mission's row templates: which items and goals, their kinds and node sets. Plain
 /// data, handed over once ([`LosslessMission::template`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Template {
-    /// Number of user constraints and of model states (the layout of the row tags).
-    pub constraints: usize,
-    pub states: usize,
     pub point_mass: PointMassStates,
     /// The user constraint `norm(T) in ρ1 .. ρ2`.
     pub thrust_constraint: usize,
     pub items: Vec<ItemTemplate>,
     pub goals: Vec<GoalTemplate>,
-}
-
-impl Template {
-    /// The row tag (`RowOrigin::tag`) of a kind: user constraints first, then the dynamics of
-    /// every state, the relaxation, the mass band, and per stage its objective and its bound.
-    pub fn tag(&self, kind: TagKind) -> u32 {
-        let (c, s) = (self.constraints, self.states);
-        (match kind {
-            TagKind::Constraint(i) => i,
-            TagKind::Dynamics(i) => c + i,
-            TagKind::Relaxation => c + s,
-            TagKind::MassBounds => c + s + 1,
-            TagKind::Objective(j) => c + s + 2 + 2 * j,
-            TagKind::StageBound(j) => c + s + 3 + 2 * j,
-        }) as u32
-    }
 }
 
 /// A side of a constraint item.
@@ -585,7 +548,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         r: &Request,
     ) -> Result<(), LowerError> {
         let last = self.nodes - 1;
-        let tag = self.template.tag(TagKind::Constraint(item.constraint));
+        let tag = RowTag::Constraint(item.constraint);
         // The nodes it holds at: (node, its row origin's node, active).
         let (once, window) = match item.at {
             At::Initial => (Some((0, 0)), None),
@@ -759,11 +722,9 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
     /// The lossless thrust and mass rows at node `k` (A&P 2007 Eqs. 34, 36, as approximated by
     /// `nb`) and the relaxation `‖u‖ ≤ σ`.
     fn thrust_rows(&mut self, rows: &mut Rows, k: usize, p: &Params, nb: &NodeBounds) {
-        let relax = self.template.tag(TagKind::Relaxation);
-        let bounds = self
-            .template
-            .tag(TagKind::Constraint(self.template.thrust_constraint));
-        let mass = self.template.tag(TagKind::MassBounds);
+        let relax = RowTag::Relaxation;
+        let bounds = RowTag::Constraint(self.template.thrust_constraint);
+        let mass = RowTag::MassBand;
         let base = k * PER_NODE;
         let (z, sigma) = (base + 6, base + 10);
         let node = k as u32;
@@ -851,7 +812,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 -st.pg * p.g[i],
             );
         }
-        let tag = self.template.tag(TagKind::Dynamics(pm.r));
+        let tag = RowTag::Dynamics(Some(pm.r));
         self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
         rows.clear();
         for i in 0..3 {
@@ -865,7 +826,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
                 -st.qg * p.g[i],
             );
         }
-        let tag = self.template.tag(TagKind::Dynamics(pm.v));
+        let tag = RowTag::Dynamics(Some(pm.v));
         self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
         rows.clear();
         rows.push(
@@ -877,7 +838,7 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
             ],
             0.0,
         );
-        let tag = self.template.tag(TagKind::Dynamics(pm.m));
+        let tag = RowTag::Dynamics(Some(pm.m));
         self.block(ConeClass::Zero, rows, RowOrigin { tag, node }, true);
     }
 
@@ -886,8 +847,8 @@ impl<M: LosslessMission + ?Sized> Emitter<'_, M> {
         let last = self.nodes - 1;
         let z_n = last * PER_NODE + 6;
         for (j, goal) in self.template.goals.iter().enumerate() {
-            let otag = self.template.tag(TagKind::Objective(j));
-            let btag = self.template.tag(TagKind::StageBound(j));
+            let otag = RowTag::Objective(j);
+            let btag = RowTag::StageBound(j);
             let current = j == r.stage;
             let sense = goal.sense;
             let bound = r.bounds.get(j).copied().filter(|_| j < r.stage);
@@ -1206,7 +1167,7 @@ fn emit<M: LosslessMission + ?Sized>(
         for i in 7..11 {
             w.rows.push(&[(b + i, 1.0), (a + i, -1.0)], 0.0);
         }
-        let tag = template.tag(TagKind::Relaxation);
+        let tag = RowTag::Relaxation;
         em.block(
             ConeClass::Zero,
             &w.rows,

@@ -18,7 +18,7 @@
 
 use crate::dynamics::{Dynamics, TapeDynamics};
 use crate::foh::{Discretizer, FohError, FohSettings, Hold};
-use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder};
+use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder, RowTag};
 use crate::scvx::StepInfo;
 use crate::tape::VarLayout;
 use crate::{ConeProgram, RowOrigin, Settings, Solver, TripletBuilder};
@@ -55,18 +55,6 @@ pub struct Weights {
     pub sigma: f64,
     pub region: TrustRegion,
 }
-
-/// Row tags: `RowOrigin.tag` is `DYNAMICS`, `VIRTUAL`, `TIME`, `OBJECTIVE`, `TRUST`, `STAGE`,
-/// or `CONSTRAINT_BASE` + [`super::RowSpec::constraint`] (the index of the mission's
-/// constraint).
-pub const DYNAMICS: u32 = 0;
-pub const VIRTUAL: u32 = 1;
-pub const TIME: u32 = 2;
-pub const OBJECTIVE: u32 = 3;
-pub const TRUST: u32 = 4;
-/// An earlier lexicographic stage's objective kept within its tolerance.
-pub const STAGE: u32 = 5;
-pub const CONSTRAINT_BASE: u32 = 8;
 
 /// Collects one emission pass: the rows through the program builder (emission order, block
 /// factors fixed at the build), the objective's own part of q.
@@ -266,7 +254,7 @@ fn transition_pattern<M: Dynamics>(d: &M) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) 
 }
 
 /// The origin of a row: its tag and node.
-fn at(tag: u32, node: usize) -> RowOrigin {
+fn at(tag: RowTag, node: usize) -> RowOrigin {
     RowOrigin {
         tag,
         node: node as u32,
@@ -649,7 +637,13 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 if self.nup_off > self.nu_off {
                     entries.push((self.nu_off + k * n + i, -self.sx[i]));
                 }
-                em.row(ConeClass::Zero, at(DYNAMICS, k), &entries, rhs, &[]);
+                em.row(
+                    ConeClass::Zero,
+                    at(RowTag::Dynamics(None), k),
+                    &entries,
+                    rhs,
+                    &[],
+                );
             }
         }
     }
@@ -666,14 +660,14 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 let (nu, nup) = (self.nu_off + k * n + i, self.nup_off + k * n + i);
                 em.row(
                     ConeClass::Nonneg,
-                    at(VIRTUAL, k),
+                    at(RowTag::VirtualControl, k),
                     &[],
                     0.0,
                     &[(nu, 1.0), (nup, -1.0)],
                 );
                 em.row(
                     ConeClass::Nonneg,
-                    at(VIRTUAL, k),
+                    at(RowTag::VirtualControl, k),
                     &[],
                     0.0,
                     &[(nu, -1.0), (nup, -1.0)],
@@ -695,7 +689,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             let no = RowOrigin::NO_NODE as usize;
             em.row(
                 ConeClass::Nonneg,
-                at(TIME, no),
+                at(RowTag::FinalTime, no),
                 &[(sig, -self.s_sigma)],
                 -lo,
                 &[],
@@ -703,7 +697,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             if hi.is_finite() {
                 em.row(
                     ConeClass::Nonneg,
-                    at(TIME, no),
+                    at(RowTag::FinalTime, no),
                     &[(sig, self.s_sigma)],
                     hi,
                     &[],
@@ -719,7 +713,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let wv = self.weights.virtual_control;
         let mut lin: Vec<(usize, f64)> = Vec::new();
         for spec in &self.form.rows {
-            let tag = CONSTRAINT_BASE + spec.constraint as u32;
+            let tag = RowTag::Constraint(spec.constraint);
             let no = RowOrigin::NO_NODE as usize;
             let heads = self.emit_integral_heads(em, &spec.integral, at(tag, no));
             // The dilated integral is linearized in σ: a buffer, as for linearized rows.
@@ -776,7 +770,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let wv = self.weights.virtual_control;
         for b in &self.form.stage_bounds {
             let spec = &b.objective;
-            let origin = at(STAGE, RowOrigin::NO_NODE as usize);
+            let origin = at(RowTag::StageBound(b.stage), RowOrigin::NO_NODE as usize);
             let mut lin: Vec<(usize, f64)> = Vec::new();
             let mut constant = -b.bound;
             if free {
@@ -820,6 +814,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let sig = self.sigma_column();
         let obj = self.form.objective.clone();
         let os = 1.0 / self.obj_scale;
+        // The stage being solved: every earlier one is a stage bound.
+        let tag = RowTag::Objective(self.form.stage_bounds.len());
         if free && obj.sigma != 0.0 {
             em.objective(sig, obj.sigma * self.s_sigma * os);
         }
@@ -835,7 +831,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
         for (t, k, coef) in terms {
             if t.norm {
-                let (head, sb) = self.emit_norm(em, t.piece, k, at(OBJECTIVE, k));
+                let (head, sb) = self.emit_norm(em, t.piece, k, at(tag, k));
                 em.objective(head, coef / sb * os);
             } else {
                 let mut e = Vec::new();
@@ -879,7 +875,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                             .map(|i| (vec![(k * (n + m) + i, 1.0)], -zref(k, i)))
                             .collect();
                         // Unit coefficients: the block scale is 1.
-                        em.soc(at(TRUST, k), None, radius, &v);
+                        em.soc(at(RowTag::TrustRegion, k), None, radius, &v);
                     }
                 } else {
                     for k in 0..kn {
@@ -901,14 +897,14 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                         let z = zref(k, i);
                         em.row(
                             ConeClass::Nonneg,
-                            at(TRUST, k),
+                            at(RowTag::TrustRegion, k),
                             &[],
                             z,
                             &[(j, 1.0), (d, -1.0)],
                         );
                         em.row(
                             ConeClass::Nonneg,
-                            at(TRUST, k),
+                            at(RowTag::TrustRegion, k),
                             &[],
                             -z,
                             &[(j, -1.0), (d, -1.0)],
@@ -920,14 +916,14 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     let d = em.var();
                     em.row(
                         ConeClass::Nonneg,
-                        at(TRUST, no),
+                        at(RowTag::TrustRegion, no),
                         &[],
                         sig_ref,
                         &[(sig, 1.0), (d, -1.0)],
                     );
                     em.row(
                         ConeClass::Nonneg,
-                        at(TRUST, no),
+                        at(RowTag::TrustRegion, no),
                         &[],
                         -sig_ref,
                         &[(sig, -1.0), (d, -1.0)],

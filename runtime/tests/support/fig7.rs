@@ -161,7 +161,7 @@ pub fn descent(p: &Descent) -> ConeProgram {
         cones,
         row_origin: vec![
             RowOrigin {
-                tag: 0,
+                tag: runtime::RowTag::Constraint(0),
                 node: RowOrigin::NO_NODE
             };
             row

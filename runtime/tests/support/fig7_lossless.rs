@@ -84,8 +84,6 @@ impl Fig7 {
             r0: R0,
             v0: V0,
             template: Template {
-                constraints: 8,
-                states: 3,
                 point_mass: PointMassStates { r: 0, v: 1, m: 2 },
                 thrust_constraint: THRUST,
                 items,

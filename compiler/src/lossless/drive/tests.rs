@@ -64,9 +64,11 @@ fn refill_changes_values_only_and_matches_a_fresh_build() {
 }
 
 #[test]
-fn every_row_has_a_tag_in_the_table() {
+fn every_row_has_a_name() {
     use crate::lossless::lossless;
-    use crate::lossless::lower::{fill, Approximation, FillArgs, LowerBound, Options, Structure};
+    use crate::lossless::lower::{
+        fill, row_name, Approximation, FillArgs, LowerBound, Options, Structure,
+    };
     let m = mission(&fig7());
     let lp = lossless(&m).unwrap();
     let x = inputs(&m);
@@ -92,7 +94,7 @@ fn every_row_has_a_tag_in_the_table() {
     let f = fill(&s, &lp, &args).unwrap();
     assert_eq!(f.program.row_origin.len(), f.program.b.len());
     for o in &f.program.row_origin {
-        assert!((o.tag as usize) < s.tags.len());
+        assert!(row_name(&lp, o.tag).is_some(), "{o:?}");
     }
 }
 
