@@ -304,3 +304,24 @@ fn readme_tour_with_a_12_degree_ridge_is_proven_infeasible() {
         .collect();
     assert!(codes.contains(&"E0601"), "{codes:?}");
 }
+
+/// §10's Hop6dof: "It converges with the default settings in 35 iterations (109.5615 kg of
+/// fuel, tf = 24.16 s)" — more than the earlier default limit of 30, within today's 50.
+#[test]
+fn manual_hop6dof_converges_with_the_default_limit_as_stated() {
+    let stated = "It converges with the default settings in 35\niterations (109.5615 kg of fuel, tf = 24.16 s)";
+    assert!(LANGUAGE.contains(stated), "the manual states: {stated}");
+    let (b, text) = files(LANGUAGE)
+        .into_iter()
+        .find(|(_, t)| t.contains("mission Hop6dof"))
+        .expect("the Hop6dof block");
+    assert!(!text.contains("iterations ="), "the default limit: {text}");
+    let file = Scratch::new("language", b.line, &text);
+    let report = solve_json(&file);
+    assert_eq!(report["status"], "optimal", "{report:#}");
+    assert_eq!(report["iterations"]["outer"], 35, "{report:#}");
+    let fuel = report["outputs"]["fuel"].as_f64().expect("fuel");
+    assert!((fuel - 109.5615).abs() < 5e-5, "fuel {fuel}");
+    let tf = report["tf"].as_f64().expect("tf");
+    assert!((tf - 24.16).abs() < 5e-3, "tf {tf}");
+}

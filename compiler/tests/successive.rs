@@ -84,7 +84,7 @@ fn szmuk_planar_any_tf_guess() {
     }
 }
 
-/// Szmuk & Açıkmeşe 2018, 3-D case, with the default settings (at most 30 iterations). The
+/// Szmuk & Açıkmeşe 2018, 3-D case, with the default settings (at most 50 iterations). The
 /// plain iteration cycles with period 2 (tf 3.91/3.93, as the independent SCvx did); the
 /// merit line search damps the overshooting steps and the loop converges to tf ≈ 4.159 (the
 /// independent SCvx with a stiffer step penalty: ≈ 4.159) within 25 iterations (22 from the
