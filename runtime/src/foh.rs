@@ -296,8 +296,10 @@ pub struct Discretizer<D = TapeDynamics> {
     /// Per interval, the error estimate of that count relative to the tolerance: whether
     /// half the count may meet the tolerance next time ([`next_first_count`]).
     floor_ratio: Vec<f64>,
-    /// Seconds the last discretization took: threads only pay for themselves on long ones.
-    last_seconds: f64,
+    /// Seconds the last discretization and the last propagation took: threads only pay for
+    /// themselves on long calls, and a propagation is about n_x + 1 times shorter.
+    discretize_seconds: f64,
+    propagate_seconds: f64,
     result: DiscreteDynamics,
 }
 
@@ -464,7 +466,8 @@ impl<D: Dynamics> Discretizer<D> {
             propagated: vec![0.0; (nodes - 1) * n],
             floor: vec![0; nodes - 1],
             floor_ratio: vec![f64::INFINITY; nodes - 1],
-            last_seconds: f64::INFINITY,
+            discretize_seconds: f64::INFINITY,
+            propagate_seconds: f64::INFINITY,
             result: DiscreteDynamics::new(n, m, nodes - 1),
         })
     }
@@ -501,6 +504,7 @@ impl<D: Dynamics> Discretizer<D> {
         p: &[f64],
     ) -> Result<&[f64], FohError> {
         self.check_lengths(x, u, p)?;
+        let start = std::time::Instant::now();
         let reference = Reference {
             x,
             u,
@@ -524,7 +528,7 @@ impl<D: Dynamics> Discretizer<D> {
             }
             Ok(())
         };
-        if self.workers.is_empty() || self.last_seconds < PARALLEL_SECONDS {
+        if self.workers.is_empty() || self.propagate_seconds < PARALLEL_SECONDS {
             run(&mut self.main, 0, &mut self.propagated, &self.floor)?;
         } else {
             let runs = runs_of(self.nodes - 1, self.workers.len() + 1);
@@ -545,6 +549,7 @@ impl<D: Dynamics> Discretizer<D> {
             });
             results.into_iter().collect::<Result<(), FohError>>()?;
         }
+        self.propagate_seconds = start.elapsed().as_secs_f64();
         Ok(&self.propagated)
     }
 
@@ -599,7 +604,7 @@ impl<D: Dynamics> Discretizer<D> {
             floor: &mut self.floor,
             floor_ratio: &mut self.floor_ratio,
         };
-        if self.workers.is_empty() || self.last_seconds < PARALLEL_SECONDS {
+        if self.workers.is_empty() || self.discretize_seconds < PARALLEL_SECONDS {
             self.main.discretize_run(layout, &reference, 0, all)?;
         } else {
             let (n, m) = (self.main.dynamics.n_x(), self.main.dynamics.n_u());
@@ -621,7 +626,7 @@ impl<D: Dynamics> Discretizer<D> {
             // The first failing interval in interval order, as the serial loop reports it.
             results.into_iter().collect::<Result<(), FohError>>()?;
         }
-        self.last_seconds = start.elapsed().as_secs_f64();
+        self.discretize_seconds = start.elapsed().as_secs_f64();
         Ok(&self.result)
     }
 }
@@ -1416,14 +1421,14 @@ mod tests {
         assert_eq!(threaded.workers.len(), 2);
         for round in 0..2 {
             // However long the last call took, take the threaded path.
-            threaded.last_seconds = f64::INFINITY;
+            threaded.discretize_seconds = f64::INFINITY;
             let a = serial
                 .discretize(&r.x, &r.u, r.sigma, &PARAMS)
                 .unwrap()
                 .clone();
             let b = threaded.discretize(&r.x, &r.u, r.sigma, &PARAMS).unwrap();
             assert_eq!(&a, b, "round {round}");
-            threaded.last_seconds = f64::INFINITY;
+            threaded.propagate_seconds = f64::INFINITY;
             let pa = serial
                 .propagate(&r.x, &r.u, r.sigma, &PARAMS)
                 .unwrap()
