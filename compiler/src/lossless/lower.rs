@@ -5,8 +5,8 @@
 //! bounds), shared with emitted solvers. This module is the compiler's side of its seam
 //! ([`runtime::lossless::rows::LosslessMission`]): [`IrMission`] hands over the row templates
 //! ([`template`]) and, per fill, the parameters and the constraints' forms by evaluating the IR
-//! (`LosslessProblem::env`'s `lin`/`form`, `eval`); and the row table with the mission's spans
-//! ([`RowTag`]) for reports.
+//! (`LosslessProblem::env`'s `lin`/`form`, `eval`); and [`row_name`], the mission's span and
+//! words for a row's [`RowTag`] in reports.
 
 use dsl::Span;
 use runtime::lossless::drive::NodeData;

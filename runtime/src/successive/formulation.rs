@@ -202,7 +202,7 @@ pub struct PTerm {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowSpec {
-    /// Index into the mission's constraints (the row tag is `CONSTRAINT_BASE` + this).
+    /// Index into the mission's constraints (its rows' tag is `RowTag::Constraint` of this).
     pub constraint: usize,
     pub eq: bool,
     pub terms: Vec<PTerm>,
