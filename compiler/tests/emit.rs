@@ -1,7 +1,8 @@
 //! `descent emit` on the command line: the bad-input contract (a file that does not check gives
 //! its diagnostics and writes nothing; a non-empty `--out` without a previous emit of the same
-//! mission is refused and left as it was), every shipped mission either emitted (lossless) or
-//! refused with E0701, exit 3, nothing written (successive), and `--bench`'s extra files.
+//! mission is refused and left as it was), every shipped mission emitted or
+//! refused with E0701, exit 3, nothing written (what is not generated yet), and `--bench`'s extra
+//! files.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -98,15 +99,16 @@ fn a_non_empty_out_without_a_previous_emit_is_refused_and_left_alone() {
 }
 
 /// Every mission of every shipped file: a lossless one emits a crate (its marker names the
-/// mission; compiler/tests/emit_crate.rs builds and runs such crates), a successive one is
-/// E0701 with the method in the message, and nothing is written. No shipped successive
-/// mission folds an input's value into its formulation (`emit`'s check formulates it again
-/// with no input readable): the refusal is on the mission, not on a constraint.
+/// mission; compiler/tests/emit_crate.rs builds and runs such crates); a successive one emits
+/// one too (compiler/tests/emit_successive.rs builds the 6-DoF one) or is E0701 naming what is
+/// not generated yet — a `time = search`, a table call, `integral` or `rate` — and then
+/// nothing is written. No shipped successive mission folds an input's value into its
+/// formulation (`emit`'s check formulates it again with no input readable).
 #[test]
 fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
     let out = temp("every");
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions");
-    let (mut emitted, mut refused) = (0, 0);
+    let (mut emitted, mut successive, mut refused) = (0, Vec::new(), 0);
     for entry in std::fs::read_dir(&dir).unwrap() {
         let file = entry.unwrap().path();
         if file.extension().is_none_or(|e| e != "descent") {
@@ -118,34 +120,47 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
             let o = descent(&["emit", s(&file), "--mission", m.name(), "--out", s(&out)]);
             let err = stderr(&o);
             let lossless = m.method.method == runtime::Method::Lossless;
-            if lossless {
-                assert_eq!(o.status.code(), Some(0), "{}: {err}", m.name());
+            if o.status.code() == Some(0) {
                 assert!(out.join("Cargo.toml").is_file(), "{}", m.name());
                 assert!(out.join("src/lib.rs").is_file(), "{}", m.name());
+                assert!(out.join("tests/solve.rs").is_file(), "{}", m.name());
                 assert_eq!(
                     std::fs::read_to_string(out.join(compiler::emit::MARKER)).unwrap(),
                     compiler::emit::marker(&file_name, m.name())
                 );
                 std::fs::remove_dir_all(&out).unwrap();
-                emitted += 1;
+                if lossless {
+                    emitted += 1;
+                } else {
+                    successive.push(format!("{file_name} {}", m.name()));
+                }
             } else {
+                assert!(!lossless, "{}: {err}", m.name());
                 assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
                 assert!(err.contains("error[E0701]"), "{err}");
                 assert!(
-                    err.contains("solved by successive convexification"),
+                    ["a tf search", "table", "`integral` or `rate`"]
+                        .iter()
+                        .any(|w| err.contains(w)),
                     "{err}"
                 );
-                assert!(
-                    err.contains("does not depend on the inputs' values"),
-                    "{err}"
-                );
+                assert!(!err.contains("folds the value of an input"), "{err}");
                 assert!(!out.exists(), "nothing written for {}", m.name());
                 refused += 1;
             }
         }
     }
     assert!(emitted >= 15, "{emitted} lossless missions emitted");
-    assert!(refused >= 8, "{refused} successive missions refused");
+    successive.sort();
+    assert_eq!(
+        successive,
+        [
+            "szmuk2018_6dof.descent Planar",
+            "szmuk2018_6dof.descent Spatial"
+        ],
+        "the successive missions emitted"
+    );
+    assert!(refused >= 6, "{refused} successive missions refused");
 }
 
 #[test]

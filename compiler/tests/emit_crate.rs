@@ -8,77 +8,18 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::Mutex;
 
-use compiler::ir::{Dim, Mission, Tensor};
+use compiler::ir::Tensor;
 
-/// Held from a cargo build in the shared target directory to the last use of what it built:
-/// every emitted crate's example is `target/emit/release/examples/solve_lines`.
-static SHARED_TARGET: Mutex<()> = Mutex::new(());
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("descent-emit-crate-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn descent(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_descent"))
-        .args(args)
-        .current_dir(workspace())
-        .output()
-        .expect("descent runs")
-}
-
-fn cargo(dir: &Path, args: &[&str]) -> Output {
-    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(args)
-        .current_dir(dir)
-        .env("CARGO_TARGET_DIR", workspace().join("target/emit"))
-        .stdin(Stdio::null())
-        .output()
-        .expect("cargo runs");
-    assert!(
-        out.status.success(),
-        "cargo {args:?} in {}:\n{}\n{}",
-        dir.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+mod emitted;
+use emitted::{
+    agree, cargo, descent, draw, emit_with, has_clippy, in_process, line, parse_line,
+    shared_target, solve_lines, temp, workspace, Lcg,
+};
 
 /// Emits `mission` of `file` into `dir`, with the workspace's lock file beside it.
 fn emit(file: &str, mission: &str, dir: &Path) {
     emit_with(file, mission, dir, &[]);
-}
-
-/// [`emit`] with more flags (`--bench`).
-fn emit_with(file: &str, mission: &str, dir: &Path, flags: &[&str]) {
-    let mut args = vec![
-        "emit",
-        file,
-        "--mission",
-        mission,
-        "--out",
-        dir.to_str().unwrap(),
-    ];
-    args.extend_from_slice(flags);
-    let out = descent(&args);
-    assert!(
-        out.status.success(),
-        "emit {file} {mission}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    std::fs::copy(workspace().join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();
 }
 
 fn listing(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
@@ -163,7 +104,7 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
          }\n",
     )
     .unwrap();
-    let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+    let guard = shared_target();
     let out = cargo(&dir, &["test", "--offline", "--release"]);
     let text = String::from_utf8_lossy(&out.stdout);
     let passed: usize = text
@@ -174,11 +115,7 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
     assert!(passed >= 3, "emitted tests passed: {passed}\n{text}");
     // Clippy-clean (CI's lint) with every target, the bench included, where clippy is
     // installed; else the bench is at least type-checked.
-    let has_clippy = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(["clippy", "--version"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if has_clippy {
+    if has_clippy() {
         cargo(
             &dir,
             &[
@@ -278,130 +215,6 @@ fn an_emit_writes_nothing_it_should_not() {
     let _ = std::fs::remove_file(&src);
 }
 
-/// A small deterministic generator (64-bit LCG, top bits): draws only need to be spread.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [1 − w, 1 + w].
-    fn factor(&mut self, w: f64) -> f64 {
-        1.0 + w * (2.0 * self.next() - 1.0)
-    }
-}
-
-const LENGTH: Dim = Dim {
-    length: 1,
-    mass: 0,
-    time: 0,
-};
-const VELOCITY: Dim = Dim {
-    length: 1,
-    mass: 0,
-    time: -1,
-};
-const MASS: Dim = Dim {
-    length: 0,
-    mass: 1,
-    time: 0,
-};
-
-/// The issue's draw around the file's values: positions and velocities ±20 %, masses ±5 %
-/// (each entry its own factor); inputs of other units are kept.
-fn draw(mission: &Mission, g: &mut Lcg) -> Vec<Tensor> {
-    mission
-        .inputs
-        .iter()
-        .map(|i| {
-            let w = match i.dim {
-                d if d == LENGTH || d == VELOCITY => 0.2,
-                d if d == MASS => 0.05,
-                _ => 0.0,
-            };
-            Tensor {
-                shape: i.value.shape,
-                data: i.value.data.iter().map(|x| x * g.factor(w)).collect(),
-            }
-        })
-        .collect()
-}
-
-/// What one side said about one draw.
-#[derive(Debug, Clone, PartialEq)]
-enum Outcome {
-    Solved {
-        status: String,
-        tf: f64,
-        nodes: usize,
-        objective: Vec<f64>,
-        x: Vec<f64>,
-        u: Vec<f64>,
-    },
-    Infeasible,
-    NoSolution,
-    Error(String),
-}
-
-fn parse_line(line: &str) -> Outcome {
-    let nums = |s: &str| -> Vec<f64> {
-        s.split_whitespace()
-            .map(|w| w.parse().expect("a number"))
-            .collect()
-    };
-    if let Some(rest) = line.strip_prefix("solved ") {
-        let parts: Vec<&str> = rest.split(" | ").collect();
-        assert_eq!(parts.len(), 4, "{line}");
-        let head: Vec<&str> = parts[0].split_whitespace().collect();
-        Outcome::Solved {
-            status: head[0].to_lowercase(),
-            tf: head[1].parse().unwrap(),
-            nodes: head[2].parse().unwrap(),
-            objective: nums(parts[1]),
-            x: nums(parts[2]),
-            u: nums(parts[3]),
-        }
-    } else if line == "infeasible" {
-        Outcome::Infeasible
-    } else if line == "no_solution" {
-        Outcome::NoSolution
-    } else {
-        Outcome::Error(line.to_string())
-    }
-}
-
-fn in_process(mission: &Mission, inputs: &[Tensor]) -> Outcome {
-    match compiler::solve_ir(mission, inputs, &compiler::Options::default()) {
-        Ok(s) => {
-            // The status `descent solve` reports: the post-solve checks (runtime's, which the
-            // emitted crate runs too) and the relaxation's tightness decide `inaccurate`.
-            assert!(
-                matches!(s.details, compiler::solution::Details::Lossless(_)),
-                "a lossless solve"
-            );
-            Outcome::Solved {
-                status: format!("{:?}", s.status).to_lowercase(),
-                tf: s.tf,
-                nodes: s.nodes,
-                objective: s.objective,
-                x: s.x,
-                u: s.u,
-            }
-        }
-        Err(compiler::SolveError::Infeasible { .. }) => Outcome::Infeasible,
-        Err(compiler::SolveError::Input(d)) => Outcome::Error(format!("{:?}", d[0].code)),
-        Err(compiler::SolveError::Failed { .. }) => Outcome::NoSolution,
-    }
-}
-
-fn close(a: f64, b: f64, rel: f64) -> bool {
-    (a - b).abs() <= rel * b.abs().max(1.0)
-}
-
 /// Issue 10 item 4: every shipped lossless mission, emitted, against `compiler::solve` at
 /// seeded random inputs around the file's values: the same status, objective within 1e-8
 /// relative, trajectories within 1e-6 (relative to max(1, |value|), SI); infeasible draws
@@ -442,7 +255,7 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         let mission = programs[file].mission(name).unwrap().ir.clone();
         let dir = temp(&format!("eq-{}-{name}", file.replace(['/', '.'], "_")));
         emit(file, name, &dir);
-        let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+        let guard = shared_target();
         cargo(
             &dir,
             &[
@@ -459,91 +272,22 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
             10
         };
         let sets: Vec<Vec<Tensor>> = (0..draws).map(|_| draw(&mission, &mut g)).collect();
-        let stdin: String = sets
-            .iter()
-            .map(|s| {
-                s.iter()
-                    .flat_map(|t| t.data.iter().map(|x| format!("{x:?}")))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-                    + "\n"
-            })
-            .collect();
-        let exe = root.join("target/emit/release/examples/solve_lines");
-        let mut child = Command::new(&exe)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .spawn()
-            .expect("the example runs");
-        {
-            use std::io::Write as _;
-            child
-                .stdin
-                .take()
-                .unwrap()
-                .write_all(stdin.as_bytes())
-                .unwrap();
-        }
-        let out = child.wait_with_output().unwrap();
+        let stdin: String = sets.iter().map(|s| line(s)).collect();
+        let lines = solve_lines(&stdin);
         drop(guard);
-        assert!(out.status.success());
-        let text = String::from_utf8(out.stdout).unwrap();
-        let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), draws, "{name}: one line per draw");
         for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
-            let emitted = parse_line(line);
-            let expected = in_process(&mission, inputs);
             let what = format!("{file} {name} draw {k} ({inputs:?})");
-            match (&emitted, &expected) {
-                (
-                    Outcome::Solved {
-                        status,
-                        tf,
-                        nodes,
-                        objective,
-                        x,
-                        u,
-                    },
-                    Outcome::Solved {
-                        status: s2,
-                        tf: tf2,
-                        nodes: n2,
-                        objective: o2,
-                        x: x2,
-                        u: u2,
-                    },
-                ) => {
-                    assert_eq!(status, s2, "{what}: status");
-                    assert_eq!(nodes, n2, "{what}: nodes");
-                    assert!(close(*tf, *tf2, 1e-12), "{what}: tf {tf} vs {tf2}");
-                    assert_eq!(objective.len(), o2.len(), "{what}");
-                    for (a, b) in objective.iter().zip(o2) {
-                        assert!(close(*a, *b, 1e-8), "{what}: objective {a} vs {b}");
-                    }
-                    assert_eq!(x.len(), x2.len(), "{what}: states");
-                    assert_eq!(u.len(), u2.len(), "{what}: controls");
-                    for (i, (a, b)) in x.iter().zip(x2).enumerate() {
-                        assert!(close(*a, *b, 1e-6), "{what}: x[{i}] {a} vs {b}");
-                    }
-                    for (i, (a, b)) in u.iter().zip(u2).enumerate() {
-                        assert!(close(*a, *b, 1e-6), "{what}: u[{i}] {a} vs {b}");
-                    }
-                    let kind = if status == "inaccurate" {
-                        "inaccurate"
-                    } else {
-                        "solved"
-                    };
-                    *kinds.entry(kind).or_default() += 1;
-                }
-                (Outcome::Infeasible, Outcome::Infeasible) => {
-                    *kinds.entry("infeasible").or_default() += 1
-                }
-                (Outcome::NoSolution, Outcome::NoSolution) => {
-                    *kinds.entry("no solution").or_default() += 1
-                }
-                (Outcome::Error(_), Outcome::Error(_)) => *kinds.entry("error").or_default() += 1,
-                _ => panic!("{what}: emitted {emitted:?}\nin process {expected:?}"),
-            }
+            // The same driver on the same program: tf to 1e-12 (a search lands on the same
+            // grid point).
+            let kind = agree(
+                &what,
+                &parse_line(line),
+                &in_process(&mission, inputs),
+                1e-12,
+                1e-6,
+            );
+            *kinds.entry(kind).or_default() += 1;
             compared += 1;
         }
         let _ = std::fs::remove_dir_all(&dir);
@@ -552,7 +296,7 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         "{compared} draws over {} missions: {kinds:?}",
         missions.len()
     );
-    let solved = kinds.get("solved").copied().unwrap_or(0);
+    let solved = kinds.get("optimal").copied().unwrap_or(0);
     let inaccurate = kinds.get("inaccurate").copied().unwrap_or(0);
     assert!(solved + inaccurate >= compared / 2, "{kinds:?}");
     // The Fig. 10 missions' relaxation is loose at every draw (a vertical descent from rest):
@@ -610,7 +354,7 @@ fn the_fig10_crate_reports_inaccurate_like_descent_solve() {
         ),
     )
     .unwrap();
-    let guard = SHARED_TARGET.lock().unwrap_or_else(|e| e.into_inner());
+    let guard = shared_target();
     let out = cargo(&dir, &["test", "--offline", "--release"]);
     drop(guard);
     let text = String::from_utf8_lossy(&out.stdout);

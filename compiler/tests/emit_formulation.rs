@@ -4,9 +4,9 @@
 //!
 //! For the 6-DoF Planar mission (szmuk2018_6dof, the one issue 10 wants emitted), the drag
 //! mission (szmuk2016_drag) and parafoil_kinematic Banded, the pieces' tape (tape_code) and the
-//! formulation's constants are generated into one scratch crate, built (`-D warnings`, and
-//! linted with clippy) in the shared target directory of the emitted crates (`target/emit`,
-//! with this workspace's `Cargo.lock`). Its binary builds each `Formulation` from the generated
+//! formulation's constants are generated into one scratch crate, linted (clippy `-D warnings`:
+//! every rustc and clippy warning an error) and built in the shared target directory of the
+//! emitted crates (`target/emit`, with this workspace's `Cargo.lock`: compiler/tests/emitted). Its binary builds each `Formulation` from the generated
 //! constants and the generated pieces' `Dynamics` and prints it; checked: equal (every number
 //! to the bit, every node list, the pieces' layout and the Jacobian entries runtime derives from
 //! the generated sparsity) to the compiler's in-process formulation, printed by the same code.
@@ -22,8 +22,7 @@
 //! runtime's drive over it: the same status, tf and trajectory (1e-6) as runtime's drive of
 //! the compiler's own subproblem.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Command;
 
 use compiler::emit::expr::POINT;
 use compiler::emit::formulation_code::formulation_module;
@@ -34,6 +33,8 @@ use compiler::ir::Tensor;
 
 mod common;
 use common::{inputs, load};
+mod emitted;
+use emitted::{cargo, release_dir, shared_target, workspace};
 
 /// Defines its items here and keeps their text for the scratch crate, so that the in-process
 /// formulation and the generated one are printed by the same code.
@@ -66,32 +67,6 @@ shared! {
             f.tape.jac
         )
     }
-}
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .canonicalize()
-        .expect("workspace root")
-}
-
-fn cargo(dir: &Path, args: &[&str]) -> Output {
-    let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(args)
-        .current_dir(dir)
-        .env("CARGO_TARGET_DIR", workspace().join("target/emit"))
-        .env("RUSTFLAGS", "-D warnings")
-        .stdin(Stdio::null())
-        .output()
-        .expect("cargo runs");
-    assert!(
-        out.status.success(),
-        "cargo {args:?} in {}:\n{}\n{}",
-        dir.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 /// A printed `[a, b, …]` (its brackets already split off).
@@ -327,6 +302,7 @@ fn generated_formulations_equal_the_in_process_ones() {
     std::fs::copy(workspace().join("Cargo.lock"), dir.join("Cargo.lock")).expect("Cargo.lock");
     std::fs::write(dir.join("src/lib.rs"), &lib).expect("lib.rs");
     std::fs::write(dir.join("src/main.rs"), &main).expect("main.rs");
+    let guard = shared_target();
     cargo(
         &dir,
         &[
@@ -340,10 +316,10 @@ fn generated_formulations_equal_the_in_process_ones() {
         ],
     );
     cargo(&dir, &["build", "--quiet", "--offline", "--release"]);
-    let exe = workspace().join("target/emit/release/scratch");
-    let out = Command::new(&exe)
+    let out = Command::new(release_dir().join("scratch"))
         .output()
         .expect("the scratch binary runs");
+    drop(guard);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     eprint!("{stderr}");

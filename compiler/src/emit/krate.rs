@@ -34,7 +34,25 @@ pub struct Parts<'a> {
 }
 
 pub fn cargo_toml(p: &Parts) -> String {
-    let runtime = match p.runtime {
+    cargo_toml_of(
+        p.file_name,
+        &p.mission.name,
+        p.crate_name,
+        p.runtime,
+        p.bench,
+    )
+}
+
+/// `Cargo.toml` of the crate `name` emitted from mission `mission` of `file`, whatever the
+/// method: `descent-runtime` and `clarabel`, criterion with `bench`.
+pub(super) fn cargo_toml_of(
+    file: &str,
+    mission: &str,
+    name: &str,
+    runtime: &RuntimeDep,
+    bench: bool,
+) -> String {
+    let runtime = match runtime {
         RuntimeDep::Path(path) => format!(
             "descent-runtime = {{ path = {:?}, default-features = false }}",
             path.display().to_string()
@@ -59,10 +77,7 @@ pub fn cargo_toml(p: &Parts) -> String {
          \n\
          # A workspace of its own: the crate may be emitted inside another workspace's tree.\n\
          [workspace]\n",
-        file = p.file_name,
-        mission = p.mission.name,
-        name = p.crate_name,
-        bench = if p.bench { BENCH_TOML } else { "" },
+        bench = if bench { BENCH_TOML } else { "" },
     )
 }
 
@@ -90,7 +105,7 @@ fn settings_code(p: &Parts) -> String {
 }
 
 /// Rust's type for an input of this shape.
-fn input_type(s: Shape) -> String {
+pub(super) fn input_type(s: Shape) -> String {
     match s {
         Shape::Scalar => "f64".into(),
         Shape::Vector(n) => format!("[f64; {n}]"),
@@ -98,7 +113,7 @@ fn input_type(s: Shape) -> String {
     }
 }
 
-fn input_value(s: Shape, data: &[f64]) -> String {
+pub(super) fn input_value(s: Shape, data: &[f64]) -> String {
     let list = |xs: &[f64]| {
         xs.iter()
             .map(|&x| literal(x))
@@ -119,7 +134,7 @@ fn input_value(s: Shape, data: &[f64]) -> String {
 }
 
 /// The field name of an input (Rust keywords get `r#`).
-fn field(name: &str) -> String {
+pub(super) fn field(name: &str) -> String {
     const KEYWORDS: &[&str] = &[
         "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn",
         "for", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref",
@@ -134,7 +149,7 @@ fn field(name: &str) -> String {
     }
 }
 
-fn unit(d: crate::ir::Dim) -> String {
+pub(super) fn unit(d: crate::ir::Dim) -> String {
     let u = d.si_unit();
     if u.is_empty() {
         "dimensionless".into()
@@ -143,8 +158,8 @@ fn unit(d: crate::ir::Dim) -> String {
     }
 }
 
-fn inputs_code(p: &Parts) -> String {
-    let ms = p.mission;
+/// `Inputs` (one field per mission input, `Default` the file's values, `flat`, `from_flat`).
+pub(super) fn inputs_code(ms: &Mission, file_name: &str, span_text: SpanText) -> String {
     let mut fields = String::new();
     let mut defaults = String::new();
     let mut flat = String::new();
@@ -158,7 +173,7 @@ fn inputs_code(p: &Parts) -> String {
             "    /// `input {}`, {} ({}).\n    pub {f}: {},",
             input.name,
             unit(input.dim),
-            (p.span_text)(input.span),
+            span_text(input.span),
             input_type(input.value.shape)
         );
         let _ = writeln!(
@@ -223,7 +238,7 @@ fn inputs_code(p: &Parts) -> String {
          impl Default for Inputs {{\n    fn default() -> Inputs {{\n        Inputs {{\n{defaults}        }}\n    }}\n}}\n\n\
          {flat_helper}\
          impl Inputs {{\n    /// Flat, in declaration order; a value that is not a finite number is an error.\n    fn flat(&self) -> Result<[f64; N_P], Error> {{\n{flat_body}    }}\n\n    /// The inputs from their entries, flat in declaration order (each row-major): `None`\n    /// unless there are [`N_P`] of them.\n    pub fn from_flat(values: &[f64]) -> Option<Inputs> {{\n        if values.len() != N_P {{\n            return None;\n        }}\n        Some(Inputs {{\n{from_flat}        }})\n    }}\n}}\n",
-        file = p.file_name
+        file = file_name
     )
 }
 
@@ -285,7 +300,7 @@ pub fn lib_rs(p: &Parts) -> String {
     );
     s.push_str(POINT);
     s.push('\n');
-    s.push_str(&inputs_code(p));
+    s.push_str(&inputs_code(ms, p.file_name, p.span_text));
     s.push('\n');
     let (grid, time) = time_code(ms);
     let settings = settings_code(p);
@@ -614,7 +629,7 @@ pub fn ident(name: &str) -> String {
     name.replace('-', "_")
 }
 
-fn list(xs: &[f64]) -> String {
+pub(super) fn list(xs: &[f64]) -> String {
     xs.iter()
         .map(|&x| literal(x))
         .collect::<Vec<_>>()

@@ -24,6 +24,7 @@ mod krate;
 pub mod lossless;
 pub mod reference_code;
 pub mod successive_code;
+mod successive_krate;
 mod support;
 pub mod tape_code;
 
@@ -273,19 +274,20 @@ pub fn emit(
                 ),
             ));
         }
-        return Err(e0701(
+        let name = options
+            .crate_name
+            .clone()
+            .unwrap_or_else(|| default_crate_name(&mission.name));
+        let file = file_name(sources, mission.span);
+        let files = successive_krate::emit(
             mission,
-            mission.span,
-            "solved by successive convexification",
-            format!(
-                "successive convexification is not emitted yet: its formulation does not \
-                 depend on the inputs' values (they enter the tapes as parameters), its \
-                 tapes, formulation, initial reference and subproblem are written as code \
-                 and runtime's drive runs its stages, but the crate's files, the tf search \
-                 and the inversion to a checked solution are not written yet; {}",
-                choice.reason
-            ),
-        ));
+            &name,
+            &file,
+            &options.runtime,
+            &|s| span_text(sources, s),
+            &choice.reason,
+        )?;
+        return Ok(Crate { name, files });
     }
     let lp = match lossless(mission) {
         Ok(lp) => lp,

@@ -1,0 +1,753 @@
+//! An emitted successive crate's files: `Cargo.toml`, `src/lib.rs`, `README.md`, `tests/solve.rs`
+//! and `examples/solve_lines.rs`.
+//!
+//! `src/lib.rs` holds the pieces the other generators write — the model's and the pieces'
+//! dynamics as straight-line Rust (`tape_code`), the formulation as constants
+//! (`formulation_code`), the initial reference as functions of the inputs (`reference_code`),
+//! the subproblem and runtime's drive over them (`successive_code`) — and, written here, the
+//! inversion `descent solve` does after the drive (`compiler::successive::drive::invert`): the
+//! final reference as a `Solution` in model order and SI, each objective and scalar output
+//! evaluated on it (generated functions, `expr.rs`, equal to the compiler's evaluator), the
+//! post-solve checks over runtime's `checks::run` (`checks.rs`' seam, the lossless crate's),
+//! and the status decided as in process: `optimal` only when every stage converged at full
+//! accuracy and the checks hold.
+
+use std::fmt::Write as _;
+
+use dsl::Diagnostic;
+use runtime::foh::Hold;
+use runtime::ReportStatus;
+
+use super::expr::{function, literal, Layout, POINT};
+use super::formulation_code::formulation_module;
+use super::krate::{cargo_toml_of, field, ident, input_value, inputs_code, list, unit};
+use super::lossless::SpanText;
+use super::reference_code::reference_module;
+use super::successive_code::{solve_module, Wiring};
+use super::tape_code::{dynamics_impl, dynamics_module};
+use super::{e0701, File, RuntimeDep};
+use crate::ir::{Mission, OutputKind, Shape, Tensor, TimeOfFlight};
+
+/// What `descent solve` gave at the file's inputs when the crate was emitted (what its tests
+/// expect).
+#[derive(Debug, Clone, PartialEq)]
+enum Recorded {
+    Solved {
+        status: ReportStatus,
+        tf: f64,
+        nodes: usize,
+        objective: Vec<f64>,
+        violated: Vec<usize>,
+    },
+    Infeasible,
+    /// The inputs make no subproblem, or the drive failed (the in-process E0603).
+    Setup,
+}
+
+fn record(mission: &Mission, inputs: &[Tensor]) -> Recorded {
+    match crate::solve_ir(mission, inputs, &crate::Options::default()) {
+        Ok(s) => Recorded::Solved {
+            status: s.status,
+            tf: s.tf,
+            nodes: s.nodes,
+            objective: s.objective,
+            violated: s.checks.violated.iter().map(|v| v.constraint).collect(),
+        },
+        Err(crate::SolveError::Infeasible { .. }) => Recorded::Infeasible,
+        Err(_) => Recorded::Setup,
+    }
+}
+
+/// Everything the files are written from.
+struct Parts<'a> {
+    mission: &'a Mission,
+    crate_name: &'a str,
+    file_name: &'a str,
+    span_text: SpanText<'a>,
+    /// The generated modules and the checks' code, in `src/lib.rs`'s order.
+    modules: String,
+    /// The objectives' and scalar outputs' functions (`mod evaluated`) and their tables.
+    evaluated: String,
+    n_x: usize,
+    n_u: usize,
+    nodes: usize,
+    free_time: bool,
+    hold: Hold,
+}
+
+/// The crate of a successive `mission`, or why it cannot be emitted (E0701 on what is not
+/// generated). The formulation was checked input-independent by the caller.
+#[allow(clippy::result_large_err)] // Diagnostic is the shared error type
+pub(super) fn emit(
+    mission: &Mission,
+    crate_name: &str,
+    file_name: &str,
+    runtime: &RuntimeDep,
+    span_text: SpanText,
+    reason: &str,
+) -> Result<Vec<File>, Diagnostic> {
+    if let TimeOfFlight::Search { .. } = mission.horizon.time {
+        return Err(e0701(
+            mission,
+            mission.horizon.span,
+            "a tf search",
+            format!(
+                "`time = search(…)` under successive convexification is a search over fixed-tf \
+                 SCvx solves (compiler::successive::search), which is not in runtime yet for \
+                 an emitted crate to run; {reason}"
+            ),
+        ));
+    }
+    let inputs = crate::lossless::recognize::default_inputs(mission);
+    let first = |d: Vec<Diagnostic>| {
+        d.into_iter().next().unwrap_or_else(|| {
+            e0701(
+                mission,
+                mission.span,
+                "not formulated",
+                "the formulation failed".into(),
+            )
+        })
+    };
+    let formulated = crate::successive::formulate(mission, &inputs, None).map_err(first)?;
+    let opts = crate::successive::Options::default();
+    let prepared = crate::successive::prepare(mission, &inputs, &opts).map_err(first)?;
+    let hold = crate::successive::default_hold(mission);
+    let layout = |v: &[runtime::tape::VarLayout]| {
+        v.iter()
+            .map(|b| (b.name.clone(), b.offset, b.len))
+            .collect::<Vec<_>>()
+    };
+    let wiring = Wiring {
+        weights: prepared.subproblem.weights,
+        hold,
+        scvx: prepared.scvx,
+        stage_tolerance: opts.stage_tolerance,
+        stage_start: opts.stage_start,
+        solver: &mission.solver.entries,
+        states: layout(prepared.dynamics.states()),
+        controls: layout(prepared.dynamics.controls()),
+    };
+    let reference = reference_module(
+        mission,
+        &inputs,
+        formulated.nodes,
+        formulated.tf,
+        "reference",
+        "runtime",
+    )
+    .map_err(|e| {
+        e0701(
+            mission,
+            mission.span,
+            "its initial reference is not generated",
+            format!(
+                "{e} in the initial reference (the end conditions, bounds and `guess` block): an \
+                 emitted crate computes it as straight-line Rust, with no interpreter to fall \
+                 back on"
+            ),
+        )
+    })?;
+    let unsupported = |u: super::lossless::Unsupported| {
+        e0701(
+            mission,
+            u.span,
+            "not generated",
+            format!(
+                "{}: an emitted crate checks and evaluates its solution with the mission's \
+                 expressions as straight-line Rust, with no interpreter to fall back on",
+                u.what
+            ),
+        )
+    };
+    let checks = super::checks::generate(mission, span_text).map_err(unsupported)?;
+    let evaluated = evaluated(mission, span_text).map_err(unsupported)?;
+
+    let form = &formulated.form;
+    let mut modules = String::new();
+    modules.push_str(&dynamics_module(
+        &formulated.dynamics,
+        "model",
+        &format!("The model `{}`'s dynamics.", span_text(mission.model.span)),
+    ));
+    modules.push('\n');
+    modules.push_str(&dynamics_impl("model", "Model", "runtime"));
+    modules.push('\n');
+    modules.push_str(&dynamics_module(
+        form.tape.dynamics().tape(),
+        "pieces",
+        "The pieces of the constraints SCvx linearizes (their values and Jacobians).",
+    ));
+    modules.push('\n');
+    modules.push_str(&dynamics_impl("pieces", "Pieces", "runtime"));
+    modules.push('\n');
+    modules.push_str(&formulation_module(form, "formulation", "runtime"));
+    modules.push('\n');
+    modules.push_str(&reference);
+    modules.push('\n');
+    modules.push_str(&solve_module(
+        &wiring,
+        "scvx",
+        "Model",
+        "Pieces",
+        "formulation",
+        "reference",
+        "runtime",
+    ));
+    modules.push('\n');
+    modules.push_str(&checks);
+
+    let p = Parts {
+        mission,
+        crate_name,
+        file_name,
+        span_text,
+        modules,
+        evaluated,
+        n_x: formulated.dynamics.n_x(),
+        n_u: formulated.dynamics.n_u(),
+        nodes: formulated.nodes,
+        free_time: form.free_time,
+        hold,
+    };
+    let recorded = record(mission, &inputs);
+    Ok(vec![
+        File {
+            path: "Cargo.toml".into(),
+            text: cargo_toml_of(file_name, &mission.name, crate_name, runtime, false),
+        },
+        File {
+            path: "src/lib.rs".into(),
+            text: lib_rs(&p),
+        },
+        File {
+            path: "README.md".into(),
+            text: readme(&p),
+        },
+        File {
+            path: "tests/solve.rs".into(),
+            text: tests_rs(&p, &recorded),
+        },
+        File {
+            path: "examples/solve_lines.rs".into(),
+            text: solve_lines_rs(&p),
+        },
+    ])
+}
+
+/// `mod evaluated` with one function per objective and per scalar output of the model, and
+/// the tables `OBJECTIVES` and `OUTPUTS` (evaluated at the last node, as
+/// `compiler::solution::evaluate` does).
+fn evaluated(ms: &Mission, span_text: SpanText) -> Result<String, super::lossless::Unsupported> {
+    let layout = Layout::of(ms);
+    let mut functions = Vec::new();
+    let mut objectives = String::new();
+    for (j, o) in ms.objectives.iter().enumerate() {
+        let name = format!("objective{j}");
+        let doc = format!("The objective `{}`, SI.", span_text(o.span));
+        let f = function(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
+            super::lossless::Unsupported {
+                what: e.what,
+                span: o.span,
+            }
+        })?;
+        functions.push(f);
+        let _ = writeln!(objectives, "    evaluated::{name},");
+    }
+    let mut outputs = String::new();
+    for (i, o) in ms
+        .model
+        .outputs
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.kind == OutputKind::Scalar)
+    {
+        let name = format!("output{i}");
+        let doc = format!("The model's output `{}` ({}).", o.name, unit(o.dim));
+        let f = function(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
+            super::lossless::Unsupported {
+                what: e.what,
+                span: o.span,
+            }
+        })?;
+        functions.push(f);
+        let _ = writeln!(outputs, "    ({:?}, evaluated::{name}),", o.name);
+    }
+    let mut s = format!(
+        "/// Each lexicographic stage's objective, evaluated on the solved trajectory at its last\n\
+         /// node (what `descent solve` reports).\n\
+         const OBJECTIVES: &[Leaf] = &[\n{objectives}];\n\n\
+         /// The model's scalar outputs, `(name, function)`, SI.\n\
+         const OUTPUTS: &[(&str, Leaf)] = &[\n{outputs}];\n\n\
+         /// The objectives and outputs as straight-line code (`descent emit`: each equals the\n\
+         /// compiler's evaluator, operation for operation).\n\
+         #[allow(clippy::approx_constant, clippy::excessive_precision)]\n\
+         mod evaluated {{\n    use super::Point;\n\n"
+    );
+    for f in &functions {
+        for line in f.lines() {
+            if line.is_empty() {
+                s.push('\n');
+            } else {
+                let _ = writeln!(s, "    {line}");
+            }
+        }
+        s.push('\n');
+    }
+    s.push_str("}\n");
+    Ok(s)
+}
+
+fn names(vars: &[crate::ir::Var]) -> String {
+    vars.iter()
+        .map(|v| v.name.as_str())
+        .collect::<Vec<_>>()
+        .join("`, `")
+}
+
+fn lib_rs(p: &Parts) -> String {
+    let ms = p.mission;
+    let mut s = format!(
+        "//! A standalone solver of the mission `{mission}` of {file}, emitted by `descent emit`\n\
+         //! (emit again rather than edit).\n",
+        mission = ms.name,
+        file = p.file_name
+    );
+    if let Some(doc) = &ms.doc {
+        s.push_str("//!\n");
+        for line in doc.lines() {
+            let _ = writeln!(s, "//! {}", line.trim_end());
+        }
+    }
+    s.push_str(
+        "//!\n\
+         //! Successive convexification (Szmuk & Açıkmeşe 2018; Malyuta et al. 2022): the model's\n\
+         //! dynamics and the linearized constraints' pieces are straight-line Rust with sparse\n\
+         //! Jacobians here (`mod model`, `mod pieces`), the formulation is constants (`mod\n\
+         //! formulation`), the initial reference a function of the inputs (`mod reference`), and\n\
+         //! `descent-runtime`'s SCvx subproblem and drive (the code `descent solve` runs: every\n\
+         //! lexicographic stage's loop, Clarabel for each convex subproblem) iterate them\n\
+         //! (`mod scvx`). [`Solver::solve`] then checks the solution with runtime's post-solve\n\
+         //! checks, which decide the status as in `descent solve`.\n\n",
+    );
+    s.push_str(
+        "use runtime::checks::{self, CheckOptions, CheckTemplate, Checkable, Checks};\n\
+         #[allow(unused_imports)] // which of these a mission's constraints name varies\n\
+         use runtime::lossless::rows::{At, Relation, Side};\n\
+         #[allow(unused_imports)]\n\
+         use runtime::lossless::step::{TimePoint, Window};\n\
+         use runtime::scvx::ScvxStatus;\n\
+         use runtime::{Iterations, ReportStatus};\n\n",
+    );
+    s.push_str(POINT);
+    s.push('\n');
+    let n_p: usize = ms.inputs.iter().map(|i| i.value.shape.len()).sum();
+    let check_hold = match p.hold {
+        Hold::FirstOrder => "runtime::Hold::Foh",
+        Hold::ZeroOrder => "runtime::Hold::Zoh",
+    };
+    let _ = write!(
+        s,
+        r#"/// Entries of the model's states (`{states}`), flat, in declaration order.
+pub const N_X: usize = {n_x};
+/// Entries of the model's controls (`{controls}`), flat, in declaration order.
+pub const N_U: usize = {n_u};
+/// Entries of the inputs, flat in declaration order (the generated functions' `p`).
+pub const N_P: usize = {n_p};
+/// Nodes of the grid.
+pub const NODES: usize = {nodes};
+/// tf is an unknown of the problem (`time = free`), else fixed.
+pub const FREE_TIME: bool = {free_time};
+
+/// The post-solve checks' propagation, as `descent solve` runs it: the controls held as the
+/// discretization held them, 40 RK4 steps per interval.
+const CHECK_OPTIONS: CheckOptions = CheckOptions {{
+    hold: {check_hold},
+    substeps: 40,
+}};
+
+/// A generated function: writes its expression's entries at a point.
+type Leaf = fn(&Point<'_>, &mut [f64]);
+
+"#,
+        states = names(&ms.model.states),
+        controls = names(&ms.model.controls),
+        n_x = p.n_x,
+        n_u = p.n_u,
+        nodes = p.nodes,
+        free_time = p.free_time,
+    );
+    s.push_str(&inputs_code(ms, p.file_name, p.span_text));
+    s.push('\n');
+    s.push_str(SOLVER);
+    s.push('\n');
+    s.push_str(&p.evaluated);
+    s.push('\n');
+    s.push_str(&p.modules);
+    s
+}
+
+/// The mission-independent part of `src/lib.rs`: the errors, the solution and the solver (the
+/// drive, then the inversion `compiler::successive::drive::invert` does in process).
+const SOLVER: &str = r#"/// Why a solve gave no solution.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// An input is not a finite number (`index` counts its entries, row-major).
+    Input {
+        name: &'static str,
+        index: usize,
+        value: f64,
+    },
+    /// The SCvx subproblem could not be set up or solved at these inputs (`descent solve`'s
+    /// E0603): the runtime's message.
+    Setup(String),
+    /// Proven infeasible (`descent solve`'s E0601): the subproblem without virtual control is
+    /// the mission's own problem at the nodes (affine dynamics, fixed tf, convex constraints),
+    /// and Clarabel's certificate of its infeasibility was checked independently of the solver.
+    Infeasible { tf: f64 },
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Input { name, index, value } => {
+                write!(f, "input `{name}` entry {index} is {value}, not a finite number")
+            }
+            Error::Setup(m) => write!(f, "the SCvx subproblem could not be set up: {m}"),
+            Error::Infeasible { tf } => write!(f, "proven infeasible (tf = {tf} s)"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// One lexicographic stage of a solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    /// How its SCvx loop ended (`optimal` when it converged).
+    pub status: ReportStatus,
+    /// The stage's objective when the stage ended (SI).
+    pub objective: f64,
+    /// The bound the later stages keep on this objective (SI; `None` for the last).
+    pub bound: Option<f64>,
+    /// Clarabel iterations and SCvx iterations of the stage.
+    pub iterations: Iterations,
+}
+
+/// A solution in SI: the fields of `descent solve --json` and its trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// What the solve established, as `descent solve` decides it: `optimal` only when every
+    /// stage's SCvx loop converged, Clarabel solved the last subproblem to full accuracy and
+    /// the post-solve [`checks`](Solution::checks) hold — the user's constraints at the nodes
+    /// in physical units, the model's `der` equations propagated by RK4 from every node under
+    /// the controls as the discretization held them. Converged but not all of that:
+    /// `inaccurate` ([`Solution::violations`] says why); `max_iterations` or `failed` when a
+    /// loop did not converge.
+    pub status: ReportStatus,
+    /// How the drive ended: the worst of the stages' statuses.
+    pub scvx: ScvxStatus,
+    /// Time of flight, s.
+    pub tf: f64,
+    pub nodes: usize,
+    /// Each lexicographic stage's objective on the solution (SI).
+    pub objective: Vec<f64>,
+    /// Every stage that ran, in order (one for a single objective).
+    pub stages: Vec<Stage>,
+    /// The model's scalar outputs, SI, in declaration order.
+    pub outputs: Vec<(&'static str, f64)>,
+    /// Node times, s.
+    pub t: Vec<f64>,
+    /// The model's states at every node, node-major ([`N_X`] per node, declaration order).
+    pub x: Vec<f64>,
+    /// The model's controls at every node, node-major ([`N_U`] per node).
+    pub u: Vec<f64>,
+    /// Clarabel iterations over every subproblem, and SCvx iterations over every stage.
+    pub iterations: Iterations,
+    /// The post-solve checks (`runtime::checks`, the code `descent solve` runs): violated
+    /// constraints index [`CONSTRAINTS`]; `max_violation` and `dynamics_residual` are the
+    /// report's `max_violation`.
+    pub checks: Checks,
+}
+
+impl Solution {
+    /// Why the status is not `optimal`, one line each (empty when it is): each violated
+    /// constraint by its span text with its worst violation (SI), node and nodes, the
+    /// dynamics' residual, a loop that did not converge.
+    pub fn violations(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for v in &self.checks.violated {
+            out.push(format!(
+                "{}: violated at node(s) {:?} by up to {:.4e} (SI) at node {}, {:.1e} of its magnitude",
+                CONSTRAINTS.get(v.constraint).copied().unwrap_or("a constraint"),
+                v.nodes,
+                v.worst,
+                v.worst_node,
+                v.worst_relative
+            ));
+        }
+        if !self.checks.dynamics_hold() {
+            out.push(format!(
+                "the model's `der` equations, propagated from each node, miss the next one by up to {:.1e} of a state's magnitude (node {})",
+                self.checks.dynamics_relative,
+                self.checks.dynamics_worst.map_or(0, |w| w.1)
+            ));
+        }
+        if self.scvx != ScvxStatus::Converged {
+            out.push(format!("the SCvx loop did not converge: {}", self.scvx));
+        } else if out.is_empty() && self.status != ReportStatus::Optimal {
+            out.push("Clarabel reached only its reduced tolerances on the last subproblem".into());
+        }
+        out
+    }
+}
+
+/// The solver: the settings `descent solve` uses, and the checks' template. Each solve builds
+/// its SCvx subproblem about the initial reference at its inputs (runtime's
+/// `Subproblem::new`) and drives it.
+pub struct Solver {
+    checks: CheckTemplate,
+}
+
+impl Default for Solver {
+    fn default() -> Solver {
+        Solver::new()
+    }
+}
+
+/// A status word: `optimal` when converged (`inaccurate` when it converged short of full
+/// accuracy or of the checks), else the loop's.
+fn word(s: &ScvxStatus, inaccurate: bool) -> ReportStatus {
+    match s {
+        ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
+        ScvxStatus::Converged => ReportStatus::Optimal,
+        ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
+        ScvxStatus::Failed(_) => ReportStatus::Failed,
+    }
+}
+
+impl Solver {
+    pub fn new() -> Solver {
+        Solver {
+            checks: check_template(),
+        }
+    }
+
+    /// Solves the mission at `inputs`: runtime's drive of the SCvx subproblem (every
+    /// lexicographic stage), then the inversion `descent solve` does — the final reference in
+    /// model order and SI, the objectives and outputs on it, runtime's post-solve checks —
+    /// and the status as `descent solve` decides it.
+    pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
+        let p = inputs.flat()?;
+        let driven = scvx::solve(&p).map_err(Error::Setup)?;
+        let sp = &driven.subproblem;
+        let tf = sp.sigma;
+        if driven.proof.is_some() {
+            return Err(Error::Infeasible { tf });
+        }
+        let t = sp.times();
+        let on = OnTrajectory {
+            p: &p,
+            template: &self.checks,
+            trajectory: checks::Trajectory {
+                t: &t,
+                tf,
+                x: &sp.x,
+                u: &sp.u,
+            },
+        };
+        let checks = checks::run(&on, &CHECK_OPTIONS);
+        let nodes = t.len();
+        let last = nodes.saturating_sub(1);
+        let (Some(first), Some(end)) = (node(&t, &sp.x, &sp.u, 0), node(&t, &sp.x, &sp.u, last))
+        else {
+            return Err(Error::Setup("the solution has no nodes".into()));
+        };
+        let at = Point {
+            now: end,
+            first,
+            last: end,
+            p: &p,
+            tf,
+        };
+        let scalar = |f: Leaf| {
+            let mut out = [f64::NAN];
+            f(&at, &mut out);
+            out[0]
+        };
+        let inaccurate = sp.last_solver_status.is_some_and(|s| s.is_inaccurate());
+        let status = word(&driven.status, inaccurate || !checks.holds());
+        let stages = driven
+            .runs
+            .iter()
+            .map(|st| Stage {
+                status: word(&st.status, false),
+                objective: st.objective,
+                bound: st.bound,
+                iterations: Iterations {
+                    solver: st.solver_iterations,
+                    outer: st.records.len() as u32,
+                },
+            })
+            .collect();
+        Ok(Solution {
+            status,
+            scvx: driven.status.clone(),
+            tf,
+            nodes,
+            objective: OBJECTIVES.iter().map(|&f| scalar(f)).collect(),
+            stages,
+            outputs: OUTPUTS.iter().map(|&(n, f)| (n, scalar(f))).collect(),
+            iterations: Iterations {
+                solver: driven.runs.iter().map(|s| s.solver_iterations).sum(),
+                outer: driven.runs.iter().map(|s| s.records.len() as u32).sum(),
+            },
+            t: t.clone(),
+            x: sp.x.clone(),
+            u: sp.u.clone(),
+            checks,
+        })
+    }
+}
+
+/// Node `k` of a solved trajectory as the generated functions read it.
+fn node<'a>(t: &[f64], x: &'a [f64], u: &'a [f64], k: usize) -> Option<Node<'a>> {
+    Some(Node {
+        s: x.get(k * N_X..(k + 1) * N_X)?,
+        c: u.get(k * N_U..(k + 1) * N_U)?,
+        t: *t.get(k)?,
+    })
+}
+"#;
+
+fn readme(p: &Parts) -> String {
+    let ms = p.mission;
+    let mut s = format!(
+        "# {name}\n\nA standalone solver of the mission `{mission}` of `{file}`, emitted by `descent emit`\n(emit again rather than edit). It depends on `descent-runtime` and `clarabel` only: no\nparser, checker, compiler or tape interpreter at run time.\n\n",
+        name = p.crate_name,
+        mission = ms.name,
+        file = p.file_name
+    );
+    if let Some(doc) = &ms.doc {
+        let _ = writeln!(s, "{}\n", doc.trim());
+    }
+    s.push_str("## What it solves\n\n");
+    let _ = writeln!(s, "- model: `{}`", (p.span_text)(ms.model.span));
+    for o in &ms.objectives {
+        let _ = writeln!(s, "- objective: `{}`", (p.span_text)(o.span));
+    }
+    for c in &ms.constraints {
+        let _ = writeln!(s, "- constraint: `{}`", (p.span_text)(c.span));
+    }
+    let time = match ms.horizon.time {
+        TimeOfFlight::Fixed(tf) => format!("fixed at {tf} s"),
+        TimeOfFlight::Search { lo, hi } => format!("searched in [{lo} s, {hi} s]"),
+        TimeOfFlight::Free { guess, .. } => format!("free (time dilation, guess {guess} s)"),
+    };
+    let _ = writeln!(
+        s,
+        "\nBy successive convexification (Szmuk & Açıkmeşe 2018; Malyuta et al. 2022): the time of\n\
+         flight {time}, {nodes} nodes. The model's dynamics and their Jacobians are straight-line\n\
+         Rust, generated from the compiler's tape; each solve is `descent-runtime`'s SCvx drive (the\n\
+         code `descent solve` runs) from the initial reference at the inputs, every lexicographic\n\
+         stage, a Clarabel solve per iteration.\n\n\
+         After the drive, `descent-runtime`'s post-solve checks (the ones `descent solve` runs)\n\
+         decide the status: the constraints at the nodes in physical units, and the model's `der`\n\
+         equations propagated by RK4 from every node. `optimal` only when every stage converged\n\
+         and the checks hold; else `inaccurate`, `max_iterations` or `failed`, and\n\
+         `Solution::violations()` says why.\n",
+        nodes = p.nodes
+    );
+    s.push_str("## Inputs (SI)\n\n| field | unit | default |\n|---|---|---|\n");
+    for input in &ms.inputs {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | `{}` |",
+            field(&input.name),
+            unit(input.dim),
+            input_value(input.value.shape, &input.value.data).replace("_f64", "")
+        );
+    }
+    if ms.inputs.is_empty() {
+        s.push_str("| (none) | | |\n");
+    }
+    let krate = ident(p.crate_name);
+    let _ = writeln!(
+        s,
+        "\n## Use\n\n```rust\nlet mut solver = {krate}::Solver::new();\nlet inputs = {krate}::Inputs::default(); // the file's values; set fields to change them\nmatch solver.solve(&inputs) {{\n    Ok(s) => println!(\"{{:?}}: tf {{}} s, objective {{:?}}\", s.status, s.tf, s.objective),\n    Err(e) => eprintln!(\"no solution: {{e}}\"),\n}}\n```\n\n\
+         `Solution` holds the status, tf, each stage's objective and its SCvx loop, the model's\n\
+         scalar outputs, the trajectory (`t`, states `x` and controls `u` node-major, in the\n\
+         model's declaration order, SI), the iterations and the post-solve checks (their\n\
+         `max_violation` and `dynamics_residual` are `descent solve --json`'s `max_violation`).\n\
+         `Error` says why there is no solution: an input that is not a finite number, a\n\
+         subproblem that cannot be set up at the inputs, or a proof of infeasibility.\n\n\
+         `cargo test` checks the solve at the file's inputs against `descent solve`'s answer\n\
+         recorded at emit time.\n"
+    );
+    s
+}
+
+fn tests_rs(p: &Parts, recorded: &Recorded) -> String {
+    let krate = ident(p.crate_name);
+    let mut s = format!(
+        "//! The emitted solver at the file's inputs against what `descent solve` (the compiler's\n\
+         //! in-process solve, which runs the tapes where this crate runs generated code) gave when\n\
+         //! the crate was emitted, and its bad-input path.\n\n\
+         #[allow(unused_imports)]\n\
+         use {krate}::{{Error, Inputs, Solver}};\n\n"
+    );
+    match recorded {
+        Recorded::Solved {
+            status,
+            tf,
+            nodes,
+            objective,
+            violated,
+        } => {
+            let word = format!("{status:?}");
+            let _ = writeln!(
+                s,
+                "#[test]\nfn solves_the_files_inputs_as_descent_solve_did() {{\n    let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: {lower}, tf {tf} s, {nodes} nodes, objective {objective:?},\n    // constraints violated {violated:?} (indices into `CONSTRAINTS`). The same drive on the\n    // same subproblem, the dynamics generated from the same tape (equal to rounding): 1e-8\n    // relative (the equivalence harness's tolerance).\n    let why = s.violations();\n    assert_eq!(s.status, runtime::ReportStatus::{word}, \"{{why:#?}}\");\n    assert_eq!(s.nodes, {nodes});\n    assert!((s.tf - {tf_lit}).abs() <= 1e-8 * {tf_lit}.abs().max(1.0), \"tf {{}}\", s.tf);\n    let want = [{want}];\n    assert_eq!(s.objective.len(), want.len());\n    for (got, want) in s.objective.iter().zip(want) {{\n        assert!(\n            (got - want).abs() <= 1e-8 * want.abs().max(1.0),\n            \"objective {{got}} vs {{want}}\"\n        );\n    }}\n    let violated: Vec<usize> = s.checks.violated.iter().map(|v| v.constraint).collect();\n    let want: &[usize] = &{violated:?};\n    assert_eq!(violated, want, \"{{why:#?}}\");\n    assert_eq!(why.is_empty(), s.status == runtime::ReportStatus::Optimal, \"{{why:#?}}\");\n}}",
+                lower = word.to_lowercase(),
+                tf_lit = literal(*tf),
+                want = list(objective),
+            );
+        }
+        Recorded::Infeasible => s.push_str(
+            "#[test]\nfn is_infeasible_at_the_files_inputs_as_descent_solve_said() {\n    let r = Solver::new().solve(&Inputs::default());\n    assert!(matches!(r, Err(Error::Infeasible { .. })), \"{r:?}\");\n}\n",
+        ),
+        Recorded::Setup => s.push_str(
+            "#[test]\nfn refuses_the_files_inputs_as_descent_solve_did() {\n    let r = Solver::new().solve(&Inputs::default());\n    assert!(matches!(r, Err(Error::Setup(_))), \"{r:?}\");\n}\n",
+        ),
+    }
+    if let Some(input) = p.mission.inputs.first() {
+        let f = field(&input.name);
+        let target = match input.value.shape {
+            Shape::Scalar => format!("inputs.{f}"),
+            Shape::Vector(_) => format!("inputs.{f}[0]"),
+            Shape::Matrix(..) => format!("inputs.{f}[0][0]"),
+        };
+        let _ = writeln!(
+            s,
+            "\n#[test]\nfn an_input_that_is_not_a_number_is_an_error_not_a_panic() {{\n    let mut inputs = Inputs::default();\n    {target} = f64::NAN;\n    match Solver::new().solve(&inputs) {{\n        Err(Error::Input {{ name, index, .. }}) => {{\n            assert_eq!(name, {name:?});\n            assert_eq!(index, 0);\n        }}\n        other => panic!(\"expected an input error, got {{other:?}}\"),\n    }}\n}}",
+            name = input.name
+        );
+    }
+    s
+}
+
+/// `examples/solve_lines.rs`: one solve per line of stdin, one result line each (the lossless
+/// crate's format): the equivalence harness's side of the crate, and a template for batch use.
+fn solve_lines_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    format!(
+        "//! One solve per line of stdin: the inputs' entries, flat in declaration order\n\
+         //! (whitespace-separated numbers). One line per solve on stdout: `solved STATUS TF NODES\n\
+         //! | objective… | x… | u…`, `infeasible`, `error MESSAGE` or `bad_line`, numbers as Rust\n\
+         //! prints them (they read back exactly).\n\n\
+         use std::io::{{BufRead, Write}};\n\n\
+         use {krate}::{{Error, Inputs, Solver}};\n\n\
+         fn join(xs: &[f64]) -> String {{\n    xs.iter().map(|x| format!(\"{{x:?}}\")).collect::<Vec<_>>().join(\" \")\n}}\n\n\
+         fn main() {{\n    let mut solver = Solver::new();\n    let stdout = std::io::stdout();\n    let mut out = stdout.lock();\n    for line in std::io::stdin().lock().lines() {{\n        let Ok(line) = line else {{ break }};\n        let values: Result<Vec<f64>, _> = line.split_whitespace().map(str::parse).collect();\n        let Some(inputs) = values.ok().and_then(|v| Inputs::from_flat(&v)) else {{\n            let _ = writeln!(out, \"bad_line\");\n            continue;\n        }};\n        let text = match solver.solve(&inputs) {{\n            Ok(s) => format!(\n                \"solved {{:?}} {{:?}} {{}} | {{}} | {{}} | {{}}\",\n                s.status,\n                s.tf,\n                s.nodes,\n                join(&s.objective),\n                join(&s.x),\n                join(&s.u)\n            ),\n            Err(Error::Infeasible {{ .. }}) => \"infeasible\".to_string(),\n            Err(e) => format!(\"error {{e}}\"),\n        }};\n        if writeln!(out, \"{{text}}\").is_err() {{\n            break;\n        }}\n    }}\n}}\n"
+    )
+}

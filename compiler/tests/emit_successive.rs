@@ -1,0 +1,157 @@
+//! `descent emit` of successive missions end to end: the 6-DoF crate (szmuk2018_6dof Planar,
+//! the one issue 10 wants built in CI) is emitted, built in the shared target directory, passes
+//! its own tests, clippy and rustfmt, and answers as the in-process solve (`compiler::solve`)
+//! at the file's inputs and at seeded draws around them (positions and velocities ±20 %,
+//! masses ±5 %): the same outcome and status, tf and objectives within 1e-8 relative, states
+//! and controls within 1e-6 (relative to max(1, |value|)).
+
+use std::path::Path;
+use std::time::Instant;
+
+use compiler::ir::Tensor;
+
+mod emitted;
+use emitted::{
+    agree, cargo, draw, emit_with, has_clippy, in_process, line, parse_line, rustfmt_check,
+    shared_target, solve_lines, temp, workspace, Lcg,
+};
+
+/// Seeded draws of the 6-DoF crate's comparison besides the file's inputs. A draw costs about
+/// 1.5 s for both solves on a loaded two-core machine (the in-process one in the dev profile);
+/// with the crate's build (≈ 40 s the first time in a fresh target, ≈ 10 s once runtime is
+/// built there) the test stays near a minute of CI.
+const DRAWS: usize = 20;
+
+fn read(dir: &Path, f: &str) -> String {
+    std::fs::read_to_string(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
+}
+
+#[test]
+fn the_6dof_crate_builds_passes_its_tests_and_agrees_with_the_in_process_solve() {
+    let file = "missions/szmuk2018_6dof.descent";
+    let dir = temp("planar");
+    emit_with(file, "Planar", &dir, &[]);
+    for f in [
+        "Cargo.toml",
+        "src/lib.rs",
+        "README.md",
+        "tests/solve.rs",
+        "examples/solve_lines.rs",
+        ".descent-emit",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} written");
+    }
+    let toml = read(&dir, "Cargo.toml");
+    let deps: Vec<&str> = toml
+        .split("[dependencies]")
+        .nth(1)
+        .expect("[dependencies]")
+        .lines()
+        .take_while(|l| !l.starts_with('['))
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .collect();
+    assert_eq!(deps.len(), 2, "{deps:?}");
+    assert!(
+        deps[0].starts_with("descent-runtime = { path = "),
+        "{deps:?}"
+    );
+    assert!(deps[1].starts_with("clarabel = "), "{deps:?}");
+    let lib = read(&dir, "src/lib.rs");
+    // One documented field per input (SI), the constraints named by their spans, and no tape
+    // interpreter: the dynamics are generated functions.
+    assert!(lib.contains("pub r0: [f64; 3],") && lib.contains("pub v0: [f64; 3],"));
+    assert!(
+        lib.contains("\"szmuk2018_6dof.descent:35 gimbal(T, 20 deg)\""),
+        "constraints are named by their spans"
+    );
+    assert!(!lib.contains("TapeDynamics") && !lib.contains("DynamicsTape"));
+    let readme = read(&dir, "README.md");
+    assert!(
+        readme.contains("| `r0` |") && readme.contains("| `v0` |"),
+        "{readme}"
+    );
+    if let Some(formatted) = rustfmt_check(&[
+        dir.join("src/lib.rs"),
+        dir.join("tests/solve.rs"),
+        dir.join("examples/solve_lines.rs"),
+    ]) {
+        formatted.unwrap_or_else(|e| panic!("the emitted files are not rustfmt-clean:\n{e}"));
+    }
+
+    let guard = shared_target();
+    let start = Instant::now();
+    let out = cargo(&dir, &["test", "--offline", "--release"]);
+    eprintln!("the 6-DoF crate's build and tests: {:?}", start.elapsed());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("test solves_the_files_inputs_as_descent_solve_did ... ok")
+            && text.contains("test an_input_that_is_not_a_number_is_an_error_not_a_panic ... ok"),
+        "{text}"
+    );
+    if has_clippy() {
+        cargo(
+            &dir,
+            &[
+                "clippy",
+                "--offline",
+                "--release",
+                "--all-targets",
+                "--",
+                "-D",
+                "warnings",
+            ],
+        );
+    }
+    cargo(
+        &dir,
+        &[
+            "build",
+            "--offline",
+            "--release",
+            "--example",
+            "solve_lines",
+        ],
+    );
+
+    let program = compiler::check_file(workspace().join(file)).expect("the file checks");
+    let mission = program.mission("Planar").expect("Planar").ir.clone();
+    let mut g = Lcg(0x5eed_0010_6d0f);
+    let mut sets: Vec<Vec<Tensor>> = vec![mission.inputs.iter().map(|i| i.value.clone()).collect()];
+    sets.extend((0..DRAWS).map(|_| draw(&mission, &mut g)));
+    assert_ne!(sets[1], sets[0], "the draws move the inputs");
+    let stdin: String = sets.iter().map(|s| line(s)).collect();
+    let start = Instant::now();
+    let lines = solve_lines(&stdin);
+    let emitted_time = start.elapsed();
+    drop(guard);
+    assert_eq!(lines.len(), sets.len(), "one line per input set");
+    let start = Instant::now();
+    let mut kinds = std::collections::BTreeMap::new();
+    for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
+        let what = format!("Planar draw {k} ({inputs:?})");
+        // Generated dynamics equal the tape's to rounding, so tf (an unknown here) is compared
+        // as an objective (it is `minimize tf`'s).
+        let kind = agree(
+            &what,
+            &parse_line(line),
+            &in_process(&mission, inputs),
+            1e-8,
+            1e-6,
+        );
+        *kinds.entry(kind).or_insert(0) += 1;
+    }
+    eprintln!(
+        "{} input sets (the file's and {DRAWS} draws): {kinds:?}; emitted crate {:?}, in process {:?}",
+        sets.len(),
+        emitted_time,
+        start.elapsed()
+    );
+    // The file's inputs solve to the optimum the paper's case has (refs/cases.md: tf 2.8871).
+    let first = parse_line(&lines[0]);
+    let emitted::Outcome::Solved { status, tf, .. } = &first else {
+        panic!("the file's inputs: {first:?}")
+    };
+    assert_eq!(status, "optimal");
+    assert!((tf - 2.8871).abs() < 1e-3, "tf {tf}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
