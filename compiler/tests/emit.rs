@@ -139,7 +139,7 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
                 assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
                 assert!(err.contains("error[E0701]"), "{err}");
                 assert!(
-                    ["a tf search", "table", "`integral` or `rate`"]
+                    ["a tf search", "`integral` or `rate`"]
                         .iter()
                         .any(|w| err.contains(w)),
                     "{err}"
@@ -196,6 +196,21 @@ fn bench_adds_the_resolve_bench_and_criterion_as_a_dev_dependency_only_when_aske
         .next()
         .unwrap();
     assert!(!deps.contains("criterion"), "{toml}");
+    // A successive crate has no re-solve bench: refused, nothing written.
+    let none = temp("bench-successive");
+    let planar = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/szmuk2018_6dof.descent");
+    let o = descent(&[
+        "emit",
+        s(&planar),
+        "--mission",
+        "Planar",
+        "--out",
+        s(&none),
+        "--bench",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`--bench`"), "{}", stderr(&o));
+    assert!(!none.exists(), "nothing written");
     let _ = std::fs::remove_dir_all(&plain);
     let _ = std::fs::remove_dir_all(&bench);
 }

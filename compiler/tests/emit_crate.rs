@@ -365,3 +365,89 @@ fn the_fig10_crate_reports_inaccurate_like_descent_solve() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A constraint that calls a table (a floor on the altitude that falls from 300 m to −10 m
+/// over 20–60 s): the crate computes it with the table's lookup generated into its functions
+/// (`emit::expr`), and its own tests hold its answer to `descent solve`'s recorded at emit. The
+/// floor binds — without it (a floor of 0 m) the optimum is 74 s and 390.70 kg of fuel — so a
+/// table read wrongly would not give `descent solve`'s 77 s and 398.03 kg.
+#[test]
+fn a_crate_whose_constraint_calls_a_table_answers_as_descent_solve() {
+    let src = temp("floor.descent");
+    std::fs::write(&src, FLOOR).unwrap();
+    let program = compiler::check_file(&src).unwrap();
+    let mission = program.mission("FloorFig7").unwrap().ir.clone();
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let s = compiler::solve_ir(&mission, &inputs, &compiler::Options::default()).unwrap();
+    assert_eq!((s.status, s.tf), (runtime::ReportStatus::Optimal, 77.0));
+    assert!((s.objective[0] - 398.03).abs() < 0.01, "{:?}", s.objective);
+
+    let dir = temp("floor");
+    let out = descent(&[
+        "emit",
+        src.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::copy(workspace().join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();
+    let lib = std::fs::read_to_string(dir.join("src/lib.rs")).unwrap();
+    assert!(
+        lib.contains("const T0_KEYS: [f64; 4]"),
+        "the table is in the crate"
+    );
+    let guard = shared_target();
+    let out = cargo(&dir, &["test", "--offline", "--release", "--test", "solve"]);
+    drop(guard);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("test solves_the_files_inputs_as_descent_solve_did ... ok")
+            && text.contains("test its_status_and_what_is_violated_are_descent_solves ... ok"),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&src);
+}
+
+const FLOOR: &str = "table Floor(t: s) -> scalar[m] {
+    0 s => 300 m
+    20 s => 300 m
+    60 s => -10 m
+    150 s => -10 m
+}
+
+mission FloorFig7 {
+    model point_mass(g = [0, 0, -3.7114] m/s^2, alpha = 5.09e-4 s/m)
+
+    input r0 = [2000, 0, 1500] m
+    input v0 = [100, 0, -75] m/s
+
+    initial {
+        r = r0
+        v = v0
+        m = 1905 kg
+    }
+    final {
+        r = [0, 0, 0] m
+        v = [0, 0, 0] m/s
+        m >= 1505 kg
+    }
+
+    minimize fuel
+
+    subject to {
+        norm(T) in 4971 N .. 13258 N
+        altitude(r) >= Floor(t)
+    }
+
+    horizon {
+        step = 1 s
+        time = search(20 s .. 150 s)
+    }
+    convexify lossless
+}
+";

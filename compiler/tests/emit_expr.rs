@@ -131,12 +131,12 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                 let f = match function(m, &layout, &name, "A test function.", &[root]) {
                     Ok(f) => f,
                     Err(e) => {
-                        // Every der equation is generated, except those that call a table
-                        // (the Titan models' wind): tables are not generated yet (emit::expr).
+                        // Every der equation is generated (the Titan models' wind tables
+                        // too), and every table call.
                         assert!(
                             ri >= m.model.dynamics.len()
-                                || matches!(m.exprs.node(e.node), Node::Table(..)),
-                            "{}: der equation {ri} not generated: {e}",
+                                && !matches!(m.exprs.node(e.node), Node::Table(..)),
+                            "{}: der equation {ri} or a table call not generated: {e}",
                             m.name
                         );
                         skipped.push(format!("{}: {e}", m.name));

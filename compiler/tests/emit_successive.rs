@@ -155,3 +155,41 @@ fn the_6dof_crate_builds_passes_its_tests_and_agrees_with_the_in_process_solve()
     assert!((tf - 2.8871).abs() < 1e-3, "tf {tf}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// szmuk2018_6dof Spatial (the 3-D case), emitted: the crate's answer at the file's inputs is
+/// the in-process solve's (status, tf and objective to 1e-8 relative, trajectory to 1e-6).
+#[test]
+fn the_spatial_crate_agrees_with_the_in_process_solve_at_the_files_inputs() {
+    let file = "missions/szmuk2018_6dof.descent";
+    let dir = temp("spatial");
+    emit_with(file, "Spatial", &dir, &[]);
+    let program = compiler::check_file(workspace().join(file)).expect("the file checks");
+    let mission = program.mission("Spatial").expect("Spatial").ir.clone();
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    let guard = shared_target();
+    cargo(
+        &dir,
+        &[
+            "build",
+            "--offline",
+            "--release",
+            "--example",
+            "solve_lines",
+        ],
+    );
+    let lines = solve_lines(&line(&inputs));
+    drop(guard);
+    let [line] = &lines[..] else {
+        panic!("one line: {lines:?}")
+    };
+    let emitted = parse_line(line);
+    let kind = agree(
+        "Spatial at the file's inputs",
+        &emitted,
+        &in_process(&mission, &inputs),
+        1e-8,
+        1e-6,
+    );
+    assert_eq!(kind, "optimal", "{emitted:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

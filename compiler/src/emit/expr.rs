@@ -12,15 +12,19 @@
 //! its formulas), so a generated function gives the evaluator's values exactly (IEEE equality;
 //! `tests/emit_expr.rs` compiles the functions of every shipped mission and compares).
 //!
-//! Not generated (an [`ExprCodeError`] that names the node): `integral` and `rate` (they need
-//! the whole trajectory, not three nodes), `inv` of a non-constant matrix, and table calls (an
-//! emitted crate will read them through `runtime::table`).
+//! A table call is `runtime::table::Table::value`'s lookup, written into the function with the
+//! table's keys and values as constants. Not generated (an [`ExprCodeError`] that names the
+//! node): `integral` and `rate` (they need the whole trajectory, not three nodes) and `inv` of
+//! a non-constant matrix.
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
+use std::sync::Arc;
+
+use runtime::table::Hold;
 
 use crate::analysis::eval::eval_const;
-use crate::ir::{BinaryOp, ExprArena, ExprId, Mission, Node, Shape, UnaryOp};
+use crate::ir::{BinaryOp, ExprArena, ExprId, Mission, Node, Shape, Table, UnaryOp};
 
 /// Where each variable's entries start in the flat slices a generated function reads.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -130,6 +134,8 @@ struct Gen<'a> {
     lets: Vec<(String, String)>,
     next: usize,
     sigma: Option<Sigma>,
+    /// The tables called, in order of first call (`T{i}_KEYS`, `T{i}_VALUES` in the function).
+    tables: Vec<Arc<Table>>,
 }
 
 /// `norm(T)` read as a variable of its own: the lossless slack `σ` of a thrust-homogeneous
@@ -232,14 +238,26 @@ impl Gen<'_> {
                 }
                 out
             }
-            Node::Table(t, _) => {
-                return Err(Self::err(
-                    id,
-                    &format!(
-                        "the call of table `{}` (tables are not generated yet)",
-                        t.name
-                    ),
-                ))
+            Node::Table(t, a) => {
+                let arg = match self.entries(*a)?.as_slice() {
+                    [x] => x.clone(),
+                    _ => return Err(Self::err(id, "a table called with a non-scalar")),
+                };
+                let i = match self.tables.iter().position(|u| Arc::ptr_eq(u, t)) {
+                    Some(i) => i,
+                    None => {
+                        self.tables.push(t.clone());
+                        self.tables.len() - 1
+                    }
+                };
+                let (width, linear) = (t.data.width(), t.data.hold() == Hold::Linear);
+                (0..width)
+                    .map(|c| {
+                        self.bind(format!(
+                            "table(&T{i}_KEYS, &T{i}_VALUES, {width}, {linear}, {c}, {arg})"
+                        ))
+                    })
+                    .collect()
             }
             Node::Integral(_) | Node::Rate(_) => {
                 return Err(Self::err(
@@ -550,6 +568,7 @@ pub fn function_with(
         lets: Vec::new(),
         next: 0,
         sigma,
+        tables: Vec::new(),
     };
     let mut outs = Vec::new();
     for &r in roots {
@@ -567,6 +586,33 @@ pub fn function_with(
         let _ = writeln!(code, "/// {line}");
     }
     let _ = writeln!(code, "pub fn {name}({x}: &Point<'_>, out: &mut [f64]) {{");
+    let mut called = false;
+    for (i, t) in g.tables.iter().enumerate() {
+        if !lets.iter().any(|l| l.1.contains(&format!("&T{i}_KEYS,"))) {
+            continue;
+        }
+        called = true;
+        let list = |xs: &[f64]| {
+            xs.iter()
+                .map(|&v| literal(v))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let (keys, values) = (t.data.keys(), t.data.values());
+        let _ = writeln!(
+            code,
+            "    /// Table `{}`: its keys (SI, increasing) and values, row-major.\n    \
+             const T{i}_KEYS: [f64; {}] = [{}];\n    const T{i}_VALUES: [f64; {}] = [{}];",
+            t.name,
+            keys.len(),
+            list(keys),
+            values.len(),
+            list(values)
+        );
+    }
+    if called {
+        code.push_str(TABLE);
+    }
     for (name, value) in lets {
         let _ = writeln!(code, "    let {name}: f64 = {value};");
     }
@@ -581,6 +627,24 @@ pub fn function_with(
     }
     Ok(code)
 }
+
+/// `runtime::table::Table::value`, operation for operation: column `c` at `x`, linear between
+/// keys (else each row held from its key to the next), clamped outside them; NaN for NaN.
+const TABLE: &str = "    fn table(keys: &[f64], values: &[f64], width: usize, linear: bool, c: usize, x: f64) -> f64 {
+        if x.is_nan() {
+            return f64::NAN;
+        }
+        let at = |row: usize| values.get(row * width + c).copied().unwrap_or(f64::NAN);
+        // Number of keys ≤ x: x is on segment j − 1 unless clamped.
+        let j = keys.partition_point(|&k| k <= x);
+        if j == 0 || j == keys.len() || !linear {
+            return at(j.saturating_sub(1));
+        }
+        let (k0, k1) = (keys[j - 1], keys[j]);
+        let (v0, v1) = (at(j - 1), at(j));
+        v0 + (x - k0) * ((v1 - v0) / (k1 - k0))
+    }
+";
 
 /// How many `f64` a function of `roots` writes.
 pub fn entries(mission: &Mission, roots: &[ExprId]) -> usize {

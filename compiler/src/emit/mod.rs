@@ -8,13 +8,15 @@
 //! A lossless mission becomes a crate whose solve is runtime's lossless driver over a generated
 //! `impl LosslessMission` (`lossless.rs`, with `support.rs`'s probing; `krate.rs` writes the
 //! files): the in-process solve and the crate share everything but where the mission's numbers
-//! come from. A successive mission, or a lossless one with a construct `expr.rs` does not
-//! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
-//! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
-//! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver, and
-//! `formulation_code.rs`, `reference_code.rs` and `successive_code.rs` its SCvx formulation as
-//! constants, its initial reference as functions of the inputs and the subproblem and drive
-//! over them.
+//! come from. A successive mission becomes a crate whose solve is runtime's SCvx drive over
+//! generated code only (`successive_krate.rs` writes the files): `tape_code.rs` writes the
+//! model's dynamics tape and the SCvx piece tape as straight-line Rust with sparse Jacobians
+//! (a `runtime::dynamics::Dynamics`), `formulation_code.rs`, `reference_code.rs` and
+//! `successive_code.rs` its formulation as constants, its initial reference as functions of the
+//! inputs and the subproblem and drive over them, and `checks.rs` the post-solve checks' seam
+//! both methods' crates share. A mission with a construct `expr.rs` does not write (a table
+//! call, `integral`, `rate`), a successive one with `time = search` or whose formulation reads
+//! an input's value, gets E0701 and nothing is written.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 mod checks;
@@ -272,6 +274,16 @@ pub fn emit(
                     "successive convexification folds the value of an input into {what} at \
                      compile time; an emitted crate takes its inputs at run time"
                 ),
+            ));
+        }
+        if options.bench {
+            return Err(e0701(
+                mission,
+                mission.span,
+                "solved by successive convexification",
+                "`--bench` writes the re-solve bench of a lossless crate; a successive crate \
+                 sets up its subproblem at each solve and has none yet"
+                    .into(),
             ));
         }
         let name = options
