@@ -193,3 +193,46 @@ fn the_spatial_crate_agrees_with_the_in_process_solve_at_the_files_inputs() {
     assert_eq!(kind, "optimal", "{emitted:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A crate's status is `descent solve`'s when the loop does not converge too: the Planar case
+/// stopped after 3 SCvx iterations, and a point-mass hover whose loop hits its 30
+/// (compiler/tests/fixtures/emit_statuses.descent): `max_iterations` on both sides, with the
+/// same last iterate (1e-6), not `optimal`.
+#[test]
+fn a_loop_that_stops_short_is_max_iterations_in_the_crate_as_in_process() {
+    let file = "compiler/tests/fixtures/emit_statuses.descent";
+    let program = compiler::check_file(workspace().join(file)).expect("the fixture checks");
+    for name in ["Short", "Hover"] {
+        let dir = temp(&format!("status-{name}"));
+        emit_with(file, name, &dir, &[]);
+        let mission = program.mission(name).expect("the mission").ir.clone();
+        let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+        let guard = shared_target();
+        cargo(
+            &dir,
+            &[
+                "build",
+                "--offline",
+                "--release",
+                "--example",
+                "solve_lines",
+            ],
+        );
+        let lines = solve_lines(&line(&inputs));
+        drop(guard);
+        let kind = agree(
+            &format!("{name} at the file's inputs"),
+            &parse_line(&lines[0]),
+            &in_process(&mission, &inputs),
+            1e-8,
+            1e-6,
+        );
+        assert_eq!(kind, "solved, neither optimal nor inaccurate", "{name}");
+        assert!(
+            lines[0].starts_with("solved MaxIterations "),
+            "{name}: {}",
+            lines[0]
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
