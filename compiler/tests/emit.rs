@@ -100,9 +100,8 @@ fn a_non_empty_out_without_a_previous_emit_is_refused_and_left_alone() {
 
 /// Every mission of every shipped file: a lossless one emits a crate (its marker names the
 /// mission; compiler/tests/emit_crate.rs builds and runs such crates); a successive one emits
-/// one too (compiler/tests/emit_successive.rs builds the 6-DoF one) or is E0701 naming what is
-/// not generated yet — a `time = search`, a table call, `integral` or `rate` — and then
-/// nothing is written. No shipped successive mission folds an input's value into its
+/// one too (compiler/tests/emit_successive.rs builds and compares them) unless it has
+/// `time = search` (E0701 on the horizon), and then nothing is written. No shipped successive mission folds an input's value into its
 /// formulation (`emit`'s check formulates it again with no input readable).
 #[test]
 fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
@@ -138,12 +137,7 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
                 assert!(!lossless, "{}: {err}", m.name());
                 assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
                 assert!(err.contains("error[E0701]"), "{err}");
-                assert!(
-                    ["a tf search", "`integral` or `rate`"]
-                        .iter()
-                        .any(|w| err.contains(w)),
-                    "{err}"
-                );
+                assert!(err.contains("a tf search"), "{err}");
                 assert!(!err.contains("folds the value of an input"), "{err}");
                 assert!(!out.exists(), "nothing written for {}", m.name());
                 refused += 1;
@@ -155,12 +149,18 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
     assert_eq!(
         successive,
         [
+            "parafoil_kinematic.descent Banded",
+            "parafoil_kinematic.descent OnPolar",
+            "szmuk2016_drag.descent Drag",
             "szmuk2018_6dof.descent Planar",
-            "szmuk2018_6dof.descent Spatial"
+            "szmuk2018_6dof.descent Spatial",
+            "titan_6dof.descent Example",
+            "titan_gcold.descent Ideal",
+            "titan_gcold.descent Wind",
         ],
         "the successive missions emitted"
     );
-    assert!(refused >= 6, "{refused} successive missions refused");
+    assert!(refused >= 1, "{refused} successive missions refused");
 }
 
 #[test]

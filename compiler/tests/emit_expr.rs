@@ -172,7 +172,7 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                     };
                     let _ = writeln!(
                         main,
-                        "    {name}(&Point {{ now: {}, first: {}, last: {}, p: {}, tf: {} }}, &mut out[..{len}]);\n    \
+                        "    {name}(&Point {{ now: {}, first: {}, last: {}, p: {}, tf: {}, k: 1, all: Trajectory::EMPTY }}, &mut out[..{len}]);\n    \
                          println!(\"{{}}\", out[..{len}].iter().map(|x| format!(\"{{:016x}}\", x.to_bits())).collect::<Vec<_>>().join(\" \"));",
                         node(1),
                         node(0),

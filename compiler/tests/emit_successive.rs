@@ -236,3 +236,100 @@ fn a_loop_that_stops_short_is_max_iterations_in_the_crate_as_in_process() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// Every shipped successive mission that emits (all but `time = search` ones), at the file's
+/// inputs: the crate's answer is the in-process solve's — the same outcome and status, tf and
+/// objectives to 1e-8 relative (an `integral` objective is the generated trapezoid), the
+/// trajectory to 1e-6 — and the post-solve checks find the same constraints violated (a `rate`
+/// constraint is the generated forward difference); each crate is clippy-clean (tables,
+/// `integral`, `rate` generated). The 6-DoF missions have their own tests
+/// above. About 2.5 min on a loaded two-core machine, most of it titan_6dof's in-process solve
+/// (≈ 35 s; its crate ≈ 6 s) and the six crates' builds and lints (≈ 12 s each).
+#[test]
+fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_files_inputs() {
+    let root = workspace();
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(root.join("missions"))
+        .expect("missions/")
+        .map(|e| e.expect("an entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "descent"))
+        .filter(|p| !p.ends_with("szmuk2018_6dof.descent"))
+        .collect();
+    files.sort();
+    let mut compared = Vec::new();
+    for f in &files {
+        let program = compiler::check_file(f).unwrap_or_else(|d| panic!("{}: {d}", f.display()));
+        for m in program.missions() {
+            if m.method.method != runtime::Method::Successive {
+                continue;
+            }
+            let name = m.ir.name.clone();
+            let dir = temp(&format!("every-{name}"));
+            let out = emitted::descent(&[
+                "emit",
+                f.to_str().expect("UTF-8"),
+                "--mission",
+                &name,
+                "--out",
+                dir.to_str().expect("UTF-8"),
+            ]);
+            if !out.status.success() {
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert!(err.contains("a tf search"), "{name}: {err}");
+                continue;
+            }
+            std::fs::copy(root.join("Cargo.lock"), dir.join("Cargo.lock")).expect("lock");
+            let inputs: Vec<Tensor> = m.ir.inputs.iter().map(|i| i.value.clone()).collect();
+            let start = Instant::now();
+            let guard = shared_target();
+            cargo(
+                &dir,
+                &[
+                    "build",
+                    "--offline",
+                    "--release",
+                    "--example",
+                    "solve_lines",
+                ],
+            );
+            if has_clippy() {
+                cargo(
+                    &dir,
+                    &[
+                        "clippy",
+                        "--offline",
+                        "--release",
+                        "--all-targets",
+                        "--",
+                        "-D",
+                        "warnings",
+                    ],
+                );
+            }
+            let built = start.elapsed();
+            let lines = solve_lines(&line(&inputs));
+            drop(guard);
+            let emitted_at = start.elapsed() - built;
+            let start = Instant::now();
+            let expected = in_process(m.ir, &inputs);
+            let kind = agree(
+                &format!("{} {name}", f.display()),
+                &parse_line(&lines[0]),
+                &expected,
+                1e-8,
+                1e-6,
+            );
+            eprintln!(
+                "{name}: {kind}; build {built:?}, crate {emitted_at:?}, in process {:?}",
+                start.elapsed()
+            );
+            compared.push(name);
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+    compared.sort();
+    assert_eq!(
+        compared,
+        ["Banded", "Drag", "Example", "Ideal", "OnPolar", "Wind"],
+        "the shipped successive missions emitted (titan_gcold's WindSearch is a tf search)"
+    );
+}

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 
 use runtime::checks::{CheckTemplate, Entries};
 
-use super::expr::{entries, function, ExprCodeError, Layout};
+use super::expr::{entries, function, function_on_trajectory, ExprCodeError, Layout};
 use super::lossless::{at_code, SpanText, Unsupported};
 use crate::ir::{ExprId, Mission};
 use crate::solution::checks::{sides, template};
@@ -100,7 +100,8 @@ pub fn generate(ms: &Mission, span_text: SpanText) -> Result<String, Unsupported
                         span_text(con.span),
                         entries(ms, &[e])
                     );
-                    let f = function(ms, &layout, &name, &doc, &[e]).map_err(|x| err(x, ci))?;
+                    let f = function_on_trajectory(ms, &layout, &name, &doc, &[e])
+                        .map_err(|x| err(x, ci))?;
                     functions.push((e, f));
                 }
                 names.push(format!("checked::{name}"));
@@ -213,6 +214,19 @@ impl Checkable for OnTrajectory<'_> {
         ) else {
             return false;
         };
+        // At a node, the whole trajectory (what `integral` and `rate` read); between nodes
+        // only constraints without them are checked.
+        let (k, all) = match at.node {
+            Some(k) => (
+                k,
+                Trajectory {
+                    s: self.trajectory.x,
+                    c: self.trajectory.u,
+                    t: self.trajectory.t,
+                },
+            ),
+            None => (0, Trajectory::EMPTY),
+        };
         f(
             &Point {
                 now,
@@ -220,6 +234,8 @@ impl Checkable for OnTrajectory<'_> {
                 last,
                 p: self.p,
                 tf: at.tf,
+                k,
+                all,
             },
             out,
         );
@@ -238,6 +254,8 @@ impl Checkable for OnTrajectory<'_> {
                 last: now,
                 p: self.p,
                 tf: self.trajectory.tf,
+                k: 0,
+                all: Trajectory::EMPTY,
             },
             dx,
         );

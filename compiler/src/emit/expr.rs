@@ -94,8 +94,27 @@ pub struct Node<'a> {
     pub t: f64,
 }
 
+/// A whole trajectory: the states and controls at every node, node-major (flat, SI), and the
+/// node times; what `integral` and `rate` read (empty where a function is evaluated at three
+/// nodes only).
+#[derive(Debug, Clone, Copy)]
+pub struct Trajectory<'a> {
+    pub s: &'a [f64],
+    pub c: &'a [f64],
+    pub t: &'a [f64],
+}
+
+impl Trajectory<'_> {
+    pub const EMPTY: Trajectory<'static> = Trajectory {
+        s: &[],
+        c: &[],
+        t: &[],
+    };
+}
+
 /// Where generated functions are evaluated: the current node, the first and the last (for
-/// `initial` and `final`), the inputs (flat, SI) and the time of flight.
+/// `initial` and `final`), the inputs (flat, SI) and the time of flight; the current node's
+/// index `k` in the whole trajectory `all`.
 #[derive(Debug, Clone, Copy)]
 pub struct Point<'a> {
     pub now: Node<'a>,
@@ -103,6 +122,8 @@ pub struct Point<'a> {
     pub last: Node<'a>,
     pub p: &'a [f64],
     pub tf: f64,
+    pub k: usize,
+    pub all: Trajectory<'a>,
 }
 ";
 
@@ -136,7 +157,15 @@ struct Gen<'a> {
     sigma: Option<Sigma>,
     /// The tables called, in order of first call (`T{i}_KEYS`, `T{i}_VALUES` in the function).
     tables: Vec<Arc<Table>>,
+    /// `integral` and `rate` are generated (over `Point::all`): [`function_on_trajectory`].
+    whole: bool,
+    /// The functions of the arguments of `integral` and `rate`, nested in the function:
+    /// (name, code).
+    nested: Vec<(String, String)>,
 }
+
+/// The most entries an `integral` or `rate` argument may have (the helpers' stack buffers).
+const MAX_AGGREGATE: usize = 64;
 
 /// `norm(T)` read as a variable of its own: the lossless slack `σ` of a thrust-homogeneous
 /// constraint (`T ↦ u`, `‖T‖ ↦ σ`, Açıkmeşe & Ploen 2007 Eq. 20), which the generated function
@@ -257,6 +286,25 @@ impl Gen<'_> {
                             "table(&T{i}_KEYS, &T{i}_VALUES, {width}, {linear}, {c}, {arg})"
                         ))
                     })
+                    .collect()
+            }
+            Node::Integral(a) | Node::Rate(a) if self.whole => {
+                let len = self.arena.shape(*a).len();
+                if len > MAX_AGGREGATE {
+                    return Err(Self::err(id, "an `integral` or `rate` of over 64 entries"));
+                }
+                let (helper, inner) = match self.arena.node(id) {
+                    Node::Integral(_) => ("integral", format!("integrand{}", a.0)),
+                    _ => ("rate", format!("rated{}", a.0)),
+                };
+                if !self.nested.iter().any(|(n, _)| *n == inner) {
+                    let doc = format!("The {helper}'s argument at `x.now`.");
+                    let f =
+                        function_inner(self.arena, self.layout, &inner, &doc, &[*a], None, true)?;
+                    self.nested.push((inner.clone(), f));
+                }
+                (0..len)
+                    .map(|i| self.bind(format!("{helper}(x, {inner}, {len}, {i})")))
                     .collect()
             }
             Node::Integral(_) | Node::Rate(_) => {
@@ -560,8 +608,34 @@ pub fn function_with(
     roots: &[ExprId],
     sigma: Option<Sigma>,
 ) -> Result<String, ExprCodeError> {
+    function_inner(&mission.exprs, layout, name, doc, roots, sigma, false)
+}
+
+/// [`function`] on a solved trajectory: `integral` and `rate` too, read from the [`POINT`]'s
+/// `all` at its node `k` as `endpoint::eval_at` reads them (the trapezoid over the nodes; the
+/// forward difference to the next node, 0 at the last), with the functions of their arguments
+/// nested in the function. NaN where `all` is empty.
+pub fn function_on_trajectory(
+    mission: &Mission,
+    layout: &Layout,
+    name: &str,
+    doc: &str,
+    roots: &[ExprId],
+) -> Result<String, ExprCodeError> {
+    function_inner(&mission.exprs, layout, name, doc, roots, None, true)
+}
+
+fn function_inner(
+    arena: &ExprArena,
+    layout: &Layout,
+    name: &str,
+    doc: &str,
+    roots: &[ExprId],
+    sigma: Option<Sigma>,
+    whole: bool,
+) -> Result<String, ExprCodeError> {
     let mut g = Gen {
-        arena: &mission.exprs,
+        arena,
         layout,
         memo: HashMap::new(),
         at: At::Now,
@@ -569,13 +643,15 @@ pub fn function_with(
         next: 0,
         sigma,
         tables: Vec::new(),
+        whole,
+        nested: Vec::new(),
     };
     let mut outs = Vec::new();
     for &r in roots {
         outs.extend(g.entries(r)?);
     }
     let lets = live(&g.lets, &outs);
-    let reads = |text: &str| text.contains("x.");
+    let reads = |text: &str| text.contains("x.") || text.contains("(x, ");
     let x = if outs.iter().any(|o| reads(o)) || lets.iter().any(|l| reads(&l.1)) {
         "x"
     } else {
@@ -613,6 +689,34 @@ pub fn function_with(
     if called {
         code.push_str(TABLE);
     }
+    let mut aggregates = (false, false);
+    for (inner, f) in &g.nested {
+        let call = format!(", {inner}, ");
+        if !lets.iter().any(|l| l.1.contains(&call)) {
+            continue;
+        }
+        if inner.starts_with("integrand") {
+            aggregates.0 = true;
+        } else {
+            aggregates.1 = true;
+        }
+        for line in f.replacen("pub fn ", "fn ", 1).lines() {
+            if line.is_empty() {
+                code.push('\n');
+            } else {
+                let _ = writeln!(code, "    {line}");
+            }
+        }
+    }
+    if aggregates.0 || aggregates.1 {
+        code.push_str(NODE_AT);
+    }
+    if aggregates.0 {
+        code.push_str(INTEGRAL);
+    }
+    if aggregates.1 {
+        code.push_str(RATE);
+    }
     for (name, value) in lets {
         let _ = writeln!(code, "    let {name}: f64 = {value};");
     }
@@ -643,6 +747,65 @@ const TABLE: &str = "    fn table(keys: &[f64], values: &[f64], width: usize, li
         let (k0, k1) = (keys[j - 1], keys[j]);
         let (v0, v1) = (at(j - 1), at(j));
         v0 + (x - k0) * ((v1 - v0) / (k1 - k0))
+    }
+";
+
+/// `x` with node `j` of its trajectory as the current node (`None` past its end).
+const NODE_AT: &str = "    fn node_at<'a>(x: &Point<'a>, j: usize) -> Option<Point<'a>> {
+        let n = x.all.t.len().max(1);
+        let (nx, nu) = (x.all.s.len() / n, x.all.c.len() / n);
+        Some(Point {
+            now: crate::Node {
+                s: x.all.s.get(j * nx..(j + 1) * nx)?,
+                c: x.all.c.get(j * nu..(j + 1) * nu)?,
+                t: *x.all.t.get(j)?,
+            },
+            k: j,
+            ..*x
+        })
+    }
+";
+
+/// `endpoint::eval_at`'s `integral`, entry `i`: the trapezoid over the nodes, summed in order
+/// from 0; NaN without two nodes.
+const INTEGRAL: &str =
+    "    fn integral(x: &Point<'_>, f: fn(&Point<'_>, &mut [f64]), len: usize, i: usize) -> f64 {
+        let (mut p, mut q) = ([0.0; 64], [0.0; 64]);
+        let n = x.all.t.len();
+        if n < 2 {
+            return f64::NAN;
+        }
+        let mut acc = 0.0;
+        for j in 0..n - 1 {
+            let (Some(a), Some(b)) = (node_at(x, j), node_at(x, j + 1)) else {
+                return f64::NAN;
+            };
+            let h = b.now.t - a.now.t;
+            f(&a, &mut p[..len]);
+            f(&b, &mut q[..len]);
+            acc += 0.5 * h * (p[i] + q[i]);
+        }
+        acc
+    }
+";
+
+/// `endpoint::eval_at`'s `rate`, entry `i`: the forward difference from node `x.k` to the
+/// next, 0 at the last node (as successive convexification discretizes it).
+const RATE: &str =
+    "    fn rate(x: &Point<'_>, f: fn(&Point<'_>, &mut [f64]), len: usize, i: usize) -> f64 {
+        let (mut p, mut q) = ([0.0; 64], [0.0; 64]);
+        let last = x.all.t.len().saturating_sub(1);
+        let (Some(a), Some(b)) = (node_at(x, x.k.min(last)), node_at(x, (x.k + 1).min(last))) else {
+            return f64::NAN;
+        };
+        f(&a, &mut p[..len]);
+        f(&b, &mut q[..len]);
+        let h = b.now.t - a.now.t;
+        if h > 0.0 {
+            (q[i] - p[i]) / h
+        } else {
+            0.0
+        }
     }
 ";
 

@@ -14,8 +14,8 @@
 //! (a `runtime::dynamics::Dynamics`), `formulation_code.rs`, `reference_code.rs` and
 //! `successive_code.rs` its formulation as constants, its initial reference as functions of the
 //! inputs and the subproblem and drive over them, and `checks.rs` the post-solve checks' seam
-//! both methods' crates share. A mission with a construct `expr.rs` does not write (a table
-//! call, `integral`, `rate`), a successive one with `time = search` or whose formulation reads
+//! both methods' crates share. A lossless mission with a construct its generator does not
+//! write (`integral`, `rate`), a successive one with `time = search` or whose formulation reads
 //! an input's value, gets E0701 and nothing is written.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 

@@ -304,6 +304,8 @@ const REFERENCE_FN: &str = r#"
             last: empty,
             p,
             tf: TF,
+            k: 0,
+            all: crate::Trajectory::EMPTY,
         };
         let mut e = [0.0; ENDS_LEN];
         ends(&fixed, &mut e);

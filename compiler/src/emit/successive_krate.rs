@@ -18,7 +18,7 @@ use dsl::Diagnostic;
 use runtime::foh::Hold;
 use runtime::ReportStatus;
 
-use super::expr::{function, literal, Layout, POINT};
+use super::expr::{function_on_trajectory, literal, Layout, POINT};
 use super::formulation_code::formulation_module;
 use super::krate::{cargo_toml_of, field, ident, input_value, inputs_code, list, unit};
 use super::lossless::SpanText;
@@ -75,8 +75,8 @@ struct Parts<'a> {
     hold: Hold,
 }
 
-/// The crate of a successive `mission`, or why it cannot be emitted (E0701 on what is not
-/// generated). The formulation was checked input-independent by the caller.
+/// The crate of a successive `mission`, or why it cannot be emitted (E0701: a tf search, or
+/// what is not generated). The formulation was checked input-independent by the caller.
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
 pub(super) fn emit(
     mission: &Mission,
@@ -245,7 +245,7 @@ fn evaluated(ms: &Mission, span_text: SpanText) -> Result<String, super::lossles
     for (j, o) in ms.objectives.iter().enumerate() {
         let name = format!("objective{j}");
         let doc = format!("The objective `{}`, SI.", span_text(o.span));
-        let f = function(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
+        let f = function_on_trajectory(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
             super::lossless::Unsupported {
                 what: e.what,
                 span: o.span,
@@ -264,7 +264,7 @@ fn evaluated(ms: &Mission, span_text: SpanText) -> Result<String, super::lossles
     {
         let name = format!("output{i}");
         let doc = format!("The model's output `{}` ({}).", o.name, unit(o.dim));
-        let f = function(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
+        let f = function_on_trajectory(ms, &layout, &name, &doc, &[o.value]).map_err(|e| {
             super::lossless::Unsupported {
                 what: e.what,
                 span: o.span,
@@ -569,6 +569,12 @@ impl Solver {
             last: end,
             p: &p,
             tf,
+            k: last,
+            all: Trajectory {
+                s: &sp.x,
+                c: &sp.u,
+                t: &t,
+            },
         };
         let scalar = |f: Leaf| {
             let mut out = [f64::NAN];

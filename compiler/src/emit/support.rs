@@ -63,6 +63,8 @@ impl Nodes {
             last: node(2, tf),
             p,
             tf,
+            k: 0,
+            all: Trajectory::EMPTY,
         };
         f(&x, out);
     }
@@ -214,6 +216,8 @@ fn on_trajectory(f: Leaf, d: &NodeData, tf: f64, p: &[f64]) -> Option<f64> {
             last: now,
             p,
             tf,
+            k: 0,
+            all: Trajectory::EMPTY,
         },
         &mut out,
     );
