@@ -1231,24 +1231,24 @@ mission M {
 `descent emit` writes a standalone Rust crate that solves the mission at run time from its \
 inputs, and must give the answer `descent solve` gives at any inputs. A mission the emitter \
 cannot reproduce exactly is refused with this error and nothing is written: a mission solved by \
-successive convexification (not emitted yet; where its formulation folds an input's value into a \
-coefficient at compile time, e.g. `k * norm(T) <= 5 N` with `k` an input, the error points at that \
-constraint), or a \
-lossless mission whose constraint or objective uses a construct that is not written as \
-straight-line Rust yet (a table call, `integral`, `rate`); the error points at the constraint \
-and the note names the construct. docs/emit.md says what an emitted crate holds.
+successive convexification with `time = search(…)` (the search over fixed-tf SCvx solves is not \
+emitted yet; the error points at the horizon) or whose formulation folds an input's value into a \
+coefficient at compile time (e.g. `k * norm(T) <= 5 N` with `k` an input; the error points at \
+that constraint), or a lossless mission whose constraint or objective uses `integral` or `rate` \
+(not written as straight-line Rust for the lossless engine; the error points at the constraint \
+and the note names the construct). docs/emit.md says what an emitted crate holds.
 
-Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust), or write \
-the constraint without the construct (a table of `t` as piecewise-linear bounds over windows, \
-say).",
+Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust), fix the \
+time of flight (`time = free(guess = …)` lets successive convexification choose it), or write \
+the constraint without the construct.",
         example: "\
-table Floor(t: s) -> scalar[m] { 0 s => 0 m  100 s => 0 m }
-mission Fig7 {
+mission Hover {
     …
-    subject to {
-        altitude(r) >= Floor(t)                  // error: a table call is not generated yet
+    horizon {
+        nodes = 20
+        time = search(30 s .. 50 s)              // error: a tf search is not emitted yet
     }
-    convexify lossless
+    convexify successive
 }
 ",
     },

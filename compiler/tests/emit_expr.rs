@@ -1,8 +1,8 @@
 //! The straight-line Rust of `compiler::emit::expr` computes what the IR evaluator computes.
 //!
-//! Every expression of every shipped mission that one node decides (each `der` equation, both
-//! sides of every constraint, every objective and output that needs no trajectory) becomes a
-//! generated function; the functions and a `main` that calls them at seeded random points are
+//! Every expression of every shipped mission (each `der` equation, both sides of every
+//! constraint, every objective and output; `integral` and `rate` over the sample's three nodes
+//! as the whole trajectory, `function_on_trajectory`) becomes a generated function; the functions and a `main` that calls them at seeded random points are
 //! compiled with `rustc` (std only, no crates) and run, and every entry must equal
 //! the evaluator (`endpoint::eval_at`, which reads `initial`/`final` from the trajectory) at
 //! the same point: IEEE equality (`==`, or both NaN), since the
@@ -15,8 +15,8 @@ use std::process::Command;
 
 use compiler::analysis::deps;
 use compiler::analysis::endpoint::{eval_at, Nodes};
-use compiler::emit::expr::{entries, function, literal, Layout, POINT};
-use compiler::ir::{ConstraintExpr, ExprId, Mission, Node, Tensor};
+use compiler::emit::expr::{entries, function, function_on_trajectory, literal, Layout, POINT};
+use compiler::ir::{ConstraintExpr, ExprId, Mission, Tensor};
 
 const POINTS: usize = 6;
 
@@ -68,7 +68,7 @@ fn flat(ts: &[Tensor]) -> String {
     format!("&[{}]", v.join(", "))
 }
 
-/// The expressions of one mission (those with `integral` or `rate` are not generated).
+/// The expressions of one mission.
 fn roots(m: &Mission) -> Vec<ExprId> {
     let mut r: Vec<ExprId> = m.model.dynamics.clone();
     for c in &m.constraints {
@@ -99,7 +99,6 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
     let mut main = String::from("fn main() {\n    let mut out = [0.0f64; 64];\n");
     // (mission, root, expected entries per point)
     let mut expected: Vec<Vec<Vec<f64>>> = Vec::new();
-    let mut skipped = Vec::new();
     let mut dynamics = 0;
     let mut g = Lcg(0x5eed_0010);
     let programs: Vec<_> = mission_files()
@@ -128,21 +127,17 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                 .collect();
             for (ri, &root) in roots(m).iter().enumerate() {
                 let name = format!("f{}", expected.len());
-                let f = match function(m, &layout, &name, "A test function.", &[root]) {
-                    Ok(f) => f,
-                    Err(e) => {
-                        // Every der equation is generated (the Titan models' wind tables
-                        // too), and every table call.
-                        assert!(
-                            ri >= m.model.dynamics.len()
-                                && !matches!(m.exprs.node(e.node), Node::Table(..)),
-                            "{}: der equation {ri} or a table call not generated: {e}",
-                            m.name
-                        );
-                        skipped.push(format!("{}: {e}", m.name));
-                        continue;
-                    }
-                };
+                // `integral` and `rate` only over a whole trajectory: here the sample's three
+                // nodes, at the middle one (what `eval_at(…, 1)` reads).
+                let f =
+                    match function(m, &layout, &name, "A test function.", &[root]).or_else(|_| {
+                        function_on_trajectory(m, &layout, &name, "A test function.", &[root])
+                    }) {
+                        Ok(f) => f,
+                        // Every expression is generated: `der` equations, table calls,
+                        // `integral` and `rate` included.
+                        Err(e) => panic!("{}: expression {ri} not generated: {e}", m.name),
+                    };
                 if ri < m.model.dynamics.len() {
                     dynamics += 1;
                 }
@@ -170,15 +165,20 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
                             literal(s.times[k])
                         )
                     };
+                    let times = s.times.iter().map(|&t| literal(t)).collect::<Vec<_>>();
+                    let times = format!("&[{}]", times.join(", "));
                     let _ = writeln!(
                         main,
-                        "    {name}(&Point {{ now: {}, first: {}, last: {}, p: {}, tf: {}, k: 1, all: Trajectory::EMPTY }}, &mut out[..{len}]);\n    \
+                        "    {name}(&Point {{ now: {}, first: {}, last: {}, p: {}, tf: {}, k: 1, all: Trajectory {{ s: {}, c: {}, t: {} }} }}, &mut out[..{len}]);\n    \
                          println!(\"{{}}\", out[..{len}].iter().map(|x| format!(\"{{:016x}}\", x.to_bits())).collect::<Vec<_>>().join(\" \"));",
                         node(1),
                         node(0),
                         node(2),
                         flat(&s.inputs),
                         literal(s.tf),
+                        flat(&s.states.concat()),
+                        flat(&s.controls.concat()),
+                        times,
                     );
                 }
                 expected.push(values);
@@ -236,9 +236,5 @@ fn generated_functions_equal_the_evaluator_on_every_shipped_mission() {
     }
     assert!(compared > 1000, "{compared} entries compared");
     let _ = std::fs::remove_dir_all(&dir);
-    eprintln!(
-        "{} functions, {compared} entries equal; not generated: {}",
-        expected.len(),
-        skipped.len()
-    );
+    eprintln!("{} functions, {compared} entries equal", expected.len());
 }

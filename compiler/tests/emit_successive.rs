@@ -17,10 +17,10 @@ use emitted::{
 };
 
 /// Seeded draws of the 6-DoF crate's comparison besides the file's inputs. A draw costs about
-/// 1.5 s for both solves on a loaded two-core machine (the in-process one in the dev profile);
-/// with the crate's build (≈ 40 s the first time in a fresh target, ≈ 10 s once runtime is
-/// built there) the test stays near a minute of CI.
-const DRAWS: usize = 20;
+/// 0.9 s in the crate and 1.4 s in process alone on a loaded two-core machine (2.3 s and 3.5 s
+/// while this file's other tests run beside it); with the crate's build and lint (≈ 12 s once
+/// runtime is built in the shared target) the test takes about a minute.
+const DRAWS: usize = 16;
 
 fn read(dir: &Path, f: &str) -> String {
     std::fs::read_to_string(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
@@ -243,8 +243,8 @@ fn a_loop_that_stops_short_is_max_iterations_in_the_crate_as_in_process() {
 /// trajectory to 1e-6 — and the post-solve checks find the same constraints violated (a `rate`
 /// constraint is the generated forward difference); each crate is clippy-clean (tables,
 /// `integral`, `rate` generated). The 6-DoF missions have their own tests
-/// above. About 2.5 min on a loaded two-core machine, most of it titan_6dof's in-process solve
-/// (≈ 35 s; its crate ≈ 6 s) and the six crates' builds and lints (≈ 12 s each).
+/// above. 2.5–5 min on a loaded two-core machine, most of it titan_6dof's in-process solve
+/// (35–65 s; its crate 6–12 s) and the six crates' builds and lints (12–27 s each).
 #[test]
 fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_files_inputs() {
     let root = workspace();
