@@ -8,13 +8,15 @@
 //! A lossless mission becomes a crate whose solve is runtime's lossless driver over a generated
 //! `impl LosslessMission` (`lossless.rs`, with `support.rs`'s probing; `krate.rs` writes the
 //! files): the in-process solve and the crate share everything but where the mission's numbers
-//! come from. A successive mission, or a lossless one with a construct `expr.rs` does not
-//! write (a table call, `integral`, `rate`), gets E0701 and nothing is written. `tape_code.rs`
-//! writes a model's dynamics tape (and the SCvx piece tape) as straight-line Rust with sparse
-//! Jacobians, as a `runtime::dynamics::Dynamics` for an emitted successive solver, and
-//! `formulation_code.rs`, `reference_code.rs` and `successive_code.rs` its SCvx formulation as
-//! constants, its initial reference as functions of the inputs and the subproblem and drive
-//! over them.
+//! come from. A successive mission becomes a crate whose solve is runtime's SCvx drive over
+//! generated code only (`successive_krate.rs` writes the files): `tape_code.rs` writes the
+//! model's dynamics tape and the SCvx piece tape as straight-line Rust with sparse Jacobians
+//! (a `runtime::dynamics::Dynamics`), `formulation_code.rs`, `reference_code.rs` and
+//! `successive_code.rs` its formulation as constants, its initial reference as functions of the
+//! inputs and the subproblem and drive over them, and `checks.rs` the post-solve checks' seam
+//! both methods' crates share. A lossless mission with a construct its generator does not
+//! write (`integral`, `rate`), a successive one with `time = search` or whose formulation reads
+//! an input's value, gets E0701 and nothing is written.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
 mod checks;
@@ -24,6 +26,7 @@ mod krate;
 pub mod lossless;
 pub mod reference_code;
 pub mod successive_code;
+mod successive_krate;
 mod support;
 pub mod tape_code;
 
@@ -273,19 +276,30 @@ pub fn emit(
                 ),
             ));
         }
-        return Err(e0701(
+        if options.bench {
+            return Err(e0701(
+                mission,
+                mission.span,
+                "solved by successive convexification",
+                "`--bench` writes the re-solve bench of a lossless crate; a successive crate \
+                 sets up its subproblem at each solve and has none yet"
+                    .into(),
+            ));
+        }
+        let name = options
+            .crate_name
+            .clone()
+            .unwrap_or_else(|| default_crate_name(&mission.name));
+        let file = file_name(sources, mission.span);
+        let files = successive_krate::emit(
             mission,
-            mission.span,
-            "solved by successive convexification",
-            format!(
-                "successive convexification is not emitted yet: its formulation does not \
-                 depend on the inputs' values (they enter the tapes as parameters), its \
-                 tapes, formulation, initial reference and subproblem are written as code \
-                 and runtime's drive runs its stages, but the crate's files, the tf search \
-                 and the inversion to a checked solution are not written yet; {}",
-                choice.reason
-            ),
-        ));
+            &name,
+            &file,
+            &options.runtime,
+            &|s| span_text(sources, s),
+            &choice.reason,
+        )?;
+        return Ok(Crate { name, files });
     }
     let lp = match lossless(mission) {
         Ok(lp) => lp,
