@@ -747,7 +747,11 @@ fn solve_json_prints_one_object_on_every_failure_path() {
     let dir = scratch();
     let good = write(&dir, "fig7.descent", FIG7);
     // A file of shared items and no mission (a file of several solves them all).
-    let none = write(&dir, "none.descent", &FIG7[..FIG7.find("/// Açıkmeşe").unwrap()]);
+    let none = write(
+        &dir,
+        "none.descent",
+        &FIG7[..FIG7.find("/// Açıkmeşe").unwrap()],
+    );
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec![s(&write(&dir, "syntax.descent", "const a = (1 m\n")).into()],

@@ -34,7 +34,7 @@
 //!   ([`DiscreteDynamics::affine_fixed_time`]).
 //!
 //! - The count an interval starts from is the last accepted one, or half of it when that
-//!   count's estimate says half would do ([`next_first_count`]), so a settled reference costs
+//!   count's estimate says half would do (`next_first_count`), so a settled reference costs
 //!   one count and its half per interval, not a failed try at half first.
 //!
 //! Architecture invariant: [`Discretizer::discretize`] does not allocate; every buffer is made

@@ -273,7 +273,7 @@ fn line_search<P: Subproblem>(
 /// Converged: ‖ν‖₁ ≤ `virtual_tolerance` and either the step ≤ `step_tolerance`, or the
 /// objective is flat — the accepted step changed the objective by at most `flat_tolerance`
 /// (relative), the new reference is dynamically feasible (true defect ≤ `flat_tolerance`),
-/// and the trust-region weight was within [`FLAT_SCALE_MAX`] of its base. The flat stop ends
+/// and the trust-region weight was within `FLAT_SCALE_MAX` of its base. The flat stop ends
 /// the slow tail where the step keeps moving directions the objective does not see (a
 /// bang-bang switch sliding between nodes) and the ℓ1 merit halves every other step (the
 /// Maratos effect).

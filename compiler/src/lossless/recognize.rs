@@ -76,7 +76,7 @@ pub struct LosslessProblem {
     pub pm: PointMass,
     /// Signed gravity terms of `der v` (`g = Σ sign · term`), each constant.
     pub gravity: Vec<(f64, ExprId)>,
-    /// `der m`; `α = −der m / ‖T‖` (see [`LosslessProblem::alpha`]).
+    /// `der m`; `α = −der m / ‖T‖` (see `Params::alpha`).
     pub mass_rate: ExprId,
     /// `norm(T) in lo .. hi` and the index of that constraint.
     pub thrust_lo: ExprId,

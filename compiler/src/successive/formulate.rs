@@ -81,7 +81,7 @@ type StageRaw = (ObjectiveParts, f64, Span);
 ///
 /// Phase 1 rewrites every constraint side and every stage's objective leaves on the pieces'
 /// arena ([`Rewriter`]); phase 2 splits them into terms, decides which rows are exact cones
-/// and which are linearized ([`row_spec`]), and collects the pieces into one tape.
+/// and which are linearized (`row_spec`), and collects the pieces into one tape.
 pub fn formulate(
     mission: &Mission,
     inputs: &[Tensor],

@@ -4,9 +4,9 @@
 //! Pipeline: [`formulate::formulate`] normalizes the constraints and the objective into pieces
 //! of one tape; [`formulate::initial_reference`] makes the first reference (straight line,
 //! hover, `guess { … }`); [`runtime::successive::Subproblem`] builds the convex subproblem
-//! once; runtime's drive ([`runtime::successive::drive`], what an emitted crate runs too)
+//! once; runtime's drive ([`runtime::successive::drive()`], what an emitted crate runs too)
 //! iterates the generic loop [`runtime::scvx::run`] per lexicographic stage; the final
-//! reference is unscaled into a [`Solution`] in model order, checked like every solution
+//! reference is unscaled into a [`Solution`](crate::Solution) in model order, checked like every solution
 //! ([`crate::solution::checks`]).
 //!
 //! Defaults (scaled variables: each state/control block divided by its largest magnitude on

@@ -6,8 +6,8 @@
 //! What depends on the mission comes as data and through [`crate::dynamics::Dynamics`]: the
 //! model's dynamics and the pieces' (the tape interpreter in process, generated code in an
 //! emitted solver). The loop over the lexicographic stages and the infeasibility proof are
-//! [`drive`], which the compiler and an emitted crate both run, as are the generic parts of the
-//! initial reference ([`reference`]: straight lines between the end conditions, hovering
+//! [`drive()`], which the compiler and an emitted crate both run, as are the generic parts of the
+//! initial reference ([`reference`](mod@reference): straight lines between the end conditions, hovering
 //! controls). The compiler makes the
 //! formulation from its IR (`compiler::successive::formulate`) and keeps what needs the IR
 //! (`compiler::successive::drive`: the tf search around fixed-tf drives, the diagnostics, the

@@ -12,7 +12,7 @@
 //! constraint row spec at its nodes, the objective's norm epigraphs, the trust region. Each row
 //! (or cone block) is divided by its largest coefficient, fixed when the structure is built.
 //!
-//! Architecture invariant: [`Subproblem::refill`] replays exactly the emission of the build
+//! Architecture invariant: `Subproblem::refill` (its `scvx::Subproblem` impl) replays exactly the emission of the build
 //! (same triplets in the same order, only values change) and calls `Solver::update`; the
 //! structure is never rebuilt inside the loop.
 
