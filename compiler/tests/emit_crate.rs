@@ -13,7 +13,7 @@ use compiler::ir::Tensor;
 
 mod emitted;
 use emitted::{
-    agree, cargo, descent, draw, emit_with, has_clippy, in_process, line, parse_line,
+    agree, cargo, clippy_clean, descent, draw, emit_with, in_process, line, parse_line,
     shared_target, solve_lines, temp, workspace, Lcg,
 };
 
@@ -115,20 +115,7 @@ fn the_quickstart_crate_builds_passes_its_tests_and_meets_the_reference() {
     assert!(passed >= 3, "emitted tests passed: {passed}\n{text}");
     // Clippy-clean (CI's lint) with every target, the bench included, where clippy is
     // installed; else the bench is at least type-checked.
-    if has_clippy() {
-        cargo(
-            &dir,
-            &[
-                "clippy",
-                "--offline",
-                "--release",
-                "--all-targets",
-                "--",
-                "-D",
-                "warnings",
-            ],
-        );
-    } else {
+    if !clippy_clean(&dir) {
         cargo(&dir, &["check", "--offline", "--release", "--benches"]);
     }
     drop(guard);

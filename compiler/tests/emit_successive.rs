@@ -12,7 +12,7 @@ use compiler::ir::Tensor;
 
 mod emitted;
 use emitted::{
-    agree, cargo, draw, emit_with, has_clippy, in_process, line, parse_line, rustfmt_check,
+    agree, cargo, clippy_clean, draw, emit_with, in_process, line, parse_line, rustfmt_check,
     shared_target, solve_lines, temp, workspace, Lcg,
 };
 
@@ -88,20 +88,7 @@ fn the_6dof_crate_builds_passes_its_tests_and_agrees_with_the_in_process_solve()
             && text.contains("test an_input_that_is_not_a_number_is_an_error_not_a_panic ... ok"),
         "{text}"
     );
-    if has_clippy() {
-        cargo(
-            &dir,
-            &[
-                "clippy",
-                "--offline",
-                "--release",
-                "--all-targets",
-                "--",
-                "-D",
-                "warnings",
-            ],
-        );
-    }
+    clippy_clean(&dir);
     cargo(
         &dir,
         &[
@@ -291,20 +278,7 @@ fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_file
                     "solve_lines",
                 ],
             );
-            if has_clippy() {
-                cargo(
-                    &dir,
-                    &[
-                        "clippy",
-                        "--offline",
-                        "--release",
-                        "--all-targets",
-                        "--",
-                        "-D",
-                        "warnings",
-                    ],
-                );
-            }
+            clippy_clean(&dir);
             let built = start.elapsed();
             let lines = solve_lines(&line(&inputs));
             drop(guard);

@@ -71,6 +71,27 @@ pub fn has_clippy() -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
+/// `cargo clippy --all-targets -D warnings` of the crate in `dir` (CI's lint) where clippy is
+/// installed; whether it ran.
+pub fn clippy_clean(dir: &Path) -> bool {
+    if !has_clippy() {
+        return false;
+    }
+    cargo(
+        dir,
+        &[
+            "clippy",
+            "--offline",
+            "--release",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ],
+    );
+    true
+}
+
 /// `rustfmt --check` of `files` when rustfmt is installed: `None` without it, else whether
 /// they are formatted (with rustfmt's complaint).
 pub fn rustfmt_check(files: &[PathBuf]) -> Option<Result<(), String>> {
