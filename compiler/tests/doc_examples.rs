@@ -305,11 +305,11 @@ fn readme_tour_with_a_12_degree_ridge_is_proven_infeasible() {
     assert!(codes.contains(&"E0601"), "{codes:?}");
 }
 
-/// §10's Hop6dof: "It converges with the default settings in 35 iterations (109.5615 kg of
-/// fuel, tf = 24.16 s)" — more than the earlier default limit of 30, within today's 50.
+/// §10's Hop6dof: "It converges with the default settings in 29 iterations (109.5930 kg of
+/// fuel, tf = 24.16 s)" — within the default limit.
 #[test]
 fn manual_hop6dof_converges_with_the_default_limit_as_stated() {
-    let stated = "It converges with the default settings in 35\niterations (109.5615 kg of fuel, tf = 24.16 s)";
+    let stated = "It converges with the default settings in 29\niterations (109.5930 kg of fuel, tf = 24.16 s)";
     assert!(LANGUAGE.contains(stated), "the manual states: {stated}");
     let (b, text) = files(LANGUAGE)
         .into_iter()
@@ -319,9 +319,9 @@ fn manual_hop6dof_converges_with_the_default_limit_as_stated() {
     let file = Scratch::new("language", b.line, &text);
     let report = solve_json(&file);
     assert_eq!(report["status"], "optimal", "{report:#}");
-    assert_eq!(report["iterations"]["outer"], 35, "{report:#}");
+    assert_eq!(report["iterations"]["outer"], 29, "{report:#}");
     let fuel = report["outputs"]["fuel"].as_f64().expect("fuel");
-    assert!((fuel - 109.5615).abs() < 5e-5, "fuel {fuel}");
+    assert!((fuel - 109.5930).abs() < 5e-5, "fuel {fuel}");
     let tf = report["tf"].as_f64().expect("tf");
     assert!((tf - 24.16).abs() < 5e-3, "tf {tf}");
 }

@@ -581,7 +581,7 @@ impl Solver {
             f(&at, &mut out);
             out[0]
         };
-        let inaccurate = sp.last_solver_status.is_some_and(|s| s.is_inaccurate());
+        let inaccurate = sp.reference_solver_status.is_some_and(|s| s.is_inaccurate());
         let status = word(&driven.status, inaccurate || !checks.holds());
         let stages = driven
             .runs

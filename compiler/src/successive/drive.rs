@@ -349,7 +349,9 @@ pub(super) fn solve_fixed(
         status: driven.status.clone(),
         records: driven.records(),
         size: sp.size(),
-        inaccurate: sp.last_solver_status.is_some_and(|s| s.is_inaccurate()),
+        inaccurate: sp
+            .reference_solver_status
+            .is_some_and(|s| s.is_inaccurate()),
         search: Vec::new(),
         runs: driven.runs,
     };

@@ -23,7 +23,7 @@ use crate::foh::{Discretizer, FohError, FohSettings, Hold};
 use crate::program::{BlockScale, ConeClass, ProgramBuilder, Replay, RowOrder, RowTag};
 use crate::scvx::StepInfo;
 use crate::tape::VarLayout;
-use crate::{ConeProgram, RowOrigin, Settings, Solver, TripletBuilder};
+use crate::{ConeProgram, RowOrigin, Settings, Solution, Solver, TripletBuilder};
 
 use super::formulation::{Ctx, Formulation, ObjectiveSpec, PTerm, CONTEXTS};
 
@@ -213,7 +213,14 @@ pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
     pub merit: f64,
     /// (objective, defect) of the reference: merit = objective + w_ν defect.
     merit_parts: (f64, f64),
+    /// Clarabel's status of the last subproblem solved (a rejected step's or a probe's too).
     pub last_solver_status: Option<crate::Status>,
+    /// Clarabel's status of the solve whose step made the current reference (`None` for the
+    /// initial reference): what a report's accuracy is about. `previous_solver_status` is the
+    /// previous reference's (restored by `reject`), `best_solver_status` the best iterate's.
+    pub reference_solver_status: Option<crate::Status>,
+    previous_solver_status: Option<crate::Status>,
+    best_solver_status: Option<crate::Status>,
     /// Multiplier of the trust-region weights (the ratio test's schedule).
     trust_scale: f64,
     /// Structural nonzero columns of each row of `A_k` (the transitive closure of `∂f/∂x`'s
@@ -394,6 +401,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             merit: f64::INFINITY,
             merit_parts: (f64::INFINITY, f64::INFINITY),
             last_solver_status: None,
+            reference_solver_status: None,
+            previous_solver_status: None,
+            best_solver_status: None,
             trust_scale: 1.0,
             phi_cols,
             input_cols,
@@ -1205,7 +1215,22 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
 
     fn solve(&mut self) -> Result<StepInfo, String> {
         let solver = self.solver.as_mut().ok_or("internal: no solver")?;
-        let sol = solver.solve();
+        let mut sol = solver.solve();
+        // Successive subproblems refine each KKT solve once (`Settings::successive`); a solve
+        // that ends at reduced accuracy is repeated with Clarabel's full refinement (the
+        // ill-conditioned 6-DoF KKT systems need it), which this subproblem then keeps.
+        let full = Settings::default().iterative_refinement_max_iter;
+        if sol.status.is_inaccurate() && self.settings.iterative_refinement_max_iter < full {
+            self.settings.iterative_refinement_max_iter = full;
+            solver
+                .update_settings(&self.settings)
+                .map_err(|e| e.to_string())?;
+            let again = solver.solve();
+            sol = Solution {
+                iterations: sol.iterations + again.iterations,
+                ..again
+            };
+        }
         self.last_solver_status = Some(sol.status);
         if !sol.status.has_solution() {
             return Err(format!("the convex subproblem ended {}", sol.status));
@@ -1258,6 +1283,8 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
         std::mem::swap(&mut self.x, &mut self.cand_x);
         std::mem::swap(&mut self.u, &mut self.cand_u);
         std::mem::swap(&mut self.sigma, &mut self.cand_sigma);
+        self.previous_solver_status = self.reference_solver_status;
+        self.reference_solver_status = self.last_solver_status;
         self.full.0.clone_from(&self.x);
         self.full.1.clone_from(&self.u);
         self.full.2 = self.sigma;
@@ -1287,6 +1314,7 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
         std::mem::swap(&mut self.x, &mut self.cand_x);
         std::mem::swap(&mut self.u, &mut self.cand_u);
         std::mem::swap(&mut self.sigma, &mut self.cand_sigma);
+        self.reference_solver_status = self.previous_solver_status;
         self.eval_pieces();
     }
 
@@ -1309,12 +1337,14 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
         self.best.0.clone_from(&self.x);
         self.best.1.clone_from(&self.u);
         self.best.2 = self.sigma;
+        self.best_solver_status = self.reference_solver_status;
     }
 
     fn restore_best(&mut self) {
         self.x.clone_from(&self.best.0);
         self.u.clone_from(&self.best.1);
         self.sigma = self.best.2;
+        self.reference_solver_status = self.best_solver_status;
         self.eval_pieces();
     }
 }
@@ -1505,6 +1535,36 @@ mod tests {
             let nu_zero = outcome.records.iter().all(|r| r.virtual_control == 0.0);
             assert_eq!(nu_zero, !virtual_control, "{:?}", outcome.records);
         }
+    }
+
+    /// A report's accuracy is the accuracy of the solve that made the returned reference: a
+    /// rejected step's status goes with it, the best iterate keeps its own, and the initial
+    /// reference has none.
+    #[test]
+    fn the_reference_carries_the_status_of_the_solve_that_made_it() {
+        use crate::scvx::Subproblem as _;
+        use crate::Status;
+        let mut sp = subproblem(TapeDynamics::new(&double_integrator()), tape_pieces());
+        assert_eq!(sp.reference_solver_status, None);
+        sp.discretize().unwrap();
+        sp.refill().unwrap();
+        sp.solve().unwrap();
+        assert_eq!(sp.last_solver_status, Some(Status::Optimal));
+        sp.accept().unwrap();
+        assert_eq!(sp.reference_solver_status, Some(Status::Optimal));
+        sp.keep_best();
+        // A reduced-accuracy step, taken and then rejected: the reference's status is back.
+        sp.solve().unwrap();
+        sp.last_solver_status = Some(Status::AlmostOptimal);
+        sp.accept().unwrap();
+        assert_eq!(sp.reference_solver_status, Some(Status::AlmostOptimal));
+        sp.reject();
+        assert_eq!(sp.reference_solver_status, Some(Status::Optimal));
+        // Taken, then the best iterate restored.
+        sp.accept().unwrap();
+        sp.restore_best();
+        assert_eq!(sp.reference_solver_status, Some(Status::Optimal));
+        assert_eq!(sp.last_solver_status, Some(Status::AlmostOptimal));
     }
 
     /// A norm the objective and a constraint both use at a node gets one cone: with
