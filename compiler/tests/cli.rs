@@ -978,6 +978,19 @@ fn solve_without_mission_solves_every_mission_of_the_file() {
         "{fig7}"
     );
 
+    // With `--mission` the one mission's file keeps the path as given.
+    let lone = dir.join("lone.csv");
+    let out = descent(&[
+        "solve",
+        s(&file),
+        "--mission",
+        "Fixed80",
+        "--trajectory",
+        s(&lone),
+    ]);
+    assert_eq!(code(&out), 0, "{}", stderr(&out));
+    assert!(lone.exists() && !dir.join("lone.Fixed80.csv").exists());
+
     // A name that is an input of no mission is E0214, and nothing is solved.
     let out = descent(&["solve", s(&file), "--json", "--set", "w0=[1,0,0]m/s"]);
     assert_eq!(code(&out), 1);

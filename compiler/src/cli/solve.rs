@@ -145,7 +145,10 @@ pub fn run(args: Args) -> u8 {
             &sets,
             sources,
             &diagnostics,
-            check_ms,
+            Run {
+                check_ms,
+                every_mission,
+            },
         );
         return match outcome.json {
             Some(text) => finish(outcome.code, Ok(()), write_stdout(&text)),
@@ -169,7 +172,11 @@ pub fn run(args: Args) -> u8 {
             })
             .cloned()
             .collect();
-        let outcome = solve_one(&args, program, index, &own, sources, &[], check_ms);
+        let run = Run {
+            check_ms,
+            every_mission,
+        };
+        let outcome = solve_one(&args, program, index, &own, sources, &[], run);
         codes.push(outcome.code);
         objects.extend(outcome.json);
     }
@@ -179,6 +186,14 @@ pub fn run(args: Args) -> u8 {
     }
     let text = every_mission_json(&objects, code, sources, &diagnostics);
     finish(code, Ok(()), write_stdout(&text))
+}
+
+/// What every mission of a run shares: the check's time (added to each mission's compile) and
+/// whether the run solves every mission of the file (then each writes its own files).
+#[derive(Clone, Copy)]
+struct Run {
+    check_ms: f64,
+    every_mission: bool,
 }
 
 /// One mission's result: its exit code and, with `--json`, its object (not yet printed).
@@ -197,7 +212,7 @@ fn solve_one(
     sets: &[(String, String)],
     sources: &mut SourceMap,
     base: &[Diagnostic],
-    check_ms: f64,
+    run: Run,
 ) -> Outcome {
     let mut diagnostics = base.to_vec();
     let name = program.missions[index].name.clone();
@@ -217,8 +232,8 @@ fn solve_one(
         mission.inputs.iter().map(|i| i.value.clone()).collect();
     match compiler::solve_ir(mission, &inputs, &compiler::Options::default()) {
         Ok(mut solution) => {
-            solution.timing.compile += check_ms;
-            solution.timing.total += check_ms;
+            solution.timing.compile += run.check_ms;
+            solution.timing.total += run.check_ms;
             print_diagnostics(sources, &solution.diagnostics);
             diagnostics.extend(solution.diagnostics.iter().cloned());
             if args.verbose {
@@ -229,11 +244,7 @@ fn solve_one(
                     );
                 }
             }
-            let files = write_files(
-                args,
-                &solution,
-                (program.missions.len() > 1).then_some(&name),
-            );
+            let files = write_files(args, &solution, run.every_mission.then_some(&name));
             // DESIGN.md: anything but `optimal` (`inaccurate`: E0606, the solver's reduced
             // accuracy; `max_iterations`, `failed`) is exit 3.
             let planned = if solution.is_optimal() {
