@@ -182,7 +182,7 @@ fn the_spatial_crate_agrees_with_the_in_process_solve_at_the_files_inputs() {
 }
 
 /// A crate's status is `descent solve`'s when the loop does not converge too: the Planar case
-/// stopped after 3 SCvx iterations, and a point-mass hover whose loop hits its 30
+/// stopped after 3 SCvx iterations, and a point-mass hover whose loop hits its `iterations = 30`
 /// (compiler/tests/fixtures/emit_statuses.descent): `max_iterations` on both sides, with the
 /// same last iterate (1e-6), not `optimal`.
 #[test]
