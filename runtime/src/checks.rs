@@ -15,7 +15,7 @@
 use crate::lossless::drive::NodeData;
 use crate::lossless::rows::{At, Relation, Side};
 use crate::lossless::step::in_window;
-use crate::propagate::{propagate, Hold, PropagateOptions, Shooting};
+use crate::propagate::{propagate, Hold, PropagateOptions, Shooting, TOLERANCE};
 
 /// A user constraint holds at a node when it is violated by at most this, relative to the
 /// magnitude of its sides on the trajectory (floored by the trajectory's own magnitude in the
@@ -46,7 +46,9 @@ pub const BETWEEN: usize = 4;
 pub struct CheckOptions {
     /// The control between nodes, as the method's discretization assumed it.
     pub hold: Hold,
-    /// RK4 steps per node interval (rounded up to a multiple of the between-node points).
+    /// RK4 steps per node interval at least (rounded up to a multiple of the between-node
+    /// points); the step-size control of [`crate::propagate()`] takes shorter steps where its
+    /// error estimate asks for them (stiff models), at [`crate::propagate::TOLERANCE`].
     pub substeps: usize,
 }
 
@@ -498,6 +500,7 @@ fn propagation<M: Checkable + ?Sized>(m: &M, opts: &CheckOptions, c: &mut Checks
         hold: opts.hold,
         shooting: Shooting::Single,
         substeps: per,
+        tolerance: TOLERANCE,
     };
     let f = |t: f64, xs: &[f64], us: &[f64], dx: &mut [f64]| m.derivative(t, xs, us, dx);
     let mut residual = 0.0f64;
@@ -575,6 +578,7 @@ fn propagation<M: Checkable + ?Sized>(m: &M, opts: &CheckOptions, c: &mut Checks
         hold: opts.hold,
         shooting: Shooting::Single,
         substeps: per * BETWEEN,
+        tolerance: TOLERANCE,
     };
     match propagate(tr.t, tr.x, nx, tr.u, nu, &opts_single, f) {
         Ok(p) => {
@@ -757,9 +761,14 @@ mod tests {
             })
             .fold(100.0f64, f64::max);
         assert!((v.worst_relative - 2.0 / scale).abs() < 1e-15, "{c:?}");
-        // The defect into node 3 (z: 91 − (−2) = 93 m) dominates.
+        // The defects into node 3 and out of it (z: 91 − (−2) = 93 m, the same both ways: the
+        // coast is a quadratic the propagation follows exactly) dominate; rounding picks one.
         assert!((c.dynamics_residual - 93.0).abs() < 1e-9, "{c:?}");
-        assert_eq!(c.dynamics_worst, Some((0, 3)));
+        assert!(
+            matches!(c.dynamics_worst, Some((0, 3 | 4))),
+            "{:?}",
+            c.dynamics_worst
+        );
         assert!(!c.holds());
         assert_eq!(c.violated_nodes(), vec![3]);
     }
