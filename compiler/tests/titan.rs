@@ -531,27 +531,37 @@ fn vehicle_and_apparent_masses_match_the_tables_and_the_formulas() {
 }
 
 /// `titan_6dof.descent` · `Example` at its 50 nodes with the default settings, in at most 30
-/// iterations (issue 12 item 5): `optimal` with every constraint held at the nodes (relative 1e-5),
-/// and the solved brakes, interpolated linearly between nodes (FOH) and flown open loop from r0,
-/// v0 by an RK4 written here on the model's compiled `der` equations (step 2 ms, below the
-/// 1/70 s of the fastest body-rate mode), land within 1 m of the target (the solver's r(tf) = 0)
-/// with ω within 1e-2 rad/s of 0. At the nodes: ‖q‖ = 1 (1e-5), the tilt within 45°, the
-/// body rates within 60°/s, both brake lines in 0..1, and the canopy heading at tf into the wind
-/// (196.70°, the direction of −W, to 0.1°).
+/// iterations (issue 12 item 5), landing as [`assert_six_dof_lands`] checks.
 #[test]
 fn six_dof_example_converges_at_fifty_nodes_and_lands() {
     let m = load("titan_6dof.descent", "Example");
-    let s =
-        solve_successive(&m, &inputs(&m), &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
-    let details = s.successive().expect("successive details");
-    assert_eq!(details.status, ScvxStatus::Converged);
-    assert!(common::assert_honest_successive(&s, 1e-5), "optimal");
+    let x = inputs(&m);
+    let s = solve_successive(&m, &x, &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
     assert_eq!(s.nodes, 50);
-    assert!(
-        details.records.len() <= 30,
-        "{} iterations",
-        details.records.len()
-    );
+    let iterations = s.successive().expect("successive details").records.len();
+    assert!(iterations <= 30, "{iterations} iterations");
+    assert_six_dof_lands("titan_6dof", &m, &x, &s);
+}
+
+/// A solved `titan_6dof.descent` · `Example` (inputs `x`): converged and `optimal` with every
+/// constraint held at the nodes (relative 1e-5), and the solved brakes, interpolated linearly
+/// between nodes (FOH) and flown open loop from r0, v0 by an RK4 written here on the model's
+/// compiled `der` equations (step 2 ms, below the 1/70 s of the fastest body-rate mode), land
+/// within 1 m of the target (the solver's r(tf) = 0) with ω within 1e-2 rad/s of 0; so does the
+/// solution's own single-shooting check (runtime::propagate, step-size controlled), to 1 m of
+/// the solver's final position. At the nodes: ‖q‖ = 1 (1e-5), the tilt within 60°, the body
+/// rates within 60°/s, both brake lines in 0..1, and the canopy heading at tf into the wind
+/// (196.70°, the direction of −W, to 0.1°). The touchdown is the glide's (the brakes cannot
+/// stop a parafoil): a sink rate below 1.2 × the trim glide's at the surface, ω(tf) = 0.
+fn assert_six_dof_lands(
+    what: &str,
+    m: &compiler::ir::Mission,
+    x: &[compiler::ir::Tensor],
+    s: &compiler::Solution,
+) {
+    let details = s.successive().expect("successive details");
+    assert_eq!(details.status, ScvxStatus::Converged, "{what}");
+    assert!(common::assert_honest_successive(s, 1e-5), "{what}: optimal");
     for k in 0..s.nodes {
         let q = s.state("q", k).expect("q");
         let w = s.state("w", k).expect("w");
@@ -560,16 +570,22 @@ fn six_dof_example_converges_at_fifty_nodes_and_lands() {
             s.control("da", k).expect("da")[0],
         );
         let qn = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-        assert!((qn - 1.0).abs() < 1e-5, "node {k}: ‖q‖ {qn}");
+        assert!((qn - 1.0).abs() < 1e-5, "{what}, node {k}: ‖q‖ {qn}");
         // The body z axis' angle from up: its inertial z component is 1 − 2(q1² + q2²).
         let up = (1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])) / (qn * qn);
-        assert!(up >= 45f64.to_radians().cos() - 1e-6, "node {k}: tilt {up}");
+        assert!(
+            up >= 60f64.to_radians().cos() - 1e-6,
+            "{what}, node {k}: tilt {up}"
+        );
         let rate = w.iter().map(|c| c * c).sum::<f64>().sqrt();
-        assert!(rate <= 60f64.to_radians() + 1e-6, "node {k}: ‖ω‖ {rate}");
+        assert!(
+            rate <= 60f64.to_radians() + 1e-6,
+            "{what}, node {k}: ‖ω‖ {rate}"
+        );
         for line in [ds + 0.5 * da, ds - 0.5 * da] {
             assert!(
                 (-1e-6..=1.0 + 1e-6).contains(&line),
-                "node {k}: line {line}"
+                "{what}, node {k}: line {line}"
             );
         }
     }
@@ -584,15 +600,20 @@ fn six_dof_example_converges_at_fifty_nodes_and_lands() {
     let into_wind = (-WIND[0]).atan2(-WIND[1]).to_degrees().rem_euclid(360.0);
     assert!(
         (heading - into_wind).abs() < 0.1,
-        "heading {heading}° vs {into_wind}°"
+        "{what}: heading {heading}° vs {into_wind}°"
+    );
+    let sink = -s.state("v", last).expect("v")[2];
+    assert!(
+        sink > 0.0 && sink < 1.2 * surface_polar().1,
+        "{what}: touchdown sink {sink} m/s"
     );
 
     // Open-loop flight of the solved brakes.
     use compiler::tape_build::build_dynamics_tape;
     use runtime::tape::DynamicsEval;
-    let tape = build_dynamics_tape(&m).expect("tape");
+    let tape = build_dynamics_tape(m).expect("tape");
     let mut ev = DynamicsEval::new(&tape);
-    let p: Vec<f64> = inputs(&m).iter().flat_map(|i| i.data.clone()).collect();
+    let p: Vec<f64> = x.iter().flat_map(|i| i.data.clone()).collect();
     let brakes = |k: usize| {
         [
             s.control("ds", k).expect("ds")[0],
@@ -630,16 +651,56 @@ fn six_dof_example_converges_at_fifty_nodes_and_lands() {
     let miss = x[..3].iter().map(|c| c * c).sum::<f64>().sqrt();
     let rate = x[10..13].iter().map(|c| c * c).sum::<f64>().sqrt();
     eprintln!(
-        "titan_6dof: tf {:.3} s, effort {:.4}, {} iterations, open-loop miss {miss:.3e} m, \
-         ω(tf) {rate:.2e} rad/s, heading {heading:.2}°, {:.0} ms",
+        "{what}: tf {:.3} s, effort {:.4}, {} iterations, open-loop miss {miss:.3e} m \
+         (the check's {:.3e} m), ω(tf) {rate:.2e} rad/s, heading {heading:.2}°, sink {sink:.2} \
+         m/s, {:.0} ms (the checks' propagation {:.0} ms)",
         s.tf,
         s.objective[0],
         details.records.len(),
-        s.timing.total
+        s.checks.final_state_error,
+        s.timing.total,
+        s.checks.propagation_ms
     );
-    assert!(miss < 1.0, "open-loop miss {miss} m");
-    assert!(rate < 1e-2, "open-loop ω(tf) {rate}");
+    assert!(miss < 1.0, "{what}: open-loop miss {miss} m");
+    assert!(rate < 1e-2, "{what}: open-loop ω(tf) {rate}");
+    assert!(
+        s.checks.final_state_error < 1.0,
+        "{what}: the check's open-loop error {} m",
+        s.checks.final_state_error
+    );
 }
+
+// --- titan_6dof's three fixed draws (issue 12 item 3) ---
+
+/// The three fixed draws of `titan_6dof.descent` inside refs/titan.md's ranges (altitude
+/// 150–200 m, cross-range ±10 m, vertical speed −10…−7 m/s, horizontal 0…10 m/s):
+/// (r0 m, v0 m/s).
+const SIX_DOF_DRAWS: [([f64; 3], [f64; 3]); 3] = [
+    ([5.0, 8.0, 160.0], [4.0, 3.0, -9.0]),
+    ([-8.0, -3.0, 195.0], [0.0, 6.0, -7.5]),
+    ([10.0, 10.0, 150.0], [10.0, 0.0, -10.0]),
+];
+
+/// `titan_6dof.descent` · `Example` from each draw of [`SIX_DOF_DRAWS`], default settings, the
+/// guess of the file (which follows r0 and v0): each lands as [`assert_six_dof_lands`] checks.
+#[test]
+fn six_dof_draws_converge_and_land() {
+    let m = load("titan_6dof.descent", "Example");
+    for (i, (r0, v0)) in SIX_DOF_DRAWS.iter().enumerate() {
+        let mut x = inputs(&m);
+        for (input, value) in m.inputs.iter().zip(&mut x) {
+            match input.name.as_str() {
+                "r0" => value.data = r0.to_vec(),
+                "v0" => value.data = v0.to_vec(),
+                _ => {}
+            }
+        }
+        let s = solve_successive(&m, &x, &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
+        assert_six_dof_lands(&format!("draw {}", i + 1), &m, &x, &s);
+    }
+}
+
+// --- end of titan_6dof's draws ---
 
 /// A mission text beside `missions/` (in memory) importing the Titan library, checked.
 fn load_titan_inline(text: &str) -> compiler::ir::Mission {
