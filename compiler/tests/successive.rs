@@ -365,6 +365,7 @@ fn published_drag_model_lands(s: &compiler::Solution, fuel: f64) {
         hold: runtime::Hold::Foh,
         shooting: runtime::Shooting::Single,
         substeps: 50,
+        tolerance: runtime::propagate::TOLERANCE,
     };
     let p = runtime::propagate(&s.t, &x, 7, &s.u, 4, &options, |_, x, u, dx| {
         let (v, m) = (&x[3..6], x[6]);

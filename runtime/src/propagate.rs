@@ -492,7 +492,7 @@ mod tests {
         };
         let fixed = run(f64::INFINITY);
         assert!(
-            !(fixed.max_residual < 1e3),
+            fixed.max_residual.is_nan() || fixed.max_residual > 1e3,
             "fixed steps: {}",
             fixed.max_residual
         );
