@@ -381,7 +381,7 @@ fn invert(
     nodes: usize,
     opts: &Options,
     details: SuccessiveDetails,
-    diagnostics: Vec<dsl::Diagnostic>,
+    mut diagnostics: Vec<dsl::Diagnostic>,
     compile: f64,
     solve_ms: f64,
     start: Instant,
@@ -415,8 +415,15 @@ fn invert(
         ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
         ScvxStatus::Failed(_) => ReportStatus::Failed,
     };
-    // Converged, but a constraint or the dynamics do not hold at the nodes: not optimal
-    // (DESIGN.md).
+    // A constraint violated at t = 0 that reads only what `initial` fixes: infeasible,
+    // whatever the loop did. Converged, but a constraint or the dynamics do not hold at the
+    // nodes: not optimal (DESIGN.md), and E0606 says where.
+    let at_start = super::diagnose::violated_at_start(mission, &checks);
+    if !at_start.is_empty() {
+        diagnostics.insert(0, super::diagnose::e0601_at_start(mission, &at_start));
+    } else if details.status == ScvxStatus::Converged && !checks.holds() {
+        diagnostics.insert(0, super::diagnose::e0606(mission, &checks, &t));
+    }
     let proven_infeasible = diagnostics.iter().any(|d| d.code == "E0601");
     let status = if proven_infeasible {
         ReportStatus::Infeasible

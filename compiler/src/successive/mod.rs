@@ -37,6 +37,7 @@
 //! previous stage ended (Blackmore 2010 stage 2: 399.99 kg instead of the lossless 398.84 kg;
 //! from the initial reference 398.89 kg).
 
+pub mod diagnose;
 pub mod drive;
 pub mod formulate;
 pub mod method;
