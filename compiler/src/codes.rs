@@ -1062,8 +1062,11 @@ contains the mission's), at every tf tried, and its certificate is checked witho
 solver; when that is not possible the error is E0605 instead. Under successive \
 convexification it is proven only where the subproblem without virtual control is the \
 mission's own problem (affine dynamics, fixed tf, every constraint convex), after the loop \
-did not converge; elsewhere a mission without a solution ends `failed` or `max_iterations`. \
-The diagnostic names the \
+did not converge, and, for any model, when a constraint is violated at t = 0 and reads there \
+only the inputs and states that `initial` fixes (no control, no `tf`): its value is known \
+before solving (e.g. an angle-of-attack bound that the initial velocity already breaks). \
+Elsewhere a mission without a solution ends `failed`, `max_iterations` or `inaccurate` with \
+E0606. The diagnostic names the \
 constraints involved (by span and node range) from the infeasibility certificate. \
 Typical causes in powered descent: the initial state is too far or too fast for the thrust and \
 fuel available (the divert is beyond the vehicle's reach), tf is too short, a glide slope that \
@@ -1196,20 +1199,31 @@ mission Budget {
     },
     CodeDoc {
         code: "E0606",
-        title: "the lossless solution violates the mission's constraints at some nodes",
+        title: "the solution violates the mission's constraints at some nodes",
         explanation: "\
+`descent` evaluates every constraint of the mission at every node of the solution, from the \
+mission's own expressions and independently of the method's program, and propagates the \
+model's own `der` equations: a violation beyond 1e-6 of the constraint's magnitude, or a \
+dynamics residual above 1e-3, makes the solution `inaccurate` (exit 3). The diagnostic names \
+each violated constraint by its span with its nodes, the time and the size of the violation \
+in the constraint's units and relative to its magnitude (`--json`: the nodes in the \
+warning's `nodes`).
+
+Under successive convexification every nonconvex constraint is linearized about the \
+reference with a penalized buffer, and the loop stops on the virtual control and the step: a \
+loop that converges with a buffer above zero has found a stationary point of the penalized \
+problem that violates the constraint (Mao, Szmuk & Açıkmeşe 2016). Often the constraints \
+leave no trajectory near it (a conflict the linearization cannot prove); a constraint that is \
+violated already at t = 0 by the fixed initial state is E0601 instead. Fix: loosen the named \
+constraint, or start elsewhere (`guess { … }`).
+
 Lossless convexification replaces ρ1 ≤ ‖T‖ by ‖T/m‖ ≤ σ with the bounds on σ; the theory says \
 ‖T/m‖ = σ at the optimum, but not always (an objective that does not reward less fuel, such as \
 `minimize 0` or `maximize fuel`; a vertical descent from rest, above all with a pointing \
 constraint, Açıkmeşe, Carson & Blackmore 2013). Where the relaxation is loose the thrust can fall \
-below its minimum and the fuel burnt is σ's, not ‖T‖'s. `descent` evaluates every constraint of \
-the mission at every node on the physical trajectory (thrust T = u·m, mass e^z) and propagates \
-the model's own `der` equations: a violation beyond 1e-6 of the constraint's magnitude, or a \
-dynamics residual above 1e-3, makes the solution `inaccurate` (exit 3). The diagnostic names each \
-violated constraint with its nodes and the size of the violation, and the loose nodes (what \
-W0601 reports when nothing is violated).
-
-Fix: `convexify auto` recovers by successive convexification started from this solution (W0603); \
+below its minimum and the fuel burnt is σ's, not ‖T‖'s. The checks read the physical \
+trajectory (thrust T = u·m, mass e^z), and the diagnostic names the loose nodes too (what W0601 \
+reported when nothing is violated). Fix: `convexify auto` recovers by successive convexification started from this solution (W0603); \
 or write `convexify successive`; or give the objective a reason to be tight (minimum fuel).",
         example: "\
 mission M {

@@ -7,8 +7,8 @@
 //! about the reference with a penalized ℓ1 buffer (runtime/src/successive/subproblem.rs), and
 //! the loop's stopping rule reads the virtual control and the step, not the buffers. A loop
 //! that stops with a positive buffer has reached a stationary point of the penalized problem
-//! that is not feasible for the original one (Mao, Szmuk & Açıkmeşe 2016, Theorem 3's
-//! "infeasible stationary point"). The checks, which evaluate the user's constraints on the
+//! that is not feasible for the original one (Mao, Szmuk & Açıkmeşe 2016: an
+//! infeasible stationary point). The checks, which evaluate the user's constraints on the
 //! trajectory independently of the subproblem, find it.
 
 use dsl::Diagnostic;
@@ -221,12 +221,14 @@ pub fn e0606(ms: &Mission, c: &Checks, t: &[f64]) -> Diagnostic {
             c.dynamics_relative
         ));
     }
-    d.with_note(
-        "the loop converged with the linearized constraint's penalized buffer above zero: a \
-         stationary point of the penalized problem that is not feasible for the mission \
-         (Mao, Szmuk & Açıkmeşe 2016)",
-    )
-    .with_help(
+    if !c.violated.is_empty() {
+        d = d.with_note(
+            "the loop converged with a linearized constraint's penalized buffer above zero: a \
+             stationary point of the penalized problem that is not feasible for the mission \
+             (Mao, Szmuk & Açıkmeşe 2016)",
+        );
+    }
+    d.with_help(
         "the constraints may leave no trajectory near this one: loosen the named constraint, \
          or start from another `guess { … }`",
     )

@@ -419,12 +419,13 @@ fn invert(
     // whatever the loop did. Converged, but a constraint or the dynamics do not hold at the
     // nodes: not optimal (DESIGN.md), and E0606 says where.
     let at_start = super::diagnose::violated_at_start(mission, &checks);
-    if !at_start.is_empty() {
+    let certified = diagnostics.iter().any(|d| d.code == "E0601");
+    if !at_start.is_empty() && !certified {
         diagnostics.insert(0, super::diagnose::e0601_at_start(mission, &at_start));
-    } else if details.status == ScvxStatus::Converged && !checks.holds() {
+    } else if at_start.is_empty() && details.status == ScvxStatus::Converged && !checks.holds() {
         diagnostics.insert(0, super::diagnose::e0606(mission, &checks, &t));
     }
-    let proven_infeasible = diagnostics.iter().any(|d| d.code == "E0601");
+    let proven_infeasible = certified || !at_start.is_empty();
     let status = if proven_infeasible {
         ReportStatus::Infeasible
     } else {
