@@ -1263,3 +1263,168 @@ fn gcold_tf_search_through_the_cli() {
         free.objective[0]
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// G-COLD at three fixed draws (issue 12 item 3), inside refs/titan.md's ranges.
+
+/// The draws: (name, r0, v0).
+const GCOLD_DRAWS: [(&str, [f64; 3], [f64; 3]); 3] = [
+    ("A", [5.0, 8.0, 160.0], [4.0, 3.0, -9.0]),
+    ("B", [-8.0, -3.0, 195.0], [0.0, 6.0, -7.5]),
+    ("C", [10.0, 10.0, 150.0], [10.0, 0.0, -10.0]),
+];
+
+/// The 3-DoF model's angle of attack (lib/titan.descent, written here from refs/titan.md):
+/// pitch plus the air-relative flight-path angle below the horizontal.
+fn gcold_alpha(v: &[f64], wind: f64) -> f64 {
+    let (alpha_trim, cl, cd) = trim();
+    let pitch = alpha_trim - cd.atan2(cl);
+    let va = [v[0] - wind * WIND[0], v[1] - wind * WIND[1], v[2]];
+    pitch + (-va[2]).atan2((va[0] * va[0] + va[1] * va[1] + 1e-4).sqrt())
+}
+
+/// RK4 (written here, 40 steps per interval) of the mission's compiled `der` equations under
+/// the solved pull held first order between the nodes, from the first node; the final state.
+fn propagate_foh(m: &compiler::ir::Mission, s: &compiler::Solution) -> Vec<f64> {
+    use compiler::tape_build::build_dynamics_tape;
+    use runtime::tape::DynamicsEval;
+    let tape = build_dynamics_tape(m).expect("tape");
+    let mut ev = DynamicsEval::new(&tape);
+    let p: Vec<f64> = s.inputs().iter().flat_map(|i| i.data.clone()).collect();
+    let (nx, nu) = (s.n_x, s.n_u);
+    let mut x = s.x[..nx].to_vec();
+    for k in 0..s.nodes - 1 {
+        let (t0, t1) = (s.t[k], s.t[k + 1]);
+        let (ua, ub) = (&s.u[k * nu..(k + 1) * nu], &s.u[(k + 1) * nu..(k + 2) * nu]);
+        let steps = 40;
+        let h = (t1 - t0) / steps as f64;
+        let mut f = |x: &[f64], t: f64| -> Vec<f64> {
+            let w = (t - t0) / (t1 - t0);
+            let u: Vec<f64> = (0..nu).map(|j| (1.0 - w) * ua[j] + w * ub[j]).collect();
+            ev.eval(&tape, x, &u, &p, t);
+            ev.f().to_vec()
+        };
+        for i in 0..steps {
+            let t = t0 + i as f64 * h;
+            let at = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> {
+                (0..nx).map(|j| x[j] + c * k[j]).collect()
+            };
+            let k1 = f(&x, t);
+            let k2 = f(&at(&x, &k1, h / 2.0), t + h / 2.0);
+            let k3 = f(&at(&x, &k2, h / 2.0), t + h / 2.0);
+            let k4 = f(&at(&x, &k3, h), t + h);
+            for j in 0..nx {
+                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+    }
+    x
+}
+
+/// Each draw under `Ideal` and `Wind`: where the drawn initial velocity already breaks the
+/// α bound (α(0) from r0, v0 computed here: A 53.4° and 57.4°, B-Wind 48.7° against 45°), no
+/// trajectory exists and the status is `infeasible` with E0601 on that constraint; every
+/// other solves `optimal` and lands softly with the pull, α and the glide cone in bounds at
+/// every node, and the solved pull, flown open loop by RK4 from r0, v0, lands within 1 m.
+#[test]
+fn gcold_draws_solve_or_are_shown_infeasible_at_the_start() {
+    let lo = -10f64.to_radians();
+    let hi = 45f64.to_radians();
+    let source = std::fs::read_to_string(common::missions_dir().join("titan_gcold.descent"))
+        .expect("mission file");
+    let mut summary = Vec::new();
+    for (draw, r0, v0) in GCOLD_DRAWS {
+        for (name, wind) in [("Ideal", 0.0), ("Wind", 1.0)] {
+            let m = load("titan_gcold.descent", name);
+            let mut x = inputs(&m);
+            for (i, input) in m.inputs.iter().enumerate() {
+                match input.name.as_str() {
+                    "r0" => x[i].data = r0.to_vec(),
+                    "v0" => x[i].data = v0.to_vec(),
+                    _ => {}
+                }
+            }
+            let s =
+                solve_successive(&m, &x, &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
+            let alpha0 = gcold_alpha(&v0, wind);
+            let tag = format!("{draw} {name}");
+            if !(lo..=hi).contains(&alpha0) {
+                assert_eq!(
+                    s.report().status,
+                    runtime::ReportStatus::Infeasible,
+                    "{tag}"
+                );
+                let d = s
+                    .diagnostics
+                    .iter()
+                    .find(|d| d.code == "E0601")
+                    .unwrap_or_else(|| panic!("{tag}: {:#?}", s.diagnostics));
+                let span = d.primary.span;
+                let text = &source[span.start as usize..span.end as usize];
+                assert!(text.starts_with("angle_of_attack in"), "{tag}: {text}");
+                let v = s
+                    .checks
+                    .violated
+                    .iter()
+                    .find(|v| m.constraints[v.constraint].span == span)
+                    .expect("the α bound among the violated constraints");
+                assert_eq!(v.nodes.first(), Some(&0), "{tag}");
+                if v.worst_node == 0 {
+                    assert!(
+                        (v.worst - (alpha0 - hi)).abs() < 1e-9,
+                        "{tag}: {} against {}",
+                        v.worst,
+                        alpha0 - hi
+                    );
+                }
+                summary.push(format!(
+                    "{tag}: infeasible, α(0) {:.2}°",
+                    alpha0.to_degrees()
+                ));
+                continue;
+            }
+            assert!(common::assert_honest_successive(&s, 1e-5), "{tag} optimal");
+            let last = s.nodes - 1;
+            let (r_f, v_f) = (
+                s.state("r", last).expect("r"),
+                s.state("v", last).expect("v"),
+            );
+            assert!(
+                r_f.iter().chain(v_f).all(|c| c.abs() < 1e-6),
+                "{tag}: {r_f:?} {v_f:?}"
+            );
+            for k in 0..s.nodes {
+                let (r, v, u) = (
+                    s.state("r", k).expect("r"),
+                    s.state("v", k).expect("v"),
+                    s.control("u", k).expect("u"),
+                );
+                let pull = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                assert!(pull <= 2.0 * G + 1e-6, "{tag} node {k}: pull {pull}");
+                let alpha = gcold_alpha(v, wind);
+                assert!(
+                    (lo - 1e-6..=hi + 1e-6).contains(&alpha),
+                    "{tag} node {k}: α {}°",
+                    alpha.to_degrees()
+                );
+                if wind > 0.0 {
+                    assert!(
+                        r[2] >= r[0].hypot(r[1]) - 1e-6,
+                        "{tag} node {k}: outside the cone"
+                    );
+                }
+            }
+            let flown = propagate_foh(&m, &s);
+            let miss = (flown[0].powi(2) + flown[1].powi(2) + flown[2].powi(2)).sqrt();
+            assert!(miss < 1.0, "{tag}: flown open loop, lands {miss} m off");
+            summary.push(format!(
+                "{tag}: optimal, tf {:.3} s, effort {:.3} m/s, {} iterations, RK4 miss {miss:.1e} m, {:.0} ms",
+                s.tf,
+                s.objective[0],
+                s.iterations.outer,
+                s.timing.total
+            ));
+        }
+    }
+    eprintln!("{}", summary.join("\n"));
+}
