@@ -603,8 +603,9 @@ fn constraint_classification() {
 }
 
 /// Exact constraints that contradict each other (m = 2 initially, m ≤ 1 everywhere) make the
-/// convex subproblem infeasible despite the virtual control: the status is `failed`, with a
-/// W0602 warning, and nothing panics.
+/// convex subproblem infeasible despite the virtual control: the loop fails, with a W0602
+/// warning, and nothing panics. At t = 0 `m <= 1` reads only the mass `initial` fixes, so the
+/// mission is proven infeasible (E0601 on that constraint), whatever the loop did.
 #[test]
 fn contradictory_constraints_fail_cleanly() {
     let text = std::fs::read_to_string(missions_dir().join("szmuk2018_6dof.descent"))
@@ -621,8 +622,15 @@ fn contradictory_constraints_fail_cleanly() {
         "{:?}",
         s.successive().unwrap().status
     );
-    assert_eq!(s.report().status, runtime::ReportStatus::Failed);
+    assert_eq!(s.report().status, runtime::ReportStatus::Infeasible);
     assert!(s.diagnostics.iter().any(|w| w.code == "W0602"));
+    let e = s
+        .diagnostics
+        .iter()
+        .find(|d| d.code == "E0601")
+        .expect("E0601");
+    let span = e.primary.span;
+    assert_eq!(&text[span.start as usize..span.end as usize], "m <= 1");
 }
 
 /// `time = search(…)` under successive convexification, on a case whose optimal tf is known:
