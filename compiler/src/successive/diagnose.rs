@@ -55,7 +55,8 @@ fn fixed_at_start(ms: &Mission, dps: &[Deps], fixed: u64, ci: usize) -> bool {
     let Some(c) = ms.constraints.get(ci) else {
         return false;
     };
-    if matches!(c.at, At::Final) {
+    // Deps has a bit for the first 64 states and controls only.
+    if matches!(c.at, At::Final) || ms.model.states.len() > 64 || ms.model.controls.len() > 64 {
         return false;
     }
     crate::solution::checks::sides(&c.expr)
@@ -261,4 +262,63 @@ fn ranges(ks: &[usize]) -> String {
         i = j + 1;
     }
     out.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mission(initial: &str) -> Mission {
+        let text = format!(
+            "model glider {{\n    state x: vec2[m]\n    state u: vec2[m/s]\n    control a: vec2[m/s^2]\n    der x = u\n    der u = a\n}}\nmission M {{\n    model glider\n    initial {{ {initial} }}\n    final {{ x = [0, 0] m }}\n    minimize integral(norm(a))\n    subject to {{\n        norm(u) >= 4 m/s\n        norm(a) <= 1 m/s^2\n    }}\n    horizon {{ nodes = 11   time = 15 s }}\n    convexify successive\n}}\n"
+        );
+        let r = crate::check::check_source("m.descent", &text);
+        let p = r.program.unwrap_or_else(|| panic!("{:#?}", r.diagnostics));
+        p.missions.into_iter().next().expect("mission")
+    }
+
+    /// Checks with each of `constraints` violated at node 0.
+    fn at_node_0(constraints: &[usize]) -> Checks {
+        Checks {
+            violated: constraints
+                .iter()
+                .map(|&ci| Violated {
+                    constraint: ci,
+                    nodes: vec![0],
+                    worst: 1.0,
+                    worst_relative: 0.25,
+                    worst_node: 0,
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    /// Only a constraint that reads no control and only states `initial` fixes is decided at
+    /// t = 0: `norm(u) >= 4 m/s` when `u` is fixed, not when only `x` is; never the bound on
+    /// the control.
+    #[test]
+    fn only_constraints_of_the_fixed_initial_state_are_decided_at_the_start() {
+        let fixed = mission("x = [-60, 0] m   u = [3, 0] m/s");
+        let free = mission("x = [-60, 0] m");
+        for (ms, expect_speed) in [(&fixed, true), (&free, false)] {
+            let all: Vec<usize> = (0..ms.constraints.len()).collect();
+            let checks = at_node_0(&all);
+            let decided: Vec<usize> = violated_at_start(ms, &checks)
+                .iter()
+                .map(|v| v.constraint)
+                .collect();
+            let speed = ms
+                .constraints
+                .iter()
+                .position(|c| matches!(c.at, At::Path(_)))
+                .expect("the speed bound");
+            // Its own `initial` conditions hold trivially; of the path constraints only the
+            // speed bound may be decided (the pull reads a control).
+            assert_eq!(decided.contains(&speed), expect_speed, "{decided:?}");
+            assert!(decided
+                .iter()
+                .all(|&ci| !matches!(ms.constraints[ci].at, At::Path(_)) || ci == speed));
+        }
+    }
 }
