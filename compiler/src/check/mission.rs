@@ -884,6 +884,23 @@ impl Checker<'_> {
                 self.err(d);
                 continue;
             }
+            // The reference's tf sets the node count of a `step` grid before any input is
+            // read (`successive::formulate::horizon`): an expression of an input or of `tau`
+            // would be dropped there without a word, so it is refused here.
+            if key == "tf" && self.arena.as_const(v.id).is_none() {
+                let d = Diagnostic::error(
+                    "E0311",
+                    "`guess tf` must be a constant duration",
+                    f.value.span,
+                )
+                .with_label("this depends on an input or on `tau`")
+                .with_note(
+                    "the initial tf is fixed before the inputs are read (it sets the node count)",
+                )
+                .with_help("write a duration such as `tf = 70 s`");
+                self.err(d);
+                continue;
+            }
             out.push((key.to_string(), v.id, f.span));
         }
         out
