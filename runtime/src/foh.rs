@@ -472,6 +472,16 @@ impl<D: Dynamics> Discretizer<D> {
         })
     }
 
+    /// Forgets what earlier calls learned (the step counts where propagations start and the
+    /// next discretization looks, the timings that decide threading): the discretizer then
+    /// works as a new one over the same dynamics, keeping its buffers.
+    pub fn forget(&mut self) {
+        self.floor.fill(0);
+        self.floor_ratio.fill(f64::INFINITY);
+        self.discretize_seconds = f64::INFINITY;
+        self.propagate_seconds = f64::INFINITY;
+    }
+
     pub fn dynamics(&self) -> &D {
         &self.main.dynamics
     }

@@ -71,6 +71,6 @@ pub use solver::{
 pub use sparse::{Pattern, SparseError, TripletBuilder};
 pub use trajectory::{
     vector_suffixes, Column, FinalValue, Iterations, MaxViolation, Method, Named, ReportStatus,
-    ReportWarning, SearchReport, SolveReport, StageReport, TimingMs, Trajectory, TrajectoryError,
-    QUAT_SUFFIXES,
+    ReportWarning, SearchReport, SolveReport, Stage, StageReport, TimingMs, Trajectory,
+    TrajectoryError, QUAT_SUFFIXES,
 };

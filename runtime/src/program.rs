@@ -323,6 +323,14 @@ impl ProgramBuilder {
         ))
     }
 
+    /// Makes the next pass fix the block factors again, as a build does ([`BlockScale::AtBuild`]),
+    /// keeping the structure and the storage: for a program restarted about a new reference, whose
+    /// factors must be the ones a build about it would fix. That pass is then refilled as usual.
+    pub fn refix_factors(&mut self) {
+        self.factors.clear();
+        self.built = false;
+    }
+
     /// Writes this pass's values (A, b, q) into `program`, built by [`ProgramBuilder::build`]
     /// as `replay`; the pass must have written the same rows, entries and cones in the same
     /// order (the counts, the columns and the cones are checked, the coordinates are the
@@ -355,6 +363,7 @@ impl ProgramBuilder {
             .b
             .extend(self.parts.iter().flat_map(|p| p.b.iter().copied()));
         program.q.clone_from(&self.q);
+        self.built = true;
         Ok(())
     }
 }

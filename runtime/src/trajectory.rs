@@ -329,6 +329,21 @@ pub struct Iterations {
     pub outer: u32,
 }
 
+/// One lexicographic stage of a solve, as a report and an emitted solver give it (the
+/// successive path makes it from runtime's [`crate::successive::StageRun`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    /// How the stage ended (`optimal` when its loop converged).
+    pub status: ReportStatus,
+    /// The stage's objective when the stage ended (SI).
+    pub objective: f64,
+    /// The bound the later stages keep on this objective (SI; `None` for the last).
+    pub bound: Option<f64>,
+    /// Interior-point iterations, and the stage's outer iterations (tf values tried, SCvx
+    /// iterations).
+    pub iterations: Iterations,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TimingMs {
     pub compile: f64,

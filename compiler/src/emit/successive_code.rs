@@ -25,7 +25,8 @@ pub struct Wiring<'a> {
     pub controls: Vec<(String, usize, usize)>,
 }
 
-/// The module `pub mod {name} { … }` with `subproblem(p)` and `solve(p)` over the generated
+/// The module `pub mod {name} { … }` with `subproblem(p)` and `Kept` (every stage's
+/// subproblem, built once and restarted about each solve's inputs) over the generated
 /// modules: `model` (the model's `Dynamics` type, `Default`), `pieces` (the pieces'),
 /// `formulation` and `reference` (the modules of `formulation_code` and `reference_code`).
 pub fn solve_module(
@@ -75,7 +76,7 @@ pub fn solve_module(
     use {runtime}::foh::Hold;
     use {runtime}::scvx::ScvxSettings;
     use {runtime}::successive::{{
-        drive, Blocks, DriveSettings, Driven, StageStart, Subproblem, TrustRegion, Weights,
+        Blocks, DriveSettings, Outcome, StageStart, Stages, Subproblem, TrustRegion, Weights,
     }};
     use {runtime}::tape::VarLayout;
     use {runtime}::Settings;
@@ -131,10 +132,47 @@ pub fn solve_module(
         )
     }}
 
-    /// Every lexicographic stage's SCvx loop from [`subproblem`]`(p)`.
-    pub fn solve(p: &[f64]) -> Result<Driven<{model}, {pieces}>, String> {{
-        let sp = subproblem(p)?;
-        drive(sp, {model}::default, &DRIVE).map_err(|e| e.to_string())
+    /// Every lexicographic stage's subproblem, kept between solves: the structure (sparsity,
+    /// cones, Clarabel's solver and its symbolic factorization) is built once; a solve
+    /// restarts the subproblems about its own initial reference and fills values only.
+    pub struct Kept {{
+        stages: Stages<{model}, {pieces}>,
+        model: {model},
+    }}
+
+    impl Kept {{
+        /// Builds the first stage's subproblem about the initial reference at inputs `p`
+        /// (flat, SI); a later stage's is built by the first solve that reaches it.
+        pub fn new(p: &[f64]) -> Result<Kept, String> {{
+            Ok(Kept {{
+                stages: Stages::new(subproblem(p)?),
+                model: {model}::default(),
+            }})
+        }}
+
+        /// The first stage's subproblem restarted about the initial reference at inputs `p`
+        /// (`Subproblem::restart`: the program `subproblem(p)` would build, written into the
+        /// kept structure; the later stages restart from it in [`Kept::drive`]).
+        pub fn restart(&mut self, p: &[f64]) -> Result<(), String> {{
+            let (x, u) = super::{reference}::initial_reference(&mut self.model, p);
+            self.stages
+                .first_mut()
+                .restart(p, &x, &u, super::{formulation}::TF)
+        }}
+
+        /// Every lexicographic stage's SCvx loop from the first stage's subproblem as it
+        /// stands (built or restarted), runtime's drive.
+        pub fn drive(&mut self) -> Result<Outcome, String> {{
+            self.stages
+                .drive({model}::default, &DRIVE)
+                .map_err(|e| e.to_string())
+        }}
+
+        /// The subproblem of the last stage the last solve ran: its reference is the
+        /// solution.
+        pub fn last(&self) -> &Subproblem<{model}, {pieces}> {{
+            self.stages.last()
+        }}
     }}
 }}
 "#,

@@ -229,10 +229,104 @@ pub(super) fn emit(
             text: tests_rs(&p, &recorded),
         },
         File {
+            path: "tests/alloc.rs".into(),
+            text: alloc_rs(&p),
+        },
+        File {
             path: "examples/solve_lines.rs".into(),
             text: solve_lines_rs(&p),
         },
     ])
+}
+
+/// `tests/alloc.rs`: the structure is built once; what a fill and a solve at new inputs still
+/// allocate, counted and shown (docs/emit.md, "Successive missions").
+fn alloc_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let nearby = match p
+        .mission
+        .inputs
+        .first()
+        .map(|i| (field(&i.name), i.value.shape))
+    {
+        Some((f, Shape::Scalar)) => format!("other.{f} *= 1.01;"),
+        Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
+        Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
+        None => String::new(),
+    };
+    format!(
+        r#"//! What a solve allocates, counted by a global allocator on this thread. `Solver::new`
+//! builds the structure (the subproblem's pattern, cones, emission storage, discretizer
+//! workspaces); a solve at new inputs writes values into it. What it still allocates: the
+//! setup of Clarabel's solver at each fill (Clarabel fixes its equilibration at setup, and a
+//! solver kept from other inputs moves the SCvx answer beyond the equivalence tolerance), the
+//! initial reference, the emission's temporaries, Clarabel's solve and the solution it hands
+//! back, the loop's records and the `Solution`.
+
+use std::alloc::{{GlobalAlloc, Layout, System}};
+use std::cell::Cell;
+
+use {krate}::{{Inputs, Solver}};
+
+struct Counting;
+
+thread_local! {{
+    static ALLOCATIONS: Cell<u64> = const {{ Cell::new(0) }};
+}}
+
+// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
+unsafe impl GlobalAlloc for Counting {{
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe {{ System.alloc(layout) }}
+    }}
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
+        unsafe {{ System.dealloc(ptr, layout) }}
+    }}
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe {{ System.realloc(ptr, layout, new_size) }}
+    }}
+}}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
+    let before = ALLOCATIONS.with(Cell::get);
+    let out = f();
+    (out, ALLOCATIONS.with(Cell::get) - before)
+}}
+
+#[test]
+fn a_solve_at_new_inputs_fills_the_structure_built_once() {{
+    let (mut solver, built) = counted(Solver::new);
+    assert!(built > 0, "the counter counts: a build allocates");
+    // The warm-up: a later lexicographic stage's subproblem is built by the first solve that
+    // reaches it.
+    let (first, at_first) = counted(|| solver.solve(&Inputs::default()));
+    let first = first.expect("a solution at the file's inputs");
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {nearby}
+    let (filled, fill) = counted(|| solver.fill(&other));
+    filled.expect("a fill at other inputs");
+    assert!(
+        fill < built,
+        "a fill writes into the structure a build made: {{fill}} allocations vs {{built}}"
+    );
+    let (again, at_again) = counted(|| solver.solve(&other));
+    let again = again.expect("a solution at other inputs");
+    let per = |n: u64, s: &{krate}::Solution| n as f64 / f64::from(s.iterations.outer.max(1));
+    eprintln!(
+        "allocations: build {{built}}; first solve {{at_first}} ({{:.0}} per SCvx iteration); fill at other inputs {{fill}}; solve there {{at_again}} ({{:.0}} per SCvx iteration, {{}} iterations)",
+        per(at_first, &first),
+        per(at_again, &again),
+        again.iterations.outer
+    );
+}}
+"#
+    )
 }
 
 /// `mod evaluated` with one function per objective and per scalar output of the model, and
@@ -337,6 +431,7 @@ fn lib_rs(p: &Parts) -> String {
          #[allow(unused_imports)]\n\
          use runtime::lossless::step::{TimePoint, Window};\n\
          use runtime::scvx::ScvxStatus;\n\
+         use runtime::successive::report_status;\n\
          use runtime::{Iterations, ReportStatus};\n\n",
     );
     s.push_str(POINT);
@@ -421,18 +516,8 @@ impl std::fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// One lexicographic stage of a solve.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Stage {
-    /// How its SCvx loop ended (`optimal` when it converged).
-    pub status: ReportStatus,
-    /// The stage's objective when the stage ended (SI).
-    pub objective: f64,
-    /// The bound the later stages keep on this objective (SI; `None` for the last).
-    pub bound: Option<f64>,
-    /// Clarabel iterations and SCvx iterations of the stage.
-    pub iterations: Iterations,
-}
+/// One lexicographic stage of a solve: runtime's, the one `descent solve` reports.
+pub use runtime::Stage;
 
 /// A solution in SI: the fields of `descent solve --json` and its trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -502,11 +587,13 @@ impl Solution {
     }
 }
 
-/// The solver: the settings `descent solve` uses, and the checks' template. Each solve builds
-/// its SCvx subproblem about the initial reference at its inputs (runtime's
-/// `Subproblem::new`) and drives it.
+/// The solver: the settings `descent solve` uses, the checks' template and every stage's SCvx
+/// subproblem, built once (`Solver::new`, at the file's inputs) and restarted about each
+/// solve's initial reference (values only: the structure and Clarabel's solver are kept).
 pub struct Solver {
     checks: CheckTemplate,
+    /// `None` when the file's inputs make no subproblem: the next solve builds it at its own.
+    kept: Option<scvx::Kept>,
 }
 
 impl Default for Solver {
@@ -515,22 +602,28 @@ impl Default for Solver {
     }
 }
 
-/// A status word: `optimal` when converged (`inaccurate` when it converged short of full
-/// accuracy or of the checks), else the loop's.
-fn word(s: &ScvxStatus, inaccurate: bool) -> ReportStatus {
-    match s {
-        ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
-        ScvxStatus::Converged => ReportStatus::Optimal,
-        ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
-        ScvxStatus::Failed(_) => ReportStatus::Failed,
-    }
-}
 
 impl Solver {
+    /// Builds the first lexicographic stage's SCvx subproblem (its sparsity, cones, row
+    /// factors and Clarabel's setup) about the initial reference at the file's inputs.
     pub fn new() -> Solver {
+        let kept = Inputs::default()
+            .flat()
+            .ok()
+            .and_then(|p| scvx::Kept::new(&p).ok());
         Solver {
             checks: check_template(),
+            kept,
         }
+    }
+
+    /// The fill alone, the first part of [`Solver::solve`]: every kept subproblem starts again
+    /// about the initial reference at `inputs` (the program a build about it makes, written
+    /// into the kept structure and Clarabel's solver). For timing or counting the fill apart
+    /// from the SCvx loop; `solve` does it itself.
+    pub fn fill(&mut self, inputs: &Inputs) -> Result<(), Error> {
+        let p = inputs.flat()?;
+        restarted(&mut self.kept, &p).map(|_| ())
     }
 
     /// Solves the mission at `inputs`: runtime's drive of the SCvx subproblem (every
@@ -539,8 +632,9 @@ impl Solver {
     /// and the status as `descent solve` decides it.
     pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
         let p = inputs.flat()?;
-        let driven = scvx::solve(&p).map_err(Error::Setup)?;
-        let sp = &driven.subproblem;
+        let kept = restarted(&mut self.kept, &p)?;
+        let driven = kept.drive().map_err(Error::Setup)?;
+        let sp = kept.last();
         let tf = sp.sigma;
         if driven.proof.is_some() {
             return Err(Error::Infeasible { tf });
@@ -582,20 +676,8 @@ impl Solver {
             out[0]
         };
         let inaccurate = sp.reference_solver_status.is_some_and(|s| s.is_inaccurate());
-        let status = word(&driven.status, inaccurate || !checks.holds());
-        let stages = driven
-            .runs
-            .iter()
-            .map(|st| Stage {
-                status: word(&st.status, false),
-                objective: st.objective,
-                bound: st.bound,
-                iterations: Iterations {
-                    solver: st.solver_iterations,
-                    outer: st.records.len() as u32,
-                },
-            })
-            .collect();
+        let status = report_status(&driven.status, inaccurate || !checks.holds());
+        let stages = driven.runs.iter().map(Stage::from).collect();
         Ok(Solution {
             status,
             scvx: driven.status.clone(),
@@ -614,6 +696,18 @@ impl Solver {
             checks,
         })
     }
+}
+
+/// The kept subproblems restarted at inputs `p` (built at them if the file's inputs made
+/// none).
+fn restarted<'a>(kept: &'a mut Option<scvx::Kept>, p: &[f64]) -> Result<&'a mut scvx::Kept, Error> {
+    let mut k = match kept.take() {
+        Some(k) => k,
+        None => scvx::Kept::new(p).map_err(Error::Setup)?,
+    };
+    let restarted = k.restart(p).map_err(Error::Setup);
+    let k = kept.insert(k);
+    restarted.map(|()| k)
 }
 
 /// Node `k` of a solved trajectory as the generated functions read it.

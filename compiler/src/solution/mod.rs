@@ -26,18 +26,8 @@ use crate::analysis::deps;
 use crate::analysis::endpoint::{eval_at, Nodes};
 use crate::ir::{Dim, ExprId, Mission, OutputKind, Shape, Tensor, Var};
 
-/// One lexicographic stage of a solve.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Stage {
-    pub status: ReportStatus,
-    /// The stage's objective when the stage ended (SI).
-    pub objective: f64,
-    /// The bound the later stages keep on this objective (SI; `None` for the last).
-    pub bound: Option<f64>,
-    /// Interior-point iterations, and the stage's outer iterations (tf values tried, SCvx
-    /// iterations).
-    pub iterations: Iterations,
-}
+/// One lexicographic stage of a solve (runtime's, which an emitted solver reports too).
+pub use runtime::Stage;
 
 /// What only the method that produced a solution knows.
 #[derive(Debug, Clone)]

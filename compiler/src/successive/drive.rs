@@ -7,7 +7,7 @@ use dsl::Diagnostic;
 use runtime::dynamics::TapeDynamics;
 use runtime::foh::Hold;
 use runtime::scvx::{IterationRecord, ScvxSettings, ScvxStatus};
-use runtime::successive::drive::{drive, DriveSettings};
+use runtime::successive::drive::{drive, report_status, DriveSettings};
 use runtime::{Iterations, Method, ReportStatus, RowTag, Settings, TimingMs};
 
 use crate::ir::{Convexify, Discretization, Mission, Tensor, TimeOfFlight};
@@ -409,33 +409,15 @@ fn invert(
         Checks::default()
     };
     let (objective, outputs) = crate::solution::evaluate(mission, inputs, &t, &sp.x, &sp.u, tf);
-    let word = |s: &ScvxStatus, inaccurate: bool| match s {
-        ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
-        ScvxStatus::Converged => ReportStatus::Optimal,
-        ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
-        ScvxStatus::Failed(_) => ReportStatus::Failed,
-    };
     // Converged, but a constraint or the dynamics do not hold at the nodes: not optimal
     // (DESIGN.md).
     let proven_infeasible = diagnostics.iter().any(|d| d.code == "E0601");
     let status = if proven_infeasible {
         ReportStatus::Infeasible
     } else {
-        word(&details.status, details.inaccurate || !checks.holds())
+        report_status(&details.status, details.inaccurate || !checks.holds())
     };
-    let stages = details
-        .runs
-        .iter()
-        .map(|st| Stage {
-            status: word(&st.status, false),
-            objective: st.objective,
-            bound: st.bound,
-            iterations: Iterations {
-                solver: st.solver_iterations,
-                outer: st.records.len() as u32,
-            },
-        })
-        .collect();
+    let stages = details.runs.iter().map(Stage::from).collect();
     let solver = details.runs.iter().map(|s| s.solver_iterations).sum();
     Solution {
         mission: mission.name.clone(),

@@ -22,6 +22,7 @@
 use crate::cone::ConeProgram;
 use crate::dynamics::Dynamics;
 use crate::scvx::{run, IterationRecord, ScvxSettings, ScvxStatus};
+use crate::{Iterations, ReportStatus, Stage};
 
 use super::Subproblem;
 
@@ -85,6 +86,32 @@ impl StageRun {
     }
 }
 
+/// A successive solve's status word: `optimal` when the loop converged (`inaccurate` when it
+/// converged short of Clarabel's full accuracy or of the post-solve checks), else the loop's.
+pub fn report_status(s: &ScvxStatus, inaccurate: bool) -> ReportStatus {
+    match s {
+        ScvxStatus::Converged if inaccurate => ReportStatus::Inaccurate,
+        ScvxStatus::Converged => ReportStatus::Optimal,
+        ScvxStatus::MaxIterations => ReportStatus::MaxIterations,
+        ScvxStatus::Failed(_) => ReportStatus::Failed,
+    }
+}
+
+/// A stage as reported: its loop's status word, objective, bound and iterations.
+impl From<&StageRun> for Stage {
+    fn from(st: &StageRun) -> Stage {
+        Stage {
+            status: report_status(&st.status, false),
+            objective: st.objective,
+            bound: st.bound,
+            iterations: Iterations {
+                solver: st.solver_iterations,
+                outer: st.records.len() as u32,
+            },
+        }
+    }
+}
+
 /// Failed is worse than stopping at the iteration limit, which is worse than converging.
 pub fn status_rank(s: &ScvxStatus) -> u8 {
     match s {
@@ -138,52 +165,133 @@ impl std::error::Error for StageError {}
 /// Runs every lexicographic stage's SCvx loop from `sp` (built about the initial reference)
 /// and, when it did not converge, tries to prove the mission infeasible (see the module docs).
 /// `dynamics` makes a fresh evaluator of the model's dynamics for each later stage.
-pub fn drive<M: Dynamics, P: Dynamics>(
-    mut sp: Subproblem<M, P>,
-    mut dynamics: impl FnMut() -> M,
+pub fn drive<M: Dynamics, P: Dynamics + Clone>(
+    sp: Subproblem<M, P>,
+    dynamics: impl FnMut() -> M,
     settings: &DriveSettings,
 ) -> Result<Driven<M, P>, StageError> {
-    let mut runs: Vec<StageRun> = Vec::new();
-    let initial = (sp.x.clone(), sp.u.clone(), sp.sigma);
-    let count = sp.form.stages.len().max(1);
-    for stage in 0..count {
-        if stage > 0 {
-            let start = (settings.stage_start == StageStart::Initial).then_some(&initial);
-            let (next, bound) = sp
-                .next_stage(dynamics(), stage, settings.stage_tolerance, start)
-                .map_err(|message| StageError { stage, message })?;
-            if let Some(prev) = runs.last_mut() {
-                prev.bound = Some(bound);
-            }
-            sp = next;
-        }
-        let outcome = run(&mut sp, &settings.scvx);
-        let failed = matches!(outcome.status, ScvxStatus::Failed(_));
-        runs.push(StageRun {
-            objective: sp.objective_value() * sp.form.objective.sign,
-            status: outcome.status,
-            records: outcome.records,
-            solver_iterations: outcome.solver_iterations,
-            bound: None,
-        });
-        if failed {
-            break;
-        }
-    }
-    let status = runs
-        .iter()
-        .map(|s| s.status.clone())
-        .max_by_key(status_rank)
-        .unwrap_or(ScvxStatus::Converged);
-    let proof = (status != ScvxStatus::Converged && count == 1 && sp.linearization_is_exact())
-        .then(|| sp.infeasibility_proof().ok().flatten())
-        .flatten();
+    let mut stages = Stages::new(sp);
+    let Outcome {
+        runs,
+        status,
+        proof,
+    } = stages.drive(dynamics, settings)?;
+    let mut subproblems = stages.subproblems;
+    subproblems.truncate(runs.len().max(1));
+    let subproblem = subproblems.pop().ok_or_else(|| StageError {
+        stage: 0,
+        message: "internal: no subproblem".into(),
+    })?;
     Ok(Driven {
-        subproblem: sp,
+        subproblem,
         runs,
         status,
         proof,
     })
+}
+
+/// Every lexicographic stage's subproblem, kept between drives: what an emitted solver holds so
+/// that a solve at new inputs fills values only. The first stage's is built by the caller and
+/// restarted about each solve's initial reference ([`Subproblem::restart`], through
+/// [`Stages::first_mut`]); a later stage's is built by the first drive that reaches it
+/// ([`Subproblem::next_stage`]) and restarted by the next ones ([`Subproblem::restart_stage`]).
+pub struct Stages<M, P> {
+    subproblems: Vec<Subproblem<M, P>>,
+    /// How many stages the last drive ran.
+    ran: usize,
+}
+
+/// What [`Stages::drive`] found; the final subproblem is [`Stages::last`].
+pub struct Outcome {
+    /// Every stage run, in order (fewer than the stages when one failed).
+    pub runs: Vec<StageRun>,
+    /// The worst status of the runs ([`status_rank`]).
+    pub status: ScvxStatus,
+    /// As [`Driven::proof`].
+    pub proof: Option<(ConeProgram, Vec<f64>)>,
+}
+
+impl<M: Dynamics, P: Dynamics + Clone> Stages<M, P> {
+    /// The stages of a mission whose first stage's subproblem is `first`.
+    pub fn new(first: Subproblem<M, P>) -> Stages<M, P> {
+        Stages {
+            subproblems: vec![first],
+            ran: 0,
+        }
+    }
+
+    /// The first stage's subproblem (to restart about new inputs before a drive).
+    pub fn first_mut(&mut self) -> &mut Subproblem<M, P> {
+        &mut self.subproblems[0]
+    }
+
+    /// The subproblem of the last stage the last drive ran: its reference is the solution.
+    pub fn last(&self) -> &Subproblem<M, P> {
+        &self.subproblems[self.ran.clamp(1, self.subproblems.len()) - 1]
+    }
+
+    /// [`drive`] from the first stage's subproblem as it stands (built or restarted about the
+    /// initial reference).
+    pub fn drive(
+        &mut self,
+        mut dynamics: impl FnMut() -> M,
+        settings: &DriveSettings,
+    ) -> Result<Outcome, StageError> {
+        let mut runs: Vec<StageRun> = Vec::new();
+        self.ran = 0;
+        let first = &self.subproblems[0];
+        let initial = (first.x.clone(), first.u.clone(), first.sigma);
+        let count = first.form.stages.len().max(1);
+        for stage in 0..count {
+            if stage > 0 {
+                let start = (settings.stage_start == StageStart::Initial).then_some(&initial);
+                let setup = |message| StageError { stage, message };
+                let bound = if stage < self.subproblems.len() {
+                    let (done, rest) = self.subproblems.split_at_mut(stage);
+                    rest[0]
+                        .restart_stage(&done[stage - 1], settings.stage_tolerance, start)
+                        .map_err(setup)?
+                } else {
+                    let (next, bound) = self.subproblems[stage - 1]
+                        .next_stage(dynamics(), stage, settings.stage_tolerance, start)
+                        .map_err(setup)?;
+                    self.subproblems.push(next);
+                    bound
+                };
+                if let Some(prev) = runs.last_mut() {
+                    prev.bound = Some(bound);
+                }
+            }
+            let sp = &mut self.subproblems[stage];
+            let outcome = run(sp, &settings.scvx);
+            self.ran = stage + 1;
+            let failed = matches!(outcome.status, ScvxStatus::Failed(_));
+            runs.push(StageRun {
+                objective: sp.objective_value() * sp.form.objective.sign,
+                status: outcome.status,
+                records: outcome.records,
+                solver_iterations: outcome.solver_iterations,
+                bound: None,
+            });
+            if failed {
+                break;
+            }
+        }
+        let status = runs
+            .iter()
+            .map(|s| s.status.clone())
+            .max_by_key(status_rank)
+            .unwrap_or(ScvxStatus::Converged);
+        let sp = self.last();
+        let proof = (status != ScvxStatus::Converged && count == 1 && sp.linearization_is_exact())
+            .then(|| sp.infeasibility_proof().ok().flatten())
+            .flatten();
+        Ok(Outcome {
+            runs,
+            status,
+            proof,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -209,6 +317,31 @@ mod tests {
     /// The rest-to-rest subproblem with the lexicographic `stages`, at free time (guess 3 s)
     /// or at `fixed` tf, about the straight line at rest.
     fn subproblem(stages: Vec<ObjectiveSpec>, fixed: Option<f64>) -> Subproblem {
+        let (x, u) = straight_line();
+        subproblem_about(stages, fixed, x, u)
+    }
+
+    /// The straight line at rest, no acceleration.
+    fn straight_line() -> (Vec<f64>, Vec<f64>) {
+        (testing::straight_line(NODES), vec![0.0; NODES])
+    }
+
+    /// Another initial reference: the line overshooting to 1.5 with a constant speed and a
+    /// small push (other variable scales, row factors and objective scale than the line's).
+    fn overshoot() -> (Vec<f64>, Vec<f64>) {
+        let x = (0..NODES)
+            .flat_map(|k| [1.5 * k as f64 / (NODES - 1) as f64, 0.4])
+            .collect();
+        (x, vec![0.25; NODES])
+    }
+
+    /// [`subproblem`] about the reference `(x, u)`.
+    fn subproblem_about(
+        stages: Vec<ObjectiveSpec>,
+        fixed: Option<f64>,
+        x: Vec<f64>,
+        u: Vec<f64>,
+    ) -> Subproblem {
         let row = |constraint: usize, eq, nodes: Vec<usize>, rows| RowSpec {
             constraint,
             eq,
@@ -240,7 +373,6 @@ mod tests {
             dynamics_affine: true,
         };
         let blocks = testing::blocks();
-        let x = testing::straight_line(NODES);
         let weights = testing::weights();
         Subproblem::new(
             form,
@@ -248,7 +380,7 @@ mod tests {
             blocks,
             Vec::new(),
             x,
-            vec![0.0; NODES],
+            u,
             Hold::FirstOrder,
             weights,
             Settings::default(),
@@ -337,6 +469,71 @@ mod tests {
             .stop_note(0, 2)
             .unwrap()
             .contains("of stage 1"));
+    }
+
+    /// The program a restart writes into the kept structure is, entry for entry and bit for
+    /// bit, the one a build about the same reference makes (the variable scales, the rows'
+    /// factors, the objective's scale and the trust weights are fixed again from it), after a
+    /// loop that moved all of them.
+    #[test]
+    fn a_restart_writes_the_program_a_build_about_the_reference_makes() {
+        for fixed in [None, Some(2.5)] {
+            let stages = vec![time_objective(1.0)];
+            let mut kept = subproblem(stages.clone(), fixed);
+            let outcome = run(&mut kept, &ScvxSettings::default());
+            assert!(!outcome.records.is_empty(), "{:?}", outcome.status);
+            let (x, u) = overshoot();
+            let tf = fixed.unwrap_or(3.0);
+            kept.restart(&[], &x, &u, tf).unwrap();
+            let built = subproblem_about(stages, fixed, x, u);
+            let (a, b) = (kept.program(), built.program());
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(a.a.colptr, b.a.colptr);
+            assert_eq!(a.a.rowval, b.a.rowval);
+            assert_eq!(bits(&a.a.nzval), bits(&b.a.nzval), "A at {fixed:?}");
+            assert_eq!(bits(&a.b), bits(&b.b), "b");
+            assert_eq!(bits(&a.q), bits(&b.q), "q");
+            assert_eq!(bits(&a.p.nzval), bits(&b.p.nzval), "P");
+            assert_eq!(a.cones, b.cones);
+            assert_eq!((kept.sx.clone(), kept.su.clone()), (built.sx, built.su));
+            assert_eq!(kept.sigma.to_bits(), built.sigma.to_bits());
+            assert_eq!(kept.reference_solver_status, None);
+        }
+    }
+
+    /// Everything of the runs but the timings.
+    fn untimed(runs: &[StageRun]) -> Vec<StageRun> {
+        let mut runs = runs.to_vec();
+        for r in runs.iter_mut().flat_map(|r| r.records.iter_mut()) {
+            (r.discretize_ms, r.lower_ms, r.search_ms, r.solve_ms) = (0.0, 0.0, 0.0, 0.0);
+        }
+        runs
+    }
+
+    /// Kept stages restarted drive as a new build does, bit for bit: at the reference they
+    /// were built about (nothing is left of the first drive) and about another one (every
+    /// later stage restarted after its earlier one).
+    #[test]
+    fn kept_stages_drive_again_as_a_new_build_does() {
+        let stages = vec![time_objective(1.0), time_objective(-1.0)];
+        let mut kept = Stages::new(subproblem(stages.clone(), None));
+        let first = kept.drive(model, &settings()).unwrap();
+        assert_eq!(first.runs.len(), 2);
+        for (x, u) in [straight_line(), overshoot()] {
+            kept.first_mut().restart(&[], &x, &u, 3.0).unwrap();
+            let again = kept.drive(model, &settings()).unwrap();
+            let fresh = drive(
+                subproblem_about(stages.clone(), None, x, u),
+                model,
+                &settings(),
+            )
+            .unwrap();
+            assert_eq!(untimed(&again.runs), untimed(&fresh.runs));
+            assert_eq!(again.status, fresh.status);
+            assert_eq!(kept.last().x, fresh.subproblem.x);
+            assert_eq!(kept.last().u, fresh.subproblem.u);
+            assert_eq!(kept.last().sigma, fresh.subproblem.sigma);
+        }
     }
 
     #[test]

@@ -237,6 +237,7 @@ pub struct StageBound {
 }
 
 /// Everything the subproblem needs from the mission.
+#[derive(Clone)]
 pub struct Formulation<D = TapeDynamics> {
     pub tape: PieceTape<D>,
     pub rows: Vec<RowSpec>,

@@ -21,7 +21,9 @@ pub mod subproblem;
 #[cfg(test)]
 pub(crate) mod testing;
 
-pub use drive::{drive, DriveSettings, Driven, StageError, StageRun, StageStart};
+pub use drive::{
+    drive, report_status, DriveSettings, Driven, Outcome, StageError, StageRun, StageStart, Stages,
+};
 pub use formulation::{
     Ctx, Formulation, JacEntry, ObjectiveSpec, PTerm, PieceTape, RowSpec, StageBound, CONTEXTS,
 };

@@ -197,6 +197,9 @@ pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
     best: (Vec<f64>, Vec<f64>, f64),
     pub weights: Weights,
     pub settings: Settings,
+    /// The settings the subproblem was built with (a solve may raise the refinement, see
+    /// `solve`; [`Subproblem::restart`] goes back to them).
+    initial_settings: Settings,
     obj_scale: f64,
     cache: Vec<NodePieces>,
     index: PieceIndex,
@@ -266,6 +269,28 @@ fn transition_pattern<M: Dynamics>(d: &M) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) 
     (phi, input)
 }
 
+/// Writes into `scale` the largest magnitude of each block over `vals` (`nodes` rows of
+/// `scale.len()`), 1 if below NEGLIGIBLE: the hover's Gauss–Newton leaves a control it does not
+/// need at rounding noise, 1e-21 on the gale glide, and a scale of that noise made rows of 1e21
+/// that Clarabel could not solve. Entries outside every block keep their value.
+fn block_scale(scale: &mut [f64], vals: &[f64], nodes: usize, blocks: &[VarLayout]) {
+    let width = scale.len();
+    for b in blocks {
+        let mut mx = 0.0f64;
+        for k in 0..nodes {
+            for c in 0..b.len {
+                mx = mx.max(vals[k * width + b.offset + c].abs());
+            }
+        }
+        let v = if mx > NEGLIGIBLE && mx.is_finite() {
+            mx
+        } else {
+            1.0
+        };
+        scale[b.offset..b.offset + b.len].fill(v);
+    }
+}
+
 /// The origin of a row: its tag and node.
 fn at(tag: RowTag, node: usize) -> RowOrigin {
     RowOrigin {
@@ -309,30 +334,10 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             },
         )
         .map_err(|e| e.to_string())?;
-        // Scales: the largest magnitude of each block over the initial reference (1 if below
-        // NEGLIGIBLE: the hover's Gauss–Newton leaves a control it does not need at rounding
-        // noise, 1e-21 on the gale glide, and a scale of that noise made rows of 1e21 that
-        // Clarabel could not solve).
-        let block_scale = |vals: &[f64], width: usize, blocks: &[VarLayout]| {
-            let mut s = vec![1.0; width];
-            for b in blocks {
-                let mut mx = 0.0f64;
-                for k in 0..nodes {
-                    for c in 0..b.len {
-                        mx = mx.max(vals[k * width + b.offset + c].abs());
-                    }
-                }
-                let v = if mx > NEGLIGIBLE && mx.is_finite() {
-                    mx
-                } else {
-                    1.0
-                };
-                s[b.offset..b.offset + b.len].fill(v);
-            }
-            s
-        };
-        let sx = block_scale(&x, n, &blocks.states);
-        let su = block_scale(&u, m, &blocks.controls);
+        let mut sx = vec![1.0; n];
+        let mut su = vec![1.0; m];
+        block_scale(&mut sx, &x, nodes, &blocks.states);
+        block_scale(&mut su, &u, nodes, &blocks.controls);
         let mut index = PieceIndex::default();
         let (mut nv, mut np) = (0, 0);
         for per in form.tape.jac.iter() {
@@ -381,6 +386,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             u,
             sigma,
             weights,
+            initial_settings: settings.clone(),
             settings,
             obj_scale: 1.0,
             cache: vec![
@@ -410,11 +416,99 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             form,
         };
         sp.eval_pieces();
-        sp.obj_scale = 1.0;
         sp.disc
             .discretize(&sp.x, &sp.u, sp.sigma, &sp.params)
             .map_err(|e| format!("discretizing the initial reference: {e}"))?;
         sp.build()?;
+        sp.scale_objective()?;
+        Ok(sp)
+    }
+
+    /// Starts the subproblem again about a new initial reference `(x, u, σ)` at the inputs
+    /// `params` (the lengths of the build's), keeping its structure: the program then holds,
+    /// bit for bit, what [`Subproblem::new`] would build about that reference — the variable
+    /// scales, the rows' block factors and the objective's scale are fixed again from it, the
+    /// discretizer starts afresh, the settings and the trust-region weights are the build's —
+    /// written in place into the storage of the build (the pattern, the cones, the emission's
+    /// buffers, the discretizer's workspaces).
+    ///
+    /// Clarabel's solver is set up again on it, the one allocation-heavy step: Clarabel fixes
+    /// its Ruiz equilibration at setup and a data update keeps it, so a solver kept from other
+    /// inputs solves every subproblem of the loop in other scaled coordinates, and the SCvx
+    /// answer moves by more than the equivalence harness's tolerance (the 6-DoF Planar at a
+    /// draw ±20 % from the file's inputs: tf by 1.6e-7 relative, against 1e-8). Within the
+    /// loop the solver is updated in place, as in [`Subproblem::new`]'s.
+    pub fn restart(
+        &mut self,
+        params: &[f64],
+        x: &[f64],
+        u: &[f64],
+        sigma: f64,
+    ) -> Result<(), String> {
+        let (n, m, nodes) = (self.n, self.m, self.nodes);
+        if params.len() != self.params.len() || x.len() != nodes * n || u.len() != nodes * m {
+            return Err(format!(
+                "internal: a restart with {} inputs, {} state and {} control entries; the \
+                 subproblem has {}, {} and {}",
+                params.len(),
+                x.len(),
+                u.len(),
+                self.params.len(),
+                nodes * n,
+                nodes * m
+            ));
+        }
+        self.params.copy_from_slice(params);
+        self.piece_params[..params.len()].copy_from_slice(params);
+        for (mine, theirs) in [(&mut self.x, x), (&mut self.cand_x, x)] {
+            mine.copy_from_slice(theirs);
+        }
+        for (mine, theirs) in [(&mut self.u, u), (&mut self.cand_u, u)] {
+            mine.copy_from_slice(theirs);
+        }
+        for kept in [&mut self.full, &mut self.best] {
+            kept.0.copy_from_slice(x);
+            kept.1.copy_from_slice(u);
+            kept.2 = sigma;
+        }
+        self.sigma = sigma;
+        self.cand_sigma = sigma;
+        self.s_sigma = sigma;
+        self.form.tf = sigma;
+        block_scale(&mut self.sx, x, nodes, &self.blocks.states);
+        block_scale(&mut self.su, u, nodes, &self.blocks.controls);
+        self.settings.clone_from(&self.initial_settings);
+        self.merit = f64::INFINITY;
+        self.merit_parts = (f64::INFINITY, f64::INFINITY);
+        self.last_solver_status = None;
+        self.reference_solver_status = None;
+        self.previous_solver_status = None;
+        self.best_solver_status = None;
+        crate::Subproblem::set_trust_scale(self, 1.0);
+        self.obj_scale = 1.0;
+        self.disc.forget();
+        self.eval_pieces();
+        self.disc
+            .discretize(&self.x, &self.u, self.sigma, &self.params)
+            .map_err(|e| format!("discretizing the initial reference: {e}"))?;
+        // The emission a build would make (its block factors fixed again), at objective scale 1.
+        self.em.p.refix_factors();
+        self.emit();
+        let replay = self.replay.as_ref().ok_or("internal: no structure")?;
+        self.em
+            .p
+            .refill(replay, &mut self.program)
+            .map_err(|e| format!("internal: the subproblem's structure changed: {e}"))?;
+        self.objective_vector();
+        // Set up where `build` sets it up: on the program at objective scale 1.
+        self.solver = Some(Solver::new(&self.program, &self.settings).map_err(|e| e.to_string())?);
+        self.scale_objective()
+    }
+
+    /// Fixes the objective's scale from the program emitted at scale 1 and writes the program
+    /// again at it (the end of a build and of a restart).
+    fn scale_objective(&mut self) -> Result<(), String> {
+        let sp = self;
         // The objective is divided by its value on the initial reference, so that w_ν and
         // the trust weights mean the same on every mission. Where the objective vanishes on
         // that reference (fuel on a constant-mass guess) it stays unscaled, except that a unit
@@ -432,8 +526,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         };
         // The built q has the objective at scale 1 (the scale is measured on it): write the
         // program again at its scale, so that the program a caller reads is the one solved.
-        crate::Subproblem::refill(&mut sp)?;
-        Ok(sp)
+        crate::Subproblem::refill(sp)
     }
 
     /// Evaluates every piece at every node of the reference.
@@ -1142,27 +1235,17 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     /// if `None`, over `dynamics` (a fresh evaluator of the same model: the discretizer's
     /// substep counts start again). Also returns the bound in the objective's own sign.
     pub fn next_stage(
-        self,
+        &self,
         dynamics: M,
         stage: usize,
         stage_tolerance: f64,
         start: Option<&(Vec<f64>, Vec<f64>, f64)>,
-    ) -> Result<(Subproblem<M, P>, f64), String> {
-        let value = self.objective_value(); // sign · objective
-        let sign = self.form.objective.sign;
-        let tol = stage_tolerance * value.abs().max(1.0);
-        let hold = self.disc.settings().hold;
-        let Subproblem {
-            mut form,
-            blocks,
-            x,
-            u,
-            sigma,
-            params,
-            weights,
-            settings,
-            ..
-        } = self;
+    ) -> Result<(Subproblem<M, P>, f64), String>
+    where
+        P: Clone,
+    {
+        let (bound, signed) = self.stage_bound(stage_tolerance);
+        let mut form = self.form.clone();
         let objective = form
             .stages
             .get(stage)
@@ -1170,18 +1253,72 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             .ok_or_else(|| format!("no lexicographic stage {}", stage + 1))?;
         form.stage_bounds.push(super::StageBound {
             objective: std::mem::replace(&mut form.objective, objective),
-            bound: value + tol,
+            bound,
             stage: stage - 1,
         });
         let (x, u, sigma) = match start {
             Some(s) => s.clone(),
-            None => (x, u, sigma),
+            None => (self.x.clone(), self.u.clone(), self.sigma),
         };
         form.tf = sigma;
         let next = Subproblem::new(
-            form, dynamics, blocks, params, x, u, hold, weights, settings,
+            form,
+            dynamics,
+            self.blocks.clone(),
+            self.params.clone(),
+            x,
+            u,
+            self.disc.settings().hold,
+            self.weights,
+            self.settings.clone(),
         )?;
-        Ok((next, sign * (value + tol)))
+        Ok((next, signed))
+    }
+
+    /// [`Subproblem::next_stage`] into this subproblem, a next stage of `earlier` built before
+    /// (at other inputs): its bounds are set from `earlier`'s (the last from `earlier`'s final
+    /// reference), its settings are `earlier`'s, as `next_stage` makes them, and it is restarted
+    /// ([`Subproblem::restart`]) about `start`, or `earlier`'s final reference if `None`.
+    /// Returns the bound in the objective's own sign.
+    pub fn restart_stage(
+        &mut self,
+        earlier: &Subproblem<M, P>,
+        stage_tolerance: f64,
+        start: Option<&(Vec<f64>, Vec<f64>, f64)>,
+    ) -> Result<f64, String> {
+        let kept = earlier.form.stage_bounds.len();
+        if self.form.stage_bounds.len() != kept + 1 {
+            return Err(format!(
+                "internal: a subproblem with {} stage bounds restarted after one with {kept}",
+                self.form.stage_bounds.len()
+            ));
+        }
+        let (bound, signed) = earlier.stage_bound(stage_tolerance);
+        // As `next_stage` builds with `earlier`'s settings (its refinement raised or not).
+        self.initial_settings.clone_from(&earlier.settings);
+        for (mine, theirs) in self
+            .form
+            .stage_bounds
+            .iter_mut()
+            .zip(&earlier.form.stage_bounds)
+        {
+            mine.bound = theirs.bound;
+        }
+        self.form.stage_bounds[kept].bound = bound;
+        match start {
+            Some((x, u, sigma)) => self.restart(&earlier.params, x, u, *sigma)?,
+            None => self.restart(&earlier.params, &earlier.x, &earlier.u, earlier.sigma)?,
+        }
+        Ok(signed)
+    }
+
+    /// The bound a later stage keeps on this stage's objective (times its sign): its value on
+    /// the reference plus `stage_tolerance` · max(|value|, 1); and that bound in the
+    /// objective's own sign.
+    fn stage_bound(&self, stage_tolerance: f64) -> (f64, f64) {
+        let value = self.objective_value(); // sign · objective
+        let tol = stage_tolerance * value.abs().max(1.0);
+        (value + tol, self.form.objective.sign * (value + tol))
     }
 
     /// Time grid of the reference.
