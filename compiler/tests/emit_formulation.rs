@@ -232,9 +232,12 @@ fn generated_formulations_equal_the_in_process_ones() {
                         .collect();
                     main.push_str(&format!(
                         "    let start = std::time::Instant::now();\n    \
-                         let d = scratch::{tag}_solve::solve(&[{}]).expect(\"{name} drives\");\n    \
-                         eprintln!(\"{name}: the generated drive took {{:?}}\", start.elapsed());\n    \
-                         let sp = &d.subproblem;\n    \
+                         let p = [{}];\n    \
+                         let mut kept = scratch::{tag}_solve::Kept::new(&p).expect(\"{name} builds\");\n    \
+                         kept.restart(&p).expect(\"{name} restarts\");\n    \
+                         let d = kept.drive().expect(\"{name} drives\");\n    \
+                         eprintln!(\"{name}: the generated build and drive took {{:?}}\", start.elapsed());\n    \
+                         let sp = kept.last();\n    \
                          println!(\"solve {name} {{:?}} {{:?}} {{:?}} {{:?}}\", d.status, sp.sigma, sp.x, sp.u);\n",
                         p.join(", ")
                     ));
