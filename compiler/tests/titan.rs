@@ -82,7 +82,8 @@ fn propagate_kinematic(t: &[f64], x0: [f64; 2], u0: [f64; 2], a: &[[f64; 2]]) ->
     s
 }
 
-/// Both kinematic missions: the time of flight is the closed form by hand (to 1e-9 s), the
+/// Both kinematic missions, from the file's start and from three fixed draws of the start
+/// (issue 12 item 3): the time of flight is the closed form by hand (to 1e-9 s), the
 /// vehicle lands within 0.05 m of the target heading into the wind (196.7°, to 0.1°), the
 /// turn rate |u × a| / ‖u‖² stays within 12°/s at every node (1e-9 rad/s), the speed holds the
 /// band (or the polar, to 1e-5 relative) by hand at every node, and the controls propagated by
@@ -93,10 +94,27 @@ fn kinematic_glide_lands_on_target_into_the_wind() {
     let (_, vz0) = surface_polar();
     let h0 = 183.0;
     let tf = 2.0 * H * (1.0 - (-h0 / (2.0 * H)).exp()) / vz0;
-    for (name, band) in [("Banded", 0.05), ("OnPolar", 0.0)] {
+    // The file's start and issue 12 item 3's three fixed draws inside the thesis's cross-range
+    // (±10 m); tf is the closed form of the altitude alone.
+    let starts = [
+        None,
+        Some([5.0, 8.0]),
+        Some([-8.0, -3.0]),
+        Some([10.0, 10.0]),
+    ];
+    for ((name, band), start) in [("Banded", 0.05), ("OnPolar", 0.0)]
+        .into_iter()
+        .flat_map(|mission| starts.map(|x0| (mission, x0)))
+    {
         let m = load("parafoil_kinematic.descent", name);
-        let s = solve_successive(&m, &inputs(&m), &Default::default())
-            .unwrap_or_else(|d| panic!("{d:#?}"));
+        let mut x = inputs(&m);
+        if let Some(x0) = start {
+            let i = m.inputs.iter().position(|i| i.name == "x0").expect("x0");
+            x[i].data = x0.to_vec();
+        }
+        let name = format!("{name} from {:?}", start.unwrap_or([9.0, -7.0]));
+        let name = name.as_str();
+        let s = solve_successive(&m, &x, &Default::default()).unwrap_or_else(|d| panic!("{d:#?}"));
         let details = s.successive().expect("successive details");
         assert_eq!(
             details.status,
