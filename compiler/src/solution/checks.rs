@@ -294,6 +294,35 @@ fn derivative(tr: &Trajectory, t: f64, xs: &[f64], us: &[f64], dx: &mut [f64]) {
     }
 }
 
+/// A violation's size as the E0606 of either method writes it: `x` to 4 significant digits
+/// (`864.2`, `0.08810`, `4971`), no more than the solver's tolerances make stable.
+pub(crate) fn significant(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.digits$}")
+}
+
+/// Node lists as the E0606 of either method writes them: `0–3, 7, 9–12`.
+pub(crate) fn ranges(ks: &[usize]) -> String {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < ks.len() {
+        let mut j = i;
+        while j + 1 < ks.len() && ks[j + 1] == ks[j] + 1 {
+            j += 1;
+        }
+        out.push(if i == j {
+            format!("{}", ks[i])
+        } else {
+            format!("{}–{}", ks[i], ks[j])
+        });
+        i = j + 1;
+    }
+    out.join(", ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

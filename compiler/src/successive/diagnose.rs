@@ -15,6 +15,7 @@ use dsl::Diagnostic;
 
 use crate::analysis::deps::{self, Deps};
 use crate::ir::{At, ConstraintExpr, Mission, Node, Relation};
+use crate::solution::checks::{ranges, significant};
 use crate::solution::{Checks, Violated, DYNAMICS_TOLERANCE};
 
 /// The states that `initial { s = … }` fixes whole to a value of the inputs and constants
@@ -233,35 +234,6 @@ pub fn e0606(ms: &Mission, c: &Checks, t: &[f64]) -> Diagnostic {
         "the constraints may leave no trajectory near this one: loosen the named constraint, \
          or start from another `guess { … }`",
     )
-}
-
-/// `x` to 4 significant digits: what a message needs, and no more digits than the solver's
-/// tolerances make stable.
-fn significant(x: f64) -> String {
-    if !x.is_finite() || x == 0.0 {
-        return format!("{x}");
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
-    format!("{x:.digits$}")
-}
-
-/// `0–3, 7, 9–12`.
-fn ranges(ks: &[usize]) -> String {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < ks.len() {
-        let mut j = i;
-        while j + 1 < ks.len() && ks[j + 1] == ks[j] + 1 {
-            j += 1;
-        }
-        out.push(if i == j {
-            format!("{}", ks[i])
-        } else {
-            format!("{}–{}", ks[i], ks[j])
-        });
-        i = j + 1;
-    }
-    out.join(", ")
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@ use dsl::Diagnostic;
 
 use super::NodeData;
 use crate::lossless::recognize::LosslessProblem;
+use crate::solution::checks::{ranges, significant};
 use crate::solution::{Checks, Violated, DYNAMICS_TOLERANCE};
 
 pub use runtime::checks::TIGHTNESS_TOLERANCE;
@@ -115,33 +116,4 @@ pub fn e0606(
         diag = diag.with_note("lossless convexification is exact only where ‖T/m‖ = σ (Açıkmeşe & Ploen 2007); known loose cases: an objective that does not reward less fuel (`minimize 0`, `maximize fuel`), a vertical descent from rest, above all with a pointing constraint (Açıkmeşe, Carson & Blackmore 2013)");
     }
     diag.with_help("under `convexify auto` this solution is the initial reference of successive convexification, which enforces the thrust bounds and the mass flow directly; or write `convexify successive`")
-}
-
-/// `x` to 4 significant digits (`864.2`, `0.08810`, `4971`): what a message needs, and no more
-/// digits than the solver's tolerances make stable.
-fn significant(x: f64) -> String {
-    if !x.is_finite() || x == 0.0 {
-        return format!("{x}");
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
-    format!("{x:.digits$}")
-}
-
-/// `0–3, 7, 9–12`.
-pub fn ranges(ks: &[usize]) -> String {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < ks.len() {
-        let mut j = i;
-        while j + 1 < ks.len() && ks[j + 1] == ks[j] + 1 {
-            j += 1;
-        }
-        out.push(if i == j {
-            format!("{}", ks[i])
-        } else {
-            format!("{}–{}", ks[i], ks[j])
-        });
-        i = j + 1;
-    }
-    out.join(", ")
 }
