@@ -493,6 +493,15 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             .map_err(|e| format!("discretizing the initial reference: {e}"))?;
         // The emission a build would make (its block factors fixed again), at objective scale 1.
         self.em.p.refix_factors();
+        self.write_program()?;
+        // Set up where `build` sets it up: on the program at objective scale 1.
+        self.solver = Some(Solver::new(&self.program, &self.settings).map_err(|e| e.to_string())?);
+        self.scale_objective()
+    }
+
+    /// Writes the rows about the current reference into the kept structure, and the
+    /// objective (a restart and every refill).
+    fn write_program(&mut self) -> Result<(), String> {
         self.emit();
         let replay = self.replay.as_ref().ok_or("internal: no structure")?;
         self.em
@@ -500,9 +509,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             .refill(replay, &mut self.program)
             .map_err(|e| format!("internal: the subproblem's structure changed: {e}"))?;
         self.objective_vector();
-        // Set up where `build` sets it up: on the program at objective scale 1.
-        self.solver = Some(Solver::new(&self.program, &self.settings).map_err(|e| e.to_string())?);
-        self.scale_objective()
+        Ok(())
     }
 
     /// Fixes the objective's scale from the program emitted at scale 1 and writes the program
@@ -1339,13 +1346,7 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
     }
 
     fn refill(&mut self) -> Result<(), String> {
-        self.emit();
-        let replay = self.replay.as_ref().ok_or("internal: no structure")?;
-        self.em
-            .p
-            .refill(replay, &mut self.program)
-            .map_err(|e| format!("internal: the subproblem's structure changed: {e}"))?;
-        self.objective_vector();
+        self.write_program()?;
         let solver = self.solver.as_mut().ok_or("internal: no solver")?;
         solver.update(&self.program).map_err(|e| e.to_string())
     }
