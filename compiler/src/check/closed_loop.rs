@@ -549,7 +549,7 @@ impl Checker<'_> {
         };
         let mut instance = None;
         if let Some(bound) = self.bind_model(&cx, it, args, line) {
-            if !self.bad_models.get(&it).copied().unwrap_or(true) {
+            if self.model_ok(it) {
                 self.mute += 1;
                 instance = self.instantiate(it, bound);
                 self.mute -= 1;

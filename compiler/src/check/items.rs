@@ -267,6 +267,9 @@ impl Checker<'_> {
                 ItemTag::Record(_) => {
                     self.record_item(id);
                 }
+                // The prelude's models are checked on first use (`model_ok`): most
+                // missions use one of them, and the others cost a check for nothing.
+                ItemTag::Model if file == 0 => {}
                 ItemTag::Model => self.check_model(id),
                 ItemTag::Def => self.check_def_names(id),
                 ItemTag::Table => {

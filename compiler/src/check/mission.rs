@@ -207,7 +207,7 @@ impl Checker<'_> {
                 Some(it) if self.items[it].kind == ItemTag::Model => {
                     model_item = Some(it);
                     if let Some(bound) = self.bind_model(cx, it, args, span) {
-                        if !self.bad_models.get(&it).copied().unwrap_or(true) {
+                        if self.model_ok(it) {
                             self.mute += 1;
                             model = self.instantiate(it, bound);
                             self.mute -= 1;

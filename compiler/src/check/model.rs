@@ -196,6 +196,15 @@ impl Checker<'_> {
         self.dims_on = dims_on;
     }
 
+    /// Whether the model `item` checked on its own without errors, checking it now if it
+    /// has not been (a prelude model is checked on first use, not with its file).
+    pub fn model_ok(&mut self, item: ItemId) -> bool {
+        if !self.bad_models.contains_key(&item) {
+            self.check_model(item);
+        }
+        !self.bad_models.get(&item).copied().unwrap_or(true)
+    }
+
     fn check_unique(&mut self, cx: &Cx, stmts: &[ast::ModelStmt], name: &ast::Ident) -> bool {
         if cx.locals.iter().any(|(n, _)| *n == name.name) || cx.poison.contains(&name.name) {
             let mut d = Diagnostic::error(

@@ -39,16 +39,14 @@ pub fn normalize(path: &Path) -> PathBuf {
     out.iter().collect()
 }
 
-/// The prelude's syntax tree, parsed once per process (it is `FileId(0)` in every check).
+/// The prelude's syntax tree, parsed once per process (it is `FileId(0)` in every check) and
+/// shared by every check of the process, not copied.
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
-fn prelude_ast() -> Result<ast::File, Diagnostic> {
-    static PRELUDE: std::sync::OnceLock<Result<ast::File, Diagnostic>> = std::sync::OnceLock::new();
+fn prelude_ast() -> Result<Arc<ast::File>, Diagnostic> {
+    static PRELUDE: std::sync::OnceLock<Result<Arc<ast::File>, Diagnostic>> =
+        std::sync::OnceLock::new();
     PRELUDE
-        .get_or_init(|| {
-            #[allow(clippy::result_large_err)]
-            let parse = || dsl::parse(dsl::FileId(0), crate::prelude::prelude_source());
-            parse()
-        })
+        .get_or_init(|| dsl::parse(dsl::FileId(0), crate::prelude::prelude_source()).map(Arc::new))
         .clone()
 }
 
@@ -155,21 +153,20 @@ impl Checker<'_> {
         let fid = self.sources.add(name.clone(), path.clone(), text);
         let idx = fid.0 as usize;
         // Every syntax error, and the items that parsed (the others are `ItemKind::Error`).
-        let file = if idx == 0 {
+        let ast = if idx == 0 {
             prelude_ast().unwrap_or_else(|d| {
                 self.diags.push(d);
-                ast::File {
+                Arc::new(ast::File {
                     items: Vec::new(),
                     comments: Vec::new(),
                     span: Span::new(fid, 0, 0),
-                }
+                })
             })
         } else {
             let (file, diags) = dsl::parse_recovering(fid, &self.sources.get(fid).text);
             self.diags.extend(diags);
-            file
+            Arc::new(file)
         };
-        let ast = Arc::new(file);
         let scope = if idx == 0 {
             Default::default()
         } else {

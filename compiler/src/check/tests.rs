@@ -761,6 +761,47 @@ fn prelude_checks_clean_and_defs_inline_with_defaults() {
 }
 
 #[test]
+fn prelude_models_are_checked_on_first_use_and_check_clean() {
+    let loader = crate::source::MemoryLoader::default();
+    let mut ck = Checker::new(&loader);
+    let models: Vec<ItemId> = (0..ck.items.len())
+        .filter(|&i| ck.items[i].file == 0 && ck.items[i].kind == ItemTag::Model)
+        .collect();
+    let names: Vec<&str> = models.iter().map(|&i| ck.items[i].name.as_str()).collect();
+    assert_eq!(names, ["point_mass", "rigid_body"]);
+    ck.evaluate_in_dependency_order();
+    ck.check_items(0);
+    assert!(ck.bad_models.is_empty(), "checked with the prelude's items");
+    for &m in &models {
+        assert!(ck.model_ok(m), "{}", ck.items[m].name);
+    }
+    assert_eq!(ck.bad_models.len(), 2);
+    assert!(ck.diags.is_empty(), "{:?}", ck.diags);
+    // A mission that uses one checks that one only.
+    let r = {
+        let mut ck = Checker::new(&loader);
+        let path = resolve::normalize(Path::new("fig7.descent"));
+        let f = ck.load_file("fig7.descent".into(), path.clone(), path, FIG7.to_string());
+        ck.evaluate_in_dependency_order();
+        for f in 0..ck.files.len() {
+            ck.check_items(f);
+        }
+        let root = ck.files[f].ast.clone();
+        let i = root
+            .items
+            .iter()
+            .position(|it| matches!(it.kind, dsl::ast::ItemKind::Mission { .. }))
+            .expect("a mission");
+        assert!(ck.check_mission(f, i).is_some());
+        ck.bad_models
+            .keys()
+            .map(|&i| ck.items[i].name.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(r, ["point_mass"]);
+}
+
+#[test]
 fn nondimensional_missions_use_the_prelude() {
     // Szmuk & Açıkmeşe 2018 scaled units (refs/cases.md).
     let src = "units nondimensional
