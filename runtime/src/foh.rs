@@ -300,6 +300,9 @@ pub struct Discretizer<D = TapeDynamics> {
     /// themselves on long calls, and a propagation is about n_x + 1 times shorter.
     discretize_seconds: f64,
     propagate_seconds: f64,
+    /// Calls of [`Discretizer::discretize`] and [`Discretizer::propagate`] that ran on
+    /// threads (see [`Discretizer::threaded_calls`]).
+    threaded: usize,
     result: DiscreteDynamics,
 }
 
@@ -468,6 +471,7 @@ impl<D: Dynamics> Discretizer<D> {
             floor_ratio: vec![f64::INFINITY; nodes - 1],
             discretize_seconds: f64::INFINITY,
             propagate_seconds: f64::INFINITY,
+            threaded: 0,
             result: DiscreteDynamics::new(n, m, nodes - 1),
         })
     }
@@ -484,6 +488,14 @@ impl<D: Dynamics> Discretizer<D> {
 
     pub fn dynamics(&self) -> &D {
         &self.main.dynamics
+    }
+
+    /// How many calls of [`Discretizer::discretize`] and [`Discretizer::propagate`] so far
+    /// spread their intervals over threads (the others ran serially, allocating nothing):
+    /// spawning the scoped threads allocates, which runtime/tests/successive_alloc.rs counts
+    /// apart.
+    pub fn threaded_calls(&self) -> usize {
+        self.threaded
     }
 
     pub fn nodes(&self) -> usize {
@@ -541,6 +553,7 @@ impl<D: Dynamics> Discretizer<D> {
         if self.workers.is_empty() || self.propagate_seconds < PARALLEL_SECONDS {
             run(&mut self.main, 0, &mut self.propagated, &self.floor)?;
         } else {
+            self.threaded += 1;
             let runs = runs_of(self.nodes - 1, self.workers.len() + 1);
             let mut outs = split_rows(&mut self.propagated, &runs, n);
             let floors = runs.iter().map(|r| &self.floor[r.clone()]);
@@ -617,6 +630,7 @@ impl<D: Dynamics> Discretizer<D> {
         if self.workers.is_empty() || self.discretize_seconds < PARALLEL_SECONDS {
             self.main.discretize_run(layout, &reference, 0, all)?;
         } else {
+            self.threaded += 1;
             let (n, m) = (self.main.dynamics.n_x(), self.main.dynamics.n_u());
             let runs = runs_of(self.nodes - 1, self.workers.len() + 1);
             let rows = all.split(&runs, n, m);

@@ -216,6 +216,10 @@ const STALL_WINDOW: usize = 20;
 /// About 4500 ε: rounding noise, not progress.
 const STALL_RELATIVE: f64 = 1e-12;
 
+/// [`run`] allocates its iteration records for at most this many iterations up front (a
+/// longer run grows them as it goes).
+const PREALLOCATED_ITERATIONS: usize = 1000;
+
 /// What the merit line search chose.
 struct LineSearch {
     alpha: f64,
@@ -290,7 +294,10 @@ fn line_search<P: Subproblem>(
 /// weight rests on, plus the flat step. A run held back by a stiff region is not stopped: the
 /// loose step that the stiff region withheld improves the merit.
 pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutcome {
-    let mut records = Vec::new();
+    // The per-iteration storage is allocated up front: an iteration pushes into it without
+    // allocating (runtime/tests/successive_alloc.rs).
+    let capacity = settings.max_iterations.min(PREALLOCATED_ITERATIONS);
+    let mut records = Vec::with_capacity(capacity);
     let mut best_merit = f64::INFINITY;
     let mut total_iterations = 0u32;
     let mut scale = 1.0;
@@ -314,7 +321,7 @@ pub fn run<P: Subproblem>(problem: &mut P, settings: &ScvxSettings) -> ScvxOutco
     let mut objective_ref = problem.merit_parts().0;
     problem.set_trust_scale(scale);
     // The best merit before each iteration, for the stagnation stop.
-    let mut best_before: Vec<f64> = Vec::new();
+    let mut best_before: Vec<f64> = Vec::with_capacity(capacity);
     // This iteration probes a flat reference at the base trust weight.
     let mut probing = false;
     for iteration in 1..=settings.max_iterations {

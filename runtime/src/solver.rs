@@ -508,6 +508,18 @@ impl Structure {
 pub struct Solver {
     inner: cs::DefaultSolver<f64>,
     structure: Structure,
+    /// The storage of [`Solver::reequilibrate`], made at its first call.
+    reequilibration: Option<Reequilibration>,
+}
+
+/// What [`Solver::reequilibrate`] keeps: the settings of the setup (the equilibration's are
+/// immutable after it) and the buffers it passes the scaled data through.
+struct Reequilibration {
+    settings: cs::DefaultSettings<f64>,
+    p: Vec<f64>,
+    a: Vec<f64>,
+    ones_n: Vec<f64>,
+    ones_m: Vec<f64>,
 }
 
 impl fmt::Debug for Solver {
@@ -545,7 +557,73 @@ impl Solver {
         Ok(Solver {
             inner,
             structure: Structure::of(program),
+            reequilibration: None,
         })
+    }
+
+    /// Replaces the data by `program`'s, as [`Solver::update`] does, and fixes Clarabel's Ruiz
+    /// equilibration again from them, as its setup does, instead of reapplying the setup's:
+    /// the solver then holds the equilibration, the scaled data and the KKT values that
+    /// [`Solver::new`] on `program` would, bit for bit (the same operations on the same
+    /// numbers: the unscaled data copied in, `b` capped at Clarabel's infinity, the scalings
+    /// reset to 1, Clarabel's own `ProblemData::equilibrate`, then the scaled P and A handed
+    /// to its data update under unit scalings, which copies them into the KKT system). The
+    /// one difference from a setup: the norms ‖q‖∞ and ‖b‖∞ that normalize the termination
+    /// test are recomputed from the scaled data (as after every data update) rather than
+    /// taken from the unscaled data at setup; they enter no iterate, only the test of
+    /// whether to stop. No allocation after the first call (which keeps the settings and
+    /// four buffers).
+    pub fn reequilibrate(&mut self, program: &ConeProgram) -> Result<(), SolverError> {
+        use clarabel::solver::traits::ProblemData;
+        if let Some(what) = self.structure.first_difference(program) {
+            return Err(SolverError::PatternChanged { what });
+        }
+        validate(program)?;
+        let keep = self.reequilibration.get_or_insert_with(|| Reequilibration {
+            settings: self.inner.settings().clone(),
+            p: Vec::new(),
+            a: Vec::new(),
+            ones_n: Vec::new(),
+            ones_m: Vec::new(),
+        });
+        let data = &mut self.inner.data;
+        data.P.nzval.copy_from_slice(&program.p.nzval);
+        data.A.nzval.copy_from_slice(&program.a.nzval);
+        data.q.copy_from_slice(&program.q);
+        let infinity = clarabel::get_infinity();
+        for (b, &v) in data.b.iter_mut().zip(&program.b) {
+            *b = v.min(infinity);
+        }
+        let eq = &mut data.equilibration;
+        for v in [&mut eq.d, &mut eq.dinv, &mut eq.e, &mut eq.einv] {
+            v.fill(1.0);
+        }
+        eq.c = 1.0;
+        data.equilibrate(&self.inner.cones, &keep.settings);
+        // The scaled P and A into the KKT system: Clarabel's update multiplies them by the
+        // equilibration, here swapped for ones (exact), then swapped back.
+        let data = &mut self.inner.data;
+        keep.p.clone_from(&data.P.nzval);
+        keep.a.clone_from(&data.A.nzval);
+        keep.ones_n.resize(data.equilibration.d.len(), 1.0);
+        keep.ones_m.resize(data.equilibration.e.len(), 1.0);
+        let eq = &mut data.equilibration;
+        std::mem::swap(&mut eq.d, &mut keep.ones_n);
+        std::mem::swap(&mut eq.e, &mut keep.ones_m);
+        let c = std::mem::replace(&mut eq.c, 1.0);
+        let map = |e: cs::DataUpdateError| SolverError::Clarabel(e.to_string());
+        let updated = self
+            .inner
+            .update_P(&keep.p)
+            .and_then(|()| self.inner.update_A(&keep.a))
+            // Empty (no allocation): no values written, the cached norms of q and b cleared.
+            .and_then(|()| self.inner.update_q(&Vec::new()))
+            .and_then(|()| self.inner.update_b(&Vec::new()));
+        let eq = &mut self.inner.data.equilibration;
+        std::mem::swap(&mut eq.d, &mut keep.ones_n);
+        std::mem::swap(&mut eq.e, &mut keep.ones_m);
+        eq.c = c;
+        updated.map_err(map)
     }
 
     /// Replace P, q, A and b by the values of `program`, which must have exactly the structure
@@ -587,6 +665,24 @@ impl Solver {
             primal_residual: s.r_prim,
             dual_residual: s.r_dual,
         }
+    }
+
+    /// [`Solver::solve`] into `out`, whose vectors are reused: once they have the program's
+    /// lengths, copying the solution out allocates nothing (the SCvx loop solves every
+    /// subproblem into one `Solution`, runtime/tests/successive_alloc.rs).
+    pub fn solve_into(&mut self, out: &mut Solution) {
+        self.inner.solve();
+        let s = &self.inner.solution;
+        out.status = Status::from_clarabel(s.status);
+        out.x.clone_from(&s.x);
+        out.s.clone_from(&s.s);
+        out.z.clone_from(&s.z);
+        out.objective = s.obj_val;
+        out.objective_dual = s.obj_val_dual;
+        out.iterations = s.iterations;
+        out.solve_time = s.solve_time;
+        out.primal_residual = s.r_prim;
+        out.dual_residual = s.r_dual;
     }
 
     /// Clarabel's solver itself, as set up or last updated: its bare `solve()` (no solution
@@ -970,6 +1066,56 @@ mod tests {
         let sol = solver.solve();
         assert_eq!(sol.status, Status::Optimal);
         assert!((sol.objective + 10.0).abs() < 1e-6, "{}", sol.objective);
+    }
+
+    /// min ½ (x₀² + 2x₁² + 3x₂²)/w + (w, −2, 1)·x s.t. ‖(x₁, x₂)‖ ≤ 10w + x₀, x₀ ≤ 5w: the
+    /// same pattern at every `w`, scaled differently.
+    fn scaled_qp(w: f64) -> ConeProgram {
+        let p = csc(3, 3, &[(0, 0, 1.0 / w), (1, 1, 2.0 / w), (2, 2, 3.0 / w)]);
+        let a = csc(
+            4,
+            3,
+            &[(0, 0, 1.0), (1, 0, -1.0), (2, 1, -1.0), (3, 2, -1.0)],
+        );
+        program(
+            3,
+            p,
+            vec![w, -2.0, 1.0],
+            a,
+            vec![5.0 * w, 10.0 * w, 0.0, 0.0],
+            vec![Cone::Nonnegative(1), Cone::SecondOrder(3)],
+        )
+    }
+
+    /// A re-equilibrated solver solves as a fresh setup on the new data does, bit for bit;
+    /// one merely updated keeps the setup's scaling and ends elsewhere in the last digits.
+    #[test]
+    fn reequilibrate_is_a_fresh_setup_bit_for_bit() {
+        let (old, new) = (scaled_qp(1.0), scaled_qp(1e3));
+        let bits = |s: &Solution| {
+            let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (s.status, b(&s.x), b(&s.s), b(&s.z), s.iterations)
+        };
+        let fresh = solve_once(&new, &Settings::default()).unwrap();
+        assert_eq!(fresh.status, Status::Optimal);
+        let mut kept = Solver::new(&old, &Settings::default()).unwrap();
+        let mut updated = Solver::new(&old, &Settings::default()).unwrap();
+        for _ in 0..2 {
+            kept.solve();
+            kept.reequilibrate(&new).unwrap();
+            assert_eq!(bits(&kept.solve()), bits(&fresh));
+            // Back and forth: each time as fresh.
+            kept.reequilibrate(&old).unwrap();
+        }
+        updated.solve();
+        updated.update(&new).unwrap();
+        let moved = updated.solve();
+        assert_eq!(moved.status, Status::Optimal);
+        assert_ne!(bits(&moved), bits(&fresh));
+        assert!((moved.objective - fresh.objective).abs() < 1e-6 * fresh.objective.abs());
+        let mut other = new.clone();
+        other.cones = vec![Cone::Nonnegative(4)];
+        assert!(kept.reequilibrate(&other).is_err());
     }
 
     #[test]

@@ -16,6 +16,7 @@
 
 pub mod drive;
 pub mod formulation;
+pub mod measure;
 pub mod reference;
 pub mod subproblem;
 #[cfg(test)]

@@ -17,6 +17,7 @@
 //! structure is never rebuilt inside the loop.
 
 use std::collections::HashMap;
+use std::mem::take;
 
 use crate::dynamics::{Dynamics, TapeDynamics};
 use crate::foh::{Discretizer, FohError, FohSettings, Hold};
@@ -71,6 +72,56 @@ struct Emitter {
     /// The epigraph `t̂ ≥ ‖piece‖` already emitted at a node in this pass: `(piece, node) →
     /// (t̂, σ_b)` (see [`Subproblem::emit_norm`]).
     norms: HashMap<(usize, usize), (usize, f64)>,
+    /// Scratch storage of a pass, kept from pass to pass (cleared, never shrunk) so that a
+    /// refill allocates nothing once the build has grown it: the entries of the row being
+    /// written (`lin`, its `extra` columns, a buffered equality's negated row, the norm heads
+    /// it collects), one linearized piece component (`piece`), the rows of one cone
+    /// (`cone`), and the norm epigraph heads of a row spec's integral (`heads`).
+    scratch: Scratch,
+}
+
+/// The emission's temporaries (see [`Emitter::scratch`]); each is taken out of the emitter
+/// while in use (`std::mem::take`, no allocation) and put back.
+#[derive(Debug, Default)]
+struct Scratch {
+    lin: Vec<(usize, f64)>,
+    extra: Vec<(usize, f64)>,
+    neg: Vec<(usize, f64)>,
+    norm_heads: Vec<(usize, f64)>,
+    piece: Vec<(usize, f64)>,
+    cone: ConeRows,
+    heads: Vec<(usize, f64)>,
+}
+
+/// The rows `v_c = const_c + Σ a x` of a second-order cone, flat: row `c`'s entries are
+/// `entries[ends[c − 1] .. ends[c]]` (from 0 for the first), its constant `constants[c]`.
+#[derive(Debug, Default)]
+struct ConeRows {
+    entries: Vec<(usize, f64)>,
+    ends: Vec<usize>,
+    constants: Vec<f64>,
+}
+
+impl ConeRows {
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.ends.clear();
+        self.constants.clear();
+    }
+
+    /// Closes the row whose entries were pushed since the last one, with its constant.
+    fn close_row(&mut self, constant: f64) {
+        self.ends.push(self.entries.len());
+        self.constants.push(constant);
+    }
+
+    fn rows(&self) -> impl Iterator<Item = (&[(usize, f64)], f64)> + '_ {
+        let starts = std::iter::once(0).chain(self.ends.iter().copied());
+        starts
+            .zip(&self.ends)
+            .zip(&self.constants)
+            .map(|((a, &b), &c)| (&self.entries[a..b], c))
+    }
 }
 
 impl Default for Emitter {
@@ -80,6 +131,7 @@ impl Default for Emitter {
             q_obj: Vec::new(),
             obj_const: 0.0,
             norms: HashMap::new(),
+            scratch: Scratch::default(),
         }
     }
 }
@@ -127,18 +179,15 @@ impl Emitter {
         origin: RowOrigin,
         head: Option<usize>,
         head_const: f64,
-        v: &[(Vec<(usize, f64)>, f64)],
+        v: &ConeRows,
     ) -> f64 {
-        let max = v
-            .iter()
-            .flat_map(|r| r.0.iter())
-            .fold(0.0f64, |a, e| a.max(e.1.abs()));
+        let max = v.entries.iter().fold(0.0f64, |a, e| a.max(e.1.abs()));
         let s = self.p.block(ConeClass::SecondOrder, max);
         self.p.row(origin, head_const);
         if let Some(h) = head {
             self.p.entry(h, -1.0);
         }
-        for (entries, constant) in v {
+        for (entries, constant) in v.rows() {
             self.p.row(origin, constant * s);
             for &(j, a) in entries {
                 self.p.entry(j, -a * s);
@@ -207,6 +256,8 @@ pub struct Subproblem<M = TapeDynamics, P = TapeDynamics> {
     program: ConeProgram,
     replay: Option<Replay>,
     solver: Option<Solver>,
+    /// The last subproblem's solution, solved into in place ([`Solver::solve_into`]).
+    solution: Option<Solution>,
     q_obj: Vec<f64>,
     /// The columns of ν (`nu_off..nup_off`) and of its slack ν⁺ (as many, from `nup_off`);
     /// none under affine dynamics at a fixed tf (see `Subproblem::new`).
@@ -401,6 +452,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
             program: ConeProgram::default(),
             replay: None,
             solver: None,
+            solution: None,
             q_obj: Vec::new(),
             nu_off,
             nup_off: nu_off + nu_len,
@@ -432,12 +484,15 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     /// written in place into the storage of the build (the pattern, the cones, the emission's
     /// buffers, the discretizer's workspaces).
     ///
-    /// Clarabel's solver is set up again on it, the one allocation-heavy step: Clarabel fixes
-    /// its Ruiz equilibration at setup and a data update keeps it, so a solver kept from other
-    /// inputs solves every subproblem of the loop in other scaled coordinates, and the SCvx
-    /// answer moves by more than the equivalence harness's tolerance (the 6-DoF Planar at a
-    /// draw ±20 % from the file's inputs: tf by 1.6e-7 relative, against 1e-8). Within the
-    /// loop the solver is updated in place, as in [`Subproblem::new`]'s.
+    /// Clarabel's solver is kept too, its equilibration fixed again from the restarted
+    /// program ([`Solver::reequilibrate`]: what a setup on it fixes, bit for bit) rather than
+    /// kept from the data it was set up with: a data update reapplies the setup's Ruiz
+    /// scaling, so a solver merely updated from other inputs solves every subproblem of the
+    /// loop in other scaled coordinates, and the SCvx answer moves by more than the
+    /// equivalence harness's tolerance (the 6-DoF Planar at a draw ±20 % from the file's
+    /// inputs: tf by 1.6e-7 relative, against 1e-8). Its settings go back to the build's
+    /// with the subproblem's. Within the loop the solver is updated in place, as in
+    /// [`Subproblem::new`]'s.
     pub fn restart(
         &mut self,
         params: &[f64],
@@ -477,6 +532,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         self.form.tf = sigma;
         block_scale(&mut self.sx, x, nodes, &self.blocks.states);
         block_scale(&mut self.su, u, nodes, &self.blocks.controls);
+        // The solver holds the subproblem's settings (a solve may have raised them).
+        let settings_changed = self.settings != self.initial_settings;
         self.settings.clone_from(&self.initial_settings);
         self.merit = f64::INFINITY;
         self.merit_parts = (f64::INFINITY, f64::INFINITY);
@@ -494,8 +551,16 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         // The emission a build would make (its block factors fixed again), at objective scale 1.
         self.em.p.refix_factors();
         self.write_program()?;
-        // Set up where `build` sets it up: on the program at objective scale 1.
-        self.solver = Some(Solver::new(&self.program, &self.settings).map_err(|e| e.to_string())?);
+        // Equilibrated where `build` sets it up: on the program at objective scale 1.
+        let solver = self.solver.as_mut().ok_or("internal: no solver")?;
+        if settings_changed {
+            solver
+                .update_settings(&self.settings)
+                .map_err(|e| e.to_string())?;
+        }
+        solver
+            .reequilibrate(&self.program)
+            .map_err(|e| e.to_string())?;
         self.scale_objective()
     }
 
@@ -642,52 +707,51 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         j
     }
 
-    /// The epigraph `t̂ ≥ ‖v‖` of every norm integrand at every node: `[term][node] = (t̂, σ_b)`
-    /// (empty for a linearized term).
+    /// The epigraph `t̂ ≥ ‖v‖` of every norm integrand at every node, into `heads`: term
+    /// after term, `nodes` entries `(t̂, σ_b)` per norm term (none for a linearized term).
     fn emit_integral_heads(
         &self,
         em: &mut Emitter,
         terms: &[PTerm],
         origin: RowOrigin,
-    ) -> Vec<Vec<(usize, f64)>> {
-        terms
-            .iter()
-            .map(|t| {
-                if t.norm {
-                    (0..self.nodes)
-                        .map(|k| self.emit_norm(em, t.piece, k, origin))
-                        .collect()
-                } else {
-                    Vec::new()
-                }
-            })
-            .collect()
+        heads: &mut Vec<(usize, f64)>,
+    ) {
+        heads.clear();
+        for t in terms.iter().filter(|t| t.norm) {
+            for k in 0..self.nodes {
+                let head = self.emit_norm(em, t.piece, k, origin);
+                heads.push(head);
+            }
+        }
     }
 
     /// Adds `σ ∫ Σ coef · g dt ≈ σ Σ_k W_k coef g_k` (component `r`) to a row as `lin · x̂ +
-    /// constant`. Fixed time: exact in the `g_k` (cones through `heads`, other terms
-    /// linearized). Free time: the product of σ and the sum linearized about the reference
+    /// constant`. Fixed time: exact in the `g_k` (cones through `heads`, laid out as
+    /// [`Subproblem::emit_integral_heads`] writes them; other terms linearized, through the
+    /// scratch `piece`). Free time: the product of σ and the sum linearized about the reference
     /// (first-order Taylor, as every nonconvex term in Mao, Szmuk & Açıkmeşe 2016):
     /// `σ̄ Σ W_k coef g_k + (σ − σ̄) Σ W_k coef ḡ_k`.
     fn add_integral(
         &self,
         terms: &[PTerm],
-        heads: &[Vec<(usize, f64)>],
+        heads: &[(usize, f64)],
         r: usize,
         lin: &mut Vec<(usize, f64)>,
         constant: &mut f64,
+        piece: &mut Vec<(usize, f64)>,
     ) {
-        for (t, heads) in terms.iter().zip(heads) {
+        let mut heads = heads.chunks(self.nodes);
+        for t in terms {
             let w = |k: usize| t.coef * self.sigma * self.trapezoid(k);
             if t.norm {
-                for (k, &(head, sb)) in heads.iter().enumerate() {
+                for (k, &(head, sb)) in heads.next().unwrap_or(&[]).iter().enumerate() {
                     lin.push((head, w(k) / sb));
                 }
             } else {
                 for k in 0..self.nodes {
-                    let mut e = Vec::new();
-                    *constant += w(k) * self.linear_piece(t.piece, r, k, &mut e);
-                    lin.extend(e.into_iter().map(|(j, a)| (j, a * w(k))));
+                    piece.clear();
+                    *constant += w(k) * self.linear_piece(t.piece, r, k, piece);
+                    lin.extend(piece.iter().map(|&(j, a)| (j, a * w(k))));
                 }
             }
         }
@@ -730,7 +794,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let sig = self.sigma_column();
         let hold = self.disc.settings().hold;
         let dd = self.disc.result();
-        let mut entries: Vec<(usize, f64)> = Vec::with_capacity(2 * n + 2 * m + 3);
+        let mut entries = std::mem::take(&mut em.scratch.lin);
         for k in 0..kn - 1 {
             let (a, b, c, s, z) = (dd.a(k), dd.b(k), dd.c(k), dd.s(k), dd.z(k));
             for i in 0..n {
@@ -763,6 +827,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 );
             }
         }
+        em.scratch.lin = entries;
     }
 
     /// `|ν| ≤ ν⁺`, with the cost `w_ν Σ ν⁺`.
@@ -828,33 +893,47 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     fn emit_constraints(&self, em: &mut Emitter) {
         let free = self.form.free_time;
         let wv = self.weights.virtual_control;
-        let mut lin: Vec<(usize, f64)> = Vec::new();
+        let sc = &mut em.scratch;
+        let (mut lin, mut extra, mut neg) =
+            (take(&mut sc.lin), take(&mut sc.extra), take(&mut sc.neg));
+        let (mut norm_heads, mut piece, mut heads) = (
+            take(&mut sc.norm_heads),
+            take(&mut sc.piece),
+            take(&mut sc.heads),
+        );
         for spec in &self.form.rows {
             let tag = RowTag::Constraint(spec.constraint);
             let no = RowOrigin::NO_NODE as usize;
-            let heads = self.emit_integral_heads(em, &spec.integral, at(tag, no));
+            self.emit_integral_heads(em, &spec.integral, at(tag, no), &mut heads);
             // The dilated integral is linearized in σ: a buffer, as for linearized rows.
             let buffered = !spec.exact || (free && !spec.integral.is_empty());
             for &k in &spec.nodes {
                 for r in 0..spec.rows {
                     lin.clear();
+                    extra.clear();
+                    norm_heads.clear();
                     let mut constant = 0.0;
-                    let mut extra: Vec<(usize, f64)> = Vec::new();
-                    let mut norm_heads: Vec<(usize, f64)> = Vec::new();
                     for t in &spec.terms {
                         if t.norm {
                             let (head, sb) = self.emit_norm(em, t.piece, k, at(tag, k));
                             norm_heads.push((head, t.coef / sb));
                         } else {
-                            let mut e = Vec::new();
-                            let c0 = self.linear_piece(t.piece, r, k, &mut e);
+                            piece.clear();
+                            let c0 = self.linear_piece(t.piece, r, k, &mut piece);
                             constant += t.coef * c0;
-                            lin.extend(e.into_iter().map(|(j, a)| (j, a * t.coef)));
+                            lin.extend(piece.iter().map(|&(j, a)| (j, a * t.coef)));
                         }
                     }
                     // Norm heads are physical units / σ_b: scale them with the row.
                     lin.extend(norm_heads.iter().copied());
-                    self.add_integral(&spec.integral, &heads, r, &mut lin, &mut constant);
+                    self.add_integral(
+                        &spec.integral,
+                        &heads,
+                        r,
+                        &mut lin,
+                        &mut constant,
+                        &mut piece,
+                    );
                     if !buffered {
                         let cone = if spec.eq {
                             ConeClass::Zero
@@ -867,8 +946,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                         extra.push((buffer, -1.0));
                         em.row(ConeClass::Nonneg, at(tag, k), &lin, -constant, &extra);
                         if spec.eq {
-                            let neg: Vec<(usize, f64)> =
-                                lin.iter().map(|&(j, a)| (j, -a)).collect();
+                            neg.clear();
+                            neg.extend(lin.iter().map(|&(j, a)| (j, -a)));
                             em.row(ConeClass::Nonneg, at(tag, k), &neg, constant, &extra);
                         }
                         em.row(ConeClass::Nonneg, at(tag, k), &[], 0.0, &[(buffer, -1.0)]);
@@ -877,6 +956,9 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 }
             }
         }
+        let sc = &mut em.scratch;
+        (sc.lin, sc.extra, sc.neg) = (lin, extra, neg);
+        (sc.norm_heads, sc.piece, sc.heads) = (norm_heads, piece, heads);
     }
 
     /// Earlier lexicographic stages: `objective_j ≤ bound_j` (cones kept, the dilated integral
@@ -885,10 +967,13 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let free = self.form.free_time;
         let sig = self.sigma_column();
         let wv = self.weights.virtual_control;
+        let sc = &mut em.scratch;
+        let (mut lin, mut piece, mut heads) =
+            (take(&mut sc.lin), take(&mut sc.piece), take(&mut sc.heads));
         for b in &self.form.stage_bounds {
             let spec = &b.objective;
             let origin = at(RowTag::StageBound(b.stage), RowOrigin::NO_NODE as usize);
-            let mut lin: Vec<(usize, f64)> = Vec::new();
+            lin.clear();
             let mut constant = -b.bound;
             if free {
                 lin.push((sig, spec.sigma * self.s_sigma));
@@ -900,13 +985,20 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                     let (head, sb) = self.emit_norm(em, t.piece, 0, origin);
                     lin.push((head, t.coef / sb));
                 } else {
-                    let mut e = Vec::new();
-                    constant += t.coef * self.linear_piece(t.piece, 0, 0, &mut e);
-                    lin.extend(e.into_iter().map(|(j, a)| (j, a * t.coef)));
+                    piece.clear();
+                    constant += t.coef * self.linear_piece(t.piece, 0, 0, &mut piece);
+                    lin.extend(piece.iter().map(|&(j, a)| (j, a * t.coef)));
                 }
             }
-            let heads = self.emit_integral_heads(em, &spec.integral, origin);
-            self.add_integral(&spec.integral, &heads, 0, &mut lin, &mut constant);
+            self.emit_integral_heads(em, &spec.integral, origin, &mut heads);
+            self.add_integral(
+                &spec.integral,
+                &heads,
+                0,
+                &mut lin,
+                &mut constant,
+                &mut piece,
+            );
             if free && !spec.integral.is_empty() {
                 let buffer = em.var();
                 em.row(
@@ -922,6 +1014,8 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
                 em.row(ConeClass::Nonneg, origin, &lin, -constant, &[]);
             }
         }
+        let sc = &mut em.scratch;
+        (sc.lin, sc.piece, sc.heads) = (lin, piece, heads);
     }
 
     /// The objective: its norm epigraphs and linear terms in `q`, scaled by the objective scale.
@@ -929,7 +1023,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         let kn = self.nodes;
         let free = self.form.free_time;
         let sig = self.sigma_column();
-        let obj = self.form.objective.clone();
+        let obj = &self.form.objective;
         let os = 1.0 / self.obj_scale;
         // The stage being solved: every earlier one is a stage bound.
         let tag = RowTag::Objective(self.form.stage_bounds.len());
@@ -938,26 +1032,28 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
         let last = kn - 1;
         let dt = self.sigma / last as f64;
-        let mut terms: Vec<(PTerm, usize, f64)> =
-            obj.endpoint.iter().map(|t| (*t, 0, t.coef)).collect();
-        for t in &obj.integral {
-            for k in 0..kn {
+        // The endpoint terms at node 0, then each integral's at every node (trapezoid weights).
+        let endpoint = obj.endpoint.iter().map(|t| (*t, 0, t.coef));
+        let integral = obj.integral.iter().flat_map(|t| {
+            (0..kn).map(move |k| {
                 let w = if k == 0 || k == last { 0.5 * dt } else { dt };
-                terms.push((*t, k, t.coef * w));
-            }
-        }
-        for (t, k, coef) in terms {
+                (*t, k, t.coef * w)
+            })
+        });
+        let mut piece = take(&mut em.scratch.piece);
+        for (t, k, coef) in endpoint.chain(integral) {
             if t.norm {
                 let (head, sb) = self.emit_norm(em, t.piece, k, at(tag, k));
                 em.objective(head, coef / sb * os);
             } else {
-                let mut e = Vec::new();
-                em.obj_const += self.linear_piece(t.piece, 0, k, &mut e) * coef * os;
-                for (j, a) in e {
+                piece.clear();
+                em.obj_const += self.linear_piece(t.piece, 0, k, &mut piece) * coef * os;
+                for &(j, a) in &piece {
                     em.objective(j, a * coef * os);
                 }
             }
         }
+        em.scratch.piece = piece;
         // Free final time: the integrals are σ Σ W_k g_k, the product linearized about the
         // reference (σ̄ Σ W_k g_k above, plus (σ − σ̄) Σ W_k ḡ_k).
         if free && !obj.integral.is_empty() {
@@ -987,13 +1083,17 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         match self.weights.region {
             TrustRegion::Quadratic | TrustRegion::Hard(_) => {
                 if let TrustRegion::Hard(radius) = self.weights.region {
+                    let mut v = take(&mut em.scratch.cone);
                     for k in 0..kn {
-                        let v: Vec<(Vec<(usize, f64)>, f64)> = (0..n + m)
-                            .map(|i| (vec![(k * (n + m) + i, 1.0)], -zref(k, i)))
-                            .collect();
+                        v.clear();
+                        for i in 0..n + m {
+                            v.entries.push((k * (n + m) + i, 1.0));
+                            v.close_row(-zref(k, i));
+                        }
                         // Unit coefficients: the block scale is 1.
                         em.soc(at(RowTag::TrustRegion, k), None, radius, &v);
                     }
+                    em.scratch.cone = v;
                 } else {
                     for k in 0..kn {
                         for i in 0..n + m {
@@ -1065,14 +1165,14 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         }
         let head = em.var();
         let len = self.form.tape.len(p);
-        let v: Vec<(Vec<(usize, f64)>, f64)> = (0..len)
-            .map(|c| {
-                let mut e = Vec::new();
-                let c0 = self.linear_piece(p, c, k, &mut e);
-                (e, c0)
-            })
-            .collect();
+        let mut v = take(&mut em.scratch.cone);
+        v.clear();
+        for c in 0..len {
+            let c0 = self.linear_piece(p, c, k, &mut v.entries);
+            v.close_row(c0);
+        }
         let sb = em.soc(origin, Some(head), 0.0, &v);
+        em.scratch.cone = v;
         em.norms.insert((p, k), (head, sb));
         (head, sb)
     }
@@ -1131,9 +1231,20 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
         &self.program
     }
 
-    fn defect_l1(&mut self, x: &[f64], u: &[f64], sigma: f64) -> Result<f64, FohError> {
+    /// The Clarabel solver the loop updates and solves (`None` before the build): for
+    /// measuring against a bare solve of the current subproblem, the floor of an iteration
+    /// (runtime/tests/successive_alloc.rs). Updating it with another program, or changing
+    /// its settings, desynchronizes it from [`Subproblem::program`].
+    pub fn solver_mut(&mut self) -> Option<&mut Solver> {
+        self.solver.as_mut()
+    }
+
+    /// The reference's scaled ℓ1 true defect `Σ |x_{k+1} − φ(x_k, u)| / s_x` (propagated in
+    /// the discretizer's kept workspace: no allocation).
+    fn defect_l1(&mut self) -> Result<f64, FohError> {
         let n = self.n;
-        let prop = self.disc.propagate(x, u, sigma, &self.params)?;
+        let x = &self.x;
+        let prop = self.disc.propagate(x, &self.u, self.sigma, &self.params)?;
         let mut d = 0.0;
         for k in 0..self.nodes - 1 {
             for i in 0..n {
@@ -1145,8 +1256,7 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
 
     /// The merit of the current reference (objective + w_ν · scaled ℓ1 true defect).
     fn merit_of_reference(&mut self) -> Result<f64, FohError> {
-        let (x, u, s) = (self.x.clone(), self.u.clone(), self.sigma);
-        let defect = self.defect_l1(&x, &u, s)?;
+        let defect = self.defect_l1()?;
         let objective = self.objective_value() / self.obj_scale;
         self.merit_parts = (objective, defect);
         self.merit = objective + self.weights.virtual_control * defect;
@@ -1170,10 +1280,10 @@ impl<M: Dynamics, P: Dynamics> Subproblem<M, P> {
     /// The reference's largest node defect `‖x_{k+1} − φ(x_k, u)‖∞` (physical).
     pub fn max_defect(&mut self) -> Result<f64, String> {
         let n = self.n;
-        let (x, u, s) = (self.x.clone(), self.u.clone(), self.sigma);
+        let x = &self.x;
         let prop = self
             .disc
-            .propagate(&x, &u, s, &self.params)
+            .propagate(x, &self.u, self.sigma, &self.params)
             .map_err(|e| e.to_string())?;
         let mut d = 0.0f64;
         for k in 0..self.nodes - 1 {
@@ -1353,7 +1463,14 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
 
     fn solve(&mut self) -> Result<StepInfo, String> {
         let solver = self.solver.as_mut().ok_or("internal: no solver")?;
-        let mut sol = solver.solve();
+        // Into the kept solution (the first solve allocates it).
+        let sol = match &mut self.solution {
+            Some(sol) => {
+                solver.solve_into(sol);
+                sol
+            }
+            empty => empty.insert(solver.solve()),
+        };
         // Successive subproblems refine each KKT solve once (`Settings::successive`); a solve
         // that ends at reduced accuracy is repeated with Clarabel's full refinement (the
         // ill-conditioned 6-DoF KKT systems need it), which this subproblem then keeps.
@@ -1363,11 +1480,9 @@ impl<M: Dynamics, P: Dynamics> crate::Subproblem for Subproblem<M, P> {
             solver
                 .update_settings(&self.settings)
                 .map_err(|e| e.to_string())?;
-            let again = solver.solve();
-            sol = Solution {
-                iterations: sol.iterations + again.iterations,
-                ..again
-            };
+            let first = sol.iterations;
+            solver.solve_into(sol);
+            sol.iterations += first;
         }
         self.last_solver_status = Some(sol.status);
         if !sol.status.has_solution() {

@@ -38,3 +38,10 @@ pub fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
     let out = f();
     (out, ALLOCATIONS.with(Cell::get) - before)
 }
+
+/// This thread's heap allocations so far (a counter to pass where a `fn() -> u64` is taken:
+/// `runtime::successive::measure`).
+#[allow(dead_code)] // not every test that includes the counter reads it this way
+pub fn total() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
