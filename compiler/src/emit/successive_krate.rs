@@ -254,14 +254,33 @@ fn alloc_rs(p: &Parts) -> String {
         Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
         None => String::new(),
     };
+    // The inputs flat in declaration order (each row-major), as `Inputs::flat` lays them out.
+    let mut flatten = String::new();
+    for i in &p.mission.inputs {
+        let f = field(&i.name);
+        let _ = write!(
+            flatten,
+            "{}",
+            match i.value.shape {
+                Shape::Scalar => format!("p.push(i.{f}); "),
+                Shape::Vector(_) => format!("p.extend(i.{f}); "),
+                Shape::Matrix(..) => format!("for row in i.{f} {{ p.extend(row); }} "),
+            }
+        );
+    }
+    let flat = if flatten.is_empty() {
+        "|_: &Inputs| Vec::<f64>::new()".to_string()
+    } else {
+        format!("|i: &Inputs| {{ let mut p: Vec<f64> = Vec::new(); {flatten}p }}")
+    };
     format!(
         r#"//! What a solve allocates, counted by a global allocator on this thread. `Solver::new`
 //! builds the structure (the subproblem's pattern, cones, emission storage, discretizer
-//! workspaces); a solve at new inputs writes values into it. What it still allocates: the
-//! setup of Clarabel's solver at each fill (Clarabel fixes its equilibration at setup, and a
-//! solver kept from other inputs moves the SCvx answer beyond the equivalence tolerance), the
-//! initial reference, the emission's temporaries, Clarabel's solve and the solution it hands
-//! back, the loop's records and the `Solution`.
+//! workspaces, Clarabel's solver); a solve at new inputs writes values into it, Clarabel's
+//! equilibration fixed again from them. An SCvx iteration then allocates what Clarabel's own
+//! solve allocates and nothing else (a threaded discretization's spawns apart); what a solve
+//! still allocates besides: the initial reference, the loop's records, the post-solve checks
+//! and the `Solution`.
 
 use std::alloc::{{GlobalAlloc, Layout, System}};
 use std::cell::Cell;
@@ -293,9 +312,13 @@ unsafe impl GlobalAlloc for Counting {{
 static GLOBAL: Counting = Counting;
 
 fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = total();
     let out = f();
-    (out, ALLOCATIONS.with(Cell::get) - before)
+    (out, total() - before)
+}}
+
+fn total() -> u64 {{
+    ALLOCATIONS.with(Cell::get)
 }}
 
 #[test]
@@ -324,6 +347,35 @@ fn a_solve_at_new_inputs_fills_the_structure_built_once() {{
         per(at_again, &again),
         again.iterations.outer
     );
+}}
+
+/// An SCvx iteration of the kept subproblem allocates what Clarabel's own solve allocates and
+/// nothing else, but a threaded discretization's spawns (runtime's `successive::measure`,
+/// every iteration against a bare Clarabel solve of its subproblem): the first stage's
+/// subproblem, after a loop at the file's inputs, restarted at other inputs.
+#[test]
+fn an_scvx_iteration_allocates_only_clarabels_solve() {{
+    use runtime::successive::measure;
+    let flat = {flat};
+    let drive = {krate}::scvx::DRIVE.scvx;
+    let mut sp = {krate}::scvx::subproblem(&flat(&Inputs::default())).expect("a subproblem");
+    runtime::scvx::run(&mut sp, &drive);
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {nearby}
+    let p = flat(&other);
+    let (x, u) = {krate}::reference::initial_reference(&mut {krate}::Model::default(), &p);
+    sp.restart(&p, &x, &u, {krate}::formulation::TF).expect("a restart at other inputs");
+    let threaded_call = measure::threaded_call_allocations(&sp, total);
+    let (outcome, measured) = measure::run(&mut sp, &drive, total);
+    eprintln!(
+        "SCvx at other inputs ({{:?}}): {{}}; at most {{threaded_call}} allocations per threaded call",
+        outcome.status,
+        measured.summary()
+    );
+    if let Err(e) = measured.check(threaded_call) {{
+        panic!("{{e}}");
+    }}
 }}
 "#
     )
