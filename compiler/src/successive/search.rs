@@ -31,58 +31,42 @@
 use std::time::Instant;
 
 use dsl::Diagnostic;
-use runtime::lossless::drive::TF_TOLERANCE;
-use runtime::search::{minimize_continuous, minimize_integer, SearchError};
+use runtime::successive::search::{
+    search, FixedTfSolution, NoAnswer, Pick, SearchFailure, SearchSettings, Start, TfGrid,
+};
 use runtime::{Iterations, ReportStatus};
 
 use super::{Options, Reference};
 use crate::ir::{Grid, Mission, Sense, Tensor, TimeOfFlight};
 use crate::solution::{Details, Solution};
 
-/// The search stops solving after this many tf without an answer, before its first answer:
-/// the middle of the bracket and the dyadic scan down to a sixteenth of it (1 + 2 + 4 + 8
-/// points). Runtime's search scans on down to its tolerance for a feasible tf, which for SCvx
-/// loops that run to their iteration limit would cost hundreds of them.
-pub const UNANSWERED_LIMIT: usize = 15;
+pub use runtime::successive::search::{resample, TfTrial, UNANSWERED_LIMIT};
 
-/// One tf of the search.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TfTrial {
-    pub tf: f64,
-    pub nodes: usize,
-    /// The solution's status at this tf (`optimal` is the only answer).
-    pub status: ReportStatus,
-    /// The first stage's objective (SI) at the end of the loop, whatever the status.
-    pub objective: f64,
-    /// SCvx iterations (every stage) and interior-point iterations.
-    pub iterations: Iterations,
-    /// The loop started from an earlier tf's solution.
-    pub warm: bool,
-}
-
-/// Values at `from` uniform nodes (node-major, `values.len() / from` per node) linearly
-/// interpolated onto `to` uniform nodes over the same [0, 1] in τ.
-pub fn resample(values: &[f64], from: usize, to: usize) -> Vec<f64> {
-    if from == to || from == 0 || to == 0 {
-        return values.to_vec();
+/// What the search reads of an in-process fixed-tf solution.
+impl FixedTfSolution for Solution {
+    fn status(&self) -> ReportStatus {
+        self.status
     }
-    let width = values.len() / from;
-    let mut out = Vec::with_capacity(width * to);
-    for k in 0..to {
-        let s = if to > 1 {
-            k as f64 * (from - 1) as f64 / (to - 1) as f64
-        } else {
-            0.0
-        };
-        let i = (s.floor() as usize).min(from.saturating_sub(2));
-        let w = s - i as f64;
-        for c in 0..width {
-            let a = values[i * width + c];
-            let b = values.get((i + 1) * width + c).copied().unwrap_or(a);
-            out.push(a + w * (b - a));
-        }
+    fn first_objective(&self) -> Option<f64> {
+        self.stages.first().map(|st| st.objective)
     }
-    out
+    fn iterations(&self) -> Iterations {
+        self.iterations
+    }
+    fn nodes(&self) -> usize {
+        self.nodes
+    }
+    fn states(&self) -> &[f64] {
+        &self.x
+    }
+    fn controls(&self) -> &[f64] {
+        &self.u
+    }
+    fn violation(&self) -> f64 {
+        self.checks
+            .max_violation_relative
+            .max(self.checks.dynamics_relative)
+    }
 }
 
 /// Solves a mission whose horizon says `time = search(lo .. hi)` (see the module docs).
@@ -98,130 +82,83 @@ pub fn solve(
         Some(o) if o.sense == Sense::Maximize => -1.0,
         _ => 1.0,
     };
-    let mut fixed = mission.clone();
-    // Every solve of the search (its tf, the solution, warm-started); an input error ends it.
-    let mut solved: Vec<(f64, Solution, bool)> = Vec::new();
-    let mut input_error: Option<Vec<Diagnostic>> = None;
-    // A tf whose subproblem could not be set up (E0603: its discretization failed, say) is no
-    // answer there: (evaluation number, tf, nodes, the diagnostics).
-    let mut setup_failed: Vec<(usize, f64, usize, Vec<Diagnostic>)> = Vec::new();
-    let mut evaluate = |tf: f64| -> Option<f64> {
-        let unanswered = solved.len() + setup_failed.len() >= UNANSWERED_LIMIT
-            && !solved.iter().any(|e| e.1.is_optimal());
-        if input_error.is_some() || unanswered {
-            return None;
-        }
-        fixed.horizon.time = TimeOfFlight::Fixed(tf);
-        let nodes = crate::discretize::node_count(mission.horizon.grid, tf);
-        let warm = solved
-            .iter()
-            .filter(|(_, s, _)| opts.search_warm_start && s.is_optimal())
-            .min_by(|a, b| (a.0 - tf).abs().total_cmp(&(b.0 - tf).abs()))
-            .map(|(_, s, _)| Reference {
-                tf,
-                x: resample(&s.x, s.nodes, nodes),
-                u: resample(&s.u, s.nodes, nodes),
-            })
-            .or_else(|| {
-                opts.reference
-                    .clone()
-                    .map(|r| at_nodes(mission, r, tf, nodes))
-            });
-        let was_warm = warm.is_some();
-        let eval_opts = Options {
-            reference: warm,
-            tf_guess: None,
-            ..opts.clone()
-        };
-        match super::solve_fixed(&fixed, inputs, &eval_opts) {
-            Ok(s) => {
-                let value = s
-                    .is_optimal()
-                    .then(|| s.stages.first().map_or(0.0, |st| sign * st.objective));
-                solved.push((tf, s, was_warm));
-                value
-            }
-            Err(d) if d.iter().all(|d| d.code == "E0603") => {
-                setup_failed.push((solved.len() + setup_failed.len(), tf, nodes, d));
-                None
-            }
-            Err(d) => {
-                input_error = Some(d);
-                None
-            }
-        }
-    };
-    let best = match mission.horizon.grid {
-        Grid::Step(step) => {
-            let na = ((lo / step - 1e-9).ceil() as i64).max(1);
-            let nb = ((hi / step + 1e-9).floor() as i64).max(na);
-            match minimize_integer(na, nb, |n| evaluate(n as f64 * step)) {
-                Ok(r) => Ok(Some(r.x as f64 * step)),
-                Err(SearchError::NoFeasible { .. }) => Ok(None),
-                Err(SearchError::BadBracket(m)) => Err(m),
-            }
-        }
-        Grid::Nodes(_) => match minimize_continuous(lo, hi, TF_TOLERANCE, &mut evaluate) {
-            Ok(r) => Ok(Some(r.x)),
-            Err(SearchError::NoFeasible { .. }) => Ok(None),
-            Err(SearchError::BadBracket(m)) => Err(m),
+    let settings = SearchSettings {
+        lo,
+        hi,
+        grid: match mission.horizon.grid {
+            Grid::Step(step) => TfGrid::Step(step),
+            Grid::Nodes(_) => TfGrid::Continuous,
         },
+        sign,
+        warm_start: opts.search_warm_start,
     };
-    if let Some(d) = input_error {
-        return Err(d);
-    }
-    let best = best.map_err(|m| {
-        vec![Diagnostic::error(
-            "E0311",
-            format!("the tf search cannot run: bad bracket {m}"),
-            mission.horizon.span,
-        )]
-    })?;
-    let mut trials: Vec<TfTrial> = solved
-        .iter()
-        .map(|(tf, s, warm)| TfTrial {
-            tf: *tf,
-            nodes: s.nodes,
-            status: s.status,
-            objective: s.stages.first().map_or(f64::NAN, |st| st.objective),
-            iterations: s.iterations,
-            warm: *warm,
-        })
-        .collect();
-    for (at, tf, nodes, _) in &setup_failed {
-        let trial = TfTrial {
-            tf: *tf,
-            nodes: *nodes,
-            status: ReportStatus::Failed,
-            objective: f64::NAN,
-            iterations: Iterations::default(),
-            warm: false,
-        };
-        trials.insert((*at).min(trials.len()), trial);
-    }
-    if solved.is_empty() {
-        if let Some((_, _, _, d)) = setup_failed.into_iter().next() {
-            return Err(d);
+    // A caller's reference (at its own tf and node count): where a tf without a converged
+    // neighbour starts.
+    let n_x: usize = mission.model.states.iter().map(|v| v.shape.len()).sum();
+    let reference = opts.reference.as_ref().map(|r| Start {
+        nodes: r.x.len() / n_x.max(1),
+        x: r.x.clone(),
+        u: r.u.clone(),
+    });
+    let mut fixed = mission.clone();
+    let (mut compile, mut solve_ms) = (0.0, 0.0);
+    let searched = search(
+        &settings,
+        |tf| crate::discretize::node_count(mission.horizon.grid, tf),
+        reference.as_ref(),
+        |tf, _nodes, from: Option<Start>| {
+            fixed.horizon.time = TimeOfFlight::Fixed(tf);
+            let eval_opts = Options {
+                reference: from.map(|s| Reference { tf, x: s.x, u: s.u }),
+                tf_guess: None,
+                ..opts.clone()
+            };
+            match super::solve_fixed(&fixed, inputs, &eval_opts) {
+                Ok(s) => {
+                    compile += s.timing.compile;
+                    solve_ms += s.timing.solve;
+                    Ok(s)
+                }
+                // The subproblem could not be set up at this tf (its discretization failed,
+                // say): no answer there.
+                Err(d) if d.iter().all(|d| d.code == "E0603") => Err(NoAnswer::Setup(d)),
+                Err(d) => Err(NoAnswer::Fatal(d)),
+            }
+        },
+    );
+    let searched = match searched {
+        Ok(s) => s,
+        Err(SearchFailure::Fatal(d) | SearchFailure::Setup(d)) => return Err(d),
+        Err(SearchFailure::BadBracket(m)) => {
+            return Err(vec![Diagnostic::error(
+                "E0311",
+                format!("the tf search cannot run: bad bracket {m}"),
+                mission.horizon.span,
+            )])
+        }
+        Err(SearchFailure::NothingTried) => {
+            return Err(vec![Diagnostic::error(
+                "E0311",
+                format!("the tf search from {lo} s to {hi} s tried no tf"),
+                mission.horizon.span,
+            )])
+        }
+    };
+    let tried = searched.trials.len();
+    let mut result = searched.solution;
+    // Every tf proven infeasible is that proof: the first one's E0601, with a note that the
+    // search tried every tf.
+    if searched.pick == Pick::AllInfeasible {
+        if let Some(d) = result.diagnostics.iter_mut().find(|d| d.code == "E0601") {
+            *d = d.clone().with_note(format!(
+                "the tf search tried {} values from {lo} s to {hi} s: every one was proven infeasible this way",
+                searched.solved
+            ));
         }
     }
-    let compile: f64 = solved.iter().map(|(_, s, _)| s.timing.compile).sum();
-    let solve_ms: f64 = solved.iter().map(|(_, s, _)| s.timing.solve).sum();
-    let iterations = Iterations {
-        solver: trials.iter().map(|t| t.iterations.solver).sum(),
-        outer: trials.iter().map(|t| t.iterations.outer).sum(),
-    };
-    let tried = trials.len();
-    let index = best.and_then(|tf| {
-        solved
-            .iter()
-            .position(|(t, s, _)| *t == tf && s.is_optimal())
-    });
-    let mut result = match index {
-        Some(i) => solved.swap_remove(i).1,
-        None => no_answer(mission, solved, lo, hi)?,
-    };
-    if index.is_none() && result.status != ReportStatus::Infeasible {
-        let proven = trials
+    if searched.pick != Pick::Best && result.status != ReportStatus::Infeasible {
+        let proven = searched
+            .trials
             .iter()
             .filter(|t| t.status == ReportStatus::Infeasible)
             .count();
@@ -239,88 +176,13 @@ pub fn solve(
             .with_label("searched here"),
         );
     }
-    result.iterations = iterations;
+    result.iterations = searched.iterations;
     result.timing.compile = compile;
     result.timing.solve = solve_ms;
     result.timing.total = start.elapsed().as_secs_f64() * 1e3;
     result.mission_ir = Box::new(mission.clone());
     if let Details::Successive(d) = &mut result.details {
-        d.search = trials;
+        d.search = searched.trials;
     }
     Ok(result)
-}
-
-/// A caller's reference (at its own tf and node count) resampled onto `nodes` and labelled
-/// with `tf`.
-fn at_nodes(mission: &Mission, r: Reference, tf: f64, nodes: usize) -> Reference {
-    let n_x: usize = mission.model.states.iter().map(|v| v.shape.len()).sum();
-    let from = r.x.len() / n_x.max(1);
-    Reference {
-        tf,
-        x: resample(&r.x, from, nodes),
-        u: resample(&r.u, from, nodes),
-    }
-}
-
-/// No tf gave an answer: every tf proven infeasible is that proof (the first one's E0601,
-/// with a note that the search tried every tf); otherwise the solution that violates its
-/// constraints and dynamics the least.
-fn no_answer(
-    mission: &Mission,
-    solved: Vec<(f64, Solution, bool)>,
-    lo: f64,
-    hi: f64,
-) -> Result<Solution, Vec<Diagnostic>> {
-    let tried = solved.len();
-    let all_infeasible = solved
-        .iter()
-        .all(|(_, s, _)| s.status == ReportStatus::Infeasible);
-    let least = |s: &Solution| {
-        s.checks
-            .max_violation_relative
-            .max(s.checks.dynamics_relative)
-    };
-    let pick = if all_infeasible {
-        solved.into_iter().next()
-    } else {
-        solved
-            .into_iter()
-            .filter(|(_, s, _)| s.status != ReportStatus::Infeasible)
-            .min_by(|a, b| least(&a.1).total_cmp(&least(&b.1)))
-    };
-    let Some((_, mut s, _)) = pick else {
-        return Err(vec![Diagnostic::error(
-            "E0311",
-            format!("the tf search from {lo} s to {hi} s tried no tf"),
-            mission.horizon.span,
-        )]);
-    };
-    if all_infeasible {
-        if let Some(d) = s.diagnostics.iter_mut().find(|d| d.code == "E0601") {
-            *d = d.clone().with_note(format!(
-                "the tf search tried {tried} values from {lo} s to {hi} s: every one was proven infeasible this way"
-            ));
-        }
-    }
-    Ok(s)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn resample_is_linear_in_tau() {
-        // Two components per node, 3 nodes → 5 nodes: the midpoints interpolate.
-        let v = [0.0, 10.0, 1.0, 20.0, 3.0, 40.0];
-        let r = resample(&v, 3, 5);
-        assert_eq!(
-            r,
-            vec![0.0, 10.0, 0.5, 15.0, 1.0, 20.0, 2.0, 30.0, 3.0, 40.0]
-        );
-        // Fewer nodes: the ends stay, the middle is interpolated.
-        let r = resample(&v, 3, 2);
-        assert_eq!(r, vec![0.0, 10.0, 3.0, 40.0]);
-        assert_eq!(resample(&v, 3, 3), v.to_vec());
-    }
 }

@@ -8,15 +8,18 @@
 //! emitted solver). The loop over the lexicographic stages and the infeasibility proof are
 //! [`drive()`], which the compiler and an emitted crate both run, as are the generic parts of the
 //! initial reference ([`reference`](mod@reference): straight lines between the end conditions, hovering
-//! controls). The compiler makes the
+//! controls), and so is the tf search of `time = search(…)` around fixed-tf solves
+//! ([`search`](mod@search): the warm start, the unanswered limit, the trials, the choice of the
+//! result), generic over how one fixed-tf solve is done. The compiler makes the
 //! formulation from its IR (`compiler::successive::formulate`) and keeps what needs the IR
-//! (`compiler::successive::drive`: the tf search around fixed-tf drives, the diagnostics, the
-//! inversion to a checked solution), as the lossless path's seam is implemented by
+//! (`compiler::successive::drive`: the diagnostics, the inversion to a checked solution,
+//! each tf of a search formulated again), as the lossless path's seam is implemented by
 //! `compiler::lossless::lower` over [`crate::lossless::rows`].
 
 pub mod drive;
 pub mod formulation;
 pub mod reference;
+pub mod search;
 pub mod subproblem;
 #[cfg(test)]
 pub(crate) mod testing;
