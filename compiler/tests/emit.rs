@@ -100,9 +100,11 @@ fn a_non_empty_out_without_a_previous_emit_is_refused_and_left_alone() {
 
 /// Every mission of every shipped file: a lossless one emits a crate (its marker names the
 /// mission; compiler/tests/emit_crate.rs builds and runs such crates); a successive one emits
-/// one too (compiler/tests/emit_successive.rs builds and compares them) unless it has
-/// `time = search` (E0701 on the horizon), and then nothing is written. No shipped successive mission folds an input's value into its
-/// formulation (`emit`'s check formulates it again with no input readable).
+/// one too (compiler/tests/emit_successive.rs builds and compares them), `time = search` on a
+/// `nodes` grid included. A refusal (E0701) writes nothing; no shipped mission is refused: none
+/// folds an input's value into its formulation (`emit`'s check formulates it again with no
+/// input readable), searches tf on a `step` grid under successive convexification or gives a
+/// window in seconds with a tf search.
 #[test]
 fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
     let out = temp("every");
@@ -137,8 +139,6 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
                 assert!(!lossless, "{}: {err}", m.name());
                 assert_eq!(o.status.code(), Some(3), "{}: {err}", m.name());
                 assert!(err.contains("error[E0701]"), "{err}");
-                assert!(err.contains("a tf search"), "{err}");
-                assert!(!err.contains("folds the value of an input"), "{err}");
                 assert!(!out.exists(), "nothing written for {}", m.name());
                 refused += 1;
             }
@@ -157,10 +157,11 @@ fn every_shipped_mission_emits_or_is_refused_with_e0701_and_writes_nothing() {
             "titan_6dof.descent Example",
             "titan_gcold.descent Ideal",
             "titan_gcold.descent Wind",
+            "titan_gcold.descent WindSearch",
         ],
         "the successive missions emitted"
     );
-    assert!(refused >= 1, "{refused} successive missions refused");
+    assert_eq!(refused, 0, "no shipped mission refused");
 }
 
 #[test]

@@ -143,6 +143,122 @@ fn the_6dof_crate_builds_passes_its_tests_and_agrees_with_the_in_process_solve()
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Seeded draws of the tf-search crate's comparison (titan_gcold WindSearch) besides the
+/// file's inputs. Each solve is a search of about 17 fixed-tf SCvx loops (339 iterations at
+/// the file's inputs), on both sides.
+const SEARCH_DRAWS: usize = 3;
+
+/// titan_gcold WindSearch (`time = search(20 s .. 150 s)` on 40 nodes), emitted: runtime's tf
+/// search over fixed-tf solves, each a restart of the crate's one subproblem structure. The
+/// crate's own tests pass (the tf it tries, in order, with their statuses, are `descent
+/// solve`'s at emit), it is clippy-clean, and at the file's inputs and at seeded draws it
+/// answers as the in-process search: the same outcome and status, tf and objective within 1e-8
+/// relative, states and controls within 1e-6. At the file's inputs: 68.75 s over 17 tf
+/// (missions/titan_gcold.descent).
+#[test]
+fn the_tf_search_crate_agrees_with_the_in_process_search() {
+    let file = "missions/titan_gcold.descent";
+    let dir = temp("windsearch");
+    emit_with(file, "WindSearch", &dir, &[]);
+    let lib = read(&dir, "src/lib.rs");
+    assert!(
+        lib.contains("pub const TF_SEARCH: (f64, f64) = (20.0, 150.0);"),
+        "the bracket is a constant"
+    );
+    assert!(
+        lib.contains("runtime::successive::search::{"),
+        "runtime's search"
+    );
+    let program = compiler::check_file(workspace().join(file)).expect("the file checks");
+    let mission = program
+        .mission("WindSearch")
+        .expect("WindSearch")
+        .ir
+        .clone();
+    let mut g = Lcg(0x5eed_0010_5ea6);
+    let mut sets: Vec<Vec<Tensor>> = vec![mission.inputs.iter().map(|i| i.value.clone()).collect()];
+    sets.extend((0..SEARCH_DRAWS).map(|_| draw(&mission, &mut g)));
+    assert_ne!(sets[1], sets[0], "the draws move the inputs");
+    let stdin: String = sets.iter().map(|s| line(s)).collect();
+    let guard = shared_target();
+    let start = Instant::now();
+    let out = cargo(&dir, &["test", "--offline", "--release", "--test", "solve"]);
+    eprintln!("WindSearch's build and tests: {:?}", start.elapsed());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("test solves_the_files_inputs_as_descent_solve_did ... ok")
+            && text.contains("test an_input_that_is_not_a_number_is_an_error_not_a_panic ... ok"),
+        "{text}"
+    );
+    clippy_clean(&dir);
+    cargo(
+        &dir,
+        &[
+            "build",
+            "--offline",
+            "--release",
+            "--example",
+            "solve_lines",
+        ],
+    );
+    let start = Instant::now();
+    let lines = solve_lines(&stdin);
+    let emitted_time = start.elapsed();
+    drop(guard);
+    assert_eq!(lines.len(), sets.len(), "one line per input set");
+    let start = Instant::now();
+    let mut kinds = std::collections::BTreeMap::new();
+    for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
+        let kind = agree(
+            &format!("WindSearch draw {k} ({inputs:?})"),
+            &parse_line(line),
+            &in_process(&mission, inputs),
+            1e-8,
+            1e-6,
+        );
+        *kinds.entry(kind).or_insert(0) += 1;
+    }
+    eprintln!(
+        "{} input sets (the file's and {SEARCH_DRAWS} draws): {kinds:?}; emitted crate {emitted_time:?}, in process {:?}",
+        sets.len(),
+        start.elapsed()
+    );
+    let first = parse_line(&lines[0]);
+    let emitted::Outcome::Solved { status, tf, .. } = &first else {
+        panic!("the file's inputs: {first:?}")
+    };
+    assert_eq!(status, "optimal");
+    assert!((tf - 68.75).abs() < 0.01, "tf {tf}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A tf search is refused where the crate could not repeat it: on a `step` grid (each tf its
+/// own node count) at the horizon, and with a window in seconds (its nodes move with tf) at
+/// that constraint; E0701, nothing written.
+#[test]
+fn a_search_on_a_step_grid_or_with_a_window_in_seconds_is_refused() {
+    for (file, label) in [
+        (
+            "tests/ui/emit/successive.descent",
+            "a tf search on a `step` grid",
+        ),
+        (
+            "tests/ui/emit/successive_search_seconds.descent",
+            "its nodes move with tf",
+        ),
+    ] {
+        let dir = temp("refused");
+        let out = emitted::descent(&["emit", file, "--out", dir.to_str().expect("UTF-8")]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(3), "{file}: {err}");
+        assert!(
+            err.contains("error[E0701]") && err.contains(label),
+            "{file}: {err}"
+        );
+        assert!(!dir.exists(), "nothing written for {file}");
+    }
+}
+
 /// szmuk2018_6dof Spatial (the 3-D case), emitted: the crate's answer at the file's inputs is
 /// the in-process solve's (status, tf and objective to 1e-8 relative, trajectory to 1e-6).
 #[test]
@@ -224,7 +340,7 @@ fn a_loop_that_stops_short_is_max_iterations_in_the_crate_as_in_process() {
     }
 }
 
-/// Every shipped successive mission that emits (all but `time = search` ones), at the file's
+/// Every shipped successive mission but WindSearch (its tf search has its own test), at the file's
 /// inputs: the crate's answer is the in-process solve's — the same outcome and status, tf and
 /// objectives to 1e-8 relative (an `integral` objective is the generated trapezoid), the
 /// trajectory to 1e-6 — and the post-solve checks find the same constraints violated (a `rate`
@@ -246,7 +362,8 @@ fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_file
     for f in &files {
         let program = compiler::check_file(f).unwrap_or_else(|d| panic!("{}: {d}", f.display()));
         for m in program.missions() {
-            if m.method.method != runtime::Method::Successive {
+            // WindSearch (a tf search) has its own test above.
+            if m.method.method != runtime::Method::Successive || m.ir.name == "WindSearch" {
                 continue;
             }
             let name = m.ir.name.clone();
@@ -259,11 +376,11 @@ fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_file
                 "--out",
                 dir.to_str().expect("UTF-8"),
             ]);
-            if !out.status.success() {
-                let err = String::from_utf8_lossy(&out.stderr);
-                assert!(err.contains("a tf search"), "{name}: {err}");
-                continue;
-            }
+            assert!(
+                out.status.success(),
+                "{name}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             std::fs::copy(root.join("Cargo.lock"), dir.join("Cargo.lock")).expect("lock");
             let inputs: Vec<Tensor> = m.ir.inputs.iter().map(|i| i.value.clone()).collect();
             let start = Instant::now();
@@ -304,6 +421,6 @@ fn every_emitted_successive_mission_agrees_with_the_in_process_solve_at_the_file
     assert_eq!(
         compared,
         ["Banded", "Drag", "Example", "Ideal", "OnPolar", "Wind"],
-        "the shipped successive missions emitted (titan_gcold's WindSearch is a tf search)"
+        "the shipped successive missions emitted (titan_gcold's WindSearch is tested above)"
     );
 }

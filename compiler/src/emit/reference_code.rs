@@ -291,8 +291,18 @@ pub fn reference_module(
 /// starts of the scalar controls the hover does not steer, guessed controls.
 const REFERENCE_FN: &str = r#"
     /// The states and controls (`NODES` nodes of `N_X` and `N_U`) of the initial reference at
-    /// inputs `p` (flat, SI), with the model's dynamics.
+    /// inputs `p` (flat, SI), with the model's dynamics, at the formulation's tf `TF`.
     pub fn initial_reference<D: Dynamics>(dynamics: &mut D, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        initial_reference_at(dynamics, p, TF)
+    }
+
+    /// [`initial_reference`] at the time of flight `tf` (s): each tf of a search starts from
+    /// the reference at its own tf, as `descent solve` formulates the mission at each one.
+    pub fn initial_reference_at<D: Dynamics>(
+        dynamics: &mut D,
+        p: &[f64],
+        tf: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
         let empty = Node {
             s: &[],
             c: &[],
@@ -303,7 +313,7 @@ const REFERENCE_FN: &str = r#"
             first: empty,
             last: empty,
             p,
-            tf: TF,
+            tf,
             k: 0,
             all: crate::Trajectory::EMPTY,
         };
@@ -336,7 +346,7 @@ const REFERENCE_FN: &str = r#"
             now: Node {
                 s: &[],
                 c: &[],
-                t: TF * k as f64 / (NODES - 1) as f64,
+                t: tf * k as f64 / (NODES - 1) as f64,
             },
             ..fixed
         };
@@ -350,7 +360,7 @@ const REFERENCE_FN: &str = r#"
                 x[k * N_X + offset..k * N_X + offset + len].copy_from_slice(&g[from..from + len]);
             }
         }
-        let (mut u, steered) = hover(dynamics, &HOVER_ROWS, p, &x, NODES, TF);
+        let (mut u, steered) = hover(dynamics, &HOVER_ROWS, p, &x, NODES, tf);
         let mut b = [0.0; BOUNDS_LEN];
         control_bounds(&fixed, &mut b);
         for c in SCALAR_CONTROLS {

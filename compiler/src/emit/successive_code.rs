@@ -160,6 +160,26 @@ pub fn solve_module(
                 .restart(p, &x, &u, super::{formulation}::TF)
         }}
 
+        /// The first stage's subproblem restarted at inputs `p` and the time of flight `tf`
+        /// (s) about `start` (states and controls at every node, physical), or about the
+        /// initial reference at `tf` when `None`: each tf of a search, as `descent solve`
+        /// builds a subproblem at each.
+        pub fn restart_at(
+            &mut self,
+            p: &[f64],
+            tf: f64,
+            start: Option<(&[f64], &[f64])>,
+        ) -> Result<(), String> {{
+            match start {{
+                Some((x, u)) => self.stages.first_mut().restart(p, x, u, tf),
+                None => {{
+                    let (x, u) =
+                        super::{reference}::initial_reference_at(&mut self.model, p, tf);
+                    self.stages.first_mut().restart(p, &x, &u, tf)
+                }}
+            }}
+        }}
+
         /// Every lexicographic stage's SCvx loop from the first stage's subproblem as it
         /// stands (built or restarted), runtime's drive.
         pub fn drive(&mut self) -> Result<Outcome, String> {{

@@ -26,7 +26,7 @@ use super::reference_code::reference_module;
 use super::successive_code::{solve_module, Wiring};
 use super::tape_code::{dynamics_impl, dynamics_module};
 use super::{e0701, File, RuntimeDep};
-use crate::ir::{Mission, OutputKind, Shape, Tensor, TimeOfFlight};
+use crate::ir::{At, Grid, Mission, OutputKind, Shape, Tensor, TimeOfFlight, TimePoint};
 
 /// What `descent solve` gave at the file's inputs when the crate was emitted (what its tests
 /// expect).
@@ -38,6 +38,8 @@ enum Recorded {
         nodes: usize,
         objective: Vec<f64>,
         violated: Vec<usize>,
+        /// Under `time = search(…)`: every tf tried and its status.
+        trials: Vec<(f64, ReportStatus)>,
     },
     Infeasible,
     /// The inputs make no subproblem, or the drive failed (the in-process E0603).
@@ -52,6 +54,12 @@ fn record(mission: &Mission, inputs: &[Tensor]) -> Recorded {
             nodes: s.nodes,
             objective: s.objective,
             violated: s.checks.violated.iter().map(|v| v.constraint).collect(),
+            trials: match &s.details {
+                crate::solution::Details::Successive(d) => {
+                    d.search.iter().map(|t| (t.tf, t.status)).collect()
+                }
+                _ => Vec::new(),
+            },
         },
         Err(crate::SolveError::Infeasible { .. }) => Recorded::Infeasible,
         Err(_) => Recorded::Setup,
@@ -73,6 +81,11 @@ struct Parts<'a> {
     nodes: usize,
     free_time: bool,
     hold: Hold,
+    /// `time = search(lo .. hi)`: the bracket, s.
+    search: Option<(f64, f64)>,
+    /// A tf search warm-starts each tf from the nearest converged one (`descent solve`'s
+    /// default).
+    warm_start: bool,
 }
 
 /// The crate of a successive `mission`, or why it cannot be emitted (E0701: a tf search, or
@@ -86,18 +99,25 @@ pub(super) fn emit(
     span_text: SpanText,
     reason: &str,
 ) -> Result<Vec<File>, Diagnostic> {
-    if let TimeOfFlight::Search { .. } = mission.horizon.time {
-        return Err(e0701(
-            mission,
-            mission.horizon.span,
-            "a tf search",
-            format!(
-                "`time = search(…)` under successive convexification is a search over fixed-tf \
-                 SCvx solves (compiler::successive::search), which is not in runtime yet for \
-                 an emitted crate to run; {reason}"
-            ),
-        ));
-    }
+    let search = match mission.horizon.time {
+        TimeOfFlight::Search { lo, hi } => {
+            if let Grid::Step(step) = mission.horizon.grid {
+                return Err(e0701(
+                    mission,
+                    mission.horizon.span,
+                    "a tf search on a `step` grid",
+                    format!(
+                        "`time = search(…)` on `step = {step} s` gives each tf of the search its \
+                         own node count, so its own subproblem structure; an emitted crate keeps \
+                         one structure, which each tf of a search on a `nodes = N` grid \
+                         restarts; {reason}"
+                    ),
+                ));
+            }
+            Some((lo, hi))
+        }
+        _ => None,
+    };
     let inputs = crate::lossless::recognize::default_inputs(mission);
     let first = |d: Vec<Diagnostic>| {
         d.into_iter().next().unwrap_or_else(|| {
@@ -110,6 +130,9 @@ pub(super) fn emit(
         })
     };
     let formulated = crate::successive::formulate(mission, &inputs, None).map_err(first)?;
+    if let Some((lo, hi)) = search {
+        same_at_every_tf(mission, &inputs, &formulated.form, lo, hi)?;
+    }
     let opts = crate::successive::Options::default();
     let prepared = crate::successive::prepare(mission, &inputs, &opts).map_err(first)?;
     let hold = crate::successive::default_hold(mission);
@@ -209,6 +232,8 @@ pub(super) fn emit(
         nodes: formulated.nodes,
         free_time: form.free_time,
         hold,
+        search,
+        warm_start: opts.search_warm_start,
     };
     let recorded = record(mission, &inputs);
     Ok(vec![
@@ -237,6 +262,91 @@ pub(super) fn emit(
             text: solve_lines_rs(&p),
         },
     ])
+}
+
+/// Under `time = search(lo .. hi)` the emitted formulation (constants, made at `hi`) must be
+/// the one `descent solve` makes at every tf of the search, which formulates the mission
+/// again at each. A path constraint whose window has an end in seconds holds at the nodes
+/// whose times t = tf·k/(N − 1) fall in it, which move with tf: E0701 on that constraint.
+/// As a guard on anything else that could move, the mission is formulated again at `lo` and
+/// at the middle of the bracket and compared with the emitted one row by row.
+#[allow(clippy::result_large_err)] // Diagnostic is the shared error type
+fn same_at_every_tf(
+    mission: &Mission,
+    inputs: &[Tensor],
+    form: &runtime::successive::Formulation,
+    lo: f64,
+    hi: f64,
+) -> Result<(), Diagnostic> {
+    let moves = |c: &crate::ir::Constraint, why: String| {
+        e0701(
+            mission,
+            c.span,
+            "its nodes move with tf",
+            format!(
+                "{why}; an emitted crate's formulation is constants, made at tf = {hi} s, and \
+                 each tf of `time = search(…)` restarts it; a window in percent of the horizon \
+                 (`during 90% .. 100%`) is the same nodes at every tf"
+            ),
+        )
+    };
+    for c in &mission.constraints {
+        if let At::Path(w) = c.at {
+            let end = |p: TimePoint| match p {
+                TimePoint::Seconds(s) => (format!("{s} s"), true),
+                TimePoint::Fraction(f) => (format!("{} %", 100.0 * f), false),
+            };
+            let ((a, a_s), (b, b_s)) = (end(w.start), end(w.end));
+            if a_s || b_s {
+                return Err(moves(
+                    c,
+                    format!(
+                        "its window {a} .. {b} has an end in seconds: it holds at other nodes at \
+                         each tf of the search"
+                    ),
+                ));
+            }
+        }
+    }
+    let mut fixed = mission.clone();
+    for tf in [lo, 0.5 * (lo + hi)] {
+        fixed.horizon.time = TimeOfFlight::Fixed(tf);
+        let Ok(other) = crate::successive::formulate(&fixed, inputs, None) else {
+            return Err(e0701(
+                mission,
+                mission.horizon.span,
+                "not formulated at every tf",
+                format!("the mission is not formulated at tf = {tf} s"),
+            ));
+        };
+        let other = &other.form;
+        for (a, b) in form.rows.iter().zip(&other.rows) {
+            if a != b {
+                let c = mission.constraints.get(a.constraint);
+                let Some(c) = c else { continue };
+                return Err(moves(
+                    c,
+                    format!("its rows at tf = {tf} s are not those at {hi} s"),
+                ));
+            }
+        }
+        if form.rows.len() != other.rows.len()
+            || form.stages != other.stages
+            || form.objective != other.objective
+            || other.nodes != form.nodes
+        {
+            return Err(e0701(
+                mission,
+                mission.horizon.span,
+                "its formulation moves with tf",
+                format!(
+                    "the formulation at tf = {tf} s (rows, objectives or nodes) is not the one \
+                     at {hi} s; an emitted crate's formulation is constants"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `tests/alloc.rs`: the structure is built once; what a fill and a solve at new inputs still
@@ -399,6 +509,74 @@ fn names(vars: &[crate::ir::Var]) -> String {
         .join("`, `")
 }
 
+/// `Solver::solve` at a fixed or free tf: one successive solve from the initial reference.
+const SOLVE_FIXED: &str = r#"    /// Solves the mission at `inputs`: runtime's drive of the SCvx subproblem (every
+    /// lexicographic stage), then the inversion `descent solve` does — the final reference in
+    /// model order and SI, the objectives and outputs on it, runtime's post-solve checks —
+    /// and the status as `descent solve` decides it.
+    pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
+        let p = inputs.flat()?;
+        let s = self.solve_at(&p, formulation::TF, None)?;
+        if s.status == ReportStatus::Infeasible {
+            return Err(Error::Infeasible { tf: s.tf });
+        }
+        Ok(s)
+    }
+"#;
+
+/// `Solver::solve` under `time = search(…)`: runtime's tf search over fixed-tf solves, each a
+/// restart of the kept structure.
+const SOLVE_SEARCH: &str = r#"    /// Solves the mission at `inputs` as `descent solve` does under `time = search(…)`:
+    /// runtime's golden-section search on tf over [`TF_SEARCH`]
+    /// (`runtime::successive::search`, the code `descent solve` runs), each tf one successive
+    /// solve at that fixed tf (every stage, the inversion and the checks, as a fixed-tf crate's
+    /// solve) in the kept structure, after the first warm-started from the nearest converged
+    /// tf's trajectory. The result is the best tf's solution with every tf tried in
+    /// [`Solution::search`]; when no tf gave an answer, the one that violates the least (its
+    /// status says it is not `optimal`), or `Error::Infeasible` when every tf was proven
+    /// infeasible.
+    pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
+        use runtime::successive::search::{
+            search, NoAnswer, Pick, SearchFailure, SearchSettings, Start, TfGrid,
+        };
+        let p = inputs.flat()?;
+        let settings = SearchSettings {
+            lo: TF_SEARCH.0,
+            hi: TF_SEARCH.1,
+            grid: TfGrid::Continuous,
+            sign: SEARCH_SIGN,
+            warm_start: SEARCH_WARM_START,
+        };
+        let searched = search(&settings, |_| NODES, None, |tf, _, start: Option<Start>| {
+            let from = start.as_ref().map(|s| (&s.x[..], &s.u[..]));
+            match self.solve_at(&p, tf, from) {
+                Ok(s) => Ok(s),
+                Err(Error::Setup(m)) => Err(NoAnswer::Setup(Error::Setup(m))),
+                Err(e) => Err(NoAnswer::Fatal(e)),
+            }
+        });
+        let searched = match searched {
+            Ok(s) => s,
+            Err(SearchFailure::Fatal(e) | SearchFailure::Setup(e)) => return Err(e),
+            Err(SearchFailure::BadBracket(m)) => {
+                return Err(Error::Setup(format!("the tf search cannot run: bad bracket {m}")))
+            }
+            Err(SearchFailure::NothingTried) => {
+                return Err(Error::Setup("the tf search tried no tf".into()))
+            }
+        };
+        if searched.pick == Pick::AllInfeasible {
+            return Err(Error::Infeasible {
+                tf: searched.solution.tf,
+            });
+        }
+        let mut s = searched.solution;
+        s.iterations = searched.iterations;
+        s.search = searched.trials;
+        Ok(s)
+    }
+"#;
+
 fn lib_rs(p: &Parts) -> String {
     let ms = p.mission;
     let mut s = format!(
@@ -461,6 +639,10 @@ const CHECK_OPTIONS: CheckOptions = CheckOptions {{
     substeps: 40,
 }};
 
+/// The constraints (indices into [`CONSTRAINTS`]) that read at the first node only what
+/// `initial` fixes: one violated there makes the status `infeasible`, as in `descent solve`.
+const DECIDED_AT_START: &[usize] = &{decided:?};
+
 /// A generated function: writes its expression's entries at a point.
 type Leaf = fn(&Point<'_>, &mut [f64]);
 
@@ -471,10 +653,32 @@ type Leaf = fn(&Point<'_>, &mut [f64]);
         n_u = p.n_u,
         nodes = p.nodes,
         free_time = p.free_time,
+        decided = crate::successive::diagnose::decided_at_start(ms),
     );
     s.push_str(&inputs_code(ms, p.file_name, p.span_text));
     s.push('\n');
-    s.push_str(SOLVER);
+    if let Some((lo, hi)) = p.search {
+        let sign = match ms.objectives.first() {
+            Some(o) if o.sense == crate::ir::Sense::Maximize => -1.0,
+            _ => 1.0,
+        };
+        let _ = write!(
+            s,
+            "/// `time = search({lo} s .. {hi} s)`: the bracket of the tf search, s.\n\
+             pub const TF_SEARCH: (f64, f64) = ({lo:?}, {hi:?});\n\
+             /// +1: the search minimizes the first objective; −1: maximizes it.\n\
+             const SEARCH_SIGN: f64 = {sign:?};\n\
+             /// Each tf after the first starts from the nearest converged tf's trajectory.\n\
+             const SEARCH_WARM_START: bool = {warm};\n\n",
+            warm = p.warm_start
+        );
+    }
+    let solve = if p.search.is_some() {
+        SOLVE_SEARCH
+    } else {
+        SOLVE_FIXED
+    };
+    s.push_str(&SOLVER.replace("__SOLVE__\n", solve));
     s.push('\n');
     s.push_str(&p.evaluated);
     s.push('\n');
@@ -553,6 +757,38 @@ pub struct Solution {
     /// constraints index [`CONSTRAINTS`]; `max_violation` and `dynamics_residual` are the
     /// report's `max_violation`.
     pub checks: Checks,
+    /// Under `time = search(…)`, every tf the search tried in evaluation order (tf, nodes,
+    /// status, first objective, iterations, warm start: `descent solve --json`'s `"search"`);
+    /// the fields above are the chosen tf's, but `iterations`, which sums every tf's. Empty
+    /// without a search.
+    pub search: Vec<runtime::successive::search::TfTrial>,
+}
+
+/// What the tf search reads of a fixed-tf solve.
+impl runtime::successive::search::FixedTfSolution for Solution {
+    fn status(&self) -> ReportStatus {
+        self.status
+    }
+    fn first_objective(&self) -> Option<f64> {
+        self.stages.first().map(|st| st.objective)
+    }
+    fn iterations(&self) -> Iterations {
+        self.iterations
+    }
+    fn nodes(&self) -> usize {
+        self.nodes
+    }
+    fn states(&self) -> &[f64] {
+        &self.x
+    }
+    fn controls(&self) -> &[f64] {
+        &self.u
+    }
+    fn violation(&self) -> f64 {
+        self.checks
+            .max_violation_relative
+            .max(self.checks.dynamics_relative)
+    }
 }
 
 impl Solution {
@@ -623,25 +859,29 @@ impl Solver {
     /// from the SCvx loop; `solve` does it itself.
     pub fn fill(&mut self, inputs: &Inputs) -> Result<(), Error> {
         let p = inputs.flat()?;
-        restarted(&mut self.kept, &p).map(|_| ())
+        restarted(&mut self.kept, &p, formulation::TF, None).map(|_| ())
     }
 
-    /// Solves the mission at `inputs`: runtime's drive of the SCvx subproblem (every
-    /// lexicographic stage), then the inversion `descent solve` does — the final reference in
-    /// model order and SI, the objectives and outputs on it, runtime's post-solve checks —
-    /// and the status as `descent solve` decides it.
-    pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
-        let p = inputs.flat()?;
-        let kept = restarted(&mut self.kept, &p)?;
+__SOLVE__
+    /// One successive solve at the time of flight `tf` (the fixed or guessed tf, or one tf of
+    /// a search) from `start` (states and controls at every node; `None`: the initial
+    /// reference at `tf`): runtime's drive of the SCvx subproblem (every lexicographic stage),
+    /// then the inversion `descent solve` does — the final reference in model order and SI,
+    /// the objectives and outputs on it, runtime's post-solve checks — and the status as
+    /// `descent solve` decides it (`infeasible` when the drive proved it).
+    fn solve_at(
+        &mut self,
+        p: &[f64],
+        tf: f64,
+        start: Option<(&[f64], &[f64])>,
+    ) -> Result<Solution, Error> {
+        let kept = restarted(&mut self.kept, p, tf, start)?;
         let driven = kept.drive().map_err(Error::Setup)?;
         let sp = kept.last();
         let tf = sp.sigma;
-        if driven.proof.is_some() {
-            return Err(Error::Infeasible { tf });
-        }
         let t = sp.times();
         let on = OnTrajectory {
-            p: &p,
+            p,
             template: &self.checks,
             trajectory: checks::Trajectory {
                 t: &t,
@@ -661,7 +901,7 @@ impl Solver {
             now: end,
             first,
             last: end,
-            p: &p,
+            p,
             tf,
             k: last,
             all: Trajectory {
@@ -676,7 +916,16 @@ impl Solver {
             out[0]
         };
         let inaccurate = sp.reference_solver_status.is_some_and(|s| s.is_inaccurate());
-        let status = report_status(&driven.status, inaccurate || !checks.holds());
+        // A constraint violated at t = 0 that reads only what `initial` fixes: infeasible,
+        // whatever the loop did (`descent solve`'s E0601 at the start).
+        let at_start = checks.violated.iter().any(|v| {
+            v.nodes.first() == Some(&0) && DECIDED_AT_START.contains(&v.constraint)
+        });
+        let status = if driven.proof.is_some() || at_start {
+            ReportStatus::Infeasible
+        } else {
+            report_status(&driven.status, inaccurate || !checks.holds())
+        };
         let stages = driven.runs.iter().map(Stage::from).collect();
         Ok(Solution {
             status,
@@ -694,18 +943,24 @@ impl Solver {
             x: sp.x.clone(),
             u: sp.u.clone(),
             checks,
+            search: Vec::new(),
         })
     }
 }
 
-/// The kept subproblems restarted at inputs `p` (built at them if the file's inputs made
-/// none).
-fn restarted<'a>(kept: &'a mut Option<scvx::Kept>, p: &[f64]) -> Result<&'a mut scvx::Kept, Error> {
+/// The kept subproblems restarted at inputs `p` and tf `tf` from `start` (the initial
+/// reference at `tf` when `None`; built at the inputs first if the file's made none).
+fn restarted<'a>(
+    kept: &'a mut Option<scvx::Kept>,
+    p: &[f64],
+    tf: f64,
+    start: Option<(&[f64], &[f64])>,
+) -> Result<&'a mut scvx::Kept, Error> {
     let mut k = match kept.take() {
         Some(k) => k,
         None => scvx::Kept::new(p).map_err(Error::Setup)?,
     };
-    let restarted = k.restart(p).map_err(Error::Setup);
+    let restarted = k.restart_at(p, tf, start).map_err(Error::Setup);
     let k = kept.insert(k);
     restarted.map(|()| k)
 }
@@ -803,11 +1058,28 @@ fn tests_rs(p: &Parts, recorded: &Recorded) -> String {
             nodes,
             objective,
             violated,
+            trials,
         } => {
             let word = format!("{status:?}");
+            // Under a tf search: every tf tried, in order, with its status (the same solve).
+            let search = if trials.is_empty() {
+                String::new()
+            } else {
+                let tfs: Vec<f64> = trials.iter().map(|t| t.0).collect();
+                let statuses = trials
+                    .iter()
+                    .map(|t| format!("runtime::ReportStatus::{:?}", t.1))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                format!(
+                    "    // The tf search: `descent solve` tried these {n} tf in this order (the golden\n    // section compares objectives, equal here to rounding), each with this status.\n    let tf = [{tfs}];\n    let status = [{statuses}];\n    assert_eq!(s.search.len(), tf.len(), \"{{:#?}}\", s.search);\n    for (i, t) in s.search.iter().enumerate() {{\n        assert!((t.tf - tf[i]).abs() <= 1e-8 * tf[i], \"trial {{i}}: tf {{}} vs {{}}\", t.tf, tf[i]);\n        assert_eq!(t.status, status[i], \"trial {{i}} at tf {{}}\", t.tf);\n        assert_eq!(t.nodes, s.nodes);\n        assert_eq!(t.warm, status[..i].contains(&runtime::ReportStatus::Optimal));\n    }}\n    let outer: u32 = s.search.iter().map(|t| t.iterations.outer).sum();\n    assert_eq!(s.iterations.outer, outer, \"the iterations of every tf\");\n",
+                    n = trials.len(),
+                    tfs = list(&tfs),
+                )
+            };
             let _ = writeln!(
                 s,
-                "#[test]\nfn solves_the_files_inputs_as_descent_solve_did() {{\n    let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: {lower}, tf {tf} s, {nodes} nodes, objective {objective:?},\n    // constraints violated {violated:?} (indices into `CONSTRAINTS`). The same drive on the\n    // same subproblem, the dynamics generated from the same tape (equal to rounding): 1e-8\n    // relative (the equivalence harness's tolerance).\n    let why = s.violations();\n    assert_eq!(s.status, runtime::ReportStatus::{word}, \"{{why:#?}}\");\n    assert_eq!(s.nodes, {nodes});\n    assert!((s.tf - {tf_lit}).abs() <= 1e-8 * {tf_lit}.abs().max(1.0), \"tf {{}}\", s.tf);\n    let want = [{want}];\n    assert_eq!(s.objective.len(), want.len());\n    for (got, want) in s.objective.iter().zip(want) {{\n        assert!(\n            (got - want).abs() <= 1e-8 * want.abs().max(1.0),\n            \"objective {{got}} vs {{want}}\"\n        );\n    }}\n    let violated: Vec<usize> = s.checks.violated.iter().map(|v| v.constraint).collect();\n    let want: &[usize] = &{violated:?};\n    assert_eq!(violated, want, \"{{why:#?}}\");\n    assert_eq!(why.is_empty(), s.status == runtime::ReportStatus::Optimal, \"{{why:#?}}\");\n}}",
+                "#[test]\nfn solves_the_files_inputs_as_descent_solve_did() {{\n    let s = Solver::new().solve(&Inputs::default()).expect(\"a solution\");\n    // `descent solve` at emit: {lower}, tf {tf} s, {nodes} nodes, objective {objective:?},\n    // constraints violated {violated:?} (indices into `CONSTRAINTS`). The same drive on the\n    // same subproblem, the dynamics generated from the same tape (equal to rounding): 1e-8\n    // relative (the equivalence harness's tolerance).\n    let why = s.violations();\n    assert_eq!(s.status, runtime::ReportStatus::{word}, \"{{why:#?}}\");\n    assert_eq!(s.nodes, {nodes});\n    assert!((s.tf - {tf_lit}).abs() <= 1e-8 * {tf_lit}.abs().max(1.0), \"tf {{}}\", s.tf);\n    let want = [{want}];\n    assert_eq!(s.objective.len(), want.len());\n    for (got, want) in s.objective.iter().zip(want) {{\n        assert!(\n            (got - want).abs() <= 1e-8 * want.abs().max(1.0),\n            \"objective {{got}} vs {{want}}\"\n        );\n    }}\n    let violated: Vec<usize> = s.checks.violated.iter().map(|v| v.constraint).collect();\n    let want: &[usize] = &{violated:?};\n    assert_eq!(violated, want, \"{{why:#?}}\");\n    assert_eq!(why.is_empty(), s.status == runtime::ReportStatus::Optimal, \"{{why:#?}}\");\n{search}}}",
                 lower = word.to_lowercase(),
                 tf_lit = literal(*tf),
                 want = list(objective),

@@ -83,6 +83,17 @@ pub fn violated_at_start<'c>(ms: &Mission, c: &'c Checks) -> Vec<&'c Violated> {
         .collect()
 }
 
+/// The constraints [`violated_at_start`] decides on: each reads at the first node only values
+/// fixed before solving (what an emitted crate holds as a constant list, to decide
+/// infeasibility at t = 0 as `descent solve` does).
+pub fn decided_at_start(ms: &Mission) -> Vec<usize> {
+    let dps = deps::all(&ms.exprs);
+    let fixed = fixed_initial_states(ms, &dps);
+    (0..ms.constraints.len())
+        .filter(|&ci| fixed_at_start(ms, &dps, fixed, ci))
+        .collect()
+}
+
 /// The SI unit of a constraint's value (its left side, or the bounded value).
 fn unit(ms: &Mission, ci: usize) -> String {
     ms.constraints
