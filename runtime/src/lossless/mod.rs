@@ -256,9 +256,10 @@ pub struct Engine<F: Fill> {
     cache: Vec<(F::Structure, Solver, F::Filled)>,
     /// At most this many entries in `cache` (≥ 1).
     keep: usize,
-    /// Seconds spent building and filling (`compile` may start with the caller's own).
+    /// Seconds spent building structures and their first fills (`compile` may start with the
+    /// caller's own).
     pub compile: f64,
-    /// Seconds in the solver.
+    /// Seconds in the solver and in the refills of kept structures before its solves.
     pub solve: f64,
     pub iterations: u32,
     pub solves: u32,
@@ -311,8 +312,11 @@ impl<F: Fill> Engine<F> {
     /// One solve: refilled when a structure of the node count is kept, else built anew.
     pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
-        // Compile time is ours (the structure and its fill: text → program); Clarabel's
-        // setup and data update count as solve time (docs/performance.md, "Compile over N").
+        // Compile time is ours: building a structure and its first fill (text → program).
+        // A refill of a kept structure (a re-centred tangent, another stage, a tf whose node
+        // count was solved before) writes the values of a later solve into a program that
+        // exists, as Clarabel's data update does, and counts as solve time with it and with
+        // Clarabel's setup (docs/performance.md, "Compile over N").
         let t0 = Instant::now();
         let kept = self
             .cache
@@ -325,12 +329,10 @@ impl<F: Fill> Engine<F> {
         match self.cache.first_mut().filter(|_| kept.is_some()) {
             Some((s, solver, filled)) => {
                 self.fill.refill(s, r, filled)?;
-                let t1 = Instant::now();
-                self.compile += (t1 - t0).as_secs_f64();
                 solver
                     .update(F::program(filled))
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
-                self.solve += t1.elapsed().as_secs_f64();
+                self.solve += t0.elapsed().as_secs_f64();
             }
             _ => {
                 let (s, filled) = self.fill.build(nodes, r)?;
