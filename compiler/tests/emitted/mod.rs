@@ -31,9 +31,17 @@ pub fn workspace() -> PathBuf {
         .expect("the workspace root")
 }
 
+/// The shared target directory: `target/emit`, or `$DESCENT_EMIT_TARGET` (relative to the
+/// workspace) for a test binary that must not share it with the others — the ignored full
+/// harness (emit_equivalence.rs), whose crates' `solve_lines` would otherwise replace theirs
+/// when both run at once.
+pub fn emit_target() -> PathBuf {
+    workspace().join(std::env::var("DESCENT_EMIT_TARGET").unwrap_or_else(|_| "target/emit".into()))
+}
+
 /// The shared target directory's release output (`examples/solve_lines` is in it).
 pub fn release_dir() -> PathBuf {
-    workspace().join("target/emit/release")
+    emit_target().join("release")
 }
 
 /// A scratch directory for this test process, removed if it exists.
@@ -49,7 +57,7 @@ pub fn cargo(dir: &Path, args: &[&str]) -> Output {
     let out = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(args)
         .current_dir(dir)
-        .env("CARGO_TARGET_DIR", workspace().join("target/emit"))
+        .env("CARGO_TARGET_DIR", emit_target())
         .stdin(Stdio::null())
         .output()
         .expect("cargo runs");
