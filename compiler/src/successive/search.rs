@@ -3,8 +3,8 @@
 //! golden-section search on tf.
 //!
 //! The search is runtime's ([`runtime::search`], the one the lossless driver runs): over the
-//! node counts N·step of a `step` grid ([`minimize_integer`]), over the reals to
-//! [`TF_TOLERANCE`] on a `nodes` grid ([`minimize_continuous`]). Each evaluation is the whole
+//! node counts N·step of a `step` grid ([`runtime::search::minimize_integer`]), over the reals to
+//! [`runtime::lossless::drive::TF_TOLERANCE`] on a `nodes` grid ([`runtime::search::minimize_continuous`]). Each evaluation is the whole
 //! successive solve of the mission with `time` fixed at that tf ([`super::solve`]; every
 //! lexicographic stage), its own subproblem (a window in seconds is placed on that tf's
 //! nodes; a `step` grid changes the node count). Its value is the first stage's objective
