@@ -795,6 +795,7 @@ fn nearby_code(p: &Parts) -> String {
 
 /// `tests/alloc.rs`: a refill allocates nothing, counted; what a whole solve allocates, shown.
 pub fn alloc_rs(p: &Parts) -> String {
+    let counting = super::support::COUNTING_ALLOCATOR;
     let krate = ident(p.crate_name);
     let second = nearby_code(p);
     format!(
@@ -814,30 +815,7 @@ use runtime::lossless::step::node_count;
 use runtime::lossless::{{Approximation, Request}};
 use {krate}::{{Inputs, Mission, Solver, GRID, SCHEME}};
 
-struct Counting;
-
-thread_local! {{
-    static ALLOCATIONS: Cell<u64> = const {{ Cell::new(0) }};
-}}
-
-// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
-unsafe impl GlobalAlloc for Counting {{
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe {{ System.alloc(layout) }}
-    }}
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
-        unsafe {{ System.dealloc(ptr, layout) }}
-    }}
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe {{ System.realloc(ptr, layout, new_size) }}
-    }}
-}}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
+{counting}
 fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
     let before = ALLOCATIONS.with(Cell::get);
     let out = f();

@@ -352,6 +352,7 @@ fn same_at_every_tf(
 /// `tests/alloc.rs`: the structure is built once; what a fill and a solve at new inputs still
 /// allocate, counted and shown (docs/emit.md, "Successive missions").
 fn alloc_rs(p: &Parts) -> String {
+    let counting = super::support::COUNTING_ALLOCATOR;
     let krate = ident(p.crate_name);
     let nearby = match p
         .mission
@@ -397,30 +398,7 @@ use std::cell::Cell;
 
 use {krate}::{{Inputs, Solver}};
 
-struct Counting;
-
-thread_local! {{
-    static ALLOCATIONS: Cell<u64> = const {{ Cell::new(0) }};
-}}
-
-// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
-unsafe impl GlobalAlloc for Counting {{
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {{
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe {{ System.alloc(layout) }}
-    }}
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {{
-        unsafe {{ System.dealloc(ptr, layout) }}
-    }}
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {{
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe {{ System.realloc(ptr, layout, new_size) }}
-    }}
-}}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
+{counting}
 fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {{
     let before = total();
     let out = f();

@@ -224,3 +224,31 @@ fn on_trajectory(f: Leaf, d: &NodeData, tf: f64, p: &[f64]) -> Option<f64> {
     Some(out[0])
 }
 "#;
+
+/// The counting global allocator of an emitted crate's `tests/alloc.rs` (lossless and
+/// successive alike): every allocation and reallocation on the thread, counted in
+/// `ALLOCATIONS`.
+pub const COUNTING_ALLOCATOR: &str = r#"struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the count is a plain thread-local cell.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+"#;
