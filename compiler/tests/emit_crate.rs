@@ -13,8 +13,8 @@ use compiler::ir::Tensor;
 
 mod emitted;
 use emitted::{
-    agree, cargo, clippy_clean, descent, draw, emit_with, in_process, line, parse_line,
-    shared_target, solve_lines, temp, workspace, Lcg,
+    agree, build_and_solve_lines, cargo, clippy_clean, descent, draw, emit_with, in_process, line,
+    parse_line, shared_target, temp, workspace, Lcg,
 };
 
 /// Emits `mission` of `file` into `dir`, with the workspace's lock file beside it.
@@ -243,17 +243,6 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         let mission = programs[file].mission(name).unwrap().ir.clone();
         let dir = temp(&format!("eq-{}-{name}", file.replace(['/', '.'], "_")));
         emit(file, name, &dir);
-        let guard = shared_target();
-        cargo(
-            &dir,
-            &[
-                "build",
-                "--offline",
-                "--release",
-                "--example",
-                "solve_lines",
-            ],
-        );
         let draws = if file.ends_with("quickstart.descent") {
             100
         } else {
@@ -261,8 +250,7 @@ fn emitted_crates_agree_with_the_in_process_solve_at_random_inputs() {
         };
         let sets: Vec<Vec<Tensor>> = (0..draws).map(|_| draw(&mission, &mut g)).collect();
         let stdin: String = sets.iter().map(|s| line(s)).collect();
-        let lines = solve_lines(&stdin);
-        drop(guard);
+        let lines = build_and_solve_lines(&dir, &stdin);
         assert_eq!(lines.len(), draws, "{name}: one line per draw");
         for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
             let what = format!("{file} {name} draw {k} ({inputs:?})");

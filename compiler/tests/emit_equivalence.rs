@@ -31,8 +31,7 @@ use compiler::ir::Tensor;
 
 mod emitted;
 use emitted::{
-    agree, cargo, draw, in_process, line, parse_line, shared_target, solve_lines, temp, workspace,
-    Lcg,
+    agree, build_and_solve_lines, draw, in_process, line, parse_line, temp, workspace, Lcg,
 };
 
 /// Draws for a mission whose in-process solve takes tens of seconds (titan_6dof's 6-DoF
@@ -118,21 +117,9 @@ fn every_emitted_mission_agrees_with_the_in_process_solve_at_100_random_inputs()
             let draws = set_draws.unwrap_or(if slow { SLOW_DRAWS } else { 100 });
             let sets: Vec<Vec<Tensor>> = (0..draws).map(|_| draw(m.ir, &mut g)).collect();
             let stdin: String = sets.iter().map(|s| line(s)).collect();
-            let guard = shared_target();
-            cargo(
-                &dir,
-                &[
-                    "build",
-                    "--offline",
-                    "--release",
-                    "--example",
-                    "solve_lines",
-                ],
-            );
             let start = Instant::now();
-            let lines = solve_lines(&stdin);
+            let lines = build_and_solve_lines(&dir, &stdin);
             let crate_time = start.elapsed();
-            drop(guard);
             assert_eq!(lines.len(), draws, "{name}: one line per draw");
             let start = Instant::now();
             let counts = tally.entry(format!("{rel} {name}")).or_default();
@@ -157,7 +144,7 @@ fn every_emitted_mission_agrees_with_the_in_process_solve_at_100_random_inputs()
                 }
             }
             eprintln!(
-                "{rel} {name}: {draws} draws {counts:?}; crate {crate_time:.1?}, in process {:.1?}",
+                "{rel} {name}: {draws} draws {counts:?}; crate (its build and solves) {crate_time:.1?}, in process {:.1?}",
                 start.elapsed()
             );
             let _ = std::fs::remove_dir_all(&dir);

@@ -259,6 +259,23 @@ pub fn solve_lines(stdin: &str) -> Vec<String> {
         .collect()
 }
 
+/// Builds the crate in `dir`'s `examples/solve_lines` in the shared target and runs it on
+/// `stdin`, holding the target's lock throughout: its lines.
+pub fn build_and_solve_lines(dir: &Path, stdin: &str) -> Vec<String> {
+    let _guard = shared_target();
+    cargo(
+        dir,
+        &[
+            "build",
+            "--offline",
+            "--release",
+            "--example",
+            "solve_lines",
+        ],
+    );
+    solve_lines(stdin)
+}
+
 /// What one side said about one draw.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
