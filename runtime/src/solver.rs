@@ -554,25 +554,32 @@ impl Solver {
         })?;
         // Clarabel prints its log (`verbose = true`) to stdout unless told otherwise.
         inner.print_to_stream(Box::new(std::io::stderr()));
-        Ok(Solver {
+        let mut solver = Solver {
             inner,
             structure: Structure::of(program),
             reequilibration: None,
-        })
+        };
+        // The setup's state once more by the path every refill takes, so that a new solver and
+        // a kept one re-equilibrated on the same program are the same state, termination norms
+        // included: a solve is then a function of its program alone, whatever the solver
+        // solved before (an emitted crate's kept structures against `descent solve`'s fresh
+        // ones; the cost is one Ruiz equilibration, small next to the setup).
+        solver.reequilibrate(program)?;
+        Ok(solver)
     }
 
     /// Replaces the data by `program`'s, as [`Solver::update`] does, and fixes Clarabel's Ruiz
     /// equilibration again from them, as its setup does, instead of reapplying the setup's:
     /// the solver then holds the equilibration, the scaled data and the KKT values that
-    /// [`Solver::new`] on `program` would, bit for bit (the same operations on the same
+    /// [`Solver::new`] on `program` does, bit for bit (the same operations on the same
     /// numbers: the unscaled data copied in, `b` capped at Clarabel's infinity, the scalings
     /// reset to 1, Clarabel's own `ProblemData::equilibrate`, then the scaled P and A handed
     /// to its data update under unit scalings, which copies them into the KKT system). The
-    /// one difference from a setup: the norms ‖q‖∞ and ‖b‖∞ that normalize the termination
-    /// test are recomputed from the scaled data (as after every data update) rather than
-    /// taken from the unscaled data at setup; they enter no iterate, only the test of
-    /// whether to stop. No allocation after the first call (which keeps the settings and
-    /// four buffers).
+    /// norms ‖q‖∞ and ‖b‖∞ that normalize the termination test are recomputed from the
+    /// scaled data, as after every data update; Clarabel's setup takes them from the unscaled
+    /// data, which can differ in the last bit, so [`Solver::new`] ends with this call too and
+    /// the two are the same state. No allocation after the first call (which keeps the
+    /// settings and four buffers).
     pub fn reequilibrate(&mut self, program: &ConeProgram) -> Result<(), SolverError> {
         use clarabel::solver::traits::ProblemData;
         if let Some(what) = self.structure.first_difference(program) {

@@ -143,6 +143,12 @@ fn handing_a_refilled_program_to_clarabel_allocates_nothing_but_a_solve_does() {
     let (updated, allocations) = counted(|| solver.update(&filled.program));
     updated.expect("same pattern");
     assert_eq!(allocations, 0, "Solver::update allocated");
+    // What a kept structure's refill hands Clarabel (`Engine::run`): the program and a new
+    // Ruiz equilibration of it, with no allocation (its buffers were made by `Solver::new`).
+    rows::fill_into(&structure, &mission, &request(76.0, inner), &mut filled).expect("refills");
+    let (reequilibrated, allocations) = counted(|| solver.reequilibrate(&filled.program));
+    reequilibrated.expect("same pattern");
+    assert_eq!(allocations, 0, "Solver::reequilibrate allocated");
     // Clarabel's solve and the solution it hands back allocate (what docs/emit.md states).
     let (sol, allocations) = counted(|| solver.solve());
     assert!(sol.status.has_solution(), "{:?}", sol.status);

@@ -147,31 +147,18 @@ fn a_kept_engine_refills_one_structure_across_inputs() {
     engine.fill.mission.r0 = R0;
     let back = drive::solve_in(&mut engine, &settings).expect("solves");
     assert_eq!(back.counters.rebuilds, 0);
-    // The refilled program is the one a fresh engine builds, so the answer is a fresh solve's to
-    // the equivalence tolerances (objective 1e-8 relative, trajectory 1e-6): not to the
-    // bit, since Clarabel keeps the equilibration of the program it was set up with.
+    // The refilled program is the one a fresh engine builds, and the kept solver is
+    // re-equilibrated on it: the answer is a fresh solve's, bit for bit.
     let fresh = drive::solve(&Fig7::new(), &settings).expect("solves");
-    let (a, b) = (back.stages[0].value, fresh.stages[0].value);
-    eprintln!(
-        "kept vs fresh engine: objective {:.3e} relative",
-        (a - b).abs() / b.abs()
+    assert_eq!(
+        back.stages[0].value.to_bits(),
+        fresh.stages[0].value.to_bits()
     );
-    assert!((a - b).abs() <= 1e-8 * b.abs(), "objective {a} vs {b}");
-    let worst = (0..fresh.nodes)
-        .flat_map(|k| {
-            let (x, y) = (&back.data, &fresh.data);
-            (0..3).flat_map(move |i| {
-                [
-                    (x.r[k][i] - y.r[k][i]).abs(),
-                    (x.v[k][i] - y.v[k][i]).abs(),
-                    (x.thrust[k][i] - y.thrust[k][i]).abs() / rho2(),
-                ]
-            })
-        })
-        .chain((0..fresh.nodes).map(|k| (back.data.m[k] - fresh.data.m[k]).abs()))
-        .fold(0.0, f64::max);
-    eprintln!("kept vs fresh engine: trajectory {worst:.3e}");
-    assert!(worst <= 1e-6, "trajectory differs by {worst}");
+    assert_eq!(back.tf, fresh.tf);
+    assert_eq!(back.data.r, fresh.data.r);
+    assert_eq!(back.data.v, fresh.data.v);
+    assert_eq!(back.data.m, fresh.data.m);
+    assert_eq!(back.data.thrust, fresh.data.thrust);
     assert!(back.run.status.has_solution());
 }
 
@@ -211,20 +198,17 @@ fn an_engine_keeping_every_node_count_of_a_search_builds_nothing_at_a_re_solve()
     let again = drive::solve_in(&mut many, &settings).expect("solves");
     assert_eq!(again.counters.rebuilds, 0, "{:?}", again.counters);
     assert_eq!(again.tf, first.tf);
-    // Same inputs, refilled solvers: the first answer to near rounding (8e-12 relative: the
-    // search's last solves at a node count refill it with other data than its first).
-    let (a, b) = (again.stages[0].value, first.stages[0].value);
-    assert!((a - b).abs() <= 1e-10 * b.abs(), "objective {a} vs {b}");
-    // Against one kept structure (a fresh solver at the optimum's node count): the same answer
-    // to the solver's tolerance only (Fig. 7: 1.4e-8 relative, 5.6e-6 kg), since a refilled
-    // Clarabel solver keeps the equilibration of the data it was set up with — why
-    // `descent solve` and emitted crates keep one by default (docs/emit.md, "Allocations").
-    let one_kept = first_one.stages[0].value;
-    eprintln!(
-        "every node count kept vs one: objective {:.2e} relative",
-        (a - one_kept).abs() / one_kept
-    );
-    assert!((a - one_kept).abs() <= 1e-7 * one_kept, "{a} vs {one_kept}");
+    // Same inputs, refilled (re-equilibrated) solvers: the first answer bit for bit, and the
+    // answer of one kept structure (a fresh solver at each change of node count) too — how
+    // many are kept changes allocations, never the answer.
+    for other in [&first, &first_one, &again_one] {
+        assert_eq!(
+            again.stages[0].value.to_bits(),
+            other.stages[0].value.to_bits()
+        );
+        assert_eq!(again.data.thrust, other.data.thrust);
+        assert_eq!(again.data.m, other.data.m);
+    }
 
     // Fewer kept than visited: the least recently used are dropped, the count stays bounded.
     let mut three = engine(3);

@@ -479,8 +479,8 @@ impl Mission {{
 }}
 
 /// The solver: runtime's engine, with the program's structure and Clarabel's solver kept for
-/// the node count solved last (more with [`Solver::keep_structures`]), and the driver's
-/// settings.
+/// each node count solved (up to `runtime::lossless::KEPT_STRUCTURES`, fewer with
+/// [`Solver::keep_structures`]), and the driver's settings.
 pub struct Solver {{
     engine: Engine<MissionFill<Mission>>,
     settings: DriveSettings,
@@ -495,7 +495,8 @@ impl Default for Solver {{
 
 impl Solver {{
     /// The solver at the file's inputs and solver settings (the structure of a node count is
-    /// built at the first solve that needs it, and kept).
+    /// built at the first solve that needs it, and kept: a re-solve whose tf search visits
+    /// node counts solved before builds nothing).
     pub fn new() -> Solver {{
         let mut settings = DriveSettings::new(TIME, GRID);
         settings.scheme = SCHEME;
@@ -508,11 +509,12 @@ impl Solver {{
             scaling: settings.scaling,
             lower_bound: LowerBound::Taylor,
         }};
-        let engine = Engine::new(
+        let mut engine = Engine::new(
             MissionFill::new(mission, GRID, options),
             settings.solver.clone(),
             0.0,
         );
+        engine.keep_structures(runtime::lossless::KEPT_STRUCTURES);
         Solver {{
             engine,
             settings,
@@ -521,11 +523,10 @@ impl Solver {{
     }}
 
     /// Keeps the structures (program and Clarabel solver) of the `n` node counts solved last
-    /// (at least one; one by default, as `descent solve`). With more (e.g.
-    /// `runtime::lossless::KEPT_STRUCTURES`), a re-solve whose tf search visits node counts
-    /// solved before builds nothing and sets up no solver; its answer then agrees with a fresh
-    /// solve to the solver's tolerance (≈ 1e-8 relative), not to rounding, because a refilled
-    /// Clarabel solver keeps the equilibration of its first data.
+    /// (at least one; `runtime::lossless::KEPT_STRUCTURES` by default, ≈ 0.2 MB each at 80
+    /// nodes). A re-solve whose tf search visits a kept node count refills it and sets up no
+    /// solver; a refilled solver is re-equilibrated, so the answer is the same, bit for bit,
+    /// whatever is kept: fewer kept costs allocations only.
     pub fn keep_structures(&mut self, n: usize) {{
         self.engine.keep_structures(n);
     }}
@@ -878,12 +879,11 @@ fn a_refill_at_new_inputs_or_a_new_tf_allocates_nothing() {{
 
 #[test]
 fn what_a_whole_solve_allocates() {{
-    // Kept for every node count the tf search visits (up to KEPT_STRUCTURES): the first solve
-    // builds one per node count, a re-solve at the same inputs visits the same node counts and
-    // builds none; what it still allocates is Clarabel's and the driver's results
-    // (trajectories, the tf search's record). By default one is kept (docs/emit.md).
+    // Kept for every node count the tf search visits (up to KEPT_STRUCTURES, the default): the
+    // first solve builds one per node count, a re-solve at the same inputs visits the same
+    // node counts and builds none; what it still allocates is Clarabel's and the driver's
+    // results (trajectories, the tf search's record).
     let mut solver = Solver::new();
-    solver.keep_structures(runtime::lossless::KEPT_STRUCTURES);
     let (first, at_first) = counted(|| solver.solve(&Inputs::default()));
     let first = first.expect("a solution");
     let built = solver.structures_built();
@@ -891,12 +891,10 @@ fn what_a_whole_solve_allocates() {{
     let (again, at_again) = counted(|| solver.solve(&Inputs::default()));
     let again = again.expect("a solution");
     assert_eq!(solver.structures_built(), built, "the re-solve refilled kept structures only");
-    // Refilled solvers keep the equilibration of their first data: the same answer to the
-    // equivalence harness's tolerance, not to rounding (Fig. 7: 8e-12; Fig. 10, whose
-    // relaxation is loose, 5e-10 relative).
-    for (a, b) in again.objective.iter().zip(&first.objective) {{
-        assert!((a - b).abs() <= 1e-8 * b.abs().max(1.0), "{{a}} vs {{b}}");
-    }}
+    // Refilled solvers are re-equilibrated: the first answer, bit for bit.
+    assert_eq!(again.objective, first.objective);
+    assert_eq!(again.x, first.x);
+    assert_eq!(again.u, first.u);
     assert!(
         at_again < at_first,
         "a re-solve without builds allocates less than the first solve: {{at_again}} vs {{at_first}}"
@@ -922,11 +920,13 @@ pub fn bench_rs(p: &Parts) -> String {
 //! of descent): at the optimum's tf and node count for the file's inputs, alternately at the
 //! file's inputs and at a nearby set (the first input's first entry × 1.01),
 //! - setup, paid once per node count: the structure and its first fill, Clarabel's setup;
-//! - fill: `rows::fill_into` (the generated seam's values into the program), `Solver::update`;
+//! - fill: `rows::fill_into` (the generated seam's values into the program), `Solver::update`
+//!   (Clarabel's data update) and `Solver::reequilibrate` (the update with a new Ruiz
+//!   equilibration, what a kept structure's refill takes);
 //! - the floor: a bare Clarabel `solve()` of the same two programs, each on a solver set up
 //!   for it (nothing copied out);
-//! - the re-solve: `Engine::run`, what `Solver::solve` does per cone solve (fill, update,
-//!   Clarabel's solve, the solution copied out and unscaled);
+//! - the re-solve: `Engine::run`, what `Solver::solve` does per cone solve (fill,
+//!   `Solver::reequilibrate`, Clarabel's solve, the solution copied out and unscaled);
 //! - and the whole `Solver::solve` (the tf search and stages: several cone solves).
 //!
 //! Run: `cargo bench --bench resolve`.
@@ -1006,6 +1006,12 @@ fn resolve(c: &mut Criterion) {{
         b.iter(|| {{
             k ^= 1;
             cone.update(&programs[k])
+        }})
+    }});
+    g.bench_function("fill: Solver::reequilibrate", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            cone.reequilibrate(&programs[k])
         }})
     }});
     g.bench_function("floor: bare Clarabel solve", |b| {{

@@ -243,9 +243,8 @@ pub struct Recentring {
 /// grid visits about ten node counts, and re-solves at nearby inputs visit mostly the same
 /// ones, so after the first solves a whole solve builds nothing and sets up no solver. A
 /// structure at N nodes holds the program and Clarabel's KKT factors, ≈ 0.2 MB at N = 80 (the
-/// quickstart). Not the default because a refilled Clarabel solver keeps the equilibration of
-/// the data it was set up with: answers then depend on what was solved before, to the solver's
-/// tolerance (Fig. 7: 1.4e-8 relative against one kept; runtime/tests/lossless_drive.rs).
+/// quickstart). A kept structure's solver is re-equilibrated at each refill, so how many are
+/// kept changes what a solve allocates, never its answer (runtime/tests/lossless_drive.rs).
 pub const KEPT_STRUCTURES: usize = 32;
 
 /// Holds the structure and the Clarabel solver of the node counts solved last (one by default,
@@ -286,10 +285,9 @@ impl<F: Fill> Engine<F> {
 
     /// Keeps the structures (and Clarabel solvers) of the `n` node counts solved last (at
     /// least one), dropping the least recently used beyond that. A structure kept is refilled
-    /// in place (values only) and its solver updated (`Solver::update`), so a re-solve at a
-    /// kept node count allocates nothing for its program; Clarabel keeps the equilibration it
-    /// computed at the build, so an answer agrees with a freshly built solver's to the solver's
-    /// tolerance, not bit for bit (docs/emit.md, "Allocations").
+    /// in place (values only) and its solver re-equilibrated (`Solver::reequilibrate`), so a
+    /// re-solve at a kept node count allocates nothing for its program and answers as a
+    /// freshly built solver does, bit for bit (docs/emit.md, "Allocations").
     pub fn keep_structures(&mut self, n: usize) {
         self.keep = n.max(1);
         self.cache.truncate(self.keep);
@@ -329,8 +327,13 @@ impl<F: Fill> Engine<F> {
         match self.cache.first_mut().filter(|_| kept.is_some()) {
             Some((s, solver, filled)) => {
                 self.fill.refill(s, r, filled)?;
+                // Re-equilibrated, not merely updated: the kept solver is then the state a new
+                // one on this program would be, so the answer does not depend on what the
+                // structure was filled with before (another tf's tangent, an earlier solve's
+                // inputs) — an emitted crate's kept structures give `descent solve`'s answers
+                // bit for bit (docs/emit.md, "Allocations").
                 solver
-                    .update(F::program(filled))
+                    .reequilibrate(F::program(filled))
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
                 self.solve += t0.elapsed().as_secs_f64();
             }
