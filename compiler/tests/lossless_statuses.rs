@@ -367,3 +367,36 @@ fn the_lower_bound_form_is_chosen_where_it_pays() {
     );
     assert!(fuel_of(&exact) < fuel_of(&taylor) * (1.0 - 2e-3));
 }
+
+/// A relaxation whose certificate fails the independent check at the solver's default settings
+/// (Clarabel's `AlmostPrimalInfeasible` at reduced accuracy) is solved once more under the
+/// retry's settings, and a certificate that passes proves the tf infeasible. The quickstart at
+/// draw 18 of the equivalence harness's seed (r0 −12 %/−20 %, v0 −11 %/+3 %): every tf of the
+/// search is infeasible, and tf = 83 s was `no solution` (E0605, no proof) before the retry.
+#[test]
+fn an_unproven_certificate_is_retried_under_the_robust_settings() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_descent"))
+        .current_dir(&root)
+        .args([
+            "solve",
+            "missions/quickstart.descent",
+            "--set",
+            "r0=[1762.0584708932824, 0.0, 1203.2721994348115] m",
+            "--set",
+            "v0=[88.53903581891107, 0.0, -77.61934193517578] m/s",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(json["status"], "infeasible", "{json}");
+    assert_eq!(out.status.code(), Some(2));
+    let codes: Vec<&str> = json["diagnostics"]
+        .as_array()
+        .expect("diagnostics")
+        .iter()
+        .filter_map(|d| d["code"].as_str())
+        .collect();
+    assert!(codes.contains(&"E0601"), "{codes:?}");
+}

@@ -309,6 +309,24 @@ impl<F: Fill> Engine<F> {
 
     /// One solve: refilled when a structure of the node count is kept, else built anew.
     pub fn run(&mut self, r: &Request) -> Result<Run<F::Extra>, F::Error> {
+        self.run_as(r, false)
+    }
+
+    /// The settings of the retry after a numerical failure: a stronger static regularization
+    /// and shorter steps ([`RETRY_REGULARIZATION`], [`RETRY_STEP_FRACTION`]).
+    fn robust_settings(&self) -> Settings {
+        Settings {
+            static_regularization_constant: self
+                .settings
+                .static_regularization_constant
+                .max(RETRY_REGULARIZATION),
+            max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
+            ..self.settings.clone()
+        }
+    }
+
+    /// [`Engine::run`], or with `robust` one solve under [`Engine::robust_settings`] only.
+    fn run_as(&mut self, r: &Request, robust: bool) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
         // Compile time is ours: building a structure and its first fill (text → program).
         // A refill of a kept structure (a re-centred tangent, another stage, a tf whose node
@@ -349,35 +367,36 @@ impl<F: Fill> Engine<F> {
                 self.rebuilds += 1;
             }
         }
+        let robust_settings = self.robust_settings();
         let Some((_, solver, filled)) = self.cache.first_mut() else {
             return Err(self.fill.solver_error("no solver".into()));
         };
         let t0 = Instant::now();
-        let mut sol = solver.solve();
+        let mut sol = if robust && solver.update_settings(&robust_settings).is_ok() {
+            let sol = solver.solve();
+            self.retries += 1;
+            let _ = solver.update_settings(&self.settings);
+            sol
+        } else {
+            solver.solve()
+        };
         self.iterations += sol.iterations;
         self.solves += 1;
         // Near the edge of feasibility Clarabel can lose its way (numerical error, insufficient
         // progress) on a program whose status it decides with a stronger static regularization
         // and shorter steps; retried once, then the settings are restored.
-        if matches!(
-            sol.status,
-            Status::NumericalError | Status::InsufficientProgress
-        ) {
-            let robust = Settings {
-                static_regularization_constant: self
-                    .settings
-                    .static_regularization_constant
-                    .max(RETRY_REGULARIZATION),
-                max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
-                ..self.settings.clone()
-            };
-            if solver.update_settings(&robust).is_ok() {
-                sol = solver.solve();
-                self.iterations += sol.iterations;
-                self.solves += 1;
-                self.retries += 1;
-                let _ = solver.update_settings(&self.settings);
-            }
+        if !robust
+            && matches!(
+                sol.status,
+                Status::NumericalError | Status::InsufficientProgress
+            )
+            && solver.update_settings(&robust_settings).is_ok()
+        {
+            sol = solver.solve();
+            self.iterations += sol.iterations;
+            self.solves += 1;
+            self.retries += 1;
+            let _ = solver.update_settings(&self.settings);
         }
         self.solve += t0.elapsed().as_secs_f64();
         let program = (!sol.status.has_solution()).then(|| F::program(filled).clone());
@@ -428,17 +447,26 @@ impl<F: Fill> Engine<F> {
             return Ok(first.with(Verdict::Failed));
         }
         let outer = self.run(&request(Approximation::Outer))?;
+        let proven = |run: &Run<F::Extra>| {
+            run.status.is_infeasible()
+                && run.program.as_ref().is_some_and(|p| {
+                    check_farkas(p, &run.z)
+                        .is_some_and(|c| c.radius >= PROOF_BOX * (p.n as f64).sqrt())
+                })
+        };
         if outer.status.is_infeasible() {
-            let proven = outer.program.as_ref().is_some_and(|p| {
-                check_farkas(p, &outer.z)
-                    .is_some_and(|c| c.radius >= PROOF_BOX * (p.n as f64).sqrt())
-            });
-            let verdict = if proven {
-                Verdict::Infeasible
-            } else {
-                Verdict::Inconclusive
-            };
-            return Ok(outer.with(verdict));
+            if proven(&outer) {
+                return Ok(outer.with(Verdict::Infeasible));
+            }
+            // A certificate that does not pass the check (often Clarabel's
+            // `AlmostPrimalInfeasible`, at reduced accuracy) proves nothing; the retry's
+            // settings, which decide the numerical failures above, get one more try at a
+            // certificate that does. Only a checked one changes the verdict.
+            let again = self.run_as(&request(Approximation::Outer), true)?;
+            if proven(&again) {
+                return Ok(again.with(Verdict::Infeasible));
+            }
+            return Ok(outer.with(Verdict::Inconclusive));
         }
         if !outer.status.has_solution() {
             let verdict = if first.status.is_infeasible() {
