@@ -1,4 +1,4 @@
-//! `descent emit FILE [--mission NAME] --out DIR [--name CRATE] [--bench]`: a standalone Rust solver
+//! `descent emit FILE [--mission NAME] --out DIR [--name CRATE] [--bench] [--c-api]`: a standalone Rust solver
 //! crate. The file is checked and the mission selected (their diagnostics, nothing written),
 //! the output directory vetted ([`vet_out`]: a non-empty directory is refused unless it holds a
 //! previous emit of the same mission), and the crate that `compiler::emit::emit` gives is
@@ -30,6 +30,10 @@ pub struct Args {
     /// Clarabel solve (adds criterion as a dev-dependency).
     #[arg(long)]
     pub bench: bool,
+    /// Also write a C ABI: `include/<crate>.h`, `src/c_api.rs` (`extern "C"` functions),
+    /// `c/example.c`, and a static and a shared library among the crate's outputs.
+    #[arg(long)]
+    pub c_api: bool,
 }
 
 pub fn run(args: Args) -> u8 {
@@ -61,6 +65,7 @@ pub fn run(args: Args) -> u8 {
     let options = EmitOptions {
         crate_name: args.name.clone(),
         bench: args.bench,
+        c_api: args.c_api,
         ..EmitOptions::default()
     };
     let krate = match emit(mission, &result.sources, &options) {

@@ -19,6 +19,7 @@
 //! an input's value, gets E0701 and nothing is written.
 //! ARCHITECTURE.md ("Emitted solvers") and docs/emit.md give the split and what a crate holds.
 
+mod c_api;
 mod checks;
 pub mod expr;
 pub mod formulation_code;
@@ -80,6 +81,9 @@ pub struct EmitOptions {
     /// Add `benches/resolve.rs` (criterion, a dev-dependency): the re-solve against a bare
     /// Clarabel solve (`descent emit --bench`; off by default).
     pub bench: bool,
+    /// Add the C ABI: `src/c_api.rs`, `include/<crate>.h`, `c/example.c`, a static and a
+    /// shared library (`descent emit --c-api`; off by default).
+    pub c_api: bool,
 }
 
 impl Default for EmitOptions {
@@ -88,6 +92,7 @@ impl Default for EmitOptions {
             crate_name: None,
             runtime: RuntimeDep::here(),
             bench: false,
+            c_api: false,
         }
     }
 }
@@ -291,7 +296,7 @@ pub fn emit(
             .clone()
             .unwrap_or_else(|| default_crate_name(&mission.name));
         let file = file_name(sources, mission.span);
-        let files = successive_krate::emit(
+        let mut files = successive_krate::emit(
             mission,
             &name,
             &file,
@@ -299,6 +304,9 @@ pub fn emit(
             &|s| span_text(sources, s),
             &choice.reason,
         )?;
+        if options.c_api {
+            c_api::add(&mut files, mission, &name, &file, false);
+        }
         return Ok(Crate { name, files });
     }
     let lp = match lossless(mission) {
@@ -397,6 +405,9 @@ pub fn emit(
             path: "benches/resolve.rs".into(),
             text: krate::bench_rs(&parts),
         });
+    }
+    if options.c_api {
+        c_api::add(&mut files, mission, &name, &file, true);
     }
     Ok(Crate { name, files })
 }
