@@ -93,7 +93,7 @@ fn the_c_example_links_the_static_library_and_solves_as_the_rust_api_does() {
     let toml = std::fs::read_to_string(dir.join("Cargo.toml")).expect("Cargo.toml");
     assert!(toml.contains("crate-type = [\"rlib\", \"staticlib\", \"cdylib\"]"));
 
-    let program = compiler::check_file(&root.join("missions/quickstart.descent")).expect("checks");
+    let program = compiler::check_file(root.join("missions/quickstart.descent")).expect("checks");
     let mission = program.mission("Fig7").expect("Fig7").ir;
     let mut g = Lcg(0x5eed_0c0a_b100);
     let sets: Vec<_> = (0..6).map(|_| draw(mission, &mut g)).collect();

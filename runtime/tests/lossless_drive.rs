@@ -42,8 +42,8 @@ fn fig7_tf_search_meets_the_independent_tf_and_fuel() {
     assert!(out.taylor_excess <= drive::TAYLOR_TOLERANCE);
     let tried = out.stages[0].history.len() as u32;
     assert!(tried >= 3, "{:?}", out.stages[0].history);
-    // The search tried several tf, each a solve or more; a structure per change of node count
-    // (the engine keeps one), so at most one per tf tried and one back at the optimum.
+    // The search tried several tf, each a solve or more; a structure per node count visited
+    // (the engine keeps them), so at most one per tf tried.
     assert!(out.counters.solves >= tried && out.counters.rebuilds <= tried + 1);
     // Regression guard (a self-value, not a reference): `descent solve` of
     // missions/acikmese2007_fig7.descent, which runs this same driver, gives 398.1276583909805 kg
@@ -179,15 +179,14 @@ fn an_engine_keeping_every_node_count_of_a_search_builds_nothing_at_a_re_solve()
         e.keep_structures(keep);
         e
     };
-    // One structure kept (the default, what `descent solve` runs): every change of node count
-    // rebuilds.
+    // One structure kept: every change of node count rebuilds.
     let mut one = engine(1);
     let first_one = drive::solve_in(&mut one, &settings).expect("solves");
     let again_one = drive::solve_in(&mut one, &settings).expect("solves");
     assert!(again_one.counters.rebuilds > 1, "{:?}", again_one.counters);
     assert_eq!(one.kept_structures(), 1);
 
-    // KEPT_STRUCTURES (an emitted solver's `keep_structures`): the first solve builds one per node count
+    // KEPT_STRUCTURES (the default: `descent solve` and emitted crates): the first solve builds one per node count
     // it visits and keeps them all (so going back to the optimum's node count at the end
     // builds nothing: one build fewer than with one kept); the re-solve visits the same ones
     // and builds none.
@@ -198,17 +197,19 @@ fn an_engine_keeping_every_node_count_of_a_search_builds_nothing_at_a_re_solve()
     let again = drive::solve_in(&mut many, &settings).expect("solves");
     assert_eq!(again.counters.rebuilds, 0, "{:?}", again.counters);
     assert_eq!(again.tf, first.tf);
-    // Same inputs, refilled (re-equilibrated) solvers: the first answer bit for bit, and the
-    // answer of one kept structure (a fresh solver at each change of node count) too — how
-    // many are kept changes allocations, never the answer.
-    for other in [&first, &first_one, &again_one] {
-        assert_eq!(
-            again.stages[0].value.to_bits(),
-            other.stages[0].value.to_bits()
-        );
-        assert_eq!(again.data.thrust, other.data.thrust);
-        assert_eq!(again.data.m, other.data.m);
+    // Same inputs on kept, re-equilibrated solvers: the first answer bit for bit, for either
+    // number kept — a re-solve answers as the first solve on a new engine did.
+    for (a, b) in [(&again, &first), (&again_one, &first_one)] {
+        assert_eq!(a.stages[0].value.to_bits(), b.stages[0].value.to_bits());
+        assert_eq!(a.data.thrust, b.data.thrust);
+        assert_eq!(a.data.m, b.data.m);
     }
+    // Between the two numbers kept, the answers agree to the solver's tolerance only: with one
+    // kept, the return to the optimum's node count at the end of the search is a new solver;
+    // with every one kept it is a refill under the equilibration of that node count's first
+    // fill in the solve.
+    let (a, b) = (first.stages[0].value, first_one.stages[0].value);
+    assert!((a - b).abs() <= 1e-7 * b.abs(), "{a} vs {b}");
 
     // Fewer kept than visited: the least recently used are dropped, the count stays bounded.
     let mut three = engine(3);

@@ -207,6 +207,9 @@ impl FixedStructure {
     /// trajectory, or why there is none in words (`infeasible` only when every tf tried was
     /// proven infeasible by a checked certificate).
     pub fn solve(&mut self, inputs: &[Tensor], time: TimeOfFlight) -> Result<NodeData, String> {
+        // A re-plan answers as a first plan at these inputs would (the kept solver is
+        // re-equilibrated at its first use: `runtime::lossless::Engine`).
+        self.engine.begin_solve();
         inputs.clone_into(&mut self.engine.fill.inputs);
         let nodes = self.engine.fill.nodes;
         let sign = self.sign;

@@ -509,12 +509,11 @@ impl Solver {{
             scaling: settings.scaling,
             lower_bound: LowerBound::Taylor,
         }};
-        let mut engine = Engine::new(
+        let engine = Engine::new(
             MissionFill::new(mission, GRID, options),
             settings.solver.clone(),
             0.0,
         );
-        engine.keep_structures(runtime::lossless::KEPT_STRUCTURES);
         Solver {{
             engine,
             settings,
@@ -524,9 +523,11 @@ impl Solver {{
 
     /// Keeps the structures (program and Clarabel solver) of the `n` node counts solved last
     /// (at least one; `runtime::lossless::KEPT_STRUCTURES` by default, ≈ 0.2 MB each at 80
-    /// nodes). A re-solve whose tf search visits a kept node count refills it and sets up no
-    /// solver; a refilled solver is re-equilibrated, so the answer is the same, bit for bit,
-    /// whatever is kept: fewer kept costs allocations only.
+    /// nodes, as `descent solve`). A re-solve whose tf search visits a kept node count refills
+    /// it and sets up no solver, and answers as `descent solve` does, bit for bit (its first
+    /// use in a solve re-equilibrates Clarabel). Keep as many as `descent solve` does for that:
+    /// with fewer, a search that visits more node counts than are kept rebuilds some, and its
+    /// answer then agrees with `descent solve`'s to the solver's tolerance only.
     pub fn keep_structures(&mut self, n: usize) {{
         self.engine.keep_structures(n);
     }}
@@ -925,8 +926,9 @@ pub fn bench_rs(p: &Parts) -> String {
 //!   equilibration, what a kept structure's refill takes);
 //! - the floor: a bare Clarabel `solve()` of the same two programs, each on a solver set up
 //!   for it (nothing copied out);
-//! - the re-solve: `Engine::run`, what `Solver::solve` does per cone solve (fill,
-//!   `Solver::reequilibrate`, Clarabel's solve, the solution copied out and unscaled);
+//! - the re-solve: `Engine::run`, what `Solver::solve` does at its first cone solve on a kept
+//!   node count (fill, `Solver::reequilibrate`, Clarabel's solve, the solution copied out and
+//!   unscaled), and at a later one within the same solve (fill, `Solver::update`, …);
 //! - and the whole `Solver::solve` (the tf search and stages: several cone solves).
 //!
 //! Run: `cargo bench --bench resolve`.
@@ -1029,6 +1031,14 @@ fn resolve(c: &mut Criterion) {{
     );
     engine.run(&request).expect("builds and solves");
     g.bench_function("re-solve at a new input: Engine::run", |b| {{
+        b.iter(|| {{
+            std::mem::swap(&mut engine.fill.mission, &mut spare);
+            // A new solve: the kept solver is re-equilibrated at its first use.
+            engine.begin_solve();
+            engine.run(&request).map(|r| r.iterations)
+        }})
+    }});
+    g.bench_function("a later cone solve within a solve: Engine::run", |b| {{
         b.iter(|| {{
             std::mem::swap(&mut engine.fill.mission, &mut spare);
             engine.run(&request).map(|r| r.iterations)

@@ -434,6 +434,8 @@ pub fn solve_in<M: LosslessMission>(
     engine: &mut Engine<MissionFill<M>>,
     settings: &DriveSettings,
 ) -> Result<DriveOutcome, DriveError> {
+    // Kept structures answer as a new engine's would (see `Engine`).
+    engine.begin_solve();
     let start = Snapshot::of(engine);
     if let Time::Search { lo, hi } = settings.time {
         // The compiler's check refuses these (E0311); an emitted crate's caller may not.

@@ -238,23 +238,33 @@ pub struct Recentring {
     pub settled: bool,
 }
 
-/// How many node counts' structures (with their Clarabel solvers) to keep for allocation-free
-/// re-solves ([`Engine::keep_structures`]; one is kept by default): a tf search on a `step`
-/// grid visits about ten node counts, and re-solves at nearby inputs visit mostly the same
-/// ones, so after the first solves a whole solve builds nothing and sets up no solver. A
-/// structure at N nodes holds the program and Clarabel's KKT factors, ≈ 0.2 MB at N = 80 (the
-/// quickstart). A kept structure's solver is re-equilibrated at each refill, so how many are
-/// kept changes what a solve allocates, never its answer (runtime/tests/lossless_drive.rs).
+/// How many node counts' structures (with their Clarabel solvers) an engine keeps by default
+/// ([`Engine::keep_structures`]): a tf search on a `step` grid visits about ten node counts,
+/// and re-solves at nearby inputs visit mostly the same ones, so after the first solves a
+/// whole solve builds nothing and sets up no solver. A structure at N nodes holds the program
+/// and Clarabel's KKT factors, ≈ 0.2 MB at N = 80 (the quickstart).
 pub const KEPT_STRUCTURES: usize = 32;
 
-/// Holds the structure and the Clarabel solver of the node counts solved last (one by default,
-/// [`Engine::keep_structures`] for more), most recently used first.
+/// Holds the structure and the Clarabel solver of the node counts solved last
+/// ([`KEPT_STRUCTURES`] by default), most recently used first.
+///
+/// A solve ([`Engine::begin_solve`], which `drive::solve_in` calls) answers as one on a new
+/// engine would, bit for bit, whatever the engine solved before: the first time a solve uses a
+/// kept structure, its solver is re-equilibrated on the new program (`Solver::reequilibrate`,
+/// the state `Solver::new` makes); later uses within the same solve (a re-centred tangent, the
+/// other approximation, another stage) update its data under that equilibration, as they
+/// would on a new engine. So an emitted crate's kept engine gives `descent solve`'s fresh
+/// engine's answers (docs/emit.md, "Allocations").
 pub struct Engine<F: Fill> {
     pub fill: F,
     pub settings: Settings,
-    cache: Vec<(F::Structure, Solver, F::Filled)>,
+    /// Most recently used first: the structure, its solver and program, and the solve
+    /// (`Engine::solve_count`) that last equilibrated the solver.
+    cache: Vec<(F::Structure, Solver, F::Filled, u32)>,
     /// At most this many entries in `cache` (≥ 1).
     keep: usize,
+    /// Solves begun ([`Engine::begin_solve`]).
+    solve_count: u32,
     /// Seconds spent building structures and their first fills (`compile` may start with the
     /// caller's own).
     pub compile: f64,
@@ -272,8 +282,9 @@ impl<F: Fill> Engine<F> {
         Engine {
             fill,
             settings,
-            cache: Vec::with_capacity(2),
-            keep: 1,
+            cache: Vec::with_capacity(KEPT_STRUCTURES + 1),
+            keep: KEPT_STRUCTURES,
+            solve_count: 0,
             compile,
             solve: 0.0,
             iterations: 0,
@@ -285,9 +296,10 @@ impl<F: Fill> Engine<F> {
 
     /// Keeps the structures (and Clarabel solvers) of the `n` node counts solved last (at
     /// least one), dropping the least recently used beyond that. A structure kept is refilled
-    /// in place (values only) and its solver re-equilibrated (`Solver::reequilibrate`), so a
-    /// re-solve at a kept node count allocates nothing for its program and answers as a
-    /// freshly built solver does, bit for bit (docs/emit.md, "Allocations").
+    /// in place (values only), so a re-solve at a kept node count allocates nothing for its
+    /// program. How many are kept decides which node counts a solve rebuilds, and so, within a
+    /// solve that visits more node counts than are kept, which refills keep an earlier fill's
+    /// equilibration: keep the same number where two engines must agree bit for bit.
     pub fn keep_structures(&mut self, n: usize) {
         self.keep = n.max(1);
         self.cache.truncate(self.keep);
@@ -305,6 +317,12 @@ impl<F: Fill> Engine<F> {
     /// fill's options or the solver's settings changed).
     pub fn clear(&mut self) {
         self.cache.clear();
+    }
+
+    /// Starts a solve: each kept structure's solver is re-equilibrated the first time the solve
+    /// uses it, as a new engine's would be set up (see [`Engine`]).
+    pub fn begin_solve(&mut self) {
+        self.solve_count = self.solve_count.wrapping_add(1);
     }
 
     /// One solve: refilled when a structure of the node count is kept, else built anew.
@@ -337,22 +355,25 @@ impl<F: Fill> Engine<F> {
         let kept = self
             .cache
             .iter()
-            .position(|(s, _, _)| F::structure_nodes(s) == nodes);
+            .position(|(s, ..)| F::structure_nodes(s) == nodes);
         if let Some(i) = kept {
             // Most recently used first (in place: no allocation).
             self.cache[..=i].rotate_right(1);
         }
+        let this_solve = self.solve_count;
         match self.cache.first_mut().filter(|_| kept.is_some()) {
-            Some((s, solver, filled)) => {
+            Some((s, solver, filled, equilibrated)) => {
                 self.fill.refill(s, r, filled)?;
-                // Re-equilibrated, not merely updated: the kept solver is then the state a new
-                // one on this program would be, so the answer does not depend on what the
-                // structure was filled with before (another tf's tangent, an earlier solve's
-                // inputs) — an emitted crate's kept structures give `descent solve`'s answers
-                // bit for bit (docs/emit.md, "Allocations").
-                solver
-                    .reequilibrate(F::program(filled))
-                    .map_err(|e| self.fill.solver_error(e.to_string()))?;
+                // The first use in this solve re-equilibrates (the state a new solver on this
+                // program is in: what a new engine builds here); a later one updates the data
+                // under this solve's equilibration, as a new engine's refill would.
+                let handed = if *equilibrated == this_solve {
+                    solver.update(F::program(filled))
+                } else {
+                    *equilibrated = this_solve;
+                    solver.reequilibrate(F::program(filled))
+                };
+                handed.map_err(|e| self.fill.solver_error(e.to_string()))?;
                 self.solve += t0.elapsed().as_secs_f64();
             }
             _ => {
@@ -362,13 +383,13 @@ impl<F: Fill> Engine<F> {
                 let solver = Solver::new(F::program(&filled), &self.settings)
                     .map_err(|e| self.fill.solver_error(e.to_string()))?;
                 self.solve += t1.elapsed().as_secs_f64();
-                self.cache.insert(0, (s, solver, filled));
+                self.cache.insert(0, (s, solver, filled, this_solve));
                 self.cache.truncate(self.keep);
                 self.rebuilds += 1;
             }
         }
         let robust_settings = self.robust_settings();
-        let Some((_, solver, filled)) = self.cache.first_mut() else {
+        let Some((_, solver, filled, _)) = self.cache.first_mut() else {
             return Err(self.fill.solver_error("no solver".into()));
         };
         let t0 = Instant::now();
