@@ -534,13 +534,22 @@ static int solve_and_print({prefix} *solver, const double *inputs) {{
 int main(int argc, char **argv) {{
     {prefix} *solver = {prefix}_new();
     if (!solver) return 1;
-    double inputs[{p}_N_INPUTS];
+    double inputs[{p}_N_INPUTS + 1]; /* + 1: a mission may have no inputs */
     int failed = 0;
     if (argc > 1 && strcmp(argv[1], "-") == 0) {{
-        for (;;) {{
+        char line[8192];
+        while (fgets(line, sizeof line, stdin)) {{
+            /* One solve per line: its numbers are the inputs, flat. */
+            char *at = line, *end;
             size_t k = 0;
-            while (k < {p}_N_INPUTS && scanf("%lf", &inputs[k]) == 1) k++;
-            if (k < {p}_N_INPUTS) break;
+            for (; k < {p}_N_INPUTS; k++, at = end) {{
+                inputs[k] = strtod(at, &end);
+                if (end == at) break;
+            }}
+            if (k < {p}_N_INPUTS) {{
+                printf("bad_line\n");
+                continue;
+            }}
             failed |= solve_and_print(solver, inputs);
         }}
     }} else {{
