@@ -137,6 +137,9 @@ pub struct Formulated {
     pub nodes: usize,
     pub dynamics: runtime::tape::DynamicsTape,
     pub form: super::formulate::Formulation,
+    /// The rule of each row's node set, in `form.rows`' order (the rows at another node
+    /// count and tf: an emitted crate's tf search on a `step` grid).
+    pub row_nodes: Vec<super::formulate::RowNodes>,
 }
 
 /// Formulates `mission` at the horizon's tf, or at `tf` when given (a guess or a reference's
@@ -179,12 +182,13 @@ pub fn formulate(
         ));
         return Err(vec![d]);
     }
-    let form = super::formulate::formulate(mission, inputs, nodes, tf)?;
+    let (form, row_nodes) = super::formulate::formulate_with_rules(mission, inputs, nodes, tf)?;
     Ok(Formulated {
         tf,
         nodes,
         dynamics,
         form,
+        row_nodes,
     })
 }
 
@@ -209,6 +213,7 @@ pub fn prepare(
         nodes,
         dynamics,
         form,
+        ..
     } = formulate(mission, inputs, tf)?;
     let settings_ir = match &mission.convexify {
         Convexify::Successive(s) => s.clone(),

@@ -15,7 +15,6 @@ use dsl::{Diagnostic, Span};
 use super::pieces::{split_terms, Analysis, Ctx, PieceError, Rewriter, Term};
 use crate::analysis::deps;
 use crate::analysis::eval::{eval, eval_fixed, fixed_scalar, Point};
-use crate::discretize::in_window;
 use crate::ir::{
     At, BinaryOp, ConstraintExpr, ExprId, Mission, Node, Relation, Sense, Shape, Tensor,
     TimeOfFlight, UnaryOp,
@@ -23,7 +22,7 @@ use crate::ir::{
 
 use runtime::dynamics::TapeDynamics;
 use runtime::successive::reference::{hover, line_states, Ends};
-pub use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowSpec, StageBound};
+pub use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowNodes, RowSpec, StageBound};
 
 fn error(code: &'static str, message: String, span: Span) -> Diagnostic {
     Diagnostic::error(code, message, span)
@@ -88,6 +87,18 @@ pub fn formulate(
     nodes: usize,
     tf: f64,
 ) -> Result<Formulation, Vec<Diagnostic>> {
+    formulate_with_rules(mission, inputs, nodes, tf).map(|(form, _)| form)
+}
+
+/// [`formulate`], with the rule of each row spec's node set ([`RowNodes`], in the rows'
+/// order): what makes the rows at another node count and tf (`rule.at(nodes, tf)` is the
+/// row's `nodes` here).
+pub fn formulate_with_rules(
+    mission: &Mission,
+    inputs: &[Tensor],
+    nodes: usize,
+    tf: f64,
+) -> Result<(Formulation, Vec<RowNodes>), Vec<Diagnostic>> {
     let mut rw = Rewriter::new(mission);
     let mut diags = Vec::new();
     let dps = deps::all(&mission.exprs);
@@ -104,10 +115,10 @@ pub fn formulate(
         index: HashMap::new(),
     };
     let mut an = Analysis::new(&rw.arena, s, cn);
-    let rows: Vec<RowSpec> = raws
+    let (rows, rules): (Vec<RowSpec>, Vec<RowNodes>) = raws
         .iter()
         .map(|raw| row_spec(&mut an, &rw, inputs, raw, &mut pieces, nodes, tf))
-        .collect();
+        .unzip();
     let stages = objective_specs(&mut an, inputs, &stage_raws, &mut pieces, &mut diags);
     let (Some(stages), true) = (stages, diags.is_empty()) else {
         return Err(diags);
@@ -125,7 +136,7 @@ pub fn formulate(
     let dynamics_affine = mission.model.dynamics.iter().all(|&e| dynamics.affine(e));
     let tape = super::pieces::build(&mut rw, mission, &pieces.ids)
         .map_err(|e| vec![piece_error(e, mission.span)])?;
-    Ok(Formulation {
+    let form = Formulation {
         tape,
         rows,
         objective: spec,
@@ -136,7 +147,8 @@ pub fn formulate(
         tf,
         tf_bounds,
         dynamics_affine,
-    })
+    };
+    Ok((form, rules))
 }
 
 /// Phase 1 for the constraints: each side of each constraint (a `Between` is two) rewritten
@@ -247,7 +259,7 @@ fn row_spec(
     pieces: &mut Pieces,
     nodes: usize,
     tf: f64,
-) -> RowSpec {
+) -> (RowSpec, RowNodes) {
     let mut terms: Vec<Term> = Vec::new();
     let mut iterms: Vec<Term> = Vec::new();
     let ok = split_terms(an, inputs, raw.lhs, 1.0, &mut terms)
@@ -331,25 +343,25 @@ fn row_spec(
     let ur = an.uses(raw.rhs);
     let nodewise = ul.nodewise() || ur.nodewise();
     let uses_next = ul.contexts[Ctx::Next as usize] || ur.contexts[Ctx::Next as usize];
-    let last = nodes - 1;
-    let node_list: Vec<usize> = match raw.at {
-        At::Initial => vec![0],
-        At::Final => vec![last],
-        At::Path(w) if nodewise => (0..nodes)
-            .filter(|&k| in_window(w, k, nodes, tf))
-            .filter(|&k| !uses_next || k < last)
-            .collect(),
-        At::Path(_) => vec![0],
+    let rule = match raw.at {
+        At::Initial => RowNodes::First,
+        At::Final => RowNodes::Last,
+        At::Path(window) if nodewise => RowNodes::Window {
+            window,
+            next: uses_next,
+        },
+        At::Path(_) => RowNodes::First,
     };
-    RowSpec {
+    let spec = RowSpec {
         constraint: raw.constraint,
         eq: raw.eq,
         terms: pterms,
         exact,
-        nodes: node_list,
+        nodes: rule.at(nodes, tf),
         rows: rows_n,
         integral,
-    }
+    };
+    (spec, rule)
 }
 
 /// Phase 2 for the objectives: every stage's endpoint terms and integrands split (E0402 on a

@@ -18,6 +18,7 @@
 //! pieces' tape); the subproblem ([`super::subproblem`]) only reads them.
 
 use crate::dynamics::{Dynamics, Jacobians, TapeDynamics};
+use crate::lossless::step::{in_window, Window};
 
 /// Node contexts of the extended model, in block order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -214,6 +215,36 @@ pub struct RowSpec {
     /// Integrand terms: the row also holds `∫ Σ coef · piece dt`, by the trapezoid rule on
     /// the nodes (`integral(norm(T)) <= 300 kN*s`).
     pub integral: Vec<PTerm>,
+}
+
+/// Where a row spec holds, as a function of the grid: the rule `compiler::successive::formulate`
+/// applies to a constraint's `at` (and to which nodes it reads), kept so that a formulation
+/// can be made at another node count and tf without the IR (an emitted crate under a tf
+/// search on a `step` grid, where each tf has its own node count).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RowNodes {
+    /// The first node: `initial(…)`, and a path constraint that reads no node's variables.
+    First,
+    /// The last node: `final(…)`.
+    Last,
+    /// A path constraint: every node whose time t = tf·k/(N − 1) lies in the window
+    /// ([`in_window`]), the last node left out when the row reads the next node (`rate(e)`).
+    Window { window: Window, next: bool },
+}
+
+impl RowNodes {
+    /// The nodes (ascending) of a grid of `nodes` uniform nodes over [0, `tf`].
+    pub fn at(self, nodes: usize, tf: f64) -> Vec<usize> {
+        let last = nodes.saturating_sub(1);
+        match self {
+            RowNodes::First => vec![0],
+            RowNodes::Last => vec![last],
+            RowNodes::Window { window, next } => (0..nodes)
+                .filter(|&k| in_window(window, k, nodes, tf))
+                .filter(|&k| !next || k < last)
+                .collect(),
+        }
+    }
 }
 
 /// `sign · objective = sigma · tf + Σ endpoint terms + ∫ Σ integral terms dt`, minimized.

@@ -29,6 +29,7 @@ pub use drive::{
     drive, report_status, DriveSettings, Driven, Outcome, StageError, StageRun, StageStart, Stages,
 };
 pub use formulation::{
-    Ctx, Formulation, JacEntry, ObjectiveSpec, PTerm, PieceTape, RowSpec, StageBound, CONTEXTS,
+    Ctx, Formulation, JacEntry, ObjectiveSpec, PTerm, PieceTape, RowNodes, RowSpec, StageBound,
+    CONTEXTS,
 };
 pub use subproblem::{Blocks, Subproblem, TrustRegion, Weights};
