@@ -181,15 +181,18 @@ pub(super) fn inputs_code(ms: &Mission, file_name: &str, span_text: SpanText) ->
             "            {f}: {},",
             input_value(input.value.shape, &input.value.data)
         );
-        let entries = match input.value.shape {
-            Shape::Scalar => format!("[self.{f}]"),
-            Shape::Vector(_) => format!("self.{f}"),
-            Shape::Matrix(..) => format!("self.{f}.concat()"),
+        let _ = match input.value.shape {
+            // A loop over one element is clippy's `single_element_loop`.
+            Shape::Scalar => writeln!(flat, "        out.push(self.{f});"),
+            Shape::Vector(_) => writeln!(
+                flat,
+                "        for x in self.{f} {{\n            out.push(x);\n        }}"
+            ),
+            Shape::Matrix(..) => writeln!(
+                flat,
+                "        for x in self.{f}.concat() {{\n            out.push(x);\n        }}"
+            ),
         };
-        let _ = writeln!(
-            flat,
-            "        for x in {entries} {{\n            out.push(x);\n        }}"
-        );
         let n = input.value.shape.len();
         let _ = writeln!(names, "            (\"{}\", {n}),", input.name);
         let entry = |k: usize| format!("values[{}]", at + k);
