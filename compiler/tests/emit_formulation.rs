@@ -191,6 +191,7 @@ fn generated_formulations_equal_the_in_process_ones() {
         lib.push('\n');
         lib.push_str(&formulation_module(
             form,
+            &formulated.row_nodes,
             &format!("{tag}_formulation"),
             "runtime",
         ));

@@ -17,13 +17,22 @@
 
 use std::fmt::Write as _;
 
-use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowSpec, StageBound};
+use runtime::lossless::step::TimePoint;
+use runtime::successive::{Formulation, ObjectiveSpec, PTerm, RowNodes, RowSpec, StageBound};
 
 use super::tape_code::literal;
 
-/// The Rust module `pub mod {name} { … }` of `form` (see the module documentation).
-/// `runtime` is the path of the runtime crate in the emitted crate.
-pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -> String {
+/// The Rust module `pub mod {name} { … }` of `form` (see the module documentation), whose
+/// rows hold at the nodes `rules` give (one per row, in order: `compiler::successive`'s
+/// `Formulated::row_nodes`), made at run time for any node count and tf (`rows_on`,
+/// `formulation_on`; `rows` and `formulation` at the formulation's own). `runtime` is the
+/// path of the runtime crate in the emitted crate.
+pub fn formulation_module<D>(
+    form: &Formulation<D>,
+    rules: &[RowNodes],
+    name: &str,
+    runtime: &str,
+) -> String {
     let mut s = String::new();
     let tape = &form.tape;
     let _ = writeln!(s, "pub mod {name} {{");
@@ -48,10 +57,18 @@ pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -
     } else {
         ", StageBound"
     };
+    let uses_grid = rules.iter().any(|r| !matches!(r, RowNodes::First));
+    let row_nodes = if uses_grid { "RowNodes, " } else { "" };
     let _ = writeln!(
         s,
-        "    use {runtime}::successive::{{Formulation, ObjectiveSpec, PTerm, PieceTape, RowSpec{bound}}};"
+        "    use {runtime}::successive::{{Formulation, ObjectiveSpec, PTerm, PieceTape, {row_nodes}RowSpec{bound}}};"
     );
+    if rules.iter().any(|r| matches!(r, RowNodes::Window { .. })) {
+        let _ = writeln!(
+            s,
+            "    use {runtime}::lossless::step::{{TimePoint, Window}};"
+        );
+    }
     let _ = writeln!(s);
     let _ = writeln!(s, "    /// Nodes of the grid.");
     let _ = writeln!(s, "    pub const NODES: usize = {};", form.nodes);
@@ -59,6 +76,15 @@ pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -
     let _ = writeln!(s, "    pub const FREE_TIME: bool = {};", form.free_time);
     let _ = writeln!(s, "    /// The tf guess (free time) or the fixed tf, s.");
     let _ = writeln!(s, "    pub const TF: f64 = {};", literal(form.tf));
+    let moves = rules.iter().any(|r| {
+        matches!(r, RowNodes::Window { window, .. }
+            if matches!(window.start, TimePoint::Seconds(_)) || matches!(window.end, TimePoint::Seconds(_)))
+    });
+    let _ = writeln!(
+        s,
+        "    /// A row's nodes move with tf at a given node count (a window with an end in seconds)."
+    );
+    let _ = writeln!(s, "    pub const ROWS_MOVE_WITH_TF: bool = {moves};");
     let _ = writeln!(s, "    /// Bounds on tf under free time, s.");
     let bounds = match form.tf_bounds {
         Some((lo, hi)) => format!("Some(({}, {}))", literal(lo), literal(hi)),
@@ -99,12 +125,31 @@ pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "    /// The user constraints as row specs, in the formulation's order."
+        "    /// The user constraints as row specs, in the formulation's order, at the formulation's\n    \
+         /// node count and tf."
     );
     let _ = writeln!(s, "    pub fn rows() -> Vec<RowSpec> {{");
+    let _ = writeln!(s, "        rows_on(NODES, TF)");
+    let _ = writeln!(s, "    }}");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "    /// The row specs on a grid of `nodes` uniform nodes over [0, `tf`]: each holds at the\n    \
+         /// nodes its rule gives there (`RowNodes::at`, the rule `descent solve`'s formulation\n    \
+         /// applies at each node count and tf)."
+    );
+    let (n_arg, tf_arg) = if uses_grid {
+        ("nodes", "tf")
+    } else {
+        ("_nodes", "_tf")
+    };
+    let _ = writeln!(
+        s,
+        "    pub fn rows_on({n_arg}: usize, {tf_arg}: f64) -> Vec<RowSpec> {{"
+    );
     let _ = writeln!(s, "        vec![");
-    for r in &form.rows {
-        write_row(&mut s, r);
+    for (i, r) in form.rows.iter().enumerate() {
+        write_row(&mut s, r, rules.get(i).copied());
     }
     let _ = writeln!(s, "        ]");
     let _ = writeln!(s, "    }}");
@@ -132,12 +177,24 @@ pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -
         s,
         "    pub fn formulation<D: Dynamics>(pieces: D) -> Option<Formulation<D>> {{"
     );
+    let _ = writeln!(s, "        formulation_on(pieces, NODES, TF)");
+    let _ = writeln!(s, "    }}");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "    /// [`formulation`] on a grid of `nodes` uniform nodes over [0, `tf`] (the fixed tf):\n    \
+         /// what `descent solve` formulates at that tf and node count."
+    );
+    let _ = writeln!(
+        s,
+        "    pub fn formulation_on<D: Dynamics>(pieces: D, nodes: usize, tf: f64) -> Option<Formulation<D>> {{"
+    );
     let _ = writeln!(s, "        Some(Formulation {{");
     let _ = writeln!(
         s,
         "            tape: PieceTape::new(pieces, N_X, N_U, PIECES.to_vec())?,"
     );
-    let _ = writeln!(s, "            rows: rows(),");
+    let _ = writeln!(s, "            rows: rows_on(nodes, tf),");
     let _ = writeln!(s, "            objective: {},", objective(&form.objective));
     let _ = writeln!(s, "            stages: stages(),");
     let _ = writeln!(
@@ -149,9 +206,9 @@ pub fn formulation_module<D>(form: &Formulation<D>, name: &str, runtime: &str) -
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(s, "            nodes: NODES,");
+    let _ = writeln!(s, "            nodes,");
     let _ = writeln!(s, "            free_time: FREE_TIME,");
-    let _ = writeln!(s, "            tf: TF,");
+    let _ = writeln!(s, "            tf,");
     let _ = writeln!(s, "            tf_bounds: TF_BOUNDS,");
     let _ = writeln!(s, "            dynamics_affine: DYNAMICS_AFFINE,");
     let _ = writeln!(s, "        }})");
@@ -225,13 +282,36 @@ fn nodes(ns: &[usize]) -> String {
     }
 }
 
-fn write_row(s: &mut String, r: &RowSpec) {
+/// A time point of a window as Rust.
+fn time_point(p: TimePoint) -> String {
+    match p {
+        TimePoint::Fraction(f) => format!("TimePoint::Fraction({})", literal(f)),
+        TimePoint::Seconds(t) => format!("TimePoint::Seconds({})", literal(t)),
+    }
+}
+
+/// A row's node set: its rule on the grid `(nodes, tf)` of `rows_on`, else (no rule) the
+/// formulation's list.
+fn row_nodes(rule: Option<RowNodes>, r: &RowSpec) -> String {
+    match rule {
+        Some(RowNodes::First) => "vec![0]".into(),
+        Some(RowNodes::Last) => "RowNodes::Last.at(nodes, tf)".into(),
+        Some(RowNodes::Window { window, next }) => format!(
+            "RowNodes::Window {{ window: Window {{ start: {}, end: {} }}, next: {next} }}.at(nodes, tf)",
+            time_point(window.start),
+            time_point(window.end)
+        ),
+        None => nodes(&r.nodes),
+    }
+}
+
+fn write_row(s: &mut String, r: &RowSpec, rule: Option<RowNodes>) {
     let _ = writeln!(s, "            RowSpec {{");
     let _ = writeln!(s, "                constraint: {},", r.constraint);
     let _ = writeln!(s, "                eq: {},", r.eq);
     let _ = writeln!(s, "                terms: {},", terms(&r.terms));
     let _ = writeln!(s, "                exact: {},", r.exact);
-    let _ = writeln!(s, "                nodes: {},", nodes(&r.nodes));
+    let _ = writeln!(s, "                nodes: {},", row_nodes(rule, r));
     let _ = writeln!(s, "                rows: {},", r.rows);
     let _ = writeln!(s, "                integral: {},", terms(&r.integral));
     let _ = writeln!(s, "            }},");

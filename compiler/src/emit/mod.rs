@@ -291,14 +291,9 @@ pub fn emit(
             .clone()
             .unwrap_or_else(|| default_crate_name(&mission.name));
         let file = file_name(sources, mission.span);
-        let files = successive_krate::emit(
-            mission,
-            &name,
-            &file,
-            &options.runtime,
-            &|s| span_text(sources, s),
-            &choice.reason,
-        )?;
+        let files = successive_krate::emit(mission, &name, &file, &options.runtime, &|s| {
+            span_text(sources, s)
+        })?;
         return Ok(Crate { name, files });
     }
     let lp = match lossless(mission) {

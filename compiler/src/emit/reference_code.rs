@@ -303,6 +303,17 @@ const REFERENCE_FN: &str = r#"
         p: &[f64],
         tf: f64,
     ) -> (Vec<f64>, Vec<f64>) {
+        initial_reference_on(dynamics, p, tf, NODES)
+    }
+
+    /// [`initial_reference_at`] on `nodes` uniform nodes (a tf search on a `step` grid: each
+    /// tf has its own node count).
+    pub fn initial_reference_on<D: Dynamics>(
+        dynamics: &mut D,
+        p: &[f64],
+        tf: f64,
+        nodes: usize,
+    ) -> (Vec<f64>, Vec<f64>) {
         let empty = Node {
             s: &[],
             c: &[],
@@ -341,17 +352,17 @@ const REFERENCE_FN: &str = r#"
                 len,
             })
             .collect();
-        let mut x = line_states(&blocks, &end, N_X, NODES);
+        let mut x = line_states(&blocks, &end, N_X, nodes);
         let at = |k: usize| Point {
             now: Node {
                 s: &[],
                 c: &[],
-                t: tf * k as f64 / (NODES - 1) as f64,
+                t: tf * k as f64 / (nodes - 1) as f64,
             },
             ..fixed
         };
         let mut g = [0.0; GUESS_STATES_LEN];
-        for k in 0..NODES {
+        for k in 0..nodes {
             if GUESS_STATES_LEN == 0 {
                 break;
             }
@@ -360,7 +371,7 @@ const REFERENCE_FN: &str = r#"
                 x[k * N_X + offset..k * N_X + offset + len].copy_from_slice(&g[from..from + len]);
             }
         }
-        let (mut u, steered) = hover(dynamics, &HOVER_ROWS, p, &x, NODES, tf);
+        let (mut u, steered) = hover(dynamics, &HOVER_ROWS, p, &x, nodes, tf);
         let mut b = [0.0; BOUNDS_LEN];
         control_bounds(&fixed, &mut b);
         for c in SCALAR_CONTROLS {
@@ -387,13 +398,13 @@ const REFERENCE_FN: &str = r#"
                 (l, h) => l.or(h),
             });
             if let Some(v) = start {
-                for k in 0..NODES {
+                for k in 0..nodes {
                     u[k * N_U + c] = v;
                 }
             }
         }
         let mut g = [0.0; GUESS_CONTROLS_LEN];
-        for k in 0..NODES {
+        for k in 0..nodes {
             if GUESS_CONTROLS_LEN == 0 {
                 break;
             }

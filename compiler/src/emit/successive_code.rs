@@ -111,9 +111,31 @@ pub fn solve_module(
 
     /// The subproblem about the initial reference at inputs `p` (flat, SI).
     pub fn subproblem(p: &[f64]) -> Result<Subproblem<{model}, {pieces}>, String> {{
-        let form = super::{formulation}::formulation({pieces}::default())
+        subproblem_on(
+            p,
+            super::{formulation}::NODES,
+            super::{formulation}::TF,
+            None,
+        )
+    }}
+
+    /// The subproblem at inputs `p` on `nodes` nodes at the time of flight `tf` (s), about
+    /// `start` (states and controls at every node, physical) or, when `None`, about the
+    /// initial reference there: what `descent solve` builds at that tf.
+    pub fn subproblem_on(
+        p: &[f64],
+        nodes: usize,
+        tf: f64,
+        start: Option<(&[f64], &[f64])>,
+    ) -> Result<Subproblem<{model}, {pieces}>, String> {{
+        let form = super::{formulation}::formulation_on({pieces}::default(), nodes, tf)
             .ok_or("the generated pieces do not fit the formulation")?;
-        let (x, u) = super::{reference}::initial_reference(&mut {model}::default(), p);
+        let (x, u) = match start {{
+            Some((x, u)) => (x.to_vec(), u.to_vec()),
+            None => {{
+                super::{reference}::initial_reference_on(&mut {model}::default(), p, tf, nodes)
+            }}
+        }};
         let blocks = Blocks {{
             states: vec![{states}],
             controls: vec![{controls}],
@@ -138,23 +160,56 @@ pub fn solve_module(
     pub struct Kept {{
         stages: Stages<{model}, {pieces}>,
         model: {model},
+        /// The node count and the tf (s) the structure was built at.
+        nodes: usize,
+        tf: f64,
     }}
 
     impl Kept {{
         /// Builds the first stage's subproblem about the initial reference at inputs `p`
         /// (flat, SI); a later stage's is built by the first solve that reaches it.
         pub fn new(p: &[f64]) -> Result<Kept, String> {{
+            Kept::new_on(
+                p,
+                super::{formulation}::NODES,
+                super::{formulation}::TF,
+                None,
+            )
+        }}
+
+        /// Builds the first stage's subproblem at inputs `p` on `nodes` nodes at the time
+        /// of flight `tf` (s) about `start` ([`subproblem_on`]).
+        pub fn new_on(
+            p: &[f64],
+            nodes: usize,
+            tf: f64,
+            start: Option<(&[f64], &[f64])>,
+        ) -> Result<Kept, String> {{
             Ok(Kept {{
-                stages: Stages::new(subproblem(p)?),
+                stages: Stages::new(subproblem_on(p, nodes, tf, start)?),
                 model: {model}::default(),
+                nodes,
+                tf,
             }})
+        }}
+
+        /// Whether this structure is the one `descent solve` builds on `nodes` nodes at `tf`:
+        /// the same node count, and the same tf when a row's nodes move with tf (a window
+        /// with an end in seconds).
+        pub fn fits(&self, nodes: usize, tf: f64) -> bool {{
+            self.nodes == nodes && (!super::{formulation}::ROWS_MOVE_WITH_TF || self.tf == tf)
         }}
 
         /// The first stage's subproblem restarted about the initial reference at inputs `p`
         /// (`Subproblem::restart`: the program `subproblem(p)` would build, written into the
         /// kept structure; the later stages restart from it in [`Kept::drive`]).
         pub fn restart(&mut self, p: &[f64]) -> Result<(), String> {{
-            let (x, u) = super::{reference}::initial_reference(&mut self.model, p);
+            let (x, u) = super::{reference}::initial_reference_on(
+                &mut self.model,
+                p,
+                super::{formulation}::TF,
+                self.nodes,
+            );
             self.stages
                 .first_mut()
                 .restart(p, &x, &u, super::{formulation}::TF)
@@ -173,8 +228,12 @@ pub fn solve_module(
             match start {{
                 Some((x, u)) => self.stages.first_mut().restart(p, x, u, tf),
                 None => {{
-                    let (x, u) =
-                        super::{reference}::initial_reference_at(&mut self.model, p, tf);
+                    let (x, u) = super::{reference}::initial_reference_on(
+                        &mut self.model,
+                        p,
+                        tf,
+                        self.nodes,
+                    );
                     self.stages.first_mut().restart(p, &x, &u, tf)
                 }}
             }}

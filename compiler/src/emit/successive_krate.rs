@@ -38,8 +38,8 @@ enum Recorded {
         nodes: usize,
         objective: Vec<f64>,
         violated: Vec<usize>,
-        /// Under `time = search(…)`: every tf tried and its status.
-        trials: Vec<(f64, ReportStatus)>,
+        /// Under `time = search(…)`: every tf tried, its status and node count.
+        trials: Vec<(f64, ReportStatus, usize)>,
     },
     Infeasible,
     /// The inputs make no subproblem, or the drive failed (the in-process E0603).
@@ -56,7 +56,7 @@ fn record(mission: &Mission, inputs: &[Tensor]) -> Recorded {
             violated: s.checks.violated.iter().map(|v| v.constraint).collect(),
             trials: match &s.details {
                 crate::solution::Details::Successive(d) => {
-                    d.search.iter().map(|t| (t.tf, t.status)).collect()
+                    d.search.iter().map(|t| (t.tf, t.status, t.nodes)).collect()
                 }
                 _ => Vec::new(),
             },
@@ -83,6 +83,7 @@ struct Parts<'a> {
     hold: Hold,
     /// `time = search(lo .. hi)`: the bracket, s.
     search: Option<(f64, f64)>,
+    grid: Grid,
     /// A tf search warm-starts each tf from the nearest converged one (`descent solve`'s
     /// default).
     warm_start: bool,
@@ -97,25 +98,9 @@ pub(super) fn emit(
     file_name: &str,
     runtime: &RuntimeDep,
     span_text: SpanText,
-    reason: &str,
 ) -> Result<Vec<File>, Diagnostic> {
     let search = match mission.horizon.time {
-        TimeOfFlight::Search { lo, hi } => {
-            if let Grid::Step(step) = mission.horizon.grid {
-                return Err(e0701(
-                    mission,
-                    mission.horizon.span,
-                    "a tf search on a `step` grid",
-                    format!(
-                        "`time = search(…)` on `step = {step} s` gives each tf of the search its \
-                         own node count, so its own subproblem structure; an emitted crate keeps \
-                         one structure, which each tf of a search on a `nodes = N` grid \
-                         restarts; {reason}"
-                    ),
-                ));
-            }
-            Some((lo, hi))
-        }
+        TimeOfFlight::Search { lo, hi } => Some((lo, hi)),
         _ => None,
     };
     let inputs = crate::lossless::recognize::default_inputs(mission);
@@ -131,7 +116,14 @@ pub(super) fn emit(
     };
     let formulated = crate::successive::formulate(mission, &inputs, None).map_err(first)?;
     if let Some((lo, hi)) = search {
-        same_at_every_tf(mission, &inputs, &formulated.form, lo, hi)?;
+        same_at_every_tf(
+            mission,
+            &inputs,
+            &formulated.form,
+            &formulated.row_nodes,
+            lo,
+            hi,
+        )?;
     }
     let opts = crate::successive::Options::default();
     let prepared = crate::successive::prepare(mission, &inputs, &opts).map_err(first)?;
@@ -204,7 +196,12 @@ pub(super) fn emit(
     modules.push('\n');
     modules.push_str(&dynamics_impl("pieces", "Pieces", "runtime"));
     modules.push('\n');
-    modules.push_str(&formulation_module(form, "formulation", "runtime"));
+    modules.push_str(&formulation_module(
+        form,
+        &formulated.row_nodes,
+        "formulation",
+        "runtime",
+    ));
     modules.push('\n');
     modules.push_str(&reference);
     modules.push('\n');
@@ -233,6 +230,7 @@ pub(super) fn emit(
         free_time: form.free_time,
         hold,
         search,
+        grid: mission.horizon.grid,
         warm_start: opts.search_warm_start,
     };
     let recorded = record(mission, &inputs);
@@ -264,17 +262,23 @@ pub(super) fn emit(
     ])
 }
 
-/// Under `time = search(lo .. hi)` the emitted formulation (constants, made at `hi`) must be
-/// the one `descent solve` makes at every tf of the search, which formulates the mission
-/// again at each. A path constraint whose window has an end in seconds holds at the nodes
-/// whose times t = tf·k/(N − 1) fall in it, which move with tf: E0701 on that constraint.
-/// As a guard on anything else that could move, the mission is formulated again at `lo` and
-/// at the middle of the bracket and compared with the emitted one row by row.
+/// Under `time = search(lo .. hi)` the emitted formulation (constants made at `hi`, each row's
+/// nodes a rule of the node count and tf: `formulation_on`) must be the one `descent solve`
+/// makes at every tf of the search, which formulates the mission again at each. On a
+/// `nodes = N` grid a path constraint whose window has an end in seconds holds at the nodes
+/// whose times t = tf·k/(N − 1) fall in it, which move with tf at the one node count: E0701 on
+/// that constraint (each tf would need a structure of its own). On a `step` grid each tf of
+/// the search (a multiple of the step) has its own node count and its own structure, built at
+/// that tf: such a window is placed there. As a guard on anything else that could move, the
+/// mission is formulated again at the bottom and the middle of the bracket (on a `step` grid
+/// the lowest, middle and highest multiples of the step in it) and compared row by row with
+/// the emitted formulation at that node count and tf.
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
 fn same_at_every_tf(
     mission: &Mission,
     inputs: &[Tensor],
     form: &runtime::successive::Formulation,
+    rules: &[runtime::successive::RowNodes],
     lo: f64,
     hi: f64,
 ) -> Result<(), Diagnostic> {
@@ -284,32 +288,49 @@ fn same_at_every_tf(
             c.span,
             "its nodes move with tf",
             format!(
-                "{why}; an emitted crate's formulation is constants, made at tf = {hi} s, and \
-                 each tf of `time = search(…)` restarts it; a window in percent of the horizon \
-                 (`during 90% .. 100%`) is the same nodes at every tf"
+                "{why}; an emitted crate under `time = search(…)` on a `nodes = N` grid keeps one \
+                 structure, made at tf = {hi} s, which each tf of the search restarts; a window \
+                 in percent of the horizon (`during 90% .. 100%`) is the same nodes at every \
+                 tf, and on a `step` grid each tf has its own structure"
             ),
         )
     };
-    for c in &mission.constraints {
-        if let At::Path(w) = c.at {
-            let end = |p: TimePoint| match p {
-                TimePoint::Seconds(s) => (format!("{s} s"), true),
-                TimePoint::Fraction(f) => (format!("{} %", 100.0 * f), false),
-            };
-            let ((a, a_s), (b, b_s)) = (end(w.start), end(w.end));
-            if a_s || b_s {
-                return Err(moves(
-                    c,
-                    format!(
-                        "its window {a} .. {b} has an end in seconds: it holds at other nodes at \
-                         each tf of the search"
-                    ),
-                ));
+    let grid = mission.horizon.grid;
+    let tfs: Vec<f64> = match grid {
+        Grid::Nodes(_) => {
+            for c in &mission.constraints {
+                if let At::Path(w) = c.at {
+                    let end = |p: TimePoint| match p {
+                        TimePoint::Seconds(s) => (format!("{s} s"), true),
+                        TimePoint::Fraction(f) => (format!("{} %", 100.0 * f), false),
+                    };
+                    let ((a, a_s), (b, b_s)) = (end(w.start), end(w.end));
+                    if a_s || b_s {
+                        return Err(moves(
+                            c,
+                            format!(
+                                "its window {a} .. {b} has an end in seconds: it holds at other \
+                                 nodes at each tf of the search"
+                            ),
+                        ));
+                    }
+                }
             }
+            vec![lo, 0.5 * (lo + hi)]
         }
-    }
+        // The multiples of the step runtime's search visits (`runtime::successive::search`).
+        Grid::Step(step) => {
+            let na = ((lo / step - 1e-9).ceil() as i64).max(1);
+            let nb = ((hi / step + 1e-9).floor() as i64).max(na);
+            vec![
+                na as f64 * step,
+                ((na + nb) / 2) as f64 * step,
+                nb as f64 * step,
+            ]
+        }
+    };
     let mut fixed = mission.clone();
-    for tf in [lo, 0.5 * (lo + hi)] {
+    for tf in tfs {
         fixed.horizon.time = TimeOfFlight::Fixed(tf);
         let Ok(other) = crate::successive::formulate(&fixed, inputs, None) else {
             return Err(e0701(
@@ -319,9 +340,14 @@ fn same_at_every_tf(
                 format!("the mission is not formulated at tf = {tf} s"),
             ));
         };
+        let nodes = runtime::lossless::step::node_count(grid, tf);
         let other = &other.form;
-        for (a, b) in form.rows.iter().zip(&other.rows) {
-            if a != b {
+        for (i, (a, b)) in form.rows.iter().zip(&other.rows).enumerate() {
+            let mut a = a.clone();
+            if let Some(rule) = rules.get(i) {
+                a.nodes = rule.at(nodes, tf);
+            }
+            if a != *b {
                 let c = mission.constraints.get(a.constraint);
                 let Some(c) = c else { continue };
                 return Err(moves(
@@ -331,9 +357,10 @@ fn same_at_every_tf(
             }
         }
         if form.rows.len() != other.rows.len()
+            || rules.len() != form.rows.len()
             || form.stages != other.stages
             || form.objective != other.objective
-            || other.nodes != form.nodes
+            || other.nodes != nodes
         {
             return Err(e0701(
                 mission,
@@ -341,7 +368,7 @@ fn same_at_every_tf(
                 "its formulation moves with tf",
                 format!(
                     "the formulation at tf = {tf} s (rows, objectives or nodes) is not the one \
-                     at {hi} s; an emitted crate's formulation is constants"
+                     at {hi} s on that tf's nodes; an emitted crate's formulation is constants"
                 ),
             ));
         }
@@ -434,6 +461,33 @@ fn a_solve_at_new_inputs_fills_the_structure_built_once() {{
         per(at_first, &first),
         per(at_again, &again),
         again.iterations.outer
+    );
+    // The same inputs again visit the same node counts (every tf of a search): each one's
+    // structure is kept and restarted, none built, and the answer is the one before, bit for
+    // bit (a restart writes what a build writes).
+    let structures = solver.structures_built();
+    let third = solver.solve(&other).expect("a solution at other inputs, again");
+    assert_eq!(solver.structures_built(), structures, "no structure built again");
+    // Everything but the checks' timings.
+    let answer = |s: &{krate}::Solution| {{
+        (
+            s.status,
+            s.tf,
+            s.nodes,
+            s.objective.clone(),
+            s.stages.clone(),
+            s.iterations,
+            s.x.clone(),
+            s.u.clone(),
+            s.search.clone(),
+            s.checks.max_violation,
+        )
+    }};
+    assert_eq!(answer(&third), answer(&again), "the same answer from the kept structures");
+    eprintln!(
+        "structures: {{}} built, {{}} kept (node counts)",
+        structures,
+        solver.kept_structures()
     );
 }}
 
@@ -567,17 +621,17 @@ const SOLVE_SEARCH: &str = r#"    /// Solves the mission at `inputs` as `descent
     /// infeasible.
     pub fn solve(&mut self, inputs: &Inputs) -> Result<Solution, Error> {
         use runtime::successive::search::{
-            search, NoAnswer, Pick, SearchFailure, SearchSettings, Start, TfGrid,
+            search, NoAnswer, Pick, SearchFailure, SearchSettings, Start,
         };
         let p = inputs.flat()?;
         let settings = SearchSettings {
             lo: TF_SEARCH.0,
             hi: TF_SEARCH.1,
-            grid: TfGrid::Continuous,
+            grid: TF_GRID,
             sign: SEARCH_SIGN,
             warm_start: SEARCH_WARM_START,
         };
-        let searched = search(&settings, |_| NODES, None, |tf, _, start: Option<Start>| {
+        let searched = search(&settings, nodes_at, None, |tf, _, start: Option<Start>| {
             let from = start.as_ref().map(|s| (&s.x[..], &s.u[..]));
             match self.solve_at(&p, tf, from) {
                 Ok(s) => Ok(s),
@@ -657,8 +711,10 @@ pub const N_X: usize = {n_x};
 pub const N_U: usize = {n_u};
 /// Entries of the inputs, flat in declaration order (the generated functions' `p`).
 pub const N_P: usize = {n_p};
-/// Nodes of the grid.
+/// {nodes_doc}
 pub const NODES: usize = {nodes};
+/// {grid_doc}
+pub const GRID: runtime::lossless::step::Grid = {grid};
 /// tf is an unknown of the problem (`time = free`), else fixed.
 pub const FREE_TIME: bool = {free_time};
 
@@ -683,6 +739,18 @@ type Leaf = fn(&Point<'_>, &mut [f64]);
         n_x = p.n_x,
         n_u = p.n_u,
         nodes = p.nodes,
+        nodes_doc = match p.grid {
+            Grid::Nodes(_) => "Nodes of the grid.",
+            Grid::Step(_) => "Nodes at the formulation's tf (the grid's at any tf: [`nodes_at`]).",
+        },
+        grid_doc = match p.grid {
+            Grid::Nodes(_) => "The grid: `nodes = N`, the same node count at every tf.",
+            Grid::Step(_) => "The grid: `step = h`, N = round(tf / h) + 1 nodes at each tf.",
+        },
+        grid = match p.grid {
+            Grid::Nodes(n) => format!("runtime::lossless::step::Grid::Nodes({n})"),
+            Grid::Step(h) => format!("runtime::lossless::step::Grid::Step({})", literal(h)),
+        },
         free_time = p.free_time,
         decided = crate::successive::diagnose::decided_at_start(ms),
     );
@@ -697,11 +765,23 @@ type Leaf = fn(&Point<'_>, &mut [f64]);
             s,
             "/// `time = search({lo} s .. {hi} s)`: the bracket of the tf search, s.\n\
              pub const TF_SEARCH: (f64, f64) = ({lo:?}, {hi:?});\n\
+             /// {grid_doc}\n\
+             const TF_GRID: runtime::successive::search::TfGrid = {tf_grid};\n\
              /// +1: the search minimizes the first objective; −1: maximizes it.\n\
              const SEARCH_SIGN: f64 = {sign:?};\n\
              /// Each tf after the first starts from the nearest converged tf's trajectory.\n\
              const SEARCH_WARM_START: bool = {warm};\n\n",
-            warm = p.warm_start
+            warm = p.warm_start,
+            grid_doc = match p.grid {
+                Grid::Nodes(_) => "The search moves tf over the reals (`nodes = N`).",
+                Grid::Step(_) =>
+                    "The search moves tf on the multiples of the step, each its own node count.",
+            },
+            tf_grid = match p.grid {
+                Grid::Nodes(_) => "runtime::successive::search::TfGrid::Continuous".to_string(),
+                Grid::Step(h) =>
+                    format!("runtime::successive::search::TfGrid::Step({})", literal(h)),
+            },
         );
     }
     let solve = if p.search.is_some() {
@@ -855,13 +935,26 @@ impl Solution {
 }
 
 /// The solver: the settings `descent solve` uses, the checks' template and every stage's SCvx
-/// subproblem, built once (`Solver::new`, at the file's inputs) and restarted about each
-/// solve's initial reference (values only: the structure and Clarabel's solver are kept).
+/// subproblem, built once per node count (`Solver::new`, at the file's inputs; a node count a
+/// `step` grid's tf search reaches first, at that solve's) and restarted about each solve's
+/// initial reference (values only: the structure and Clarabel's solver are kept).
 pub struct Solver {
     checks: CheckTemplate,
-    /// `None` when the file's inputs make no subproblem: the next solve builds it at its own.
-    kept: Option<scvx::Kept>,
+    /// The kept subproblems of the node counts solved last, most recently used first (at
+    /// most `keep`); empty when the file's inputs make no subproblem and nothing was solved.
+    kept: Vec<scvx::Kept>,
+    keep: usize,
+    /// Structures built since `Solver::new` (its own included).
+    built: usize,
 }
+
+/// How many node counts' subproblem structures (every stage's, with their Clarabel solvers) a
+/// [`Solver`] keeps by default, the least recently used dropped beyond it
+/// ([`Solver::keep_structures`]). One grid node count without a tf search on a `step` grid;
+/// under one, each tf has its own and a search visits about ten, which re-solves at nearby
+/// inputs visit again. A restart fixes the structure's scaling and Clarabel's equilibration
+/// from its own data, so which structures are kept never changes an answer.
+pub const KEPT_NODE_COUNTS: usize = 32;
 
 impl Default for Solver {
     fn default() -> Solver {
@@ -874,14 +967,40 @@ impl Solver {
     /// Builds the first lexicographic stage's SCvx subproblem (its sparsity, cones, row
     /// factors and Clarabel's setup) about the initial reference at the file's inputs.
     pub fn new() -> Solver {
-        let kept = Inputs::default()
-            .flat()
-            .ok()
-            .and_then(|p| scvx::Kept::new(&p).ok());
+        // One spare slot: a build inserts before the least recently used is dropped.
+        let mut kept = Vec::with_capacity(KEPT_NODE_COUNTS + 1);
+        kept.extend(
+            Inputs::default()
+                .flat()
+                .ok()
+                .and_then(|p| scvx::Kept::new(&p).ok()),
+        );
         Solver {
             checks: check_template(),
+            built: kept.len(),
             kept,
+            keep: KEPT_NODE_COUNTS,
         }
+    }
+
+    /// Keeps the subproblem structures of the `n` node counts solved last (at least one),
+    /// dropping the least recently used beyond that ([`KEPT_NODE_COUNTS`] by default).
+    pub fn keep_structures(&mut self, n: usize) {
+        self.keep = n.max(1);
+        self.kept.truncate(self.keep);
+        self.kept
+            .reserve_exact((self.keep + 1).saturating_sub(self.kept.len()));
+    }
+
+    /// How many node counts' subproblem structures are kept now.
+    pub fn kept_structures(&self) -> usize {
+        self.kept.len()
+    }
+
+    /// How many first-stage subproblem structures this solver has built (`Solver::new`'s
+    /// included): a solve that only visits kept node counts builds none.
+    pub fn structures_built(&self) -> usize {
+        self.built
     }
 
     /// The fill alone, the first part of [`Solver::solve`]: every kept subproblem starts again
@@ -890,7 +1009,8 @@ impl Solver {
     /// from the SCvx loop; `solve` does it itself.
     pub fn fill(&mut self, inputs: &Inputs) -> Result<(), Error> {
         let p = inputs.flat()?;
-        restarted(&mut self.kept, &p, formulation::TF, None).map(|_| ())
+        restarted(&mut self.kept, self.keep, &mut self.built, &p, formulation::TF, None)
+            .map(|_| ())
     }
 
 __SOLVE__
@@ -906,7 +1026,7 @@ __SOLVE__
         tf: f64,
         start: Option<(&[f64], &[f64])>,
     ) -> Result<Solution, Error> {
-        let kept = restarted(&mut self.kept, p, tf, start)?;
+        let kept = restarted(&mut self.kept, self.keep, &mut self.built, p, tf, start)?;
         let driven = kept.drive().map_err(Error::Setup)?;
         let sp = kept.last();
         let tf = sp.sigma;
@@ -979,21 +1099,40 @@ __SOLVE__
     }
 }
 
-/// The kept subproblems restarted at inputs `p` and tf `tf` from `start` (the initial
-/// reference at `tf` when `None`; built at the inputs first if the file's made none).
+/// The kept subproblems of the node count at `tf` ([`nodes_at`]) restarted at inputs `p` and
+/// tf `tf` from `start` (the initial reference at `tf` when `None`), moved first; when none
+/// is kept, built there (what `descent solve` builds at that tf) and kept first, the least
+/// recently used dropped beyond `keep` (`built` counts it).
 fn restarted<'a>(
-    kept: &'a mut Option<scvx::Kept>,
+    kept: &'a mut Vec<scvx::Kept>,
+    keep: usize,
+    built: &mut usize,
     p: &[f64],
     tf: f64,
     start: Option<(&[f64], &[f64])>,
 ) -> Result<&'a mut scvx::Kept, Error> {
-    let mut k = match kept.take() {
-        Some(k) => k,
-        None => scvx::Kept::new(p).map_err(Error::Setup)?,
-    };
-    let restarted = k.restart_at(p, tf, start).map_err(Error::Setup);
-    let k = kept.insert(k);
-    restarted.map(|()| k)
+    let nodes = nodes_at(tf);
+    match kept.iter().position(|k| k.fits(nodes, tf)) {
+        Some(i) => {
+            // Most recently used first (in place: no allocation).
+            kept[..=i].rotate_right(1);
+            kept[0].restart_at(p, tf, start).map_err(Error::Setup)?;
+        }
+        None => {
+            let k = scvx::Kept::new_on(p, nodes, tf, start).map_err(Error::Setup)?;
+            kept.insert(0, k);
+            kept.truncate(keep.max(1));
+            *built += 1;
+        }
+    }
+    kept.first_mut()
+        .ok_or_else(|| Error::Setup("internal: no subproblem kept".into()))
+}
+
+/// The node count at the time of flight `tf` (s): the grid's ([`GRID`]), as `descent solve`
+/// counts it.
+pub fn nodes_at(tf: f64) -> usize {
+    runtime::lossless::step::node_count(GRID, tf)
 }
 
 /// Node `k` of a solved trajectory as the generated functions read it.
@@ -1033,7 +1172,7 @@ fn readme(p: &Parts) -> String {
     let _ = writeln!(
         s,
         "\nBy successive convexification (Szmuk & Açıkmeşe 2018; Malyuta et al. 2022): the time of\n\
-         flight {time}, {nodes} nodes. The model's dynamics and their Jacobians are straight-line\n\
+         flight {time}, {nodes}. The model's dynamics and their Jacobians are straight-line\n\
          Rust, generated from the compiler's tape; each solve is `descent-runtime`'s SCvx drive (the\n\
          code `descent solve` runs) from the initial reference at the inputs, every lexicographic\n\
          stage, a Clarabel solve per iteration.\n\n\
@@ -1042,7 +1181,15 @@ fn readme(p: &Parts) -> String {
          equations propagated by RK4 from every node. `optimal` only when every stage converged\n\
          and the checks hold; else `inaccurate`, `max_iterations` or `failed`, and\n\
          `Solution::violations()` says why.\n",
-        nodes = p.nodes
+        nodes = match (p.grid, p.search) {
+            (Grid::Step(h), Some(_)) => format!(
+                "on a `step = {h} s` grid: round(tf / {h} s) + 1 nodes at each tf of the search, each\n\
+                 node count its own subproblem structure, built the first time a search reaches it\n\
+                 and kept ({} at the top of the bracket)",
+                p.nodes
+            ),
+            _ => format!("{} nodes", p.nodes),
+        }
     );
     s.push_str("## Inputs (SI)\n\n| field | unit | default |\n|---|---|---|\n");
     for input in &ms.inputs {
@@ -1097,13 +1244,18 @@ fn tests_rs(p: &Parts, recorded: &Recorded) -> String {
                 String::new()
             } else {
                 let tfs: Vec<f64> = trials.iter().map(|t| t.0).collect();
+                let nodes = trials
+                    .iter()
+                    .map(|t| t.2.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ");
                 let statuses = trials
                     .iter()
                     .map(|t| format!("runtime::ReportStatus::{:?}", t.1))
                     .collect::<Vec<_>>()
                     .join(", ");
                 format!(
-                    "    // The tf search: `descent solve` tried these {n} tf in this order (the golden\n    // section compares objectives, equal here to rounding), each with this status.\n    let tf = [{tfs}];\n    let status = [{statuses}];\n    assert_eq!(s.search.len(), tf.len(), \"{{:#?}}\", s.search);\n    for (i, t) in s.search.iter().enumerate() {{\n        assert!((t.tf - tf[i]).abs() <= 1e-8 * tf[i], \"trial {{i}}: tf {{}} vs {{}}\", t.tf, tf[i]);\n        assert_eq!(t.status, status[i], \"trial {{i}} at tf {{}}\", t.tf);\n        assert_eq!(t.nodes, s.nodes);\n        assert_eq!(t.warm, status[..i].contains(&runtime::ReportStatus::Optimal));\n    }}\n    let outer: u32 = s.search.iter().map(|t| t.iterations.outer).sum();\n    assert_eq!(s.iterations.outer, outer, \"the iterations of every tf\");\n",
+                    "    // The tf search: `descent solve` tried these {n} tf in this order (the golden\n    // section compares objectives, equal here to rounding), each with this status\n    // and node count.\n    let tf = [{tfs}];\n    let status = [{statuses}];\n    let nodes = [{nodes}];\n    assert_eq!(s.search.len(), tf.len(), \"{{:#?}}\", s.search);\n    for (i, t) in s.search.iter().enumerate() {{\n        assert!((t.tf - tf[i]).abs() <= 1e-8 * tf[i], \"trial {{i}}: tf {{}} vs {{}}\", t.tf, tf[i]);\n        assert_eq!(t.status, status[i], \"trial {{i}} at tf {{}}\", t.tf);\n        assert_eq!(t.nodes, nodes[i], \"trial {{i}} at tf {{}}\", t.tf);\n        assert_eq!(t.warm, status[..i].contains(&runtime::ReportStatus::Optimal));\n    }}\n    let outer: u32 = s.search.iter().map(|t| t.iterations.outer).sum();\n    assert_eq!(s.iterations.outer, outer, \"the iterations of every tf\");\n",
                     n = trials.len(),
                     tfs = list(&tfs),
                 )
