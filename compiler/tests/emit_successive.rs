@@ -232,31 +232,143 @@ fn the_tf_search_crate_agrees_with_the_in_process_search() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A tf search is refused where the crate could not repeat it: on a `step` grid (each tf its
-/// own node count) at the horizon, and with a window in seconds (its nodes move with tf) at
-/// that constraint; E0701, nothing written.
+/// Seeded draws of the step-grid search crate's comparison besides the file's inputs. A draw
+/// is a search of 6–8 fixed-tf SCvx loops at 8–21 nodes of a point mass: about 0.7 s in
+/// process, 0.2 s in the crate.
+const STEP_DRAWS: usize = 8;
+
+/// compiler/tests/fixtures/emit_step_search.descent StepSearch (`time = search(10 s .. 40 s)`
+/// on `step = 2 s`, a window in percent and one in seconds), emitted: runtime's tf search on
+/// the multiples of the step, each tf its own node count, each node count's subproblem
+/// structure built the first time a search reaches it (rows, reference and subproblem made at
+/// that node count and tf from the row rules) and restarted after. The crate's own tests pass
+/// (at the file's inputs every tf tried, in order, with its status and node count, is `descent
+/// solve`'s at emit; a second solve at the same inputs builds no structure and gives the same
+/// answer bit for bit), it is clippy-clean, and at the file's inputs and at seeded draws it
+/// answers as the in-process search: the same outcome, status and node count, tf and objective
+/// within 1e-8 relative, states and controls within 1e-6. At the file's inputs: 24 s on 13
+/// nodes, after 6 tf on 6 node counts.
 #[test]
-fn a_search_on_a_step_grid_or_with_a_window_in_seconds_is_refused() {
-    for (file, label) in [
-        (
-            "tests/ui/emit/successive.descent",
-            "a tf search on a `step` grid",
-        ),
-        (
-            "tests/ui/emit/successive_search_seconds.descent",
-            "its nodes move with tf",
-        ),
-    ] {
-        let dir = temp("refused");
-        let out = emitted::descent(&["emit", file, "--out", dir.to_str().expect("UTF-8")]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(3), "{file}: {err}");
-        assert!(
-            err.contains("error[E0701]") && err.contains(label),
-            "{file}: {err}"
-        );
-        assert!(!dir.exists(), "nothing written for {file}");
+fn the_step_grid_search_crate_agrees_with_the_in_process_search() {
+    let file = "compiler/tests/fixtures/emit_step_search.descent";
+    let dir = temp("stepsearch");
+    emit_with(file, "StepSearch", &dir, &[]);
+    let lib = read(&dir, "src/lib.rs");
+    assert!(
+        lib.contains("pub const GRID: runtime::lossless::step::Grid = runtime::lossless::step::Grid::Step(2.0_f64);"),
+        "the grid is a constant"
+    );
+    assert!(
+        lib.contains("runtime::successive::search::TfGrid::Step(2.0_f64)"),
+        "runtime's search on the step grid"
+    );
+    assert!(
+        lib.contains("pub const ROWS_MOVE_WITH_TF: bool = true;")
+            && lib.contains("pub fn formulation_on<D: Dynamics>"),
+        "the rows are made at each node count and tf"
+    );
+    let program = compiler::check_file(workspace().join(file)).expect("the fixture checks");
+    let mission = program
+        .mission("StepSearch")
+        .expect("StepSearch")
+        .ir
+        .clone();
+    let inputs: Vec<Tensor> = mission.inputs.iter().map(|i| i.value.clone()).collect();
+    // The in-process search at the file's inputs visits several node counts (else this test
+    // would not test the cache of structures).
+    let solved = compiler::solve_ir(&mission, &inputs, &compiler::Options::default())
+        .expect("the file's inputs solve");
+    let compiler::solution::Details::Successive(d) = &solved.details else {
+        panic!("a successive solve")
+    };
+    let counts: std::collections::BTreeSet<usize> = d.search.iter().map(|t| t.nodes).collect();
+    assert!(counts.len() >= 4, "node counts visited: {counts:?}");
+    for t in &d.search {
+        assert_eq!(t.nodes, (t.tf / 2.0).round() as usize + 1, "{t:?}");
     }
+    let mut g = Lcg(0x5eed_0010_57e9);
+    let mut sets: Vec<Vec<Tensor>> = vec![inputs];
+    sets.extend((0..STEP_DRAWS).map(|_| draw(&mission, &mut g)));
+    assert_ne!(sets[1], sets[0], "the draws move the inputs");
+    let stdin: String = sets.iter().map(|s| line(s)).collect();
+    let guard = shared_target();
+    let start = Instant::now();
+    let out = cargo(&dir, &["test", "--offline", "--release"]);
+    eprintln!("StepSearch's build and tests: {:?}", start.elapsed());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for t in [
+        "solves_the_files_inputs_as_descent_solve_did",
+        "an_input_that_is_not_a_number_is_an_error_not_a_panic",
+        "a_solve_at_new_inputs_fills_the_structure_built_once",
+        "an_scvx_iteration_allocates_only_clarabels_solve",
+    ] {
+        assert!(text.contains(&format!("test {t} ... ok")), "{t}: {text}");
+    }
+    clippy_clean(&dir);
+    cargo(
+        &dir,
+        &[
+            "build",
+            "--offline",
+            "--release",
+            "--example",
+            "solve_lines",
+        ],
+    );
+    let start = Instant::now();
+    let lines = solve_lines(&stdin);
+    let emitted_time = start.elapsed();
+    drop(guard);
+    assert_eq!(lines.len(), sets.len(), "one line per input set");
+    let start = Instant::now();
+    let mut kinds = std::collections::BTreeMap::new();
+    let mut nodes = std::collections::BTreeSet::new();
+    for (k, (inputs, line)) in sets.iter().zip(&lines).enumerate() {
+        let emitted = parse_line(line);
+        if let emitted::Outcome::Solved { nodes: n, .. } = &emitted {
+            nodes.insert(*n);
+        }
+        let kind = agree(
+            &format!("StepSearch draw {k} ({inputs:?})"),
+            &emitted,
+            &in_process(&mission, inputs),
+            1e-8,
+            1e-6,
+        );
+        *kinds.entry(kind).or_insert(0) += 1;
+    }
+    eprintln!(
+        "{} input sets (the file's and {STEP_DRAWS} draws): {kinds:?}, answers on node counts {nodes:?}; emitted crate {emitted_time:?}, in process {:?}",
+        sets.len(),
+        start.elapsed()
+    );
+    let first = parse_line(&lines[0]);
+    let emitted::Outcome::Solved {
+        status, tf, nodes, ..
+    } = &first
+    else {
+        panic!("the file's inputs: {first:?}")
+    };
+    assert_eq!(status, "optimal");
+    assert_eq!((*tf, *nodes), (24.0, 13), "tf {tf} on {nodes} nodes");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A tf search is refused where the crate could not repeat it: with a window in seconds on a
+/// `nodes = N` grid (its nodes move with tf at the one node count) at that constraint; E0701,
+/// nothing written. (On a `step` grid each tf has its own structure: it emits, above.)
+#[test]
+fn a_search_with_a_window_in_seconds_on_a_nodes_grid_is_refused() {
+    let file = "tests/ui/emit/successive_search_seconds.descent";
+    let dir = temp("refused");
+    let out = emitted::descent(&["emit", file, "--out", dir.to_str().expect("UTF-8")]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{file}: {err}");
+    assert!(
+        err.contains("error[E0701]") && err.contains("its nodes move with tf"),
+        "{file}: {err}"
+    );
+    assert!(!dir.exists(), "nothing written for {file}");
 }
 
 /// szmuk2018_6dof Spatial (the 3-D case), emitted: the crate's answer at the file's inputs is

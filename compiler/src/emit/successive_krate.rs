@@ -453,8 +453,21 @@ fn a_solve_at_new_inputs_fills_the_structure_built_once() {{
         fill < built,
         "a fill writes into the structure a build made: {{fill}} allocations vs {{built}}"
     );
+    // The node counts whose structures the first solve left kept: `Solver::new`'s and every
+    // tf's of a search.
+    let mut kept: Vec<usize> = first.search.iter().map(|t| t.nodes).collect();
+    kept.extend([{krate}::NODES, first.nodes]);
+    let structures = solver.structures_built();
     let (again, at_again) = counted(|| solver.solve(&other));
     let again = again.expect("a solution at other inputs");
+    // A solve at new inputs that visits only those node counts builds no structure.
+    if again.search.iter().all(|t| kept.contains(&t.nodes)) && kept.contains(&again.nodes) {{
+        assert_eq!(
+            solver.structures_built(),
+            structures,
+            "a re-solve on kept node counts builds nothing"
+        );
+    }}
     let per = |n: u64, s: &{krate}::Solution| n as f64 / f64::from(s.iterations.outer.max(1));
     eprintln!(
         "allocations: build {{built}}; first solve {{at_first}} ({{:.0}} per SCvx iteration); fill at other inputs {{fill}}; solve there {{at_again}} ({{:.0}} per SCvx iteration, {{}} iterations)",
