@@ -1246,26 +1246,31 @@ mission M {
 `descent emit` writes a standalone Rust crate that solves the mission at run time from its \
 inputs, and must give the answer `descent solve` gives at any inputs. A mission the emitter \
 cannot reproduce exactly is refused with this error and nothing is written: a mission solved by \
-successive convexification with `time = search(…)` on a `step` grid (each tf of the search has \
-its own node count, and an emitted crate keeps one subproblem structure: a search on a \
-`nodes = N` grid is emitted; the error points at the horizon), or with `time = search(…)` and a \
-path constraint whose window is given in seconds (its nodes move with tf, and an emitted \
-formulation is constants; the error points at that constraint), or whose formulation folds an \
+successive convexification with `time = search(…)` on a `nodes = N` grid and a path constraint \
+whose window is given in seconds (its nodes move with tf at the one node count, and an emitted \
+crate keeps one subproblem structure for it, which each tf restarts: on a `step` grid each tf \
+has its own node count and structure, and such a search is emitted; the error points at that \
+constraint), or whose formulation folds an \
 input's value into a coefficient at compile time (e.g. `k * norm(T) <= 5 N` with `k` an input; the error points at \
 that constraint), or a lossless mission whose constraint or objective uses `integral` or `rate` \
 (not written as straight-line Rust for the lossless engine; the error points at the constraint \
 and the note names the construct). docs/emit.md says what an emitted crate holds.
 
 Fix: solve the mission in process (`descent solve`, or `compiler::solve` from Rust), search tf \
-on a `nodes = N` grid, give the window in percent of the horizon (`during 0% .. 10%`), fix the \
+on a `step` grid, give the window in percent of the horizon (`during 0% .. 10%`), fix the \
 time of flight (`time = free(guess = …)` lets successive convexification choose it), or write \
 the constraint without the construct.",
         example: "\
 mission Hover {
     …
+    subject to {
+        during 0 s .. 5 s {
+            norm(T) <= 8000 N                    // error: its nodes move with tf
+        }
+    }
     horizon {
-        step = 2 s
-        time = search(30 s .. 50 s)              // error: a tf search on a `step` grid
+        nodes = 20
+        time = search(30 s .. 50 s)
     }
     convexify successive
 }

@@ -233,8 +233,8 @@ fn the_tf_search_crate_agrees_with_the_in_process_search() {
 }
 
 /// Seeded draws of the step-grid search crate's comparison besides the file's inputs. A draw
-/// is a search of 6–8 fixed-tf SCvx loops at 8–21 nodes of a point mass: about 0.7 s in
-/// process, 0.2 s in the crate.
+/// is a search of about 6 fixed-tf SCvx loops at 8–21 nodes of a point mass: about 0.5 s in
+/// process and in the crate (0.9 s in process while the crate's build runs beside it).
 const STEP_DRAWS: usize = 8;
 
 /// compiler/tests/fixtures/emit_step_search.descent StepSearch (`time = search(10 s .. 40 s)`

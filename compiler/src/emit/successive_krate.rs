@@ -89,8 +89,8 @@ struct Parts<'a> {
     warm_start: bool,
 }
 
-/// The crate of a successive `mission`, or why it cannot be emitted (E0701: a tf search, or
-/// what is not generated). The formulation was checked input-independent by the caller.
+/// The crate of a successive `mission`, or why it cannot be emitted (E0701: a tf search whose
+/// rows move with tf at one node count, or what is not generated). The formulation was checked input-independent by the caller.
 #[allow(clippy::result_large_err)] // Diagnostic is the shared error type
 pub(super) fn emit(
     mission: &Mission,
