@@ -288,3 +288,40 @@ pub struct Formulation<D = TapeDynamics> {
     /// constants): the discretization's linearization is the model itself.
     pub dynamics_affine: bool,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lossless::step::TimePoint;
+
+    fn window(start: TimePoint, end: TimePoint, next: bool) -> RowNodes {
+        RowNodes::Window {
+            window: Window { start, end },
+            next,
+        }
+    }
+
+    /// The node sets by hand: on 13 nodes over 24 s the nodes are 2 s apart (t = 2k).
+    #[test]
+    fn row_nodes_follow_the_node_count_and_tf() {
+        use TimePoint::{Fraction, Seconds};
+        assert_eq!(RowNodes::First.at(13, 24.0), [0]);
+        assert_eq!(RowNodes::Last.at(13, 24.0), [12]);
+        assert_eq!(RowNodes::Last.at(16, 30.0), [15]);
+        // 80 % .. 100 % of 24 s: t ≥ 19.2 s, nodes 10, 11, 12; of 30 s on 16 nodes: t ≥ 24 s,
+        // nodes 12 to 15 (the end included to 1e-9 of tf).
+        let late = window(Fraction(0.8), Fraction(1.0), false);
+        assert_eq!(late.at(13, 24.0), [10, 11, 12]);
+        assert_eq!(late.at(16, 30.0), [12, 13, 14, 15]);
+        // A row that reads the next node stops one short of the last.
+        let late_rate = window(Fraction(0.8), Fraction(1.0), true);
+        assert_eq!(late_rate.at(13, 24.0), [10, 11]);
+        // 0 s .. 5 s: t = 0, 2, 4 on a 2 s step whatever tf; on a fixed 20 nodes the nodes move
+        // with tf (Δt = tf / 19: 2 s at 38 s, 1 s at 19 s).
+        let early = window(Seconds(0.0), Seconds(5.0), false);
+        assert_eq!(early.at(13, 24.0), [0, 1, 2]);
+        assert_eq!(early.at(21, 40.0), [0, 1, 2]);
+        assert_eq!(early.at(20, 38.0), [0, 1, 2]);
+        assert_eq!(early.at(20, 19.0), [0, 1, 2, 3, 4, 5]);
+    }
+}
