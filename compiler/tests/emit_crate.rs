@@ -189,11 +189,11 @@ fn an_emit_writes_nothing_it_should_not() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
     assert!(!dir.exists(), "nothing written");
-    // A mission that cannot be emitted (successive, a tf search on a `step` grid): E0701,
-    // nothing written.
+    // A mission that cannot be emitted (successive, a tf search on a `nodes = N` grid with a
+    // window in seconds): E0701, nothing written.
     let out = descent(&[
         "emit",
-        "tests/ui/emit/successive.descent",
+        "tests/ui/emit/successive_search_seconds.descent",
         "--out",
         dir.to_str().unwrap(),
     ]);
