@@ -296,14 +296,9 @@ pub fn emit(
             .clone()
             .unwrap_or_else(|| default_crate_name(&mission.name));
         let file = file_name(sources, mission.span);
-        let mut files = successive_krate::emit(
-            mission,
-            &name,
-            &file,
-            &options.runtime,
-            &|s| span_text(sources, s),
-            &choice.reason,
-        )?;
+        let mut files = successive_krate::emit(mission, &name, &file, &options.runtime, &|s| {
+            span_text(sources, s)
+        })?;
         if options.c_api {
             c_api::add(&mut files, mission, &name, &file, false);
         }

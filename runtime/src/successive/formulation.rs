@@ -18,6 +18,7 @@
 //! pieces' tape); the subproblem ([`super::subproblem`]) only reads them.
 
 use crate::dynamics::{Dynamics, Jacobians, TapeDynamics};
+use crate::lossless::step::{in_window, Window};
 
 /// Node contexts of the extended model, in block order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -216,6 +217,36 @@ pub struct RowSpec {
     pub integral: Vec<PTerm>,
 }
 
+/// Where a row spec holds, as a function of the grid: the rule `compiler::successive::formulate`
+/// applies to a constraint's `at` (and to which nodes it reads), kept so that a formulation
+/// can be made at another node count and tf without the IR (an emitted crate under a tf
+/// search on a `step` grid, where each tf has its own node count).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RowNodes {
+    /// The first node: `initial(…)`, and a path constraint that reads no node's variables.
+    First,
+    /// The last node: `final(…)`.
+    Last,
+    /// A path constraint: every node whose time t = tf·k/(N − 1) lies in the window
+    /// ([`in_window`]), the last node left out when the row reads the next node (`rate(e)`).
+    Window { window: Window, next: bool },
+}
+
+impl RowNodes {
+    /// The nodes (ascending) of a grid of `nodes` uniform nodes over [0, `tf`].
+    pub fn at(self, nodes: usize, tf: f64) -> Vec<usize> {
+        let last = nodes.saturating_sub(1);
+        match self {
+            RowNodes::First => vec![0],
+            RowNodes::Last => vec![last],
+            RowNodes::Window { window, next } => (0..nodes)
+                .filter(|&k| in_window(window, k, nodes, tf))
+                .filter(|&k| !next || k < last)
+                .collect(),
+        }
+    }
+}
+
 /// `sign · objective = sigma · tf + Σ endpoint terms + ∫ Σ integral terms dt`, minimized.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ObjectiveSpec {
@@ -256,4 +287,41 @@ pub struct Formulation<D = TapeDynamics> {
     /// Every `der` is affine in the states and controls (`t`, `tf` and inputs count as
     /// constants): the discretization's linearization is the model itself.
     pub dynamics_affine: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lossless::step::TimePoint;
+
+    fn window(start: TimePoint, end: TimePoint, next: bool) -> RowNodes {
+        RowNodes::Window {
+            window: Window { start, end },
+            next,
+        }
+    }
+
+    /// The node sets by hand: on 13 nodes over 24 s the nodes are 2 s apart (t = 2k).
+    #[test]
+    fn row_nodes_follow_the_node_count_and_tf() {
+        use TimePoint::{Fraction, Seconds};
+        assert_eq!(RowNodes::First.at(13, 24.0), [0]);
+        assert_eq!(RowNodes::Last.at(13, 24.0), [12]);
+        assert_eq!(RowNodes::Last.at(16, 30.0), [15]);
+        // 80 % .. 100 % of 24 s: t ≥ 19.2 s, nodes 10, 11, 12; of 30 s on 16 nodes: t ≥ 24 s,
+        // nodes 12 to 15 (the end included to 1e-9 of tf).
+        let late = window(Fraction(0.8), Fraction(1.0), false);
+        assert_eq!(late.at(13, 24.0), [10, 11, 12]);
+        assert_eq!(late.at(16, 30.0), [12, 13, 14, 15]);
+        // A row that reads the next node stops one short of the last.
+        let late_rate = window(Fraction(0.8), Fraction(1.0), true);
+        assert_eq!(late_rate.at(13, 24.0), [10, 11]);
+        // 0 s .. 5 s: t = 0, 2, 4 on a 2 s step whatever tf; on a fixed 20 nodes the nodes move
+        // with tf (Δt = tf / 19: 2 s at 38 s, 1 s at 19 s).
+        let early = window(Seconds(0.0), Seconds(5.0), false);
+        assert_eq!(early.at(13, 24.0), [0, 1, 2]);
+        assert_eq!(early.at(21, 40.0), [0, 1, 2]);
+        assert_eq!(early.at(20, 38.0), [0, 1, 2]);
+        assert_eq!(early.at(20, 19.0), [0, 1, 2, 3, 4, 5]);
+    }
 }
