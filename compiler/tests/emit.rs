@@ -197,8 +197,9 @@ fn bench_adds_the_resolve_bench_and_criterion_as_a_dev_dependency_only_when_aske
         .next()
         .unwrap();
     assert!(!deps.contains("criterion"), "{toml}");
-    // A successive crate has no re-solve bench: refused, nothing written.
-    let none = temp("bench-successive");
+    // A successive crate's bench (the SCvx iteration against its subproblem's bare solve):
+    // criterion a dev-dependency there too.
+    let succ = temp("bench-successive");
     let planar = Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/szmuk2018_6dof.descent");
     let o = descent(&[
         "emit",
@@ -206,12 +207,21 @@ fn bench_adds_the_resolve_bench_and_criterion_as_a_dev_dependency_only_when_aske
         "--mission",
         "Planar",
         "--out",
-        s(&none),
+        s(&succ),
         "--bench",
     ]);
-    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    assert!(stderr(&o).contains("`--bench`"), "{}", stderr(&o));
-    assert!(!none.exists(), "nothing written");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bench_rs = std::fs::read_to_string(succ.join("benches/resolve.rs")).expect("the bench");
+    assert!(bench_rs.contains("measure::run"), "{bench_rs}");
+    let toml = std::fs::read_to_string(succ.join("Cargo.toml")).expect("Cargo.toml");
+    let (deps, dev) = toml
+        .split_once("[dev-dependencies]")
+        .expect("dev-dependencies");
+    assert!(
+        !deps.contains("criterion") && dev.contains("criterion"),
+        "{toml}"
+    );
+    let _ = std::fs::remove_dir_all(&succ);
     let _ = std::fs::remove_dir_all(&plain);
     let _ = std::fs::remove_dir_all(&bench);
 }

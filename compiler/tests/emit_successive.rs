@@ -30,13 +30,15 @@ fn read(dir: &Path, f: &str) -> String {
 fn the_6dof_crate_builds_passes_its_tests_and_agrees_with_the_in_process_solve() {
     let file = "missions/szmuk2018_6dof.descent";
     let dir = temp("planar");
-    emit_with(file, "Planar", &dir, &[]);
+    // With the criterion bench, so that the lint below builds benches/resolve.rs too.
+    emit_with(file, "Planar", &dir, &["--bench"]);
     for f in [
         "Cargo.toml",
         "src/lib.rs",
         "README.md",
         "tests/solve.rs",
         "examples/solve_lines.rs",
+        "benches/resolve.rs",
         ".descent-emit",
     ] {
         assert!(dir.join(f).is_file(), "{f} written");

@@ -27,7 +27,8 @@ pub struct Args {
     #[arg(long, value_name = "CRATE")]
     pub name: Option<String>,
     /// Also write `benches/resolve.rs`: criterion benches of the re-solve against a bare
-    /// Clarabel solve (adds criterion as a dev-dependency).
+    /// Clarabel solve (a successive crate: each SCvx iteration against its subproblem's bare
+    /// solve); adds criterion as a dev-dependency.
     #[arg(long)]
     pub bench: bool,
     /// Also write a C ABI: `include/<crate>.h`, `src/c_api.rs` (`extern "C"` functions),

@@ -79,7 +79,8 @@ pub struct EmitOptions {
     pub crate_name: Option<String>,
     pub runtime: RuntimeDep,
     /// Add `benches/resolve.rs` (criterion, a dev-dependency): the re-solve against a bare
-    /// Clarabel solve (`descent emit --bench`; off by default).
+    /// Clarabel solve, and a successive crate's SCvx iteration against its subproblem's bare
+    /// solve (`descent emit --bench`; off by default).
     pub bench: bool,
     /// Add the C ABI: `src/c_api.rs`, `include/<crate>.h`, `c/example.c`, a static and a
     /// shared library (`descent emit --c-api`; off by default).
@@ -281,24 +282,19 @@ pub fn emit(
                 ),
             ));
         }
-        if options.bench {
-            return Err(e0701(
-                mission,
-                mission.span,
-                "solved by successive convexification",
-                "`--bench` writes the re-solve bench of a lossless crate; a successive crate \
-                 sets up its subproblem at each solve and has none yet"
-                    .into(),
-            ));
-        }
         let name = options
             .crate_name
             .clone()
             .unwrap_or_else(|| default_crate_name(&mission.name));
         let file = file_name(sources, mission.span);
-        let mut files = successive_krate::emit(mission, &name, &file, &options.runtime, &|s| {
-            span_text(sources, s)
-        })?;
+        let mut files = successive_krate::emit(
+            mission,
+            &name,
+            &file,
+            &options.runtime,
+            &|s| span_text(sources, s),
+            options.bench,
+        )?;
         if options.c_api {
             c_api::add(&mut files, mission, &name, &file, false);
         }

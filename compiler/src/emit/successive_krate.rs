@@ -98,6 +98,7 @@ pub(super) fn emit(
     file_name: &str,
     runtime: &RuntimeDep,
     span_text: SpanText,
+    bench: bool,
 ) -> Result<Vec<File>, Diagnostic> {
     let search = match mission.horizon.time {
         TimeOfFlight::Search { lo, hi } => Some((lo, hi)),
@@ -234,10 +235,10 @@ pub(super) fn emit(
         warm_start: opts.search_warm_start,
     };
     let recorded = record(mission, &inputs);
-    Ok(vec![
+    let mut files = vec![
         File {
             path: "Cargo.toml".into(),
-            text: cargo_toml_of(file_name, &mission.name, crate_name, runtime, false),
+            text: cargo_toml_of(file_name, &mission.name, crate_name, runtime, bench),
         },
         File {
             path: "src/lib.rs".into(),
@@ -259,7 +260,14 @@ pub(super) fn emit(
             path: "examples/solve_lines.rs".into(),
             text: solve_lines_rs(&p),
         },
-    ])
+    ];
+    if bench {
+        files.push(File {
+            path: "benches/resolve.rs".into(),
+            text: bench_rs(&p),
+        });
+    }
+    Ok(files)
 }
 
 /// Under `time = search(lo .. hi)` the emitted formulation (constants made at `hi`, each row's
@@ -378,10 +386,10 @@ fn same_at_every_tf(
 
 /// `tests/alloc.rs`: the structure is built once; what a fill and a solve at new inputs still
 /// allocate, counted and shown (docs/emit.md, "Successive missions").
-fn alloc_rs(p: &Parts) -> String {
-    let counting = super::support::COUNTING_ALLOCATOR;
-    let krate = ident(p.crate_name);
-    let nearby = match p
+/// Code that moves `other` (a copy of the file's `Inputs`) to a nearby input set: the first
+/// input's first entry × 1.01.
+fn nearby_code(p: &Parts) -> String {
+    match p
         .mission
         .inputs
         .first()
@@ -391,8 +399,12 @@ fn alloc_rs(p: &Parts) -> String {
         Some((f, Shape::Vector(_))) => format!("other.{f}[0] *= 1.01;"),
         Some((f, Shape::Matrix(..))) => format!("other.{f}[0][0] *= 1.01;"),
         None => String::new(),
-    };
-    // The inputs flat in declaration order (each row-major), as `Inputs::flat` lays them out.
+    }
+}
+
+/// A closure `&Inputs -> Vec<f64>`: the inputs flat in declaration order (each row-major), as
+/// `Inputs::flat` lays them out (for the subproblem's own entry points).
+fn flat_closure(p: &Parts) -> String {
     let mut flatten = String::new();
     for i in &p.mission.inputs {
         let f = field(&i.name);
@@ -406,11 +418,18 @@ fn alloc_rs(p: &Parts) -> String {
             }
         );
     }
-    let flat = if flatten.is_empty() {
+    if flatten.is_empty() {
         "|_: &Inputs| Vec::<f64>::new()".to_string()
     } else {
         format!("|i: &Inputs| {{ let mut p: Vec<f64> = Vec::new(); {flatten}p }}")
-    };
+    }
+}
+
+fn alloc_rs(p: &Parts) -> String {
+    let counting = super::support::COUNTING_ALLOCATOR;
+    let krate = ident(p.crate_name);
+    let nearby = nearby_code(p);
+    let flat = flat_closure(p);
     format!(
         r#"//! What a solve allocates, counted by a global allocator on this thread. `Solver::new`
 //! builds the structure (the subproblem's pattern, cones, emission storage, discretizer
@@ -532,6 +551,97 @@ fn an_scvx_iteration_allocates_only_clarabels_solve() {{
         panic!("{{e}}");
     }}
 }}
+"#
+    )
+}
+
+/// `benches/resolve.rs` (`descent emit --bench`) of a successive crate: setup, fill and a whole
+/// solve at a new input with criterion, and each SCvx iteration's calls against a bare Clarabel
+/// solve of the same subproblem (`runtime::successive::measure` with a clock as its meter).
+fn bench_rs(p: &Parts) -> String {
+    let krate = ident(p.crate_name);
+    let nearby = nearby_code(p);
+    let flat = flat_closure(p);
+    format!(
+        r#"//! The re-solve at a new input against its floor (`descent emit --bench`; docs/performance.md
+//! of descent), alternately at the file's inputs and at a nearby set (the first input's first
+//! entry × 1.01):
+//! - setup, paid once: `Solver::new` (the subproblem's structure, Clarabel's setup);
+//! - fill: `Solver::fill` (every stage's subproblem restarted about the initial reference at
+//!   the new inputs: values into the kept structure, Clarabel re-equilibrated);
+//! - the whole `Solver::solve` at a new input (the SCvx loop of every stage, the inversion,
+//!   the post-solve checks);
+//! - and, printed, each SCvx iteration of the first stage at the nearby inputs: the time in
+//!   the subproblem's calls (re-linearization, emission, Clarabel's solve, the merit's
+//!   propagation) against a bare Clarabel solve of the same subproblem, its floor
+//!   (`runtime::successive::measure::run` with a clock in nanoseconds as the meter; the bare
+//!   solve runs first, on the same data).
+//!
+//! Run: `cargo bench --bench resolve`.
+
+use std::sync::OnceLock;
+use std::time::{{Duration, Instant}};
+
+use criterion::{{criterion_group, criterion_main, Criterion}};
+use runtime::successive::measure;
+use {krate}::{{Inputs, Solver}};
+
+/// Nanoseconds since the first call: `measure::run`'s meter.
+fn clock() -> u64 {{
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_nanos() as u64
+}}
+
+fn resolve(c: &mut Criterion) {{
+    #[allow(unused_mut)]
+    let mut other = Inputs::default();
+    {nearby}
+    let inputs = [Inputs::default(), other];
+    let mut solver = Solver::new();
+    solver.solve(&inputs[0]).expect("the file's inputs solve");
+
+    // Each SCvx iteration against its floor.
+    let flat = {flat};
+    let drive = {krate}::scvx::DRIVE.scvx;
+    let mut sp = {krate}::scvx::subproblem(&flat(&inputs[0])).expect("a subproblem");
+    runtime::scvx::run(&mut sp, &drive);
+    let p = flat(&inputs[1]);
+    let (x, u) = {krate}::reference::initial_reference(&mut {krate}::Model::default(), &p);
+    sp.restart(&p, &x, &u, {krate}::formulation::TF).expect("a restart at other inputs");
+    let (outcome, measured) = measure::run(&mut sp, &drive, clock);
+    let solved = measured.iterations.get(1..).unwrap_or(&[]);
+    let calls: u64 = solved.iter().map(|it| it.allocations).sum();
+    let floor: u64 = solved.iter().map(|it| it.floor).sum();
+    eprintln!(
+        "SCvx at the nearby inputs ({{:?}}, {{}} iterations): the subproblem's calls {{:.3}} ms an iteration, a bare Clarabel solve of the same subproblem {{:.3}} ms: {{:.3}}x its floor",
+        outcome.status,
+        solved.len(),
+        calls as f64 / solved.len().max(1) as f64 / 1e6,
+        floor as f64 / solved.len().max(1) as f64 / 1e6,
+        calls as f64 / floor.max(1) as f64
+    );
+
+    let mut g = c.benchmark_group("resolve");
+    g.sample_size(10).measurement_time(Duration::from_secs(5));
+    g.bench_function("setup: Solver::new", |b| b.iter(Solver::new));
+    let mut k = 0;
+    g.bench_function("fill: Solver::fill at a new input", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            solver.fill(&inputs[k])
+        }})
+    }});
+    g.bench_function("whole Solver::solve at a new input", |b| {{
+        b.iter(|| {{
+            k ^= 1;
+            solver.solve(&inputs[k]).map(|s| s.iterations.outer)
+        }})
+    }});
+    g.finish();
+}}
+
+criterion_group!(benches, resolve);
+criterion_main!(benches);
 "#
     )
 }
