@@ -4,7 +4,9 @@
 //! allocates; the subproblem's solve then solves the same data again from scratch, so the
 //! loop ends where an unmeasured one does). The counter is the caller's (a global allocator
 //! belongs to a binary): runtime/tests/successive_alloc.rs and an emitted successive crate's
-//! `tests/alloc.rs` pass theirs.
+//! `tests/alloc.rs` pass theirs. Any monotone meter will do: an emitted crate's
+//! `benches/resolve.rs` passes a clock in nanoseconds, and reads the calls' time against the
+//! bare solves'.
 //!
 //! An iteration of a kept subproblem allocates its floor and nothing else, but for one named
 //! exception: a discretization or propagation long enough to spread over threads spawns
