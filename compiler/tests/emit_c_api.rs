@@ -9,13 +9,12 @@
 //! Where no C compiler (`cc`) is installed, the C program is not built and the test says so;
 //! the Rust-side tests still run.
 
-use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 mod emitted;
 use emitted::{
-    agree, cargo, draw, emit_with, in_process, line, parse_line, release_dir, shared_target,
-    solve_lines, temp, Lcg, Outcome,
+    agree, cargo, draw, emit_with, in_process, line, parse_line, release_dir, run_lines,
+    shared_target, solve_lines, temp, Lcg, Outcome,
 };
 
 /// The system's C compiler, if there is one.
@@ -27,30 +26,6 @@ fn c_compiler() -> Option<String> {
         .ok()
         .filter(|o| o.status.success())
         .map(|_| cc)
-}
-
-/// Runs `program` with `stdin`: its stdout lines.
-fn run_with(program: &Path, args: &[&str], stdin: &str) -> Vec<String> {
-    use std::io::Write as _;
-    let mut child = Command::new(program)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("the C program runs");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(stdin.as_bytes())
-        .expect("writes");
-    let out = child.wait_with_output().expect("it ends");
-    assert!(out.status.success(), "{} failed", program.display());
-    String::from_utf8(out.stdout)
-        .expect("UTF-8")
-        .lines()
-        .map(str::to_string)
-        .collect()
 }
 
 /// Every number of an outcome, for an exact comparison.
@@ -141,7 +116,7 @@ fn the_c_example_links_the_static_library_and_solves_as_the_rust_api_does() {
         "{cc} c/example.c:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let c = run_with(&exe, &["-"], &stdin);
+    let c = run_lines(&exe, &["-"], &stdin);
     assert_eq!(c.len(), sets.len(), "one line per draw: {c:?}");
     let mut solved = 0;
     for (k, ((inputs, c_line), rust_line)) in sets.iter().zip(&c).zip(&rust).enumerate() {
@@ -164,7 +139,7 @@ fn the_c_example_links_the_static_library_and_solves_as_the_rust_api_does() {
     }
     assert!(solved > 0, "some draw solved: {c:?}");
     // Without arguments it solves at the file's inputs: `descent solve`'s 78 s, 79 nodes.
-    let at_file = run_with(&exe, &[], "");
+    let at_file = run_lines(&exe, &[], "");
     assert!(
         at_file[0].starts_with("solved Optimal 78 79 | 398.12"),
         "{at_file:?}"

@@ -238,8 +238,14 @@ pub fn line(inputs: &[Tensor]) -> String {
 
 /// Runs the crate's `examples/solve_lines` (built in the shared target) on `stdin`: its lines.
 pub fn solve_lines(stdin: &str) -> Vec<String> {
+    run_lines(&release_dir().join("examples/solve_lines"), &[], stdin)
+}
+
+/// Runs `program ARGS` on `stdin` (it must succeed): its stdout's lines.
+pub fn run_lines(program: &Path, args: &[&str], stdin: &str) -> Vec<String> {
     use std::io::Write as _;
-    let mut child = Command::new(release_dir().join("examples/solve_lines"))
+    let mut child = Command::new(program)
+        .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
@@ -250,8 +256,8 @@ pub fn solve_lines(stdin: &str) -> Vec<String> {
         .expect("stdin")
         .write_all(stdin.as_bytes())
         .expect("writes");
-    let out = child.wait_with_output().expect("the example ends");
-    assert!(out.status.success(), "solve_lines failed");
+    let out = child.wait_with_output().expect("the program ends");
+    assert!(out.status.success(), "{} failed", program.display());
     String::from_utf8(out.stdout)
         .expect("UTF-8")
         .lines()
