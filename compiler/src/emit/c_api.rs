@@ -80,6 +80,54 @@ fn rust_code(prefix: &str, file_name: &str, mission: &Mission, lossless: bool) -
     // The rest of each method's `Error`, named (a new variant is then a compile error here,
     // not a silent code): inputs a lossless lowering or search bracket refuses are the
     // caller's; a failed solve or subproblem setup is no solution.
+    // One function per array of the last solution: (its C name's suffix, the `Solution`
+    // field, what it holds).
+    let arrays = [
+        (
+            "objective",
+            "objective",
+            "Each stage's objective of the last solution (SI).".to_string(),
+        ),
+        (
+            "times",
+            "t",
+            "The node times of the last solution, s (`nodes` of them).".to_string(),
+        ),
+        (
+            "states",
+            "x",
+            format!(
+                "The states of the last solution, node-major (`{p}_N_STATES` per node, the\n\
+                 /// model's declaration order, SI)."
+            ),
+        ),
+        (
+            "controls",
+            "u",
+            format!(
+                "The controls of the last solution, node-major (`{p}_N_CONTROLS` per node,\n\
+                 /// SI)."
+            ),
+        ),
+    ];
+    let copies: String = arrays
+        .iter()
+        .map(|(suffix, field, what)| {
+            format!(
+                "/// {what}\n\
+                 /// Copied into `out` (up to `len`): how many there are (0 without a solution).\n\
+                 ///\n\
+                 /// # Safety\n\
+                 /// `solver` is null or from `{prefix}_new`; `out` is null or points to `len` \
+                 doubles.\n\
+                 #[no_mangle]\n\
+                 pub unsafe extern \"C\" fn {prefix}_{suffix}(solver: *const Handle, out: *mut f64, len: usize) -> usize {{\n\
+                 \x20   // SAFETY: the caller's contract, passed on.\n\
+                 \x20   unsafe {{ last(solver) }}.map_or(0, |s| unsafe {{ copy_out(&s.{field}, out, len) }})\n\
+                 }}\n\n"
+            )
+        })
+        .collect();
     let other_errors = if lossless {
         format!(
             "                Error::Lower(_) | Error::BadBracket(_) => {p}_INPUT_ERROR,\n\
@@ -290,48 +338,7 @@ unsafe fn last<'a>(solver: *const Handle) -> Option<&'a Solution> {{
     unsafe {{ solver.as_ref() }}.and_then(|h| h.last.as_ref())
 }}
 
-/// Each stage's objective of the last solution (SI): how many (0 without a solution).
-///
-/// # Safety
-/// `solver` is null or from `{prefix}_new`; `out` is null or points to `len` doubles.
-#[no_mangle]
-pub unsafe extern "C" fn {prefix}_objective(solver: *const Handle, out: *mut f64, len: usize) -> usize {{
-    // SAFETY: the caller's contract, passed on.
-    unsafe {{ last(solver) }}.map_or(0, |s| unsafe {{ copy_out(&s.objective, out, len) }})
-}}
-
-/// The node times of the last solution, s: `nodes` of them.
-///
-/// # Safety
-/// As `{prefix}_objective`.
-#[no_mangle]
-pub unsafe extern "C" fn {prefix}_times(solver: *const Handle, out: *mut f64, len: usize) -> usize {{
-    // SAFETY: the caller's contract, passed on.
-    unsafe {{ last(solver) }}.map_or(0, |s| unsafe {{ copy_out(&s.t, out, len) }})
-}}
-
-/// The states of the last solution, node-major (`{P}_N_STATES` per node, the model's
-/// declaration order, SI): `nodes × {P}_N_STATES` of them.
-///
-/// # Safety
-/// As `{prefix}_objective`.
-#[no_mangle]
-pub unsafe extern "C" fn {prefix}_states(solver: *const Handle, out: *mut f64, len: usize) -> usize {{
-    // SAFETY: the caller's contract, passed on.
-    unsafe {{ last(solver) }}.map_or(0, |s| unsafe {{ copy_out(&s.x, out, len) }})
-}}
-
-/// The controls of the last solution, node-major (`{P}_N_CONTROLS` per node, SI).
-///
-/// # Safety
-/// As `{prefix}_objective`.
-#[no_mangle]
-pub unsafe extern "C" fn {prefix}_controls(solver: *const Handle, out: *mut f64, len: usize) -> usize {{
-    // SAFETY: the caller's contract, passed on.
-    unsafe {{ last(solver) }}.map_or(0, |s| unsafe {{ copy_out(&s.u, out, len) }})
-}}
-
-/// The last solve's error message, NUL-terminated, truncated to `len` bytes with the NUL:
+{copies}/// The last solve's error message, NUL-terminated, truncated to `len` bytes with the NUL:
 /// its length without the NUL (0 after a solution).
 ///
 /// # Safety

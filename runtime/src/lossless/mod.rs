@@ -32,6 +32,18 @@ use crate::{check_farkas, ConeProgram, Settings, Solver, Status};
 pub const RETRY_REGULARIZATION: f64 = 1e-7;
 pub const RETRY_STEP_FRACTION: f64 = 0.9;
 
+/// The settings of the retry after a numerical failure or an unproven certificate: a stronger
+/// static regularization and shorter steps ([`RETRY_REGULARIZATION`], [`RETRY_STEP_FRACTION`]).
+fn robust_settings(settings: &Settings) -> Settings {
+    Settings {
+        static_regularization_constant: settings
+            .static_regularization_constant
+            .max(RETRY_REGULARIZATION),
+        max_step_fraction: settings.max_step_fraction.min(RETRY_STEP_FRACTION),
+        ..settings.clone()
+    }
+}
+
 /// A certificate proves infeasibility for every scaled trajectory with all variables within
 /// ±`PROOF_BOX` (‖x‖₂ ≤ PROOF_BOX·√n): the lowering scales positions by ‖r0‖, velocities by ‖v0‖,
 /// σ and u by ρ2/m_wet and z − ln m_wet by 10, so this box holds every trajectory with a
@@ -330,20 +342,7 @@ impl<F: Fill> Engine<F> {
         self.run_as(r, false)
     }
 
-    /// The settings of the retry after a numerical failure: a stronger static regularization
-    /// and shorter steps ([`RETRY_REGULARIZATION`], [`RETRY_STEP_FRACTION`]).
-    fn robust_settings(&self) -> Settings {
-        Settings {
-            static_regularization_constant: self
-                .settings
-                .static_regularization_constant
-                .max(RETRY_REGULARIZATION),
-            max_step_fraction: self.settings.max_step_fraction.min(RETRY_STEP_FRACTION),
-            ..self.settings.clone()
-        }
-    }
-
-    /// [`Engine::run`], or with `robust` one solve under [`Engine::robust_settings`] only.
+    /// [`Engine::run`], or with `robust` one solve under [`robust_settings`] only.
     fn run_as(&mut self, r: &Request, robust: bool) -> Result<Run<F::Extra>, F::Error> {
         let nodes = self.fill.nodes(r.tf);
         // Compile time is ours: building a structure and its first fill (text → program).
@@ -388,12 +387,15 @@ impl<F: Fill> Engine<F> {
                 self.rebuilds += 1;
             }
         }
-        let robust_settings = self.robust_settings();
         let Some((_, solver, filled, _)) = self.cache.first_mut() else {
             return Err(self.fill.solver_error("no solver".into()));
         };
         let t0 = Instant::now();
-        let mut sol = if robust && solver.update_settings(&robust_settings).is_ok() {
+        let mut sol = if robust
+            && solver
+                .update_settings(&robust_settings(&self.settings))
+                .is_ok()
+        {
             let sol = solver.solve();
             self.retries += 1;
             let _ = solver.update_settings(&self.settings);
@@ -411,7 +413,9 @@ impl<F: Fill> Engine<F> {
                 sol.status,
                 Status::NumericalError | Status::InsufficientProgress
             )
-            && solver.update_settings(&robust_settings).is_ok()
+            && solver
+                .update_settings(&robust_settings(&self.settings))
+                .is_ok()
         {
             sol = solver.solve();
             self.iterations += sol.iterations;
